@@ -1,0 +1,86 @@
+"""kneewalker benchmarks: one script, one table of figures.
+
+Usage: ``python benchmarks/run.py [--only model,gait,sim,study] [--quick]``.
+Times are medians of repeated runs on this machine; nothing here is a test.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+ROWS: list[tuple[str, str, str]] = []
+
+
+def per_call_us(fn: Callable[[], object], repeat: int = 7, number: int = 2000) -> float:
+    """Median per-call wall time in microseconds."""
+    fn()
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        for _ in range(number):
+            fn()
+        times.append((time.perf_counter() - t0) / number)
+    return statistics.median(times) * 1e6
+
+
+def row(name: str, value: str, note: str = "") -> None:
+    ROWS.append((name, value, note))
+    print(f"  {name:<48} {value:>14}  {note}", flush=True)
+
+
+def bench_model() -> None:
+    import pinocchio as pin
+
+    from walker import OFFSET, Biped
+
+    biped = Biped.default()
+    model, data = biped.model, biped.data
+    q = OFFSET + np.array([0.1, -0.2, 0.3, 0.4])
+    v = np.array([1.0, 0.5, -0.3, 2.0])
+    qr, vr = biped.to_relative(q, v)
+    qf, vf = biped.floating_state(qr, vr)
+    raw = {
+        "pin.crba": lambda: pin.crba(model, data, qf),
+        "pin.computeCoriolisMatrix": lambda: pin.computeCoriolisMatrix(model, data, qf, vf),
+        "pin.computeGeneralizedGravity": lambda: pin.computeGeneralizedGravity(model, data, qf),
+    }
+    raw_total = 0.0
+    for name, fn in raw.items():
+        t = per_call_us(fn)
+        raw_total += t
+        row(name, f"{t:.2f} us")
+    row("raw crba + Coriolis + gravity", f"{raw_total:.2f} us")
+    t_dyn = per_call_us(lambda: biped.dynamics(q, v))
+    row("Biped.dynamics (absolute)", f"{t_dyn:.2f} us", f"{t_dyn / raw_total:.2f}x raw (target <= 3x, < 20 us)")
+    t_dyn_int = per_call_us(lambda: biped.dynamics_model().terms(q, v))
+    row("BipedDynamics.terms (controller path)", f"{t_dyn_int:.2f} us")
+    T = np.array([10.0, -5.0, 3.0, 1.0])
+    t_fd = per_call_us(lambda: biped._forward_dynamics(qr, vr, T))
+    row("Biped._forward_dynamics (simulator path)", f"{t_fd:.2f} us")
+    J = biped.foot_point_jacobian(qf, swing=True)
+    t_raw_imp = per_call_us(lambda: pin.impulseDynamics(model, data, qf, vf, J, 0.0, 0.0))
+    row("pin.impulseDynamics (Jacobian overload)", f"{t_raw_imp:.2f} us")
+    t_imp = per_call_us(lambda: biped.impact(q, v), number=500)
+    row("Biped.impact (KKT + relabel)", f"{t_imp:.2f} us")
+
+
+SECTIONS: dict[str, Callable[[], None]] = {"model": bench_model}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--only", default=",".join(SECTIONS), help="comma-separated sections")
+    args = parser.parse_args()
+    print(f"{'figure':<50} {'value':>14}  note")
+    for name in args.only.split(","):
+        print(f"[{name}]")
+        SECTIONS[name]()
+
+
+if __name__ == "__main__":
+    main()

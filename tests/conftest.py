@@ -1,0 +1,58 @@
+"""Shared fixtures: the default walker, seeded random states, URDF mutation helpers."""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from walker import OFFSET, Biped
+from walker.biped import DEFAULT_URDF
+
+
+@pytest.fixture(scope="session")
+def biped() -> Biped:
+    return Biped.default()
+
+
+@pytest.fixture
+def rng() -> np.random.Generator:
+    return np.random.default_rng(20261213)
+
+
+def random_state(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """A generic walking-range state in absolute coordinates (rad, rad/s)."""
+    q = OFFSET + rng.uniform(-0.6, 0.6, 4)
+    v = rng.uniform(-2.0, 2.0, 4)
+    return q, v
+
+
+def write_mutated_urdf(tmp_path: Path, name: str, mutate: Callable[[ET.Element], None]) -> Path:
+    """Copy the shipped URDF with ``mutate`` applied to its XML tree; return the new path."""
+    tree = ET.parse(DEFAULT_URDF)
+    mutate(tree.getroot())
+    out = tmp_path / f"{name}.urdf"
+    tree.write(out)
+    return out
+
+
+def find(root: ET.Element, tag: str, name: str) -> ET.Element:
+    """The <tag name=name> element of a URDF tree."""
+    for el in root.iter(tag):
+        if el.get("name") == name:
+            return el
+    raise KeyError(name)
+
+
+def rk4(f: Callable[[np.ndarray], np.ndarray], x: np.ndarray, dt: float, steps: int) -> np.ndarray:
+    """Classical RK4 of x' = f(x)."""
+    for _ in range(steps):
+        k1 = f(x)
+        k2 = f(x + 0.5 * dt * k1)
+        k3 = f(x + 0.5 * dt * k2)
+        k4 = f(x + dt * k3)
+        x = x + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return x

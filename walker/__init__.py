@@ -1,0 +1,34 @@
+"""kneewalker's walker model: URDF loading, Pinocchio dynamics, contact, impact.
+
+``walker`` imports none of ``planning``, ``control`` or ``viz``.
+"""
+
+from walker.biped import A_MATRIX, OFFSET, PHI, Biped, BipedDynamics, ContactForce
+from walker.body import BodyDescription, Segment
+from walker.errors import (
+    DataFileError,
+    InvalidArgumentError,
+    SolverError,
+    URDFError,
+    WalkerError,
+)
+from walker.impact import ImpactResult, relabel_absolute, wrap_branch
+
+__all__ = [
+    "A_MATRIX",
+    "OFFSET",
+    "PHI",
+    "Biped",
+    "BipedDynamics",
+    "BodyDescription",
+    "ContactForce",
+    "DataFileError",
+    "ImpactResult",
+    "InvalidArgumentError",
+    "Segment",
+    "SolverError",
+    "URDFError",
+    "WalkerError",
+    "relabel_absolute",
+    "wrap_branch",
+]

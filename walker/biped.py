@@ -1,0 +1,370 @@
+"""The walker model: Pinocchio dynamics of the planar biped on its rolling stance foot.
+
+Coordinates (SI units, sagittal plane x forward, z up, rotations about +y):
+
+* relative (Pinocchio's joint coordinates) ``q_rel = (theta, k_a, h, k_b)``:
+  stance-foot rolling angle (absolute stance-shank rotation), stance knee,
+  hip and swing knee joint angles. Generalized forces conjugate to them are
+  the physical joint torques ``T = (ankle, stance knee, hip, swing knee)``.
+* absolute (the paper's q): angle of each link's chain-direction vector
+  (foot -> knee -> hip -> knee -> foot) from upward vertical, clockwise
+  (positive tilts +z toward +x). Stance links sit near 0, swing links near pi.
+  ``q_abs = A q_rel + (0, 0, pi, pi)`` with A lower-triangular ones; the
+  generalized force is ``tau = A^-T T = Phi T`` (paper eq. 2).
+
+Rolling: the stance foot is a disc of radius R whose centre is at height R and
+at ``x = x0 + R theta``. It is imposed on a floating planar Pinocchio model
+(root joints PX, PZ, RY at the stance foot's arc centre) through the constant
+embedding Jacobian ``E`` (6 x 4): ``M_r = E' M E``, ``C_r = E' C E``,
+``G_r = E' G``.
+
+Positions are in the *step frame*: x from the point where the stance disc
+touched the ground at ``theta = 0`` (``x0 = 0`` unless given), z from the ground.
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from walker import validate
+from walker.body import (
+    STANCE_FOOT_FRAME,
+    STANCE_SHANK_JOINT,
+    SWING_FOOT_FRAME,
+    BodyDescription,
+    LoadedWalker,
+    load_walker,
+)
+from walker.impact import ImpactResult, impact_map, relabel_absolute
+
+
+def _default_urdf() -> Path:
+    """The shipped URDF: in the source tree, or under ``share/`` of an installed environment."""
+    here = Path(__file__).resolve().parent.parent / "urdf" / "kneewalker.urdf"
+    installed = Path(sys.prefix) / "share" / "kneewalker" / "urdf" / "kneewalker.urdf"
+    return here if here.is_file() else installed
+
+
+DEFAULT_URDF = _default_urdf()
+
+#: Angle offset of the absolute coordinates: q_abs = A q_rel + OFFSET.
+OFFSET = np.array([0.0, 0.0, np.pi, np.pi])
+#: Lower-triangular ones: q_abs - OFFSET = A q_rel.
+A_MATRIX = np.tril(np.ones((4, 4)))
+A_INV = np.linalg.inv(A_MATRIX)
+#: Paper eq. (2): tau_abs = PHI T.
+PHI = A_INV.T.copy()
+
+
+@dataclass(frozen=True)
+class ContactForce:
+    """Ground reaction on the stance foot at its contact point, N.
+
+    Attributes:
+        tangential: along +x (forward).
+        normal: along +z (up); negative means the ground would have to pull.
+    """
+
+    tangential: float
+    normal: float
+
+    @property
+    def friction_ratio(self) -> float:
+        """|tangential| / normal: the friction coefficient needed (inf if normal <= 0)."""
+        return abs(self.tangential) / self.normal if self.normal > 0.0 else float("inf")
+
+
+class Biped:
+    """A planar biped with knees and rolling feet, backed by Pinocchio.
+
+    Build one with :meth:`from_urdf` or :meth:`default`. The instance holds an
+    immutable description (``body``, ``model``) and one Pinocchio ``data``
+    workspace: it is not safe to share one Biped between threads; create one
+    per thread or process (:meth:`copy`).
+    """
+
+    n = 4
+
+    def __init__(self, loaded: LoadedWalker, package_dirs: tuple[str, ...] = ()):
+        """Wrap an already loaded and validated walker (use :meth:`from_urdf`)."""
+        self._loaded = loaded
+        self.body: BodyDescription = loaded.body
+        self.package_dirs = package_dirs
+        #: Floating planar Pinocchio model (nq = nv = 6).
+        self.model: pin.Model = loaded.floating_model
+        #: Pinocchio workspace for :attr:`model`.
+        self.data: pin.Data = self.model.createData()
+        #: The URDF's own fixed-base model (root: stance shank frame).
+        self.fixed_model: pin.Model = loaded.fixed_model
+        self.foot_radius: float = loaded.body.foot_radius
+        self.total_mass: float = loaded.body.total_mass
+        R = self.foot_radius
+        E = np.zeros((6, 4))
+        E[0, 0] = R
+        E[2, 0] = 1.0
+        E[3:, 1:] = np.eye(3)
+        #: Embedding Jacobian d q_float / d q_rel (constant).
+        self.embedding = E
+        self.phi = PHI.copy()
+        # q_float = P q + c and v_float = P v, for q in either coordinate set.
+        self._P = {"relative": E, "absolute": E @ A_INV}
+        self._PT = {k: P.T.copy() for k, P in self._P.items()}
+        base = np.array([0.0, R, 0.0, 0.0, 0.0, 0.0])
+        self._c = {"relative": base, "absolute": base - self._P["absolute"] @ OFFSET}
+        self._swing_frame = self.model.getFrameId(SWING_FOOT_FRAME)
+        self._stance_frame = self.model.getFrameId(STANCE_FOOT_FRAME)
+        # Disc-centre rolling constraint on the floating model (x_c - R theta, z_c): constant.
+        self._rolling_jacobian = np.array([[1.0, 0.0, -R, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0, 0.0, 0.0]])
+        self._zeros2 = np.zeros(2)
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_urdf(cls, path: str | Path, *, package_dirs: list[str] | tuple[str, ...] | None = None) -> Biped:
+        """Load a walker from a URDF file.
+
+        Args:
+            path: URDF file (see :mod:`walker.body` for what it must describe).
+            package_dirs: folders searched for ``package://`` meshes (viewer only).
+
+        Raises:
+            URDFError: if the file is missing, malformed or not a valid walker.
+        """
+        return cls(load_walker(path), tuple(package_dirs or ()))
+
+    @classmethod
+    def default(cls) -> Biped:
+        """The shipped average-adult walker (``urdf/kneewalker.urdf``)."""
+        return cls.from_urdf(DEFAULT_URDF)
+
+    def copy(self) -> Biped:
+        """A Biped sharing the description but with its own workspace."""
+        return Biped(self._loaded, self.package_dirs)
+
+    @property
+    def urdf_path(self) -> Path:
+        """The URDF this walker was loaded from."""
+        return self.body.path
+
+    # ------------------------------------------------------------------ coordinates
+    def to_absolute(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Relative (joint) coordinates -> absolute link angles (rad, rad/s)."""
+        q = validate.vector("q", q, 4)
+        v = validate.vector("v", v, 4)
+        return A_MATRIX @ q + OFFSET, A_MATRIX @ v
+
+    def to_relative(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Absolute link angles -> relative (joint) coordinates (rad, rad/s)."""
+        q = validate.vector("q", q, 4)
+        v = validate.vector("v", v, 4)
+        return A_INV @ (q - OFFSET), A_INV @ v
+
+    def _rel(self, q: np.ndarray, coords: str) -> np.ndarray:
+        q = validate.vector("q", q, 4)
+        return A_INV @ (q - OFFSET) if validate.coords(coords) == "absolute" else q
+
+    def _rel_v(self, v: np.ndarray, coords: str) -> np.ndarray:
+        v = validate.vector("v", v, 4)
+        return A_INV @ v if coords == "absolute" else v
+
+    def floating_state(self, q_rel: np.ndarray, v_rel: np.ndarray | None = None, x0: float = 0.0
+                       ) -> tuple[np.ndarray, np.ndarray]:
+        """Floating-model configuration and velocity (6,) of a rolling stance state.
+
+        Args:
+            q_rel, v_rel: relative coordinates (rad, rad/s); v_rel may be None (zeros).
+            x0: m, step-frame x of the stance disc's ground contact at theta = 0.
+        """
+        R = self.foot_radius
+        qf = np.array([x0 + R * q_rel[0], R, q_rel[0], q_rel[1], q_rel[2], q_rel[3]])
+        vf = self.embedding @ v_rel if v_rel is not None else np.zeros(6)
+        return qf, vf
+
+    # ------------------------------------------------------------------ dynamics
+    def dynamics(self, q: np.ndarray, v: np.ndarray, coords: str = "absolute"
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Mass matrix, Coriolis matrix and gravity vector on the rolling stance foot.
+
+        ``M qdd + C qd + G`` equals the generalized force: ``Phi T`` in absolute
+        coordinates, ``T`` in relative ones (T: ankle, stance knee, hip, swing
+        knee torques in N m). Units: M in kg m^2, C in kg m^2/s, G in N m.
+        """
+        validate.coords(coords)
+        return self._dynamics(validate.vector("q", q, 4), validate.vector("v", v, 4), coords)
+
+    def _dynamics(self, q: np.ndarray, v: np.ndarray, coords: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(M, C, G) in ``coords`` without argument checks (hot path)."""
+        P, PT = self._P[coords], self._PT[coords]
+        qf = P @ q + self._c[coords]
+        vf = P @ v
+        model, data = self.model, self.data
+        M = pin.crba(model, data, qf)
+        C = pin.computeCoriolisMatrix(model, data, qf, vf)
+        G = pin.computeGeneralizedGravity(model, data, qf)
+        return PT @ M @ P, PT @ C @ P, PT @ G
+
+    def forward_dynamics(self, q: np.ndarray, v: np.ndarray, T: np.ndarray, coords: str = "absolute"
+                         ) -> np.ndarray:
+        """Accelerations (rad/s^2, in ``coords``) from physical joint torques T (N m)."""
+        validate.coords(coords)
+        qr = self._rel(q, coords)
+        vr = self._rel_v(v, coords)
+        T = validate.vector("T", T, 4)
+        a = self._forward_dynamics(qr, vr, T)
+        return A_MATRIX @ a if coords == "absolute" else a
+
+    def _forward_dynamics(self, q_rel: np.ndarray, v_rel: np.ndarray, T: np.ndarray) -> np.ndarray:
+        """Relative accelerations; the contact force is left in ``self.data.lambda_c``."""
+        qf, vf = self.floating_state(q_rel, v_rel)
+        tau = np.array([0.0, 0.0, T[0], T[1], T[2], T[3]])
+        ddq = pin.forwardDynamics(self.model, self.data, qf, vf, tau, self._rolling_jacobian, self._zeros2)
+        return ddq[2:6].copy()
+
+    def contact_force(self, q: np.ndarray, v: np.ndarray, T: np.ndarray, coords: str = "absolute"
+                      ) -> ContactForce:
+        """Ground reaction on the stance foot during stance (N), from the constrained dynamics.
+
+        The constraint holds the disc centre (``z_c'' = 0``, ``x_c'' = R theta''``),
+        so the rolling drift of the material contact point is accounted for.
+        """
+        validate.coords(coords)
+        qr = self._rel(q, coords)
+        vr = self._rel_v(v, coords)
+        T = validate.vector("T", T, 4)
+        self._forward_dynamics(qr, vr, T)
+        lam = self.data.lambda_c
+        return ContactForce(float(lam[0]), float(lam[1]))
+
+    # ------------------------------------------------------------------ kinematics
+    def points(self, q: np.ndarray, coords: str = "absolute", x0: float = 0.0) -> dict[str, np.ndarray]:
+        """Positions (x, z) in m, step frame, of the walker's landmarks.
+
+        Keys: ``stance_contact``, ``stance_foot_centre``, ``stance_knee``,
+        ``hip``, ``swing_knee``, ``swing_foot_centre``, ``swing_foot_lowest``.
+        """
+        qr = self._rel(q, coords)
+        qf, _ = self.floating_state(qr, None, x0)
+        model, data = self.model, self.data
+        pin.forwardKinematics(model, data, qf)
+        pin.updateFramePlacement(model, data, self._swing_frame)
+        j = STANCE_SHANK_JOINT
+        xz = [0, 2]
+        centre = data.oMi[j].translation[xz]
+        swing = data.oMf[self._swing_frame].translation[xz]
+        R = self.foot_radius
+        return {
+            "stance_contact": centre - np.array([0.0, R]),
+            "stance_foot_centre": centre.copy(),
+            "stance_knee": data.oMi[j + 1].translation[xz].copy(),
+            "hip": data.oMi[j + 2].translation[xz].copy(),
+            "swing_knee": data.oMi[j + 3].translation[xz].copy(),
+            "swing_foot_centre": swing.copy(),
+            "swing_foot_lowest": swing - np.array([0.0, R]),
+        }
+
+    def swing_foot_height(self, q: np.ndarray, coords: str = "absolute") -> float:
+        """Height (m) of the swing foot's lowest point above the ground."""
+        return self._swing_height(self._rel(q, coords))
+
+    def _swing_height(self, q_rel: np.ndarray) -> float:
+        qf, _ = self.floating_state(q_rel)
+        pin.forwardKinematics(self.model, self.data, qf)
+        return float(pin.updateFramePlacement(self.model, self.data, self._swing_frame).translation[2]
+                     - self.foot_radius)
+
+    def swing_foot_velocity(self, q: np.ndarray, v: np.ndarray, coords: str = "absolute") -> np.ndarray:
+        """Velocity (x, z) in m/s of the swing foot's material point at its lowest position."""
+        qf, vf = self.floating_state(self._rel(q, coords), self._rel_v(v, coords))
+        return self.foot_point_jacobian(qf, swing=True) @ vf
+
+    def foot_distance(self, q: np.ndarray, coords: str = "absolute") -> float:
+        """Horizontal distance (m) from the stance foot centre to the swing foot centre (+ = swing ahead)."""
+        p = self.points(q, coords)
+        return float(p["swing_foot_centre"][0] - p["stance_foot_centre"][0])
+
+    def knee_flexion(self, q: np.ndarray, coords: str = "absolute") -> tuple[float, float]:
+        """(stance, swing) knee flexion in rad: 0 straight, > 0 flexed the human way, < 0 hyperextended."""
+        qr = self._rel(q, coords)
+        return float(-qr[1]), float(qr[3])
+
+    def foot_point_jacobian(self, q_float: np.ndarray, swing: bool) -> np.ndarray:
+        """Jacobian (2 x 6) of the x, z velocity of a foot's material point at its lowest position.
+
+        Args:
+            q_float: floating configuration (6,).
+            swing: True for the swing foot, False for the stance foot.
+        """
+        model, data = self.model, self.data
+        frame = self._swing_frame if swing else self._stance_frame
+        J = pin.computeFrameJacobian(model, data, q_float, frame, pin.LOCAL_WORLD_ALIGNED)
+        # v_point = v_centre + w x (0, 0, -R): x gains -R w_y.
+        return np.vstack([J[0] - self.foot_radius * J[4], J[2]])
+
+    # ------------------------------------------------------------------ energy
+    def kinetic_energy(self, q: np.ndarray, v: np.ndarray, coords: str = "absolute") -> float:
+        """Kinetic energy (J) of the rolling walker."""
+        qf, vf = self.floating_state(self._rel(q, coords), self._rel_v(v, coords))
+        return float(pin.computeKineticEnergy(self.model, self.data, qf, vf))
+
+    def potential_energy(self, q: np.ndarray, coords: str = "absolute") -> float:
+        """Gravitational potential energy (J), datum at the ground (z = 0)."""
+        qf, _ = self.floating_state(self._rel(q, coords))
+        return float(pin.computePotentialEnergy(self.model, self.data, qf))
+
+    def lagrangian(self, q: np.ndarray, v: np.ndarray, coords: str = "absolute") -> float:
+        """Lagrangian L = kinetic - potential energy (J)."""
+        return self.kinetic_energy(q, v, coords) - self.potential_energy(q, coords)
+
+    # ------------------------------------------------------------------ impact
+    def impact(self, q: np.ndarray, v: np.ndarray, coords: str = "absolute") -> ImpactResult:
+        """Swing-foot strike (paper eq. 4) followed by the relabeling (eq. 5).
+
+        Returns the post-impact relabeled state in ``coords``, the impulse,
+        the kinetic energy lost and the old stance foot's lift-off velocity.
+        """
+        validate.coords(coords)
+        return impact_map(self, self._rel(q, coords), self._rel_v(v, coords), coords)
+
+    def relabel(self, q: np.ndarray, v: np.ndarray, coords: str = "absolute") -> tuple[np.ndarray, np.ndarray]:
+        """Swap the legs' roles (paper eq. 5); angles kept on the reference branch."""
+        validate.coords(coords)
+        q = validate.vector("q", q, 4)
+        v = validate.vector("v", v, 4)
+        if coords == "absolute":
+            return relabel_absolute(q, v)
+        qa, va = relabel_absolute(A_MATRIX @ q + OFFSET, A_MATRIX @ v)
+        return A_INV @ (qa - OFFSET), A_INV @ va
+
+    # ------------------------------------------------------------------ interfaces
+    def dynamics_model(self, coords: str = "absolute") -> BipedDynamics:
+        """The walker as a controller's dynamics interface (M, C, G and the torque map)."""
+        return BipedDynamics(self, validate.coords(coords))
+
+    @cached_property
+    def nominal_standing(self) -> np.ndarray:
+        """Absolute angles of standing straight with legs together (rad)."""
+        return OFFSET.copy()
+
+
+class BipedDynamics:
+    """Dynamics interface of a walker for the controllers.
+
+    ``terms(q, v) -> (M, C, G)`` in the chosen coordinates and the constant
+    ``actuation`` matrix B with generalized force = B T (Phi for absolute
+    coordinates, identity for relative).
+    """
+
+    def __init__(self, biped: Biped, coords: str):
+        self.biped = biped
+        self.coords = coords
+        self.nv = 4
+        self.actuation = PHI.copy() if coords == "absolute" else np.eye(4)
+
+    def terms(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(M, C, G) at state (q, v) in this interface's coordinates (no argument checks)."""
+        return self.biped._dynamics(q, v, self.coords)

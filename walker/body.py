@@ -1,0 +1,355 @@
+"""Reading a walker URDF: validation, the body description and the Pinocchio models.
+
+A walker URDF is a serial chain foot A -> knee A -> hip -> knee B -> foot B
+with three revolute joints about +y (fixed joints may hang extra links, such
+as the HAT, anywhere on it). Each shank carries one collision cylinder whose
+origin is its foot-arc centre, whose axis is along y and whose radius is the
+rolling radius R. At all joint angles zero the walker must stand straight
+with both legs together (knees over feet, hip over knees), and both legs must
+be identical (the impact relabeling swaps them); a mass lumped exactly at the
+hip may sit on either thigh.
+
+Everything a URDF can get wrong raises :class:`walker.errors.URDFError` with a
+message naming the file, the element and the offending value.
+"""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import yourdfpy
+
+from walker.errors import URDFError
+
+#: Names of the three root joints of the floating planar model (x, z, pitch).
+ROOT_JOINTS = ("root_x", "root_z", "root_pitch")
+#: Index (Pinocchio joint id) of the stance-shank body in the floating model.
+STANCE_SHANK_JOINT = 3
+#: Frame names of the foot-arc centres in the floating model.
+STANCE_FOOT_FRAME = "stance_foot_centre"
+SWING_FOOT_FRAME = "swing_foot_centre"
+_TOL = 1e-6
+
+
+@dataclass(frozen=True)
+class Segment:
+    """Mass properties of one rigid segment, in its leg's own terms.
+
+    Attributes:
+        name: URDF link name of the segment.
+        mass: kg, including links fixed to it (the HAT is reported apart).
+        length: m, proximal joint to distal joint (shank: knee to sole).
+        com: m, distance of the COM from the proximal joint along the leg
+            (hip for a thigh, knee for a shank).
+        inertia: kg m^2, moment of inertia about the COM, about y.
+    """
+
+    name: str
+    mass: float
+    length: float
+    com: float
+    inertia: float
+
+
+@dataclass(frozen=True)
+class BodyDescription:
+    """What the URDF says about the walker, in SI units.
+
+    Attributes:
+        path: the URDF file.
+        name: the robot name.
+        thigh, shank: the segment properties (both legs are identical).
+        hip_mass: kg, mass lumped at the hip (HAT) beyond the thighs' own.
+        foot_radius: m, rolling radius R of each foot.
+        foot_centre_below_knee: m, distance from the knee to the foot-arc centre.
+        total_mass: kg.
+        joint_names: URDF names of the stance knee, hip and swing knee joints.
+        link_names: URDF names of stance shank, stance thigh, swing thigh, swing shank.
+    """
+
+    path: Path
+    name: str
+    thigh: Segment
+    shank: Segment
+    hip_mass: float
+    foot_radius: float
+    foot_centre_below_knee: float
+    total_mass: float
+    joint_names: tuple[str, str, str]
+    link_names: tuple[str, str, str, str]
+
+    @property
+    def leg_length(self) -> float:
+        """Hip to sole with the knee straight, m."""
+        return self.thigh.length + self.shank.length
+
+
+@dataclass(frozen=True)
+class LoadedWalker:
+    """The outcome of loading a walker URDF.
+
+    Attributes:
+        body: the validated description.
+        fixed_model: the URDF as Pinocchio builds it (fixed base at shank A's frame).
+        floating_model: planar floating model, root joints PX, PZ, RY placed at
+            foot A's arc centre, then the URDF chain (nq = nv = 6).
+        swing_foot_placement: placement of foot B's arc centre in the frame of
+            the last joint (swing knee) of ``floating_model``; both arc centres
+            are frames of ``floating_model`` (STANCE_FOOT_FRAME, SWING_FOOT_FRAME).
+    """
+
+    body: BodyDescription
+    fixed_model: pin.Model
+    floating_model: pin.Model
+    swing_foot_placement: pin.SE3
+
+
+def _fail(path: Path, element: str, message: str) -> URDFError:
+    return URDFError(f"{path}: {element}: {message}")
+
+
+def _parse(path: Path) -> yourdfpy.URDF:
+    if not path.is_file():
+        raise URDFError(f"{path}: file not found")
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as exc:
+        raise URDFError(f"{path}: not well-formed XML ({exc})") from exc
+    if root.tag != "robot":
+        raise _fail(path, f"<{root.tag}>", "the root element must be <robot>")
+    try:
+        return yourdfpy.URDF.load(str(path), build_scene_graph=False, load_meshes=False,
+                                  load_collision_meshes=False)
+    except Exception as exc:  # yourdfpy raises assorted types for bad content
+        raise URDFError(f"{path}: cannot be read as URDF ({exc})") from exc
+
+
+def _check_inertials(path: Path, robot: yourdfpy.Robot) -> None:
+    for link in robot.links:
+        inertial = link.inertial
+        if inertial is None:
+            continue
+        mass = inertial.mass
+        if mass is None or not math.isfinite(mass) or mass <= 0.0:
+            raise _fail(path, f"link '{link.name}' <inertial><mass>",
+                        f"mass must be positive, got {mass}")
+        inertia = np.asarray(inertial.inertia if inertial.inertia is not None else np.zeros((3, 3)))
+        if not np.all(np.isfinite(inertia)):
+            raise _fail(path, f"link '{link.name}' <inertial><inertia>", "values must be finite")
+        eig = np.linalg.eigvalsh(0.5 * (inertia + inertia.T))
+        scale = max(1.0, float(np.abs(eig).max()))
+        triangle = (eig[0] + eig[1] >= eig[2] - 1e-12 * scale)
+        if eig[0] < -1e-12 * scale or not triangle:
+            values = {k: float(inertia[i, j]) for k, (i, j) in
+                      {"ixx": (0, 0), "iyy": (1, 1), "izz": (2, 2), "ixy": (0, 1), "ixz": (0, 2),
+                       "iyz": (1, 2)}.items()}
+            raise _fail(path, f"link '{link.name}' <inertial><inertia>",
+                        f"not positive-definite (principal moments {np.round(eig, 6).tolist()}, "
+                        f"given {values})")
+
+
+def _chain(path: Path, robot: yourdfpy.Robot) -> tuple[list[str], list[yourdfpy.Joint]]:
+    """Return the four segment links (root first) and the three movable joints."""
+    links = {link.name for link in robot.links}
+    if not links:
+        raise _fail(path, "<robot>", "has no <link>")
+    children: dict[str, list[yourdfpy.Joint]] = {}
+    parent_of: dict[str, str] = {}
+    for joint in robot.joints:
+        for role, name in (("parent", joint.parent), ("child", joint.child)):
+            if name not in links:
+                raise _fail(path, f"joint '{joint.name}' <{role}>", f"link '{name}' does not exist")
+        if joint.child in parent_of:
+            raise _fail(path, f"joint '{joint.name}'", f"link '{joint.child}' has two parents")
+        parent_of[joint.child] = joint.parent
+        children.setdefault(joint.parent, []).append(joint)
+    roots = sorted(links - set(parent_of))
+    if len(roots) != 1:
+        raise _fail(path, "<robot>", f"must be one tree with a single root link, found roots {roots}")
+    for joint in robot.joints:
+        if joint.type == "fixed":
+            continue
+        if joint.type != "revolute":
+            hint = " (Pinocchio makes a continuous joint a 2-coordinate joint)" if joint.type == "continuous" else ""
+            raise _fail(path, f"joint '{joint.name}' type",
+                        f"must be revolute or fixed, got '{joint.type}'{hint}")
+        axis = np.asarray(joint.axis if joint.axis is not None else (1.0, 0.0, 0.0), dtype=float)
+        if np.linalg.norm(axis - np.array([0.0, 1.0, 0.0])) > 1e-9:
+            raise _fail(path, f"joint '{joint.name}' <axis>",
+                        f"must be '0 1 0' (sagittal plane, rotation about +y), got {axis.tolist()}")
+        if joint.mimic is not None:
+            raise _fail(path, f"joint '{joint.name}' <mimic>", "mimic joints are not supported")
+
+    revolute = [j for j in robot.joints if j.type != "fixed"]
+    if len(revolute) != 3:
+        names = ", ".join(f"'{j.name}'" for j in revolute) or "none"
+        raise _fail(path, "<robot>", "the walker needs exactly three revolute joints (stance knee, hip, swing knee), "
+                    f"found {len(revolute)}: {names}")
+    # Walk from the root; fixed joints hang extra links on the current segment.
+    segments: list[str] = [roots[0]]
+    movable: list[yourdfpy.Joint] = []
+    while len(movable) < 3:
+        group = _segment_links(children, segments[-1])
+        out = [j for link in group for j in children.get(link, []) if j.type != "fixed"]
+        if len(out) != 1:
+            where = ", ".join(f"'{j.name}'" for j in out) or "no revolute joint"
+            raise _fail(path, f"link '{segments[-1]}'",
+                        f"the revolute joints must form one serial chain from the root; this segment has {where}")
+        movable.append(out[0])
+        segments.append(out[0].child)
+    return segments, movable
+
+
+def _segment_links(children: dict[str, list[yourdfpy.Joint]], link: str) -> set[str]:
+    """The link plus every link hung on it by fixed joints."""
+    out = {link}
+    stack = [link]
+    while stack:
+        for joint in children.get(stack.pop(), []):
+            if joint.type == "fixed":
+                out.add(joint.child)
+                stack.append(joint.child)
+    return out
+
+
+def _foot(path: Path, robot: yourdfpy.Robot, link_name: str) -> tuple[float, np.ndarray]:
+    """Radius and arc-centre position (in the link frame) of the link's foot cylinder."""
+    link = next(link for link in robot.links if link.name == link_name)
+    cylinders = [c for c in link.collisions if c.geometry is not None and c.geometry.cylinder is not None]
+    if len(cylinders) != 1:
+        raise _fail(path, f"link '{link_name}' <collision>",
+                    f"a shank must carry exactly one foot <cylinder>, found {len(cylinders)}")
+    cyl = cylinders[0]
+    radius = cyl.geometry.cylinder.radius
+    if radius is None or not math.isfinite(radius) or radius <= 0.0:
+        raise _fail(path, f"link '{link_name}' <collision><cylinder radius>",
+                    f"foot radius must be positive, got {radius}")
+    origin = np.eye(4) if cyl.origin is None else np.asarray(cyl.origin)
+    axis = origin[:3, 2]
+    if abs(abs(axis[1]) - 1.0) > 1e-6:
+        raise _fail(path, f"link '{link_name}' <collision><origin rpy>",
+                    f"foot cylinder axis must lie along y (rpy='1.5708 0 0'), its axis is {np.round(axis, 6).tolist()}")
+    return float(radius), origin[:3, 3].copy()
+
+
+def _floating_model(fixed: pin.Model, foot_centre: np.ndarray) -> pin.Model:
+    base = pin.Model()
+    base.name = fixed.name
+    parent = 0
+    for name, joint in zip(ROOT_JOINTS, (pin.JointModelPX(), pin.JointModelPZ(), pin.JointModelRY()), strict=True):
+        parent = base.addJoint(parent, joint, pin.SE3.Identity(), name)
+        base.addJointFrame(parent)
+    mount = base.addFrame(pin.Frame(STANCE_FOOT_FRAME, parent, base.getFrameId(ROOT_JOINTS[-1]),
+                                    pin.SE3.Identity(), pin.FrameType.OP_FRAME))
+    # The URDF root frame sits at -foot_centre from the arc centre.
+    return pin.appendModel(base, fixed, mount, pin.SE3(np.eye(3), -foot_centre))
+
+
+def _world_inertia(model: pin.Model, data: pin.Data, joint: int) -> tuple[float, np.ndarray, float]:
+    """(mass, COM in world x-z, I_yy about COM) of a joint's body at the current placement."""
+    inertia = data.oMi[joint].act(model.inertias[joint])
+    com = inertia.lever
+    return float(inertia.mass), np.array([com[0], com[2]]), float(inertia.inertia[1, 1])
+
+
+def _about(mass: float, com: np.ndarray, i_com: float, point: np.ndarray) -> tuple[np.ndarray, float]:
+    """First moment (kg m) and y-inertia (kg m^2) of a body about a point of the x-z plane."""
+    r = com - point
+    return mass * r, i_com + mass * float(r @ r)
+
+
+def load_walker(path: str | Path) -> LoadedWalker:
+    """Read, validate and model a walker URDF.
+
+    Args:
+        path: URDF file.
+
+    Returns:
+        The validated :class:`LoadedWalker`.
+
+    Raises:
+        URDFError: the file is missing, malformed, or not a valid walker.
+    """
+    path = Path(path)
+    urdf = _parse(path)
+    robot = urdf.robot
+    _check_inertials(path, robot)
+    segments, joints = _chain(path, robot)
+    for name in segments:
+        link = next(link for link in robot.links if link.name == name)
+        if link.inertial is None:
+            raise _fail(path, f"link '{name}'", "a walker segment needs an <inertial> with positive mass")
+    radius_a, centre_a = _foot(path, robot, segments[0])
+    radius_b, centre_b = _foot(path, robot, segments[3])
+    if abs(radius_a - radius_b) > _TOL * max(1.0, radius_a):
+        raise _fail(path, f"link '{segments[3]}' <collision><cylinder radius>",
+                    f"both feet must have the same radius, got {radius_a} and {radius_b}")
+    try:
+        fixed = pin.buildModelFromUrdf(str(path))
+    except Exception as exc:
+        raise URDFError(f"{path}: Pinocchio cannot build it ({exc})") from exc
+    floating = _floating_model(fixed, centre_a)
+
+    swing_joint = floating.njoints - 1
+    body_frame = floating.frames[floating.getFrameId(segments[3])]
+    swing_foot = body_frame.placement * pin.SE3(np.eye(3), centre_b)
+    floating.addFrame(pin.Frame(SWING_FOOT_FRAME, swing_joint, floating.getFrameId(segments[3]), swing_foot,
+                                pin.FrameType.OP_FRAME))
+
+    data = floating.createData()
+    pin.forwardKinematics(floating, data, pin.neutral(floating))
+    knee_a = data.oMi[STANCE_SHANK_JOINT + 1].translation[[0, 2]]
+    hip = data.oMi[STANCE_SHANK_JOINT + 2].translation[[0, 2]]
+    knee_b = data.oMi[STANCE_SHANK_JOINT + 3].translation[[0, 2]]
+    foot_b = (data.oMi[swing_joint] * swing_foot).translation[[0, 2]]
+    foot_a = np.zeros(2)
+    stand = "at zero joint angles the walker must stand straight with the legs together"
+    for joint, label, lower, upper in ((joints[0], "knee A over foot A", foot_a, knee_a),
+                                       (joints[1], "hip over knee A", knee_a, hip)):
+        if abs(upper[0] - lower[0]) > _TOL or upper[1] <= lower[1]:
+            raise _fail(path, f"joint '{joint.name}' <origin>",
+                        f"{stand} ({label}: offset {np.round(upper - lower, 6).tolist()} m)")
+    for label, a, b in (("knee", knee_a, knee_b), ("foot centre", foot_a, foot_b)):
+        if np.linalg.norm(a - b) > _TOL:
+            raise _fail(path, f"joint '{joints[2].name}' <origin>",
+                        f"{stand}: the two legs differ, {label} A at {np.round(a, 6).tolist()} m, "
+                        f"{label} B at {np.round(b, 6).tolist()} m")
+
+    bodies = [_world_inertia(floating, data, STANCE_SHANK_JOINT + k) for k in range(4)]
+    (m_sa, c_sa, i_sa), (m_ta, c_ta, i_ta), (m_tb, c_tb, i_tb), (m_sb, c_sb, i_sb) = bodies
+    first_sa, inertia_sa = _about(m_sa, c_sa, i_sa, knee_a)
+    first_sb, inertia_sb = _about(m_sb, c_sb, i_sb, knee_b)
+    first_ta, inertia_ta = _about(m_ta, c_ta, i_ta, hip)
+    first_tb, inertia_tb = _about(m_tb, c_tb, i_tb, hip)
+    checks = (
+        (segments[3], "mass", m_sa, m_sb),
+        (segments[3], "first moment about the knee", first_sa, first_sb),
+        (segments[3], "inertia about the knee", inertia_sa, inertia_sb),
+        (segments[2], "first moment about the hip", first_ta, first_tb),
+        (segments[2], "inertia about the hip", inertia_ta, inertia_tb),
+    )
+    for link, what, a, b in checks:
+        if np.max(np.abs(np.asarray(a) - np.asarray(b))) > _TOL * max(1.0, float(np.max(np.abs(a)))):
+            raise _fail(path, f"link '{link}' <inertial>",
+                        f"both legs must be identical: {what} is {np.round(a, 6).tolist()} on leg A "
+                        f"and {np.round(b, 6).tolist()} on leg B")
+    hip_mass = m_ta - m_tb
+    if hip_mass < -_TOL:
+        hip_mass = 0.0
+    thigh_length = float(hip[1] - knee_a[1])
+    centre_below_knee = float(knee_a[1])
+    thigh = Segment(segments[2], m_tb, thigh_length, float(hip[1] - c_tb[1]), i_tb)
+    shank = Segment(segments[3], m_sb, centre_below_knee + radius_a, float(knee_b[1] - c_sb[1]), i_sb)
+    body = BodyDescription(
+        path=path, name=robot.name, thigh=thigh, shank=shank, hip_mass=float(hip_mass),
+        foot_radius=radius_a, foot_centre_below_knee=centre_below_knee,
+        total_mass=float(sum(b[0] for b in bodies)),
+        joint_names=(joints[0].name, joints[1].name, joints[2].name),
+        link_names=(segments[0], segments[1], segments[2], segments[3]),
+    )
+    return LoadedWalker(body, fixed, floating, swing_foot)

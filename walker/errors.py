@@ -1,0 +1,29 @@
+"""The package-wide exception hierarchy.
+
+Every error kneewalker raises on purpose derives from :class:`WalkerError`, so
+a caller can catch them all at once; each also derives from the builtin that
+describes it (``ValueError`` for bad input, ``RuntimeError`` for a solve or
+run that could not finish), so generic handlers keep working.
+"""
+
+from __future__ import annotations
+
+
+class WalkerError(Exception):
+    """Base class of every kneewalker error."""
+
+
+class InvalidArgumentError(WalkerError, ValueError):
+    """An argument is out of its domain (wrong shape, sign, name or value)."""
+
+
+class URDFError(WalkerError, ValueError):
+    """A URDF file cannot describe the walker: the message names the file, element and value."""
+
+
+class DataFileError(WalkerError, ValueError):
+    """A saved gait or result file is missing, corrupt, or of another kind or version."""
+
+
+class SolverError(WalkerError, RuntimeError):
+    """A numerical solve did not succeed."""
