@@ -69,7 +69,42 @@ def bench_model() -> None:
     row("Biped.impact (KKT + relabel)", f"{t_imp:.2f} us")
 
 
-SECTIONS: dict[str, Callable[[], None]] = {"model": bench_model}
+def bench_gait() -> None:
+    import subprocess
+    import sys
+
+    from planning import GaitPlanner, optimize_gait
+    from walker import Biped
+
+    biped = Biped.default()
+    t0 = time.perf_counter()
+    planner = GaitPlanner(biped)
+    gait = optimize_gait(biped, planner=planner)
+    cold = time.perf_counter() - t0
+    s = gait.solver
+    row("cold start, in-process (all set-up included)", f"{cold:.2f} s",
+        f"{s['iterations']} it; IPOPT {s['seconds']:.2f} s, solver set-up {s['setup_seconds']:.2f} s (target < 1.0 s)")
+    t0 = time.perf_counter()
+    warm = optimize_gait(biped, step_length=gait.step_length * 1.05, initial_guess=gait, planner=planner)
+    first_warm = time.perf_counter() - t0
+    row("warm start +5% length, first (new solver)", f"{first_warm:.2f} s", f"{warm.solver['iterations']} it")
+    t0 = time.perf_counter()
+    warm = optimize_gait(biped, step_length=gait.step_length * 1.05, initial_guess=gait, planner=planner)
+    again = time.perf_counter() - t0
+    row("warm start +5% length, cached solver", f"{again:.2f} s",
+        f"{warm.solver['iterations']} it (target < 0.3 s)")
+    for segments in (20, 40, 80, 160):
+        t0 = time.perf_counter()
+        g = optimize_gait(biped, segments=segments, planner=GaitPlanner(biped))
+        row(f"cold start, {segments} segments", f"{time.perf_counter() - t0:.2f} s",
+            f"{g.solver['iterations']} it, IPOPT {g.solver['seconds']:.2f} s, set-up {g.solver['setup_seconds']:.2f} s")
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "walker.cli", "gait", "-o", "/tmp/kneewalker-bench-gait.json"],
+                   check=True, capture_output=True)
+    row("whole `kneewalker gait` command", f"{time.perf_counter() - t0:.2f} s", "(target < 4 s)")
+
+
+SECTIONS: dict[str, Callable[[], None]] = {"model": bench_model, "gait": bench_gait}
 
 
 def main() -> None:

@@ -1,0 +1,27 @@
+"""Gait planning: CasADi transcription of Pinocchio models, direct collocation, the periodic gait."""
+
+from planning.collocation import METHODS, Collocation, transcribe
+from planning.gait import Gait, GaitChecks
+from planning.gait_nlp import COSTS, GaitNLP, GaitOptions, JointRanges, build_gait_nlp, solve_gait_nlp
+from planning.optimize import GaitOptimizationError, GaitPlanner, optimize_gait
+from planning.symbolic import SymbolicModel
+from planning.symbolic_walker import SymbolicWalker
+
+__all__ = [
+    "COSTS",
+    "METHODS",
+    "Collocation",
+    "Gait",
+    "GaitChecks",
+    "GaitNLP",
+    "GaitOptimizationError",
+    "GaitOptions",
+    "GaitPlanner",
+    "JointRanges",
+    "SymbolicModel",
+    "SymbolicWalker",
+    "build_gait_nlp",
+    "optimize_gait",
+    "solve_gait_nlp",
+    "transcribe",
+]

@@ -56,3 +56,26 @@ def rk4(f: Callable[[np.ndarray], np.ndarray], x: np.ndarray, dt: float, steps: 
         k4 = f(x + dt * k3)
         x = x + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
     return x
+
+
+@pytest.fixture(scope="session")
+def planner(biped):
+    from planning import GaitPlanner
+
+    return GaitPlanner(biped)
+
+
+@pytest.fixture(scope="session")
+def default_gait(biped, planner):
+    """The default gait, planned once per test session from a cold start."""
+    from planning import optimize_gait
+
+    return optimize_gait(biped, planner=planner)
+
+
+def robot_data_urdf(relative: str) -> Path:
+    """Path of a URDF shipped by example-robot-data (data-only wheel)."""
+    import importlib.metadata as md
+
+    dist = md.distribution("example-robot-data")
+    return Path(dist.locate_file("cmeel.prefix/share/example-robot-data/robots")) / relative

@@ -1,0 +1,188 @@
+"""Direct collocation of a second-order system on a fixed-duration uniform grid.
+
+The system is given implicitly, ``residual(q, v, a, u) = 0`` (for a robot:
+inverse dynamics minus actuation), so the transcription needs no mass-matrix
+inverse. Decision variables: q, v, a, u at every knot and, for
+Hermite-Simpson, a and u at every segment midpoint (the midpoint state comes
+from the cubic Hermite interpolant). Defects:
+
+* ``"hermite-simpson"`` (compressed form)::
+
+    q_m = (q_k + q_k1)/2 + h/8 (v_k - v_k1),   v_m = (v_k + v_k1)/2 + h/8 (a_k - a_k1)
+    q_k1 - q_k = h/6 (v_k + 4 v_m + v_k1),    v_k1 - v_k = h/6 (a_k + 4 a_m + a_k1)
+
+* ``"trapezoid"``::
+
+    q_k1 - q_k = h/2 (v_k + v_k1),            v_k1 - v_k = h/2 (a_k + a_k1)
+
+Generic: the walker gait and the examples' pendulum swing-up both use it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from walker import validate
+
+METHODS = ("hermite-simpson", "trapezoid")
+
+
+@dataclass
+class Collocation:
+    """The decision variables and defect constraints of one transcription.
+
+    Attributes:
+        method: "hermite-simpson" or "trapezoid".
+        segments: number of uniform segments N.
+        duration: s, fixed final time.
+        nq, nu: sizes of q (= v = a) and u.
+        x: all decision variables (SX column).
+        times: node times (s), knots and (HS) midpoints in time order.
+        q, v, a, u: SX expressions at each node, in the order of ``times``.
+        knot: indices into the node lists of the knots (0 .. N).
+        defects: SX column of the defect and dynamics-residual equalities.
+        slices: where each variable kind sits in ``x``: name -> (start, stop, stride info).
+    """
+
+    method: str
+    segments: int
+    duration: float
+    nq: int
+    nu: int
+    x: ca.SX
+    times: np.ndarray
+    q: list
+    v: list
+    a: list
+    u: list
+    knot: list[int]
+    defects: ca.SX
+    index: dict[str, np.ndarray] = field(default_factory=dict)
+    duration_expr: object = None
+
+    @property
+    def step(self):
+        """Segment length h (s): a number, or an expression when the duration is an NLP parameter."""
+        return (self.duration if self.duration_expr is None else self.duration_expr) / self.segments
+
+    def quadrature(self, values: list) -> ca.SX:
+        """Integral over the duration of a scalar given at every node (Simpson or trapezoid)."""
+        h = self.step
+        total = 0
+        if self.method == "hermite-simpson":
+            for k in range(self.segments):
+                i = 2 * k
+                total += h / 6.0 * (values[i] + 4 * values[i + 1] + values[i + 2])
+        else:
+            for k in range(self.segments):
+                total += h / 2.0 * (values[k] + values[k + 1])
+        return total
+
+    def unpack(self, x_value: np.ndarray) -> dict[str, np.ndarray]:
+        """Numeric node values of a solution vector: t (n,), q, v, a (n, nq), u (n, nu)."""
+        inputs = [self.x] if self.duration_expr is None else [self.x, self.duration_expr]
+        f = ca.Function("unpack", inputs, [ca.horzcat(*self.q).T, ca.horzcat(*self.v).T,
+                                           ca.horzcat(*self.a).T, ca.horzcat(*self.u).T])
+        values = [x_value] if self.duration_expr is None else [x_value, self.duration]
+        q, v, a, u = (np.array(m) for m in f(*values))
+        return {"t": self.times.copy(), "q": q, "v": v, "a": a, "u": u}
+
+    def pack(self, t: np.ndarray, q: np.ndarray, v: np.ndarray, a: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """A decision vector from node-sampled arrays (the inverse of :meth:`unpack` on the variables)."""
+        out = np.zeros(self.x.shape[0])
+        for name, arr in (("q", q), ("v", v), ("a", a), ("u", u)):
+            for node, rows in enumerate(self.index[name]):
+                if rows is not None:
+                    out[rows] = arr[node]
+        return out
+
+
+def transcribe(nq: int, nu: int, segments: int, duration: float, method: str,
+               residual: ca.Function, duration_symbol: ca.MX | None = None) -> Collocation:
+    """Build the decision variables and defects of a collocation.
+
+    Args:
+        nq: number of coordinates (q, v, a each have nq entries).
+        nu: number of inputs.
+        segments: number of uniform segments (>= 1).
+        duration: s, final time (> 0).
+        method: one of :data:`METHODS`.
+        residual: CasADi Function ``residual(q, v, a, u)``, zero along the dynamics
+            (nq entries).
+        duration_symbol: optional NLP parameter standing for the duration in every
+            expression (so one built problem serves any duration); ``duration`` then
+            only sets the numeric node times.
+
+    Returns:
+        The :class:`Collocation`; add costs and constraints on its node expressions.
+    """
+    validate.choice("method", method, METHODS)
+    segments = validate.positive_int("segments", segments)
+    duration = validate.positive("duration", duration)
+    h_num = duration / segments
+    h = h_num if duration_symbol is None else duration_symbol / segments
+    blocks: list[ca.MX] = []
+    offset = 0
+    index: dict[str, list] = {"q": [], "v": [], "a": [], "u": []}
+
+    def new(name: str, size: int) -> ca.SX:
+        nonlocal offset
+        sym = ca.MX.sym(f"{name}{len(index[name])}", size)
+        blocks.append(sym)
+        index[name].append(np.arange(offset, offset + size))
+        offset += size
+        return sym
+
+    def computed(name: str) -> None:
+        index[name].append(None)
+
+    knots_q, knots_v, knots_a, knots_u = [], [], [], []
+    mids_a, mids_u = [], []
+    hs = method == "hermite-simpson"
+    for k in range(segments + 1):
+        knots_q.append(new("q", nq))
+        knots_v.append(new("v", nq))
+        knots_a.append(new("a", nq))
+        knots_u.append(new("u", nu))
+        if hs and k < segments:
+            computed("q")
+            computed("v")
+            mids_a.append(new("a", nq))
+            mids_u.append(new("u", nu))
+    x = ca.vertcat(*blocks)
+
+    nodes_q, nodes_v, nodes_a, nodes_u, knot, times = [], [], [], [], [], []
+    defects = []
+    for k in range(segments + 1):
+        knot.append(len(nodes_q))
+        nodes_q.append(knots_q[k])
+        nodes_v.append(knots_v[k])
+        nodes_a.append(knots_a[k])
+        nodes_u.append(knots_u[k])
+        times.append(k * h_num)
+        if k == segments:
+            break
+        q0, v0, a0 = knots_q[k], knots_v[k], knots_a[k]
+        q1, v1, a1 = knots_q[k + 1], knots_v[k + 1], knots_a[k + 1]
+        if hs:
+            qm = 0.5 * (q0 + q1) + h / 8.0 * (v0 - v1)
+            vm = 0.5 * (v0 + v1) + h / 8.0 * (a0 - a1)
+            am = mids_a[k]
+            defects.append(q1 - q0 - h / 6.0 * (v0 + 4 * vm + v1))
+            defects.append(v1 - v0 - h / 6.0 * (a0 + 4 * am + a1))
+            nodes_q.append(qm)
+            nodes_v.append(vm)
+            nodes_a.append(am)
+            nodes_u.append(mids_u[k])
+            times.append((k + 0.5) * h_num)
+        else:
+            defects.append(q1 - q0 - h / 2.0 * (v0 + v1))
+            defects.append(v1 - v0 - h / 2.0 * (a0 + a1))
+    # One call per node: faster to differentiate and evaluate here than a mapped call.
+    for qn, vn, an, un in zip(nodes_q, nodes_v, nodes_a, nodes_u, strict=True):
+        defects.append(residual(qn, vn, an, un))
+    return Collocation(method, segments, duration, nq, nu, x, np.array(times), nodes_q, nodes_v, nodes_a,
+                       nodes_u, knot, ca.vertcat(*defects), index, duration_symbol)  # type: ignore[arg-type]

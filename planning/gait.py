@@ -1,0 +1,297 @@
+"""The periodic gait: collocation grid, 10th-order polynomial fit, after-solve checks, JSON files.
+
+Joint trajectories are kept in **absolute** coordinates (the paper's q). Each
+is fitted by a 10th-order polynomial in the scaled time ``s = 2 t / T - 1``
+(least squares in the Chebyshev basis, which is well conditioned on
+[-1, 1]); evaluation uses the equivalent power-basis coefficients on the same
+scaled domain, all joints and derivatives in one matrix product.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.polynomial import chebyshev as cheb
+
+from walker import Biped
+from walker.errors import DataFileError
+
+FORMAT = "kneewalker-gait"
+VERSION = 1
+POLY_ORDER = 10
+
+
+@dataclass(frozen=True)
+class GaitChecks:
+    """After-solve checks computed with the numeric walker (not the NLP's own claims).
+
+    Attributes:
+        max_defect: largest Hermite-Simpson/trapezoid defect of the grid with
+            accelerations from Pinocchio's forward dynamics (rad or rad/s).
+        periodicity_error: max |impact(end state) - start state| on the grid (rad, rad/s).
+        fit_error: max |polynomial - grid| over the grid nodes (rad).
+        fit_impact_mismatch: max |impact(poly end) - poly start| (rad, rad/s):
+            the mismatch each tracked step starts with.
+        min_clearance: m, lowest swing-foot height of the polynomial gait in the middle 80% of the step.
+        min_knee_flexion: rad, smallest knee flexion of the polynomial gait (< 0 = hyperextension).
+        min_normal_force: N, smallest stance normal force on the grid.
+        max_friction_ratio: largest |F_t| / F_n on the grid.
+    """
+
+    max_defect: float
+    periodicity_error: float
+    fit_error: float
+    fit_impact_mismatch: float
+    min_clearance: float
+    min_knee_flexion: float
+    min_normal_force: float
+    max_friction_ratio: float
+
+
+@dataclass
+class Gait:
+    """One periodic step of the walker.
+
+    Attributes:
+        step_time: s.
+        step_length: m, foot-centre to foot-centre at touchdown.
+        grid_t: (n,) s, collocation node times.
+        grid_q, grid_v: (n, 4) absolute angles (rad) and rates (rad/s) at the nodes.
+        grid_T: (n, 4) physical joint torques (N m) at the nodes.
+        coefficients: (4, 11) Chebyshev coefficients of q(s), s = 2 t / T - 1.
+        method, cost, segments: how it was planned.
+        solver: solver statistics (status, iterations, seconds, objective).
+        checks: :class:`GaitChecks` (None until :meth:`check` is run).
+        urdf: the walker URDF the gait was planned for.
+    """
+
+    step_time: float
+    step_length: float
+    grid_t: np.ndarray
+    grid_q: np.ndarray
+    grid_v: np.ndarray
+    grid_T: np.ndarray
+    coefficients: np.ndarray
+    method: str
+    cost: str
+    segments: int
+    solver: dict[str, Any] = field(default_factory=dict)
+    checks: GaitChecks | None = None
+    urdf: str = ""
+    #: In-memory primal-dual point of the solve (not saved): lets a warm start resume exactly.
+    solver_state: dict[str, np.ndarray] | None = field(default=None, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        T = self.step_time
+        power = np.array([cheb.cheb2poly(c) for c in self.coefficients])  # (4, 11) in s
+        dpower = np.array([np.polynomial.polynomial.polyder(p) for p in power]) * (2.0 / T)
+        ddpower = np.array([np.polynomial.polynomial.polyder(p, 2) for p in power]) * (2.0 / T) ** 2
+        stacked = np.zeros((12, POLY_ORDER + 1))
+        stacked[0:4] = power
+        stacked[4:8, :POLY_ORDER] = dpower
+        stacked[8:12, : POLY_ORDER - 1] = ddpower
+        self._stacked = stacked
+        self._powers = np.arange(POLY_ORDER + 1)
+        self._cache_t = math.nan
+        self._cache = np.zeros(12)
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_grid(cls, *, step_time: float, step_length: float, t: np.ndarray, q: np.ndarray, v: np.ndarray,
+                  T: np.ndarray, method: str, cost: str, segments: int, solver: dict[str, Any] | None = None,
+                  urdf: str = "") -> Gait:
+        """Fit the 10th-order polynomials to an absolute-coordinate grid."""
+        s = 2.0 * np.asarray(t) / step_time - 1.0
+        coefficients = np.array([cheb.chebfit(s, q[:, j], POLY_ORDER) for j in range(4)])
+        return cls(step_time, step_length, np.asarray(t, float), np.asarray(q, float), np.asarray(v, float),
+                   np.asarray(T, float), coefficients, method, cost, segments, dict(solver or {}), None, urdf)
+
+    # ------------------------------------------------------------------ evaluation
+    def desired(self, t: float) -> np.ndarray:
+        """(12,) = q (rad), v (rad/s), a (rad/s^2) at time t (s) since step start; t clamped to [0, T]."""
+        if t != self._cache_t:
+            tc = min(max(t, 0.0), self.step_time)
+            s = 2.0 * tc / self.step_time - 1.0
+            self._cache = self._stacked @ (s ** self._powers)
+            self._cache_t = t
+        return self._cache
+
+    def q(self, t: float) -> np.ndarray:
+        """Desired absolute angles (4,) in rad at time t (s)."""
+        return self.desired(t)[0:4].copy()
+
+    def v(self, t: float) -> np.ndarray:
+        """Desired absolute rates (4,) in rad/s at time t (s)."""
+        return self.desired(t)[4:8].copy()
+
+    def a(self, t: float) -> np.ndarray:
+        """Desired absolute accelerations (4,) in rad/s^2 at time t (s)."""
+        return self.desired(t)[8:12].copy()
+
+    def sample(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """q, v, a at each of ``times`` (s): three (len(times), 4) arrays."""
+        out = np.array([self.desired(float(t)).copy() for t in np.asarray(times, float).reshape(-1)])
+        out = out.reshape(-1, 12)
+        return out[:, 0:4], out[:, 4:8], out[:, 8:12]
+
+    @property
+    def walking_speed(self) -> float:
+        """m/s, step length over step time."""
+        return self.step_length / self.step_time
+
+    # ------------------------------------------------------------------ checks
+    def check(self, biped: Biped) -> GaitChecks:
+        """Compute :class:`GaitChecks` with the numeric walker and store them in ``self.checks``."""
+        t, q, v, T = self.grid_t, self.grid_q, self.grid_v, self.grid_T
+        qr = np.array([biped.to_relative(qi, vi)[0] for qi, vi in zip(q, v, strict=True)])
+        vr = np.array([biped.to_relative(qi, vi)[1] for qi, vi in zip(q, v, strict=True)])
+        a = np.array([biped.forward_dynamics(qi, vi, Ti, "relative") for qi, vi, Ti in zip(qr, vr, T, strict=True)])
+        h = self.step_time / self.segments
+        defects = []
+        if self.method == "hermite-simpson":
+            for k in range(self.segments):
+                i0, im, i1 = 2 * k, 2 * k + 1, 2 * k + 2
+                qm = 0.5 * (qr[i0] + qr[i1]) + h / 8.0 * (vr[i0] - vr[i1])
+                vm = 0.5 * (vr[i0] + vr[i1]) + h / 8.0 * (a[i0] - a[i1])
+                am = biped.forward_dynamics(qm, vm, T[im], "relative")
+                defects.append(np.abs(qr[i1] - qr[i0] - h / 6.0 * (vr[i0] + 4 * vm + vr[i1])).max())
+                defects.append(np.abs(vr[i1] - vr[i0] - h / 6.0 * (a[i0] + 4 * am + a[i1])).max())
+        else:
+            for k in range(self.segments):
+                defects.append(np.abs(qr[k + 1] - qr[k] - h / 2.0 * (vr[k] + vr[k + 1])).max())
+                defects.append(np.abs(vr[k + 1] - vr[k] - h / 2.0 * (a[k] + a[k + 1])).max())
+        after = biped.impact(q[-1], v[-1])
+        periodicity = max(np.abs(after.q - q[0]).max(), np.abs(after.v - v[0]).max())
+
+        fit_q, fit_v, _ = self.sample(t)
+        fit_error = float(np.abs(fit_q - q).max())
+        q_end, v_end = self.q(self.step_time), self.v(self.step_time)
+        poly_after = biped.impact(q_end, v_end)
+        mismatch = max(np.abs(poly_after.q - self.q(0.0)).max(), np.abs(poly_after.v - self.v(0.0)).max())
+
+        fine = np.linspace(0.1 * self.step_time, 0.9 * self.step_time, 161)
+        fq, _, _ = self.sample(fine)
+        clearance = min(biped.swing_foot_height(qi) for qi in fq)
+        all_q, _, _ = self.sample(np.linspace(0.0, self.step_time, 201))
+        knee = min(min(biped.knee_flexion(qi)) for qi in all_q)
+        forces = [biped.contact_force(qi, vi, Ti) for qi, vi, Ti in zip(q, v, T, strict=True)]
+        self.checks = GaitChecks(
+            max_defect=float(max(defects)), periodicity_error=float(periodicity), fit_error=fit_error,
+            fit_impact_mismatch=float(mismatch), min_clearance=float(clearance), min_knee_flexion=float(knee),
+            min_normal_force=float(min(f.normal for f in forces)),
+            max_friction_ratio=float(max(f.friction_ratio for f in forces)))
+        return self.checks
+
+    # ------------------------------------------------------------------ files
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary (versioned)."""
+        return {
+            "format": FORMAT, "version": VERSION,
+            "step_time": self.step_time, "step_length": self.step_length,
+            "method": self.method, "cost": self.cost, "segments": self.segments, "urdf": self.urdf,
+            "polynomial": {"order": POLY_ORDER, "basis": "chebyshev", "domain": "s = 2 t / step_time - 1",
+                           "coordinates": "absolute", "coefficients": self.coefficients.tolist()},
+            "grid": {"t": self.grid_t.tolist(), "q": self.grid_q.tolist(), "v": self.grid_v.tolist(),
+                     "T": self.grid_T.tolist()},
+            "solver": self.solver,
+            "checks": None if self.checks is None else self.checks.__dict__,
+        }
+
+    def save(self, path: str | Path) -> Path:
+        """Write the gait as JSON atomically (a failed write leaves no partial file)."""
+        path = Path(path)
+        text = json.dumps(self.to_dict(), indent=1)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+        try:
+            with os.fdopen(fd, "w") as fh:
+                fh.write(text)
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path) -> Gait:
+        """Read a gait JSON file.
+
+        Raises:
+            DataFileError: missing, not JSON, not a kneewalker gait, another version, or malformed.
+        """
+        path = Path(path)
+        try:
+            data = json.loads(path.read_text())
+        except FileNotFoundError as exc:
+            raise DataFileError(f"{path}: gait file not found") from exc
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise DataFileError(f"{path}: not a JSON gait file ({exc})") from exc
+        if not isinstance(data, dict) or data.get("format") != FORMAT:
+            found = data.get("format") if isinstance(data, dict) else type(data).__name__
+            raise DataFileError(f"{path}: not a kneewalker gait (format {found!r})")
+        if data.get("version") != VERSION:
+            raise DataFileError(f"{path}: gait file version {data.get('version')!r}, this kneewalker reads {VERSION}")
+        try:
+            grid = data["grid"]
+            arrays = {k: np.asarray(grid[k], dtype=float) for k in ("t", "q", "v", "T")}
+            coefficients = np.asarray(data["polynomial"]["coefficients"], dtype=float)
+            n = arrays["t"].shape[0]
+            if coefficients.shape != (4, POLY_ORDER + 1) or any(arrays[k].shape != (n, 4) for k in "qvT"):
+                raise ValueError("array shapes do not match")
+            if not all(np.all(np.isfinite(x)) for x in (*arrays.values(), coefficients)):
+                raise ValueError("non-finite numbers")
+            checks = GaitChecks(**data["checks"]) if data.get("checks") else None
+            gait = cls(float(data["step_time"]), float(data["step_length"]), arrays["t"], arrays["q"], arrays["v"],
+                       arrays["T"], coefficients, str(data["method"]), str(data["cost"]), int(data["segments"]),
+                       dict(data.get("solver") or {}), checks, str(data.get("urdf", "")))
+        except (KeyError, TypeError, ValueError) as exc:
+            raise DataFileError(f"{path}: malformed gait file ({exc})") from exc
+        return gait
+
+
+@dataclass(frozen=True)
+class HumanLikeness:
+    """Gait figures to compare with human walking at the same cadence.
+
+    Attributes:
+        hip_flexion_range: (max, min) thigh angle from the downward vertical over a
+            stride, degrees, + = thigh forward (flexion).
+        peak_swing_knee: degrees, largest swing-knee flexion.
+        peak_stance_knee: degrees, largest stance-knee flexion.
+        speed: m/s.
+        peak_torque: N m per joint (ankle, stance knee, hip, swing knee) on the grid.
+    """
+
+    hip_flexion_range: tuple[float, float]
+    peak_swing_knee: float
+    peak_stance_knee: float
+    speed: float
+    peak_torque: tuple[float, float, float, float]
+
+
+#: Typical human figures for a slow walk (about 68 steps per minute), for the table.
+HUMAN_REFERENCE = {
+    "hip_flexion_range": (25.0, -12.0),
+    "peak_swing_knee": (55.0, 60.0),
+    "speed": (0.55, 0.75),
+}
+
+
+def human_likeness(gait: Gait) -> HumanLikeness:
+    """Compute :class:`HumanLikeness` of a gait from its polynomials."""
+    q, _, _ = gait.sample(np.linspace(0.0, gait.step_time, 201))
+    stance_thigh = -q[:, 1]
+    swing_thigh = np.pi - q[:, 2]
+    hip = np.degrees(np.concatenate([stance_thigh, swing_thigh]))
+    swing_knee = np.degrees(q[:, 3] - q[:, 2])
+    stance_knee = np.degrees(q[:, 0] - q[:, 1])
+    peak = np.abs(gait.grid_T).max(axis=0)
+    return HumanLikeness((float(hip.max()), float(hip.min())), float(swing_knee.max()), float(stance_knee.max()),
+                         gait.walking_speed, tuple(float(x) for x in peak))  # type: ignore[arg-type]

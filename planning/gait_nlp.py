@@ -1,0 +1,384 @@
+"""The periodic-gait NLP: build it (inspectable), then solve it with IPOPT.
+
+Decision variables (relative coordinates, see :mod:`walker.biped`): q, v,
+a, T at every collocation node, plus the post-impact floating velocity
+``v_plus`` (6) and the heel-strike impulse ``F`` (2).
+
+Constraints:
+
+* collocation defects and rolling inverse dynamics ``ID(q, v, a) = T``;
+* periodic through impact and relabeling: ``q_0 = relabel(q_N)``,
+  ``v_0 = relabel(v_plus)``, the KKT residual of the impact is zero, the
+  impulse pushes (``F_n >= 0``);
+* knees never hyperextend and stay within the human range; the thighs'
+  angle stays within the human range (:class:`JointRanges`);
+* swing foot above ground strictly between the ends (at least
+  ``min_clearance * sin(pi t / T)``), at most ``max_lift`` high, on the
+  ground at touchdown, leaving upward and arriving downward;
+* step length reached: swing foot centre ``step_length`` ahead at touchdown;
+* the stance foot is pushed, never pulled (normal force >= 0);
+* optional torque limits (N m) as bounds on T.
+
+Costs (divided by the step time and a nominal scale so IPOPT sees O(1)):
+
+* ``"torque"``: integral of |T|^2 (OptimTraj's default);
+* ``"lagrangian"``: the paper's integral of L^2 (L = kinetic - potential
+  energy) plus ``torque_weight`` times the torque cost, which it needs: on
+  its own it is degenerate (L = 0 is reached by moving fast).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from planning.collocation import METHODS, Collocation, transcribe
+from planning.symbolic_walker import SymbolicWalker
+from walker import OFFSET, Biped, validate
+from walker.biped import A_INV, A_MATRIX
+from walker.errors import InvalidArgumentError
+
+COSTS = ("torque", "lagrangian")
+TORQUE_SCALE = 100.0  # N m
+LAGRANGIAN_SCALE = 500.0  # J
+RATE_TIME = 0.1  # s, time scale of the torque-rate penalty
+
+
+@dataclass(frozen=True)
+class JointRanges:
+    """Human joint ranges imposed on the gait (rad, m).
+
+    Attributes:
+        knee_flexion: (min, max) flexion of both knees. The default minimum, 2 degrees rather
+            than 0, keeps the 10th-order fit and small tracking errors clear of hyperextension.
+        thigh_angle: (min, max) angle between the thighs: the relative hip angle
+            (swing thigh minus stance thigh, about +y).
+        max_lift: m, highest the swing foot's lowest point may rise.
+        min_clearance: m, swing-foot clearance at mid-step (profile ``min_clearance * sin(pi t / T)``).
+    """
+
+    knee_flexion: tuple[float, float] = (math.radians(2.0), math.radians(65.0))
+    thigh_angle: tuple[float, float] = (-math.radians(45.0), math.radians(45.0))
+    max_lift: float = 0.12
+    min_clearance: float = 0.02
+
+
+@dataclass(frozen=True)
+class GaitOptions:
+    """Everything that defines one gait problem (SI units)."""
+
+    step_time: float = 0.88
+    step_length: float = 0.55
+    cost: str = "torque"
+    method: str = "hermite-simpson"
+    segments: int = 24
+    torque_limits: tuple[float, float, float, float] | None = None
+    joint_ranges: JointRanges = field(default_factory=JointRanges)
+    torque_weight: float = 0.05
+    smoothness_weight: float = 0.01
+    friction: float | None = None
+
+    def validated(self) -> GaitOptions:
+        """Check every field; raise InvalidArgumentError before any solve."""
+        validate.positive("step_time", self.step_time)
+        validate.positive("step_length", self.step_length)
+        validate.choice("cost", self.cost, COSTS)
+        validate.choice("method", self.method, METHODS)
+        validate.positive_int("segments", self.segments)
+        if self.segments < 4:
+            raise InvalidArgumentError(f"segments must be at least 4, got {self.segments}")
+        if self.torque_limits is not None:
+            limits = validate.vector("torque_limits", self.torque_limits, 4)
+            if np.any(limits <= 0):
+                raise InvalidArgumentError(f"torque_limits must be positive (N m), got {limits.tolist()}")
+        r = self.joint_ranges
+        for name, (lo, hi) in (("knee_flexion", r.knee_flexion), ("thigh_angle", r.thigh_angle)):
+            if not lo < hi:
+                raise InvalidArgumentError(f"joint_ranges.{name} must be (min, max) with min < max, got {(lo, hi)}")
+        validate.positive("joint_ranges.max_lift", r.max_lift)
+        if r.min_clearance < 0 or r.min_clearance >= r.max_lift:
+            raise InvalidArgumentError(f"joint_ranges.min_clearance must be in [0, max_lift), got {r.min_clearance}")
+        validate.positive("torque_weight", self.torque_weight)
+        if self.friction is not None:
+            validate.positive("friction", self.friction)
+        return self
+
+
+@dataclass
+class GaitNLP:
+    """A built, unsolved gait NLP.
+
+    Attributes:
+        options: the problem definition.
+        collocation: the transcription (node expressions, unpacking).
+        problem: CasADi NLP dict {"x", "f", "g"}.
+        lbx, ubx, lbg, ubg: bounds.
+        x0: initial guess.
+        blocks: constraint rows by name: name -> row indices into ``g``.
+        impact_index: slice of ``x`` holding (v_plus, F).
+    """
+
+    options: GaitOptions
+    collocation: Collocation
+    problem: dict
+    lbx: np.ndarray
+    ubx: np.ndarray
+    lbg: np.ndarray
+    ubg: np.ndarray
+    x0: np.ndarray
+    blocks: dict[str, list[int]]
+    impact_index: slice
+    build_seconds: float = 0.0
+    lam_x0: np.ndarray | None = None
+    lam_g0: np.ndarray | None = None
+
+    def structure(self) -> tuple:
+        """What fixes the NLP's expressions (everything else is a bound or the step-time parameter)."""
+        o = self.options
+        return (o.method, o.segments, o.cost, o.torque_weight, o.smoothness_weight, o.friction)
+
+    @property
+    def n_variables(self) -> int:
+        return int(self.problem["x"].shape[0])
+
+    @property
+    def n_constraints(self) -> int:
+        return int(self.problem["g"].shape[0])
+
+    def describe(self) -> str:
+        """A short human-readable summary of the problem's size and constraint blocks."""
+        lines = [f"gait NLP: {self.n_variables} variables, {self.n_constraints} constraints, "
+                 f"{self.options.method} with {self.options.segments} segments, cost {self.options.cost}"]
+        for name, rows in self.blocks.items():
+            lines.append(f"  {name:<28} {len(rows):5d} rows")
+        return "\n".join(lines)
+
+
+class _Constraints:
+    def __init__(self) -> None:
+        self.rows: list[ca.SX] = []
+        self.lb: list[np.ndarray] = []
+        self.ub: list[np.ndarray] = []
+        self.blocks: dict[str, list[int]] = {}
+        self.count = 0
+
+    def add(self, name: str, expr, lb, ub) -> None:
+        expr = ca.vec(expr) if isinstance(expr, ca.MX) else ca.vec(ca.MX(expr))
+        n = expr.shape[0]
+        self.rows.append(expr)
+        self.lb.append(np.broadcast_to(np.asarray(lb, float), (n,)).copy())
+        self.ub.append(np.broadcast_to(np.asarray(ub, float), (n,)).copy())
+        self.blocks.setdefault(name, []).extend(range(self.count, self.count + n))
+        self.count += n
+
+
+def initial_guess_arrays(biped: Biped, options: GaitOptions, times: np.ndarray
+                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """A plausible (not feasible) step: legs swing through +-alpha, swing knee bends mid-step.
+
+    Returns relative q, v, a and T at ``times`` (s).
+    """
+    body = biped.body
+    leg = body.thigh.length + body.foot_centre_below_knee
+    alpha = math.asin(min(0.95, options.step_length / (2.0 * leg)))
+    T_f = options.step_time
+    s = times / T_f
+    w = math.pi / T_f
+    knee_peak = 0.5 * (options.joint_ranges.knee_flexion[0] + options.joint_ranges.knee_flexion[1])
+    stance_flex = 0.05
+    # Absolute angles: stance shank -alpha -> alpha, thighs likewise, swing knee bump.
+    q1 = -alpha + 2 * alpha * s
+    dq1 = np.full_like(s, 2 * alpha / T_f)
+    bump, dbump, ddbump = np.sin(math.pi * s), w * np.cos(math.pi * s), -(w**2) * np.sin(math.pi * s)
+    q_rel = np.column_stack([q1, -stance_flex * bump, 2 * alpha - 4 * alpha * s, knee_peak * bump])
+    v_rel = np.column_stack([dq1, -stance_flex * dbump, np.full_like(s, -4 * alpha / T_f), knee_peak * dbump])
+    a_rel = np.column_stack([np.zeros_like(s), -stance_flex * ddbump, np.zeros_like(s), knee_peak * ddbump])
+    T = np.array([M @ a + C @ v + G for M, C, G, a, v in
+                  ((*biped.dynamics(q, v, "relative"), a, v) for q, v, a in zip(q_rel, v_rel, a_rel, strict=True))])
+    return q_rel, v_rel, a_rel, T
+
+
+def _impact_guess(biped: Biped, q_rel: np.ndarray, v_rel: np.ndarray) -> np.ndarray:
+    import pinocchio as pin
+
+    qf, vf = biped.floating_state(q_rel, v_rel)
+    J = biped.foot_point_jacobian(qf, swing=True)
+    data = biped.model.createData()
+    v_plus = pin.impulseDynamics(biped.model, data, qf, vf, J, 0.0, 0.0).copy()
+    return np.concatenate([v_plus, data.impulse_c])
+
+
+def build_gait_nlp(biped: Biped, options: GaitOptions, initial_guess=None,
+                   symbolic: SymbolicWalker | None = None) -> GaitNLP:
+    """Transcribe the gait problem (nothing is solved here).
+
+    Args:
+        biped: the walker.
+        options: the problem (validated here).
+        initial_guess: a :class:`planning.gait.Gait` to start from, or None for the default guess.
+        symbolic: a prebuilt :class:`SymbolicWalker` of ``biped`` (built if None).
+    """
+    t_start = time.perf_counter()
+    options = options.validated()
+    sw = symbolic or SymbolicWalker(biped)
+    step_time = ca.MX.sym("step_time")  # a parameter: one built problem serves every step time
+    col = transcribe(4, 4, options.segments, options.step_time, options.method, sw.dynamics_residual, step_time)
+    impact_vars = ca.MX.sym("impact", 8)
+    x = ca.vertcat(col.x, impact_vars)
+    n_col = col.x.shape[0]
+    v_plus, F = impact_vars[:6], impact_vars[6:]
+    ranges = options.joint_ranges
+    Tf = options.step_time
+    fractions = col.times / Tf
+    cons = _Constraints()
+    cons.add("collocation + dynamics", col.defects, 0.0, 0.0)
+
+    qN, vN = col.q[col.knot[-1]], col.v[col.knot[-1]]
+    q0, v0 = col.q[0], col.v[0]
+    cons.add("impact KKT", sw.impact_residual(qN, vN, v_plus, F), 0.0, 0.0)
+    q_re, v_re = sw.relabel(qN, v_plus)
+    cons.add("periodicity", ca.vertcat(q0 - q_re, v0 - v_re), 0.0, 0.0)
+    cons.add("impulse pushes", F[1], 0.0, np.inf)
+    foot_N = sw.swing_foot(qN)
+    cons.add("touchdown on ground", foot_N[1], 0.0, 0.0)
+    cons.add("step length", foot_N[0] - sw.stance_foot_x(qN), options.step_length, options.step_length)
+    cons.add("swing foot leaves upward", sw.swing_foot_velocity(q0, v0)[1], 0.0, np.inf)
+    cons.add("swing foot arrives downward", sw.swing_foot_velocity(qN, vN)[1], -np.inf, 0.0)
+
+    knee_lo, knee_hi = ranges.knee_flexion
+    hip_lo, hip_hi = ranges.thigh_angle
+    n_nodes = len(col.q)
+    heights = ca.vertcat(*[sw.swing_foot(q)[1] for q in col.q[1:-1]])
+    cons.add("swing foot clearance", heights, ranges.min_clearance * np.sin(math.pi * fractions[1:-1]),
+             ranges.max_lift)
+    mids = [i for i in range(n_nodes) if i not in set(col.knot)]  # knots get box bounds instead
+    for i in mids:
+        q = col.q[i]
+        cons.add("joint ranges (midpoints)", ca.vertcat(-q[1], q[3], q[2]), [knee_lo, knee_lo, hip_lo],
+                 [knee_hi, knee_hi, hip_hi])
+    forces = ca.horzcat(*[sw.contact_force(q, v, a) for q, v, a in zip(col.q, col.v, col.a, strict=True)])
+    cons.add("stance foot pushed", forces[1, :].T, 0.0, np.inf)
+    if options.friction is not None:
+        mu = options.friction
+        cons.add("friction cone", ca.vertcat((mu * forces[1, :] - forces[0, :]).T,
+                                             (mu * forces[1, :] + forces[0, :]).T), 0.0, np.inf)
+
+    lbx = np.full(x.shape[0], -np.inf)
+    ubx = np.full(x.shape[0], np.inf)
+    for rows in col.index["q"]:
+        if rows is None:
+            continue
+        lbx[rows] = [-math.pi / 2, -knee_hi, hip_lo, knee_lo]
+        ubx[rows] = [math.pi / 2, -knee_lo, hip_hi, knee_hi]
+    if options.torque_limits is not None:
+        lim = np.asarray(options.torque_limits, float)
+        for rows in col.index["u"]:
+            lbx[rows] = -lim
+            ubx[rows] = lim
+
+    torque_sq = [ca.sumsqr(u) / TORQUE_SCALE**2 for u in col.u]
+    objective = col.quadrature(torque_sq) / step_time
+    # Torque-rate penalty: without it the optimum hides impulsive motions in the last segments,
+    # which no 10th-order polynomial can follow.
+    gaps = np.diff(fractions)
+    rates = [ca.sumsqr(col.u[i + 1] - col.u[i]) / (TORQUE_SCALE**2 * gaps[i] ** 2) for i in range(len(col.u) - 1)]
+    smooth = ca.sum1(ca.vertcat(*rates)) * (RATE_TIME / step_time) ** 2 / options.segments
+    if options.cost == "lagrangian":
+        lag_sq = []
+        for q, v in zip(col.q, col.v, strict=True):
+            ke, pe = sw.energy(q, v)
+            lag_sq.append(((ke - pe) / LAGRANGIAN_SCALE) ** 2)
+        objective = col.quadrature(lag_sq) / step_time + options.torque_weight * objective
+    objective = objective + options.smoothness_weight * smooth
+
+    problem = {"x": x, "p": step_time, "f": objective, "g": ca.vertcat(*cons.rows)}
+    lam_x0 = lam_g0 = None
+    warm = getattr(initial_guess, "solver_state", None)
+    if warm is not None and warm["x"].shape == (x.shape[0],) and warm["lam_g"].shape == (cons.count,):
+        # Same transcription: restart from the previous primal-dual point.
+        x0, lam_x0, lam_g0 = warm["x"].copy(), warm["lam_x"].copy(), warm["lam_g"].copy()
+    else:
+        if initial_guess is None:
+            q, v, a, u = initial_guess_arrays(biped, options, col.times)
+        else:
+            q, v, a, u = _resample(biped, initial_guess, col.times * (initial_guess.step_time / Tf))
+        x0 = np.concatenate([col.pack(col.times, q, v, a, u), _impact_guess(biped, q[-1], v[-1])])
+    return GaitNLP(options, col, problem, lbx, ubx, np.concatenate(cons.lb), np.concatenate(cons.ub), x0,
+                   cons.blocks, slice(n_col, n_col + 8), time.perf_counter() - t_start, lam_x0, lam_g0)
+
+
+def _resample(biped: Biped, gait, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Relative q, v, a and T of a previous gait at ``times`` (s of that gait)."""
+    q_abs, v_abs, a_abs = gait.sample(times)
+    q = (q_abs - OFFSET) @ A_INV.T
+    v = v_abs @ A_INV.T
+    a = a_abs @ A_INV.T
+    T = np.column_stack([np.interp(times, gait.grid_t, gait.grid_T[:, j]) for j in range(4)])
+    return q, v, a, T
+
+
+@dataclass
+class NLPSolution:
+    """Raw outcome of an IPOPT solve of a :class:`GaitNLP`."""
+
+    x: np.ndarray
+    objective: float
+    success: bool
+    status: str
+    iterations: int
+    seconds: float
+    nodes: dict[str, np.ndarray]
+    lam_x: np.ndarray
+    lam_g: np.ndarray
+    setup_seconds: float = 0.0
+
+
+def make_solver(nlp: GaitNLP, *, warm: bool = False, max_iter: int = 500, tol: float = 1e-8,
+                print_level: int = 0) -> ca.Function:
+    """The IPOPT solver (exact CasADi derivatives, MUMPS) of a built gait NLP.
+
+    A solver serves every NLP of the same structure (:meth:`GaitNLP.structure`):
+    step time, step length, ranges and torque limits are parameters and bounds.
+
+    Args:
+        warm: tuned for restarts from a previous solution (small initial barrier parameter,
+            starting from the given multipliers).
+    """
+    opts = {"ipopt.max_iter": max_iter, "ipopt.tol": tol, "ipopt.print_level": print_level, "print_time": False,
+            "ipopt.sb": "yes", "ipopt.constr_viol_tol": 1e-9, "ipopt.linear_solver": "mumps"}
+    if warm:
+        opts.update({"ipopt.mu_init": 1e-4, "ipopt.warm_start_init_point": "yes",
+                     "ipopt.warm_start_bound_push": 1e-6, "ipopt.warm_start_mult_bound_push": 1e-6})
+    return ca.nlpsol("gait", "ipopt", nlp.problem, opts)
+
+
+def solve_gait_nlp(nlp: GaitNLP, solver: ca.Function | None = None, *, warm: bool = False) -> NLPSolution:
+    """Solve a built gait NLP.
+
+    Args:
+        nlp: from :func:`build_gait_nlp`.
+        solver: from :func:`make_solver` for an NLP of the same structure (made here if None).
+        warm: when making the solver, tune it for a restart (see :func:`make_solver`).
+    """
+    t0 = time.perf_counter()
+    solver = solver or make_solver(nlp, warm=warm)
+    args = {"x0": nlp.x0, "lbx": nlp.lbx, "ubx": nlp.ubx, "lbg": nlp.lbg, "ubg": nlp.ubg,
+            "p": nlp.options.step_time}
+    if nlp.lam_g0 is not None:
+        args.update({"lam_x0": nlp.lam_x0, "lam_g0": nlp.lam_g0})
+    sol = solver(**args)
+    seconds = time.perf_counter() - t0
+    stats = solver.stats()
+    x = np.array(sol["x"]).ravel()
+    return NLPSolution(x, float(sol["f"]), bool(stats["success"]), str(stats["return_status"]),
+                       int(stats["iter_count"]), seconds, nlp.collocation.unpack(x[: nlp.impact_index.start]),
+                       np.array(sol["lam_x"]).ravel(), np.array(sol["lam_g"]).ravel())
+
+
+def nodes_to_absolute(nodes: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Relative node arrays -> absolute q (rad) and v (rad/s)."""
+    return nodes["q"] @ A_MATRIX.T + OFFSET, nodes["v"] @ A_MATRIX.T

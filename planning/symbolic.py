@@ -1,0 +1,191 @@
+"""CasADi transcription of a Pinocchio model.
+
+PyPI's Pinocchio has no ``pinocchio.casadi``, so this module rebuilds the
+recursive algorithms as CasADi SX expressions directly from a ``pin.Model``'s
+own data: parents, joint placements, joint types and axes, and inertias.
+Supported joints: revolute (RX, RY, RZ, unaligned) and prismatic (PX, PY, PZ,
+unaligned), one coordinate each. Composite and multi-DoF joints (free-flyer,
+planar, spherical) raise :class:`walker.errors.InvalidArgumentError`; a
+planar floating base is expressed as three explicit joints (PX, PZ, RY).
+
+Conventions follow Pinocchio: spatial motions and forces are (linear,
+angular) in the body frame of each joint; ``liMi`` maps child to parent
+coordinates; gravity is ``model.gravity``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+import pinocchio as pin
+
+from walker.errors import InvalidArgumentError
+
+_AXES = {"X": np.array([1.0, 0.0, 0.0]), "Y": np.array([0.0, 1.0, 0.0]), "Z": np.array([0.0, 0.0, 1.0])}
+
+
+@dataclass(frozen=True)
+class _Joint:
+    kind: str  # "revolute" or "prismatic"
+    axis: np.ndarray  # unit axis in the joint frame
+    parent: int
+    placement_R: np.ndarray
+    placement_p: np.ndarray
+    idx_q: int
+    idx_v: int
+
+
+def _joint_info(model: pin.Model, i: int) -> _Joint:
+    joint = model.joints[i]
+    name = joint.shortname()
+    if joint.nq != 1 or joint.nv != 1:
+        raise InvalidArgumentError(f"joint '{model.names[i]}' of type {name} has nq={joint.nq}: only one-coordinate "
+                                   "revolute and prismatic joints are transcribed")
+    if name in ("JointModelRX", "JointModelRY", "JointModelRZ"):
+        kind, axis = "revolute", _AXES[name[-1]]
+    elif name in ("JointModelPX", "JointModelPY", "JointModelPZ"):
+        kind, axis = "prismatic", _AXES[name[-1]]
+    elif name == "JointModelRevoluteUnaligned":
+        kind, axis = "revolute", np.asarray(joint.extract().axis, dtype=float)
+    elif name == "JointModelPrismaticUnaligned":
+        kind, axis = "prismatic", np.asarray(joint.extract().axis, dtype=float)
+    else:
+        raise InvalidArgumentError(f"joint '{model.names[i]}' has unsupported type {name}")
+    placement = model.jointPlacements[i]
+    return _Joint(kind, axis / np.linalg.norm(axis), model.parents[i], np.array(placement.rotation),
+                  np.array(placement.translation), joint.idx_q, joint.idx_v)
+
+
+def _skew(w):
+    return ca.vertcat(ca.horzcat(0, -w[2], w[1]), ca.horzcat(w[2], 0, -w[0]), ca.horzcat(-w[1], w[0], 0))
+
+
+def _rotation(axis: np.ndarray, angle) -> ca.SX:
+    """Rodrigues' formula, exact for the principal axes."""
+    K = ca.SX(_skew_np(axis))
+    return ca.SX.eye(3) + ca.sin(angle) * K + (1 - ca.cos(angle)) * (K @ K)
+
+
+def _skew_np(w: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+
+
+class SymbolicModel:
+    """CasADi twin of a Pinocchio model (revolute/prismatic joints).
+
+    Attributes:
+        model: the Pinocchio model transcribed.
+        nq, nv: sizes (equal here).
+        rnea, crba, gravity: CasADi Functions ``rnea(q, v, a) -> tau``,
+            ``crba(q) -> M``, ``gravity(q) -> g`` (SI units of the model).
+    """
+
+    def __init__(self, model: pin.Model):
+        self.model = model
+        self.nq = model.nq
+        self.nv = model.nv
+        self._joints = [_joint_info(model, i) for i in range(1, model.njoints)]
+        self._inertias = [(float(model.inertias[i].mass), np.array(model.inertias[i].lever),
+                           np.array(model.inertias[i].inertia)) for i in range(1, model.njoints)]
+        self._gravity = np.array(model.gravity.linear)
+        q = ca.SX.sym("q", self.nq)
+        v = ca.SX.sym("v", self.nv)
+        a = ca.SX.sym("a", self.nv)
+        self.rnea = ca.Function("rnea", [q, v, a], [self._rnea(q, v, a, gravity=True)], ["q", "v", "a"], ["tau"])
+        self.gravity = ca.Function("gravity", [q], [self._rnea(q, ca.SX.zeros(self.nv), ca.SX.zeros(self.nv),
+                                                                gravity=True)], ["q"], ["g"])
+        # CRBA by columns of the gravity-free, velocity-free inverse dynamics (exact: M is linear in a).
+        M = ca.horzcat(*[self._rnea(q, ca.SX.zeros(self.nv), ca.DM(np.eye(self.nv)[:, k]), gravity=False)
+                         for k in range(self.nv)])
+        self.crba = ca.Function("crba", [q], [0.5 * (M + M.T)], ["q"], ["M"])
+
+    # ------------------------------------------------------------------ kinematics
+    def _local(self, joint: _Joint, qi):
+        """liMi = placement * joint motion: (R, p) of the child in the parent frame."""
+        if joint.kind == "revolute":
+            Rj = _rotation(joint.axis, qi)
+            pj = ca.SX.zeros(3)
+        else:
+            Rj = ca.SX.eye(3)
+            pj = ca.SX(joint.axis) * qi
+        R0 = ca.SX(joint.placement_R)
+        return R0 @ Rj, ca.SX(joint.placement_p) + R0 @ pj
+
+    def _subspace(self, joint: _Joint) -> tuple[ca.SX, ca.SX]:
+        axis = ca.SX(joint.axis)
+        zero = ca.SX.zeros(3)
+        return (zero, axis) if joint.kind == "revolute" else (axis, zero)
+
+    def placements(self, q) -> list[tuple[ca.SX, ca.SX]]:
+        """World placements (R, p) of every joint frame, index 0 = universe."""
+        out = [(ca.SX.eye(3), ca.SX.zeros(3))]
+        for joint in self._joints:
+            R, p = self._local(joint, q[joint.idx_q])
+            Rp, pp = out[joint.parent]
+            out.append((Rp @ R, pp + Rp @ p))
+        return out
+
+    def frame_placement(self, q, frame_id: int) -> tuple[ca.SX, ca.SX]:
+        """World rotation and position of a Pinocchio frame."""
+        frame = self.model.frames[frame_id]
+        R, p = self.placements(q)[frame.parentJoint]
+        return R @ ca.SX(np.array(frame.placement.rotation)), p + R @ ca.SX(np.array(frame.placement.translation))
+
+    def frame_position(self, q, frame_id: int) -> ca.SX:
+        """World position (3,) of a Pinocchio frame."""
+        return self.frame_placement(q, frame_id)[1]
+
+    # ------------------------------------------------------------------ dynamics
+    def _rnea(self, q, v, a, gravity: bool):
+        n = len(self._joints)
+        vel: list[tuple] = [(ca.SX.zeros(3), ca.SX.zeros(3))]
+        acc: list[tuple] = [(ca.SX(-self._gravity) if gravity else ca.SX.zeros(3), ca.SX.zeros(3))]
+        forces = []
+        local = []
+        for k, joint in enumerate(self._joints):
+            R, p = self._local(joint, q[joint.idx_q])
+            local.append((R, p))
+            S_lin, S_ang = self._subspace(joint)
+            qd, qdd = v[joint.idx_v], a[joint.idx_v]
+            vp_lin, vp_ang = vel[joint.parent]
+            ap_lin, ap_ang = acc[joint.parent]
+            # Inverse action of liMi on the parent's motion, plus the joint's own.
+            w = R.T @ vp_ang
+            lin = R.T @ (vp_lin - ca.cross(p, vp_ang))
+            v_lin, v_ang = lin + S_lin * qd, w + S_ang * qd
+            aw = R.T @ ap_ang
+            alin = R.T @ (ap_lin - ca.cross(p, ap_ang))
+            vj_lin, vj_ang = S_lin * qd, S_ang * qd
+            # a_i = X a_parent + S qdd + v_i x (S qd)
+            a_lin = alin + S_lin * qdd + ca.cross(v_ang, vj_lin) + ca.cross(v_lin, vj_ang)
+            a_ang = aw + S_ang * qdd + ca.cross(v_ang, vj_ang)
+            vel.append((v_lin, v_ang))
+            acc.append((a_lin, a_ang))
+            m, c, Ic = self._inertias[k]
+            f_a, n_a = self._inertia_times(m, c, Ic, a_lin, a_ang)
+            f_v, n_v = self._inertia_times(m, c, Ic, v_lin, v_ang)
+            # f = I a + v x* (I v)
+            f = f_a + ca.cross(v_ang, f_v)
+            nn = n_a + ca.cross(v_ang, n_v) + ca.cross(v_lin, f_v)
+            forces.append([f, nn])
+        tau = [None] * self.nv
+        for k in range(n - 1, -1, -1):
+            joint = self._joints[k]
+            f, nn = forces[k]
+            S_lin, S_ang = self._subspace(joint)
+            tau[joint.idx_v] = ca.dot(S_lin, f) + ca.dot(S_ang, nn)
+            if joint.parent > 0:
+                R, p = local[k]
+                fp = R @ f
+                npar = R @ nn + ca.cross(p, fp)
+                forces[joint.parent - 1][0] = forces[joint.parent - 1][0] + fp
+                forces[joint.parent - 1][1] = forces[joint.parent - 1][1] + npar
+        return ca.vertcat(*tau)
+
+    @staticmethod
+    def _inertia_times(m: float, c: np.ndarray, Ic: np.ndarray, lin, ang):
+        cc = ca.SX(c)
+        f = m * (lin - ca.cross(cc, ang))
+        return f, ca.SX(Ic) @ ang + ca.cross(cc, f)

@@ -1,0 +1,106 @@
+"""Symbolic twins of the walker's rolling dynamics, contact geometry, impact and relabeling.
+
+Built from the same floating Pinocchio model as :class:`walker.Biped`, so
+the numeric and symbolic walkers cannot drift apart (the tests compare them
+at random states). Coordinates are the relative ones of ``walker.biped``;
+positions are in the step frame with ``x0 = 0``.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from planning.symbolic import SymbolicModel
+from walker import OFFSET, Biped
+from walker.biped import A_INV, A_MATRIX
+from walker.body import STANCE_FOOT_FRAME, SWING_FOOT_FRAME
+
+#: Absolute-angle branch after relabeling: swing links near +pi (DESIGN section 2).
+BRANCH = np.array([0.0, 0.0, 2.0 * np.pi, 2.0 * np.pi])
+FLIP = np.fliplr(np.eye(4))
+
+
+class SymbolicWalker:
+    """CasADi functions of the rolling walker (relative coordinates, SI units).
+
+    Functions (all CasADi ``Function``, SX inside):
+        inverse_dynamics(q, v, a) -> T: joint torques for given accelerations.
+        dynamics_residual(q, v, a, T) -> inverse_dynamics(q, v, a) - T.
+        contact_force(q, v, a) -> (F_t, F_n): ground reaction at the contact point.
+        swing_foot(q) -> (x_centre, z_lowest): swing foot centre x and lowest-point height.
+        swing_foot_velocity(q, v) -> (vx, vz) of the swing foot's lowest material point.
+        stance_foot_x(q) -> x of the stance foot centre.
+        energy(q, v) -> (kinetic, potential).
+        impact_residual(q, v, v_plus, F) -> KKT residual (8,); zero at the impact solution.
+        relabel(q, v_plus) -> (q0, v0): relabeled post-impact state (relative).
+    """
+
+    def __init__(self, biped: Biped):
+        self.biped = biped
+        model = biped.model
+        self.sym = SymbolicModel(model)
+        E = ca.DM(biped.embedding)
+        R = biped.foot_radius
+        q = ca.SX.sym("q", 4)
+        v = ca.SX.sym("v", 4)
+        a = ca.SX.sym("a", 4)
+        qf = E @ q + ca.DM([0.0, R, 0.0, 0.0, 0.0, 0.0])
+        vf = E @ v
+        tau_f = self.sym.rnea(qf, vf, E @ a)
+        self.inverse_dynamics = ca.Function("inverse_dynamics", [q, v, a], [E.T @ tau_f], ["q", "v", "a"], ["T"])
+        u = ca.SX.sym("u", 4)
+        self.dynamics_residual = ca.Function("dynamics_residual", [q, v, a, u], [E.T @ tau_f - u],
+                                             ["q", "v", "a", "u"], ["r"])
+        # Floating rows x, z of the inverse dynamics are the constraint force at the contact point.
+        self.contact_force = ca.Function("contact_force", [q, v, a], [tau_f[0:2]], ["q", "v", "a"], ["F"])
+
+        swing_id = model.getFrameId(SWING_FOOT_FRAME)
+        stance_id = model.getFrameId(STANCE_FOOT_FRAME)
+        Rsw, psw = self.sym.frame_placement(qf, swing_id)
+        self.swing_foot = ca.Function("swing_foot", [q], [ca.vertcat(psw[0], psw[2] - R)], ["q"], ["xz"])
+        self.stance_foot_x = ca.Function("stance_foot_x", [q], [self.sym.frame_position(qf, stance_id)[0]],
+                                         ["q"], ["x"])
+
+        qf_free = ca.SX.sym("qf", 6)
+        J_new = self._point_jacobian(qf_free, swing_id, R)
+        self._J_new = ca.Function("J_new", [qf_free], [J_new])
+        v_lowest = self._J_new(qf) @ vf
+        self.swing_foot_velocity = ca.Function("swing_foot_velocity", [q, v], [v_lowest], ["q", "v"], ["v_point"])
+
+        M_f = self.sym.crba(qf)
+        ke = 0.5 * ca.dot(vf, M_f @ vf)
+        pe = -ca.dot(ca.DM(np.array(model.gravity.linear)), self._com_moment(qf))
+        self.energy = ca.Function("energy", [q, v], [ke, pe], ["q", "v"], ["kinetic", "potential"])
+
+        v_plus = ca.SX.sym("v_plus", 6)
+        F = ca.SX.sym("F", 2)
+        Jq = self._J_new(qf)
+        residual = ca.vertcat(M_f @ (v_plus - vf) - Jq.T @ F, Jq @ v_plus)
+        self.impact_residual = ca.Function("impact_residual", [q, v, v_plus, F], [residual],
+                                           ["q", "v", "v_plus", "F"], ["r"])
+        q_abs = ca.DM(A_MATRIX) @ q + ca.DM(OFFSET)
+        q_new_abs = ca.DM(FLIP) @ q_abs - np.pi + ca.DM(BRANCH)
+        v_new_abs = ca.DM(FLIP) @ (ca.DM(A_MATRIX) @ v_plus[2:6])
+        q_new = ca.DM(A_INV) @ (q_new_abs - ca.DM(OFFSET))
+        v_new = ca.DM(A_INV) @ v_new_abs
+        self.relabel = ca.Function("relabel", [q, v_plus], [q_new, v_new], ["q", "v_plus"], ["q0", "v0"])
+
+    def _point_jacobian(self, qf, frame_id: int, R: float) -> ca.SX:
+        """Jacobian (2 x 6) of the velocity of a foot's lowest material point."""
+        Rw, p = self.sym.frame_placement(qf, frame_id)
+        pitch = ca.atan2(Rw[0, 2], Rw[2, 2])  # rotation about +y of the frame
+        Jp = ca.jacobian(ca.vertcat(p[0], p[2]), qf)
+        Jw = ca.jacobian(pitch, qf)
+        return ca.vertcat(Jp[0, :] - R * Jw, Jp[1, :])
+
+    def _com_moment(self, qf) -> ca.SX:
+        """Sum of m_i * c_i (world), kg m."""
+        placements = self.sym.placements(qf)
+        total = ca.SX.zeros(3)
+        model = self.biped.model
+        for i in range(1, model.njoints):
+            R, p = placements[i]
+            inertia = model.inertias[i]
+            total = total + inertia.mass * (p + R @ ca.DM(np.array(inertia.lever)))
+        return total

@@ -1,0 +1,35 @@
+"""The examples run and do what they claim."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+
+
+def _load(name: str):
+    spec = importlib.util.spec_from_file_location(name, EXAMPLES / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module  # dataclasses look their module up
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_pendulum_swing_up_with_the_collocation_core():
+    ex = _load("pendulum_swingup")
+    model = ex.double_pendulum()
+    data = model.createData()
+    for acrobot in (False, True):
+        result = ex.swing_up(model, segments=30, acrobot=acrobot)
+        assert result.status == "Solve_Succeeded"
+        assert np.allclose(result.q[-1], result.target, atol=1e-8)
+        assert np.allclose(result.q[0], [np.pi, 0.0], atol=1e-8)
+        B = np.array([[0.0], [1.0]]) if acrobot else np.eye(2)
+        for q, v, a, u in zip(result.q, result.v, result.a, result.u, strict=True):
+            assert np.abs(pin.rnea(model, data, q, v, a) - B @ u).max() < 1e-6
+        assert np.abs(result.u).max() <= 5.0 + 1e-9

@@ -1,0 +1,128 @@
+"""The periodic gait: convergence, checks with the numeric walker, warm start, errors, files."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from planning import Gait, GaitOptimizationError, GaitOptions, optimize_gait
+from walker import DataFileError, InvalidArgumentError, WalkerError
+
+FIT_BOUND = 0.01  # rad: the default gait's fit error is about 0.004 rad
+
+
+def test_default_gait_converges_and_checks_hold(biped, default_gait):
+    g = default_gait
+    assert g.solver["status"] == "Solve_Succeeded"
+    c = g.checks
+    assert c.periodicity_error < 1e-6
+    assert c.max_defect < 1e-6
+    assert c.min_knee_flexion >= 0.0
+    assert c.min_clearance > 0.0
+    assert c.fit_error < FIT_BOUND
+    assert c.min_normal_force > 0.0
+    # Independent re-checks of what the gait claims.
+    after = biped.impact(g.grid_q[-1], g.grid_v[-1])
+    assert np.abs(after.q - g.grid_q[0]).max() < 1e-6
+    assert biped.foot_distance(g.grid_q[-1]) == pytest.approx(g.step_length, abs=1e-6)
+    assert biped.swing_foot_height(g.grid_q[-1]) == pytest.approx(0.0, abs=1e-8)
+    assert after.liftoff_velocity[1] >= -1e-9
+    q, v, a = g.sample(np.linspace(0, g.step_time, 101))
+    h = 1e-6
+    assert np.allclose((g.q(0.4 + h) - g.q(0.4 - h)) / (2 * h), g.v(0.4), atol=1e-6)
+    assert np.allclose((g.v(0.4 + h) - g.v(0.4 - h)) / (2 * h), g.a(0.4), atol=1e-4)
+    assert q.shape == v.shape == a.shape == (101, 4)
+
+
+def test_gait_torques_match_dynamics_on_grid(biped, default_gait):
+    g = default_gait
+    for i in range(0, len(g.grid_t), 7):
+        qr, vr = biped.to_relative(g.grid_q[i], g.grid_v[i])
+        a_abs = biped.forward_dynamics(g.grid_q[i], g.grid_v[i], g.grid_T[i])
+        M, C, G = biped.dynamics(g.grid_q[i], g.grid_v[i])
+        assert np.allclose(M @ a_abs + C @ g.grid_v[i] + G, biped.phi @ g.grid_T[i], atol=1e-8)
+
+
+def test_trapezoid_converges(biped, planner):
+    g = optimize_gait(biped, method="trapezoid", planner=planner)
+    assert g.checks.periodicity_error < 1e-6 and g.checks.min_clearance > 0
+
+
+def test_lagrangian_cost_converges(biped, planner):
+    g = optimize_gait(biped, cost="lagrangian", planner=planner)
+    assert g.checks.periodicity_error < 1e-6
+    assert g.cost == "lagrangian"
+
+
+def test_warm_start_takes_fewer_iterations(biped, planner, default_gait):
+    g = optimize_gait(biped, step_length=default_gait.step_length * 1.05, initial_guess=default_gait,
+                      planner=planner)
+    assert g.solver["iterations"] < default_gait.solver["iterations"]
+    assert biped.foot_distance(g.grid_q[-1]) == pytest.approx(default_gait.step_length * 1.05, abs=1e-6)
+
+
+def test_infeasible_request_raises_and_writes_nothing(tmp_path):
+    out = tmp_path / "gait.json"
+    proc = subprocess.run([sys.executable, "-m", "walker.cli", "gait", "--step-length", "3", "-o", str(out)],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 2
+    assert "IPOPT status" in proc.stderr and "Traceback" not in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 2  # the progress line and the error line
+    assert not out.exists() and not list(tmp_path.iterdir())
+
+
+def test_infeasible_error_carries_status(biped, planner):
+    with pytest.raises(GaitOptimizationError) as info:
+        optimize_gait(biped, step_length=3.0, planner=planner, max_iter=150)
+    assert info.value.status and info.value.iterations > 0
+    assert isinstance(info.value, WalkerError) and isinstance(info.value, RuntimeError)
+
+
+@pytest.mark.parametrize("kwargs", [{"step_time": 0.0}, {"step_time": -1}, {"cost": "fun"}, {"method": "rk4"},
+                                    {"step_length": math.nan}, {"segments": 2}])
+def test_invalid_arguments_raise_before_solving(biped, kwargs):
+    with pytest.raises(InvalidArgumentError):
+        optimize_gait(biped, **kwargs)
+    with pytest.raises(ValueError):
+        GaitOptions(**kwargs).validated()
+
+
+def test_save_load_round_trip_is_exact(default_gait, tmp_path):
+    path = default_gait.save(tmp_path / "g.json")
+    back = Gait.load(path)
+    for name in ("grid_t", "grid_q", "grid_v", "grid_T", "coefficients"):
+        assert np.array_equal(getattr(back, name), getattr(default_gait, name))
+    assert back.checks == default_gait.checks
+    assert back.step_time == default_gait.step_time and back.step_length == default_gait.step_length
+    for t in (0.0, 0.3, 0.88):
+        assert np.array_equal(back.desired(t), default_gait.desired(t))
+
+
+def test_corrupt_and_foreign_files(tmp_path, default_gait):
+    bad = tmp_path / "bad.json"
+    bad.write_text("{not json")
+    with pytest.raises(DataFileError, match="bad.json"):
+        Gait.load(bad)
+    foreign = tmp_path / "foreign.json"
+    foreign.write_text(json.dumps({"format": "something-else"}))
+    with pytest.raises(DataFileError, match="not a kneewalker gait"):
+        Gait.load(foreign)
+    data = default_gait.to_dict()
+    data["version"] = 99
+    future = tmp_path / "future.json"
+    future.write_text(json.dumps(data))
+    with pytest.raises(DataFileError, match="version 99"):
+        Gait.load(future)
+    data = default_gait.to_dict()
+    data["grid"]["q"] = data["grid"]["q"][:-1]
+    short = tmp_path / "short.json"
+    short.write_text(json.dumps(data))
+    with pytest.raises(DataFileError, match="malformed"):
+        Gait.load(short)
+    with pytest.raises(DataFileError, match="not found"):
+        Gait.load(tmp_path / "missing.json")
