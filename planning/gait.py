@@ -123,6 +123,10 @@ class Gait:
             self._cache_t = t
         return self._cache
 
+    def start_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """The periodic orbit's state at the step start (absolute, rad and rad/s): the grid's first node."""
+        return self.grid_q[0].copy(), self.grid_v[0].copy()
+
     def q(self, t: float) -> np.ndarray:
         """Desired absolute angles (4,) in rad at time t (s)."""
         return self.desired(t)[0:4].copy()

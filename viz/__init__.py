@@ -1,0 +1,19 @@
+"""Seeing the walk: matplotlib figures, and the Meshcat browser viewer."""
+
+from viz.plots import (
+    plot_comparison,
+    plot_errors,
+    plot_gait_tile,
+    plot_heatmap,
+    plot_simulation,
+    plot_torques,
+)
+
+__all__ = [
+    "plot_comparison",
+    "plot_errors",
+    "plot_gait_tile",
+    "plot_heatmap",
+    "plot_simulation",
+    "plot_torques",
+]

@@ -13,9 +13,19 @@ from walker.errors import (
     WalkerError,
 )
 from walker.impact import ImpactResult, relabel_absolute, wrap_branch
+from walker.result import FAILURE_REASONS, JOINTS, Failure, ImpactEvent, SimResult
+from walker.simulator import Simulator
+from walker.variants import urdf_variant
 
 __all__ = [
     "A_MATRIX",
+    "FAILURE_REASONS",
+    "JOINTS",
+    "Failure",
+    "ImpactEvent",
+    "SimResult",
+    "Simulator",
+    "urdf_variant",
     "OFFSET",
     "PHI",
     "Biped",

@@ -102,6 +102,89 @@ def cmd_gait(args: argparse.Namespace) -> int:
     return 0
 
 
+def _torque_limits(args: argparse.Namespace) -> np.ndarray | None:
+    """Limits from --torque-limits a,b,c,d and/or --ankle-limit X (N m); None if neither."""
+    from walker.errors import InvalidArgumentError
+
+    limits = np.full(4, np.inf)
+    given = False
+    if getattr(args, "torque_limits", None):
+        parts = args.torque_limits.split(",")
+        try:
+            values = [float(p) if p.strip().lower() not in ("", "inf", "none") else np.inf for p in parts]
+        except ValueError as exc:
+            raise InvalidArgumentError(f"--torque-limits must be 4 numbers a,b,c,d (N m), got {args.torque_limits!r}"
+                                       ) from exc
+        if len(values) != 4 or any(not v > 0 for v in values):
+            raise InvalidArgumentError(f"--torque-limits must be 4 positive numbers a,b,c,d (N m), "
+                                       f"got {args.torque_limits!r}")
+        limits = np.array(values)
+        given = True
+    if getattr(args, "ankle_limit", None) is not None:
+        if not args.ankle_limit > 0:
+            raise InvalidArgumentError(f"--ankle-limit must be positive (N m), got {args.ankle_limit}")
+        limits[0] = args.ankle_limit
+        given = True
+    return limits if given else None
+
+
+def _plant(args: argparse.Namespace, biped):
+    from walker.biped import Biped
+    from walker.variants import urdf_variant
+
+    if args.plant_urdf:
+        return Biped.from_urdf(args.plant_urdf)
+    if args.mass_scale is not None:
+        return Biped.from_urdf(urdf_variant(biped.urdf_path, mass_scale=args.mass_scale))
+    return None
+
+
+def print_metrics(result) -> None:
+    """The run's summary lines (steps, failure, errors, torques, chatter, speed)."""
+    from walker.result import JOINTS
+
+    m = result.metrics()
+    print(f"steps completed: {m['steps_completed']} of {m['steps_requested']}")
+    if result.failure is None:
+        print("failure: none")
+    else:
+        f = result.failure
+        print(f"failure: {f.reason} at t = {f.time:.3f} s in step {f.step + 1} ({f.detail})")
+    print(f"  {'joint':<12} {'max |e| rad':>12} {'RMS e rad':>11} {'max |T| N m':>12} {'chatter N m/s':>14}")
+    for i, name in enumerate(JOINTS):
+        print(f"  {name:<12} {m['max_abs_error'][i]:12.5f} {m['rms_error'][i]:11.5f} "
+              f"{m['max_abs_torque'][i]:12.2f} {m['chatter'][i]:14.1f}")
+    print(f"energy per step: {m['energy_per_step']:.1f} J of positive actuator work; "
+          f"{m['energy_lost_per_impact']:.2f} J lost per impact")
+    pulled = "yes" if m["stance_foot_pulled"] else "no"
+    print(f"min normal force: {m['min_normal_force']:.1f} N (stance foot pulled: {pulled}); "
+          f"friction ratio needed: {m['max_friction_ratio']:.2f}")
+    print(f"wall time: {m['wall_time']:.3f} s; real-time factor: {m['real_time_factor']:.1f}x")
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    """Track a gait with a controller through several steps."""
+    from walker.simulator import Simulator
+    from walker.study import CONTROLLER_NAMES, make_controller
+
+    biped = _biped(args)
+    limits = _torque_limits(args)
+    plant = _plant(args, biped)
+    gait = load_or_plan_gait(args.gait, biped)
+    controller = make_controller(args.controller, biped, gait, omega_n=args.omega_n, torque_limits=limits)
+    _progress(f"simulating {CONTROLLER_NAMES[args.controller]} for {args.steps} steps ...")
+    sim = Simulator(biped, controller, plant=plant, torque_limits=limits, step_time=gait.step_time)
+    result = sim.run(args.steps)
+    print_metrics(result)
+    if args.output:
+        print(f"wrote {result.save(args.output)}")
+    if args.plot:
+        from viz.plots import plot_simulation
+
+        print(f"wrote {plot_simulation(result, args.plot)}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every sub-command."""
     parser = argparse.ArgumentParser(
@@ -132,6 +215,24 @@ def build_parser() -> argparse.ArgumentParser:
     gait.add_argument("--warm-start", type=Path, metavar="GAIT", help="start from a saved gait")
     gait.add_argument("-o", "--output", type=Path, default=DEFAULT_GAIT_PATH,
                       help=f"output gait JSON (default ./{DEFAULT_GAIT_PATH})")
+
+    sim = add("simulate", cmd_simulate, "track a gait with a controller (CTM, SMC or torque QP) through steps "
+                                        "with impacts, torque limits and model mismatch")
+    sim.add_argument("--urdf", type=Path, help="the controller's walker model (default: the shipped one)")
+    sim.add_argument("--gait", type=Path, help="gait JSON from `kneewalker gait` (default: plan the default gait)")
+    sim.add_argument("--controller", choices=("ctm", "smc", "qp"), required=True,
+                     help="ctm: computed torque; smc: integral sliding mode; qp: torque-limited QP")
+    sim.add_argument("--steps", type=int, default=4, help="steps to walk (default 4)")
+    sim.add_argument("--ankle-limit", type=float, metavar="X", help="ankle torque limit, N m")
+    sim.add_argument("--torque-limits", metavar="a,b,c,d",
+                     help="limits for ankle, stance knee, hip, swing knee, N m ('inf' for none)")
+    group = sim.add_mutually_exclusive_group()
+    group.add_argument("--plant-urdf", type=Path, help="simulate this walker while the controller keeps its model")
+    group.add_argument("--mass-scale", type=float, metavar="S",
+                       help="plant with every mass and inertia scaled by S (e.g. 0.9 or 1.1)")
+    sim.add_argument("--omega-n", type=float, metavar="W", help="controller natural frequency, rad/s")
+    sim.add_argument("-o", "--output", type=Path, metavar="RESULT", help="save the run as JSON")
+    sim.add_argument("--plot", type=Path, metavar="PNG", help="plot errors and torques per joint")
     return parser
 
 

@@ -1,0 +1,72 @@
+"""The controller and model interfaces shared by every controller.
+
+A controller is anything with ``reset(t, q, v)`` and ``torque(t, q, v)``
+returning physical joint torques. Model-based controllers see the robot only
+through a :class:`DynamicsModel` (their own estimate, never the plant) and
+follow a :class:`Reference`.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+
+@runtime_checkable
+class DynamicsModel(Protocol):
+    """What a model-based controller needs to know about a robot.
+
+    Attributes:
+        nv: number of generalized coordinates.
+        actuation: (nv, nu) matrix B, generalized force = B T for physical torques T.
+    """
+
+    nv: int
+    actuation: np.ndarray
+
+    def terms(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(M, C, G) with M qdd + C v + G = B T, in the controller's coordinates (SI units)."""
+
+
+@runtime_checkable
+class Reference(Protocol):
+    """A desired trajectory: q, v, a (nv,) at time t (s), in the controller's coordinates."""
+
+    def q(self, t: float) -> np.ndarray: ...
+
+    def v(self, t: float) -> np.ndarray: ...
+
+    def a(self, t: float) -> np.ndarray: ...
+
+
+def desired_state(reference: Reference, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """q_d, v_d, a_d at t, in one evaluation when the reference offers ``desired(t)``."""
+    desired = getattr(reference, "desired", None)
+    if desired is not None:
+        x = desired(t)
+        n = x.shape[0] // 3
+        return x[:n], x[n:2 * n], x[2 * n:]
+    return reference.q(t), reference.v(t), reference.a(t)
+
+
+class Controller(ABC):
+    """Base of all controllers: ``reset`` at the start of a run (or step), then ``torque`` each period."""
+
+    @abstractmethod
+    def reset(self, t: float, q: np.ndarray, v: np.ndarray) -> None:
+        """Clear internal state at time t (s) from state (q, v)."""
+
+    @abstractmethod
+    def torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Physical joint torques (N m, or N for prismatic joints) at time t for state (q, v)."""
+
+
+def pd_gains(omega_n: float, nv: int) -> tuple[np.ndarray, np.ndarray]:
+    """Critically damped gains: Kd = 2 omega_n, Kp = omega_n^2 (paper eq. 11), per joint."""
+    if not np.isfinite(omega_n) or omega_n <= 0:
+        from walker.errors import InvalidArgumentError
+
+        raise InvalidArgumentError(f"omega_n must be a positive number (rad/s), got {omega_n!r}")
+    return np.full(nv, 2.0 * omega_n), np.full(nv, omega_n**2)

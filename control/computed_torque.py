@@ -1,0 +1,49 @@
+"""Computed-torque control (paper eqs. 8, 10), with eq. 8's sign typo corrected.
+
+    tau = M^ qdd_r + C^ qd + G^,   qdd_r = qdd_d - Kd (qd - qd_d) - Kp (q - q_d)
+
+with Kd = 2 omega_n, Kp = omega_n^2. The paper prints eq. (8) as
+``-C qd - G + M qdd_r``, which with its eq. (7) would not give qdd = qdd_r;
+the signs of C and G are flipped here so that it does. Physical torques are
+``T = B^-1 tau`` (``B = Phi`` for the walker in absolute coordinates).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from control.base import Controller, DynamicsModel, Reference, desired_state, pd_gains
+
+
+class ComputedTorque(Controller):
+    """Feedback linearization plus PD on the tracking error.
+
+    Args:
+        dynamics: the controller's own model (estimate) of the robot.
+        reference: the trajectory to track.
+        omega_n: rad/s, natural frequency of the designed error dynamics (paper: 40).
+    """
+
+    def __init__(self, dynamics: DynamicsModel, reference: Reference, omega_n: float = 40.0):
+        self.dynamics = dynamics
+        self.reference = reference
+        self.omega_n = float(omega_n)
+        self.Kd, self.Kp = pd_gains(self.omega_n, dynamics.nv)
+        self._B_inv = np.linalg.inv(dynamics.actuation)
+
+    def reset(self, t: float, q: np.ndarray, v: np.ndarray) -> None:
+        """Stateless: nothing to clear."""
+
+    def reference_acceleration(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """qdd_r of eq. (10), rad/s^2."""
+        qd, vd, ad = desired_state(self.reference, t)
+        return ad - self.Kd * (v - vd) - self.Kp * (q - qd)
+
+    def generalized_force(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """tau of eq. (8), corrected signs, in the controller's coordinates."""
+        M, C, G = self.dynamics.terms(q, v)
+        return M @ self.reference_acceleration(t, q, v) + C @ v + G
+
+    def torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Physical torques T = B^-1 tau."""
+        return self._B_inv @ self.generalized_force(t, q, v)

@@ -1,0 +1,33 @@
+"""A :class:`control.base.DynamicsModel` for any fixed-base Pinocchio model."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from walker.errors import InvalidArgumentError
+
+
+class PinocchioDynamics:
+    """M, C, G of a fixed-base ``pin.Model`` (CRBA, Coriolis matrix, generalized gravity).
+
+    Every joint is taken as actuated: ``actuation`` is the identity. Coordinates
+    are Pinocchio's (nq must equal nv: no continuous or spherical joints).
+    """
+
+    def __init__(self, model: pin.Model):
+        if model.nq != model.nv:
+            raise InvalidArgumentError(f"model '{model.name}' has nq={model.nq} != nv={model.nv}: "
+                                       "use joints with one coordinate each (no continuous/spherical joints)")
+        self.model = model
+        self.data = model.createData()
+        self.nv = model.nv
+        self.actuation = np.eye(model.nv)
+
+    def terms(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(M, C, G) at (q, v): kg m^2, kg m^2/s, N m for revolute joints."""
+        model, data = self.model, self.data
+        M = pin.crba(model, data, q)
+        C = pin.computeCoriolisMatrix(model, data, q, v)
+        G = pin.computeGeneralizedGravity(model, data, q)
+        return M, C, G

@@ -1,0 +1,70 @@
+"""Torque-limited tracking by quadratic programming (proxsuite), beyond the paper.
+
+Computed torque asks for the generalized force ``tau* = M qdd_r + C qd + G``;
+with torque limits it may be out of reach. TorqueQP picks the physical
+torques T within their box that come closest in acceleration, weighted by
+the mass matrix (the kinetic-energy metric):
+
+    min_T  (qdd(T) - qdd_r)' M (qdd(T) - qdd_r),   qdd(T) = M^-1 (B T - C qd - G)
+    s.t.   -T_max <= T <= T_max
+
+i.e. ``min (B T - tau*)' M^-1 (B T - tau*)``. When ``B^-1 tau*`` is inside
+the box it is the minimizer and is returned as is, so TorqueQP equals
+computed torque whenever no limit binds; otherwise proxsuite solves the box
+QP and the result is projected on the box so the limits hold exactly.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import proxsuite
+
+from control.base import DynamicsModel, Reference
+from control.computed_torque import ComputedTorque
+from walker.errors import InvalidArgumentError
+
+
+class TorqueQP(ComputedTorque):
+    """Computed torque with a box-constrained QP when the limits bind.
+
+    Args:
+        dynamics, reference, omega_n: as :class:`ComputedTorque` (omega_n = 40 rad/s).
+        torque_limits: (nu,) positive bounds on |T| (N m); ``inf`` for an unlimited joint.
+    """
+
+    def __init__(self, dynamics: DynamicsModel, reference: Reference, omega_n: float = 40.0,
+                 torque_limits: tuple[float, ...] | np.ndarray | None = None):
+        super().__init__(dynamics, reference, omega_n)
+        nu = dynamics.actuation.shape[1]
+        limits = np.full(nu, np.inf) if torque_limits is None else np.asarray(torque_limits, float).reshape(-1)
+        if limits.shape != (nu,) or np.any(~(limits > 0)):
+            raise InvalidArgumentError(f"torque_limits must be {nu} positive numbers (N m), "
+                                       f"got {np.asarray(torque_limits).tolist()}")
+        self.torque_limits = limits
+        self._box = np.where(np.isfinite(limits), limits, 1e20)
+        self._qp = proxsuite.proxqp.dense.QP(nu, 0, 0, True)
+        self._qp.settings.eps_abs = 1e-10
+        self._qp.settings.eps_rel = 0.0
+        self._initialized = False
+        self.qp_solves = 0
+
+    def torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Physical torques within the limits."""
+        M, C, G = self.dynamics.terms(q, v)
+        tau_star = M @ self.reference_acceleration(t, q, v) + C @ v + G
+        T_ctm = self._B_inv @ tau_star
+        if np.all(np.abs(T_ctm) <= self.torque_limits):
+            return T_ctm
+        B = self.dynamics.actuation
+        Minv_B = np.linalg.solve(M, B)
+        H = B.T @ Minv_B
+        H = 0.5 * (H + H.T)
+        g = -Minv_B.T @ tau_star
+        if not self._initialized:
+            self._qp.init(H, g, None, None, None, None, None, -self._box, self._box)
+            self._initialized = True
+        else:
+            self._qp.update(H=H, g=g, l_box=-self._box, u_box=self._box)
+        self._qp.solve()
+        self.qp_solves += 1
+        return np.clip(self._qp.results.x, -self.torque_limits, self.torque_limits)

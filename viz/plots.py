@@ -1,0 +1,158 @@
+"""Matplotlib figures, headless-safe (Agg canvases, no pyplot state).
+
+* :func:`plot_errors` / :func:`plot_torques`: one axis per joint vs time, impacts marked, limits drawn;
+* :func:`plot_simulation`: both side by side;
+* :func:`plot_gait_tile`: the gait as a stick-figure tile (paper Fig. 1);
+* :func:`plot_heatmap`: a robustness map (steps walked over a grid).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from walker.result import JOINTS, SimResult
+
+DPI = 100
+
+
+def _save(fig: Figure, path: str | Path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    FigureCanvasAgg(fig)
+    tmp = path.with_name(f".{path.stem}.tmp.png")
+    fig.savefig(tmp, dpi=DPI)
+    tmp.replace(path)
+    return path
+
+
+def _mark_impacts(ax, result: SimResult) -> None:
+    for e in result.impacts:
+        ax.axvline(e.time, color="0.6", lw=0.8, ls="--")
+    if result.failure is not None:
+        ax.axvline(result.failure.time, color="tab:red", lw=1.0)
+
+
+def _joint_axes(fig: Figure, column: int, columns: int) -> list:
+    return [fig.add_subplot(4, columns, 1 + columns * i + column) for i in range(4)]
+
+
+def _draw_errors(axes, result: SimResult, label: str | None = None) -> None:
+    err = result.error
+    for i, ax in enumerate(axes):
+        ax.plot(result.t, err[:, i], lw=1.0, label=label)
+        _mark_impacts(ax, result)
+        ax.set_ylabel(f"{JOINTS[i]}\nerror (rad)", fontsize=8)
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("time (s)")
+
+
+def _draw_torques(axes, result: SimResult, limits: Sequence[float] | None) -> None:
+    for i, ax in enumerate(axes):
+        ax.plot(result.t, result.T[:, i], lw=1.0, color="tab:orange")
+        _mark_impacts(ax, result)
+        if limits is not None and limits[i] is not None and np.isfinite(limits[i]):
+            for sign in (-1, 1):
+                ax.axhline(sign * limits[i], color="tab:red", lw=0.8, ls=":")
+        ax.set_ylabel(f"{JOINTS[i]}\ntorque (N m)", fontsize=8)
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("time (s)")
+
+
+def _limits(result: SimResult, limits: Sequence[float] | None) -> Sequence[float] | None:
+    if limits is not None:
+        return limits
+    stored = result.info.get("torque_limits")
+    return [np.inf if x is None else x for x in stored] if stored else None
+
+
+def plot_errors(result: SimResult, path: str | Path, title: str = "") -> Path:
+    """Tracking error per joint vs time (impacts dashed, failure red); 800 x 800 px."""
+    fig = Figure(figsize=(8, 8))
+    _draw_errors(_joint_axes(fig, 0, 1), result)
+    fig.suptitle(title or "tracking error")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_torques(result: SimResult, path: str | Path, limits: Sequence[float] | None = None,
+                 title: str = "") -> Path:
+    """Joint torques per joint vs time with the limits drawn; 800 x 800 px."""
+    fig = Figure(figsize=(8, 8))
+    _draw_torques(_joint_axes(fig, 0, 1), result, _limits(result, limits))
+    fig.suptitle(title or "joint torques")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_simulation(result: SimResult, path: str | Path, title: str = "",
+                    limits: Sequence[float] | None = None) -> Path:
+    """Errors (left) and torques (right), one row per joint; 1200 x 800 px."""
+    fig = Figure(figsize=(12, 8))
+    _draw_errors(_joint_axes(fig, 0, 2), result)
+    _draw_torques(_joint_axes(fig, 1, 2), result, _limits(result, limits))
+    m = result.metrics()
+    status = "walked" if result.failure is None else f"failed ({result.failure.reason})"
+    fig.suptitle(title or f"{result.info.get('controller', '')}: {status}, {m['steps_completed']} steps")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_gait_tile(biped, gait, path: str | Path, frames: int = 12) -> Path:
+    """The gait as a stick-figure tile, later moments further right (paper Fig. 1); 1200 x 400 px."""
+    fig = Figure(figsize=(12, 4))
+    ax = fig.add_subplot(1, 1, 1)
+    spacing = 0.6
+    for k, t in enumerate(np.linspace(0.0, gait.step_time, frames)):
+        p = biped.points(gait.q(t), x0=0.0)
+        dx = k * spacing - p["hip"][0]
+        stance = np.array([p["stance_contact"], p["stance_foot_centre"], p["stance_knee"], p["hip"]])
+        swing = np.array([p["hip"], p["swing_knee"], p["swing_foot_centre"], p["swing_foot_lowest"]])
+        ax.plot(stance[:, 0] + dx, stance[:, 1], color="tab:blue", lw=2)
+        ax.plot(swing[:, 0] + dx, swing[:, 1], color="tab:orange", lw=2)
+        ax.plot(p["hip"][0] + dx, p["hip"][1], "o", color="0.2", ms=6)
+    ax.axhline(0.0, color="0.3", lw=1)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m), frames spread out in time")
+    ax.set_ylabel("z (m)")
+    ax.set_title(f"planned gait: step {gait.step_length:.2f} m in {gait.step_time:.2f} s "
+                 "(stance leg blue, swing leg orange)")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_heatmap(values: np.ndarray, x_values: Sequence[float], y_values: Sequence[float], path: str | Path,
+                 *, x_label: str, y_label: str, title: str, value_label: str = "steps walked") -> Path:
+    """A grid of values (rows = y, columns = x) as an annotated heatmap; 800 x 600 px."""
+    values = np.asarray(values, dtype=float)
+    fig = Figure(figsize=(8, 6))
+    ax = fig.add_subplot(1, 1, 1)
+    image = ax.imshow(values, origin="lower", aspect="auto", cmap="viridis")
+    ax.set_xticks(range(len(x_values)), [f"{x:g}" for x in x_values], rotation=45, fontsize=8)
+    ax.set_yticks(range(len(y_values)), [f"{y:g}" for y in y_values], fontsize=8)
+    for i in range(values.shape[0]):
+        for j in range(values.shape[1]):
+            if np.isfinite(values[i, j]):
+                ax.text(j, i, f"{values[i, j]:g}", ha="center", va="center", fontsize=7, color="w")
+    ax.set_xlabel(x_label)
+    ax.set_ylabel(y_label)
+    ax.set_title(title)
+    fig.colorbar(image, ax=ax, label=value_label)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_comparison(results: dict[str, SimResult], path: str | Path, title: str = "") -> Path:
+    """Tracking error per joint of several runs overlaid; 800 x 800 px."""
+    fig = Figure(figsize=(8, 8))
+    axes = _joint_axes(fig, 0, 1)
+    for label, result in results.items():
+        _draw_errors(axes, result, label)
+    axes[0].legend(fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    return _save(fig, path)

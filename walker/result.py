@@ -1,0 +1,222 @@
+"""What a simulated walk produced: time series, impact events, failure, metrics, JSON files."""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from walker.errors import DataFileError
+
+FORMAT = "kneewalker-simulation"
+VERSION = 1
+JOINTS = ("ankle", "stance knee", "hip", "swing knee")
+
+#: Failure reasons the simulator reports.
+KNEE_HYPEREXTENSION = "knee hyperextension"
+SCUFF = "scuff"
+FALL = "fall"
+NO_TOUCHDOWN = "no touchdown"
+NON_FINITE = "non-finite state"
+FAILURE_REASONS = (KNEE_HYPEREXTENSION, SCUFF, FALL, NO_TOUCHDOWN, NON_FINITE)
+
+
+@dataclass(frozen=True)
+class Failure:
+    """Why a walk stopped early.
+
+    Attributes:
+        reason: one of :data:`FAILURE_REASONS`.
+        time: s since the start of the run.
+        step: index of the step in progress (0 = first).
+        detail: a human-readable sentence with the offending value.
+    """
+
+    reason: str
+    time: float
+    step: int
+    detail: str
+
+
+@dataclass(frozen=True)
+class ImpactEvent:
+    """One heel strike.
+
+    Attributes:
+        time: s, touchdown time.
+        step: index of the step it ended.
+        impulse: (tangential, normal) N s on the new stance foot.
+        energy_lost: J.
+        liftoff_velocity: (x, z) m/s of the trailing foot just after impact.
+        touchdown_height: m, swing-foot height at the located touchdown (should be ~0).
+        touchdown_speed: m/s, swing-foot descent speed just before impact.
+        pre_q, pre_v: absolute pre-impact state (rad, rad/s).
+    """
+
+    time: float
+    step: int
+    impulse: tuple[float, float]
+    energy_lost: float
+    liftoff_velocity: tuple[float, float]
+    touchdown_height: float
+    touchdown_speed: float
+    pre_q: tuple[float, ...]
+    pre_v: tuple[float, ...]
+
+
+@dataclass
+class SimResult:
+    """A simulated walk, sampled at the control rate.
+
+    Arrays (n samples): ``t`` (s), ``step`` (index), ``q``/``v`` absolute
+    angles and rates (rad, rad/s), ``T`` applied torques (N m; ankle, stance
+    knee, hip, swing knee), ``q_desired`` (rad), ``error = q - q_desired``
+    (rad), ``contact`` (tangential, normal) ground force (N), ``x_offset``
+    (m, world x of the step frame's origin, for drawing the walk).
+    """
+
+    t: np.ndarray
+    step: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    T: np.ndarray
+    q_desired: np.ndarray
+    contact: np.ndarray
+    x_offset: np.ndarray
+    impacts: list[ImpactEvent]
+    steps_requested: int
+    steps_completed: int
+    failure: Failure | None
+    wall_time: float
+    info: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def error(self) -> np.ndarray:
+        """Tracking error q - q_desired (rad), (n, 4)."""
+        return self.q - self.q_desired
+
+    @property
+    def duration(self) -> float:
+        """Simulated time, s."""
+        return float(self.t[-1] - self.t[0]) if len(self.t) > 1 else 0.0
+
+    @property
+    def succeeded(self) -> bool:
+        """True if every requested step was completed."""
+        return self.failure is None and self.steps_completed >= self.steps_requested
+
+    def metrics(self) -> dict[str, Any]:
+        """Summary figures: per-joint lists are in :data:`JOINTS` order.
+
+        Keys: ``steps_completed``, ``failure`` (reason or None), ``max_abs_error``
+        and ``rms_error`` (rad), ``max_abs_torque`` (N m), ``chatter`` (torque
+        total variation per second, N m/s), ``energy_per_step`` (J of positive
+        actuator work per completed step, or per step begun), ``min_normal_force``
+        (N), ``max_friction_ratio``, ``stance_foot_pulled``, ``wall_time`` (s),
+        ``real_time_factor`` (simulated s per wall s).
+        """
+        err = self.error
+        n = len(self.t)
+        duration = self.duration
+        chatter = (np.abs(np.diff(self.T, axis=0)).sum(axis=0) / duration) if n > 1 and duration > 0 else \
+            np.zeros(4)
+        normal = self.contact[:, 1] if n else np.zeros(1)
+        tangential = self.contact[:, 0] if n else np.zeros(1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.where(normal > 0, np.abs(tangential) / normal, np.inf)
+        steps_for_energy = max(self.steps_completed, 1)
+        return {
+            "steps_completed": self.steps_completed,
+            "steps_requested": self.steps_requested,
+            "failure": None if self.failure is None else self.failure.reason,
+            "failure_time": None if self.failure is None else self.failure.time,
+            "max_abs_error": np.abs(err).max(axis=0).tolist() if n else [0.0] * 4,
+            "rms_error": np.sqrt((err**2).mean(axis=0)).tolist() if n else [0.0] * 4,
+            "max_abs_torque": np.abs(self.T).max(axis=0).tolist() if n else [0.0] * 4,
+            "chatter": chatter.tolist(),
+            "energy_per_step": float(self.info.get("positive_work", 0.0)) / steps_for_energy,
+            "energy_lost_per_impact": float(np.mean([e.energy_lost for e in self.impacts])) if self.impacts else 0.0,
+            "min_normal_force": float(normal.min()) if n else 0.0,
+            "max_friction_ratio": float(ratio.max()) if n else 0.0,
+            "stance_foot_pulled": bool(np.any(normal < 0)) if n else False,
+            "wall_time": self.wall_time,
+            "real_time_factor": duration / self.wall_time if self.wall_time > 0 else float("inf"),
+        }
+
+    def step_slices(self) -> list[slice]:
+        """Sample ranges of each step begun."""
+        out = []
+        for k in np.unique(self.step):
+            idx = np.flatnonzero(self.step == k)
+            out.append(slice(int(idx[0]), int(idx[-1]) + 1))
+        return out
+
+    # ------------------------------------------------------------------ files
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary: summary, metrics, events and arrays."""
+        return {
+            "format": FORMAT, "version": VERSION,
+            "steps_requested": self.steps_requested, "steps_completed": self.steps_completed,
+            "failure": None if self.failure is None else asdict(self.failure),
+            "wall_time": self.wall_time, "info": self.info, "metrics": self.metrics(),
+            "impacts": [asdict(e) for e in self.impacts],
+            "arrays": {k: getattr(self, k).tolist() for k in ("t", "step", "q", "v", "T", "q_desired", "contact",
+                                                             "x_offset")},
+        }
+
+    def save(self, path: str | Path) -> Path:
+        """Write JSON atomically (nothing half-written on failure)."""
+        path = Path(path)
+        text = json.dumps(self.to_dict())
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+        try:
+            with os.fdopen(fd, "w") as fh:
+                fh.write(text)
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path) -> SimResult:
+        """Read a result file written by :meth:`save`.
+
+        Raises:
+            DataFileError: missing, not JSON, another kind or version, or malformed.
+        """
+        path = Path(path)
+        try:
+            data = json.loads(path.read_text())
+        except FileNotFoundError as exc:
+            raise DataFileError(f"{path}: result file not found") from exc
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise DataFileError(f"{path}: not a JSON result file ({exc})") from exc
+        if not isinstance(data, dict) or data.get("format") != FORMAT:
+            found = data.get("format") if isinstance(data, dict) else type(data).__name__
+            raise DataFileError(f"{path}: not a kneewalker simulation result (format {found!r})")
+        if data.get("version") != VERSION:
+            raise DataFileError(f"{path}: result file version {data.get('version')!r}, this kneewalker reads {VERSION}")
+        try:
+            arr = data["arrays"]
+            n = len(arr["t"])
+            arrays = {k: np.asarray(arr[k], dtype=float) for k in ("t", "q", "v", "T", "q_desired", "contact",
+                                                                 "x_offset")}
+            for k, width in (("q", 4), ("v", 4), ("T", 4), ("q_desired", 4), ("contact", 2)):
+                if arrays[k].shape != (n, width):
+                    raise ValueError(f"array '{k}' has shape {arrays[k].shape}, expected ({n}, {width})")
+            failure = Failure(**data["failure"]) if data.get("failure") else None
+            impacts = [ImpactEvent(**{k: tuple(v) if isinstance(v, list) else v for k, v in e.items()})
+                       for e in data["impacts"]]
+            return cls(arrays["t"], np.asarray(arr["step"], dtype=int), arrays["q"], arrays["v"], arrays["T"],
+                       arrays["q_desired"], arrays["contact"], arrays["x_offset"], impacts,
+                       int(data["steps_requested"]), int(data["steps_completed"]), failure, float(data["wall_time"]),
+                       dict(data.get("info") or {}))
+        except (KeyError, TypeError, ValueError) as exc:
+            raise DataFileError(f"{path}: malformed result file ({exc})") from exc

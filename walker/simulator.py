@@ -1,0 +1,286 @@
+"""The hybrid walking simulator: rolling stance dynamics, located touchdowns, impacts, failures.
+
+Between impacts the plant's rolling stance dynamics (Pinocchio's constrained
+forward dynamics) are integrated with classical RK4, one step per control
+period (or ``substeps``), the controller's torque held over the period (a
+zero-order hold). When the swing foot crosses the ground ahead of the stance
+foot, the crossing inside the period is located by root finding on the same
+RK4 map (to ~1e-12 s), the impact map and relabeling are applied, the
+controller is reset and the next step begins at the touchdown time.
+
+A walk that falls is a result: the run stops with a :class:`Failure`
+(reason, time, step), never an exception.
+
+The controller is any object with ``reset(t, q, v)`` and ``torque(t, q, v)``
+(see ``control``); it is called with the time since the current step began
+and the state in ``coords`` (absolute by default). It sees only its own
+model; the ``plant`` is the walker that is really simulated.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from typing import Any, Protocol
+
+import numpy as np
+
+from walker import validate
+from walker.biped import A_INV, A_MATRIX, OFFSET, Biped
+from walker.body import STANCE_SHANK_JOINT
+from walker.errors import InvalidArgumentError
+from walker.result import (
+    FALL,
+    KNEE_HYPEREXTENSION,
+    NO_TOUCHDOWN,
+    NON_FINITE,
+    SCUFF,
+    Failure,
+    ImpactEvent,
+    SimResult,
+)
+
+
+class StepController(Protocol):
+    """What the simulator needs of a controller."""
+
+    def reset(self, t: float, q: np.ndarray, v: np.ndarray) -> None: ...
+
+    def torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray: ...
+
+
+def _illinois(f: Callable[[float], float], a: float, b: float, fa: float, fb: float, tol: float) -> float:
+    """Root of f in [a, b] (fa > 0 >= fb) by the Illinois variant of regula falsi."""
+    side = 0
+    c = b
+    for _ in range(100):
+        c = (a * fb - b * fa) / (fb - fa)
+        fc = f(c)
+        if fc > 0:
+            a, fa = c, fc
+            if side == -1:
+                fb *= 0.5
+            side = -1
+        else:
+            b, fb = c, fc
+            if side == 1:
+                fa *= 0.5
+            side = 1
+        if b - a < tol or fc == 0.0:
+            break
+    return c
+
+
+class Simulator:
+    """Walk a biped under a controller.
+
+    Args:
+        biped: the walker the controller was designed for (used for the plant if ``plant`` is None).
+        controller: ``reset(t, q, v)`` + ``torque(t, q, v)`` -> physical torques (N m).
+        plant: the walker that is simulated (e.g. from another URDF); default ``biped``.
+        torque_limits: (4,) bounds on |T| (N m) applied to the commanded torques; None = unlimited.
+        control_rate: Hz, controller update rate (torque held in between).
+        coords: coordinates the controller works in ("absolute" or "relative").
+        step_time: s, nominal step time: no touchdown within ``2 * step_time`` is a failure.
+        min_step_length: m, the swing foot must land at least this far ahead of the
+            stance foot, else the contact is a scuff (default: 25% of the leg length).
+        substeps: RK4 steps per control period.
+    """
+
+    def __init__(self, biped: Biped, controller: StepController, *, plant: Biped | None = None,
+                 torque_limits: np.ndarray | tuple[float, ...] | None = None, control_rate: float = 1000.0,
+                 coords: str = "absolute", step_time: float = 0.88, min_step_length: float | None = None,
+                 substeps: int = 1):
+        self.biped = biped
+        self.controller = controller
+        self.plant = (plant or biped).copy()
+        limits = np.full(4, np.inf) if torque_limits is None else np.asarray(torque_limits, float).reshape(-1)
+        if limits.shape != (4,) or np.any(~(limits > 0)):  # inf allowed (unlimited joint), NaN refused
+            raise InvalidArgumentError(f"torque_limits must be 4 positive numbers (N m), got {torque_limits!r}")
+        self.torque_limits = limits
+        self.control_rate = validate.positive("control_rate", control_rate)
+        self.coords = validate.coords(coords)
+        self.step_time = validate.positive("step_time", step_time)
+        leg = self.plant.body.leg_length
+        self.min_step_length = 0.25 * leg if min_step_length is None else float(min_step_length)
+        self.substeps = validate.positive_int("substeps", substeps)
+        self.scuff_tolerance = 1e-4  # m of swing-foot penetration tolerated behind the stance foot
+        self.fall_height = 0.6 * leg  # m: hip below 60% of its standing height is a fall
+
+    # ------------------------------------------------------------------ plant helpers
+    def _rk4(self, q: np.ndarray, v: np.ndarray, T: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+        f = self.plant._forward_dynamics
+        a1 = f(q, v, T)
+        self._lambda_start = self.plant.data.lambda_c.copy()  # contact force at the step's start
+        q2, v2 = q + 0.5 * h * v, v + 0.5 * h * a1
+        a2 = f(q2, v2, T)
+        q3, v3 = q + 0.5 * h * v2, v + 0.5 * h * a2
+        a3 = f(q3, v3, T)
+        q4, v4 = q + h * v3, v + h * a3
+        a4 = f(q4, v4, T)
+        return (q + h / 6.0 * (v + 2 * v2 + 2 * v3 + v4),
+                v + h / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4))
+
+    def _advance(self, q: np.ndarray, v: np.ndarray, T: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+        """State after h seconds with T held; ``self._lambda_start`` is left at the first stage's contact force."""
+        n = self.substeps
+        q, v = self._rk4(q, v, T, h / n)
+        lam = self._lambda_start
+        for _ in range(n - 1):
+            q, v = self._rk4(q, v, T, h / n)
+        self._lambda_start = lam
+        return q, v
+
+    def _kinematics(self, q_rel: np.ndarray) -> tuple[float, float, float]:
+        """(swing-foot height, swing-foot distance ahead of the stance foot, hip height), m."""
+        import pinocchio as pin
+
+        plant = self.plant
+        qf, _ = plant.floating_state(q_rel)
+        pin.forwardKinematics(plant.model, plant.data, qf)
+        swing = pin.updateFramePlacement(plant.model, plant.data, plant._swing_frame).translation
+        hip_z = plant.data.oMi[STANCE_SHANK_JOINT + 2].translation[2]
+        return float(swing[2] - plant.foot_radius), float(swing[0] - qf[0]), float(hip_z)
+
+    # ------------------------------------------------------------------ run
+    def run(self, steps: int = 4, q0: np.ndarray | None = None, v0: np.ndarray | None = None) -> SimResult:
+        """Simulate up to ``steps`` steps.
+
+        Args:
+            steps: number of steps to walk.
+            q0, v0: initial state in ``coords`` (rad, rad/s); default: the
+                controller reference's ``start_state()`` (a Gait's periodic
+                state), else its ``q(0)``, ``v(0)``.
+
+        Returns:
+            The :class:`SimResult` (check ``failure`` and ``steps_completed``).
+        """
+        steps = validate.positive_int("steps", steps)
+        reference = getattr(self.controller, "reference", None)
+        if q0 is None or v0 is None:
+            if reference is None:
+                raise InvalidArgumentError("q0 and v0 are required when the controller has no reference")
+            start = getattr(reference, "start_state", None)
+            q_start, v_start = start() if start is not None else (reference.q(0.0), reference.v(0.0))
+            q0 = q_start if q0 is None else q0
+            v0 = v_start if v0 is None else v0
+        q_in = validate.vector("q0", q0, 4)
+        v_in = validate.vector("v0", v0, 4)
+        absolute = self.coords == "absolute"
+        q, v = (A_INV @ (q_in - OFFSET), A_INV @ v_in) if absolute else (q_in, v_in)
+
+        dt = 1.0 / self.control_rate
+        capacity = int(math.ceil(steps * 2.0 * self.step_time * self.control_rate)) + steps + 8
+        buf = {k: np.zeros((capacity, w)) for k, w in (("q", 4), ("v", 4), ("T", 4), ("qd", 4), ("contact", 2))}
+        t_buf = np.zeros(capacity)
+        step_buf = np.zeros(capacity, dtype=int)
+        x_buf = np.zeros(capacity)
+        n = 0
+        impacts: list[ImpactEvent] = []
+        failure: Failure | None = None
+        limits = self.torque_limits
+        plant = self.plant
+        controller = self.controller
+        ref_q = reference.q if reference is not None else None
+        t = 0.0
+        t_step = 0.0
+        step = 0
+        x_offset = 0.0
+        positive_work = 0.0
+        saturated = 0
+
+        def to_ctrl(q_rel: np.ndarray, v_rel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            return (A_MATRIX @ q_rel + OFFSET, A_MATRIX @ v_rel) if absolute else (q_rel, v_rel)
+
+        wall0 = time.perf_counter()
+        qc, vc = to_ctrl(q, v)
+        controller.reset(0.0, qc, vc)
+        height, ahead, _ = self._kinematics(q)
+        while failure is None:
+            if n >= capacity:  # cannot happen before the no-touchdown timeout; guard anyway
+                break
+            tau = t - t_step
+            T_cmd = np.asarray(controller.torque(tau, qc, vc), dtype=float)
+            T = np.clip(T_cmd, -limits, limits)
+            if not np.array_equal(T, T_cmd):
+                saturated += 1
+            if not np.all(np.isfinite(T)):
+                failure = Failure(NON_FINITE, t, step, f"controller returned torques {T_cmd.tolist()}")
+                break
+            q_next, v_next = self._advance(q, v, T, dt)
+            lam = self._lambda_start
+            t_buf[n], step_buf[n], x_buf[n] = t, step, x_offset
+            buf["q"][n], buf["v"][n], buf["T"][n] = qc, vc, T
+            buf["qd"][n] = ref_q(tau) if ref_q is not None else qc
+            buf["contact"][n] = lam[0], lam[1]
+            n += 1
+            positive_work += dt * float(np.abs(T * v).sum())
+            if not (np.all(np.isfinite(q_next)) and np.all(np.isfinite(v_next))):
+                failure = Failure(NON_FINITE, t + dt, step, "the state became non-finite")
+                break
+            h_next, ahead_next, hip_z = self._kinematics(q_next)
+
+            if h_next <= 0.0 < height and ahead_next >= self.min_step_length:
+                # Locate the touchdown inside this period on the same RK4 map.
+                def height_at(s: float, q=q, v=v, T=T) -> float:
+                    return self._kinematics(self._advance(q, v, T, s)[0])[0]
+
+                s_hit = _illinois(height_at, 0.0, dt, height, h_next, 1e-13)
+                q_pre, v_pre = self._advance(q, v, T, s_hit)
+                t_hit = t + s_hit
+                hit_height = self._kinematics(q_pre)[0]
+                descent = float(plant.swing_foot_velocity(q_pre, v_pre, "relative")[1])
+                result = plant.impact(q_pre, v_pre, "relative")
+                q_pre_abs = A_MATRIX @ q_pre + OFFSET
+                impacts.append(ImpactEvent(
+                    t_hit, step, (float(result.impulse[0]), float(result.impulse[1])), float(result.energy_lost),
+                    (float(result.liftoff_velocity[0]), float(result.liftoff_velocity[1])), hit_height, -descent,
+                    tuple(float(x) for x in q_pre_abs), tuple(float(x) for x in A_MATRIX @ v_pre)))
+                step += 1
+                x_offset += result.x_shift
+                q, v = result.q, result.v
+                t = t_step = t_hit
+                qc, vc = to_ctrl(q, v)
+                height, ahead, _ = self._kinematics(q)
+                if step >= steps:
+                    t_buf[n], step_buf[n], x_buf[n] = t, step, x_offset
+                    buf["q"][n], buf["v"][n], buf["T"][n] = qc, vc, T
+                    buf["qd"][n] = ref_q(0.0) if ref_q is not None else qc
+                    plant._forward_dynamics(q, v, T)
+                    buf["contact"][n] = plant.data.lambda_c[0], plant.data.lambda_c[1]
+                    n += 1
+                    break
+                controller.reset(0.0, qc, vc)
+                continue
+
+            q, v, t = q_next, v_next, t + dt
+            height, ahead = h_next, ahead_next
+            qc, vc = to_ctrl(q, v)
+            stance_flex, swing_flex = -q[1], q[3]
+            if stance_flex < 0.0 or swing_flex < 0.0:
+                which = "stance" if stance_flex < 0.0 else "swing"
+                value = math.degrees(min(stance_flex, swing_flex))
+                failure = Failure(KNEE_HYPEREXTENSION, t, step, f"{which} knee bent backwards to {value:.2f} deg")
+            elif height < -self.scuff_tolerance and ahead < self.min_step_length:
+                failure = Failure(SCUFF, t, step, f"swing foot struck the ground {ahead:.3f} m from the stance foot "
+                                                  f"(needs >= {self.min_step_length:.3f} m)")
+            elif hip_z < self.fall_height:
+                failure = Failure(FALL, t, step, f"hip height {hip_z:.3f} m below {self.fall_height:.3f} m")
+            elif t - t_step > 2.0 * self.step_time:
+                failure = Failure(NO_TOUCHDOWN, t, step, f"no touchdown within {2.0 * self.step_time:.2f} s")
+            if failure is not None:
+                t_buf[n], step_buf[n], x_buf[n] = t, step, x_offset
+                buf["q"][n], buf["v"][n], buf["T"][n] = qc, vc, T
+                buf["qd"][n] = ref_q(t - t_step) if ref_q is not None else qc
+                buf["contact"][n] = lam[0], lam[1]
+                n += 1
+        wall = time.perf_counter() - wall0
+        info: dict[str, Any] = {"control_rate": self.control_rate, "coords": self.coords,
+                                "torque_limits": [float(x) if np.isfinite(x) else None for x in limits],
+                                "plant_urdf": str(plant.urdf_path), "model_urdf": str(self.biped.urdf_path),
+                                "controller": type(controller).__name__, "positive_work": positive_work,
+                                "saturated_samples": saturated, "step_time": self.step_time}
+        return SimResult(t_buf[:n].copy(), step_buf[:n].copy(), buf["q"][:n].copy(), buf["v"][:n].copy(),
+                         buf["T"][:n].copy(), buf["qd"][:n].copy(), buf["contact"][:n].copy(), x_buf[:n].copy(),
+                         impacts, steps, min(step, steps), failure, wall, info)
