@@ -29,6 +29,9 @@ class DynamicsModel(Protocol):
     def terms(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(M, C, G) with M qdd + C v + G = B T, in the controller's coordinates (SI units)."""
 
+    def inverse_dynamics(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """M(q) a + C(q, v) v + G(q), the same generalized force as from :meth:`terms` (one RNEA)."""
+
 
 @runtime_checkable
 class Reference(Protocol):

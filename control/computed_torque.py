@@ -40,9 +40,11 @@ class ComputedTorque(Controller):
         return ad - self.Kd * (v - vd) - self.Kp * (q - qd)
 
     def generalized_force(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """tau of eq. (8), corrected signs, in the controller's coordinates."""
-        M, C, G = self.dynamics.terms(q, v)
-        return M @ self.reference_acceleration(t, q, v) + C @ v + G
+        """tau of eq. (8), corrected signs, in the controller's coordinates.
+
+        ``M a + C v + G`` is evaluated as the model's inverse dynamics at a = qdd_r (one RNEA).
+        """
+        return self.dynamics.inverse_dynamics(q, v, self.reference_acceleration(t, q, v))
 
     def torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Physical torques T = B^-1 tau."""

@@ -31,3 +31,7 @@ class PinocchioDynamics:
         C = pin.computeCoriolisMatrix(model, data, q, v)
         G = pin.computeGeneralizedGravity(model, data, q)
         return M, C, G
+
+    def inverse_dynamics(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """M a + C v + G by Pinocchio's RNEA."""
+        return pin.rnea(self.model, self.data, q, v, a)

@@ -26,15 +26,18 @@ from walker.errors import InvalidArgumentError
 
 
 def regulated_eta(s: np.ndarray, epsilon: float, eta_c: float) -> np.ndarray:
-    """Eq. (16) in the reading above: 0 at s = 0, eta_c at and beyond |s| = epsilon."""
+    """Eq. (16) in the reading above: 0 at s = 0, eta_c at and beyond |s| = epsilon.
+
+    (With sigma = -1 inside the layer the bracket is 2 (e^|s| - 1)/(e^eps - 1); with
+    sigma = +1 outside it is 2; at |s| = eps both give eta_c.)
+    """
     a = np.abs(s)
-    sigma = np.sign(a / epsilon - 1.0)
-    return 0.5 * eta_c * ((1.0 - sigma) * np.expm1(a) / math.expm1(epsilon) + (1.0 + sigma))
+    return np.where(a < epsilon, eta_c * np.expm1(a) / math.expm1(epsilon), eta_c)
 
 
 def saturation(x: np.ndarray) -> np.ndarray:
     """Eq. (14): x clipped to [-1, 1]."""
-    return np.clip(x, -1.0, 1.0)
+    return np.minimum(np.maximum(x, -1.0), 1.0)
 
 
 class SlidingMode(Controller):
@@ -84,7 +87,6 @@ class SlidingMode(Controller):
         a_r = ad - self.Kd * e_dot - self.Kp * e
         s = v - v_r
         self.last_s = s
-        M, C, G = self.dynamics.terms(q, v)
         gain = self.K + regulated_eta(s, self.epsilon, self.eta_c)
-        tau = M @ a_r + C @ v + G - gain * saturation(s / self.epsilon)
+        tau = self.dynamics.inverse_dynamics(q, v, a_r) - gain * saturation(s / self.epsilon)
         return self._B_inv @ tau

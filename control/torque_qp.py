@@ -50,11 +50,11 @@ class TorqueQP(ComputedTorque):
 
     def torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Physical torques within the limits."""
-        M, C, G = self.dynamics.terms(q, v)
-        tau_star = M @ self.reference_acceleration(t, q, v) + C @ v + G
+        tau_star = self.generalized_force(t, q, v)
         T_ctm = self._B_inv @ tau_star
         if np.all(np.abs(T_ctm) <= self.torque_limits):
             return T_ctm
+        M = self.dynamics.terms(q, v)[0]
         B = self.dynamics.actuation
         Minv_B = np.linalg.solve(M, B)
         H = B.T @ Minv_B

@@ -122,6 +122,7 @@ class Biped:
         # Disc-centre rolling constraint on the floating model (x_c - R theta, z_c): constant.
         self._rolling_jacobian = np.array([[1.0, 0.0, -R, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0, 0.0, 0.0]])
         self._zeros2 = np.zeros(2)
+        self._tau = np.zeros(6)
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -219,11 +220,18 @@ class Biped:
         return A_MATRIX @ a if coords == "absolute" else a
 
     def _forward_dynamics(self, q_rel: np.ndarray, v_rel: np.ndarray, T: np.ndarray) -> np.ndarray:
-        """Relative accelerations; the contact force is left in ``self.data.lambda_c``."""
-        qf, vf = self.floating_state(q_rel, v_rel)
-        tau = np.array([0.0, 0.0, T[0], T[1], T[2], T[3]])
-        ddq = pin.forwardDynamics(self.model, self.data, qf, vf, tau, self._rolling_jacobian, self._zeros2)
-        return ddq[2:6].copy()
+        """Relative accelerations (hot path); the contact force is left in ``self.data.lambda_c``."""
+        E = self.embedding
+        tau = self._tau
+        tau[2:] = T
+        ddq = pin.forwardDynamics(self.model, self.data, E @ q_rel + self._c["relative"], E @ v_rel, tau,
+                                  self._rolling_jacobian, self._zeros2)
+        return ddq[2:6]  # a view of a fresh array returned by Pinocchio
+
+    def _inverse_dynamics(self, q: np.ndarray, v: np.ndarray, a: np.ndarray, coords: str) -> np.ndarray:
+        """Generalized force M a + C v + G in ``coords`` by one RNEA (hot path, no checks)."""
+        P, PT = self._P[coords], self._PT[coords]
+        return PT @ pin.rnea(self.model, self.data, P @ q + self._c[coords], P @ v, P @ a)
 
     def contact_force(self, q: np.ndarray, v: np.ndarray, T: np.ndarray, coords: str = "absolute"
                       ) -> ContactForce:
@@ -354,7 +362,8 @@ class Biped:
 class BipedDynamics:
     """Dynamics interface of a walker for the controllers.
 
-    ``terms(q, v) -> (M, C, G)`` in the chosen coordinates and the constant
+    ``terms(q, v) -> (M, C, G)`` in the chosen coordinates, the same
+    ``inverse_dynamics(q, v, a) = M a + C v + G`` by one RNEA, and the constant
     ``actuation`` matrix B with generalized force = B T (Phi for absolute
     coordinates, identity for relative).
     """
@@ -368,3 +377,7 @@ class BipedDynamics:
     def terms(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(M, C, G) at state (q, v) in this interface's coordinates (no argument checks)."""
         return self.biped._dynamics(q, v, self.coords)
+
+    def inverse_dynamics(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """M a + C v + G (generalized force) by one RNEA, in this interface's coordinates."""
+        return self.biped._inverse_dynamics(q, v, a, self.coords)

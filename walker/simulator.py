@@ -25,6 +25,7 @@ from collections.abc import Callable
 from typing import Any, Protocol
 
 import numpy as np
+import pinocchio as pin
 
 from walker import validate
 from walker.biped import A_INV, A_MATRIX, OFFSET, Biped
@@ -110,17 +111,31 @@ class Simulator:
 
     # ------------------------------------------------------------------ plant helpers
     def _rk4(self, q: np.ndarray, v: np.ndarray, T: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
-        f = self.plant._forward_dynamics
-        a1 = f(q, v, T)
-        self._lambda_start = self.plant.data.lambda_c.copy()  # contact force at the step's start
-        q2, v2 = q + 0.5 * h * v, v + 0.5 * h * a1
-        a2 = f(q2, v2, T)
-        q3, v3 = q + 0.5 * h * v2, v + 0.5 * h * a2
-        a3 = f(q3, v3, T)
-        q4, v4 = q + h * v3, v + h * a3
-        a4 = f(q4, v4, T)
-        return (q + h / 6.0 * (v + 2 * v2 + 2 * v3 + v4),
-                v + h / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4))
+        """One classical RK4 step of the stance dynamics, relative state in and out.
+
+        Integrated on the floating state (q_f, v_f) = (E q + c, E v): the rolling
+        constraint is linear with a constant Jacobian, so RK4's linear combinations
+        of constrained accelerations keep it exactly, and each stage is one
+        Pinocchio call without conversions.
+        """
+        plant = self.plant
+        model, data = plant.model, plant.data
+        J, zeros = plant._rolling_jacobian, plant._zeros2
+        tau = plant._tau
+        tau[2:] = T
+        E = plant.embedding
+        x = np.concatenate((E @ q + plant._c["relative"], E @ v))
+        fd = pin.forwardDynamics
+        k1 = np.concatenate((x[6:], fd(model, data, x[:6], x[6:], tau, J, zeros)))
+        self._lambda_start = data.lambda_c.copy()  # contact force at the step's start
+        x2 = x + (0.5 * h) * k1
+        k2 = np.concatenate((x2[6:], fd(model, data, x2[:6], x2[6:], tau, J, zeros)))
+        x3 = x + (0.5 * h) * k2
+        k3 = np.concatenate((x3[6:], fd(model, data, x3[:6], x3[6:], tau, J, zeros)))
+        x4 = x + h * k3
+        k4 = np.concatenate((x4[6:], fd(model, data, x4[:6], x4[6:], tau, J, zeros)))
+        x = x + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+        return x[2:6], x[8:12]
 
     def _advance(self, q: np.ndarray, v: np.ndarray, T: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
         """State after h seconds with T held; ``self._lambda_start`` is left at the first stage's contact force."""
@@ -134,8 +149,6 @@ class Simulator:
 
     def _kinematics(self, q_rel: np.ndarray) -> tuple[float, float, float]:
         """(swing-foot height, swing-foot distance ahead of the stance foot, hip height), m."""
-        import pinocchio as pin
-
         plant = self.plant
         qf, _ = plant.floating_state(q_rel)
         pin.forwardKinematics(plant.model, plant.data, qf)
@@ -180,6 +193,7 @@ class Simulator:
         impacts: list[ImpactEvent] = []
         failure: Failure | None = None
         limits = self.torque_limits
+        limited = bool(np.any(np.isfinite(limits)))
         plant = self.plant
         controller = self.controller
         ref_q = reference.q if reference is not None else None
@@ -202,10 +216,13 @@ class Simulator:
                 break
             tau = t - t_step
             T_cmd = np.asarray(controller.torque(tau, qc, vc), dtype=float)
-            T = np.clip(T_cmd, -limits, limits)
-            if not np.array_equal(T, T_cmd):
-                saturated += 1
-            if not np.all(np.isfinite(T)):
+            if limited:
+                T = np.minimum(np.maximum(T_cmd, -limits), limits)
+                if not np.array_equal(T, T_cmd):
+                    saturated += 1
+            else:
+                T = T_cmd
+            if not math.isfinite(float(T @ T)):
                 failure = Failure(NON_FINITE, t, step, f"controller returned torques {T_cmd.tolist()}")
                 break
             q_next, v_next = self._advance(q, v, T, dt)
@@ -215,8 +232,8 @@ class Simulator:
             buf["qd"][n] = ref_q(tau) if ref_q is not None else qc
             buf["contact"][n] = lam[0], lam[1]
             n += 1
-            positive_work += dt * float(np.abs(T * v).sum())
-            if not (np.all(np.isfinite(q_next)) and np.all(np.isfinite(v_next))):
+            positive_work += dt * float(np.abs(T * v).sum())  # joint power |T_i qd_rel,i|
+            if not math.isfinite(float(q_next @ q_next + v_next @ v_next)):
                 failure = Failure(NON_FINITE, t + dt, step, "the state became non-finite")
                 break
             h_next, ahead_next, hip_z = self._kinematics(q_next)
