@@ -237,11 +237,16 @@ class Gait:
             raise DataFileError(f"{path}: gait file not found") from exc
         except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
             raise DataFileError(f"{path}: not a JSON gait file ({exc})") from exc
+        return cls.from_dict(data, source=str(path))
+
+    @classmethod
+    def from_dict(cls, data: Any, source: str = "gait") -> Gait:
+        """Rebuild a gait from :meth:`to_dict` output; ``source`` names it in error messages."""
         if not isinstance(data, dict) or data.get("format") != FORMAT:
             found = data.get("format") if isinstance(data, dict) else type(data).__name__
-            raise DataFileError(f"{path}: not a kneewalker gait (format {found!r})")
+            raise DataFileError(f"{source}: not a kneewalker gait (format {found!r})")
         if data.get("version") != VERSION:
-            raise DataFileError(f"{path}: gait file version {data.get('version')!r}, this kneewalker reads {VERSION}")
+            raise DataFileError(f"{source}: gait file version {data.get('version')!r}, this kneewalker reads {VERSION}")
         try:
             grid = data["grid"]
             arrays = {k: np.asarray(grid[k], dtype=float) for k in ("t", "q", "v", "T")}
@@ -252,12 +257,11 @@ class Gait:
             if not all(np.all(np.isfinite(x)) for x in (*arrays.values(), coefficients)):
                 raise ValueError("non-finite numbers")
             checks = GaitChecks(**data["checks"]) if data.get("checks") else None
-            gait = cls(float(data["step_time"]), float(data["step_length"]), arrays["t"], arrays["q"], arrays["v"],
+            return cls(float(data["step_time"]), float(data["step_length"]), arrays["t"], arrays["q"], arrays["v"],
                        arrays["T"], coefficients, str(data["method"]), str(data["cost"]), int(data["segments"]),
                        dict(data.get("solver") or {}), checks, str(data.get("urdf", "")))
         except (KeyError, TypeError, ValueError) as exc:
-            raise DataFileError(f"{path}: malformed gait file ({exc})") from exc
-        return gait
+            raise DataFileError(f"{source}: malformed gait file ({exc})") from exc
 
 
 @dataclass(frozen=True)

@@ -6,6 +6,7 @@ from viz.plots import (
     plot_gait_tile,
     plot_heatmap,
     plot_simulation,
+    plot_steps_vs_limit,
     plot_torques,
 )
 
@@ -15,5 +16,6 @@ __all__ = [
     "plot_gait_tile",
     "plot_heatmap",
     "plot_simulation",
+    "plot_steps_vs_limit",
     "plot_torques",
 ]

@@ -156,3 +156,21 @@ def plot_comparison(results: dict[str, SimResult], path: str | Path, title: str 
     fig.suptitle(title)
     fig.tight_layout()
     return _save(fig, path)
+
+
+def plot_steps_vs_limit(curves: dict[str, tuple[Sequence[float], Sequence[int]]], peak: float, path: str | Path,
+                        *, steps: int, x_label: str = "ankle torque limit (N m)") -> Path:
+    """Steps completed vs ankle torque limit, one line per controller, the unlimited peak marked; 800 x 500 px."""
+    fig = Figure(figsize=(8, 5))
+    ax = fig.add_subplot(1, 1, 1)
+    for label, (limits, walked) in curves.items():
+        order = np.argsort(limits)
+        ax.plot(np.asarray(limits)[order], np.asarray(walked)[order], "o-", label=label.upper())
+    ax.axvline(peak, color="0.5", ls="--", lw=1, label="unlimited peak")
+    ax.set_xlabel(x_label)
+    ax.set_ylabel(f"steps completed (of {steps})")
+    ax.set_ylim(-0.2, steps + 0.2)
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    return _save(fig, path)

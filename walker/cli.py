@@ -185,6 +185,50 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    """Rerun the paper's whole study and write the report."""
+    from walker.study.reproduce import evaluate_claims, reproduce
+
+    results = reproduce(args.output, steps=args.steps, long_steps=args.long_steps, urdf=args.urdf,
+                        workers=args.workers, html=not args.no_html, progress=_progress)
+    claims = evaluate_claims(results)
+    agree = sum(c.agrees for c in claims)
+    print(f"paper claims: {agree} of {len(claims)} agree (details in the report)")
+    for c in claims:
+        print(f"  [{'agrees' if c.agrees else 'differs'}] {c.experiment}: {c.claim} -- ours: {c.ours}")
+    print(f"wrote {args.output / 'report.md'}, {args.output / 'results.json'} and {len(results['files'])} figures "
+          f"in {results['wall_time']:.1f} s")
+    return 0
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """Robustness map over controllers x ankle limits x plant mass scales."""
+    from walker.study.parallel import Payload, ProgressBar
+    from walker.study.sweep import parse_range, sweep
+
+    biped = _biped(args)
+    gait = load_or_plan_gait(args.gait, biped)
+    controllers = [c.strip() for c in args.controllers.split(",") if c.strip()]
+    limits = parse_range(args.ankle_limits, "--ankle-limits")
+    scales = parse_range(args.mass_scales, "--mass-scales")
+    where = f"Dask scheduler {args.scheduler}" if args.scheduler else f"{args.workers or 'all'} local worker(s)"
+    _progress(f"sweep: {len(controllers)} controllers x {len(limits)} ankle limits x {len(scales)} mass scales, "
+              f"{args.steps} steps each, on {where}")
+    result = sweep(Payload(str(biped.urdf_path), gait.to_dict()), controllers=controllers, ankle_limits=limits,
+                   mass_scales=scales, steps=args.steps, out_dir=args.output, workers=args.workers,
+                   scheduler=args.scheduler, progress=ProgressBar("cells"))
+    reused = len(result.rows) - result.computed
+    print(f"{len(result.rows)} cells ({result.computed} computed now, {reused} from an earlier run)")
+    for c in controllers:
+        grid = result.grid(c)
+        print(f"{c.upper()}: steps walked (rows: mass scale; columns: ankle limit N m)")
+        print("        " + " ".join(f"{a:7.2f}" for a in limits))
+        for m, row in zip(scales, grid, strict=True):
+            print(f"  {m:5.2f} " + " ".join(f"{v:7.0f}" for v in row))
+    print(f"wrote {args.output / 'sweep.csv'}, sweep.json and heatmaps in {args.output}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every sub-command."""
     parser = argparse.ArgumentParser(
@@ -233,6 +277,32 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--omega-n", type=float, metavar="W", help="controller natural frequency, rad/s")
     sim.add_argument("-o", "--output", type=Path, metavar="RESULT", help="save the run as JSON")
     sim.add_argument("--plot", type=Path, metavar="PNG", help="plot errors and torques per joint")
+
+    rep = add("reproduce", cmd_reproduce,
+              "rerun the paper's study (no limit, ankle limits, 90%%/110%% plants, 20-step runs, thresholds, "
+              "Floquet multipliers) and write report.md, results.json and figures")
+    rep.add_argument("-o", "--output", type=Path, default=Path("kneewalker-out"),
+                     help="output folder (default ./kneewalker-out)")
+    rep.add_argument("--steps", type=int, default=4, help="steps per run, as in the paper (default 4)")
+    rep.add_argument("--long-steps", type=int, default=20, help="steps of the stability runs (default 20)")
+    rep.add_argument("--urdf", type=Path, help="walker URDF (default: the shipped average adult)")
+    rep.add_argument("--workers", type=int, help="local worker processes (default: one per core)")
+    rep.add_argument("--no-html", action="store_true", help="skip the standalone HTML animation")
+
+    sw = add("sweep", cmd_sweep, "robustness map: steps walked over controllers x ankle limits x plant mass "
+                                 "scales, on local processes or a Dask cluster; resumes an interrupted sweep")
+    sw.add_argument("--urdf", type=Path, help="walker URDF (default: the shipped average adult)")
+    sw.add_argument("--gait", type=Path, help="gait JSON (default: plan the default gait)")
+    sw.add_argument("--controllers", default="ctm,smc,qp", help="comma list of ctm, smc, qp (default all)")
+    sw.add_argument("--ankle-limits", required=True, metavar="START:STOP:STEP",
+                    help="ankle torque limits, N m (STOP included), or a comma list")
+    sw.add_argument("--mass-scales", default="1.0", metavar="START:STOP:STEP",
+                    help="plant mass scales (STOP included), or a comma list (default 1.0)")
+    sw.add_argument("--steps", type=int, default=4, help="steps per cell (default 4)")
+    where = sw.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, help="local worker processes (default: one per core)")
+    where.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler, e.g. tcp://127.0.0.1:8786")
+    sw.add_argument("-o", "--output", type=Path, required=True, help="output folder (cells kept for resuming)")
     return parser
 
 

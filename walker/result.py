@@ -198,6 +198,12 @@ class SimResult:
             raise DataFileError(f"{path}: result file not found") from exc
         except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
             raise DataFileError(f"{path}: not a JSON result file ({exc})") from exc
+        return cls.from_dict(data, source=str(path))
+
+    @classmethod
+    def from_dict(cls, data: Any, source: str = "result") -> SimResult:
+        """Rebuild a result from :meth:`to_dict` output; ``source`` names it in error messages."""
+        path = source
         if not isinstance(data, dict) or data.get("format") != FORMAT:
             found = data.get("format") if isinstance(data, dict) else type(data).__name__
             raise DataFileError(f"{path}: not a kneewalker simulation result (format {found!r})")

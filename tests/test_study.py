@@ -1,0 +1,182 @@
+"""The study: reproduce's report, the sweep on local processes and Dask, thresholds, Floquet multipliers."""
+
+from __future__ import annotations
+
+import copy
+import json
+import re
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from walker.study import StudyContext, floquet_multipliers, run_scenario, torque_threshold, walker_floquet
+from walker.study.parallel import Payload
+from walker.study.reproduce import evaluate_claims, render_report, reproduce
+from walker.study.sweep import CELLS_FILE, parse_range, sweep
+
+
+@pytest.fixture(scope="module")
+def context(biped, default_gait):
+    return StudyContext(biped, default_gait)
+
+
+@pytest.fixture(scope="module")
+def payload(biped, default_gait):
+    return Payload(str(biped.urdf_path), default_gait.to_dict())
+
+
+@pytest.fixture(scope="module")
+def small_study(tmp_path_factory):
+    out = tmp_path_factory.mktemp("reproduce")
+    results = reproduce(out, steps=2, long_steps=3, sweep_fractions=(1.0, 0.5), threshold_tolerance=2.0,
+                        floquet_settle_steps=3, workers=2, html=False)
+    return out, results
+
+
+def _numbers(obj) -> list[float]:
+    if isinstance(obj, bool) or obj is None:
+        return []
+    if isinstance(obj, int | float):
+        return [float(obj)]
+    if isinstance(obj, dict):
+        return [x for v in obj.values() for x in _numbers(v)]
+    if isinstance(obj, list):
+        return [x for v in obj for x in _numbers(v)]
+    return []
+
+
+@pytest.mark.slow
+def test_reproduce_writes_report_results_and_figures(small_study):
+    out, results = small_study
+    for name in ("report.md", "results.json", "gait.json", "fig_gait_tile.png", "fig_unlimited_smc.png",
+                 "fig_ankle_sweep.png", "fig_mass_110_ctm.png"):
+        assert (out / name).stat().st_size > 0, name
+    on_disk = json.loads((out / "results.json").read_text())
+    assert on_disk["claims"] and len(on_disk["scenarios"]) >= 3 * 3 * 2
+    assert set(on_disk["floquet"]) == {"ctm", "smc", "qp"}
+
+
+@pytest.mark.slow
+def test_every_number_in_the_report_is_in_results(small_study):
+    out, _ = small_study
+    report = (out / "report.md").read_text()
+    values = np.array(_numbers(json.loads((out / "results.json").read_text())))
+    tokens = re.findall(r"(?<![\w.])[-+]?\d+(?:\.\d+)?(?:e[-+]?\d+)?", report)
+    assert len(tokens) > 100
+    for token in tokens:
+        x = float(token)
+        decimals = len(token.split(".")[1].split("e")[0]) if "." in token else 0
+        if "e" in token:
+            ok = np.any(np.isclose(values, x, rtol=10 ** -(decimals) * 5, atol=0))
+        else:
+            tol = 0.5 * 10 ** -decimals + 1e-12
+            # A number may be shown as a percentage or a ratio of two stored ones; check the direct forms.
+            ok = np.any(np.abs(values - x) <= tol) or np.any(np.abs(100 * values - x) <= tol)
+        if not ok:
+            ratios = _derived(json.loads((out / "results.json").read_text()))
+            ok = any(abs(r - x) <= 0.5 * 10 ** -decimals + 1e-12 for r in ratios)
+        assert ok, f"report number {token} not found in results.json"
+
+
+def _derived(results) -> list[float]:
+    """Ratios and changes the claims table shows, recomputed from results.json (as the report does)."""
+    sc = results["scenarios"]
+    n = results["settings"]["steps"]
+    out = []
+    for cond in ("unlimited", "ankle_limited", "mass_090", "mass_110"):
+        e = {c: max(sc[f"{c}/{cond}/{n}"]["max_abs_error"]) for c in ("ctm", "smc")}
+        out.append(e["smc"] / e["ctm"])
+        base = {c: max(sc[f"{c}/unlimited/{n}"]["max_abs_error"]) for c in ("ctm", "smc")}
+        out += [100 * (e[c] / base[c] - 1) for c in ("ctm", "smc")]
+    out.append(max(max(sc[f"{c}/unlimited/{n}"]["max_abs_torque"]) for c in ("ctm", "smc")))
+    return out
+
+
+@pytest.mark.slow
+def test_claim_verdicts_follow_the_results(small_study):
+    _, results = small_study
+    before = {c.claim: c.agrees for c in evaluate_claims(results)}
+    changed = copy.deepcopy(results)
+    n = changed["settings"]["steps"]
+    smc_110 = changed["scenarios"][f"smc/mass_110/{n}"]
+    smc_110["steps_completed"] = 0 if before["SMC completes all 4"] else n
+    ctm = changed["scenarios"][f"ctm/unlimited/{n}"]
+    ctm["max_abs_error"] = [x / 100.0 for x in ctm["max_abs_error"]]  # SMC now ~100x CTM
+    after = {c.claim: c.agrees for c in evaluate_claims(changed)}
+    assert after["SMC completes all 4"] != before["SMC completes all 4"]
+    assert after["SMC error about 10x CTM's"] != before["SMC error about 10x CTM's"] or not before[
+        "SMC error about 10x CTM's"]
+    assert render_report(changed) != render_report(results)
+
+
+@pytest.mark.slow
+def test_sweep_on_dask_matches_local_processes_and_resumes(payload, tmp_path):
+    from distributed import Client, LocalCluster
+
+    grid = {"controllers": ["ctm", "smc"], "ankle_limits": [18.0, 30.0], "mass_scales": [1.0, 1.1], "steps": 1}
+    local = sweep(payload, out_dir=tmp_path / "local", workers=2, **grid)
+    assert local.computed == 8 and (tmp_path / "local" / "sweep.csv").exists()
+    assert (tmp_path / "local" / "heatmap_ctm.png").exists()
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address=None) as cluster, Client(cluster):
+        remote = sweep(payload, out_dir=tmp_path / "dask", scheduler=cluster.scheduler_address, **grid)
+    assert remote.table() == local.table()
+
+    staged = tmp_path / "staged"
+    first = sweep(payload, out_dir=staged, workers=1, max_new_cells=3, **grid)
+    assert first.computed == 3 and not (staged / "sweep.csv").exists()
+    second = sweep(payload, out_dir=staged, workers=2, **grid)
+    assert second.computed == 5
+    assert second.table() == local.table()
+    lines = (staged / CELLS_FILE).read_text().splitlines()
+    assert len(lines) == 8 and len({json.loads(x)["key"] for x in lines}) == 8
+
+
+def test_parse_range():
+    assert parse_range("10:30:10", "x") == [10.0, 20.0, 30.0]
+    assert parse_range("0.9:1.1:0.1", "x") == [0.9, 1.0, 1.1]
+    assert parse_range("5,7", "x") == [5.0, 7.0]
+    with pytest.raises(ValueError):
+        parse_range("1:2", "x")
+
+
+@pytest.mark.slow
+def test_threshold_is_consistent_with_direct_runs(context):
+    t = torque_threshold(context, "ctm", steps=2, tolerance=1.0)
+    assert 0 < t.fails_at < t.walks_at <= t.fails_at + 1.0
+    above = run_scenario(context, "ctm", steps=2, ankle_limit=t.walks_at)
+    below = run_scenario(context, "ctm", steps=2, ankle_limit=t.fails_at)
+    assert above.steps_completed == 2
+    assert below.steps_completed < 2
+    worse = run_scenario(context, "ctm", steps=2, ankle_limit=t.fails_at - 2.0)
+    assert worse.steps_completed < 2
+
+
+def test_floquet_of_a_linear_map():
+    rng = np.random.default_rng(1)
+    V = rng.normal(size=(5, 5))
+    expected = np.array([0.9, -0.5, 0.3, 0.1, 0.05])
+    A = V @ np.diag(expected) @ np.linalg.inv(V)
+    x_star = rng.normal(size=5)
+    multipliers, J = floquet_multipliers(lambda x: x_star + A @ (x - x_star), x_star, 1e-4)
+    assert np.allclose(J, A, atol=1e-8)
+    assert np.allclose(np.sort(multipliers.real), np.sort(expected), atol=1e-8)
+    assert abs(multipliers[0]) == pytest.approx(0.9)
+
+
+@pytest.mark.slow
+def test_walker_floquet_agrees_across_step_sizes(context):
+    a = walker_floquet(context, "smc", settle_steps=6, epsilon=1e-6)
+    b = walker_floquet(context, "smc", settle_steps=6, epsilon=1e-5)
+    assert a.fixed_point_residual < 1e-8
+    assert a.max_modulus < 1.0
+    assert a.max_modulus == pytest.approx(b.max_modulus, rel=1e-3, abs=1e-6)
+
+
+def test_cli_sweep_bad_range_exits_2(tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "walker.cli", "sweep", "--ankle-limits", "a:b", "-o",
+                           str(tmp_path / "s")], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines()[-1].startswith("kneewalker: error: --ankle-limits")

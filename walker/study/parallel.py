@@ -1,0 +1,211 @@
+"""Running many scenarios: in this process, on local worker processes, or on a Dask cluster.
+
+A job is a :class:`Job` (a picklable description of one scenario); a worker
+rebuilds the walker and the gait once per process from a :class:`Payload`
+(URDF path + gait dictionary) and returns the run's summary as a plain
+dictionary, so results are identical wherever they were computed.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import sys
+import time
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from walker.errors import InvalidArgumentError, WalkerError
+
+
+@dataclass(frozen=True)
+class Payload:
+    """What a worker needs to rebuild the study context: the walker URDF and the gait."""
+
+    urdf: str
+    gait: dict
+
+    @property
+    def key(self) -> str:
+        """Fingerprint of the payload (URDF path + gait content)."""
+        blob = json.dumps(self.gait["polynomial"]["coefficients"]) + self.urdf
+        return hashlib.sha1(blob.encode()).hexdigest()[:16]
+
+
+@dataclass(frozen=True)
+class Job:
+    """One scenario: controller, ankle limit (None = unlimited), plant mass scale, steps, optional start state."""
+
+    controller: str
+    ankle_limit: float | None
+    mass_scale: float
+    steps: int
+    q0: tuple[float, ...] | None = None
+    v0: tuple[float, ...] | None = None
+    keep_series: bool = False
+
+    @property
+    def key(self) -> str:
+        """A stable text key (for resuming)."""
+        limit = "none" if self.ankle_limit is None else repr(float(self.ankle_limit))
+        return f"{self.controller}|{limit}|{float(self.mass_scale)!r}|{self.steps}"
+
+
+_CONTEXTS: dict[str, Any] = {}
+
+
+def context_for(payload: Payload):
+    """The study context of a payload, built once per process."""
+    from planning import Gait
+    from walker.biped import Biped
+    from walker.study.scenarios import StudyContext
+
+    key = payload.key
+    if key not in _CONTEXTS:
+        _CONTEXTS[key] = StudyContext(Biped.from_urdf(payload.urdf), Gait.from_dict(payload.gait))
+    return _CONTEXTS[key]
+
+
+def summarize(result) -> dict[str, Any]:
+    """The JSON-ready summary of a run kept by sweeps and the report."""
+    m = result.metrics()
+    return {
+        "steps_completed": m["steps_completed"], "steps_requested": m["steps_requested"],
+        "failure": m["failure"], "failure_time": m["failure_time"],
+        "failure_detail": None if result.failure is None else result.failure.detail,
+        "max_abs_error": m["max_abs_error"], "rms_error": m["rms_error"], "max_abs_torque": m["max_abs_torque"],
+        "chatter": m["chatter"], "energy_per_step": m["energy_per_step"],
+        "min_normal_force": m["min_normal_force"], "max_friction_ratio": m["max_friction_ratio"],
+        "stance_foot_pulled": m["stance_foot_pulled"], "wall_time": m["wall_time"],
+        "simulated_time": result.duration,
+        "per_step_max_error": [float(np.abs(result.error[s]).max()) for s in result.step_slices()],
+        # Error norm early in each step (first 20%) and at its end (last 10%): rise and decay.
+        "per_step_early_error": [float(np.linalg.norm(result.error[s], axis=1)[: max(1, (s.stop - s.start) // 5)]
+                                       .max()) for s in result.step_slices()],
+        "per_step_late_error": [float(np.linalg.norm(result.error[s], axis=1)[-max(1, (s.stop - s.start) // 10):]
+                                      .max()) for s in result.step_slices()],
+        "impacts": [{"time": e.time, "energy_lost": e.energy_lost, "impulse": list(e.impulse)}
+                    for e in result.impacts],
+    }
+
+
+def run_job(job: Job, payload: Payload) -> dict[str, Any]:
+    """Run one job in this process; returns {"job": ..., "summary": ...} (never raises for a fall)."""
+    from walker.study.scenarios import run_scenario
+
+    ctx = context_for(payload)
+    result = run_scenario(ctx, job.controller, steps=job.steps, ankle_limit=job.ankle_limit,
+                          mass_scale=job.mass_scale, q0=None if job.q0 is None else np.array(job.q0),
+                          v0=None if job.v0 is None else np.array(job.v0))
+    outcome: dict[str, Any] = {"job": asdict(job), "summary": summarize(result)}
+    if job.keep_series:
+        outcome["result"] = result.to_dict()
+    return outcome
+
+
+def call_with_context(function: Callable[..., Any], payload: Payload, kwargs: dict[str, Any]) -> Any:
+    """``function(context, **kwargs)`` in this process (a picklable task for worker pools)."""
+    return function(context_for(payload), **kwargs)
+
+
+def run_calls(function: Callable[..., Any], calls: list[dict[str, Any]], payload: Payload, *,
+              workers: int | None = None) -> list[Any]:
+    """``function(context, **kwargs)`` for each kwargs in ``calls``, on local processes; results in order."""
+    workers = workers or os.cpu_count() or 1
+    if workers <= 1 or len(calls) <= 1:
+        return [call_with_context(function, payload, kw) for kw in calls]
+    with ProcessPoolExecutor(max_workers=min(workers, len(calls)), initializer=_single_threaded_worker) as pool:
+        return list(pool.map(call_with_context, [function] * len(calls), [payload] * len(calls), calls))
+
+
+def _single_threaded_worker() -> None:
+    # Each worker is one core's worth of work: keep BLAS from oversubscribing.
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(var, "1")
+
+
+def run_jobs(jobs: Iterable[Job], payload: Payload, *, workers: int | None = None, scheduler: str | None = None,
+             progress: Callable[[int, int], None] | None = None) -> Iterator[tuple[Job, dict[str, Any]]]:
+    """Run jobs and yield (job, outcome) as each finishes (in completion order).
+
+    Args:
+        jobs: the scenarios.
+        payload: walker URDF and gait.
+        workers: local worker processes (default: one per core; 1 runs in this process).
+        scheduler: address of a Dask distributed scheduler (then ``workers`` is ignored).
+        progress: called with (done, total) after each job.
+    """
+    jobs = list(jobs)
+    total = len(jobs)
+    done = 0
+    if scheduler is not None:
+        try:
+            from distributed import Client
+            from distributed import as_completed as dask_completed
+        except ImportError as exc:  # the 'distributed' extra
+            raise InvalidArgumentError("--scheduler needs Dask: pip install 'kneewalker[distributed]'") from exc
+        try:
+            client = Client(scheduler, timeout="10s")
+        except (OSError, TimeoutError) as exc:
+            raise WalkerError(f"cannot reach the Dask scheduler at {scheduler} ({exc})") from exc
+        try:
+            remote = client.scatter(payload, broadcast=True)
+            futures = {client.submit(run_job, job, remote, pure=False): job for job in jobs}
+            for future in dask_completed(futures):
+                done += 1
+                if progress:
+                    progress(done, total)
+                yield futures[future], future.result()
+        finally:
+            client.close()
+        return
+    workers = workers or os.cpu_count() or 1
+    if workers <= 1 or total <= 1:
+        for job in jobs:
+            outcome = run_job(job, payload)
+            done += 1
+            if progress:
+                progress(done, total)
+            yield job, outcome
+        return
+    with ProcessPoolExecutor(max_workers=workers, initializer=_single_threaded_worker) as pool:
+        futures = {pool.submit(run_job, job, payload): job for job in jobs}
+        try:
+            for future in as_completed(futures):
+                done += 1
+                if progress:
+                    progress(done, total)
+                yield futures[future], future.result()
+        except BaseException:
+            for future in futures:
+                future.cancel()
+            raise
+
+
+class ProgressBar:
+    """A one-line progress bar on stderr (plain lines when stderr is not a terminal)."""
+
+    def __init__(self, label: str, stream=None):
+        self.label = label
+        self.stream = stream or sys.stderr
+        self.t0 = time.perf_counter()
+        self._last_line = -1.0
+        self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
+
+    def __call__(self, done: int, total: int) -> None:
+        elapsed = time.perf_counter() - self.t0
+        width = 24
+        filled = int(width * done / max(total, 1))
+        text = f"{self.label} [{'#' * filled}{'.' * (width - filled)}] {done}/{total}  {elapsed:5.1f} s"
+        if self.tty:
+            self.stream.write("\r" + text + ("\n" if done >= total else ""))
+            self.stream.flush()
+        elif done >= total or elapsed - self._last_line > 5.0:
+            self._last_line = elapsed
+            self.stream.write(text + "\n")
+            self.stream.flush()

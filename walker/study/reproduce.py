@@ -1,0 +1,407 @@
+"""``kneewalker reproduce``: the paper's section IV rerun from the URDF alone, and our numbers beside its.
+
+Experiments, each with computed torque, sliding mode and the torque QP:
+
+1. no torque limit (paper Figs. 2-5), over ``steps`` and ``long_steps`` steps;
+2. ankle torque limit: a sweep from the unlimited peak ankle torque P down,
+   the limit P x 0.99 over ``long_steps`` (error growth, Figs. 6-7), and by
+   bisection the thresholds below which not one step, and not all
+   ``steps`` steps, are completed;
+3. plant masses and inertias at 90% and 110% of the controller's model (Figs. 8-11);
+4. limit-cycle stability: Floquet multipliers of each controller's step-to-step map.
+
+Everything is written to the output folder: ``results.json`` (every number),
+``report.md`` (tables and the paper's claims, each marked agrees/differs with
+the figure that decides it), ``gait.json`` and the figures. The verdicts are
+computed from ``results.json``'s content by :func:`evaluate_claims`.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from walker.biped import Biped
+from walker.result import JOINTS, SimResult
+from walker.study.parallel import Job, Payload, run_calls, run_jobs
+from walker.study.scenarios import CONTROLLER_NAMES, CONTROLLERS, torque_threshold, walker_floquet
+
+#: Ankle limits of the sweep, as fractions of the unlimited peak ankle torque.
+SWEEP_FRACTIONS = (1.0, 0.99, 0.97, 0.95, 0.9, 0.85, 0.8, 0.7, 0.6, 0.5, 0.4)
+#: The paper's "99 N m" limit relative to its ~100 N m unlimited peak.
+PAPER_LIMIT_FRACTION = 0.99
+#: The paper's "95 N m or below" relative to its ~100 N m peak.
+PAPER_NO_STEP_FRACTION = 0.95
+MASS_SCALES = (0.9, 1.1)
+
+PAPER = {
+    "unlimited_steps": 4, "peak_torque": 100.0, "smc_over_ctm_error": 10.0,
+    "limited_fraction": PAPER_LIMIT_FRACTION, "limited_smc_over_ctm_error": 1.5,
+    "no_step_fraction": PAPER_NO_STEP_FRACTION,
+    "mass_090_ctm_error_change": 0.37, "mass_090_smc_error_change": -0.68,
+    "mass_110_ctm_steps": 1, "mass_110_smc_steps": 4,
+    "figures": {"unlimited": [2, 3, 4, 5], "ankle_limited": [6, 7], "mass_090": [8, 9], "mass_110": [10, 11],
+                "gait": [1]},
+}
+
+
+@dataclass(frozen=True)
+class Claim:
+    """One of the paper's claims beside ours."""
+
+    experiment: str
+    claim: str
+    ours: str
+    agrees: bool
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "agrees", bool(self.agrees))
+
+
+def _say(progress: Callable[[str], None] | None, text: str) -> None:
+    if progress is not None:
+        progress(text)
+
+
+def _scenario_key(controller: str, condition: str, steps: int) -> str:
+    return f"{controller}/{condition}/{steps}"
+
+
+def evaluate_claims(results: dict[str, Any]) -> list[Claim]:
+    """The paper's claims (DESIGN section 5) judged on our results, qualitatively.
+
+    Torque thresholds are taken relative to our own unlimited peak ankle torque.
+    """
+    s = results["settings"]
+    n, long_n = s["steps"], s["long_steps"]
+    sc = results["scenarios"]
+
+    def get(c: str, cond: str, steps: int | None = None) -> dict[str, Any]:
+        return sc[_scenario_key(c, cond, n if steps is None else steps)]
+
+    def err(c: str, cond: str) -> float:
+        return max(get(c, cond)["max_abs_error"])
+
+    claims = []
+    ok = [get(c, "unlimited")["steps_completed"] for c in ("ctm", "smc")]
+    claims.append(Claim("no torque limit", f"both controllers walk {PAPER['unlimited_steps']} steps",
+                        f"CTM {ok[0]}, SMC {ok[1]} of {n} steps", all(k >= n for k in ok)))
+    peak = max(max(get(c, "unlimited")["max_abs_torque"]) for c in ("ctm", "smc"))
+    claims.append(Claim("no torque limit", f"peak torque just above {PAPER['peak_torque']:.0f} N m",
+                        f"peak {peak:.1f} N m", 100.0 <= peak <= 125.0))
+    ratio = err("smc", "unlimited") / err("ctm", "unlimited")
+    claims.append(Claim("no torque limit", f"SMC error about {PAPER['smc_over_ctm_error']:.0f}x CTM's",
+                        f"SMC/CTM max error {ratio:.2f}x", 5.0 <= ratio <= 20.0))
+    rise = []
+    for c in ("ctm", "smc"):
+        r = get(c, "unlimited")
+        early, late = r["per_step_early_error"], r["per_step_late_error"]
+        rise.append(all(early[k] > late[k] for k in range(1, min(len(early), n))))
+    claims.append(Claim("no torque limit", "errors rise after each impact and decay within the step",
+                        f"rise then decay in every step after the first: CTM {'yes' if rise[0] else 'no'}, "
+                        f"SMC {'yes' if rise[1] else 'no'}", all(rise)))
+
+    lim = results["ankle"]
+    fraction_pct = 100 * lim["limited_fraction"]
+    grows = []
+    for c in ("ctm", "smc"):
+        r = get(c, "ankle_limited", long_n)
+        errs = r["per_step_max_error"]
+        fails = r["steps_completed"] < long_n
+        growing = fails and len(errs) >= 2 and errs[-1] > errs[0]
+        grows.append(growing)
+    ctm_l, smc_l = get("ctm", "ankle_limited", long_n), get("smc", "ankle_limited", long_n)
+    claims.append(Claim(f"ankle limit {fraction_pct:.0f}% of peak",
+                        "error grows step by step until a constraint is violated",
+                        f"CTM {ctm_l['steps_completed']} of {long_n} steps ({ctm_l['failure'] or 'no failure'}), "
+                        f"SMC {smc_l['steps_completed']} ({smc_l['failure'] or 'no failure'})", all(grows)))
+    ratio_l = err("smc", "ankle_limited") / err("ctm", "ankle_limited")
+    claims.append(Claim(f"ankle limit {fraction_pct:.0f}% of peak", "SMC error about 50% above CTM's",
+                        f"SMC/CTM max error {ratio_l:.2f}x", 1.25 <= ratio_l <= 1.75))
+    no_step_pct = 100 * lim["no_step_fraction"]
+    no_step = [get(c, "ankle_no_step")["steps_completed"] for c in ("ctm", "smc")]
+    claims.append(Claim(f"ankle limit {no_step_pct:.0f}% of peak or below", "neither controller completes one step",
+                        f"CTM {no_step[0]}, SMC {no_step[1]} steps; one step needs: CTM "
+                        f"{lim['thresholds']['ctm']['one_step']['fraction_of_peak']:.2f} P, SMC "
+                        f"{lim['thresholds']['smc']['one_step']['fraction_of_peak']:.2f} P", max(no_step) == 0))
+
+    for scale, label in zip(s["mass_scales"], ("090", "110"), strict=True):
+        pct = 100 * scale
+        steps_m = [get(c, f"mass_{label}")["steps_completed"] for c in ("ctm", "smc")]
+        if label == "090":
+            claims.append(Claim(f"plant at {pct:.0f}%", f"both walk {PAPER['unlimited_steps']} steps",
+                                f"CTM {steps_m[0]}, SMC {steps_m[1]} of {n}", min(steps_m) >= n))
+            for c, key in (("ctm", "mass_090_ctm_error_change"), ("smc", "mass_090_smc_error_change")):
+                change = err(c, "mass_090") / err(c, "unlimited") - 1.0
+                paper = PAPER[key]
+                claims.append(Claim(f"plant at {pct:.0f}%", f"{c.upper()} max error {100 * paper:+.0f}% vs nominal",
+                                    f"{100 * change:+.1f}%", np.sign(change) == np.sign(paper)))
+        else:
+            claims.append(Claim(f"plant at {pct:.0f}%", f"CTM completes {PAPER['mass_110_ctm_steps']} step",
+                                f"CTM {steps_m[0]} of {n}", steps_m[0] < n))
+            claims.append(Claim(f"plant at {pct:.0f}%", f"SMC completes all {PAPER['mass_110_smc_steps']}",
+                                f"SMC {steps_m[1]} of {n}", steps_m[1] >= n))
+    return claims
+
+
+def _fmt_list(values: list[float], digits: int) -> str:
+    return " / ".join(f"{v:.{digits}f}" for v in values)
+
+
+def render_report(results: dict[str, Any]) -> str:
+    """report.md from results.json's content."""
+    s = results["settings"]
+    n, long_n = s["steps"], s["long_steps"]
+    lines = [f"# kneewalker reproduce: {results['walker']['name']}", ""]
+    g = results["gait"]
+    lines += [f"Walker `{results['walker']['urdf']}`: {results['walker']['total_mass']:.2f} kg, "
+              f"leg {results['walker']['leg_length']:.3f} m, foot radius {results['walker']['foot_radius']:.3f} m.",
+              "",
+              f"Gait (cost {g['cost']}, {g['method']}, {g['segments']} segments): step {g['step_length']:.2f} m in "
+              f"{g['step_time']:.2f} s ({g['speed']:.2f} m/s); IPOPT {g['status']} in {g['iterations']} iterations; "
+              f"periodicity error {g['periodicity_error']:.1e}, polynomial fit error {g['fit_error']:.4f} rad, "
+              f"impact mismatch of the fit {g['fit_impact_mismatch']:.3f}; peak torques "
+              f"{_fmt_list(g['peak_torque'], 1)} N m.", ""]
+    lines += ["Per-joint lists are ankle / stance knee / hip / swing knee. Errors in rad, torques in N m, "
+              "chatter in N m/s (torque total variation per second).", ""]
+    header = ("| scenario | controller | steps | failure | max error | RMS error | max torque | chatter |\n"
+              "|---|---|---|---|---|---|---|---|")
+    groups = [
+        ("No torque limit", "unlimited"),
+        (f"Ankle limit {100 * results['ankle']['limited_fraction']:.0f}% of each controller's unlimited peak ("
+         + ", ".join(f"{c.upper()} {results['ankle']['limited_limit'][c]:.2f}" for c in CONTROLLERS) + " N m)",
+         "ankle_limited"),
+        (f"Plant masses at {100 * s['mass_scales'][0]:.0f}%", "mass_090"),
+        (f"Plant masses at {100 * s['mass_scales'][1]:.0f}%", "mass_110"),
+    ]
+    for title, cond in groups:
+        lines += [f"## {title}", "", header]
+        for steps in (n, long_n):
+            for c in CONTROLLERS:
+                r = results["scenarios"][_scenario_key(c, cond, steps)]
+                lines.append(f"| {steps} steps | {c.upper()} | {r['steps_completed']} | {r['failure'] or '-'} | "
+                             f"{_fmt_list(r['max_abs_error'], 4)} | {_fmt_list(r['rms_error'], 4)} | "
+                             f"{_fmt_list(r['max_abs_torque'], 1)} | {_fmt_list(r['chatter'], 0)} |")
+        lines.append("")
+    a = results["ankle"]
+    lines += ["## Ankle torque sweep", "",
+              "Each controller's limits are fractions of its own unlimited peak ankle torque P ("
+              + ", ".join(f"{c.upper()} {a['peak'][c]:.2f}" for c in CONTROLLERS)
+              + f" N m). Steps completed (of {n}) and the limit in N m:", "",
+              "| fraction of P | " + " | ".join(c.upper() for c in CONTROLLERS) + " |",
+              "|---|" + "---|" * len(CONTROLLERS)]
+    for row in a["sweep"]:
+        cells = " | ".join(f"{row[c]['steps_completed']} at {row[c]['limit']:.2f}"
+                           + (f" ({row[c]['failure']})" if row[c]["failure"] else "")
+                           for c in CONTROLLERS)
+        lines.append(f"| {row['fraction']:.2f} | {cells} |")
+    lines += ["", "Thresholds by bisection (N m, walks at / fails at; and the walking limit as a fraction of P):", "",
+              "| controller | one step | all steps | one step / P | all steps / P |", "|---|---|---|---|---|"]
+    for c in CONTROLLERS:
+        t = a["thresholds"][c]
+        lines.append(f"| {c.upper()} | {t['one_step']['walks_at']:.2f} / {t['one_step']['fails_at']:.2f} | "
+                     f"{t['all_steps']['walks_at']:.2f} / {t['all_steps']['fails_at']:.2f} | "
+                     f"{t['one_step']['fraction_of_peak']:.2f} | {t['all_steps']['fraction_of_peak']:.2f} |")
+    lines += ["", "## Limit-cycle stability", "",
+              "Floquet multipliers of the closed-loop step-to-step map (central differences at the periodic walk):",
+              "", "| controller | largest modulus | fixed-point residual | stable |", "|---|---|---|---|"]
+    for c in CONTROLLERS:
+        f = results["floquet"][c]
+        lines.append(f"| {c.upper()} | {f['max_modulus']:.3e} | {f['fixed_point_residual']:.1e} | "
+                     f"{'yes' if f['max_modulus'] < 1 else 'no'} |")
+    lines += ["", "## The paper's claims beside ours", "", "| experiment | paper | ours | verdict |",
+              "|---|---|---|---|"]
+    for claim in evaluate_claims(results):
+        lines.append(f"| {claim.experiment} | {claim.claim} | {claim.ours} | "
+                     f"{'agrees' if claim.agrees else 'differs'} |")
+    lines += ["", f"Wall time {results['wall_time']:.1f} s.", ""]
+    return "\n".join(lines)
+
+
+def _figures(out: Path, biped: Biped, gait, series: dict[str, SimResult], results: dict[str, Any]) -> list[str]:
+    from viz.plots import plot_comparison, plot_gait_tile, plot_simulation, plot_steps_vs_limit
+
+    files = [plot_gait_tile(biped, gait, out / "fig_gait_tile.png")]
+    for key, result in series.items():
+        c, cond, _ = key.split("/")
+        files.append(plot_simulation(result, out / f"fig_{cond}_{c}.png",
+                                     title=f"{CONTROLLER_NAMES[c]}, {cond.replace('_', ' ')}"))
+    n = results["settings"]["steps"]
+    for cond in ("unlimited", "mass_090", "mass_110", "ankle_limited"):
+        runs = {c.upper(): series[_scenario_key(c, cond, n)] for c in CONTROLLERS
+                if _scenario_key(c, cond, n) in series}
+        if runs:
+            files.append(plot_comparison(runs, out / f"fig_compare_{cond}.png",
+                                         title=f"tracking error, {cond.replace('_', ' ')}"))
+    a = results["ankle"]
+    files.append(plot_steps_vs_limit({c: ([r["fraction"] for r in a["sweep"]],
+                                          [r[c]["steps_completed"] for r in a["sweep"]]) for c in CONTROLLERS},
+                                     1.0, out / "fig_ankle_sweep.png", steps=n,
+                                     x_label="ankle torque limit / own unlimited peak"))
+    return [str(f) for f in files]
+
+
+def _threshold_task(context, controller: str, steps: int, high: float, tolerance: float) -> dict[str, Any]:
+    t = torque_threshold(context, controller, steps=steps, high=high, tolerance=tolerance)
+    return {"walks_at": t.walks_at, "fails_at": t.fails_at, "tolerance": t.tolerance, "evaluations": t.evaluations}
+
+
+def _floquet_task(context, controller: str, settle_steps: int) -> dict[str, Any]:
+    f = walker_floquet(context, controller, settle_steps=settle_steps)
+    return {"max_modulus": f.max_modulus, "fixed_point_residual": f.fixed_point_residual, "epsilon": f.epsilon,
+            "multipliers_abs": sorted((float(abs(m)) for m in f.multipliers), reverse=True)}
+
+
+def reproduce(out_dir: str | Path, *, steps: int = 4, long_steps: int = 20, urdf: str | Path | None = None,
+              workers: int | None = None, sweep_fractions: tuple[float, ...] = SWEEP_FRACTIONS,
+              threshold_tolerance: float = 0.25, html: bool = True, floquet_settle_steps: int = 12,
+              progress: Callable[[str], None] | None = None) -> dict[str, Any]:
+    """Run the whole study and write its files; returns the results dictionary (results.json).
+
+    Args:
+        out_dir: output folder (created).
+        steps: the paper's number of steps (4).
+        long_steps: the longer runs that show whether a walk is stable (20).
+        urdf: the walker (default: the shipped one).
+        workers: local worker processes (default: one per core).
+        sweep_fractions: ankle limits of the sweep, as fractions of the unlimited peak.
+        threshold_tolerance: N m, bisection bracket of the thresholds.
+        html: also write the standalone HTML animation of the SMC walk.
+        floquet_settle_steps: steps walked to reach each controller's periodic walk.
+        progress: called with a line of text as each stage starts.
+    """
+    from planning import optimize_gait
+    from planning.gait import human_likeness
+
+    t_start = time.perf_counter()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    biped = Biped.from_urdf(urdf) if urdf else Biped.default()
+    _say(progress, "[1/6] planning the gait (Hermite-Simpson collocation, IPOPT) ...")
+    gait = optimize_gait(biped)
+    gait.save(out / "gait.json")
+    payload = Payload(str(biped.urdf_path), gait.to_dict())
+    checks = gait.checks
+    h = human_likeness(gait)
+    results: dict[str, Any] = {
+        "format": "kneewalker-reproduce", "version": 1,
+        "settings": {"steps": steps, "long_steps": long_steps, "sweep_fractions": list(sweep_fractions),
+                     "threshold_tolerance": threshold_tolerance, "controllers": list(CONTROLLERS),
+                     "floquet_settle_steps": floquet_settle_steps, "mass_scales": list(MASS_SCALES),
+                     "control_rate": 1000.0},
+        "walker": {"name": biped.body.name, "urdf": str(biped.urdf_path), "total_mass": biped.total_mass,
+                   "leg_length": biped.body.leg_length, "foot_radius": biped.foot_radius},
+        "gait": {"cost": gait.cost, "method": gait.method, "segments": gait.segments, "step_time": gait.step_time,
+                 "step_length": gait.step_length, "speed": gait.walking_speed, "status": gait.solver["status"],
+                 "iterations": gait.solver["iterations"], "solve_seconds": gait.solver["seconds"],
+                 "periodicity_error": checks.periodicity_error, "fit_error": checks.fit_error,
+                 "fit_impact_mismatch": checks.fit_impact_mismatch, "min_clearance": checks.min_clearance,
+                 "min_knee_flexion": checks.min_knee_flexion, "peak_torque": list(h.peak_torque),
+                 "hip_flexion_range": list(h.hip_flexion_range), "peak_swing_knee": h.peak_swing_knee},
+        "paper": PAPER, "scenarios": {},
+    }
+    series: dict[str, SimResult] = {}
+
+    def run(batch: list[tuple[str, Job]], label: str) -> None:
+        from walker.study.parallel import ProgressBar
+
+        bar = ProgressBar(label) if progress is not None else None
+        keys: dict[Job, list[str]] = {}
+        for key, job in batch:  # one run serves every scenario that is the same job
+            keys.setdefault(job, []).append(key)
+        for job, outcome in run_jobs(list(keys), payload, workers=workers, progress=bar):
+            for key in keys[job]:
+                results["scenarios"][key] = outcome["summary"]
+                if "result" in outcome:
+                    series[key] = SimResult.from_dict(outcome["result"])
+
+    _say(progress, f"[2/6] no torque limit and plant at 90% / 110%: 3 controllers x {steps} and {long_steps} steps")
+    batch = []
+    for c in CONTROLLERS:
+        for cond, scale in (("unlimited", 1.0), ("mass_090", MASS_SCALES[0]), ("mass_110", MASS_SCALES[1])):
+            batch.append((_scenario_key(c, cond, steps), Job(c, None, scale, steps, keep_series=True)))
+            batch.append((_scenario_key(c, cond, long_steps), Job(c, None, scale, long_steps)))
+    run(batch, "      scenarios")
+
+    # Each controller's limits are fractions of its own unlimited peak ankle torque.
+    peak = {c: results["scenarios"][_scenario_key(c, "unlimited", steps)]["max_abs_torque"][0] for c in CONTROLLERS}
+    limited = {c: PAPER_LIMIT_FRACTION * peak[c] for c in CONTROLLERS}
+    no_step = {c: PAPER_NO_STEP_FRACTION * peak[c] for c in CONTROLLERS}
+    _say(progress, "[3/6] ankle limits: unlimited peaks " + ", ".join(f"{c.upper()} {peak[c]:.2f}" for c in peak)
+         + f" N m; sweep of {len(sweep_fractions)} limits; {100 * PAPER_LIMIT_FRACTION:.0f}% over {long_steps} steps")
+    batch = []
+    for c in CONTROLLERS:
+        batch.append((_scenario_key(c, "ankle_limited", steps), Job(c, limited[c], 1.0, steps, keep_series=True)))
+        batch.append((_scenario_key(c, "ankle_limited", long_steps), Job(c, limited[c], 1.0, long_steps)))
+        batch.append((_scenario_key(c, "ankle_no_step", steps), Job(c, no_step[c], 1.0, steps)))
+        for f in sweep_fractions:
+            batch.append((_scenario_key(c, f"ankle_{f:.2f}", steps), Job(c, f * peak[c], 1.0, steps)))
+    run(batch, "      ankle runs")
+    sweep_rows = []
+    for f in sweep_fractions:
+        row: dict[str, Any] = {"fraction": f}
+        for c in CONTROLLERS:
+            r = results["scenarios"][_scenario_key(c, f"ankle_{f:.2f}", steps)]
+            row[c] = {"limit": f * peak[c], "steps_completed": r["steps_completed"], "failure": r["failure"],
+                      "max_error": max(r["max_abs_error"])}
+        sweep_rows.append(row)
+
+    _say(progress, f"[4/6] ankle thresholds by bisection (tolerance {threshold_tolerance} N m)")
+    calls = [{"controller": c, "steps": k, "high": 1.5 * peak[c], "tolerance": threshold_tolerance}
+             for c in CONTROLLERS for k in (1, steps)]
+    found = run_calls(_threshold_task, calls, payload, workers=workers)
+    thresholds = {c: {} for c in CONTROLLERS}
+    for call, value in zip(calls, found, strict=True):
+        value["fraction_of_peak"] = value["walks_at"] / peak[call["controller"]]
+        thresholds[call["controller"]]["one_step" if call["steps"] == 1 else "all_steps"] = value
+    results["ankle"] = {"peak": peak, "limited_fraction": PAPER_LIMIT_FRACTION, "limited_limit": limited,
+                        "no_step_fraction": PAPER_NO_STEP_FRACTION, "no_step_limit": no_step, "sweep": sweep_rows,
+                        "thresholds": thresholds}
+
+    _say(progress, "[5/6] Floquet multipliers of each controller's step-to-step map")
+    floquet = run_calls(_floquet_task, [{"controller": c, "settle_steps": floquet_settle_steps} for c in CONTROLLERS],
+                        payload, workers=workers)
+    results["floquet"] = dict(zip(CONTROLLERS, floquet, strict=True))
+
+    _say(progress, "[6/6] figures and report")
+    results["claims"] = [claim.__dict__ for claim in evaluate_claims(results)]
+    files = _figures(out, biped, gait, series, results)
+    if html:
+        try:
+            from viz.meshcat_viewer import write_animation_html
+
+            smc = series[_scenario_key("smc", "unlimited", steps)]
+            files.append(str(write_animation_html(biped, smc, out / "walk_smc.html")))
+        except ImportError:
+            pass
+    results["files"] = sorted(Path(f).name for f in files)
+    results["wall_time"] = time.perf_counter() - t_start
+    (out / "results.json").write_text(json.dumps(_finite(results), indent=1))
+    (out / "report.md").write_text(render_report(results))
+    return results
+
+
+def _finite(obj: Any) -> Any:
+    """Plain Python types, with non-finite floats as None, so results.json stays strict JSON."""
+    if isinstance(obj, np.bool_ | bool):
+        return bool(obj)
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, float | np.floating):
+        obj = float(obj)
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_finite(v) for v in obj]
+    return obj
+
+
+__all__ = ["Claim", "JOINTS", "evaluate_claims", "render_report", "reproduce"]

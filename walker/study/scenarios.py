@@ -1,0 +1,229 @@
+"""Scenarios of the paper's study: controllers, torque limits, model mismatch, thresholds, Floquet multipliers."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from control import ComputedTorque, SlidingMode, TorqueQP
+from walker.biped import Biped
+from walker.errors import InvalidArgumentError
+from walker.result import SimResult
+from walker.simulator import Simulator
+from walker.variants import urdf_variant
+
+CONTROLLERS = ("ctm", "smc", "qp")
+CONTROLLER_NAMES = {"ctm": "computed torque", "smc": "sliding mode", "qp": "torque QP"}
+
+
+def make_controller(kind: str, biped: Biped, gait, *, omega_n: float | None = None,
+                    torque_limits: np.ndarray | None = None):
+    """A controller of the walker's nominal model tracking ``gait`` with the paper's gains.
+
+    Args:
+        kind: "ctm" (omega_n 40 rad/s), "smc" (omega_n 15, eps 0.5, eta_c 1, K 21/16/5/5) or "qp"
+            (computed torque with a box QP on the torques, omega_n 40).
+        biped: the controller's model (not necessarily the plant).
+        gait: the reference (a :class:`planning.Gait`).
+        omega_n: override of the natural frequency, rad/s.
+        torque_limits: (4,) N m, used by "qp" (the others are saturated by the simulator).
+    """
+    dynamics = biped.dynamics_model("absolute")
+    if kind == "ctm":
+        return ComputedTorque(dynamics, gait, omega_n=40.0 if omega_n is None else omega_n)
+    if kind == "smc":
+        return SlidingMode(dynamics, gait, omega_n=15.0 if omega_n is None else omega_n)
+    if kind == "qp":
+        return TorqueQP(dynamics, gait, omega_n=40.0 if omega_n is None else omega_n, torque_limits=torque_limits)
+    raise InvalidArgumentError(f"controller must be one of {', '.join(CONTROLLERS)}; got {kind!r}")
+
+
+def ankle_limits(limit: float | None) -> np.ndarray | None:
+    """Torque limits with only the ankle bounded (N m); None when ``limit`` is None."""
+    return None if limit is None else np.array([float(limit), np.inf, np.inf, np.inf])
+
+
+@dataclass
+class StudyContext:
+    """The walker, its gait and the plants built so far (one per mass scale)."""
+
+    biped: Biped
+    gait: Any
+    _plants: dict[float, Biped] = field(default_factory=dict)
+
+    def plant(self, mass_scale: float) -> Biped:
+        """The walker with masses and inertias scaled by ``mass_scale`` (cached)."""
+        if mass_scale == 1.0:
+            return self.biped
+        if mass_scale not in self._plants:
+            self._plants[mass_scale] = Biped.from_urdf(urdf_variant(self.biped.urdf_path, mass_scale=mass_scale))
+        return self._plants[mass_scale]
+
+
+def run_scenario(context: StudyContext, controller: str, *, steps: int = 4, ankle_limit: float | None = None,
+                 torque_limits: np.ndarray | None = None, mass_scale: float = 1.0,
+                 q0: np.ndarray | None = None, v0: np.ndarray | None = None) -> SimResult:
+    """Walk ``steps`` steps with one controller.
+
+    Args:
+        context: walker, gait and plant cache.
+        controller: "ctm", "smc" or "qp".
+        steps: steps to walk.
+        ankle_limit: N m bound on the ankle (others unlimited); ignored if ``torque_limits`` is given.
+        torque_limits: (4,) N m bounds on all joints.
+        mass_scale: the plant's masses and inertias relative to the controller's model.
+        q0, v0: start state (absolute); default the gait's periodic start.
+    """
+    limits = torque_limits if torque_limits is not None else ankle_limits(ankle_limit)
+    ctrl = make_controller(controller, context.biped, context.gait, torque_limits=limits)
+    sim = Simulator(context.biped, ctrl, plant=context.plant(mass_scale), torque_limits=limits,
+                    step_time=context.gait.step_time)
+    result = sim.run(steps, q0, v0)
+    result.info.update({"controller_kind": controller, "mass_scale": mass_scale,
+                        "ankle_limit": None if limits is None else float(limits[0])})
+    return result
+
+
+@dataclass(frozen=True)
+class Threshold:
+    """Smallest ankle torque limit that still walks the requested steps.
+
+    Attributes:
+        controller: "ctm", "smc" or "qp".
+        steps: steps required.
+        walks_at: N m, a limit at which all ``steps`` were walked.
+        fails_at: N m, a limit below it (by at most ``tolerance``) at which they were not.
+        tolerance: N m.
+        evaluations: number of simulations run.
+    """
+
+    controller: str
+    steps: int
+    walks_at: float
+    fails_at: float
+    tolerance: float
+    evaluations: int
+
+    @property
+    def threshold(self) -> float:
+        """N m, the bracket's upper end (the smallest limit shown to work)."""
+        return self.walks_at
+
+
+def torque_threshold(context: StudyContext, controller: str, *, steps: int = 4, low: float = 0.0,
+                     high: float | None = None, tolerance: float = 0.5, mass_scale: float = 1.0,
+                     joint: int = 0) -> Threshold:
+    """Bisection on one joint's torque limit (default the ankle) for walking ``steps`` steps.
+
+    Args:
+        low: N m, a limit assumed (and checked) to fail; 0 means "no torque at all".
+        high: N m, a limit that walks; default: 1.5 x the unlimited run's peak torque on that joint.
+        tolerance: N m, bracket width at which to stop.
+        joint: 0 ankle, 1 stance knee, 2 hip, 3 swing knee.
+
+    Raises:
+        InvalidArgumentError: if ``high`` does not walk (nothing to bracket).
+    """
+    evaluations = 0
+
+    def walks(limit: float) -> bool:
+        nonlocal evaluations
+        evaluations += 1
+        limits = np.full(4, np.inf)
+        limits[joint] = limit
+        return run_scenario(context, controller, steps=steps, torque_limits=limits,
+                            mass_scale=mass_scale).steps_completed >= steps
+
+    if high is None:
+        unlimited = run_scenario(context, controller, steps=steps, mass_scale=mass_scale)
+        evaluations += 1
+        if unlimited.steps_completed < steps:
+            raise InvalidArgumentError(f"{controller} does not walk {steps} steps even without torque limits")
+        high = 1.5 * float(np.abs(unlimited.T[:, joint]).max())
+    if not walks(high):
+        raise InvalidArgumentError(f"{controller} does not walk {steps} steps with a limit of {high:.3f} N m")
+    lo = max(low, 1e-6)
+    if walks(lo):
+        return Threshold(controller, steps, lo, 0.0, tolerance, evaluations)
+    hi = high
+    while hi - lo > tolerance:
+        mid = 0.5 * (lo + hi)
+        if walks(mid):
+            hi = mid
+        else:
+            lo = mid
+    return Threshold(controller, steps, hi, lo, tolerance, evaluations)
+
+
+@dataclass(frozen=True)
+class Floquet:
+    """Stability of a periodic walk: the step-to-step map's linearization at its fixed point.
+
+    Attributes:
+        multipliers: eigenvalues of the Jacobian (complex), largest modulus first.
+        fixed_point: absolute post-impact state (q, v) of the periodic walk.
+        fixed_point_residual: |P(x*) - x*|.
+        epsilon: finite-difference step.
+        jacobian: (8, 8).
+    """
+
+    multipliers: np.ndarray
+    fixed_point: np.ndarray
+    fixed_point_residual: float
+    epsilon: float
+    jacobian: np.ndarray
+
+    @property
+    def max_modulus(self) -> float:
+        """Largest |multiplier|: < 1 means the walk is locally stable."""
+        return float(np.abs(self.multipliers).max())
+
+
+def floquet_multipliers(step_map: Callable[[np.ndarray], np.ndarray], x_star: np.ndarray,
+                        epsilon: float = 1e-6) -> tuple[np.ndarray, np.ndarray]:
+    """Eigenvalues (largest modulus first) and Jacobian of ``step_map`` at ``x_star`` by central differences."""
+    x_star = np.asarray(x_star, dtype=float)
+    n = x_star.size
+    J = np.zeros((n, n))
+    for i in range(n):
+        dx = np.zeros(n)
+        dx[i] = epsilon
+        J[:, i] = (step_map(x_star + dx) - step_map(x_star - dx)) / (2.0 * epsilon)
+    eig = np.linalg.eigvals(J)
+    return eig[np.argsort(-np.abs(eig))], J
+
+
+def walker_step_map(context: StudyContext, controller: str, mass_scale: float = 1.0,
+                    ankle_limit: float | None = None) -> Callable[[np.ndarray], np.ndarray]:
+    """The closed-loop Poincare map: post-impact state (8,) -> next post-impact state (absolute)."""
+
+    def step_map(x: np.ndarray) -> np.ndarray:
+        r = run_scenario(context, controller, steps=1, mass_scale=mass_scale, ankle_limit=ankle_limit,
+                         q0=x[:4], v0=x[4:])
+        if r.steps_completed < 1:
+            return np.full(8, np.nan)
+        return np.concatenate([r.q[-1], r.v[-1]])
+
+    return step_map
+
+
+def walker_floquet(context: StudyContext, controller: str, *, settle_steps: int = 12, epsilon: float = 1e-6,
+                   mass_scale: float = 1.0) -> Floquet:
+    """Floquet multipliers of a controller's periodic walk.
+
+    The fixed point is found by walking ``settle_steps`` steps from the gait's
+    start (the closed loop converges to its own periodic orbit), then the
+    Jacobian of the step-to-step map by central differences.
+    """
+    settle = run_scenario(context, controller, steps=settle_steps, mass_scale=mass_scale)
+    if settle.steps_completed < settle_steps:
+        nan = np.full(8, np.nan)
+        return Floquet(np.full(8, np.nan + 0j), nan, float("nan"), epsilon, np.full((8, 8), np.nan))
+    x_star = np.concatenate([settle.q[-1], settle.v[-1]])
+    step_map = walker_step_map(context, controller, mass_scale)
+    residual = float(np.abs(step_map(x_star) - x_star).max())
+    multipliers, J = floquet_multipliers(step_map, x_star, epsilon)
+    return Floquet(multipliers, x_star, residual, epsilon, J)

@@ -1,0 +1,174 @@
+"""Robustness maps: steps walked over a grid of controllers x ankle limits x plant mass scales.
+
+Finished cells are appended to ``DIR/cells.jsonl`` as they complete, so an
+interrupted sweep keeps them and a rerun with the same grid only computes
+the rest. At the end the table is written as ``DIR/sweep.csv`` and
+``DIR/sweep.json`` and one heatmap per controller as ``DIR/heatmap_<c>.png``.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from walker.errors import DataFileError, InvalidArgumentError
+from walker.study.parallel import Job, Payload, run_jobs
+from walker.study.scenarios import CONTROLLERS
+
+CELLS_FILE = "cells.jsonl"
+
+
+def parse_range(text: str, name: str) -> list[float]:
+    """``START:STOP:STEP`` (STOP included) or a comma list or one number -> values."""
+    try:
+        if ":" in text:
+            parts = [float(p) for p in text.split(":")]
+            if len(parts) != 3:
+                raise ValueError
+            start, stop, step = parts
+            if step == 0 or (stop - start) * step < 0:
+                raise ValueError
+            n = int(math.floor((stop - start) / step + 1e-9)) + 1
+            return [round(start + k * step, 10) for k in range(n)]
+        return [float(p) for p in text.split(",") if p.strip()]
+    except ValueError as exc:
+        raise InvalidArgumentError(f"{name} must be START:STOP:STEP or a comma list of numbers, got {text!r}") from exc
+
+
+@dataclass
+class SweepResult:
+    """The robustness map.
+
+    Attributes:
+        controllers, ankle_limits, mass_scales: the grid axes.
+        steps: steps asked per cell.
+        rows: one dict per cell (controller, ankle_limit, mass_scale, steps_completed, failure, max error...).
+        computed: cells computed by this call (the rest were read from an earlier, interrupted run).
+        out_dir: where the files are.
+    """
+
+    controllers: list[str]
+    ankle_limits: list[float]
+    mass_scales: list[float]
+    steps: int
+    rows: list[dict[str, Any]]
+    computed: int
+    out_dir: Path
+
+    def grid(self, controller: str) -> np.ndarray:
+        """Steps walked, rows = mass scales, columns = ankle limits."""
+        out = np.full((len(self.mass_scales), len(self.ankle_limits)), np.nan)
+        for row in self.rows:
+            if row["controller"] == controller:
+                i = self.mass_scales.index(row["mass_scale"])
+                j = self.ankle_limits.index(row["ankle_limit"])
+                out[i, j] = row["steps_completed"]
+        return out
+
+    def table(self) -> list[tuple]:
+        """Comparable rows (controller, ankle limit, mass scale, steps, failure)."""
+        return sorted((r["controller"], r["ankle_limit"], r["mass_scale"], r["steps_completed"], r["failure"])
+                      for r in self.rows)
+
+
+def _row(job: Job, summary: dict[str, Any]) -> dict[str, Any]:
+    return {"controller": job.controller, "ankle_limit": job.ankle_limit, "mass_scale": job.mass_scale,
+            "steps": job.steps, "steps_completed": summary["steps_completed"], "failure": summary["failure"],
+            "max_abs_error": max(summary["max_abs_error"]), "max_ankle_torque": summary["max_abs_torque"][0],
+            "simulated_time": summary["simulated_time"], "wall_time": summary["wall_time"]}
+
+
+def _read_cells(path: Path) -> dict[str, dict[str, Any]]:
+    done: dict[str, dict[str, Any]] = {}
+    if not path.exists():
+        return done
+    for number, line in enumerate(path.read_text().splitlines(), 1):
+        if not line.strip():
+            continue
+        try:
+            entry = json.loads(line)
+            done[entry["key"]] = entry["row"]
+        except (json.JSONDecodeError, KeyError, TypeError) as exc:
+            if number == len(path.read_text().splitlines()):
+                break  # a last line cut short by an interruption: recompute that cell
+            raise DataFileError(f"{path}: line {number} is not a sweep cell ({exc})") from exc
+    return done
+
+
+def sweep(payload: Payload, *, controllers: Sequence[str], ankle_limits: Sequence[float],
+          mass_scales: Sequence[float], steps: int, out_dir: str | Path, workers: int | None = None,
+          scheduler: str | None = None, progress: Callable[[int, int], None] | None = None,
+          max_new_cells: int | None = None) -> SweepResult:
+    """Compute (or finish) a robustness map and write its files.
+
+    Args:
+        payload: walker URDF and gait.
+        controllers: subset of ("ctm", "smc", "qp").
+        ankle_limits: N m.
+        mass_scales: plant masses relative to the controller's model.
+        steps: steps per cell.
+        out_dir: output folder (created; an earlier run's cells there are reused).
+        workers: local processes (default one per core); ignored with ``scheduler``.
+        scheduler: Dask scheduler address.
+        progress: callback (done, total).
+        max_new_cells: stop after computing this many new cells (for staged runs); None = all.
+    """
+    for c in controllers:
+        if c not in CONTROLLERS:
+            raise InvalidArgumentError(f"controllers must be among {', '.join(CONTROLLERS)}; got {c!r}")
+    if not ankle_limits or not mass_scales or any(x <= 0 for x in (*ankle_limits, *mass_scales)):
+        raise InvalidArgumentError("ankle limits and mass scales must be non-empty lists of positive numbers")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    cells_path = out / CELLS_FILE
+    done = _read_cells(cells_path)
+    jobs = [Job(c, float(a), float(m), int(steps)) for c in controllers for m in mass_scales for a in ankle_limits]
+    todo = [j for j in jobs if j.key not in done]
+    if max_new_cells is not None:
+        todo = todo[:max_new_cells]
+    computed = 0
+    with open(cells_path, "a") as fh:
+        for job, outcome in run_jobs(todo, payload, workers=workers, scheduler=scheduler, progress=progress):
+            row = _row(job, outcome["summary"])
+            fh.write(json.dumps({"key": job.key, "row": row}) + "\n")
+            fh.flush()
+            os.fsync(fh.fileno())
+            done[job.key] = row
+            computed += 1
+    rows = [done[j.key] for j in jobs if j.key in done]
+    result = SweepResult(list(controllers), [float(a) for a in ankle_limits], [float(m) for m in mass_scales],
+                         int(steps), rows, computed, out)
+    if len(rows) == len(jobs):
+        write_outputs(result)
+    return result
+
+
+def write_outputs(result: SweepResult) -> list[Path]:
+    """sweep.csv, sweep.json and one heatmap PNG per controller."""
+    from viz.plots import plot_heatmap
+
+    out = result.out_dir
+    buf = io.StringIO()
+    fields = list(result.rows[0].keys())
+    writer = csv.DictWriter(buf, fieldnames=fields)
+    writer.writeheader()
+    for row in sorted(result.rows, key=lambda r: (r["controller"], r["mass_scale"], r["ankle_limit"])):
+        writer.writerow(row)
+    paths = [out / "sweep.csv", out / "sweep.json"]
+    paths[0].write_text(buf.getvalue())
+    meta = {k: v for k, v in asdict(result).items() if k != "out_dir"}
+    paths[1].write_text(json.dumps(meta, indent=1))
+    for c in result.controllers:
+        paths.append(plot_heatmap(result.grid(c), result.ankle_limits, result.mass_scales, out / f"heatmap_{c}.png",
+                                  x_label="ankle torque limit (N m)", y_label="plant mass scale",
+                                  title=f"{c.upper()}: steps walked (of {result.steps})"))
+    return paths
