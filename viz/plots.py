@@ -70,28 +70,26 @@ def _limits(result: SimResult, limits: Sequence[float] | None) -> Sequence[float
     return [np.inf if x is None else x for x in stored] if stored else None
 
 
-def plot_errors(result: SimResult, path: str | Path, title: str = "") -> Path:
-    """Tracking error per joint vs time (impacts dashed, failure red); 800 x 800 px."""
+def errors_figure(result: SimResult, title: str = "") -> Figure:
+    """Tracking error per joint vs time (impacts dashed, failure red): 4 axes, 800 x 800 px."""
     fig = Figure(figsize=(8, 8))
     _draw_errors(_joint_axes(fig, 0, 1), result)
     fig.suptitle(title or "tracking error")
     fig.tight_layout()
-    return _save(fig, path)
+    return fig
 
 
-def plot_torques(result: SimResult, path: str | Path, limits: Sequence[float] | None = None,
-                 title: str = "") -> Path:
-    """Joint torques per joint vs time with the limits drawn; 800 x 800 px."""
+def torques_figure(result: SimResult, limits: Sequence[float] | None = None, title: str = "") -> Figure:
+    """Joint torques per joint vs time with the limits drawn: 4 axes, 800 x 800 px."""
     fig = Figure(figsize=(8, 8))
     _draw_torques(_joint_axes(fig, 0, 1), result, _limits(result, limits))
     fig.suptitle(title or "joint torques")
     fig.tight_layout()
-    return _save(fig, path)
+    return fig
 
 
-def plot_simulation(result: SimResult, path: str | Path, title: str = "",
-                    limits: Sequence[float] | None = None) -> Path:
-    """Errors (left) and torques (right), one row per joint; 1200 x 800 px."""
+def simulation_figure(result: SimResult, title: str = "", limits: Sequence[float] | None = None) -> Figure:
+    """Errors (left column) and torques (right column), one row per joint: 8 axes, 1200 x 800 px."""
     fig = Figure(figsize=(12, 8))
     _draw_errors(_joint_axes(fig, 0, 2), result)
     _draw_torques(_joint_axes(fig, 1, 2), result, _limits(result, limits))
@@ -99,7 +97,24 @@ def plot_simulation(result: SimResult, path: str | Path, title: str = "",
     status = "walked" if result.failure is None else f"failed ({result.failure.reason})"
     fig.suptitle(title or f"{result.info.get('controller', '')}: {status}, {m['steps_completed']} steps")
     fig.tight_layout()
-    return _save(fig, path)
+    return fig
+
+
+def plot_errors(result: SimResult, path: str | Path, title: str = "") -> Path:
+    """Save :func:`errors_figure` as PNG."""
+    return _save(errors_figure(result, title), path)
+
+
+def plot_torques(result: SimResult, path: str | Path, limits: Sequence[float] | None = None,
+                 title: str = "") -> Path:
+    """Save :func:`torques_figure` as PNG."""
+    return _save(torques_figure(result, limits, title), path)
+
+
+def plot_simulation(result: SimResult, path: str | Path, title: str = "",
+                    limits: Sequence[float] | None = None) -> Path:
+    """Save :func:`simulation_figure` as PNG."""
+    return _save(simulation_figure(result, title, limits), path)
 
 
 def plot_gait_tile(biped, gait, path: str | Path, frames: int = 12) -> Path:

@@ -229,6 +229,35 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_view(args: argparse.Namespace) -> int:
+    """Show a simulated walk (or the planned gait) in Meshcat, live or as a standalone HTML file."""
+    import time
+    import webbrowser
+
+    from viz.meshcat_viewer import MeshcatViewer, ViewerError, gait_result
+    from walker.result import SimResult
+
+    biped = _biped(args)
+    if args.result is not None:
+        result = SimResult.load(args.result)
+    else:
+        result = gait_result(biped, load_or_plan_gait(args.gait, biped), steps=args.steps)
+    with MeshcatViewer(biped, port=args.port) as viewer:
+        if args.html is not None:
+            print(f"wrote {viewer.save_html(args.html, result)}")
+            return 0
+        viewer.set_animation(result)
+        print(f"viewer: {viewer.url}  (Ctrl-C to stop)", flush=True)
+        if not args.no_browser and not webbrowser.open(viewer.url):
+            raise ViewerError(f"no web browser found: open {viewer.url} yourself, or pass --no-browser")
+        try:
+            while viewer.server is None or viewer.server.poll() is None:
+                time.sleep(0.5)
+        except KeyboardInterrupt:
+            pass
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every sub-command."""
     parser = argparse.ArgumentParser(
@@ -303,6 +332,17 @@ def build_parser() -> argparse.ArgumentParser:
     where.add_argument("--workers", type=int, help="local worker processes (default: one per core)")
     where.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler, e.g. tcp://127.0.0.1:8786")
     sw.add_argument("-o", "--output", type=Path, required=True, help="output folder (cells kept for resuming)")
+
+    view = add("view", cmd_view, "watch a simulated walk or the planned gait in the browser (Meshcat on "
+                                 "127.0.0.1), or write it as a standalone HTML animation")
+    view.add_argument("--urdf", type=Path, help="walker URDF (default: the shipped average adult)")
+    source = view.add_mutually_exclusive_group()
+    source.add_argument("--result", type=Path, help="result JSON from `kneewalker simulate -o`")
+    source.add_argument("--gait", type=Path, help="gait JSON: animate the planned gait (default: the default gait)")
+    view.add_argument("--steps", type=int, default=3, help="steps of a gait replay (default 3)")
+    view.add_argument("--html", type=Path, metavar="OUT", help="write a self-contained HTML animation and exit")
+    view.add_argument("--no-browser", action="store_true", help="print the viewer URL without opening a browser")
+    view.add_argument("--port", type=int, help="viewer web port (default: first free from 7000)")
     return parser
 
 

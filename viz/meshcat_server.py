@@ -1,0 +1,52 @@
+"""A Meshcat server that listens on 127.0.0.1 only.
+
+meshcat 0.3.2's own server (``meshcat.servers.zmqserver``) binds its web
+server to every interface whatever host it is given. This entry point runs
+the same ZMQ/websocket bridge with the web server bound to 127.0.0.1 (its
+ZMQ socket already is). Run as ``python -m viz.meshcat_server [--port N]``;
+it prints ``zmq_url=...`` and ``web_url=...`` lines, as meshcat's does.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+HOST = "127.0.0.1"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--port", type=int, default=None, help="web port (default: first free from 7000)")
+    args = parser.parse_args(argv)
+
+    from meshcat.servers import zmqserver
+
+    class LocalBridge(zmqserver.ZMQWebSocketBridge):
+        def make_app(self):
+            app = super().make_app()
+            listen = app.listen
+
+            def listen_local(port, *a, **kw):
+                kw["address"] = HOST
+                return listen(port, *a, **kw)
+
+            app.listen = listen_local
+            return app
+
+    try:
+        bridge = LocalBridge(host=HOST, port=args.port)
+    except OSError as exc:
+        print(f"error=port {args.port} on {HOST} is not available ({exc.strerror or exc})", flush=True)
+        return 2
+    print(f"zmq_url={bridge.zmq_url}", flush=True)
+    print(f"web_url={bridge.web_url}", flush=True)
+    try:
+        bridge.run()
+    except KeyboardInterrupt:
+        pass
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
