@@ -138,7 +138,37 @@ def bench_sim() -> None:
     row("whole control period (QP run)", f"{per_period:.1f} us", "controller + RK4 + events + recording")
 
 
-SECTIONS: dict[str, Callable[[], None]] = {"model": bench_model, "gait": bench_gait, "sim": bench_sim}
+def bench_study() -> None:
+    import tempfile
+
+    from planning import optimize_gait
+    from walker import Biped
+    from walker.study.parallel import Payload
+    from walker.study.reproduce import reproduce
+    from walker.study.sweep import sweep
+
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        reproduce(f"{tmp}/reproduce")
+        row("whole `reproduce` (20-step runs, HTML included)", f"{time.perf_counter() - t0:.1f} s", "(target < 60 s)")
+        biped = Biped.default()
+        payload = Payload(str(biped.urdf_path), optimize_gait(biped).to_dict())
+        grid = {"controllers": ["ctm", "smc"], "ankle_limits": [30.0, 40.0, 50.0], "mass_scales": [0.9, 1.0, 1.1],
+                "steps": 4}
+        rates = {}
+        for workers in (1, 2):
+            t0 = time.perf_counter()
+            result = sweep(payload, out_dir=f"{tmp}/sweep{workers}", workers=workers, **grid)
+            wall = time.perf_counter() - t0
+            steps = sum(r["steps_completed"] for r in result.rows)
+            rates[workers] = steps / wall
+            row(f"sweep throughput, {workers} worker(s)", f"{rates[workers]:.1f} steps/s",
+                f"{len(result.rows)} cells, {steps} steps in {wall:.1f} s")
+        row("sweep parallel efficiency (2 workers)", f"{rates[2] / (2 * rates[1]):.2f}", "(target >= 0.8)")
+
+
+SECTIONS: dict[str, Callable[[], None]] = {"model": bench_model, "gait": bench_gait, "sim": bench_sim,
+                                           "study": bench_study}
 
 
 def main() -> None:

@@ -24,8 +24,13 @@ CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--enable-unsafe-swiftshader", "
 
 
 def chromium() -> str:
+    """Headless Chromium; installed from Debian's packages when missing (we run as root here)."""
     path = shutil.which("chromium") or shutil.which("chromium-browser")
-    assert path, "headless Chromium is needed (Debian package 'chromium'; .ci/run installs it)"
+    if path is None and shutil.which("apt-get") and os.geteuid() == 0:
+        subprocess.run(["apt-get", "update", "-qq"], capture_output=True, timeout=600, check=False)
+        subprocess.run(["apt-get", "install", "-y", "-qq", "chromium"], capture_output=True, timeout=900, check=False)
+        path = shutil.which("chromium")
+    assert path, "headless Chromium is needed: apt-get install chromium"
     return path
 
 

@@ -10,6 +10,7 @@ it prints ``zmq_url=...`` and ``web_url=...`` lines, as meshcat's does.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 
 HOST = "127.0.0.1"
@@ -41,10 +42,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     print(f"zmq_url={bridge.zmq_url}", flush=True)
     print(f"web_url={bridge.web_url}", flush=True)
-    try:
+    with contextlib.suppress(KeyboardInterrupt):
         bridge.run()
-    except KeyboardInterrupt:
-        pass
     return 0
 
 

@@ -23,10 +23,13 @@ def vector(name: str, value: object, size: int) -> np.ndarray:
         InvalidArgumentError: if it cannot be converted, has another length or
             contains NaN/inf.
     """
-    try:
-        arr = np.asarray(value, dtype=float).reshape(-1)
-    except (TypeError, ValueError) as exc:
-        raise InvalidArgumentError(f"{name} must be a vector of {size} numbers, got {value!r}") from exc
+    if type(value) is np.ndarray and value.dtype == np.float64 and value.shape == (size,):
+        arr = value  # fast path: already a float vector of the right size
+    else:
+        try:
+            arr = np.asarray(value, dtype=float).reshape(-1)
+        except (TypeError, ValueError) as exc:
+            raise InvalidArgumentError(f"{name} must be a vector of {size} numbers, got {value!r}") from exc
     if arr.size != size:
         raise InvalidArgumentError(f"{name} must have {size} entries, got {arr.size}")
     if not math.isfinite(float(arr @ arr)):  # NaN/inf anywhere poisons the sum of squares
