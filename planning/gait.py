@@ -11,8 +11,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -22,6 +20,7 @@ from numpy.polynomial import chebyshev as cheb
 
 from walker import Biped
 from walker.errors import DataFileError
+from walker.files import check_format, read_json, write_text_atomic
 
 FORMAT = "kneewalker-gait"
 VERSION = 1
@@ -210,18 +209,7 @@ class Gait:
 
     def save(self, path: str | Path) -> Path:
         """Write the gait as JSON atomically (a failed write leaves no partial file)."""
-        path = Path(path)
-        text = json.dumps(self.to_dict(), indent=1)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-        try:
-            with os.fdopen(fd, "w") as fh:
-                fh.write(text)
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
-        return path
+        return write_text_atomic(path, json.dumps(self.to_dict(), indent=1))
 
     @classmethod
     def load(cls, path: str | Path) -> Gait:
@@ -230,23 +218,12 @@ class Gait:
         Raises:
             DataFileError: missing, not JSON, not a kneewalker gait, another version, or malformed.
         """
-        path = Path(path)
-        try:
-            data = json.loads(path.read_text())
-        except FileNotFoundError as exc:
-            raise DataFileError(f"{path}: gait file not found") from exc
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-            raise DataFileError(f"{path}: not a JSON gait file ({exc})") from exc
-        return cls.from_dict(data, source=str(path))
+        return cls.from_dict(read_json(path, "gait"), source=str(path))
 
     @classmethod
     def from_dict(cls, data: Any, source: str = "gait") -> Gait:
         """Rebuild a gait from :meth:`to_dict` output; ``source`` names it in error messages."""
-        if not isinstance(data, dict) or data.get("format") != FORMAT:
-            found = data.get("format") if isinstance(data, dict) else type(data).__name__
-            raise DataFileError(f"{source}: not a kneewalker gait (format {found!r})")
-        if data.get("version") != VERSION:
-            raise DataFileError(f"{source}: gait file version {data.get('version')!r}, this kneewalker reads {VERSION}")
+        check_format(data, source, FORMAT, VERSION, "gait")
         try:
             grid = data["grid"]
             arrays = {k: np.asarray(grid[k], dtype=float) for k in ("t", "q", "v", "T")}

@@ -31,6 +31,7 @@ from pinocchio.visualize import MeshcatVisualizer
 
 from walker.biped import A_INV, OFFSET, Biped
 from walker.errors import WalkerError
+from walker.files import write_text_atomic
 from walker.result import SimResult
 
 HOST = "127.0.0.1"
@@ -217,12 +218,7 @@ class MeshcatViewer:
         """Write a self-contained HTML page of the scene (and of ``result``'s walk, played on open)."""
         if result is not None:
             self.set_animation(result)
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(f".{path.name}.tmp")
-        tmp.write_text(self.viewer.static_html())
-        tmp.replace(path)
-        return path
+        return write_text_atomic(path, self.viewer.static_html())
 
     def close(self) -> None:
         """Stop the server started by this viewer."""

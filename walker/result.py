@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -12,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from walker.errors import DataFileError
+from walker.files import check_format, read_json, write_text_atomic
 
 FORMAT = "kneewalker-simulation"
 VERSION = 1
@@ -171,18 +170,7 @@ class SimResult:
 
     def save(self, path: str | Path) -> Path:
         """Write JSON atomically (nothing half-written on failure)."""
-        path = Path(path)
-        text = json.dumps(self.to_dict())
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-        try:
-            with os.fdopen(fd, "w") as fh:
-                fh.write(text)
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
-        return path
+        return write_text_atomic(path, json.dumps(self.to_dict()))
 
     @classmethod
     def load(cls, path: str | Path) -> SimResult:
@@ -191,24 +179,13 @@ class SimResult:
         Raises:
             DataFileError: missing, not JSON, another kind or version, or malformed.
         """
-        path = Path(path)
-        try:
-            data = json.loads(path.read_text())
-        except FileNotFoundError as exc:
-            raise DataFileError(f"{path}: result file not found") from exc
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-            raise DataFileError(f"{path}: not a JSON result file ({exc})") from exc
-        return cls.from_dict(data, source=str(path))
+        return cls.from_dict(read_json(path, "result"), source=str(path))
 
     @classmethod
     def from_dict(cls, data: Any, source: str = "result") -> SimResult:
         """Rebuild a result from :meth:`to_dict` output; ``source`` names it in error messages."""
         path = source
-        if not isinstance(data, dict) or data.get("format") != FORMAT:
-            found = data.get("format") if isinstance(data, dict) else type(data).__name__
-            raise DataFileError(f"{path}: not a kneewalker simulation result (format {found!r})")
-        if data.get("version") != VERSION:
-            raise DataFileError(f"{path}: result file version {data.get('version')!r}, this kneewalker reads {VERSION}")
+        check_format(data, source, FORMAT, VERSION, "simulation result")
         try:
             arr = data["arrays"]
             n = len(arr["t"])

@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from walker.biped import Biped
+from walker.files import write_text_atomic
 from walker.result import JOINTS, SimResult
 from walker.study.parallel import Job, Payload, run_calls, run_jobs
 from walker.study.scenarios import CONTROLLER_NAMES, CONTROLLERS, torque_threshold, walker_floquet
@@ -383,8 +384,8 @@ def reproduce(out_dir: str | Path, *, steps: int = 4, long_steps: int = 20, urdf
             pass
     results["files"] = sorted(Path(f).name for f in files)
     results["wall_time"] = time.perf_counter() - t_start
-    (out / "results.json").write_text(json.dumps(_finite(results), indent=1))
-    (out / "report.md").write_text(render_report(results))
+    write_text_atomic(out / "results.json", json.dumps(_finite(results), indent=1))
+    write_text_atomic(out / "report.md", render_report(results))
     return results
 
 

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from walker.errors import DataFileError, InvalidArgumentError
+from walker.files import write_text_atomic
 from walker.study.parallel import Job, Payload, run_jobs
 from walker.study.scenarios import CONTROLLERS
 
@@ -163,10 +164,9 @@ def write_outputs(result: SweepResult) -> list[Path]:
     writer.writeheader()
     for row in sorted(result.rows, key=lambda r: (r["controller"], r["mass_scale"], r["ankle_limit"])):
         writer.writerow(row)
-    paths = [out / "sweep.csv", out / "sweep.json"]
-    paths[0].write_text(buf.getvalue())
     meta = {k: v for k, v in asdict(result).items() if k != "out_dir"}
-    paths[1].write_text(json.dumps(meta, indent=1))
+    paths = [write_text_atomic(out / "sweep.csv", buf.getvalue()),
+             write_text_atomic(out / "sweep.json", json.dumps(meta, indent=1))]
     for c in result.controllers:
         paths.append(plot_heatmap(result.grid(c), result.ankle_limits, result.mass_scales, out / f"heatmap_{c}.png",
                                   x_label="ankle torque limit (N m)", y_label="plant mass scale",
