@@ -13,6 +13,8 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from walker.errors import InvalidArgumentError
+
 
 @runtime_checkable
 class DynamicsModel(Protocol):
@@ -69,7 +71,5 @@ class Controller(ABC):
 def pd_gains(omega_n: float, nv: int) -> tuple[np.ndarray, np.ndarray]:
     """Critically damped gains: Kd = 2 omega_n, Kp = omega_n^2 (paper eq. 11), per joint."""
     if not np.isfinite(omega_n) or omega_n <= 0:
-        from walker.errors import InvalidArgumentError
-
         raise InvalidArgumentError(f"omega_n must be a positive number (rad/s), got {omega_n!r}")
     return np.full(nv, 2.0 * omega_n), np.full(nv, omega_n**2)

@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import sys
 from dataclasses import dataclass
-from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -352,11 +351,6 @@ class Biped:
     def dynamics_model(self, coords: str = "absolute") -> BipedDynamics:
         """The walker as a controller's dynamics interface (M, C, G and the torque map)."""
         return BipedDynamics(self, validate.coords(coords))
-
-    @cached_property
-    def nominal_standing(self) -> np.ndarray:
-        """Absolute angles of standing straight with legs together (rad)."""
-        return OFFSET.copy()
 
 
 class BipedDynamics:

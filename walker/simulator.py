@@ -184,12 +184,7 @@ class Simulator:
         q, v = (A_INV @ (q_in - OFFSET), A_INV @ v_in) if absolute else (q_in, v_in)
 
         dt = 1.0 / self.control_rate
-        capacity = int(math.ceil(steps * 2.0 * self.step_time * self.control_rate)) + steps + 8
-        buf = {k: np.zeros((capacity, w)) for k, w in (("q", 4), ("v", 4), ("T", 4), ("qd", 4), ("contact", 2))}
-        t_buf = np.zeros(capacity)
-        step_buf = np.zeros(capacity, dtype=int)
-        x_buf = np.zeros(capacity)
-        n = 0
+        trace = _Trace(int(math.ceil(steps * 2.0 * self.step_time * self.control_rate)) + steps + 8)
         impacts: list[ImpactEvent] = []
         failure: Failure | None = None
         limits = self.torque_limits
@@ -197,41 +192,29 @@ class Simulator:
         plant = self.plant
         controller = self.controller
         ref_q = reference.q if reference is not None else None
-        t = 0.0
-        t_step = 0.0
-        step = 0
-        x_offset = 0.0
-        positive_work = 0.0
-        saturated = 0
+        t = t_step = x_offset = positive_work = 0.0
+        step = saturated = 0
 
         def to_ctrl(q_rel: np.ndarray, v_rel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             return (A_MATRIX @ q_rel + OFFSET, A_MATRIX @ v_rel) if absolute else (q_rel, v_rel)
 
+        def record(T: np.ndarray, lam: np.ndarray) -> None:
+            trace.add(t, step, x_offset, qc, vc, T, ref_q(t - t_step) if ref_q is not None else qc, lam)
+
         wall0 = time.perf_counter()
         qc, vc = to_ctrl(q, v)
         controller.reset(0.0, qc, vc)
-        height, ahead, _ = self._kinematics(q)
-        while failure is None:
-            if n >= capacity:  # cannot happen before the no-touchdown timeout; guard anyway
-                break
-            tau = t - t_step
-            T_cmd = np.asarray(controller.torque(tau, qc, vc), dtype=float)
-            if limited:
-                T = np.minimum(np.maximum(T_cmd, -limits), limits)
-                if not np.array_equal(T, T_cmd):
-                    saturated += 1
-            else:
-                T = T_cmd
+        height, _, _ = self._kinematics(q)
+        while failure is None and not trace.full:
+            T_cmd = np.asarray(controller.torque(t - t_step, qc, vc), dtype=float)
+            T = np.minimum(np.maximum(T_cmd, -limits), limits) if limited else T_cmd
+            saturated += limited and not np.array_equal(T, T_cmd)
             if not math.isfinite(float(T @ T)):
                 failure = Failure(NON_FINITE, t, step, f"controller returned torques {T_cmd.tolist()}")
                 break
             q_next, v_next = self._advance(q, v, T, dt)
             lam = self._lambda_start
-            t_buf[n], step_buf[n], x_buf[n] = t, step, x_offset
-            buf["q"][n], buf["v"][n], buf["T"][n] = qc, vc, T
-            buf["qd"][n] = ref_q(tau) if ref_q is not None else qc
-            buf["contact"][n] = lam[0], lam[1]
-            n += 1
+            record(T, lam)
             positive_work += dt * float(np.abs(T * v).sum())  # joint power |T_i qd_rel,i|
             if not math.isfinite(float(q_next @ q_next + v_next @ v_next)):
                 failure = Failure(NON_FINITE, t + dt, step, "the state became non-finite")
@@ -239,65 +222,96 @@ class Simulator:
             h_next, ahead_next, hip_z = self._kinematics(q_next)
 
             if h_next <= 0.0 < height and ahead_next >= self.min_step_length:
-                # Locate the touchdown inside this period on the same RK4 map.
-                def height_at(s: float, q=q, v=v, T=T) -> float:
-                    return self._kinematics(self._advance(q, v, T, s)[0])[0]
-
-                s_hit = _illinois(height_at, 0.0, dt, height, h_next, 1e-13)
-                q_pre, v_pre = self._advance(q, v, T, s_hit)
-                t_hit = t + s_hit
-                hit_height = self._kinematics(q_pre)[0]
-                descent = float(plant.swing_foot_velocity(q_pre, v_pre, "relative")[1])
-                result = plant.impact(q_pre, v_pre, "relative")
-                q_pre_abs = A_MATRIX @ q_pre + OFFSET
-                impacts.append(ImpactEvent(
-                    t_hit, step, (float(result.impulse[0]), float(result.impulse[1])), float(result.energy_lost),
-                    (float(result.liftoff_velocity[0]), float(result.liftoff_velocity[1])), hit_height, -descent,
-                    tuple(float(x) for x in q_pre_abs), tuple(float(x) for x in A_MATRIX @ v_pre)))
+                event, after = self._touchdown(q, v, T, t, dt, height, h_next, step)
+                impacts.append(event)
                 step += 1
-                x_offset += result.x_shift
-                q, v = result.q, result.v
-                t = t_step = t_hit
+                x_offset += after.x_shift
+                q, v = after.q, after.v
+                t = t_step = event.time
                 qc, vc = to_ctrl(q, v)
-                height, ahead, _ = self._kinematics(q)
+                height, _, _ = self._kinematics(q)
                 if step >= steps:
-                    t_buf[n], step_buf[n], x_buf[n] = t, step, x_offset
-                    buf["q"][n], buf["v"][n], buf["T"][n] = qc, vc, T
-                    buf["qd"][n] = ref_q(0.0) if ref_q is not None else qc
                     plant._forward_dynamics(q, v, T)
-                    buf["contact"][n] = plant.data.lambda_c[0], plant.data.lambda_c[1]
-                    n += 1
+                    record(T, plant.data.lambda_c)
                     break
                 controller.reset(0.0, qc, vc)
                 continue
 
             q, v, t = q_next, v_next, t + dt
-            height, ahead = h_next, ahead_next
+            height = h_next
             qc, vc = to_ctrl(q, v)
-            stance_flex, swing_flex = -q[1], q[3]
-            if stance_flex < 0.0 or swing_flex < 0.0:
-                which = "stance" if stance_flex < 0.0 else "swing"
-                value = math.degrees(min(stance_flex, swing_flex))
-                failure = Failure(KNEE_HYPEREXTENSION, t, step, f"{which} knee bent backwards to {value:.2f} deg")
-            elif height < -self.scuff_tolerance and ahead < self.min_step_length:
-                failure = Failure(SCUFF, t, step, f"swing foot struck the ground {ahead:.3f} m from the stance foot "
-                                                  f"(needs >= {self.min_step_length:.3f} m)")
-            elif hip_z < self.fall_height:
-                failure = Failure(FALL, t, step, f"hip height {hip_z:.3f} m below {self.fall_height:.3f} m")
-            elif t - t_step > 2.0 * self.step_time:
-                failure = Failure(NO_TOUCHDOWN, t, step, f"no touchdown within {2.0 * self.step_time:.2f} s")
+            failure = self._check(q, t, t_step, step, h_next, ahead_next, hip_z)
             if failure is not None:
-                t_buf[n], step_buf[n], x_buf[n] = t, step, x_offset
-                buf["q"][n], buf["v"][n], buf["T"][n] = qc, vc, T
-                buf["qd"][n] = ref_q(t - t_step) if ref_q is not None else qc
-                buf["contact"][n] = lam[0], lam[1]
-                n += 1
+                record(T, lam)
         wall = time.perf_counter() - wall0
         info: dict[str, Any] = {"control_rate": self.control_rate, "coords": self.coords,
                                 "torque_limits": [float(x) if np.isfinite(x) else None for x in limits],
                                 "plant_urdf": str(plant.urdf_path), "model_urdf": str(self.biped.urdf_path),
                                 "controller": type(controller).__name__, "positive_work": positive_work,
                                 "saturated_samples": saturated, "step_time": self.step_time}
-        return SimResult(t_buf[:n].copy(), step_buf[:n].copy(), buf["q"][:n].copy(), buf["v"][:n].copy(),
-                         buf["T"][:n].copy(), buf["qd"][:n].copy(), buf["contact"][:n].copy(), x_buf[:n].copy(),
-                         impacts, steps, min(step, steps), failure, wall, info)
+        return SimResult(*trace.arrays(), impacts, steps, min(step, steps), failure, wall, info)
+
+    def _touchdown(self, q: np.ndarray, v: np.ndarray, T: np.ndarray, t: float, dt: float, height: float,
+                   h_next: float, step: int):
+        """Locate the touchdown inside the period on the same RK4 map; apply the impact map."""
+        def height_at(s: float) -> float:
+            return self._kinematics(self._advance(q, v, T, s)[0])[0]
+
+        s_hit = _illinois(height_at, 0.0, dt, height, h_next, 1e-13)
+        q_pre, v_pre = self._advance(q, v, T, s_hit)
+        plant = self.plant
+        descent = float(plant.swing_foot_velocity(q_pre, v_pre, "relative")[1])
+        after = plant.impact(q_pre, v_pre, "relative")
+        event = ImpactEvent(
+            t + s_hit, step, (float(after.impulse[0]), float(after.impulse[1])), float(after.energy_lost),
+            (float(after.liftoff_velocity[0]), float(after.liftoff_velocity[1])), self._kinematics(q_pre)[0],
+            -descent, tuple(float(x) for x in A_MATRIX @ q_pre + OFFSET), tuple(float(x) for x in A_MATRIX @ v_pre))
+        return event, after
+
+    def _check(self, q: np.ndarray, t: float, t_step: float, step: int, height: float, ahead: float,
+               hip_z: float) -> Failure | None:
+        """The failure, if the state (relative q) at time t ends the walk."""
+        stance_flex, swing_flex = -q[1], q[3]
+        if stance_flex < 0.0 or swing_flex < 0.0:
+            which = "stance" if stance_flex < 0.0 else "swing"
+            value = math.degrees(min(stance_flex, swing_flex))
+            return Failure(KNEE_HYPEREXTENSION, t, step, f"{which} knee bent backwards to {value:.2f} deg")
+        if height < -self.scuff_tolerance and ahead < self.min_step_length:
+            return Failure(SCUFF, t, step, f"swing foot struck the ground {ahead:.3f} m from the stance foot "
+                                           f"(needs >= {self.min_step_length:.3f} m)")
+        if hip_z < self.fall_height:
+            return Failure(FALL, t, step, f"hip height {hip_z:.3f} m below {self.fall_height:.3f} m")
+        if t - t_step > 2.0 * self.step_time:
+            return Failure(NO_TOUCHDOWN, t, step, f"no touchdown within {2.0 * self.step_time:.2f} s")
+        return None
+
+
+class _Trace:
+    """Preallocated per-sample buffers of a run."""
+
+    def __init__(self, capacity: int):
+        self.capacity = capacity
+        self.n = 0
+        self.t = np.zeros(capacity)
+        self.step = np.zeros(capacity, dtype=int)
+        self.x = np.zeros(capacity)
+        self.q, self.v, self.T, self.qd = (np.zeros((capacity, 4)) for _ in range(4))
+        self.contact = np.zeros((capacity, 2))
+
+    @property
+    def full(self) -> bool:
+        return self.n >= self.capacity
+
+    def add(self, t: float, step: int, x: float, q: np.ndarray, v: np.ndarray, T: np.ndarray, qd: np.ndarray,
+            contact: np.ndarray) -> None:
+        n = self.n
+        self.t[n], self.step[n], self.x[n] = t, step, x
+        self.q[n], self.v[n], self.T[n], self.qd[n] = q, v, T, qd
+        self.contact[n] = contact[0], contact[1]
+        self.n = n + 1
+
+    def arrays(self) -> tuple[np.ndarray, ...]:
+        """t, step, q, v, T, q_desired, contact, x_offset (copies, trimmed), in SimResult's order."""
+        n = self.n
+        return (self.t[:n].copy(), self.step[:n].copy(), self.q[:n].copy(), self.v[:n].copy(), self.T[:n].copy(),
+                self.qd[:n].copy(), self.contact[:n].copy(), self.x[:n].copy())
