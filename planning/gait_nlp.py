@@ -178,7 +178,11 @@ class _Constraints:
 
 def initial_guess_arrays(biped: Biped, options: GaitOptions, times: np.ndarray
                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """A plausible (not feasible) step: legs swing through +-alpha, swing knee bends mid-step.
+    """A plausible (not feasible) step: legs swing through +-alpha at constant rates, the
+    stance knee slightly bent, the swing knee bending mid-step.
+
+    (Among guesses tried on the default walker these flexions took the fewest IPOPT
+    iterations, about 40 against 55-60; all reached the same optimum.)
 
     Returns relative q, v, a and T at ``times`` (s).
     """
@@ -188,15 +192,16 @@ def initial_guess_arrays(biped: Biped, options: GaitOptions, times: np.ndarray
     T_f = options.step_time
     s = times / T_f
     w = math.pi / T_f
-    knee_peak = 0.5 * (options.joint_ranges.knee_flexion[0] + options.joint_ranges.knee_flexion[1])
-    stance_flex = 0.05
-    # Absolute angles: stance shank -alpha -> alpha, thighs likewise, swing knee bump.
-    q1 = -alpha + 2 * alpha * s
-    dq1 = np.full_like(s, 2 * alpha / T_f)
+    knee_lo, knee_hi = options.joint_ranges.knee_flexion
+    stance_flex = min(max(0.3, knee_lo), knee_hi)  # rad
+    swing_bump = 0.35 * (knee_lo + knee_hi)  # rad above the lower bound at mid-step
     bump, dbump, ddbump = np.sin(math.pi * s), w * np.cos(math.pi * s), -(w**2) * np.sin(math.pi * s)
-    q_rel = np.column_stack([q1, -stance_flex * bump, 2 * alpha - 4 * alpha * s, knee_peak * bump])
-    v_rel = np.column_stack([dq1, -stance_flex * dbump, np.full_like(s, -4 * alpha / T_f), knee_peak * dbump])
-    a_rel = np.column_stack([np.zeros_like(s), -stance_flex * ddbump, np.zeros_like(s), knee_peak * ddbump])
+    zero = np.zeros_like(s)
+    q_rel = np.column_stack([-alpha + 2 * alpha * s, np.full_like(s, -stance_flex), 2 * alpha - 4 * alpha * s,
+                             knee_lo + swing_bump * bump])
+    v_rel = np.column_stack([np.full_like(s, 2 * alpha / T_f), zero, np.full_like(s, -4 * alpha / T_f),
+                             swing_bump * dbump])
+    a_rel = np.column_stack([zero, zero, zero, swing_bump * ddbump])
     T = np.array([M @ a + C @ v + G for M, C, G, a, v in
                   ((*biped.dynamics(q, v, "relative"), a, v) for q, v, a in zip(q_rel, v_rel, a_rel, strict=True))])
     return q_rel, v_rel, a_rel, T
