@@ -58,10 +58,6 @@ def _joint_info(model: pin.Model, i: int) -> _Joint:
                   np.array(placement.translation), joint.idx_q, joint.idx_v)
 
 
-def _skew(w):
-    return ca.vertcat(ca.horzcat(0, -w[2], w[1]), ca.horzcat(w[2], 0, -w[0]), ca.horzcat(-w[1], w[0], 0))
-
-
 def _rotation(axis: np.ndarray, angle) -> ca.SX:
     """Rodrigues' formula, exact for the principal axes."""
     K = ca.SX(_skew_np(axis))

@@ -176,3 +176,18 @@ def test_lone_rolling_disc_normal_force_is_mg(tmp_path):
         force = disc.contact_force(qr, vr, T, "relative")
         assert force.normal == pytest.approx(m * G0, rel=1e-8)
         assert abs(force.tangential) < 1e-8 * m * G0
+
+
+def test_hat_on_either_thigh_is_the_same_walker(biped, tmp_path, rng):
+    def move_hat(root):
+        mount = find(root, "joint", "hat_mount")
+        mount.find("parent").set("link", "thigh_b")
+        mount.find("origin").set("xyz", "0 0 0")  # thigh B's frame is at the hip
+
+    other = Biped.from_urdf(write_mutated_urdf(tmp_path, "hat_on_b", move_hat))
+    assert other.body.hip_mass == pytest.approx(biped.body.hip_mass)
+    assert other.body.thigh.mass == pytest.approx(biped.body.thigh.mass)
+    for _ in range(5):
+        q, v = random_state(rng)
+        for a, b in zip(other.dynamics(q, v), biped.dynamics(q, v), strict=True):
+            assert np.allclose(a, b, atol=1e-10)

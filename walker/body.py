@@ -263,6 +263,55 @@ def _about(mass: float, com: np.ndarray, i_com: float, point: np.ndarray) -> tup
     return mass * r, i_com + mass * float(r @ r)
 
 
+def _check_standing(path: Path, floating: pin.Model, data: pin.Data, joints: list, swing_foot: pin.SE3
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """At zero angles: knee A over foot A, hip over knee A, and leg B on leg A. Returns (knee A, hip) x-z."""
+    knee_a = data.oMi[STANCE_SHANK_JOINT + 1].translation[[0, 2]]
+    hip = data.oMi[STANCE_SHANK_JOINT + 2].translation[[0, 2]]
+    knee_b = data.oMi[STANCE_SHANK_JOINT + 3].translation[[0, 2]]
+    foot_b = (data.oMi[floating.njoints - 1] * swing_foot).translation[[0, 2]]
+    foot_a = np.zeros(2)
+    stand = "at zero joint angles the walker must stand straight with the legs together"
+    for joint, label, lower, upper in ((joints[0], "knee A over foot A", foot_a, knee_a),
+                                       (joints[1], "hip over knee A", knee_a, hip)):
+        if abs(upper[0] - lower[0]) > _TOL or upper[1] <= lower[1]:
+            raise _fail(path, f"joint '{joint.name}' <origin>",
+                        f"{stand} ({label}: offset {np.round(upper - lower, 6).tolist()} m)")
+    for label, a, b in (("knee", knee_a, knee_b), ("foot centre", foot_a, foot_b)):
+        if np.linalg.norm(a - b) > _TOL:
+            raise _fail(path, f"joint '{joints[2].name}' <origin>",
+                        f"{stand}: the two legs differ, {label} A at {np.round(a, 6).tolist()} m, "
+                        f"{label} B at {np.round(b, 6).tolist()} m")
+    return knee_a, hip
+
+
+def _check_identical_legs(path: Path, floating: pin.Model, data: pin.Data, segments: list[str],
+                          knee: np.ndarray, hip: np.ndarray) -> list[tuple[float, np.ndarray, float]]:
+    """Shanks alike about the knee, thighs alike about the hip (a hip point mass aside).
+
+    Returns (mass, COM x-z, I_yy about the COM) of stance shank, stance thigh, swing thigh, swing shank.
+    """
+    bodies = [_world_inertia(floating, data, STANCE_SHANK_JOINT + k) for k in range(4)]
+    (m_sa, c_sa, i_sa), (m_ta, c_ta, i_ta), (m_tb, c_tb, i_tb), (m_sb, c_sb, i_sb) = bodies
+    first_sa, inertia_sa = _about(m_sa, c_sa, i_sa, knee)
+    first_sb, inertia_sb = _about(m_sb, c_sb, i_sb, knee)
+    first_ta, inertia_ta = _about(m_ta, c_ta, i_ta, hip)
+    first_tb, inertia_tb = _about(m_tb, c_tb, i_tb, hip)
+    checks = (
+        (segments[3], "mass", m_sa, m_sb),
+        (segments[3], "first moment about the knee", first_sa, first_sb),
+        (segments[3], "inertia about the knee", inertia_sa, inertia_sb),
+        (segments[2], "first moment about the hip", first_ta, first_tb),
+        (segments[2], "inertia about the hip", inertia_ta, inertia_tb),
+    )
+    for link, what, a, b in checks:
+        if np.max(np.abs(np.asarray(a) - np.asarray(b))) > _TOL * max(1.0, float(np.max(np.abs(a)))):
+            raise _fail(path, f"link '{link}' <inertial>",
+                        f"both legs must be identical: {what} is {np.round(a, 6).tolist()} on leg A "
+                        f"and {np.round(b, 6).tolist()} on leg B")
+    return bodies
+
+
 def load_walker(path: str | Path) -> LoadedWalker:
     """Read, validate and model a walker URDF.
 
@@ -303,52 +352,20 @@ def load_walker(path: str | Path) -> LoadedWalker:
 
     data = floating.createData()
     pin.forwardKinematics(floating, data, pin.neutral(floating))
-    knee_a = data.oMi[STANCE_SHANK_JOINT + 1].translation[[0, 2]]
-    hip = data.oMi[STANCE_SHANK_JOINT + 2].translation[[0, 2]]
-    knee_b = data.oMi[STANCE_SHANK_JOINT + 3].translation[[0, 2]]
-    foot_b = (data.oMi[swing_joint] * swing_foot).translation[[0, 2]]
-    foot_a = np.zeros(2)
-    stand = "at zero joint angles the walker must stand straight with the legs together"
-    for joint, label, lower, upper in ((joints[0], "knee A over foot A", foot_a, knee_a),
-                                       (joints[1], "hip over knee A", knee_a, hip)):
-        if abs(upper[0] - lower[0]) > _TOL or upper[1] <= lower[1]:
-            raise _fail(path, f"joint '{joint.name}' <origin>",
-                        f"{stand} ({label}: offset {np.round(upper - lower, 6).tolist()} m)")
-    for label, a, b in (("knee", knee_a, knee_b), ("foot centre", foot_a, foot_b)):
-        if np.linalg.norm(a - b) > _TOL:
-            raise _fail(path, f"joint '{joints[2].name}' <origin>",
-                        f"{stand}: the two legs differ, {label} A at {np.round(a, 6).tolist()} m, "
-                        f"{label} B at {np.round(b, 6).tolist()} m")
-
-    bodies = [_world_inertia(floating, data, STANCE_SHANK_JOINT + k) for k in range(4)]
-    (m_sa, c_sa, i_sa), (m_ta, c_ta, i_ta), (m_tb, c_tb, i_tb), (m_sb, c_sb, i_sb) = bodies
-    first_sa, inertia_sa = _about(m_sa, c_sa, i_sa, knee_a)
-    first_sb, inertia_sb = _about(m_sb, c_sb, i_sb, knee_b)
-    first_ta, inertia_ta = _about(m_ta, c_ta, i_ta, hip)
-    first_tb, inertia_tb = _about(m_tb, c_tb, i_tb, hip)
-    checks = (
-        (segments[3], "mass", m_sa, m_sb),
-        (segments[3], "first moment about the knee", first_sa, first_sb),
-        (segments[3], "inertia about the knee", inertia_sa, inertia_sb),
-        (segments[2], "first moment about the hip", first_ta, first_tb),
-        (segments[2], "inertia about the hip", inertia_ta, inertia_tb),
-    )
-    for link, what, a, b in checks:
-        if np.max(np.abs(np.asarray(a) - np.asarray(b))) > _TOL * max(1.0, float(np.max(np.abs(a)))):
-            raise _fail(path, f"link '{link}' <inertial>",
-                        f"both legs must be identical: {what} is {np.round(a, 6).tolist()} on leg A "
-                        f"and {np.round(b, 6).tolist()} on leg B")
-    hip_mass = m_ta - m_tb
-    if hip_mass < -_TOL:
-        hip_mass = 0.0
+    knee_a, hip = _check_standing(path, floating, data, joints, swing_foot)
+    (m_sa, c_sa, i_sa), (m_ta, c_ta, i_ta), (m_tb, c_tb, i_tb), (m_sb, c_sb, i_sb) = _check_identical_legs(
+        path, floating, data, segments, knee_a, hip)
+    # A point mass at the hip (the HAT) may sit on either thigh: the lighter one is the bare thigh.
+    hip_mass = abs(m_ta - m_tb)
+    m_t, c_t, i_t = (m_tb, c_tb, i_tb) if m_tb <= m_ta else (m_ta, c_ta, i_ta)
     thigh_length = float(hip[1] - knee_a[1])
     centre_below_knee = float(knee_a[1])
-    thigh = Segment(segments[2], m_tb, thigh_length, float(hip[1] - c_tb[1]), i_tb)
-    shank = Segment(segments[3], m_sb, centre_below_knee + radius_a, float(knee_b[1] - c_sb[1]), i_sb)
+    thigh = Segment(segments[2] if m_tb <= m_ta else segments[1], m_t, thigh_length, float(hip[1] - c_t[1]), i_t)
+    shank = Segment(segments[3], m_sb, centre_below_knee + radius_a, float(knee_a[1] - c_sb[1]), i_sb)
     body = BodyDescription(
         path=path, name=robot.name, thigh=thigh, shank=shank, hip_mass=float(hip_mass),
         foot_radius=radius_a, foot_centre_below_knee=centre_below_knee,
-        total_mass=float(sum(b[0] for b in bodies)),
+        total_mass=float(m_sa + m_ta + m_tb + m_sb),
         joint_names=(joints[0].name, joints[1].name, joints[2].name),
         link_names=(segments[0], segments[1], segments[2], segments[3]),
     )
