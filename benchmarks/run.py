@@ -143,9 +143,9 @@ def bench_study() -> None:
 
     from planning import optimize_gait
     from walker import Biped
+    from walker.study.paper import reproduce
     from walker.study.parallel import Payload
-    from walker.study.reproduce import reproduce
-    from walker.study.sweep import sweep
+    from walker.study.robustness import sweep
 
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()

@@ -140,3 +140,19 @@ def test_cli_simulate_prints_metrics_and_saves(tmp_path, default_gait):
     bad = subprocess.run([sys.executable, "-m", "walker.cli", "simulate", "--gait", str(tmp_path / "nope.json"),
                           "--controller", "ctm"], capture_output=True, text=True, timeout=60)
     assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
+
+
+def _make_variant(args):
+    path, out = args
+    return str(urdf_variant(path, mass_scale=0.95, output=out))
+
+
+def test_parallel_workers_may_write_the_same_variant(biped, tmp_path):
+    from concurrent.futures import ProcessPoolExecutor
+
+    out = tmp_path / "same.urdf"
+    with ProcessPoolExecutor(2) as pool:
+        paths = list(pool.map(_make_variant, [(str(biped.urdf_path), str(out))] * 8))
+    assert set(paths) == {str(out)}
+    assert Biped.from_urdf(out).total_mass == pytest.approx(0.95 * biped.total_mass)
+    assert not [p for p in tmp_path.iterdir() if p.name.endswith(".tmp")]

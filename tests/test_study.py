@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 from walker.study import StudyContext, floquet_multipliers, run_scenario, torque_threshold, walker_floquet
+from walker.study.paper import evaluate_claims, render_report, reproduce
 from walker.study.parallel import Payload
-from walker.study.reproduce import evaluate_claims, render_report, reproduce
-from walker.study.sweep import CELLS_FILE, parse_range, sweep
+from walker.study.robustness import CELLS_FILE, parse_range, sweep
 
 
 @pytest.fixture(scope="module")

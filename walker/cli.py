@@ -187,7 +187,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
     """Rerun the paper's whole study and write the report."""
-    from walker.study.reproduce import evaluate_claims, reproduce
+    from walker.study.paper import evaluate_claims, reproduce
 
     results = reproduce(args.output, steps=args.steps, long_steps=args.long_steps, urdf=args.urdf,
                         workers=args.workers, html=not args.no_html, progress=_progress)
@@ -204,7 +204,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 def cmd_sweep(args: argparse.Namespace) -> int:
     """Robustness map over controllers x ankle limits x plant mass scales."""
     from walker.study.parallel import Payload, ProgressBar
-    from walker.study.sweep import parse_range, sweep
+    from walker.study.robustness import parse_range, sweep
 
     biped = _biped(args)
     gait = load_or_plan_gait(args.gait, biped)

@@ -18,6 +18,7 @@ import yourdfpy
 from walker import validate
 from walker.body import load_walker
 from walker.errors import URDFError
+from walker.files import write_text_atomic
 
 
 def _scaled_origin(origin: np.ndarray | None, length_scale: float) -> np.ndarray | None:
@@ -99,10 +100,7 @@ def urdf_variant(path: str | Path, *, mass_scale: float = 1.0, length_scale: flo
         folder = Path(tempfile.gettempdir()) / "kneewalker-variants"
         folder.mkdir(parents=True, exist_ok=True)
         output = folder / f"{Path(path).stem}-{tag}.urdf"
-    output = Path(output)
-    output.parent.mkdir(parents=True, exist_ok=True)
-    tmp = output.with_name(f".{output.name}.tmp")
-    urdf.write_xml_file(str(tmp))
-    tmp.replace(output)
+    # A unique temporary file, then a rename: parallel workers may write the same variant at once.
+    output = write_text_atomic(output, urdf.write_xml_string().decode("ascii"))
     load_walker(output)  # the variant must itself be a valid walker
     return output

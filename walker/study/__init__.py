@@ -6,10 +6,13 @@ in ``walker`` imports it.
 
 * :mod:`walker.study.scenarios`: controllers with the paper's gains, one scenario
   run, torque-threshold bisection, Floquet multipliers of the step-to-step map;
-* :mod:`walker.study.sweep`: robustness maps over a grid, on local processes or Dask;
-* :mod:`walker.study.reproduce`: the whole paper study and its report.
+* :mod:`walker.study.robustness`: robustness maps over a grid, on local processes or Dask;
+* :mod:`walker.study.paper`: the whole paper study and its report.
 """
 
+from walker.study.paper import evaluate_claims, render_report, reproduce
+from walker.study.parallel import Job, Payload, run_jobs
+from walker.study.robustness import SweepResult, parse_range, sweep
 from walker.study.scenarios import (
     CONTROLLER_NAMES,
     CONTROLLERS,
@@ -27,6 +30,15 @@ from walker.study.scenarios import (
 
 __all__ = [
     "CONTROLLERS",
+    "Job",
+    "Payload",
+    "SweepResult",
+    "evaluate_claims",
+    "parse_range",
+    "render_report",
+    "reproduce",
+    "run_jobs",
+    "sweep",
     "CONTROLLER_NAMES",
     "Floquet",
     "StudyContext",

@@ -30,6 +30,11 @@ class Payload:
     urdf: str
     gait: dict
 
+    @classmethod
+    def of(cls, biped, gait) -> Payload:
+        """The payload of a walker and a :class:`planning.Gait`."""
+        return cls(str(biped.urdf_path), gait.to_dict())
+
     @property
     def key(self) -> str:
         """Fingerprint of the payload (URDF path + gait content)."""
