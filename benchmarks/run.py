@@ -121,19 +121,17 @@ def bench_sim() -> None:
         wall = statistics.median(walls)
         row(f"4-step {kind.upper()} walk at 1 kHz", f"{wall * 1e3:.0f} ms",
             f"real-time factor {result.duration / wall:.1f}x (target >= 50x), {len(result.t)} control periods")
-    # The ceiling: Pinocchio's own calls per control period (4 RK4 stages + the controller's M, C, G).
+    # The ceiling: Pinocchio's own calls per control period (4 RK4 stages + the controller's RNEA).
     qf, vf = biped.floating_state(*biped.to_relative(*gait.start_state()))
     tau = np.zeros(6)
     J = biped._rolling_jacobian
     z = np.zeros(2)
     model, data = biped.model, biped.data
     t_fd = per_call_us(lambda: pin.forwardDynamics(model, data, qf, vf, tau, J, z))
-    t_terms = (per_call_us(lambda: pin.crba(model, data, qf)) + per_call_us(
-        lambda: pin.computeCoriolisMatrix(model, data, qf, vf)) + per_call_us(
-        lambda: pin.computeGeneralizedGravity(model, data, qf)))
-    ceiling = 4 * t_fd + t_terms
+    t_rnea = per_call_us(lambda: pin.rnea(model, data, qf, vf, vf))
+    ceiling = 4 * t_fd + t_rnea
     row("Pinocchio calls per control period", f"{ceiling:.1f} us",
-        f"4 x forwardDynamics {t_fd:.1f} + M,C,G {t_terms:.1f}: ceiling {1e3 / ceiling:.0f}x real time")
+        f"4 x forwardDynamics {t_fd:.1f} + RNEA {t_rnea:.1f}: ceiling {1e3 / ceiling:.0f}x real time")
     per_period = wall / len(result.t) * 1e6
     row("whole control period (QP run)", f"{per_period:.1f} us", "controller + RK4 + events + recording")
 

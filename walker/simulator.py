@@ -192,7 +192,7 @@ class Simulator:
         plant = self.plant
         controller = self.controller
         ref_q = reference.q if reference is not None else None
-        t = t_step = x_offset = positive_work = 0.0
+        t = t_step = x_offset = 0.0
         step = saturated = 0
 
         def to_ctrl(q_rel: np.ndarray, v_rel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -215,7 +215,6 @@ class Simulator:
             q_next, v_next = self._advance(q, v, T, dt)
             lam = self._lambda_start
             record(T, lam)
-            positive_work += dt * float(np.abs(T * v).sum())  # joint power |T_i qd_rel,i|
             if not math.isfinite(float(q_next @ q_next + v_next @ v_next)):
                 failure = Failure(NON_FINITE, t + dt, step, "the state became non-finite")
                 break
@@ -244,12 +243,18 @@ class Simulator:
             if failure is not None:
                 record(T, lam)
         wall = time.perf_counter() - wall0
+        arrays = trace.arrays()
+        t_s, T_s, v_s = arrays[0], arrays[4], arrays[3]
+        v_rel = v_s @ A_INV.T if absolute else v_s
+        # Positive actuator work: joint power |T_i qd_rel,i| held over each (possibly cut) period.
+        positive_work = float((np.abs(T_s[:-1] * v_rel[:-1]).sum(axis=1) * np.diff(t_s)).sum()) if len(t_s) > 1 \
+            else 0.0
         info: dict[str, Any] = {"control_rate": self.control_rate, "coords": self.coords,
                                 "torque_limits": [float(x) if np.isfinite(x) else None for x in limits],
                                 "plant_urdf": str(plant.urdf_path), "model_urdf": str(self.biped.urdf_path),
                                 "controller": type(controller).__name__, "positive_work": positive_work,
                                 "saturated_samples": saturated, "step_time": self.step_time}
-        return SimResult(*trace.arrays(), impacts, steps, min(step, steps), failure, wall, info)
+        return SimResult(*arrays, impacts, steps, min(step, steps), failure, wall, info)
 
     def _touchdown(self, q: np.ndarray, v: np.ndarray, T: np.ndarray, t: float, dt: float, height: float,
                    h_next: float, step: int):
