@@ -115,3 +115,13 @@ def test_cli_info_prints_the_model():
     proc = subprocess.run([sys.executable, "-m", "walker.cli", "info"], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0
     assert "75.000 kg" in proc.stdout and "0.186" in proc.stdout and "thigh" in proc.stdout
+
+
+def test_cli_help_lists_every_command():
+    proc = subprocess.run([sys.executable, "-m", "walker.cli", "--help"], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0
+    for command in ("info", "gait", "simulate", "reproduce", "sweep", "view"):
+        assert command in proc.stdout
+    gait_help = subprocess.run([sys.executable, "-m", "walker.cli", "gait", "--help"], capture_output=True,
+                               text=True, timeout=60).stdout
+    assert "default ./gait.json" in gait_help

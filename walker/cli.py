@@ -18,6 +18,15 @@ from walker.errors import WalkerError
 EXIT_USAGE = 2
 
 
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("kneewalker")
+    except PackageNotFoundError:
+        return "(not installed)"
+
+
 def _biped(args: argparse.Namespace):
     from walker.biped import Biped
 
@@ -99,6 +108,10 @@ def cmd_gait(args: argparse.Namespace) -> int:
           + ", ".join(f"{x:.1f}" for x in h.peak_torque) + " N m")
     out = gait.save(args.output)
     print(f"wrote {out}")
+    if args.plot:
+        from viz.plots import plot_gait_tile
+
+        print(f"wrote {plot_gait_tile(biped, gait, args.plot)}")
     return 0
 
 
@@ -264,7 +277,15 @@ def build_parser() -> argparse.ArgumentParser:
         prog="kneewalker",
         description="Planar biped with knees and rolling feet: model, gait optimization, "
                     "CTM/SMC/QP tracking control, the paper's study and a browser viewer.",
+        epilog="examples:\n"
+               "  kneewalker reproduce -o out          the paper's whole study (about 40 s)\n"
+               "  kneewalker gait -o gait.json         plan the default gait\n"
+               "  kneewalker simulate --controller smc --mass-scale 1.1 --plot smc.png\n"
+               "  kneewalker view --html walk.html     a walk you can open in any browser\n"
+               "Units are SI; angles in rad unless a column says deg. Errors: one line, exit code 2.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
 
@@ -288,6 +309,7 @@ def build_parser() -> argparse.ArgumentParser:
     gait.add_argument("--warm-start", type=Path, metavar="GAIT", help="start from a saved gait")
     gait.add_argument("-o", "--output", type=Path, default=DEFAULT_GAIT_PATH,
                       help=f"output gait JSON (default ./{DEFAULT_GAIT_PATH})")
+    gait.add_argument("--plot", type=Path, metavar="PNG", help="also draw the gait as a stick-figure tile")
 
     sim = add("simulate", cmd_simulate, "track a gait with a controller (CTM, SMC or torque QP) through steps "
                                         "with impacts, torque limits and model mismatch")
