@@ -16,7 +16,7 @@ from walker import OFFSET, Biped
 from walker.biped import A_INV, A_MATRIX
 from walker.body import STANCE_FOOT_FRAME, SWING_FOOT_FRAME
 
-#: Absolute-angle branch after relabeling: swing links near +pi (DESIGN section 2).
+#: Absolute-angle branch after relabeling: swing links near +pi, as in the reference gait.
 BRANCH = np.array([0.0, 0.0, 2.0 * np.pi, 2.0 * np.pi])
 FLIP = np.fliplr(np.eye(4))
 

@@ -18,7 +18,7 @@
   (T. McGeer, "Passive walking with knees", 1990), its centre on the shank
   axis 0.313 m below the knee (R above the sole).
 
-  Conventions (kneewalker DESIGN): sagittal plane x-z, x forward, z up, every
+  Conventions (see the README): sagittal plane x-z, x forward, z up, every
   joint rotates about +y.  The chain runs foot A -> knee A -> hip -> knee B ->
   foot B; at all joint angles zero the walker stands with both legs straight
   and together.  Each foot is a collision cylinder whose origin is the foot

@@ -76,7 +76,7 @@ def _scenario_key(controller: str, condition: str, steps: int) -> str:
 
 
 def evaluate_claims(results: dict[str, Any]) -> list[Claim]:
-    """The paper's claims (DESIGN section 5) judged on our results, qualitatively.
+    """The paper's claims (its section IV) judged on our results, qualitatively.
 
     Torque thresholds are taken relative to our own unlimited peak ankle torque.
     """
