@@ -18,13 +18,31 @@ from typing import Any
 import numpy as np
 from numpy.polynomial import chebyshev as cheb
 
-from walker import Biped
+from walker import Biped, validate
 from walker.errors import DataFileError
 from walker.files import check_format, read_json, write_text_atomic
 
 FORMAT = "kneewalker-gait"
 VERSION = 1
 POLY_ORDER = 10
+FITS = ("least-squares", "endpoints")
+
+
+def _endpoint_fit(s: np.ndarray, q: np.ndarray, v_start: np.ndarray, v_end: np.ndarray, step_time: float
+                  ) -> np.ndarray:
+    """Chebyshev least squares with q(+-1) = the grid's ends and dq/dt at the ends = v (KKT solve)."""
+    k = np.arange(POLY_ORDER + 1)
+    V = cheb.chebvander(s, POLY_ORDER)
+    # T_k(1) = 1, T_k(-1) = (-1)^k, T_k'(1) = k^2, T_k'(-1) = (-1)^(k+1) k^2; d/dt = 2/T d/ds.
+    sign = (-1.0) ** k
+    C = np.vstack([sign, np.ones_like(sign), -sign * k**2 * (2.0 / step_time), k**2 * (2.0 / step_time)])
+    n, m = V.shape[1], C.shape[0]
+    K = np.block([[V.T @ V, C.T], [C, np.zeros((m, m))]])
+    out = []
+    for j in range(4):
+        rhs = np.concatenate([V.T @ q[:, j], [q[0, j], q[-1, j], v_start[j], v_end[j]]])
+        out.append(np.linalg.solve(K, rhs)[:n])
+    return np.array(out)
 
 
 @dataclass(frozen=True)
@@ -105,12 +123,29 @@ class Gait:
     @classmethod
     def from_grid(cls, *, step_time: float, step_length: float, t: np.ndarray, q: np.ndarray, v: np.ndarray,
                   T: np.ndarray, method: str, cost: str, segments: int, solver: dict[str, Any] | None = None,
-                  urdf: str = "") -> Gait:
-        """Fit the 10th-order polynomials to an absolute-coordinate grid."""
+                  urdf: str = "", fit: str = "least-squares") -> Gait:
+        """Fit the 10th-order polynomials to an absolute-coordinate grid.
+
+        Args:
+            fit: "least-squares" (the paper's: the fit misses the impact map a little, so each
+                tracked step starts with a mismatch) or "endpoints" (least squares with q and v
+                held exactly at both ends, so the reference passes through the periodic
+                impact states).
+        """
+        validate.choice("fit", fit, FITS)
         s = 2.0 * np.asarray(t) / step_time - 1.0
-        coefficients = np.array([cheb.chebfit(s, q[:, j], POLY_ORDER) for j in range(4)])
+        if fit == "least-squares":
+            coefficients = np.array([cheb.chebfit(s, q[:, j], POLY_ORDER) for j in range(4)])
+        else:
+            coefficients = _endpoint_fit(s, q, v[0], v[-1], step_time)
+        solver = {**(solver or {}), "fit": fit}
         return cls(step_time, step_length, np.asarray(t, float), np.asarray(q, float), np.asarray(v, float),
-                   np.asarray(T, float), coefficients, method, cost, segments, dict(solver or {}), None, urdf)
+                   np.asarray(T, float), coefficients, method, cost, segments, solver, None, urdf)
+
+    @property
+    def fit(self) -> str:
+        """How the polynomials were fitted ("least-squares" or "endpoints")."""
+        return str(self.solver.get("fit", "least-squares"))
 
     # ------------------------------------------------------------------ evaluation
     def desired(self, t: float) -> np.ndarray:
@@ -200,6 +235,7 @@ class Gait:
             "step_time": self.step_time, "step_length": self.step_length,
             "method": self.method, "cost": self.cost, "segments": self.segments, "urdf": self.urdf,
             "polynomial": {"order": POLY_ORDER, "basis": "chebyshev", "domain": "s = 2 t / step_time - 1",
+                           "fit": self.fit,
                            "coordinates": "absolute", "coefficients": self.coefficients.tolist()},
             "grid": {"t": self.grid_t.tolist(), "q": self.grid_q.tolist(), "v": self.grid_v.tolist(),
                      "T": self.grid_T.tolist()},

@@ -80,6 +80,7 @@ class GaitOptions:
     joint_ranges: JointRanges = field(default_factory=JointRanges)
     torque_weight: float = 0.05
     smoothness_weight: float = 0.01
+    fit: str = "least-squares"
     friction: float | None = None
 
     def validated(self) -> GaitOptions:
@@ -103,6 +104,7 @@ class GaitOptions:
         if r.min_clearance < 0 or r.min_clearance >= r.max_lift:
             raise InvalidArgumentError(f"joint_ranges.min_clearance must be in [0, max_lift), got {r.min_clearance}")
         validate.positive("torque_weight", self.torque_weight)
+        validate.choice("fit", self.fit, ("least-squares", "endpoints"))
         if self.friction is not None:
             validate.positive("friction", self.friction)
         return self

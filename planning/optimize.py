@@ -73,7 +73,7 @@ class GaitPlanner:
         gait = Gait.from_grid(
             step_time=options.step_time, step_length=options.step_length, t=solution.nodes["t"], q=q_abs, v=v_abs,
             T=solution.nodes["u"], method=options.method, cost=options.cost, segments=options.segments,
-            urdf=str(self.biped.urdf_path),
+            urdf=str(self.biped.urdf_path), fit=options.fit,
             solver={"status": solution.status, "iterations": solution.iterations, "seconds": solution.seconds,
                     "build_seconds": nlp.build_seconds, "setup_seconds": solution.setup_seconds,
                     "objective": solution.objective,
@@ -87,7 +87,7 @@ def optimize_gait(biped: Biped, *, step_time: float = 0.88, step_length: float =
                   method: str = "hermite-simpson", segments: int = 24,
                   torque_limits: tuple[float, float, float, float] | None = None,
                   joint_ranges: JointRanges | None = None, initial_guess: Gait | None = None,
-                  planner: GaitPlanner | None = None, max_iter: int = 500) -> Gait:
+                  planner: GaitPlanner | None = None, max_iter: int = 500, fit: str = "least-squares") -> Gait:
     """Plan one periodic step of the walker by direct collocation and IPOPT.
 
     Args:
@@ -107,6 +107,8 @@ def optimize_gait(biped: Biped, *, step_time: float = 0.88, step_length: float =
         initial_guess: warm start from a previous gait.
         planner: a :class:`GaitPlanner` of ``biped`` to reuse its solvers (made if None).
         max_iter: IPOPT iteration limit.
+        fit: polynomial fit, "least-squares" (the paper's, default) or "endpoints"
+            (through the periodic impact states exactly; see :meth:`Gait.from_grid`).
 
     Returns:
         The :class:`Gait`, polynomial-fitted and checked with the numeric walker.
@@ -117,5 +119,5 @@ def optimize_gait(biped: Biped, *, step_time: float = 0.88, step_length: float =
     """
     options = GaitOptions(step_time=step_time, step_length=step_length, cost=cost, method=method,
                           segments=segments, torque_limits=torque_limits,
-                          joint_ranges=joint_ranges or JointRanges()).validated()
+                          joint_ranges=joint_ranges or JointRanges(), fit=fit).validated()
     return (planner or GaitPlanner(biped)).optimize(options, initial_guess, max_iter)

@@ -126,3 +126,18 @@ def test_corrupt_and_foreign_files(tmp_path, default_gait):
         Gait.load(short)
     with pytest.raises(DataFileError, match="not found"):
         Gait.load(tmp_path / "missing.json")
+
+
+def test_endpoint_fit_passes_through_the_periodic_states(biped, planner, default_gait, tmp_path):
+    from walker import Simulator
+    from walker.study import make_controller
+
+    g = optimize_gait(biped, fit="endpoints", planner=planner)
+    assert g.fit == "endpoints" and default_gait.fit == "least-squares"
+    assert np.allclose(g.q(0.0), g.grid_q[0], atol=1e-10) and np.allclose(g.v(g.step_time), g.grid_v[-1], atol=1e-8)
+    assert g.checks.fit_impact_mismatch < 1e-8 < default_gait.checks.fit_impact_mismatch
+    assert g.checks.fit_error < FIT_BOUND and g.checks.min_knee_flexion >= 0.0
+    tracked = {fit: Simulator(biped, make_controller("ctm", biped, gait)).run(2).metrics()["max_abs_error"]
+               for fit, gait in (("endpoints", g), ("least-squares", default_gait))}
+    assert max(tracked["endpoints"]) < max(tracked["least-squares"])
+    assert Gait.load(g.save(tmp_path / "g.json")).fit == "endpoints"

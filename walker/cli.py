@@ -79,7 +79,7 @@ def cmd_gait(args: argparse.Namespace) -> int:
     _progress(f"optimizing: step time {args.step_time} s, step length {args.step_length} m, cost {args.cost}, "
               f"{args.method} with {args.segments} segments ...")
     gait = optimize_gait(biped, step_time=args.step_time, step_length=args.step_length, cost=args.cost,
-                         method=args.method, segments=args.segments, initial_guess=guess)
+                         method=args.method, segments=args.segments, initial_guess=guess, fit=args.fit)
     s = gait.solver
     c = gait.checks
     print(f"solver: {s['status']}, {s['iterations']} iterations, {s['seconds']:.2f} s "
@@ -203,7 +203,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     from walker.study.paper import evaluate_claims, reproduce
 
     results = reproduce(args.output, steps=args.steps, long_steps=args.long_steps, urdf=args.urdf,
-                        workers=args.workers, html=not args.no_html, progress=_progress)
+                        workers=args.workers, html=not args.no_html, fit=args.fit, progress=_progress)
     claims = evaluate_claims(results)
     agree = sum(c.agrees for c in claims)
     print(f"paper claims: {agree} of {len(claims)} agree (details in the report)")
@@ -307,6 +307,9 @@ def build_parser() -> argparse.ArgumentParser:
                       help="collocation method (default hermite-simpson)")
     gait.add_argument("--segments", type=int, default=24, help="collocation segments (default 24)")
     gait.add_argument("--warm-start", type=Path, metavar="GAIT", help="start from a saved gait")
+    gait.add_argument("--fit", choices=("least-squares", "endpoints"), default="least-squares",
+                      help="polynomial fit: the paper's least squares (default), or least squares held to the "
+                           "periodic start/end states, so steps start without the fit's impact mismatch")
     gait.add_argument("-o", "--output", type=Path, default=DEFAULT_GAIT_PATH,
                       help=f"output gait JSON (default ./{DEFAULT_GAIT_PATH})")
     gait.add_argument("--plot", type=Path, metavar="PNG", help="also draw the gait as a stick-figure tile")
@@ -339,6 +342,8 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--urdf", type=Path, help="walker URDF (default: the shipped average adult)")
     rep.add_argument("--workers", type=int, help="local worker processes (default: one per core)")
     rep.add_argument("--no-html", action="store_true", help="skip the standalone HTML animation")
+    rep.add_argument("--fit", choices=("least-squares", "endpoints"), default="least-squares",
+                     help="gait polynomial fit: the paper's least squares (default) or held to the periodic states")
 
     sw = add("sweep", cmd_sweep, "robustness map: steps walked over controllers x ankle limits x plant mass "
                                  "scales, on local processes or a Dask cluster; resumes an interrupted sweep")

@@ -165,7 +165,8 @@ def render_report(results: dict[str, Any]) -> str:
     lines += [f"Walker `{results['walker']['urdf']}`: {results['walker']['total_mass']:.2f} kg, "
               f"leg {results['walker']['leg_length']:.3f} m, foot radius {results['walker']['foot_radius']:.3f} m.",
               "",
-              f"Gait (cost {g['cost']}, {g['method']}, {g['segments']} segments): step {g['step_length']:.2f} m in "
+              f"Gait (cost {g['cost']}, {g['method']}, {g['segments']} segments, {g['fit']} polynomial fit): "
+              f"step {g['step_length']:.2f} m in "
               f"{g['step_time']:.2f} s ({g['speed']:.2f} m/s); IPOPT {g['status']} in {g['iterations']} iterations; "
               f"periodicity error {g['periodicity_error']:.1e}, polynomial fit error {g['fit_error']:.4f} rad, "
               f"impact mismatch of the fit {g['fit_impact_mismatch']:.3f}; peak torques "
@@ -263,7 +264,7 @@ def _floquet_task(context, controller: str, settle_steps: int) -> dict[str, Any]
 def reproduce(out_dir: str | Path, *, steps: int = 4, long_steps: int = 20, urdf: str | Path | None = None,
               workers: int | None = None, sweep_fractions: tuple[float, ...] = SWEEP_FRACTIONS,
               threshold_tolerance: float = 0.25, html: bool = True, floquet_settle_steps: int = 12,
-              progress: Callable[[str], None] | None = None) -> dict[str, Any]:
+              fit: str = "least-squares", progress: Callable[[str], None] | None = None) -> dict[str, Any]:
     """Run the whole study and write its files; returns the results dictionary (results.json).
 
     Args:
@@ -276,6 +277,7 @@ def reproduce(out_dir: str | Path, *, steps: int = 4, long_steps: int = 20, urdf
         threshold_tolerance: N m, bisection bracket of the thresholds.
         html: also write the standalone HTML animation of the SMC walk.
         floquet_settle_steps: steps walked to reach each controller's periodic walk.
+        fit: the gait's polynomial fit, "least-squares" (the paper's) or "endpoints".
         progress: called with a line of text as each stage starts.
     """
     from planning import optimize_gait
@@ -286,7 +288,7 @@ def reproduce(out_dir: str | Path, *, steps: int = 4, long_steps: int = 20, urdf
     out.mkdir(parents=True, exist_ok=True)
     biped = Biped.from_urdf(urdf) if urdf else Biped.default()
     _say(progress, "[1/6] planning the gait (Hermite-Simpson collocation, IPOPT) ...")
-    gait = optimize_gait(biped)
+    gait = optimize_gait(biped, fit=fit)
     gait.save(out / "gait.json")
     payload = Payload(str(biped.urdf_path), gait.to_dict())
     checks = gait.checks
@@ -299,7 +301,8 @@ def reproduce(out_dir: str | Path, *, steps: int = 4, long_steps: int = 20, urdf
                      "control_rate": 1000.0},
         "walker": {"name": biped.body.name, "urdf": str(biped.urdf_path), "total_mass": biped.total_mass,
                    "leg_length": biped.body.leg_length, "foot_radius": biped.foot_radius},
-        "gait": {"cost": gait.cost, "method": gait.method, "segments": gait.segments, "step_time": gait.step_time,
+        "gait": {"cost": gait.cost, "method": gait.method, "fit": gait.fit, "segments": gait.segments,
+                 "step_time": gait.step_time,
                  "step_length": gait.step_length, "speed": gait.walking_speed, "status": gait.solver["status"],
                  "iterations": gait.solver["iterations"], "solve_seconds": gait.solver["seconds"],
                  "periodicity_error": checks.periodicity_error, "fit_error": checks.fit_error,
