@@ -149,11 +149,16 @@ class Gait:
 
     # ------------------------------------------------------------------ evaluation
     def desired(self, t: float) -> np.ndarray:
-        """(12,) = q (rad), v (rad/s), a (rad/s^2) at time t (s) since step start; t clamped to [0, T]."""
+        """(12,) = q (rad), v (rad/s), a (rad/s^2) at time t (s) since step start; t clamped to [0, T].
+
+        The array is read-only and shared until the next call with another t (controllers call
+        this every control period; one matrix product serves all joints and derivatives).
+        """
         if t != self._cache_t:
             tc = min(max(t, 0.0), self.step_time)
             s = 2.0 * tc / self.step_time - 1.0
             self._cache = self._stacked @ (s ** self._powers)
+            self._cache.flags.writeable = False
             self._cache_t = t
         return self._cache
 
