@@ -185,6 +185,7 @@ def plot_steps_vs_limit(curves: dict[str, tuple[Sequence[float], Sequence[int]]]
     ax.set_xlabel(x_label)
     ax.set_ylabel(f"steps completed (of {steps})")
     ax.set_ylim(-0.2, steps + 0.2)
+    ax.set_yticks(range(0, steps + 1, max(1, steps // 10)))
     ax.grid(alpha=0.3)
     ax.legend()
     fig.tight_layout()
