@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 from numpy.polynomial import chebyshev as cheb
 
-from walker import Biped, validate
+from walker import Biped, coordinates, validate
 from walker.errors import DataFileError
 from walker.files import check_format, read_json, write_text_atomic
 
@@ -193,8 +193,7 @@ class Gait:
     def check(self, biped: Biped) -> GaitChecks:
         """Compute :class:`GaitChecks` with the numeric walker and store them in ``self.checks``."""
         t, q, v, T = self.grid_t, self.grid_q, self.grid_v, self.grid_T
-        qr = np.array([biped.to_relative(qi, vi)[0] for qi, vi in zip(q, v, strict=True)])
-        vr = np.array([biped.to_relative(qi, vi)[1] for qi, vi in zip(q, v, strict=True)])
+        qr, vr = coordinates.to_relative(q, v)
         a = np.array([biped.forward_dynamics(qi, vi, Ti, "relative") for qi, vi, Ti in zip(qr, vr, T, strict=True)])
         h = self.step_time / self.segments
         defects = []

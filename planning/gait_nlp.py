@@ -38,8 +38,7 @@ import numpy as np
 
 from planning.collocation import METHODS, Collocation, transcribe
 from planning.symbolic_walker import SymbolicWalker
-from walker import OFFSET, Biped, validate
-from walker.biped import A_INV, A_MATRIX
+from walker import Biped, coordinates, validate
 from walker.errors import InvalidArgumentError
 
 COSTS = ("torque", "lagrangian")
@@ -321,9 +320,8 @@ def build_gait_nlp(biped: Biped, options: GaitOptions, initial_guess=None,
 def _resample(biped: Biped, gait, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Relative q, v, a and T of a previous gait at ``times`` (s of that gait)."""
     q_abs, v_abs, a_abs = gait.sample(times)
-    q = (q_abs - OFFSET) @ A_INV.T
-    v = v_abs @ A_INV.T
-    a = a_abs @ A_INV.T
+    q, v = coordinates.to_relative(q_abs, v_abs)
+    a = coordinates.to_relative(q_abs, a_abs)[1]  # accelerations map like rates
     T = np.column_stack([np.interp(times, gait.grid_t, gait.grid_T[:, j]) for j in range(4)])
     return q, v, a, T
 
@@ -388,4 +386,4 @@ def solve_gait_nlp(nlp: GaitNLP, solver: ca.Function | None = None, *, warm: boo
 
 def nodes_to_absolute(nodes: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
     """Relative node arrays -> absolute q (rad) and v (rad/s)."""
-    return nodes["q"] @ A_MATRIX.T + OFFSET, nodes["v"] @ A_MATRIX.T
+    return coordinates.to_absolute(nodes["q"], nodes["v"])

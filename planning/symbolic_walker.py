@@ -12,9 +12,9 @@ import casadi as ca
 import numpy as np
 
 from planning.symbolic import SymbolicModel
-from walker import OFFSET, Biped
-from walker.biped import A_INV, A_MATRIX
+from walker import Biped
 from walker.body import STANCE_FOOT_FRAME, SWING_FOOT_FRAME
+from walker.coordinates import A_INV, A_MATRIX, OFFSET
 
 #: Absolute-angle branch after relabeling: swing links near +pi, as in the reference gait.
 BRANCH = np.array([0.0, 0.0, 2.0 * np.pi, 2.0 * np.pi])

@@ -29,7 +29,8 @@ import numpy as np
 import pinocchio as pin
 from pinocchio.visualize import MeshcatVisualizer
 
-from walker.biped import A_INV, OFFSET, Biped
+from walker import coordinates
+from walker.biped import Biped
 from walker.errors import WalkerError
 from walker.files import write_text_atomic
 from walker.result import SimResult
@@ -144,7 +145,7 @@ class MeshcatViewer:
     def _poses(self, q_abs: np.ndarray, step: int, x_offset: float) -> list[np.ndarray]:
         """World pose (4x4) of every visual geometry for absolute angles q in a step of given parity."""
         biped = self.biped
-        q_rel = A_INV @ (np.asarray(q_abs, float) - OFFSET)
+        q_rel = coordinates.to_relative(np.asarray(q_abs, float), np.zeros(4))[0]
         qf, _ = biped.floating_state(q_rel, None, x_offset)
         pin.framesForwardKinematics(biped.model, biped.data, qf)
         root = biped.data.oMf[self._root_frame]

@@ -3,8 +3,9 @@
 ``walker`` imports none of ``planning``, ``control`` or ``viz``.
 """
 
-from walker.biped import A_MATRIX, OFFSET, PHI, Biped, BipedDynamics, ContactForce
+from walker.biped import Biped, BipedDynamics, ContactForce
 from walker.body import BodyDescription, Segment
+from walker.coordinates import A_MATRIX, OFFSET, PHI
 from walker.errors import (
     DataFileError,
     InvalidArgumentError,

@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from walker import validate
+from walker import coordinates, validate
 from walker.body import (
     STANCE_FOOT_FRAME,
     STANCE_SHANK_JOINT,
@@ -40,6 +40,7 @@ from walker.body import (
     LoadedWalker,
     load_walker,
 )
+from walker.coordinates import A_INV, A_MATRIX, OFFSET, PHI
 from walker.impact import ImpactResult, impact_map, relabel_absolute
 
 
@@ -51,14 +52,6 @@ def _default_urdf() -> Path:
 
 
 DEFAULT_URDF = _default_urdf()
-
-#: Angle offset of the absolute coordinates: q_abs = A q_rel + OFFSET.
-OFFSET = np.array([0.0, 0.0, np.pi, np.pi])
-#: Lower-triangular ones: q_abs - OFFSET = A q_rel.
-A_MATRIX = np.tril(np.ones((4, 4)))
-A_INV = np.linalg.inv(A_MATRIX)
-#: Paper eq. (2): tau_abs = PHI T.
-PHI = A_INV.T.copy()
 
 
 @dataclass(frozen=True)
@@ -154,15 +147,11 @@ class Biped:
     # ------------------------------------------------------------------ coordinates
     def to_absolute(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Relative (joint) coordinates -> absolute link angles (rad, rad/s)."""
-        q = validate.vector("q", q, 4)
-        v = validate.vector("v", v, 4)
-        return A_MATRIX @ q + OFFSET, A_MATRIX @ v
+        return coordinates.to_absolute(validate.vector("q", q, 4), validate.vector("v", v, 4))
 
     def to_relative(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Absolute link angles -> relative (joint) coordinates (rad, rad/s)."""
-        q = validate.vector("q", q, 4)
-        v = validate.vector("v", v, 4)
-        return A_INV @ (q - OFFSET), A_INV @ v
+        return coordinates.to_relative(validate.vector("q", q, 4), validate.vector("v", v, 4))
 
     def _rel(self, q: np.ndarray, coords: str) -> np.ndarray:
         q = validate.vector("q", q, 4)
@@ -344,8 +333,7 @@ class Biped:
         v = validate.vector("v", v, 4)
         if coords == "absolute":
             return relabel_absolute(q, v)
-        qa, va = relabel_absolute(A_MATRIX @ q + OFFSET, A_MATRIX @ v)
-        return A_INV @ (qa - OFFSET), A_INV @ va
+        return coordinates.to_relative(*relabel_absolute(*coordinates.to_absolute(q, v)))
 
     # ------------------------------------------------------------------ interfaces
     def dynamics_model(self, coords: str = "absolute") -> BipedDynamics:

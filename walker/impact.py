@@ -19,6 +19,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
+from walker import coordinates
+
 if TYPE_CHECKING:
     from walker.biped import Biped
 
@@ -68,8 +70,6 @@ def impact_map(biped: Biped, q_rel: np.ndarray, v_rel: np.ndarray, coords: str) 
         q_rel, v_rel: pre-impact relative coordinates (rad, rad/s).
         coords: coordinates of the returned state, "absolute" or "relative".
     """
-    from walker.biped import A_INV, A_MATRIX, OFFSET
-
     model, data = biped.model, biped.data
     qf, vf = biped.floating_state(q_rel, v_rel)
     J_new = biped.foot_point_jacobian(qf, swing=True)
@@ -82,11 +82,9 @@ def impact_map(biped: Biped, q_rel: np.ndarray, v_rel: np.ndarray, coords: str) 
     liftoff = J_old @ v_after
 
     # Absolute link angular rates are cumulative sums of the pitch and joint rates.
-    q_abs = A_MATRIX @ q_rel + OFFSET
-    v_abs = A_MATRIX @ v_after[2:6]
-    q_new, v_new = relabel_absolute(q_abs, v_abs)
+    q_new, v_new = relabel_absolute(*coordinates.to_absolute(q_rel, v_after[2:6]))
     swing_centre_x = biped.points(q_rel, "relative")["swing_foot_centre"][0]
     x_shift = float(swing_centre_x - biped.foot_radius * q_new[0])
     if coords == "relative":
-        q_new, v_new = A_INV @ (q_new - OFFSET), A_INV @ v_new
+        q_new, v_new = coordinates.to_relative(q_new, v_new)
     return ImpactResult(q_new, v_new, impulse, ke_before - ke_after, liftoff, x_shift)

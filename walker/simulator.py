@@ -27,8 +27,8 @@ from typing import Any, Protocol
 import numpy as np
 import pinocchio as pin
 
-from walker import validate
-from walker.biped import A_INV, A_MATRIX, OFFSET, Biped
+from walker import coordinates, validate
+from walker.biped import Biped
 from walker.body import STANCE_SHANK_JOINT
 from walker.errors import InvalidArgumentError
 from walker.result import (
@@ -181,7 +181,7 @@ class Simulator:
         q_in = validate.vector("q0", q0, 4)
         v_in = validate.vector("v0", v0, 4)
         absolute = self.coords == "absolute"
-        q, v = (A_INV @ (q_in - OFFSET), A_INV @ v_in) if absolute else (q_in, v_in)
+        q, v = coordinates.to_relative(q_in, v_in) if absolute else (q_in, v_in)
 
         dt = 1.0 / self.control_rate
         trace = _Trace(int(math.ceil(steps * 2.0 * self.step_time * self.control_rate)) + steps + 8)
@@ -196,7 +196,7 @@ class Simulator:
         step = saturated = 0
 
         def to_ctrl(q_rel: np.ndarray, v_rel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            return (A_MATRIX @ q_rel + OFFSET, A_MATRIX @ v_rel) if absolute else (q_rel, v_rel)
+            return coordinates.to_absolute(q_rel, v_rel) if absolute else (q_rel, v_rel)
 
         def record(T: np.ndarray, lam: np.ndarray) -> None:
             trace.add(t, step, x_offset, qc, vc, T, ref_q(t - t_step) if ref_q is not None else qc, lam)
@@ -245,7 +245,7 @@ class Simulator:
         wall = time.perf_counter() - wall0
         arrays = trace.arrays()
         t_s, T_s, v_s = arrays[0], arrays[4], arrays[3]
-        v_rel = v_s @ A_INV.T if absolute else v_s
+        v_rel = coordinates.to_relative(arrays[2], v_s)[1] if absolute else v_s
         # Positive actuator work: joint power |T_i qd_rel,i| held over each (possibly cut) period.
         positive_work = float((np.abs(T_s[:-1] * v_rel[:-1]).sum(axis=1) * np.diff(t_s)).sum()) if len(t_s) > 1 \
             else 0.0
@@ -267,10 +267,11 @@ class Simulator:
         plant = self.plant
         descent = float(plant.swing_foot_velocity(q_pre, v_pre, "relative")[1])
         after = plant.impact(q_pre, v_pre, "relative")
+        q_abs, v_abs = coordinates.to_absolute(q_pre, v_pre)
         event = ImpactEvent(
             t + s_hit, step, (float(after.impulse[0]), float(after.impulse[1])), float(after.energy_lost),
             (float(after.liftoff_velocity[0]), float(after.liftoff_velocity[1])), self._kinematics(q_pre)[0],
-            -descent, tuple(float(x) for x in A_MATRIX @ q_pre + OFFSET), tuple(float(x) for x in A_MATRIX @ v_pre))
+            -descent, tuple(float(x) for x in q_abs), tuple(float(x) for x in v_abs))
         return event, after
 
     def _check(self, q: np.ndarray, t: float, t_step: float, step: int, height: float, ahead: float,
