@@ -169,8 +169,9 @@ class Biped:
             q_rel, v_rel: relative coordinates (rad, rad/s); v_rel may be None (zeros).
             x0: m, step-frame x of the stance disc's ground contact at theta = 0.
         """
-        R = self.foot_radius
-        qf = np.array([x0 + R * q_rel[0], R, q_rel[0], q_rel[1], q_rel[2], q_rel[3]])
+        qf = self.embedding @ q_rel + self._c["relative"]  # (R theta, R, theta, joints)
+        if x0:
+            qf[0] += x0
         vf = self.embedding @ v_rel if v_rel is not None else np.zeros(6)
         return qf, vf
 
@@ -209,12 +210,18 @@ class Biped:
 
     def _forward_dynamics(self, q_rel: np.ndarray, v_rel: np.ndarray, T: np.ndarray) -> np.ndarray:
         """Relative accelerations (hot path); the contact force is left in ``self.data.lambda_c``."""
-        E = self.embedding
+        return self._floating_forward_dynamics(*self.floating_state(q_rel, v_rel), T)[2:6]
+
+    def _floating_forward_dynamics(self, q_float: np.ndarray, v_float: np.ndarray, T: np.ndarray) -> np.ndarray:
+        """Accelerations (6,) of the floating model under the rolling constraint and joint torques T.
+
+        Hot path, no checks: (q_float, v_float) must satisfy the constraint. The contact
+        force is left in ``self.data.lambda_c``; the result is a fresh array.
+        """
         tau = self._tau
         tau[2:] = T
-        ddq = pin.forwardDynamics(self.model, self.data, E @ q_rel + self._c["relative"], E @ v_rel, tau,
-                                  self._rolling_jacobian, self._zeros2)
-        return ddq[2:6]  # a view of a fresh array returned by Pinocchio
+        return pin.forwardDynamics(self.model, self.data, q_float, v_float, tau, self._rolling_jacobian,
+                                   self._zeros2)
 
     def _inverse_dynamics(self, q: np.ndarray, v: np.ndarray, a: np.ndarray, coords: str) -> np.ndarray:
         """Generalized force M a + C v + G in ``coords`` by one RNEA (hot path, no checks)."""
@@ -268,10 +275,19 @@ class Biped:
         return self._swing_height(self._rel(q, coords))
 
     def _swing_height(self, q_rel: np.ndarray) -> float:
+        return self._step_kinematics(q_rel)[0]
+
+    def _step_kinematics(self, q_rel: np.ndarray) -> tuple[float, float, float]:
+        """(swing-foot height, swing-foot centre ahead of the stance-foot centre, hip height), m.
+
+        One forward-kinematics pass; what the simulator checks every control period.
+        """
         qf, _ = self.floating_state(q_rel)
-        pin.forwardKinematics(self.model, self.data, qf)
-        return float(pin.updateFramePlacement(self.model, self.data, self._swing_frame).translation[2]
-                     - self.foot_radius)
+        model, data = self.model, self.data
+        pin.forwardKinematics(model, data, qf)
+        swing = pin.updateFramePlacement(model, data, self._swing_frame).translation
+        hip_z = data.oMi[STANCE_SHANK_JOINT + 2].translation[2]
+        return float(swing[2] - self.foot_radius), float(swing[0] - qf[0]), float(hip_z)
 
     def swing_foot_velocity(self, q: np.ndarray, v: np.ndarray, coords: str = "absolute") -> np.ndarray:
         """Velocity (x, z) in m/s of the swing foot's material point at its lowest position."""

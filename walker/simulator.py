@@ -25,11 +25,9 @@ from collections.abc import Callable
 from typing import Any, Protocol
 
 import numpy as np
-import pinocchio as pin
 
 from walker import coordinates, validate
 from walker.biped import Biped
-from walker.body import STANCE_SHANK_JOINT
 from walker.errors import InvalidArgumentError
 from walker.result import (
     FALL,
@@ -119,21 +117,17 @@ class Simulator:
         Pinocchio call without conversions.
         """
         plant = self.plant
-        model, data = plant.model, plant.data
-        J, zeros = plant._rolling_jacobian, plant._zeros2
-        tau = plant._tau
-        tau[2:] = T
-        E = plant.embedding
-        x = np.concatenate((E @ q + plant._c["relative"], E @ v))
-        fd = pin.forwardDynamics
-        k1 = np.concatenate((x[6:], fd(model, data, x[:6], x[6:], tau, J, zeros)))
-        self._lambda_start = data.lambda_c.copy()  # contact force at the step's start
+        fd = plant._floating_forward_dynamics
+        qf, vf = plant.floating_state(q, v)
+        x = np.concatenate((qf, vf))
+        k1 = np.concatenate((vf, fd(qf, vf, T)))
+        self._lambda_start = plant.data.lambda_c.copy()  # contact force at the step's start
         x2 = x + (0.5 * h) * k1
-        k2 = np.concatenate((x2[6:], fd(model, data, x2[:6], x2[6:], tau, J, zeros)))
+        k2 = np.concatenate((x2[6:], fd(x2[:6], x2[6:], T)))
         x3 = x + (0.5 * h) * k2
-        k3 = np.concatenate((x3[6:], fd(model, data, x3[:6], x3[6:], tau, J, zeros)))
+        k3 = np.concatenate((x3[6:], fd(x3[:6], x3[6:], T)))
         x4 = x + h * k3
-        k4 = np.concatenate((x4[6:], fd(model, data, x4[:6], x4[6:], tau, J, zeros)))
+        k4 = np.concatenate((x4[6:], fd(x4[:6], x4[6:], T)))
         x = x + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
         return x[2:6], x[8:12]
 
@@ -146,15 +140,6 @@ class Simulator:
             q, v = self._rk4(q, v, T, h / n)
         self._lambda_start = lam
         return q, v
-
-    def _kinematics(self, q_rel: np.ndarray) -> tuple[float, float, float]:
-        """(swing-foot height, swing-foot distance ahead of the stance foot, hip height), m."""
-        plant = self.plant
-        qf, _ = plant.floating_state(q_rel)
-        pin.forwardKinematics(plant.model, plant.data, qf)
-        swing = pin.updateFramePlacement(plant.model, plant.data, plant._swing_frame).translation
-        hip_z = plant.data.oMi[STANCE_SHANK_JOINT + 2].translation[2]
-        return float(swing[2] - plant.foot_radius), float(swing[0] - qf[0]), float(hip_z)
 
     # ------------------------------------------------------------------ run
     def run(self, steps: int = 4, q0: np.ndarray | None = None, v0: np.ndarray | None = None) -> SimResult:
@@ -204,7 +189,7 @@ class Simulator:
         wall0 = time.perf_counter()
         qc, vc = to_ctrl(q, v)
         controller.reset(0.0, qc, vc)
-        height, _, _ = self._kinematics(q)
+        height, _, _ = self.plant._step_kinematics(q)
         while failure is None and not trace.full:
             T_cmd = np.asarray(controller.torque(t - t_step, qc, vc), dtype=float)
             T = np.minimum(np.maximum(T_cmd, -limits), limits) if limited else T_cmd
@@ -218,7 +203,7 @@ class Simulator:
             if not math.isfinite(float(q_next @ q_next + v_next @ v_next)):
                 failure = Failure(NON_FINITE, t + dt, step, "the state became non-finite")
                 break
-            h_next, ahead_next, hip_z = self._kinematics(q_next)
+            h_next, ahead_next, hip_z = self.plant._step_kinematics(q_next)
 
             if h_next <= 0.0 < height and ahead_next >= self.min_step_length:
                 event, after = self._touchdown(q, v, T, t, dt, height, h_next, step)
@@ -228,7 +213,7 @@ class Simulator:
                 q, v = after.q, after.v
                 t = t_step = event.time
                 qc, vc = to_ctrl(q, v)
-                height, _, _ = self._kinematics(q)
+                height, _, _ = self.plant._step_kinematics(q)
                 if step >= steps:
                     plant._forward_dynamics(q, v, T)
                     record(T, plant.data.lambda_c)
@@ -260,7 +245,7 @@ class Simulator:
                    h_next: float, step: int):
         """Locate the touchdown inside the period on the same RK4 map; apply the impact map."""
         def height_at(s: float) -> float:
-            return self._kinematics(self._advance(q, v, T, s)[0])[0]
+            return self.plant._step_kinematics(self._advance(q, v, T, s)[0])[0]
 
         s_hit = _illinois(height_at, 0.0, dt, height, h_next, 1e-13)
         q_pre, v_pre = self._advance(q, v, T, s_hit)
@@ -270,7 +255,7 @@ class Simulator:
         q_abs, v_abs = coordinates.to_absolute(q_pre, v_pre)
         event = ImpactEvent(
             t + s_hit, step, (float(after.impulse[0]), float(after.impulse[1])), float(after.energy_lost),
-            (float(after.liftoff_velocity[0]), float(after.liftoff_velocity[1])), self._kinematics(q_pre)[0],
+            (float(after.liftoff_velocity[0]), float(after.liftoff_velocity[1])), self.plant._step_kinematics(q_pre)[0],
             -descent, tuple(float(x) for x in q_abs), tuple(float(x) for x in v_abs))
         return event, after
 
