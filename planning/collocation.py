@@ -30,6 +30,24 @@ from walker import validate
 METHODS = ("hermite-simpson", "trapezoid")
 
 
+def hermite_simpson_midpoint(q0, v0, a0, q1, v1, a1, h):
+    """Midpoint state (q_m, v_m) of the cubic Hermite interpolant of a segment of length h.
+
+    Works on CasADi expressions and numpy arrays alike.
+    """
+    return 0.5 * (q0 + q1) + h / 8.0 * (v0 - v1), 0.5 * (v0 + v1) + h / 8.0 * (a0 - a1)
+
+
+def segment_defects(method: str, q0, v0, a0, q1, v1, a1, h, vm=None, am=None) -> tuple:
+    """(q defect, v defect) of one segment; Hermite-Simpson needs the midpoint v_m and a_m.
+
+    Works on CasADi expressions and numpy arrays alike.
+    """
+    if method == "hermite-simpson":
+        return q1 - q0 - h / 6.0 * (v0 + 4 * vm + v1), v1 - v0 - h / 6.0 * (a0 + 4 * am + a1)
+    return q1 - q0 - h / 2.0 * (v0 + v1), v1 - v0 - h / 2.0 * (a0 + a1)
+
+
 @dataclass
 class Collocation:
     """The decision variables and defect constraints of one transcription.
@@ -168,19 +186,16 @@ def transcribe(nq: int, nu: int, segments: int, duration: float, method: str,
         q0, v0, a0 = knots_q[k], knots_v[k], knots_a[k]
         q1, v1, a1 = knots_q[k + 1], knots_v[k + 1], knots_a[k + 1]
         if hs:
-            qm = 0.5 * (q0 + q1) + h / 8.0 * (v0 - v1)
-            vm = 0.5 * (v0 + v1) + h / 8.0 * (a0 - a1)
+            qm, vm = hermite_simpson_midpoint(q0, v0, a0, q1, v1, a1, h)
             am = mids_a[k]
-            defects.append(q1 - q0 - h / 6.0 * (v0 + 4 * vm + v1))
-            defects.append(v1 - v0 - h / 6.0 * (a0 + 4 * am + a1))
+            defects.extend(segment_defects(method, q0, v0, a0, q1, v1, a1, h, vm, am))
             nodes_q.append(qm)
             nodes_v.append(vm)
             nodes_a.append(am)
             nodes_u.append(mids_u[k])
             times.append((k + 0.5) * h_num)
         else:
-            defects.append(q1 - q0 - h / 2.0 * (v0 + v1))
-            defects.append(v1 - v0 - h / 2.0 * (a0 + a1))
+            defects.extend(segment_defects(method, q0, v0, a0, q1, v1, a1, h))
     # One call per node: faster to differentiate and evaluate here than a mapped call.
     for qn, vn, an, un in zip(nodes_q, nodes_v, nodes_a, nodes_u, strict=True):
         defects.append(residual(qn, vn, an, un))

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 from numpy.polynomial import chebyshev as cheb
 
+from planning.collocation import hermite_simpson_midpoint, segment_defects
 from walker import Biped, coordinates, validate
 from walker.errors import DataFileError
 from walker.files import check_format, read_json, write_text_atomic
@@ -196,19 +197,17 @@ class Gait:
         qr, vr = coordinates.to_relative(q, v)
         a = np.array([biped.forward_dynamics(qi, vi, Ti, "relative") for qi, vi, Ti in zip(qr, vr, T, strict=True)])
         h = self.step_time / self.segments
+        # The transcription's own defect formulas, with accelerations from Pinocchio instead of the NLP.
         defects = []
-        if self.method == "hermite-simpson":
-            for k in range(self.segments):
-                i0, im, i1 = 2 * k, 2 * k + 1, 2 * k + 2
-                qm = 0.5 * (qr[i0] + qr[i1]) + h / 8.0 * (vr[i0] - vr[i1])
-                vm = 0.5 * (vr[i0] + vr[i1]) + h / 8.0 * (a[i0] - a[i1])
-                am = biped.forward_dynamics(qm, vm, T[im], "relative")
-                defects.append(np.abs(qr[i1] - qr[i0] - h / 6.0 * (vr[i0] + 4 * vm + vr[i1])).max())
-                defects.append(np.abs(vr[i1] - vr[i0] - h / 6.0 * (a[i0] + 4 * am + a[i1])).max())
-        else:
-            for k in range(self.segments):
-                defects.append(np.abs(qr[k + 1] - qr[k] - h / 2.0 * (vr[k] + vr[k + 1])).max())
-                defects.append(np.abs(vr[k + 1] - vr[k] - h / 2.0 * (a[k] + a[k + 1])).max())
+        stride = 2 if self.method == "hermite-simpson" else 1
+        for k in range(self.segments):
+            i0, i1 = stride * k, stride * (k + 1)
+            args = (qr[i0], vr[i0], a[i0], qr[i1], vr[i1], a[i1], h)
+            vm = am = None
+            if stride == 2:
+                qm, vm = hermite_simpson_midpoint(*args)
+                am = biped.forward_dynamics(qm, vm, T[i0 + 1], "relative")
+            defects.extend(float(np.abs(d).max()) for d in segment_defects(self.method, *args, vm, am))
         after = biped.impact(q[-1], v[-1])
         periodicity = max(np.abs(after.q - q[0]).max(), np.abs(after.v - v[0]).max())
 
