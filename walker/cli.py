@@ -141,17 +141,6 @@ def _torque_limits(args: argparse.Namespace) -> np.ndarray | None:
     return limits if given else None
 
 
-def _plant(args: argparse.Namespace, biped):
-    from walker.biped import Biped
-    from walker.variants import urdf_variant
-
-    if args.plant_urdf:
-        return Biped.from_urdf(args.plant_urdf)
-    if args.mass_scale is not None:
-        return Biped.from_urdf(urdf_variant(biped.urdf_path, mass_scale=args.mass_scale))
-    return None
-
-
 def print_metrics(result) -> None:
     """The run's summary lines (steps, failure, errors, torques, chatter, speed)."""
     from walker.result import JOINTS
@@ -177,17 +166,17 @@ def print_metrics(result) -> None:
 
 def cmd_simulate(args: argparse.Namespace) -> int:
     """Track a gait with a controller through several steps."""
-    from walker.simulator import Simulator
-    from walker.study import CONTROLLER_NAMES, make_controller
+    from walker.biped import Biped
+    from walker.study import CONTROLLER_NAMES, StudyContext, run_scenario
 
     biped = _biped(args)
     limits = _torque_limits(args)
-    plant = _plant(args, biped)
-    gait = load_or_plan_gait(args.gait, biped)
-    controller = make_controller(args.controller, biped, gait, omega_n=args.omega_n, torque_limits=limits)
+    plant = Biped.from_urdf(args.plant_urdf) if args.plant_urdf else None
+    context = StudyContext(biped, load_or_plan_gait(args.gait, biped))
     _progress(f"simulating {CONTROLLER_NAMES[args.controller]} for {args.steps} steps ...")
-    sim = Simulator(biped, controller, plant=plant, torque_limits=limits, step_time=gait.step_time)
-    result = sim.run(args.steps)
+    result = run_scenario(context, args.controller, steps=args.steps, torque_limits=limits,
+                          mass_scale=1.0 if args.mass_scale is None else args.mass_scale, plant=plant,
+                          omega_n=args.omega_n)
     print_metrics(result)
     if args.output:
         print(f"wrote {result.save(args.output)}")

@@ -64,8 +64,9 @@ class StudyContext:
 
 
 def run_scenario(context: StudyContext, controller: str, *, steps: int = 4, ankle_limit: float | None = None,
-                 torque_limits: np.ndarray | None = None, mass_scale: float = 1.0,
-                 q0: np.ndarray | None = None, v0: np.ndarray | None = None) -> SimResult:
+                 torque_limits: np.ndarray | None = None, mass_scale: float = 1.0, plant: Biped | None = None,
+                 omega_n: float | None = None, q0: np.ndarray | None = None,
+                 v0: np.ndarray | None = None) -> SimResult:
     """Walk ``steps`` steps with one controller.
 
     Args:
@@ -75,11 +76,13 @@ def run_scenario(context: StudyContext, controller: str, *, steps: int = 4, ankl
         ankle_limit: N m bound on the ankle (others unlimited); ignored if ``torque_limits`` is given.
         torque_limits: (4,) N m bounds on all joints.
         mass_scale: the plant's masses and inertias relative to the controller's model.
+        plant: another walker to simulate (e.g. from its own URDF); overrides ``mass_scale``.
+        omega_n: rad/s, override of the controller's natural frequency.
         q0, v0: start state (absolute); default the gait's periodic start.
     """
     limits = torque_limits if torque_limits is not None else ankle_limits(ankle_limit)
-    ctrl = make_controller(controller, context.biped, context.gait, torque_limits=limits)
-    sim = Simulator(context.biped, ctrl, plant=context.plant(mass_scale), torque_limits=limits,
+    ctrl = make_controller(controller, context.biped, context.gait, omega_n=omega_n, torque_limits=limits)
+    sim = Simulator(context.biped, ctrl, plant=plant or context.plant(mass_scale), torque_limits=limits,
                     step_time=context.gait.step_time)
     result = sim.run(steps, q0, v0)
     result.info.update({"controller_kind": controller, "mass_scale": mass_scale,
