@@ -109,7 +109,6 @@ def test_sliding_variable_enters_boundary_layer():
     model = pendulum()
     smc = SlidingMode(PinocchioDynamics(model), REF, omega_n=10.0, epsilon=0.05, eta_c=0.01, K=(0.05, 0.02))
     q0 = REF.q(0) + np.array([0.3, -0.3])
-    data = model.createData()  # noqa: F841
     history = []
 
     class Recorder:

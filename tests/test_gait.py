@@ -39,13 +39,39 @@ def test_default_gait_converges_and_checks_hold(biped, default_gait):
     assert q.shape == v.shape == a.shape == (101, 4)
 
 
-def test_gait_torques_match_dynamics_on_grid(biped, default_gait):
+def test_each_segment_is_a_trajectory_of_the_pinocchio_dynamics(biped, default_gait):
+    """Replay every segment open loop (fine RK4, the collocation's quadratic torque) from its knot.
+
+    It lands on the next knot to the collocation's accuracy: about 1e-5 rad inside the step,
+    worse in the first and last segments, where the optimum's torques change fastest.
+    """
     g = default_gait
-    for i in range(0, len(g.grid_t), 7):
-        qr, vr = biped.to_relative(g.grid_q[i], g.grid_v[i])
-        a_abs = biped.forward_dynamics(g.grid_q[i], g.grid_v[i], g.grid_T[i])
-        M, C, G = biped.dynamics(g.grid_q[i], g.grid_v[i])
-        assert np.allclose(M @ a_abs + C @ g.grid_v[i] + G, biped.phi @ g.grid_T[i], atol=1e-8)
+    h = g.step_time / g.segments
+    n = 50
+    dt = h / n
+    errors = []
+    for k in range(g.segments):
+        i0 = 2 * k
+        T0, Tm, T1 = g.grid_T[i0], g.grid_T[i0 + 1], g.grid_T[i0 + 2]
+
+        def f(q, v, s, T0=T0, Tm=Tm, T1=T1):
+            T = T0 * (1 - s) * (1 - 2 * s) + Tm * 4 * s * (1 - s) + T1 * s * (2 * s - 1)
+            return biped.forward_dynamics(q, v, T, "relative")
+
+        q, v = biped.to_relative(g.grid_q[i0], g.grid_v[i0])
+        for j in range(n):
+            s0, s1, s2 = j / n, (j + 0.5) / n, (j + 1) / n
+            a1 = f(q, v, s0)
+            a2 = f(q + 0.5 * dt * v, v + 0.5 * dt * a1, s1)
+            a3 = f(q + 0.5 * dt * (v + 0.5 * dt * a1), v + 0.5 * dt * a2, s1)
+            a4 = f(q + dt * (v + 0.5 * dt * a2), v + dt * a3, s2)
+            q, v = q + dt * v + dt * dt / 6 * (a1 + a2 + a3), v + dt / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
+        q_knot, _ = biped.to_relative(g.grid_q[i0 + 2], g.grid_v[i0 + 2])
+        errors.append(np.abs(q - q_knot).max())
+    errors = np.array(errors)
+    assert errors.max() < 1e-2
+    assert errors[1:-1].max() < 2e-4
+    assert np.median(errors) < 3e-5
 
 
 def test_trapezoid_converges(biped, planner):

@@ -102,12 +102,13 @@ def test_claim_verdicts_follow_the_results(small_study):
     n = changed["settings"]["steps"]
     smc_110 = changed["scenarios"][f"smc/mass_110/{n}"]
     smc_110["steps_completed"] = 0 if before["SMC completes all 4"] else n
-    ctm = changed["scenarios"][f"ctm/unlimited/{n}"]
-    ctm["max_abs_error"] = [x / 100.0 for x in ctm["max_abs_error"]]  # SMC now ~100x CTM
+    # Make SMC's error exactly 10x CTM's if the claim differed, exactly equal if it agreed.
+    smc_err = max(changed["scenarios"][f"smc/unlimited/{n}"]["max_abs_error"])
+    ratio = 1.0 if before["SMC error about 10x CTM's"] else 10.0
+    changed["scenarios"][f"ctm/unlimited/{n}"]["max_abs_error"] = [smc_err / ratio] * 4
     after = {c.claim: c.agrees for c in evaluate_claims(changed)}
     assert after["SMC completes all 4"] != before["SMC completes all 4"]
-    assert after["SMC error about 10x CTM's"] != before["SMC error about 10x CTM's"] or not before[
-        "SMC error about 10x CTM's"]
+    assert after["SMC error about 10x CTM's"] != before["SMC error about 10x CTM's"]
     assert render_report(changed) != render_report(results)
 
 

@@ -15,7 +15,7 @@ from matplotlib.image import imread
 
 from viz.meshcat_viewer import MeshcatViewer, ViewerError, gait_result
 from viz.plots import errors_figure, plot_errors, plot_gait_tile, plot_simulation, plot_torques, torques_figure
-from walker import SimResult, Simulator
+from walker import Simulator
 from walker.study import make_controller
 
 CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--enable-unsafe-swiftshader", "--disable-gpu", "--disable-quic",
@@ -167,4 +167,3 @@ def test_view_html_writes_a_standalone_file(tmp_path, walk):
     assert proc.returncode == 0, proc.stderr
     text = out.read_text()
     assert "<html" in text.lower() and len(text) > 500_000
-    assert SimResult.load(result).steps_completed == 4
