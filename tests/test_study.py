@@ -181,3 +181,20 @@ def test_cli_sweep_bad_range_exits_2(tmp_path):
                            str(tmp_path / "s")], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2
     assert proc.stderr.strip().splitlines()[-1].startswith("kneewalker: error: --ankle-limits")
+
+
+def test_a_cut_last_cell_line_is_recomputed_and_a_bad_middle_line_is_an_error(payload, tmp_path):
+    from walker import DataFileError
+
+    grid = {"controllers": ["ctm"], "ankle_limits": [30.0], "mass_scales": [1.0, 1.1], "steps": 1}
+    first = sweep(payload, out_dir=tmp_path / "s", workers=1, **grid)
+    cells = tmp_path / "s" / CELLS_FILE
+    lines = cells.read_text().splitlines()
+    cells.write_text(lines[0] + "\n" + lines[1][: len(lines[1]) // 2])  # interrupted mid-write
+    again = sweep(payload, out_dir=tmp_path / "s", workers=1, **grid)
+    assert again.computed == 1 and again.table() == first.table()
+    assert sweep(payload, out_dir=tmp_path / "s", workers=1, **grid).computed == 0  # the file is whole again
+    assert len(cells.read_text().splitlines()) == 2
+    cells.write_text("garbage\n" + cells.read_text())
+    with pytest.raises(DataFileError, match="line 1"):
+        sweep(payload, out_dir=tmp_path / "s", workers=1, **grid)

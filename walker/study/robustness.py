@@ -92,15 +92,18 @@ def _read_cells(path: Path) -> dict[str, dict[str, Any]]:
     done: dict[str, dict[str, Any]] = {}
     if not path.exists():
         return done
-    for number, line in enumerate(path.read_text().splitlines(), 1):
+    lines = path.read_text().splitlines()
+    for number, line in enumerate(lines, 1):
         if not line.strip():
             continue
         try:
             entry = json.loads(line)
             done[entry["key"]] = entry["row"]
         except (json.JSONDecodeError, KeyError, TypeError) as exc:
-            if number == len(path.read_text().splitlines()):
-                break  # a last line cut short by an interruption: recompute that cell
+            if number == len(lines):
+                # A last line cut short by an interruption: drop it (the cell is recomputed).
+                write_text_atomic(path, "".join(x + "\n" for x in lines[:-1]))
+                break
             raise DataFileError(f"{path}: line {number} is not a sweep cell ({exc})") from exc
     return done
 
