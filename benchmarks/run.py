@@ -7,6 +7,7 @@ Times are medians of repeated runs on this machine; nothing here is a test.
 from __future__ import annotations
 
 import argparse
+import shutil
 import statistics
 import time
 from collections.abc import Callable
@@ -36,10 +37,10 @@ def row(name: str, value: str, note: str = "") -> None:
 def bench_model() -> None:
     import pinocchio as pin
 
-    from walker import OFFSET, Biped
+    from kneewalker.walker import OFFSET, Biped
 
     biped = Biped.default()
-    model, data = biped.model, biped.data
+    model, data = biped.model, biped.model.createData()
     q = OFFSET + np.array([0.1, -0.2, 0.3, 0.4])
     v = np.array([1.0, 0.5, -0.3, 2.0])
     qr, vr = biped.to_relative(q, v)
@@ -57,11 +58,13 @@ def bench_model() -> None:
     row("raw crba + Coriolis + gravity", f"{raw_total:.2f} us")
     t_dyn = per_call_us(lambda: biped.dynamics(q, v))
     row("Biped.dynamics (absolute)", f"{t_dyn:.2f} us", f"{t_dyn / raw_total:.2f}x raw (target <= 3x, < 20 us)")
-    t_dyn_int = per_call_us(lambda: biped.dynamics_model().terms(q, v))
+    interface = biped.dynamics_model()
+    t_dyn_int = per_call_us(lambda: interface.terms(q, v))
     row("BipedDynamics.terms (controller path)", f"{t_dyn_int:.2f} us")
     T = np.array([10.0, -5.0, 3.0, 1.0])
-    t_fd = per_call_us(lambda: biped._forward_dynamics(qr, vr, T))
-    row("Biped._forward_dynamics (simulator path)", f"{t_fd:.2f} us")
+    work = biped.create_data()
+    t_fd = per_call_us(lambda: biped.stance_dynamics(work, qf, vf, T))
+    row("Biped.stance_dynamics (simulator path)", f"{t_fd:.2f} us")
     J = biped.foot_point_jacobian(qf, swing=True)
     t_raw_imp = per_call_us(lambda: pin.impulseDynamics(model, data, qf, vf, J, 0.0, 0.0))
     row("pin.impulseDynamics (Jacobian overload)", f"{t_raw_imp:.2f} us")
@@ -71,10 +74,9 @@ def bench_model() -> None:
 
 def bench_gait() -> None:
     import subprocess
-    import sys
 
-    from planning import GaitPlanner, optimize_gait
-    from walker import Biped
+    from kneewalker.planning import GaitPlanner, optimize_gait
+    from kneewalker.walker import Biped
 
     biped = Biped.default()
     t0 = time.perf_counter()
@@ -99,7 +101,7 @@ def bench_gait() -> None:
         row(f"cold start, {segments} segments", f"{time.perf_counter() - t0:.2f} s",
             f"{g.solver['iterations']} it, IPOPT {g.solver['seconds']:.2f} s, set-up {g.solver['setup_seconds']:.2f} s")
     t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "walker.cli", "gait", "-o", "/tmp/kneewalker-bench-gait.json"],
+    subprocess.run([shutil.which("kneewalker") or "kneewalker", "gait", "-o", "/tmp/kneewalker-bench-gait.json"],
                    check=True, capture_output=True)
     row("whole `kneewalker gait` command", f"{time.perf_counter() - t0:.2f} s", "(target < 4 s)")
 
@@ -107,9 +109,9 @@ def bench_gait() -> None:
 def bench_sim() -> None:
     import pinocchio as pin
 
-    from planning import optimize_gait
-    from walker import Biped, Simulator
-    from walker.study import make_controller
+    from kneewalker.planning import optimize_gait
+    from kneewalker.study import make_controller
+    from kneewalker.walker import Biped, Simulator
 
     biped = Biped.default()
     gait = optimize_gait(biped)
@@ -126,7 +128,7 @@ def bench_sim() -> None:
     tau = np.zeros(6)
     J = biped._rolling_jacobian
     z = np.zeros(2)
-    model, data = biped.model, biped.data
+    model, data = biped.model, biped.model.createData()
     t_fd = per_call_us(lambda: pin.forwardDynamics(model, data, qf, vf, tau, J, z))
     t_rnea = per_call_us(lambda: pin.rnea(model, data, qf, vf, vf))
     ceiling = 4 * t_fd + t_rnea
@@ -139,18 +141,18 @@ def bench_sim() -> None:
 def bench_study() -> None:
     import tempfile
 
-    from planning import optimize_gait
-    from walker import Biped
-    from walker.study.paper import reproduce
-    from walker.study.parallel import Payload
-    from walker.study.robustness import sweep
+    from kneewalker.planning import optimize_gait
+    from kneewalker.study.paper import reproduce
+    from kneewalker.study.parallel import Payload
+    from kneewalker.study.robustness import sweep
+    from kneewalker.walker import Biped
 
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
         reproduce(f"{tmp}/reproduce")
         row("whole `reproduce` (20-step runs, HTML included)", f"{time.perf_counter() - t0:.1f} s", "(target < 60 s)")
         biped = Biped.default()
-        payload = Payload(str(biped.urdf_path), optimize_gait(biped).to_dict())
+        payload = Payload.of(biped, optimize_gait(biped))
         grid = {"controllers": ["ctm", "smc"], "ankle_limits": [30.0, 40.0, 50.0], "mass_scales": [0.9, 1.0, 1.1],
                 "steps": 4}
         rates = {}

@@ -1,16 +1,21 @@
 """Model-based controllers for any robot with a dynamics interface (M, C, G, torque map).
 
-``control`` knows nothing of the walker: it needs a :class:`DynamicsModel`
-and a :class:`Reference` (the walker's ``Biped.dynamics_model()`` and a
-``planning.Gait`` are one of each; :class:`PinocchioDynamics` serves any
-fixed-base Pinocchio model).
+``kneewalker.control`` knows nothing of the walker: it needs a
+:class:`DynamicsModel` and a :class:`Reference` (the walker's
+``Biped.dynamics_model()`` and a ``kneewalker.planning.Gait`` are one of
+each; :class:`PinocchioDynamics` serves any fixed-base Pinocchio model and is
+the only part that loads Pinocchio, on first use).
 """
 
-from control.base import Controller, DynamicsModel, Reference, desired_state, pd_gains
-from control.computed_torque import ComputedTorque
-from control.pinocchio_dynamics import PinocchioDynamics
-from control.sliding_mode import SlidingMode, regulated_eta, saturation
-from control.torque_qp import TorqueQP
+from typing import TYPE_CHECKING, Any
+
+from kneewalker.control.base import Controller, DynamicsModel, Reference, Trajectory, desired_state, pd_gains
+from kneewalker.control.computed_torque import ComputedTorque
+from kneewalker.control.sliding_mode import SlidingMode, regulated_eta, saturation
+from kneewalker.control.torque_qp import TorqueQP
+
+if TYPE_CHECKING:
+    from kneewalker.control.pinocchio_dynamics import PinocchioDynamics
 
 __all__ = [
     "ComputedTorque",
@@ -20,8 +25,17 @@ __all__ = [
     "Reference",
     "SlidingMode",
     "TorqueQP",
+    "Trajectory",
     "desired_state",
     "pd_gains",
     "regulated_eta",
     "saturation",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    if name == "PinocchioDynamics":
+        from kneewalker.control.pinocchio_dynamics import PinocchioDynamics
+
+        return PinocchioDynamics
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -13,7 +13,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from walker.errors import InvalidArgumentError
+from kneewalker.walker.errors import InvalidArgumentError
 
 
 @runtime_checkable
@@ -37,7 +37,13 @@ class DynamicsModel(Protocol):
 
 @runtime_checkable
 class Reference(Protocol):
-    """A desired trajectory: q, v, a (nv,) at time t (s), in the controller's coordinates."""
+    """A desired trajectory in the controller's coordinates (SI units), t in s.
+
+    ``q``, ``v``, ``a`` give the (nv,) position, rate and acceleration;
+    ``desired`` all three stacked (3 nv,) in one evaluation, the controllers'
+    hot path; ``start_state`` the (q, v) a run starts from. :class:`Trajectory`
+    derives the last two from the first three.
+    """
 
     def q(self, t: float) -> np.ndarray: ...
 
@@ -45,19 +51,50 @@ class Reference(Protocol):
 
     def a(self, t: float) -> np.ndarray: ...
 
+    def desired(self, t: float) -> np.ndarray: ...
+
+    def start_state(self) -> tuple[np.ndarray, np.ndarray]: ...
+
+
+class Trajectory(ABC):
+    """Base of a :class:`Reference` given by its ``q``, ``v`` and ``a``."""
+
+    @abstractmethod
+    def q(self, t: float) -> np.ndarray:
+        """Desired position (nv,) at t s."""
+
+    @abstractmethod
+    def v(self, t: float) -> np.ndarray:
+        """Desired rate (nv,) at t s."""
+
+    @abstractmethod
+    def a(self, t: float) -> np.ndarray:
+        """Desired acceleration (nv,) at t s."""
+
+    def desired(self, t: float) -> np.ndarray:
+        """(3 nv,) = q, v, a at t s."""
+        return np.concatenate((self.q(t), self.v(t), self.a(t)))
+
+    def start_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """(q, v) at t = 0."""
+        return self.q(0.0), self.v(0.0)
+
 
 def desired_state(reference: Reference, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """q_d, v_d, a_d at t, in one evaluation when the reference offers ``desired(t)``."""
-    desired = getattr(reference, "desired", None)
-    if desired is not None:
-        x = desired(t)
-        n = x.shape[0] // 3
-        return x[:n], x[n:2 * n], x[2 * n:]
-    return reference.q(t), reference.v(t), reference.a(t)
+    """q_d, v_d, a_d at t s, from one ``desired(t)`` evaluation."""
+    x = reference.desired(t)
+    n = x.shape[0] // 3
+    return x[:n], x[n:2 * n], x[2 * n:]
 
 
 class Controller(ABC):
-    """Base of all controllers: ``reset`` at the start of a run (or step), then ``torque`` each period."""
+    """Base of all controllers: ``reset`` at the start of a run (or step), then ``torque`` each period.
+
+    Attributes:
+        reference: the trajectory tracked (None for a controller that tracks none).
+    """
+
+    reference: Reference | None = None
 
     @abstractmethod
     def reset(self, t: float, q: np.ndarray, v: np.ndarray) -> None:

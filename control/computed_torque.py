@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from control.base import Controller, DynamicsModel, Reference, desired_state, pd_gains
+from kneewalker.control.base import Controller, DynamicsModel, Reference, desired_state, pd_gains
 
 
 class ComputedTorque(Controller):

@@ -1,11 +1,11 @@
-"""A :class:`control.base.DynamicsModel` for any fixed-base Pinocchio model."""
+"""A :class:`kneewalker.control.base.DynamicsModel` for any fixed-base Pinocchio model."""
 
 from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
 
-from walker.errors import InvalidArgumentError
+from kneewalker.walker.errors import InvalidArgumentError
 
 
 class PinocchioDynamics:

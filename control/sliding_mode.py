@@ -21,8 +21,8 @@ import math
 
 import numpy as np
 
-from control.base import Controller, DynamicsModel, Reference, desired_state, pd_gains
-from walker.errors import InvalidArgumentError
+from kneewalker.control.base import Controller, DynamicsModel, Reference, desired_state, pd_gains
+from kneewalker.walker.errors import InvalidArgumentError
 
 
 def regulated_eta(s: np.ndarray, epsilon: float, eta_c: float) -> np.ndarray:

@@ -19,9 +19,9 @@ from __future__ import annotations
 import numpy as np
 import proxsuite
 
-from control.base import DynamicsModel, Reference
-from control.computed_torque import ComputedTorque
-from walker.errors import InvalidArgumentError
+from kneewalker.control.base import DynamicsModel, Reference
+from kneewalker.control.computed_torque import ComputedTorque
+from kneewalker.walker.errors import InvalidArgumentError
 
 
 class TorqueQP(ComputedTorque):

@@ -1,8 +1,8 @@
 """Swing-up of example-robot-data's double pendulum with kneewalker's collocation core.
 
 The same pieces that plan the walker's gait, used on another Pinocchio model:
-:class:`planning.SymbolicModel` transcribes the model's RNEA into CasADi,
-:func:`planning.transcribe` builds Hermite-Simpson defects of the implicit
+:class:`kneewalker.planning.SymbolicModel` transcribes the model's RNEA into CasADi,
+:func:`kneewalker.planning.transcribe` builds Hermite-Simpson defects of the implicit
 dynamics ``RNEA(q, v, a) = B u``, and IPOPT minimizes the integral of u^2.
 Both joints are actuated here (``--acrobot`` actuates the second one only).
 
@@ -20,7 +20,7 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
-from planning import SymbolicModel, transcribe
+from kneewalker.planning import SymbolicModel, transcribe
 
 
 def double_pendulum() -> pin.Model:

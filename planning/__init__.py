@@ -1,11 +1,11 @@
 """Gait planning: CasADi transcription of Pinocchio models, direct collocation, the periodic gait."""
 
-from planning.collocation import METHODS, Collocation, transcribe
-from planning.gait import Gait, GaitChecks
-from planning.gait_nlp import COSTS, GaitNLP, GaitOptions, JointRanges, build_gait_nlp, solve_gait_nlp
-from planning.optimize import GaitOptimizationError, GaitPlanner, optimize_gait
-from planning.symbolic import SymbolicModel
-from planning.symbolic_walker import SymbolicWalker
+from kneewalker.planning.collocation import METHODS, Collocation, transcribe
+from kneewalker.planning.gait import Gait, GaitChecks
+from kneewalker.planning.gait_nlp import COSTS, GaitNLP, GaitOptions, JointRanges, build_gait_nlp, solve_gait_nlp
+from kneewalker.planning.optimize import GaitOptimizationError, GaitPlanner, optimize_gait
+from kneewalker.planning.symbolic import SymbolicModel
+from kneewalker.planning.symbolic_walker import SymbolicWalker
 
 __all__ = [
     "COSTS",

@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from walker import validate
+from kneewalker.walker import validate
 
 METHODS = ("hermite-simpson", "trapezoid")
 

@@ -18,10 +18,10 @@ from typing import Any
 import numpy as np
 from numpy.polynomial import chebyshev as cheb
 
-from planning.collocation import hermite_simpson_midpoint, segment_defects
-from walker import Biped, coordinates, validate
-from walker.errors import DataFileError
-from walker.files import check_format, read_json, write_text_atomic
+from kneewalker.planning.collocation import hermite_simpson_midpoint, segment_defects
+from kneewalker.walker import Biped, coordinates, validate
+from kneewalker.walker.errors import DataFileError
+from kneewalker.walker.files import check_format, read_json, write_text_atomic
 
 FORMAT = "kneewalker-gait"
 VERSION = 1

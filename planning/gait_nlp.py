@@ -1,6 +1,6 @@
 """The periodic-gait NLP: build it (inspectable), then solve it with IPOPT.
 
-Decision variables (relative coordinates, see :mod:`walker.biped`): q, v,
+Decision variables (relative coordinates, see :mod:`kneewalker.walker.biped`): q, v,
 a, T at every collocation node, plus the post-impact floating velocity
 ``v_plus`` (6) and the heel-strike impulse ``F`` (2).
 
@@ -32,14 +32,19 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
 
-from planning.collocation import METHODS, Collocation, transcribe
-from planning.symbolic_walker import SymbolicWalker
-from walker import Biped, coordinates, validate
-from walker.errors import InvalidArgumentError
+from kneewalker.planning.collocation import METHODS, Collocation, transcribe
+from kneewalker.planning.symbolic_walker import SymbolicWalker
+from kneewalker.walker import Biped, coordinates, validate
+from kneewalker.walker.defaults import DEFAULT_STEP_LENGTH, DEFAULT_STEP_TIME
+from kneewalker.walker.errors import InvalidArgumentError
+
+if TYPE_CHECKING:
+    from kneewalker.planning.gait import Gait
 
 COSTS = ("torque", "lagrangian")
 TORQUE_SCALE = 100.0  # N m
@@ -70,8 +75,8 @@ class JointRanges:
 class GaitOptions:
     """Everything that defines one gait problem (SI units)."""
 
-    step_time: float = 0.88
-    step_length: float = 0.55
+    step_time: float = DEFAULT_STEP_TIME
+    step_length: float = DEFAULT_STEP_LENGTH
     cost: str = "torque"
     method: str = "hermite-simpson"
     segments: int = 24
@@ -218,14 +223,14 @@ def _impact_guess(biped: Biped, q_rel: np.ndarray, v_rel: np.ndarray) -> np.ndar
     return np.concatenate([v_plus, data.impulse_c])
 
 
-def build_gait_nlp(biped: Biped, options: GaitOptions, initial_guess=None,
+def build_gait_nlp(biped: Biped, options: GaitOptions, initial_guess: Gait | None = None,
                    symbolic: SymbolicWalker | None = None) -> GaitNLP:
     """Transcribe the gait problem (nothing is solved here).
 
     Args:
         biped: the walker.
         options: the problem (validated here).
-        initial_guess: a :class:`planning.gait.Gait` to start from, or None for the default guess.
+        initial_guess: a :class:`kneewalker.planning.gait.Gait` to start from, or None for the default guess.
         symbolic: a prebuilt :class:`SymbolicWalker` of ``biped`` (built if None).
     """
     t_start = time.perf_counter()
@@ -303,7 +308,7 @@ def build_gait_nlp(biped: Biped, options: GaitOptions, initial_guess=None,
 
     problem = {"x": x, "p": step_time, "f": objective, "g": ca.vertcat(*cons.rows)}
     lam_x0 = lam_g0 = None
-    warm = getattr(initial_guess, "solver_state", None)
+    warm = initial_guess.solver_state if initial_guess is not None else None
     if warm is not None and warm["x"].shape == (x.shape[0],) and warm["lam_g"].shape == (cons.count,):
         # Same transcription: restart from the previous primal-dual point.
         x0, lam_x0, lam_g0 = warm["x"].copy(), warm["lam_x"].copy(), warm["lam_g"].copy()
@@ -317,7 +322,7 @@ def build_gait_nlp(biped: Biped, options: GaitOptions, initial_guess=None,
                    cons.blocks, slice(n_col, n_col + 8), time.perf_counter() - t_start, lam_x0, lam_g0)
 
 
-def _resample(biped: Biped, gait, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def _resample(biped: Biped, gait: Gait, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Relative q, v, a and T of a previous gait at ``times`` (s of that gait)."""
     q_abs, v_abs, a_abs = gait.sample(times)
     q, v = coordinates.to_relative(q_abs, v_abs)

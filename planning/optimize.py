@@ -6,8 +6,8 @@ import time
 
 import casadi as ca
 
-from planning.gait import Gait
-from planning.gait_nlp import (
+from kneewalker.planning.gait import Gait
+from kneewalker.planning.gait_nlp import (
     GaitNLP,
     GaitOptions,
     JointRanges,
@@ -17,9 +17,10 @@ from planning.gait_nlp import (
     nodes_to_absolute,
     solve_gait_nlp,
 )
-from planning.symbolic_walker import SymbolicWalker
-from walker import Biped
-from walker.errors import SolverError
+from kneewalker.planning.symbolic_walker import SymbolicWalker
+from kneewalker.walker import Biped
+from kneewalker.walker.defaults import DEFAULT_STEP_LENGTH, DEFAULT_STEP_TIME
+from kneewalker.walker.errors import SolverError
 
 
 class GaitOptimizationError(SolverError):
@@ -83,7 +84,8 @@ class GaitPlanner:
         return gait
 
 
-def optimize_gait(biped: Biped, *, step_time: float = 0.88, step_length: float = 0.55, cost: str = "torque",
+def optimize_gait(biped: Biped, *, step_time: float = DEFAULT_STEP_TIME,
+                  step_length: float = DEFAULT_STEP_LENGTH, cost: str = "torque",
                   method: str = "hermite-simpson", segments: int = 24,
                   torque_limits: tuple[float, float, float, float] | None = None,
                   joint_ranges: JointRanges | None = None, initial_guess: Gait | None = None,

@@ -5,7 +5,7 @@ recursive algorithms as CasADi SX expressions directly from a ``pin.Model``'s
 own data: parents, joint placements, joint types and axes, and inertias.
 Supported joints: revolute (RX, RY, RZ, unaligned) and prismatic (PX, PY, PZ,
 unaligned), one coordinate each. Composite and multi-DoF joints (free-flyer,
-planar, spherical) raise :class:`walker.errors.InvalidArgumentError`; a
+planar, spherical) raise :class:`kneewalker.walker.errors.InvalidArgumentError`; a
 planar floating base is expressed as three explicit joints (PX, PZ, RY).
 
 Conventions follow Pinocchio: spatial motions and forces are (linear,
@@ -21,7 +21,7 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
-from walker.errors import InvalidArgumentError
+from kneewalker.walker.errors import InvalidArgumentError
 
 _AXES = {"X": np.array([1.0, 0.0, 0.0]), "Y": np.array([0.0, 1.0, 0.0]), "Z": np.array([0.0, 0.0, 1.0])}
 

@@ -1,8 +1,8 @@
 """Symbolic twins of the walker's rolling dynamics, contact geometry, impact and relabeling.
 
-Built from the same floating Pinocchio model as :class:`walker.Biped`, so
+Built from the same floating Pinocchio model as :class:`kneewalker.walker.Biped`, so
 the numeric and symbolic walkers cannot drift apart (the tests compare them
-at random states). Coordinates are the relative ones of ``walker.biped``;
+at random states). Coordinates are the relative ones of ``kneewalker.walker.biped``;
 positions are in the step frame with ``x0 = 0``.
 """
 
@@ -11,10 +11,10 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from planning.symbolic import SymbolicModel
-from walker import Biped
-from walker.body import STANCE_FOOT_FRAME, SWING_FOOT_FRAME
-from walker.coordinates import A_INV, A_MATRIX, OFFSET
+from kneewalker.planning.symbolic import SymbolicModel
+from kneewalker.walker import Biped
+from kneewalker.walker.body import STANCE_FOOT_FRAME, SWING_FOOT_FRAME
+from kneewalker.walker.coordinates import A_INV, A_MATRIX, OFFSET
 
 #: Absolute-angle branch after relabeling: swing links near +pi, as in the reference gait.
 BRANCH = np.array([0.0, 0.0, 2.0 * np.pi, 2.0 * np.pi])

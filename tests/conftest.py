@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import shutil
+import sys
 import xml.etree.ElementTree as ET
 from collections.abc import Callable
 from pathlib import Path
@@ -9,8 +11,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from walker import OFFSET, Biped
-from walker.biped import DEFAULT_URDF
+from kneewalker.walker import DEFAULT_URDF, OFFSET, Biped
+
+#: The installed console script (beside this interpreter, as in a venv), what users run.
+KNEEWALKER = shutil.which("kneewalker", path=str(Path(sys.executable).parent)) or "kneewalker"
+#: The repository the tests were checked out with (the product's source files are under it).
+REPO = Path(__file__).resolve().parent.parent
 
 
 @pytest.fixture(scope="session")
@@ -60,7 +66,7 @@ def rk4(f: Callable[[np.ndarray], np.ndarray], x: np.ndarray, dt: float, steps: 
 
 @pytest.fixture(scope="session")
 def planner(biped):
-    from planning import GaitPlanner
+    from kneewalker.planning import GaitPlanner
 
     return GaitPlanner(biped)
 
@@ -68,7 +74,7 @@ def planner(biped):
 @pytest.fixture(scope="session")
 def default_gait(biped, planner):
     """The default gait, planned once per test session from a cold start."""
-    from planning import optimize_gait
+    from kneewalker.planning import optimize_gait
 
     return optimize_gait(biped, planner=planner)
 

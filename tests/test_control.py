@@ -9,10 +9,10 @@ import pinocchio as pin
 import pytest
 from conftest import robot_data_urdf
 
-from control import ComputedTorque, PinocchioDynamics, SlidingMode, TorqueQP, regulated_eta
+from kneewalker.control import ComputedTorque, PinocchioDynamics, SlidingMode, TorqueQP, Trajectory, regulated_eta
 
 
-class Sinusoid:
+class Sinusoid(Trajectory):
     """q_d = c + A sin(w t) per joint (rad)."""
 
     def __init__(self, centre, amplitude, omega):

@@ -7,7 +7,7 @@ import pinocchio as pin
 import pytest
 from conftest import find, random_state, rk4, write_mutated_urdf
 
-from walker import A_MATRIX, OFFSET, PHI, Biped
+from kneewalker.walker import A_MATRIX, OFFSET, PHI, Biped
 
 G0 = 9.81
 

@@ -4,14 +4,15 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import subprocess
-import sys
 
 import numpy as np
 import pytest
+from conftest import KNEEWALKER
 
-from planning import Gait, GaitOptimizationError, GaitOptions, optimize_gait
-from walker import DataFileError, InvalidArgumentError, WalkerError
+from kneewalker.planning import Gait, GaitOptimizationError, GaitOptions, optimize_gait
+from kneewalker.walker import DataFileError, InvalidArgumentError, WalkerError
 
 FIT_BOUND = 0.01  # rad: the default gait's fit error is about 0.004 rad
 
@@ -94,7 +95,7 @@ def test_warm_start_takes_fewer_iterations(biped, planner, default_gait):
 
 def test_infeasible_request_raises_and_writes_nothing(tmp_path):
     out = tmp_path / "gait.json"
-    proc = subprocess.run([sys.executable, "-m", "walker.cli", "gait", "--step-length", "3", "-o", str(out)],
+    proc = subprocess.run([KNEEWALKER, "gait", "--step-length", "3", "-o", str(out)],
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 2
     assert "IPOPT status" in proc.stderr and "Traceback" not in proc.stderr
@@ -155,8 +156,8 @@ def test_corrupt_and_foreign_files(tmp_path, default_gait):
 
 
 def test_endpoint_fit_passes_through_the_periodic_states(biped, planner, default_gait, tmp_path):
-    from walker import Simulator
-    from walker.study import make_controller
+    from kneewalker.study import make_controller
+    from kneewalker.walker import Simulator
 
     g = optimize_gait(biped, fit="endpoints", planner=planner)
     assert g.fit == "endpoints" and default_gait.fit == "least-squares"
@@ -167,3 +168,13 @@ def test_endpoint_fit_passes_through_the_periodic_states(biped, planner, default
                for fit, gait in (("endpoints", g), ("least-squares", default_gait))}
     assert max(tracked["endpoints"]) < max(tracked["least-squares"])
     assert Gait.load(g.save(tmp_path / "g.json")).fit == "endpoints"
+
+
+def test_built_nlp_describes_every_constraint_block(planner):
+    nlp = planner.build(GaitOptions(segments=6))
+    rows = sorted(i for block in nlp.blocks.values() for i in block)
+    assert rows == list(range(nlp.n_constraints)) == list(range(len(nlp.lbg)))  # blocks partition g
+    text = nlp.describe()
+    assert f"{nlp.n_variables} variables, {nlp.n_constraints} constraints" in text
+    for name, block in nlp.blocks.items():
+        assert re.search(rf"{re.escape(name)}\s+{len(block)} rows", text), name

@@ -6,7 +6,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from walker import OFFSET, relabel_absolute
+from kneewalker.walker import OFFSET, relabel_absolute
 
 
 def touchdown_posture(biped, rng) -> np.ndarray:

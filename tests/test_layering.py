@@ -1,47 +1,80 @@
-"""The architecture: walker imports neither planning, control nor viz (but for the composition root)."""
+"""The architecture: each layer imports only the layers below it, as installed under ``kneewalker``.
+
+Layers, bottom up: ``walker`` (model and simulator); ``planning`` and
+``control`` (side by side: neither imports the other); ``viz``; ``study``
+(the study API and the command line, the composition root).
+"""
 
 from __future__ import annotations
 
 import ast
-from pathlib import Path
+import subprocess
+import sys
 
-ROOT = Path(__file__).resolve().parent.parent
-COMPOSITION_ROOT = {"walker/cli.py", "walker/study"}
+import pytest
+from conftest import REPO
+
+#: layer -> the kneewalker layers it may import.
+ALLOWED = {
+    "walker": set(),
+    "planning": {"walker"},
+    "control": {"walker"},
+    "viz": {"walker", "planning"},
+    "study": {"walker", "planning", "control", "viz"},
+}
 
 
-def imported_packages(path: Path) -> set[str]:
+def kneewalker_imports(path) -> set[str]:
+    """The kneewalker layers a source file imports (absolute ``kneewalker.X`` imports and relative ones)."""
     tree = ast.parse(path.read_text())
+    own = path.relative_to(REPO).parts[0]
     out = set()
     for node in ast.walk(tree):
+        names = []
         if isinstance(node, ast.Import):
-            out |= {alias.name.split(".")[0] for alias in node.names}
-        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-            out.add(node.module.split(".")[0])
+            names = [alias.name for alias in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                if node.level > len(path.relative_to(REPO).parts) - 1:
+                    out.add("<outside the layer>")
+                continue
+            names = [node.module or ""]
+        for name in names:
+            parts = name.split(".")
+            if parts[0] == "kneewalker" and len(parts) > 1:
+                out.add(parts[1])
+            elif parts[0] in ALLOWED:
+                out.add(f"top-level {parts[0]}")  # would import the source tree, not the package
+    out.discard(own)
     return out
 
 
-def _files(package: str) -> list[Path]:
-    return sorted((ROOT / package).rglob("*.py"))
+@pytest.mark.parametrize("layer", sorted(ALLOWED))
+def test_each_layer_imports_only_the_layers_below(layer):
+    files = sorted((REPO / layer).rglob("*.py"))
+    assert files, layer
+    for path in files:
+        extra = kneewalker_imports(path) - ALLOWED[layer]
+        assert not extra, f"{path.relative_to(REPO)} imports {sorted(extra)}"
 
 
-def test_walker_does_not_import_planning_control_or_viz():
-    for path in _files("walker"):
-        rel = path.relative_to(ROOT).as_posix()
-        if rel in COMPOSITION_ROOT or any(rel.startswith(p + "/") for p in COMPOSITION_ROOT):
-            continue
-        assert not imported_packages(path) & {"planning", "control", "viz"}, rel
+def test_every_layer_is_checked():
+    layers = {p.name for p in REPO.iterdir() if (p / "__init__.py").is_file()}
+    assert layers == set(ALLOWED)
 
 
-def test_control_depends_only_on_a_dynamics_interface():
-    for path in _files("control"):
-        used = imported_packages(path)
-        assert not used & {"planning", "viz"}, path
-        # From walker, control uses nothing but the error hierarchy.
-        text = path.read_text()
-        assert "from walker import" not in text and "walker.biped" not in text, path
+def test_control_uses_only_the_error_hierarchy_of_the_walker():
+    for path in sorted((REPO / "control").rglob("*.py")):
+        tree = ast.parse(path.read_text())
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("kneewalker.walker"):
+                assert node.module == "kneewalker.walker.errors", f"{path.name} imports {node.module}"
 
 
-def test_planning_and_viz_do_not_import_control():
-    for package in ("planning", "viz"):
-        for path in _files(package):
-            assert "control" not in imported_packages(path), path
+def test_control_and_the_errors_load_without_the_model():
+    code = ("import sys, kneewalker.control, kneewalker.walker.errors\n"
+            "from kneewalker.control import ComputedTorque, SlidingMode, TorqueQP\n"
+            "heavy = sorted(m for m in ('pinocchio', 'yourdfpy', 'casadi', 'meshcat') if m in sys.modules)\n"
+            "print(','.join(heavy))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=REPO.parent)
+    assert out.stdout.strip() == ""

@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import subprocess
-import sys
 
 import numpy as np
 import pytest
+from conftest import KNEEWALKER
 
-from control import ComputedTorque, SlidingMode, TorqueQP
-from walker import (
+from kneewalker.control import ComputedTorque, SlidingMode, TorqueQP
+from kneewalker.walker import (
     FAILURE_REASONS,
     OFFSET,
     Biped,
@@ -132,12 +132,12 @@ def test_result_round_trip_and_corrupt_file(runs, tmp_path):
 def test_cli_simulate_prints_metrics_and_saves(tmp_path, default_gait):
     gait = default_gait.save(tmp_path / "g.json")
     out = tmp_path / "r.json"
-    proc = subprocess.run([sys.executable, "-m", "walker.cli", "simulate", "--gait", str(gait), "--controller",
+    proc = subprocess.run([KNEEWALKER, "simulate", "--gait", str(gait), "--controller",
                            "smc", "--steps", "2", "-o", str(out)], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     assert "steps completed: 2" in proc.stdout and "real-time factor" in proc.stdout
     assert SimResult.load(out).steps_completed == 2
-    bad = subprocess.run([sys.executable, "-m", "walker.cli", "simulate", "--gait", str(tmp_path / "nope.json"),
+    bad = subprocess.run([KNEEWALKER, "simulate", "--gait", str(tmp_path / "nope.json"),
                           "--controller", "ctm"], capture_output=True, text=True, timeout=60)
     assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
 

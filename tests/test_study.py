@@ -6,15 +6,15 @@ import copy
 import json
 import re
 import subprocess
-import sys
 
 import numpy as np
 import pytest
+from conftest import KNEEWALKER
 
-from walker.study import StudyContext, floquet_multipliers, run_scenario, torque_threshold, walker_floquet
-from walker.study.paper import evaluate_claims, render_report, reproduce
-from walker.study.parallel import Payload
-from walker.study.robustness import CELLS_FILE, parse_range, sweep
+from kneewalker.study import StudyContext, floquet_multipliers, run_scenario, torque_threshold, walker_floquet
+from kneewalker.study.paper import evaluate_claims, render_report, reproduce
+from kneewalker.study.parallel import Payload
+from kneewalker.study.robustness import CELLS_FILE, parse_range, sweep
 
 
 @pytest.fixture(scope="module")
@@ -24,7 +24,7 @@ def context(biped, default_gait):
 
 @pytest.fixture(scope="module")
 def payload(biped, default_gait):
-    return Payload(str(biped.urdf_path), default_gait.to_dict())
+    return Payload.of(biped, default_gait)
 
 
 @pytest.fixture(scope="module")
@@ -177,14 +177,14 @@ def test_walker_floquet_agrees_across_step_sizes(context):
 
 
 def test_cli_sweep_bad_range_exits_2(tmp_path):
-    proc = subprocess.run([sys.executable, "-m", "walker.cli", "sweep", "--ankle-limits", "a:b", "-o",
+    proc = subprocess.run([KNEEWALKER, "sweep", "--ankle-limits", "a:b", "-o",
                            str(tmp_path / "s")], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2
     assert proc.stderr.strip().splitlines()[-1].startswith("kneewalker: error: --ankle-limits")
 
 
 def test_a_cut_last_cell_line_is_recomputed_and_a_bad_middle_line_is_an_error(payload, tmp_path):
-    from walker import DataFileError
+    from kneewalker.walker import DataFileError
 
     grid = {"controllers": ["ctm"], "ankle_limits": [30.0], "mass_scales": [1.0, 1.1], "steps": 1}
     first = sweep(payload, out_dir=tmp_path / "s", workers=1, **grid)

@@ -7,8 +7,8 @@ import pinocchio as pin
 import pytest
 from conftest import random_state, robot_data_urdf
 
-from planning import SymbolicModel, SymbolicWalker
-from walker import InvalidArgumentError
+from kneewalker.planning import SymbolicModel, SymbolicWalker
+from kneewalker.walker import InvalidArgumentError
 
 
 def _compare(model: pin.Model, rng: np.random.Generator, n: int = 100) -> None:

@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import subprocess
-import sys
 import xml.etree.ElementTree as ET
 
 import pytest
-from conftest import find, write_mutated_urdf
+from conftest import KNEEWALKER, find, write_mutated_urdf
 
-from walker import Biped, URDFError, WalkerError
+from kneewalker.walker import Biped, URDFError, WalkerError
 
 
 def _set(tag, name, path, attr, value):
@@ -102,7 +101,7 @@ def test_missing_file_and_bad_xml(tmp_path):
 @pytest.mark.parametrize("case", ["negative_mass", "wrong_axis"])
 def test_cli_bad_urdf_exits_2_with_one_line(tmp_path, case):
     path = write_mutated_urdf(tmp_path, case, CASES[case][0])
-    proc = subprocess.run([sys.executable, "-m", "walker.cli", "info", "--urdf", str(path)],
+    proc = subprocess.run([KNEEWALKER, "info", "--urdf", str(path)],
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
@@ -112,16 +111,16 @@ def test_cli_bad_urdf_exits_2_with_one_line(tmp_path, case):
 
 
 def test_cli_info_prints_the_model():
-    proc = subprocess.run([sys.executable, "-m", "walker.cli", "info"], capture_output=True, text=True, timeout=60)
+    proc = subprocess.run([KNEEWALKER, "info"], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0
     assert "75.000 kg" in proc.stdout and "0.186" in proc.stdout and "thigh" in proc.stdout
 
 
 def test_cli_help_lists_every_command():
-    proc = subprocess.run([sys.executable, "-m", "walker.cli", "--help"], capture_output=True, text=True, timeout=60)
+    proc = subprocess.run([KNEEWALKER, "--help"], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0
     for command in ("info", "gait", "simulate", "reproduce", "sweep", "view"):
         assert command in proc.stdout
-    gait_help = subprocess.run([sys.executable, "-m", "walker.cli", "gait", "--help"], capture_output=True,
+    gait_help = subprocess.run([KNEEWALKER, "gait", "--help"], capture_output=True,
                                text=True, timeout=60).stdout
     assert "default ./gait.json" in gait_help

@@ -6,17 +6,24 @@ import os
 import shutil
 import socket
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import KNEEWALKER
 from matplotlib.image import imread
 
-from viz.meshcat_viewer import MeshcatViewer, ViewerError, gait_result
-from viz.plots import errors_figure, plot_errors, plot_gait_tile, plot_simulation, plot_torques, torques_figure
-from walker import Simulator
-from walker.study import make_controller
+from kneewalker.study import make_controller
+from kneewalker.viz.meshcat_viewer import MeshcatViewer, ViewerError, gait_result
+from kneewalker.viz.plots import (
+    errors_figure,
+    plot_errors,
+    plot_gait_tile,
+    plot_simulation,
+    plot_torques,
+    torques_figure,
+)
+from kneewalker.walker import Simulator
 
 CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--enable-unsafe-swiftshader", "--disable-gpu", "--disable-quic",
                   "--no-first-run", "--disable-background-networking", "--disable-component-update",
@@ -142,7 +149,7 @@ def test_gait_replay_advances_along_x(biped, default_gait):
 def test_view_corrupt_result_exits_2_with_one_line(tmp_path):
     bad = tmp_path / "bad.json"
     bad.write_text("[1, 2")
-    proc = subprocess.run([sys.executable, "-m", "walker.cli", "view", "--result", str(bad), "--no-browser"],
+    proc = subprocess.run([KNEEWALKER, "view", "--result", str(bad), "--no-browser"],
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
@@ -153,7 +160,7 @@ def test_view_without_a_browser_exits_2(tmp_path, walk):
     result = walk.save(tmp_path / "r.json")
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "BROWSER", "WAYLAND_DISPLAY")}
     env["PATH"] = "/usr/bin/nonexistent"  # no browser can be found
-    proc = subprocess.run([sys.executable, "-m", "walker.cli", "view", "--result", str(result)],
+    proc = subprocess.run([KNEEWALKER, "view", "--result", str(result)],
                           capture_output=True, text=True, timeout=60, env=env)
     assert proc.returncode == 2
     assert proc.stderr.strip().splitlines()[-1].startswith("kneewalker: error: no web browser found")
@@ -162,7 +169,7 @@ def test_view_without_a_browser_exits_2(tmp_path, walk):
 def test_view_html_writes_a_standalone_file(tmp_path, walk):
     result = walk.save(tmp_path / "r.json")
     out = tmp_path / "w.html"
-    proc = subprocess.run([sys.executable, "-m", "walker.cli", "view", "--result", str(result), "--html", str(out)],
+    proc = subprocess.run([KNEEWALKER, "view", "--result", str(result), "--html", str(out)],
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     text = out.read_text()

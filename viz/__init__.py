@@ -1,6 +1,6 @@
 """Seeing the walk: matplotlib figures, and the Meshcat browser viewer."""
 
-from viz.plots import (
+from kneewalker.viz.plots import (
     plot_comparison,
     plot_errors,
     plot_gait_tile,

@@ -3,7 +3,7 @@
 meshcat 0.3.2's own server (``meshcat.servers.zmqserver``) binds its web
 server to every interface whatever host it is given. This entry point runs
 the same ZMQ/websocket bridge with the web server bound to 127.0.0.1 (its
-ZMQ socket already is). Run as ``python -m viz.meshcat_server [--port N]``;
+ZMQ socket already is). Run as ``python -m kneewalker.viz.meshcat_server [--port N]``;
 it prints ``zmq_url=...`` and ``web_url=...`` lines, as meshcat's does.
 """
 

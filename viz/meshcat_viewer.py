@@ -29,11 +29,11 @@ import numpy as np
 import pinocchio as pin
 from pinocchio.visualize import MeshcatVisualizer
 
-from walker import coordinates
-from walker.biped import Biped
-from walker.errors import WalkerError
-from walker.files import write_text_atomic
-from walker.result import SimResult
+from kneewalker.walker import coordinates
+from kneewalker.walker.biped import Biped
+from kneewalker.walker.errors import WalkerError
+from kneewalker.walker.files import write_text_atomic
+from kneewalker.walker.result import SimResult
 
 HOST = "127.0.0.1"
 FPS = 30
@@ -44,8 +44,8 @@ class ViewerError(WalkerError, RuntimeError):
 
 
 def start_local_server(port: int | None = None, timeout: float = 20.0) -> tuple[subprocess.Popen, str, str]:
-    """Start :mod:`viz.meshcat_server` (127.0.0.1 only); returns (process, zmq_url, web_url)."""
-    args = [sys.executable, "-u", "-m", "viz.meshcat_server"]
+    """Start :mod:`kneewalker.viz.meshcat_server` (127.0.0.1 only); returns (process, zmq_url, web_url)."""
+    args = [sys.executable, "-u", "-m", "kneewalker.viz.meshcat_server"]
     if port is not None:
         args += ["--port", str(port)]
     proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
@@ -94,6 +94,7 @@ class MeshcatViewer:
             self.web_url = self.viewer.url()
         self._model = biped.fixed_model
         self._data = self._model.createData()
+        self._float_data = biped.model.createData()  # the viewer's own workspaces
         self._visual = pin.buildGeomFromUrdf(self._model, str(biped.urdf_path), pin.GeometryType.VISUAL,
                                              package_dirs=list(biped.package_dirs) or None)
         self._viz = MeshcatVisualizer(self._model, self._visual, self._visual)
@@ -147,8 +148,8 @@ class MeshcatViewer:
         biped = self.biped
         q_rel = coordinates.to_relative(np.asarray(q_abs, float), np.zeros(4))[0]
         qf, _ = biped.floating_state(q_rel, None, x_offset)
-        pin.framesForwardKinematics(biped.model, biped.data, qf)
-        root = biped.data.oMf[self._root_frame]
+        pin.framesForwardKinematics(biped.model, self._float_data, qf)
+        root = self._float_data.oMf[self._root_frame]
         pin.forwardKinematics(self._model, self._data, qf[3:6])
         swapped = step % 2 == 1
         out = []

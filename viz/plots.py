@@ -15,7 +15,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from walker.result import JOINTS, SimResult
+from kneewalker.walker.result import JOINTS, SimResult
 
 DPI = 100
 

@@ -1,45 +1,54 @@
-"""kneewalker's walker model: URDF loading, Pinocchio dynamics, contact, impact.
+"""kneewalker's walker model: URDF loading, Pinocchio dynamics, contact, impact, the hybrid simulator.
 
-``walker`` imports none of ``planning``, ``control`` or ``viz``.
+The bottom layer: ``kneewalker.walker`` imports none of ``planning``,
+``control``, ``viz`` or ``study``. Names are loaded on first use, so the error
+hierarchy (:mod:`kneewalker.walker.errors`) and the argument checks can be
+imported without loading Pinocchio or the URDF parser.
 """
 
-from walker.biped import Biped, BipedDynamics, ContactForce
-from walker.body import BodyDescription, Segment
-from walker.coordinates import A_MATRIX, OFFSET, PHI
-from walker.errors import (
-    DataFileError,
-    InvalidArgumentError,
-    SolverError,
-    URDFError,
-    WalkerError,
-)
-from walker.impact import ImpactResult, relabel_absolute, wrap_branch
-from walker.result import FAILURE_REASONS, JOINTS, Failure, ImpactEvent, SimResult
-from walker.simulator import Simulator
-from walker.variants import urdf_variant
+from __future__ import annotations
 
-__all__ = [
-    "A_MATRIX",
-    "FAILURE_REASONS",
-    "JOINTS",
-    "Failure",
-    "ImpactEvent",
-    "SimResult",
-    "Simulator",
-    "urdf_variant",
-    "OFFSET",
-    "PHI",
-    "Biped",
-    "BipedDynamics",
-    "BodyDescription",
-    "ContactForce",
-    "DataFileError",
-    "ImpactResult",
-    "InvalidArgumentError",
-    "Segment",
-    "SolverError",
-    "URDFError",
-    "WalkerError",
-    "relabel_absolute",
-    "wrap_branch",
-]
+import importlib
+from typing import TYPE_CHECKING, Any
+
+#: Public name -> submodule that defines it.
+_EXPORTS = {
+    "Biped": "biped", "BipedData": "biped", "BipedDynamics": "biped", "ContactForce": "biped",
+    "DEFAULT_URDF": "biped", "StanceDynamics": "biped", "StepKinematics": "biped",
+    "BodyDescription": "body", "Segment": "body",
+    "A_MATRIX": "coordinates", "OFFSET": "coordinates", "PHI": "coordinates",
+    "DataFileError": "errors", "InvalidArgumentError": "errors", "SolverError": "errors", "URDFError": "errors",
+    "WalkerError": "errors",
+    "ImpactResult": "impact", "relabel_absolute": "impact", "wrap_branch": "impact",
+    "DEFAULT_CONTROL_RATE": "defaults", "DEFAULT_STEP_LENGTH": "defaults", "DEFAULT_STEP_TIME": "defaults",
+    "FAILURE_REASONS": "result", "JOINTS": "result", "Failure": "result",
+    "ImpactEvent": "result", "SimResult": "result",
+    "Simulator": "simulator",
+    "urdf_variant": "variants",
+}
+
+__all__ = sorted(_EXPORTS)
+
+if TYPE_CHECKING:
+    from .biped import DEFAULT_URDF, Biped, BipedData, BipedDynamics, ContactForce, StanceDynamics, StepKinematics
+    from .body import BodyDescription, Segment
+    from .coordinates import A_MATRIX, OFFSET, PHI
+    from .defaults import DEFAULT_CONTROL_RATE, DEFAULT_STEP_LENGTH, DEFAULT_STEP_TIME
+    from .errors import DataFileError, InvalidArgumentError, SolverError, URDFError, WalkerError
+    from .impact import ImpactResult, relabel_absolute, wrap_branch
+    from .result import FAILURE_REASONS, JOINTS, Failure, ImpactEvent, SimResult
+    from .simulator import Simulator
+    from .variants import urdf_variant
+
+
+def __getattr__(name: str) -> Any:
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
+    globals()[name] = value  # later lookups skip this hook
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_EXPORTS))

@@ -24,15 +24,15 @@ touched the ground at ``theta = 0`` (``x0 = 0`` unless given), z from the ground
 
 from __future__ import annotations
 
-import sys
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
 
-from walker import coordinates, validate
-from walker.body import (
+from kneewalker.walker import coordinates, validate
+from kneewalker.walker.body import (
     STANCE_FOOT_FRAME,
     STANCE_SHANK_JOINT,
     SWING_FOOT_FRAME,
@@ -40,18 +40,54 @@ from walker.body import (
     LoadedWalker,
     load_walker,
 )
-from walker.coordinates import A_INV, A_MATRIX, OFFSET, PHI
-from walker.impact import ImpactResult, impact_map, relabel_absolute
+from kneewalker.walker.coordinates import A_INV, A_MATRIX, OFFSET, PHI
+from kneewalker.walker.impact import ImpactResult, relabel_absolute, solve_impact
+
+#: The shipped walker: ``urdf/`` sits beside ``walker/`` in the source tree and in the installed package.
+DEFAULT_URDF = Path(__file__).resolve().parent.parent / "urdf" / "kneewalker.urdf"
 
 
-def _default_urdf() -> Path:
-    """The shipped URDF: in the source tree, or under ``share/`` of an installed environment."""
-    here = Path(__file__).resolve().parent.parent / "urdf" / "kneewalker.urdf"
-    installed = Path(sys.prefix) / "share" / "kneewalker" / "urdf" / "kneewalker.urdf"
-    return here if here.is_file() else installed
+class BipedData:
+    """A workspace for a :class:`Biped`'s computations, as Pinocchio's ``model.createData()``.
+
+    Every consumer (a simulator, a controller's dynamics interface, a viewer, a
+    thread) makes its own with :meth:`Biped.create_data`, so none of them sees
+    another's intermediate results.
+
+    Attributes:
+        pin: the Pinocchio ``Data`` of the floating model.
+        tau: (6,) scratch generalized force of the floating model.
+    """
+
+    def __init__(self, model: pin.Model):
+        self.pin: pin.Data = model.createData()
+        self.tau = np.zeros(model.nv)
 
 
-DEFAULT_URDF = _default_urdf()
+class StanceDynamics(NamedTuple):
+    """The rolling stance dynamics at one floating state.
+
+    Attributes:
+        acceleration: (6,) floating-model acceleration (x, z in m/s^2; pitch and joints in rad/s^2).
+        contact_force: (2,) (tangential, normal) ground reaction at the contact point, N.
+    """
+
+    acceleration: np.ndarray
+    contact_force: np.ndarray
+
+
+class StepKinematics(NamedTuple):
+    """What ends or breaks a step, from one forward-kinematics pass (m, step frame).
+
+    Attributes:
+        swing_height: height of the swing foot's lowest point above the ground.
+        swing_ahead: horizontal distance of the swing-foot centre ahead of the stance-foot centre.
+        hip_height: height of the hip above the ground.
+    """
+
+    swing_height: float
+    swing_ahead: float
+    hip_height: float
 
 
 @dataclass(frozen=True)
@@ -75,13 +111,13 @@ class ContactForce:
 class Biped:
     """A planar biped with knees and rolling feet, backed by Pinocchio.
 
-    Build one with :meth:`from_urdf` or :meth:`default`. The instance holds an
-    immutable description (``body``, ``model``) and one Pinocchio ``data``
-    workspace: it is not safe to share one Biped between threads; create one
-    per thread or process (:meth:`copy`).
+    Build one with :meth:`from_urdf` or :meth:`default`. A Biped is an
+    immutable description (``body``, ``model``) plus, for its convenience
+    methods, one private workspace: it is not safe to share one Biped between
+    threads; use :meth:`copy` per thread or process. The hot-path methods
+    (:meth:`stance_dynamics`, :meth:`step_kinematics`) take the caller's own
+    :class:`BipedData` from :meth:`create_data`.
     """
-
-    n = 4
 
     def __init__(self, loaded: LoadedWalker, package_dirs: tuple[str, ...] = ()):
         """Wrap an already loaded and validated walker (use :meth:`from_urdf`)."""
@@ -90,8 +126,7 @@ class Biped:
         self.package_dirs = package_dirs
         #: Floating planar Pinocchio model (nq = nv = 6).
         self.model: pin.Model = loaded.floating_model
-        #: Pinocchio workspace for :attr:`model`.
-        self.data: pin.Data = self.model.createData()
+        self._work = self.create_data()  # the convenience methods' own workspace
         #: The URDF's own fixed-base model (root: stance shank frame).
         self.fixed_model: pin.Model = loaded.fixed_model
         self.foot_radius: float = loaded.body.foot_radius
@@ -103,7 +138,6 @@ class Biped:
         E[3:, 1:] = np.eye(3)
         #: Embedding Jacobian d q_float / d q_rel (constant).
         self.embedding = E
-        self.phi = PHI.copy()
         # q_float = P q + c and v_float = P v, for q in either coordinate set.
         self._P = {"relative": E, "absolute": E @ A_INV}
         self._PT = {k: P.T.copy() for k, P in self._P.items()}
@@ -114,7 +148,6 @@ class Biped:
         # Disc-centre rolling constraint on the floating model (x_c - R theta, z_c): constant.
         self._rolling_jacobian = np.array([[1.0, 0.0, -R, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0, 0.0, 0.0]])
         self._zeros2 = np.zeros(2)
-        self._tau = np.zeros(6)
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -122,7 +155,7 @@ class Biped:
         """Load a walker from a URDF file.
 
         Args:
-            path: URDF file (see :mod:`walker.body` for what it must describe).
+            path: URDF file (see :mod:`kneewalker.walker.body` for what it must describe).
             package_dirs: folders searched for ``package://`` meshes (viewer only).
 
         Raises:
@@ -134,6 +167,10 @@ class Biped:
     def default(cls) -> Biped:
         """The shipped average-adult walker (``urdf/kneewalker.urdf``)."""
         return cls.from_urdf(DEFAULT_URDF)
+
+    def create_data(self) -> BipedData:
+        """A fresh workspace for this walker's computations (see :class:`BipedData`)."""
+        return BipedData(self.model)
 
     def copy(self) -> Biped:
         """A Biped sharing the description but with its own workspace."""
@@ -185,62 +222,67 @@ class Biped:
         knee torques in N m). Units: M in kg m^2, C in kg m^2/s, G in N m.
         """
         validate.coords(coords)
-        return self._dynamics(validate.vector("q", q, 4), validate.vector("v", v, 4), coords)
+        return self._dynamics(self._work, validate.vector("q", q, 4), validate.vector("v", v, 4), coords)
 
-    def _dynamics(self, q: np.ndarray, v: np.ndarray, coords: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _dynamics(self, data: BipedData, q: np.ndarray, v: np.ndarray, coords: str
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(M, C, G) in ``coords`` without argument checks (hot path)."""
         P, PT = self._P[coords], self._PT[coords]
         qf = P @ q + self._c[coords]
         vf = P @ v
-        model, data = self.model, self.data
-        M = pin.crba(model, data, qf)
-        C = pin.computeCoriolisMatrix(model, data, qf, vf)
-        G = pin.computeGeneralizedGravity(model, data, qf)
+        model, d = self.model, data.pin
+        M = pin.crba(model, d, qf)
+        C = pin.computeCoriolisMatrix(model, d, qf, vf)
+        G = pin.computeGeneralizedGravity(model, d, qf)
         return PT @ M @ P, PT @ C @ P, PT @ G
 
     def forward_dynamics(self, q: np.ndarray, v: np.ndarray, T: np.ndarray, coords: str = "absolute"
                          ) -> np.ndarray:
         """Accelerations (rad/s^2, in ``coords``) from physical joint torques T (N m)."""
-        validate.coords(coords)
-        qr = self._rel(q, coords)
-        vr = self._rel_v(v, coords)
-        T = validate.vector("T", T, 4)
-        a = self._forward_dynamics(qr, vr, T)
+        a = self._stance(q, v, T, coords).acceleration[2:6]
         return A_MATRIX @ a if coords == "absolute" else a
 
-    def _forward_dynamics(self, q_rel: np.ndarray, v_rel: np.ndarray, T: np.ndarray) -> np.ndarray:
-        """Relative accelerations (hot path); the contact force is left in ``self.data.lambda_c``."""
-        return self._floating_forward_dynamics(*self.floating_state(q_rel, v_rel), T)[2:6]
+    def _stance(self, q: np.ndarray, v: np.ndarray, T: np.ndarray, coords: str) -> StanceDynamics:
+        """Checked arguments in ``coords`` -> :meth:`stance_dynamics` on the private workspace."""
+        validate.coords(coords)
+        qf, vf = self.floating_state(self._rel(q, coords), self._rel_v(v, coords))
+        return self.stance_dynamics(self._work, qf, vf, validate.vector("T", T, 4))
 
-    def _floating_forward_dynamics(self, q_float: np.ndarray, v_float: np.ndarray, T: np.ndarray) -> np.ndarray:
-        """Accelerations (6,) of the floating model under the rolling constraint and joint torques T.
+    def stance_dynamics(self, data: BipedData, q_float: np.ndarray, v_float: np.ndarray, T: np.ndarray
+                        ) -> StanceDynamics:
+        """Accelerations and contact force of the floating model rolling on its stance foot under torques T.
 
-        Hot path, no checks: (q_float, v_float) must satisfy the constraint. The contact
-        force is left in ``self.data.lambda_c``; the result is a fresh array.
+        The hot path of the simulator: no argument checks. (q_float, v_float)
+        must satisfy the rolling constraint (see :meth:`floating_state`); T are
+        the physical joint torques (N m). The constraint holds the disc centre
+        (``z_c'' = 0``, ``x_c'' = R theta''``), so the rolling drift of the
+        material contact point is accounted for.
+
+        Args:
+            data: the caller's workspace (:meth:`create_data`).
         """
-        tau = self._tau
+        tau = data.tau
         tau[2:] = T
-        return pin.forwardDynamics(self.model, self.data, q_float, v_float, tau, self._rolling_jacobian,
-                                   self._zeros2)
+        a = pin.forwardDynamics(self.model, data.pin, q_float, v_float, tau, self._rolling_jacobian, self._zeros2)
+        return StanceDynamics(a, data.pin.lambda_c.copy())
 
-    def _inverse_dynamics(self, q: np.ndarray, v: np.ndarray, a: np.ndarray, coords: str) -> np.ndarray:
+    def stance_acceleration(self, data: BipedData, q_float: np.ndarray, v_float: np.ndarray, T: np.ndarray
+                            ) -> np.ndarray:
+        """The acceleration (6,) of :meth:`stance_dynamics` alone (a fresh array; hot path, no checks)."""
+        tau = data.tau
+        tau[2:] = T
+        return pin.forwardDynamics(self.model, data.pin, q_float, v_float, tau, self._rolling_jacobian, self._zeros2)
+
+    def _inverse_dynamics(self, data: BipedData, q: np.ndarray, v: np.ndarray, a: np.ndarray, coords: str
+                          ) -> np.ndarray:
         """Generalized force M a + C v + G in ``coords`` by one RNEA (hot path, no checks)."""
         P, PT = self._P[coords], self._PT[coords]
-        return PT @ pin.rnea(self.model, self.data, P @ q + self._c[coords], P @ v, P @ a)
+        return PT @ pin.rnea(self.model, data.pin, P @ q + self._c[coords], P @ v, P @ a)
 
     def contact_force(self, q: np.ndarray, v: np.ndarray, T: np.ndarray, coords: str = "absolute"
                       ) -> ContactForce:
-        """Ground reaction on the stance foot during stance (N), from the constrained dynamics.
-
-        The constraint holds the disc centre (``z_c'' = 0``, ``x_c'' = R theta''``),
-        so the rolling drift of the material contact point is accounted for.
-        """
-        validate.coords(coords)
-        qr = self._rel(q, coords)
-        vr = self._rel_v(v, coords)
-        T = validate.vector("T", T, 4)
-        self._forward_dynamics(qr, vr, T)
-        lam = self.data.lambda_c
+        """Ground reaction on the stance foot during stance (N), from the constrained dynamics."""
+        lam = self._stance(q, v, T, coords).contact_force
         return ContactForce(float(lam[0]), float(lam[1]))
 
     # ------------------------------------------------------------------ kinematics
@@ -252,7 +294,7 @@ class Biped:
         """
         qr = self._rel(q, coords)
         qf, _ = self.floating_state(qr, None, x0)
-        model, data = self.model, self.data
+        model, data = self.model, self._work.pin
         pin.forwardKinematics(model, data, qf)
         pin.updateFramePlacement(model, data, self._swing_frame)
         j = STANCE_SHANK_JOINT
@@ -272,22 +314,23 @@ class Biped:
 
     def swing_foot_height(self, q: np.ndarray, coords: str = "absolute") -> float:
         """Height (m) of the swing foot's lowest point above the ground."""
-        return self._swing_height(self._rel(q, coords))
+        return self.step_kinematics(self._work, self._rel(q, coords)).swing_height
 
-    def _swing_height(self, q_rel: np.ndarray) -> float:
-        return self._step_kinematics(q_rel)[0]
+    def step_kinematics(self, data: BipedData, q_rel: np.ndarray) -> StepKinematics:
+        """Swing-foot height and lead, hip height (m): what the simulator checks every control period.
 
-    def _step_kinematics(self, q_rel: np.ndarray) -> tuple[float, float, float]:
-        """(swing-foot height, swing-foot centre ahead of the stance-foot centre, hip height), m.
+        One forward-kinematics pass, no argument checks (hot path).
 
-        One forward-kinematics pass; what the simulator checks every control period.
+        Args:
+            data: the caller's workspace (:meth:`create_data`).
+            q_rel: relative coordinates (rad).
         """
         qf, _ = self.floating_state(q_rel)
-        model, data = self.model, self.data
-        pin.forwardKinematics(model, data, qf)
-        swing = pin.updateFramePlacement(model, data, self._swing_frame).translation
-        hip_z = data.oMi[STANCE_SHANK_JOINT + 2].translation[2]
-        return float(swing[2] - self.foot_radius), float(swing[0] - qf[0]), float(hip_z)
+        model, d = self.model, data.pin
+        pin.forwardKinematics(model, d, qf)
+        swing = pin.updateFramePlacement(model, d, self._swing_frame).translation
+        hip_z = d.oMi[STANCE_SHANK_JOINT + 2].translation[2]
+        return StepKinematics(float(swing[2] - self.foot_radius), float(swing[0] - qf[0]), float(hip_z))
 
     def swing_foot_velocity(self, q: np.ndarray, v: np.ndarray, coords: str = "absolute") -> np.ndarray:
         """Velocity (x, z) in m/s of the swing foot's material point at its lowest position."""
@@ -311,9 +354,8 @@ class Biped:
             q_float: floating configuration (6,).
             swing: True for the swing foot, False for the stance foot.
         """
-        model, data = self.model, self.data
         frame = self._swing_frame if swing else self._stance_frame
-        J = pin.computeFrameJacobian(model, data, q_float, frame, pin.LOCAL_WORLD_ALIGNED)
+        J = pin.computeFrameJacobian(self.model, self._work.pin, q_float, frame, pin.LOCAL_WORLD_ALIGNED)
         # v_point = v_centre + w x (0, 0, -R): x gains -R w_y.
         return np.vstack([J[0] - self.foot_radius * J[4], J[2]])
 
@@ -321,12 +363,12 @@ class Biped:
     def kinetic_energy(self, q: np.ndarray, v: np.ndarray, coords: str = "absolute") -> float:
         """Kinetic energy (J) of the rolling walker."""
         qf, vf = self.floating_state(self._rel(q, coords), self._rel_v(v, coords))
-        return float(pin.computeKineticEnergy(self.model, self.data, qf, vf))
+        return float(pin.computeKineticEnergy(self.model, self._work.pin, qf, vf))
 
     def potential_energy(self, q: np.ndarray, coords: str = "absolute") -> float:
         """Gravitational potential energy (J), datum at the ground (z = 0)."""
         qf, _ = self.floating_state(self._rel(q, coords))
-        return float(pin.computePotentialEnergy(self.model, self.data, qf))
+        return float(pin.computePotentialEnergy(self.model, self._work.pin, qf))
 
     def lagrangian(self, q: np.ndarray, v: np.ndarray, coords: str = "absolute") -> float:
         """Lagrangian L = kinetic - potential energy (J)."""
@@ -340,7 +382,17 @@ class Biped:
         the kinetic energy lost and the old stance foot's lift-off velocity.
         """
         validate.coords(coords)
-        return impact_map(self, self._rel(q, coords), self._rel_v(v, coords), coords)
+        q_rel, v_rel = self._rel(q, coords), self._rel_v(v, coords)
+        qf, vf = self.floating_state(q_rel, v_rel)
+        kkt = solve_impact(self.model, self._work.pin, qf, vf, self.foot_point_jacobian(qf, swing=True))
+        liftoff = self.foot_point_jacobian(qf, swing=False) @ kkt.v_after
+        # Absolute link angular rates are cumulative sums of the pitch and joint rates.
+        q_new, v_new = relabel_absolute(*coordinates.to_absolute(q_rel, kkt.v_after[2:6]))
+        swing_centre_x = self.points(q_rel, "relative")["swing_foot_centre"][0]
+        x_shift = float(swing_centre_x - self.foot_radius * q_new[0])
+        if coords == "relative":
+            q_new, v_new = coordinates.to_relative(q_new, v_new)
+        return ImpactResult(q_new, v_new, kkt.impulse, kkt.energy_lost, liftoff, x_shift)
 
     def relabel(self, q: np.ndarray, v: np.ndarray, coords: str = "absolute") -> tuple[np.ndarray, np.ndarray]:
         """Swap the legs' roles (paper eq. 5); angles kept on the reference branch."""
@@ -371,11 +423,12 @@ class BipedDynamics:
         self.coords = coords
         self.nv = 4
         self.actuation = PHI.copy() if coords == "absolute" else np.eye(4)
+        self._data = biped.create_data()  # this interface's own workspace
 
     def terms(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(M, C, G) at state (q, v) in this interface's coordinates (no argument checks)."""
-        return self.biped._dynamics(q, v, self.coords)
+        return self.biped._dynamics(self._data, q, v, self.coords)
 
     def inverse_dynamics(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """M a + C v + G (generalized force) by one RNEA, in this interface's coordinates."""
-        return self.biped._inverse_dynamics(q, v, a, self.coords)
+        return self.biped._inverse_dynamics(self._data, q, v, a, self.coords)

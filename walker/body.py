@@ -9,7 +9,7 @@ with both legs together (knees over feet, hip over knees), and both legs must
 be identical (the impact relabeling swaps them); a mass lumped exactly at the
 hip may sit on either thigh.
 
-Everything a URDF can get wrong raises :class:`walker.errors.URDFError` with a
+Everything a URDF can get wrong raises :class:`kneewalker.walker.errors.URDFError` with a
 message naming the file, the element and the offending value.
 """
 
@@ -24,7 +24,7 @@ import numpy as np
 import pinocchio as pin
 import yourdfpy
 
-from walker.errors import URDFError
+from kneewalker.walker.errors import URDFError
 
 #: Names of the three root joints of the floating planar model (x, z, pitch).
 ROOT_JOINTS = ("root_x", "root_z", "root_pitch")

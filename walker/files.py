@@ -8,7 +8,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from walker.errors import DataFileError
+from kneewalker.walker.errors import DataFileError
 
 
 def write_text_atomic(path: str | Path, text: str) -> Path:

@@ -9,8 +9,8 @@ from typing import Any
 
 import numpy as np
 
-from walker.errors import DataFileError
-from walker.files import check_format, read_json, write_text_atomic
+from kneewalker.walker.errors import DataFileError
+from kneewalker.walker.files import check_format, read_json, write_text_atomic
 
 FORMAT = "kneewalker-simulation"
 VERSION = 1

@@ -11,25 +11,28 @@ controller is reset and the next step begins at the touchdown time.
 A walk that falls is a result: the run stops with a :class:`Failure`
 (reason, time, step), never an exception.
 
-The controller is any object with ``reset(t, q, v)`` and ``torque(t, q, v)``
-(see ``control``); it is called with the time since the current step began
-and the state in ``coords`` (absolute by default). It sees only its own
-model; the ``plant`` is the walker that is really simulated.
+The controller is any :class:`StepController` (``reset(t, q, v)``,
+``torque(t, q, v)`` and the ``reference`` it tracks, see
+``kneewalker.control``); it is called with the time since the current step
+began and the **absolute** state (the paper's link angles, rad and rad/s). It
+sees only its own model; the ``plant`` is the walker that is really simulated.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from collections.abc import Callable
-from typing import Any, Protocol
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from walker import coordinates, validate
-from walker.biped import Biped
-from walker.errors import InvalidArgumentError
-from walker.result import (
+from kneewalker.walker import coordinates, validate
+from kneewalker.walker.biped import Biped
+from kneewalker.walker.defaults import DEFAULT_CONTROL_RATE, DEFAULT_STEP_TIME
+from kneewalker.walker.errors import InvalidArgumentError
+from kneewalker.walker.result import (
     FALL,
     KNEE_HYPEREXTENSION,
     NO_TOUCHDOWN,
@@ -41,12 +44,33 @@ from walker.result import (
 )
 
 
+@runtime_checkable
+class StepReference(Protocol):
+    """What the simulator needs of the trajectory a controller tracks (absolute coordinates, SI units)."""
+
+    def q(self, t: float) -> np.ndarray:
+        """Desired link angles (4,) in rad at t s since the step began (recorded as ``q_desired``)."""
+
+    def start_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """The state (q, v) a walk starts from when none is given (rad, rad/s)."""
+
+
+@runtime_checkable
 class StepController(Protocol):
-    """What the simulator needs of a controller."""
+    """What the simulator needs of a controller.
 
-    def reset(self, t: float, q: np.ndarray, v: np.ndarray) -> None: ...
+    Attributes:
+        reference: the trajectory tracked, or None (then ``run`` needs q0 and v0,
+            and ``q_desired`` records the state itself).
+    """
 
-    def torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray: ...
+    reference: StepReference | None
+
+    def reset(self, t: float, q: np.ndarray, v: np.ndarray) -> None:
+        """Clear internal state at the start of a step (t = 0 s)."""
+
+    def torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Physical joint torques (4,) in N m at t s since the step began."""
 
 
 def _illinois(f: Callable[[float], float], a: float, b: float, fa: float, fb: float, tol: float) -> float:
@@ -80,7 +104,6 @@ class Simulator:
         plant: the walker that is simulated (e.g. from another URDF); default ``biped``.
         torque_limits: (4,) bounds on |T| (N m) applied to the commanded torques; None = unlimited.
         control_rate: Hz, controller update rate (torque held in between).
-        coords: coordinates the controller works in ("absolute" or "relative").
         step_time: s, nominal step time: no touchdown within ``2 * step_time`` is a failure.
         min_step_length: m, the swing foot must land at least this far ahead of the
             stance foot, else the contact is a scuff (default: 25% of the leg length).
@@ -88,18 +111,19 @@ class Simulator:
     """
 
     def __init__(self, biped: Biped, controller: StepController, *, plant: Biped | None = None,
-                 torque_limits: np.ndarray | tuple[float, ...] | None = None, control_rate: float = 1000.0,
-                 coords: str = "absolute", step_time: float = 0.88, min_step_length: float | None = None,
-                 substeps: int = 1):
+                 torque_limits: np.ndarray | tuple[float, ...] | None = None,
+                 control_rate: float = DEFAULT_CONTROL_RATE, step_time: float = DEFAULT_STEP_TIME,
+                 min_step_length: float | None = None, substeps: int = 1):
         self.biped = biped
         self.controller = controller
-        self.plant = (plant or biped).copy()
+        self.plant = (plant or biped).copy()  # own workspaces: simulators never share Pinocchio data
+        self._data = self.plant.create_data()  # the hot path's workspace
+        self._kinematics = functools.partial(self.plant.step_kinematics, self._data)
         limits = np.full(4, np.inf) if torque_limits is None else np.asarray(torque_limits, float).reshape(-1)
         if limits.shape != (4,) or np.any(~(limits > 0)):  # inf allowed (unlimited joint), NaN refused
             raise InvalidArgumentError(f"torque_limits must be 4 positive numbers (N m), got {torque_limits!r}")
         self.torque_limits = limits
         self.control_rate = validate.positive("control_rate", control_rate)
-        self.coords = validate.coords(coords)
         self.step_time = validate.positive("step_time", step_time)
         leg = self.plant.body.leg_length
         self.min_step_length = 0.25 * leg if min_step_length is None else float(min_step_length)
@@ -108,38 +132,38 @@ class Simulator:
         self.fall_height = 0.6 * leg  # m: hip below 60% of its standing height is a fall
 
     # ------------------------------------------------------------------ plant helpers
-    def _rk4(self, q: np.ndarray, v: np.ndarray, T: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
-        """One classical RK4 step of the stance dynamics, relative state in and out.
+    def _rk4(self, q: np.ndarray, v: np.ndarray, T: np.ndarray, h: float
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """One classical RK4 step of the stance dynamics: relative state in, (q, v, contact force at the start) out.
 
         Integrated on the floating state (q_f, v_f) = (E q + c, E v): the rolling
         constraint is linear with a constant Jacobian, so RK4's linear combinations
         of constrained accelerations keep it exactly, and each stage is one
         Pinocchio call without conversions.
         """
-        plant = self.plant
-        fd = plant._floating_forward_dynamics
+        plant, data = self.plant, self._data
         qf, vf = plant.floating_state(q, v)
         x = np.concatenate((qf, vf))
-        k1 = np.concatenate((vf, fd(qf, vf, T)))
-        self._lambda_start = plant.data.lambda_c.copy()  # contact force at the step's start
+        a1, contact = plant.stance_dynamics(data, qf, vf, T)
+        k1 = np.concatenate((vf, a1))
         x2 = x + (0.5 * h) * k1
-        k2 = np.concatenate((x2[6:], fd(x2[:6], x2[6:], T)))
+        accel = plant.stance_acceleration
+        k2 = np.concatenate((x2[6:], accel(data, x2[:6], x2[6:], T)))
         x3 = x + (0.5 * h) * k2
-        k3 = np.concatenate((x3[6:], fd(x3[:6], x3[6:], T)))
+        k3 = np.concatenate((x3[6:], accel(data, x3[:6], x3[6:], T)))
         x4 = x + h * k3
-        k4 = np.concatenate((x4[6:], fd(x4[:6], x4[6:], T)))
+        k4 = np.concatenate((x4[6:], accel(data, x4[:6], x4[6:], T)))
         x = x + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
-        return x[2:6], x[8:12]
+        return x[2:6], x[8:12], contact
 
-    def _advance(self, q: np.ndarray, v: np.ndarray, T: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
-        """State after h seconds with T held; ``self._lambda_start`` is left at the first stage's contact force."""
+    def _advance(self, q: np.ndarray, v: np.ndarray, T: np.ndarray, h: float
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """State after h seconds with T held, and the contact force at its start."""
         n = self.substeps
-        q, v = self._rk4(q, v, T, h / n)
-        lam = self._lambda_start
+        q, v, contact = self._rk4(q, v, T, h / n)
         for _ in range(n - 1):
-            q, v = self._rk4(q, v, T, h / n)
-        self._lambda_start = lam
-        return q, v
+            q, v, _ = self._rk4(q, v, T, h / n)
+        return q, v, contact
 
     # ------------------------------------------------------------------ run
     def run(self, steps: int = 4, q0: np.ndarray | None = None, v0: np.ndarray | None = None) -> SimResult:
@@ -147,26 +171,22 @@ class Simulator:
 
         Args:
             steps: number of steps to walk.
-            q0, v0: initial state in ``coords`` (rad, rad/s); default: the
-                controller reference's ``start_state()`` (a Gait's periodic
-                state), else its ``q(0)``, ``v(0)``.
+            q0, v0: initial absolute state (rad, rad/s); default: the controller
+                reference's ``start_state()`` (a Gait's periodic state).
 
         Returns:
             The :class:`SimResult` (check ``failure`` and ``steps_completed``).
         """
         steps = validate.positive_int("steps", steps)
-        reference = getattr(self.controller, "reference", None)
+        controller = self.controller
+        reference = controller.reference
         if q0 is None or v0 is None:
             if reference is None:
                 raise InvalidArgumentError("q0 and v0 are required when the controller has no reference")
-            start = getattr(reference, "start_state", None)
-            q_start, v_start = start() if start is not None else (reference.q(0.0), reference.v(0.0))
+            q_start, v_start = reference.start_state()
             q0 = q_start if q0 is None else q0
             v0 = v_start if v0 is None else v0
-        q_in = validate.vector("q0", q0, 4)
-        v_in = validate.vector("v0", v0, 4)
-        absolute = self.coords == "absolute"
-        q, v = coordinates.to_relative(q_in, v_in) if absolute else (q_in, v_in)
+        q, v = coordinates.to_relative(validate.vector("q0", q0, 4), validate.vector("v0", v0, 4))
 
         dt = 1.0 / self.control_rate
         trace = _Trace(int(math.ceil(steps * 2.0 * self.step_time * self.control_rate)) + steps + 8)
@@ -174,22 +194,19 @@ class Simulator:
         failure: Failure | None = None
         limits = self.torque_limits
         limited = bool(np.any(np.isfinite(limits)))
-        plant = self.plant
-        controller = self.controller
         ref_q = reference.q if reference is not None else None
         t = t_step = x_offset = 0.0
         step = saturated = 0
 
-        def to_ctrl(q_rel: np.ndarray, v_rel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            return coordinates.to_absolute(q_rel, v_rel) if absolute else (q_rel, v_rel)
+        kinematics = self._kinematics
 
-        def record(T: np.ndarray, lam: np.ndarray) -> None:
-            trace.add(t, step, x_offset, qc, vc, T, ref_q(t - t_step) if ref_q is not None else qc, lam)
+        def record(T: np.ndarray, contact: np.ndarray) -> None:
+            trace.add(t, step, x_offset, qc, vc, T, ref_q(t - t_step) if ref_q is not None else qc, contact)
 
         wall0 = time.perf_counter()
-        qc, vc = to_ctrl(q, v)
+        qc, vc = coordinates.to_absolute(q, v)
         controller.reset(0.0, qc, vc)
-        height, _, _ = self.plant._step_kinematics(q)
+        height = kinematics(q).swing_height
         while failure is None and not trace.full:
             T_cmd = np.asarray(controller.torque(t - t_step, qc, vc), dtype=float)
             T = np.minimum(np.maximum(T_cmd, -limits), limits) if limited else T_cmd
@@ -197,13 +214,12 @@ class Simulator:
             if not math.isfinite(float(T @ T)):
                 failure = Failure(NON_FINITE, t, step, f"controller returned torques {T_cmd.tolist()}")
                 break
-            q_next, v_next = self._advance(q, v, T, dt)
-            lam = self._lambda_start
-            record(T, lam)
+            q_next, v_next, contact = self._advance(q, v, T, dt)
+            record(T, contact)
             if not math.isfinite(float(q_next @ q_next + v_next @ v_next)):
                 failure = Failure(NON_FINITE, t + dt, step, "the state became non-finite")
                 break
-            h_next, ahead_next, hip_z = self.plant._step_kinematics(q_next)
+            h_next, ahead_next, hip_z = kinematics(q_next)
 
             if h_next <= 0.0 < height and ahead_next >= self.min_step_length:
                 event, after = self._touchdown(q, v, T, t, dt, height, h_next, step)
@@ -212,31 +228,31 @@ class Simulator:
                 x_offset += after.x_shift
                 q, v = after.q, after.v
                 t = t_step = event.time
-                qc, vc = to_ctrl(q, v)
-                height, _, _ = self.plant._step_kinematics(q)
+                qc, vc = coordinates.to_absolute(q, v)
+                height = kinematics(q).swing_height
                 if step >= steps:
-                    plant._forward_dynamics(q, v, T)
-                    record(T, plant.data.lambda_c)
+                    qf, vf = self.plant.floating_state(q, v)
+                    record(T, self.plant.stance_dynamics(self._data, qf, vf, T).contact_force)
                     break
                 controller.reset(0.0, qc, vc)
                 continue
 
             q, v, t = q_next, v_next, t + dt
             height = h_next
-            qc, vc = to_ctrl(q, v)
+            qc, vc = coordinates.to_absolute(q, v)
             failure = self._check(q, t, t_step, step, h_next, ahead_next, hip_z)
             if failure is not None:
-                record(T, lam)
+                record(T, contact)
         wall = time.perf_counter() - wall0
         arrays = trace.arrays()
-        t_s, T_s, v_s = arrays[0], arrays[4], arrays[3]
-        v_rel = coordinates.to_relative(arrays[2], v_s)[1] if absolute else v_s
+        t_s, q_s, v_s, T_s = arrays[0], arrays[2], arrays[3], arrays[4]
+        v_rel = coordinates.to_relative(q_s, v_s)[1]
         # Positive actuator work: joint power |T_i qd_rel,i| held over each (possibly cut) period.
         positive_work = float((np.abs(T_s[:-1] * v_rel[:-1]).sum(axis=1) * np.diff(t_s)).sum()) if len(t_s) > 1 \
             else 0.0
-        info: dict[str, Any] = {"control_rate": self.control_rate, "coords": self.coords,
+        info: dict[str, Any] = {"control_rate": self.control_rate,
                                 "torque_limits": [float(x) if np.isfinite(x) else None for x in limits],
-                                "plant_urdf": str(plant.urdf_path), "model_urdf": str(self.biped.urdf_path),
+                                "plant_urdf": str(self.plant.urdf_path), "model_urdf": str(self.biped.urdf_path),
                                 "controller": type(controller).__name__, "positive_work": positive_work,
                                 "saturated_samples": saturated, "step_time": self.step_time}
         return SimResult(*arrays, impacts, steps, min(step, steps), failure, wall, info)
@@ -244,19 +260,21 @@ class Simulator:
     def _touchdown(self, q: np.ndarray, v: np.ndarray, T: np.ndarray, t: float, dt: float, height: float,
                    h_next: float, step: int):
         """Locate the touchdown inside the period on the same RK4 map; apply the impact map."""
+        plant, kinematics = self.plant, self._kinematics
+
         def height_at(s: float) -> float:
-            return self.plant._step_kinematics(self._advance(q, v, T, s)[0])[0]
+            return kinematics(self._advance(q, v, T, s)[0]).swing_height
 
         s_hit = _illinois(height_at, 0.0, dt, height, h_next, 1e-13)
-        q_pre, v_pre = self._advance(q, v, T, s_hit)
-        plant = self.plant
+        q_pre, v_pre, _ = self._advance(q, v, T, s_hit)
         descent = float(plant.swing_foot_velocity(q_pre, v_pre, "relative")[1])
         after = plant.impact(q_pre, v_pre, "relative")
         q_abs, v_abs = coordinates.to_absolute(q_pre, v_pre)
         event = ImpactEvent(
             t + s_hit, step, (float(after.impulse[0]), float(after.impulse[1])), float(after.energy_lost),
-            (float(after.liftoff_velocity[0]), float(after.liftoff_velocity[1])), self.plant._step_kinematics(q_pre)[0],
-            -descent, tuple(float(x) for x in q_abs), tuple(float(x) for x in v_abs))
+            (float(after.liftoff_velocity[0]), float(after.liftoff_velocity[1])),
+            kinematics(q_pre).swing_height, -descent, tuple(float(x) for x in q_abs),
+            tuple(float(x) for x in v_abs))
         return event, after
 
     def _check(self, q: np.ndarray, t: float, t_step: float, step: int, height: float, ahead: float,

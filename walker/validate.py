@@ -11,7 +11,7 @@ from collections.abc import Iterable
 
 import numpy as np
 
-from walker.errors import InvalidArgumentError
+from kneewalker.walker.errors import InvalidArgumentError
 
 COORDS = ("absolute", "relative")
 

@@ -15,10 +15,10 @@ from pathlib import Path
 import numpy as np
 import yourdfpy
 
-from walker import validate
-from walker.body import load_walker
-from walker.errors import URDFError
-from walker.files import write_text_atomic
+from kneewalker.walker import validate
+from kneewalker.walker.body import load_walker
+from kneewalker.walker.errors import URDFError
+from kneewalker.walker.files import write_text_atomic
 
 
 def _scaled_origin(origin: np.ndarray | None, length_scale: float) -> np.ndarray | None:

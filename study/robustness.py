@@ -20,10 +20,11 @@ from typing import Any
 
 import numpy as np
 
-from walker.errors import DataFileError, InvalidArgumentError
-from walker.files import write_text_atomic
-from walker.study.parallel import Job, Payload, run_jobs
-from walker.study.scenarios import CONTROLLERS
+from kneewalker.study.parallel import Job, Payload, run_jobs
+from kneewalker.study.records import Outcome
+from kneewalker.study.scenarios import CONTROLLERS
+from kneewalker.walker.errors import DataFileError, InvalidArgumentError
+from kneewalker.walker.files import write_text_atomic
 
 CELLS_FILE = "cells.jsonl"
 
@@ -81,11 +82,11 @@ class SweepResult:
                       for r in self.rows)
 
 
-def _row(job: Job, summary: dict[str, Any]) -> dict[str, Any]:
+def _row(job: Job, outcome: Outcome) -> dict[str, Any]:
     return {"controller": job.controller, "ankle_limit": job.ankle_limit, "mass_scale": job.mass_scale,
-            "steps": job.steps, "steps_completed": summary["steps_completed"], "failure": summary["failure"],
-            "max_abs_error": max(summary["max_abs_error"]), "max_ankle_torque": summary["max_abs_torque"][0],
-            "simulated_time": summary["simulated_time"], "wall_time": summary["wall_time"]}
+            "steps": job.steps, "steps_completed": outcome.steps_completed, "failure": outcome.failure,
+            "max_abs_error": outcome.max_error, "max_ankle_torque": outcome.max_abs_torque[0],
+            "simulated_time": outcome.simulated_time, "wall_time": outcome.wall_time}
 
 
 def _read_cells(path: Path) -> dict[str, dict[str, Any]]:
@@ -158,7 +159,7 @@ def sweep(payload: Payload, *, controllers: Sequence[str], ankle_limits: Sequenc
 
 def write_outputs(result: SweepResult) -> list[Path]:
     """sweep.csv, sweep.json and one heatmap PNG per controller."""
-    from viz.plots import plot_heatmap
+    from kneewalker.viz.plots import plot_heatmap
 
     out = result.out_dir
     buf = io.StringIO()

@@ -8,12 +8,12 @@ from typing import Any
 
 import numpy as np
 
-from control import ComputedTorque, SlidingMode, TorqueQP
-from walker.biped import Biped
-from walker.errors import InvalidArgumentError
-from walker.result import SimResult
-from walker.simulator import Simulator
-from walker.variants import urdf_variant
+from kneewalker.control import ComputedTorque, SlidingMode, TorqueQP
+from kneewalker.walker.biped import Biped
+from kneewalker.walker.errors import InvalidArgumentError
+from kneewalker.walker.result import SimResult
+from kneewalker.walker.simulator import Simulator
+from kneewalker.walker.variants import urdf_variant
 
 CONTROLLERS = ("ctm", "smc", "qp")
 CONTROLLER_NAMES = {"ctm": "computed torque", "smc": "sliding mode", "qp": "torque QP"}
@@ -27,7 +27,7 @@ def make_controller(kind: str, biped: Biped, gait, *, omega_n: float | None = No
         kind: "ctm" (omega_n 40 rad/s), "smc" (omega_n 15, eps 0.5, eta_c 1, K 21/16/5/5) or "qp"
             (computed torque with a box QP on the torques, omega_n 40).
         biped: the controller's model (not necessarily the plant).
-        gait: the reference (a :class:`planning.Gait`).
+        gait: the reference (a :class:`kneewalker.planning.Gait`).
         omega_n: override of the natural frequency, rad/s.
         torque_limits: (4,) N m, used by "qp" (the others are saturated by the simulator).
     """
@@ -109,11 +109,6 @@ class Threshold:
     fails_at: float
     tolerance: float
     evaluations: int
-
-    @property
-    def threshold(self) -> float:
-        """N m, the bracket's upper end (the smallest limit shown to work)."""
-        return self.walks_at
 
 
 def torque_threshold(context: StudyContext, controller: str, *, steps: int = 4, low: float = 0.0,

@@ -1,6 +1,6 @@
-"""The ``kneewalker`` command line: the one composition root of the project.
+"""The ``kneewalker`` command line, with the study API the composition root of the project.
 
-Every sub-command turns a :class:`walker.errors.WalkerError` (bad URDF, bad
+Every sub-command turns a :class:`kneewalker.walker.errors.WalkerError` (bad URDF, bad
 file, bad argument, failed solve) into one line on stderr and exit code 2.
 """
 
@@ -13,7 +13,12 @@ from pathlib import Path
 
 import numpy as np
 
-from walker.errors import WalkerError
+from kneewalker.planning.collocation import METHODS
+from kneewalker.planning.gait import FITS
+from kneewalker.planning.gait_nlp import COSTS, GaitOptions
+from kneewalker.study.scenarios import CONTROLLER_NAMES, CONTROLLERS
+from kneewalker.walker.defaults import DEFAULT_STEP_LENGTH, DEFAULT_STEP_TIME
+from kneewalker.walker.errors import WalkerError
 
 EXIT_USAGE = 2
 
@@ -28,7 +33,7 @@ def _version() -> str:
 
 
 def _biped(args: argparse.Namespace):
-    from walker.biped import Biped
+    from kneewalker.walker.biped import Biped
 
     return Biped.from_urdf(args.urdf) if args.urdf else Biped.default()
 
@@ -60,7 +65,7 @@ def _progress(message: str) -> None:
 
 def load_or_plan_gait(gait_path: Path | None, biped, quiet: bool = False):
     """The gait of ``gait_path``, or the default gait planned now (what ``kneewalker gait`` makes)."""
-    from planning import Gait, optimize_gait
+    from kneewalker.planning import Gait, optimize_gait
 
     if gait_path is not None:
         return Gait.load(gait_path)
@@ -71,8 +76,8 @@ def load_or_plan_gait(gait_path: Path | None, biped, quiet: bool = False):
 
 def cmd_gait(args: argparse.Namespace) -> int:
     """Optimize a periodic gait and save it."""
-    from planning import Gait, optimize_gait
-    from planning.gait import HUMAN_REFERENCE, human_likeness
+    from kneewalker.planning import Gait, optimize_gait
+    from kneewalker.planning.gait import HUMAN_REFERENCE, human_likeness
 
     biped = _biped(args)
     guess = Gait.load(args.warm_start) if args.warm_start else None
@@ -109,7 +114,7 @@ def cmd_gait(args: argparse.Namespace) -> int:
     out = gait.save(args.output)
     print(f"wrote {out}")
     if args.plot:
-        from viz.plots import plot_gait_tile
+        from kneewalker.viz.plots import plot_gait_tile
 
         print(f"wrote {plot_gait_tile(biped, gait, args.plot)}")
     return 0
@@ -117,7 +122,7 @@ def cmd_gait(args: argparse.Namespace) -> int:
 
 def _torque_limits(args: argparse.Namespace) -> np.ndarray | None:
     """Limits from --torque-limits a,b,c,d and/or --ankle-limit X (N m); None if neither."""
-    from walker.errors import InvalidArgumentError
+    from kneewalker.walker.errors import InvalidArgumentError
 
     limits = np.full(4, np.inf)
     given = False
@@ -143,7 +148,7 @@ def _torque_limits(args: argparse.Namespace) -> np.ndarray | None:
 
 def print_metrics(result) -> None:
     """The run's summary lines (steps, failure, errors, torques, chatter, speed)."""
-    from walker.result import JOINTS
+    from kneewalker.walker.result import JOINTS
 
     m = result.metrics()
     print(f"steps completed: {m['steps_completed']} of {m['steps_requested']}")
@@ -166,8 +171,8 @@ def print_metrics(result) -> None:
 
 def cmd_simulate(args: argparse.Namespace) -> int:
     """Track a gait with a controller through several steps."""
-    from walker.biped import Biped
-    from walker.study import CONTROLLER_NAMES, StudyContext, run_scenario
+    from kneewalker.study import StudyContext, run_scenario
+    from kneewalker.walker.biped import Biped
 
     biped = _biped(args)
     limits = _torque_limits(args)
@@ -181,7 +186,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if args.output:
         print(f"wrote {result.save(args.output)}")
     if args.plot:
-        from viz.plots import plot_simulation
+        from kneewalker.viz.plots import plot_simulation
 
         print(f"wrote {plot_simulation(result, args.plot)}")
     return 0
@@ -189,15 +194,16 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
     """Rerun the paper's whole study and write the report."""
-    from walker.study.paper import evaluate_claims, reproduce
+    from kneewalker.study.paper import QUICK, reproduce
 
-    results = reproduce(args.output, steps=args.steps, long_steps=args.long_steps, urdf=args.urdf,
-                        workers=args.workers, html=not args.no_html, fit=args.fit, progress=_progress)
-    claims = evaluate_claims(results)
-    agree = sum(c.agrees for c in claims)
+    reduced = QUICK if args.quick else {"steps": args.steps, "long_steps": args.long_steps}
+    results = reproduce(args.output, urdf=args.urdf, workers=args.workers, html=not args.no_html, fit=args.fit,
+                        progress=_progress, **reduced)
+    claims = results["claims"]
+    agree = sum(c["agrees"] for c in claims)
     print(f"paper claims: {agree} of {len(claims)} agree (details in the report)")
     for c in claims:
-        print(f"  [{'agrees' if c.agrees else 'differs'}] {c.experiment}: {c.claim} -- ours: {c.ours}")
+        print(f"  [{'agrees' if c['agrees'] else 'differs'}] {c['experiment']}: {c['claim']} -- ours: {c['ours']}")
     print(f"wrote {args.output / 'report.md'}, {args.output / 'results.json'} and {len(results['files'])} figures "
           f"in {results['wall_time']:.1f} s")
     return 0
@@ -205,8 +211,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     """Robustness map over controllers x ankle limits x plant mass scales."""
-    from walker.study.parallel import Payload, ProgressBar
-    from walker.study.robustness import parse_range, sweep
+    from kneewalker.study.parallel import Payload, ProgressBar
+    from kneewalker.study.robustness import parse_range, sweep
 
     biped = _biped(args)
     gait = load_or_plan_gait(args.gait, biped)
@@ -216,7 +222,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     where = f"Dask scheduler {args.scheduler}" if args.scheduler else f"{args.workers or 'all'} local worker(s)"
     _progress(f"sweep: {len(controllers)} controllers x {len(limits)} ankle limits x {len(scales)} mass scales, "
               f"{args.steps} steps each, on {where}")
-    result = sweep(Payload(str(biped.urdf_path), gait.to_dict()), controllers=controllers, ankle_limits=limits,
+    result = sweep(Payload.of(biped, gait), controllers=controllers, ankle_limits=limits,
                    mass_scales=scales, steps=args.steps, out_dir=args.output, workers=args.workers,
                    scheduler=args.scheduler, progress=ProgressBar("cells"))
     reused = len(result.rows) - result.computed
@@ -236,8 +242,8 @@ def cmd_view(args: argparse.Namespace) -> int:
     import time
     import webbrowser
 
-    from viz.meshcat_viewer import MeshcatViewer, ViewerError, gait_result
-    from walker.result import SimResult
+    from kneewalker.viz.meshcat_viewer import MeshcatViewer, ViewerError, gait_result
+    from kneewalker.walker.result import SimResult
 
     biped = _biped(args)
     if args.result is not None:
@@ -279,7 +285,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub.required = True
 
     def add(name: str, func: Callable[[argparse.Namespace], int], help_: str) -> argparse.ArgumentParser:
-        p = sub.add_parser(name, help=help_, description=help_)
+        # argparse %-formats help strings (not descriptions): a literal % must be doubled there only.
+        p = sub.add_parser(name, help=help_.replace("%", "%%"), description=help_)
         p.set_defaults(func=func)
         return p
 
@@ -288,15 +295,19 @@ def build_parser() -> argparse.ArgumentParser:
 
     gait = add("gait", cmd_gait, "optimize a periodic gait (Hermite-Simpson collocation + IPOPT) and save it")
     gait.add_argument("--urdf", type=Path, help="walker URDF (default: the shipped average adult)")
-    gait.add_argument("--step-time", type=float, default=0.88, help="step duration, s (default 0.88)")
-    gait.add_argument("--step-length", type=float, default=0.55, help="foot-to-foot distance, m (default 0.55)")
-    gait.add_argument("--cost", choices=("torque", "lagrangian"), default="torque",
+    defaults = GaitOptions()
+    gait.add_argument("--step-time", type=float, default=DEFAULT_STEP_TIME,
+                      help=f"step duration, s (default {DEFAULT_STEP_TIME})")
+    gait.add_argument("--step-length", type=float, default=DEFAULT_STEP_LENGTH,
+                      help=f"foot-to-foot distance, m (default {DEFAULT_STEP_LENGTH})")
+    gait.add_argument("--cost", choices=COSTS, default=defaults.cost,
                       help="integral of |T|^2 (default) or the paper's integral of L^2 + torque regularization")
-    gait.add_argument("--method", choices=("hermite-simpson", "trapezoid"), default="hermite-simpson",
-                      help="collocation method (default hermite-simpson)")
-    gait.add_argument("--segments", type=int, default=24, help="collocation segments (default 24)")
+    gait.add_argument("--method", choices=METHODS, default=defaults.method,
+                      help=f"collocation method (default {defaults.method})")
+    gait.add_argument("--segments", type=int, default=defaults.segments,
+                      help=f"collocation segments (default {defaults.segments})")
     gait.add_argument("--warm-start", type=Path, metavar="GAIT", help="start from a saved gait")
-    gait.add_argument("--fit", choices=("least-squares", "endpoints"), default="least-squares",
+    gait.add_argument("--fit", choices=FITS, default=defaults.fit,
                       help="polynomial fit: the paper's least squares (default), or least squares held to the "
                            "periodic start/end states, so steps start without the fit's impact mismatch")
     gait.add_argument("-o", "--output", type=Path, default=DEFAULT_GAIT_PATH,
@@ -307,7 +318,7 @@ def build_parser() -> argparse.ArgumentParser:
                                         "with impacts, torque limits and model mismatch")
     sim.add_argument("--urdf", type=Path, help="the controller's walker model (default: the shipped one)")
     sim.add_argument("--gait", type=Path, help="gait JSON from `kneewalker gait` (default: plan the default gait)")
-    sim.add_argument("--controller", choices=("ctm", "smc", "qp"), required=True,
+    sim.add_argument("--controller", choices=CONTROLLERS, required=True,
                      help="ctm: computed torque; smc: integral sliding mode; qp: torque-limited QP")
     sim.add_argument("--steps", type=int, default=4, help="steps to walk (default 4)")
     sim.add_argument("--ankle-limit", type=float, metavar="X", help="ankle torque limit, N m")
@@ -322,7 +333,7 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--plot", type=Path, metavar="PNG", help="plot errors and torques per joint")
 
     rep = add("reproduce", cmd_reproduce,
-              "rerun the paper's study (no limit, ankle limits, 90%%/110%% plants, 20-step runs, thresholds, "
+              "rerun the paper's study (no limit, ankle limits, 90% / 110% plants, 20-step runs, thresholds, "
               "Floquet multipliers) and write report.md, results.json and figures")
     rep.add_argument("-o", "--output", type=Path, default=Path("kneewalker-out"),
                      help="output folder (default ./kneewalker-out)")
@@ -331,14 +342,18 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--urdf", type=Path, help="walker URDF (default: the shipped average adult)")
     rep.add_argument("--workers", type=int, help="local worker processes (default: one per core)")
     rep.add_argument("--no-html", action="store_true", help="skip the standalone HTML animation")
-    rep.add_argument("--fit", choices=("least-squares", "endpoints"), default="least-squares",
+    rep.add_argument("--quick", action="store_true",
+                     help="a reduced study through the same code (2 and 3 steps, 2 sweep limits, coarse thresholds): "
+                          "a smoke test in about 15 s")
+    rep.add_argument("--fit", choices=FITS, default="least-squares",
                      help="gait polynomial fit: the paper's least squares (default) or held to the periodic states")
 
     sw = add("sweep", cmd_sweep, "robustness map: steps walked over controllers x ankle limits x plant mass "
                                  "scales, on local processes or a Dask cluster; resumes an interrupted sweep")
     sw.add_argument("--urdf", type=Path, help="walker URDF (default: the shipped average adult)")
     sw.add_argument("--gait", type=Path, help="gait JSON (default: plan the default gait)")
-    sw.add_argument("--controllers", default="ctm,smc,qp", help="comma list of ctm, smc, qp (default all)")
+    sw.add_argument("--controllers", default=",".join(CONTROLLERS),
+                    help=f"comma list of {', '.join(CONTROLLERS)} (default all)")
     sw.add_argument("--ankle-limits", required=True, metavar="START:STOP:STEP",
                     help="ankle torque limits, N m (STOP included), or a comma list")
     sw.add_argument("--mass-scales", default="1.0", metavar="START:STOP:STEP",

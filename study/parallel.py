@@ -12,15 +12,16 @@ import hashlib
 import json
 import os
 import sys
-import time
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
+from tqdm import tqdm
 
-from walker.errors import InvalidArgumentError, WalkerError
+from kneewalker.study.records import Outcome
+from kneewalker.walker.errors import InvalidArgumentError, WalkerError
 
 
 @dataclass(frozen=True)
@@ -32,7 +33,7 @@ class Payload:
 
     @classmethod
     def of(cls, biped, gait) -> Payload:
-        """The payload of a walker and a :class:`planning.Gait`."""
+        """The payload of a walker and a :class:`kneewalker.planning.Gait`."""
         return cls(str(biped.urdf_path), gait.to_dict())
 
     @property
@@ -66,9 +67,9 @@ _CONTEXTS: dict[str, Any] = {}
 
 def context_for(payload: Payload):
     """The study context of a payload, built once per process."""
-    from planning import Gait
-    from walker.biped import Biped
-    from walker.study.scenarios import StudyContext
+    from kneewalker.planning import Gait
+    from kneewalker.study.scenarios import StudyContext
+    from kneewalker.walker.biped import Biped
 
     key = payload.key
     if key not in _CONTEXTS:
@@ -76,38 +77,19 @@ def context_for(payload: Payload):
     return _CONTEXTS[key]
 
 
-def summarize(result) -> dict[str, Any]:
-    """The JSON-ready summary of a run kept by sweeps and the report."""
-    m = result.metrics()
-    return {
-        "steps_completed": m["steps_completed"], "steps_requested": m["steps_requested"],
-        "failure": m["failure"], "failure_time": m["failure_time"],
-        "failure_detail": None if result.failure is None else result.failure.detail,
-        "max_abs_error": m["max_abs_error"], "rms_error": m["rms_error"], "max_abs_torque": m["max_abs_torque"],
-        "chatter": m["chatter"], "energy_per_step": m["energy_per_step"],
-        "min_normal_force": m["min_normal_force"], "max_friction_ratio": m["max_friction_ratio"],
-        "stance_foot_pulled": m["stance_foot_pulled"], "wall_time": m["wall_time"],
-        "simulated_time": result.duration,
-        "per_step_max_error": [float(np.abs(result.error[s]).max()) for s in result.step_slices()],
-        # Error norm early in each step (first 20%) and at its end (last 10%): rise and decay.
-        "per_step_early_error": [float(np.linalg.norm(result.error[s], axis=1)[: max(1, (s.stop - s.start) // 5)]
-                                       .max()) for s in result.step_slices()],
-        "per_step_late_error": [float(np.linalg.norm(result.error[s], axis=1)[-max(1, (s.stop - s.start) // 10):]
-                                      .max()) for s in result.step_slices()],
-        "impacts": [{"time": e.time, "energy_lost": e.energy_lost, "impulse": list(e.impulse)}
-                    for e in result.impacts],
-    }
-
-
 def run_job(job: Job, payload: Payload) -> dict[str, Any]:
-    """Run one job in this process; returns {"job": ..., "summary": ...} (never raises for a fall)."""
-    from walker.study.scenarios import run_scenario
+    """Run one job in this process (never raises for a fall).
+
+    Returns ``{"job": asdict(job), "summary": Outcome}``, plus ``"result"`` (the
+    run's dictionary) when the job keeps its series.
+    """
+    from kneewalker.study.scenarios import run_scenario
 
     ctx = context_for(payload)
     result = run_scenario(ctx, job.controller, steps=job.steps, ankle_limit=job.ankle_limit,
                           mass_scale=job.mass_scale, q0=None if job.q0 is None else np.array(job.q0),
                           v0=None if job.v0 is None else np.array(job.v0))
-    outcome: dict[str, Any] = {"job": asdict(job), "summary": summarize(result)}
+    outcome: dict[str, Any] = {"job": asdict(job), "summary": Outcome.of(result)}
     if job.keep_series:
         outcome["result"] = result.to_dict()
     return outcome
@@ -193,24 +175,16 @@ def run_jobs(jobs: Iterable[Job], payload: Payload, *, workers: int | None = Non
 
 
 class ProgressBar:
-    """A one-line progress bar on stderr (plain lines when stderr is not a terminal)."""
+    """A ``progress(done, total)`` callback drawing a tqdm bar on stderr."""
 
-    def __init__(self, label: str, stream=None):
+    def __init__(self, label: str):
         self.label = label
-        self.stream = stream or sys.stderr
-        self.t0 = time.perf_counter()
-        self._last_line = -1.0
-        self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
+        self._bar: tqdm | None = None
 
     def __call__(self, done: int, total: int) -> None:
-        elapsed = time.perf_counter() - self.t0
-        width = 24
-        filled = int(width * done / max(total, 1))
-        text = f"{self.label} [{'#' * filled}{'.' * (width - filled)}] {done}/{total}  {elapsed:5.1f} s"
-        if self.tty:
-            self.stream.write("\r" + text + ("\n" if done >= total else ""))
-            self.stream.flush()
-        elif done >= total or elapsed - self._last_line > 5.0:
-            self._last_line = elapsed
-            self.stream.write(text + "\n")
-            self.stream.flush()
+        if self._bar is None:
+            self._bar = tqdm(total=total, desc=self.label, unit="run", file=sys.stderr, dynamic_ncols=True,
+                             mininterval=0.5)
+        self._bar.update(done - self._bar.n)
+        if done >= total:
+            self._bar.close()

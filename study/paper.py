@@ -22,17 +22,26 @@ import json
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from walker.biped import Biped
-from walker.files import write_text_atomic
-from walker.result import JOINTS, SimResult
-from walker.study.parallel import Job, Payload, run_calls, run_jobs
-from walker.study.scenarios import CONTROLLER_NAMES, CONTROLLERS, torque_threshold, walker_floquet
+from kneewalker.study.parallel import Job, Payload, ProgressBar, run_calls, run_jobs
+from kneewalker.study.records import (
+    UNLIMITED,
+    Condition,
+    Scenario,
+    StudyResults,
+    ankle_condition,
+    mass_condition,
+)
+from kneewalker.study.scenarios import CONTROLLER_NAMES, CONTROLLERS, torque_threshold, walker_floquet
+from kneewalker.walker.biped import Biped
+from kneewalker.walker.defaults import DEFAULT_CONTROL_RATE
+from kneewalker.walker.files import write_text_atomic
+from kneewalker.walker.result import SimResult
 
 #: Ankle limits of the sweep, as fractions of the unlimited peak ankle torque.
 SWEEP_FRACTIONS = (1.0, 0.99, 0.97, 0.95, 0.9, 0.85, 0.8, 0.7, 0.6, 0.5, 0.4)
@@ -41,6 +50,14 @@ PAPER_LIMIT_FRACTION = 0.99
 #: The paper's "95 N m or below" relative to its ~100 N m peak.
 PAPER_NO_STEP_FRACTION = 0.95
 MASS_SCALES = (0.9, 1.1)
+#: ``reproduce(**QUICK)``: the whole study through the same code, reduced to a smoke test.
+QUICK = {"steps": 2, "long_steps": 3, "sweep_fractions": (1.0, 0.5), "threshold_tolerance": 2.0,
+         "floquet_settle_steps": 3}
+
+ANKLE_LIMITED = Condition("ankle_limited", "ankle limit near the peak", ankle_fraction=PAPER_LIMIT_FRACTION)
+ANKLE_NO_STEP = Condition("ankle_no_step", "ankle limit below the paper's one-step bound",
+                          ankle_fraction=PAPER_NO_STEP_FRACTION)
+MASS_LOW, MASS_HIGH = (mass_condition(s) for s in MASS_SCALES)
 
 PAPER = {
     "unlimited_steps": 4, "peak_torque": 100.0, "smc_over_ctm_error": 10.0,
@@ -71,39 +88,29 @@ def _say(progress: Callable[[str], None] | None, text: str) -> None:
         progress(text)
 
 
-def _scenario_key(controller: str, condition: str, steps: int) -> str:
-    return f"{controller}/{condition}/{steps}"
-
-
 def evaluate_claims(results: dict[str, Any]) -> list[Claim]:
     """The paper's claims (its section IV) judged on our results, qualitatively.
 
     Torque thresholds are taken relative to our own unlimited peak ankle torque.
     """
-    s = results["settings"]
-    n, long_n = s["steps"], s["long_steps"]
-    sc = results["scenarios"]
-
-    def get(c: str, cond: str, steps: int | None = None) -> dict[str, Any]:
-        return sc[_scenario_key(c, cond, n if steps is None else steps)]
-
-    def err(c: str, cond: str) -> float:
-        return max(get(c, cond)["max_abs_error"])
+    study = StudyResults(results)
+    n, long_n = study.steps, study.long_steps
+    get = study.outcome
 
     claims = []
-    ok = [get(c, "unlimited")["steps_completed"] for c in ("ctm", "smc")]
+    ok = [get(c, UNLIMITED).steps_completed for c in ("ctm", "smc")]
     claims.append(Claim("no torque limit", f"both controllers walk {PAPER['unlimited_steps']} steps",
                         f"CTM {ok[0]}, SMC {ok[1]} of {n} steps", all(k >= n for k in ok)))
-    peak = max(max(get(c, "unlimited")["max_abs_torque"]) for c in ("ctm", "smc"))
+    peak = max(max(get(c, UNLIMITED).max_abs_torque) for c in ("ctm", "smc"))
     claims.append(Claim("no torque limit", f"peak torque just above {PAPER['peak_torque']:.0f} N m",
                         f"peak {peak:.1f} N m", 100.0 <= peak <= 125.0))
-    ratio = err("smc", "unlimited") / err("ctm", "unlimited")
+    ratio = get("smc", UNLIMITED).max_error / get("ctm", UNLIMITED).max_error
     claims.append(Claim("no torque limit", f"SMC error about {PAPER['smc_over_ctm_error']:.0f}x CTM's",
                         f"SMC/CTM max error {ratio:.2f}x", 5.0 <= ratio <= 20.0))
     rise = []
     for c in ("ctm", "smc"):
-        r = get(c, "unlimited")
-        early, late = r["per_step_early_error"], r["per_step_late_error"]
+        r = get(c, UNLIMITED)
+        early, late = r.per_step_early_error, r.per_step_late_error
         rise.append(all(early[k] > late[k] for k in range(1, min(len(early), n))))
     claims.append(Claim("no torque limit", "errors rise after each impact and decay within the step",
                         f"rise then decay in every step after the first: CTM {'yes' if rise[0] else 'no'}, "
@@ -113,42 +120,40 @@ def evaluate_claims(results: dict[str, Any]) -> list[Claim]:
     fraction_pct = 100 * lim["limited_fraction"]
     grows = []
     for c in ("ctm", "smc"):
-        r = get(c, "ankle_limited", long_n)
-        errs = r["per_step_max_error"]
-        fails = r["steps_completed"] < long_n
-        growing = fails and len(errs) >= 2 and errs[-1] > errs[0]
-        grows.append(growing)
-    ctm_l, smc_l = get("ctm", "ankle_limited", long_n), get("smc", "ankle_limited", long_n)
+        r = get(c, ANKLE_LIMITED, long_n)
+        errs = r.per_step_max_error
+        grows.append(r.steps_completed < long_n and len(errs) >= 2 and errs[-1] > errs[0])
+    ctm_l, smc_l = get("ctm", ANKLE_LIMITED, long_n), get("smc", ANKLE_LIMITED, long_n)
     claims.append(Claim(f"ankle limit {fraction_pct:.0f}% of peak",
                         "error grows step by step until a constraint is violated",
-                        f"CTM {ctm_l['steps_completed']} of {long_n} steps ({ctm_l['failure'] or 'no failure'}), "
-                        f"SMC {smc_l['steps_completed']} ({smc_l['failure'] or 'no failure'})", all(grows)))
-    ratio_l = err("smc", "ankle_limited") / err("ctm", "ankle_limited")
+                        f"CTM {ctm_l.steps_completed} of {long_n} steps ({ctm_l.failure or 'no failure'}), "
+                        f"SMC {smc_l.steps_completed} ({smc_l.failure or 'no failure'})", all(grows)))
+    ratio_l = get("smc", ANKLE_LIMITED).max_error / get("ctm", ANKLE_LIMITED).max_error
     claims.append(Claim(f"ankle limit {fraction_pct:.0f}% of peak", "SMC error about 50% above CTM's",
                         f"SMC/CTM max error {ratio_l:.2f}x", 1.25 <= ratio_l <= 1.75))
     no_step_pct = 100 * lim["no_step_fraction"]
-    no_step = [get(c, "ankle_no_step")["steps_completed"] for c in ("ctm", "smc")]
+    no_step = [get(c, ANKLE_NO_STEP).steps_completed for c in ("ctm", "smc")]
     claims.append(Claim(f"ankle limit {no_step_pct:.0f}% of peak or below", "neither controller completes one step",
                         f"CTM {no_step[0]}, SMC {no_step[1]} steps; one step needs: CTM "
                         f"{lim['thresholds']['ctm']['one_step']['fraction_of_peak']:.2f} P, SMC "
                         f"{lim['thresholds']['smc']['one_step']['fraction_of_peak']:.2f} P", max(no_step) == 0))
 
-    for scale, label in zip(s["mass_scales"], ("090", "110"), strict=True):
-        pct = 100 * scale
-        steps_m = [get(c, f"mass_{label}")["steps_completed"] for c in ("ctm", "smc")]
-        if label == "090":
-            claims.append(Claim(f"plant at {pct:.0f}%", f"both walk {PAPER['unlimited_steps']} steps",
-                                f"CTM {steps_m[0]}, SMC {steps_m[1]} of {n}", min(steps_m) >= n))
-            for c, key in (("ctm", "mass_090_ctm_error_change"), ("smc", "mass_090_smc_error_change")):
-                change = err(c, "mass_090") / err(c, "unlimited") - 1.0
-                paper = PAPER[key]
-                claims.append(Claim(f"plant at {pct:.0f}%", f"{c.upper()} max error {100 * paper:+.0f}% vs nominal",
-                                    f"{100 * change:+.1f}%", np.sign(change) == np.sign(paper)))
-        else:
-            claims.append(Claim(f"plant at {pct:.0f}%", f"CTM completes {PAPER['mass_110_ctm_steps']} step",
-                                f"CTM {steps_m[0]} of {n}", steps_m[0] < n))
-            claims.append(Claim(f"plant at {pct:.0f}%", f"SMC completes all {PAPER['mass_110_smc_steps']}",
-                                f"SMC {steps_m[1]} of {n}", steps_m[1] >= n))
+    low, high = (mass_condition(s) for s in results["settings"]["mass_scales"])
+    steps_low = [get(c, low).steps_completed for c in ("ctm", "smc")]
+    low_pct = 100 * low.mass_scale
+    claims.append(Claim(f"plant at {low_pct:.0f}%", f"both walk {PAPER['unlimited_steps']} steps",
+                        f"CTM {steps_low[0]}, SMC {steps_low[1]} of {n}", min(steps_low) >= n))
+    for c, key in (("ctm", "mass_090_ctm_error_change"), ("smc", "mass_090_smc_error_change")):
+        change = get(c, low).max_error / get(c, UNLIMITED).max_error - 1.0
+        paper = PAPER[key]
+        claims.append(Claim(f"plant at {low_pct:.0f}%", f"{c.upper()} max error {100 * paper:+.0f}% vs nominal",
+                            f"{100 * change:+.1f}%", np.sign(change) == np.sign(paper)))
+    steps_high = [get(c, high).steps_completed for c in ("ctm", "smc")]
+    high_pct = 100 * high.mass_scale
+    claims.append(Claim(f"plant at {high_pct:.0f}%", f"CTM completes {PAPER['mass_110_ctm_steps']} step",
+                        f"CTM {steps_high[0]} of {n}", steps_high[0] < n))
+    claims.append(Claim(f"plant at {high_pct:.0f}%", f"SMC completes all {PAPER['mass_110_smc_steps']}",
+                        f"SMC {steps_high[1]} of {n}", steps_high[1] >= n))
     return claims
 
 
@@ -157,9 +162,11 @@ def _fmt_list(values: list[float], digits: int) -> str:
 
 
 def render_report(results: dict[str, Any]) -> str:
-    """report.md from results.json's content."""
+    """report.md from results.json's content (its ``claims`` included)."""
     s = results["settings"]
     n, long_n = s["steps"], s["long_steps"]
+    study = StudyResults(results)
+    low, high = (mass_condition(x) for x in s["mass_scales"])
     lines = [f"# kneewalker reproduce: {results['walker']['name']}", ""]
     g = results["gait"]
     lines += [f"Walker `{results['walker']['urdf']}`: {results['walker']['total_mass']:.2f} kg, "
@@ -176,21 +183,21 @@ def render_report(results: dict[str, Any]) -> str:
     header = ("| scenario | controller | steps | failure | max error | RMS error | max torque | chatter |\n"
               "|---|---|---|---|---|---|---|---|")
     groups = [
-        ("No torque limit", "unlimited"),
+        ("No torque limit", UNLIMITED),
         (f"Ankle limit {100 * results['ankle']['limited_fraction']:.0f}% of each controller's unlimited peak ("
          + ", ".join(f"{c.upper()} {results['ankle']['limited_limit'][c]:.2f}" for c in CONTROLLERS) + " N m)",
-         "ankle_limited"),
-        (f"Plant masses at {100 * s['mass_scales'][0]:.0f}%", "mass_090"),
-        (f"Plant masses at {100 * s['mass_scales'][1]:.0f}%", "mass_110"),
+         ANKLE_LIMITED),
+        (f"Plant masses at {100 * low.mass_scale:.0f}%", low),
+        (f"Plant masses at {100 * high.mass_scale:.0f}%", high),
     ]
     for title, cond in groups:
         lines += [f"## {title}", "", header]
         for steps in (n, long_n):
             for c in CONTROLLERS:
-                r = results["scenarios"][_scenario_key(c, cond, steps)]
-                lines.append(f"| {steps} steps | {c.upper()} | {r['steps_completed']} | {r['failure'] or '-'} | "
-                             f"{_fmt_list(r['max_abs_error'], 4)} | {_fmt_list(r['rms_error'], 4)} | "
-                             f"{_fmt_list(r['max_abs_torque'], 1)} | {_fmt_list(r['chatter'], 0)} |")
+                r = study.outcome(c, cond, steps)
+                lines.append(f"| {steps} steps | {c.upper()} | {r.steps_completed} | {r.failure or '-'} | "
+                             f"{_fmt_list(r.max_abs_error, 4)} | {_fmt_list(r.rms_error, 4)} | "
+                             f"{_fmt_list(r.max_abs_torque, 1)} | {_fmt_list(r.chatter, 0)} |")
         lines.append("")
     a = results["ankle"]
     lines += ["## Ankle torque sweep", "",
@@ -220,26 +227,28 @@ def render_report(results: dict[str, Any]) -> str:
                      f"{'yes' if f['max_modulus'] < 1 else 'no'} |")
     lines += ["", "## The paper's claims beside ours", "", "| experiment | paper | ours | verdict |",
               "|---|---|---|---|"]
-    for claim in evaluate_claims(results):
-        lines.append(f"| {claim.experiment} | {claim.claim} | {claim.ours} | "
-                     f"{'agrees' if claim.agrees else 'differs'} |")
+    for claim in results["claims"]:
+        lines.append(f"| {claim['experiment']} | {claim['claim']} | {claim['ours']} | "
+                     f"{'agrees' if claim['agrees'] else 'differs'} |")
     lines += ["", f"Wall time {results['wall_time']:.1f} s.", ""]
     return "\n".join(lines)
 
 
-def _figures(out: Path, biped: Biped, gait, series: dict[str, SimResult], results: dict[str, Any]) -> list[str]:
-    from viz.plots import plot_comparison, plot_gait_tile, plot_simulation, plot_steps_vs_limit
+def _figures(out: Path, biped: Biped, gait, series: dict[Scenario, SimResult], results: dict[str, Any]
+             ) -> list[str]:
+    from kneewalker.viz.plots import plot_comparison, plot_gait_tile, plot_simulation, plot_steps_vs_limit
 
     files = [plot_gait_tile(biped, gait, out / "fig_gait_tile.png")]
-    for key, result in series.items():
-        c, cond, _ = key.split("/")
-        files.append(plot_simulation(result, out / f"fig_{cond}_{c}.png",
-                                     title=f"{CONTROLLER_NAMES[c]}, {cond.replace('_', ' ')}"))
+    for scenario, result in series.items():
+        cond = scenario.condition.name
+        files.append(plot_simulation(result, out / f"fig_{cond}_{scenario.controller}.png",
+                                     title=f"{CONTROLLER_NAMES[scenario.controller]}, {cond.replace('_', ' ')}"))
     n = results["settings"]["steps"]
-    for cond in ("unlimited", "mass_090", "mass_110", "ankle_limited"):
-        runs = {c.upper(): series[_scenario_key(c, cond, n)] for c in CONTROLLERS
-                if _scenario_key(c, cond, n) in series}
+    for condition in (UNLIMITED, MASS_LOW, MASS_HIGH, ANKLE_LIMITED):
+        runs = {c.upper(): series[Scenario(c, condition, n)] for c in CONTROLLERS
+                if Scenario(c, condition, n) in series}
         if runs:
+            cond = condition.name
             files.append(plot_comparison(runs, out / f"fig_compare_{cond}.png",
                                          title=f"tracking error, {cond.replace('_', ' ')}"))
     a = results["ankle"]
@@ -280,8 +289,8 @@ def reproduce(out_dir: str | Path, *, steps: int = 4, long_steps: int = 20, urdf
         fit: the gait's polynomial fit, "least-squares" (the paper's) or "endpoints".
         progress: called with a line of text as each stage starts.
     """
-    from planning import optimize_gait
-    from planning.gait import human_likeness
+    from kneewalker.planning import optimize_gait
+    from kneewalker.planning.gait import human_likeness
 
     t_start = time.perf_counter()
     out = Path(out_dir)
@@ -290,7 +299,7 @@ def reproduce(out_dir: str | Path, *, steps: int = 4, long_steps: int = 20, urdf
     _say(progress, "[1/6] planning the gait (Hermite-Simpson collocation, IPOPT) ...")
     gait = optimize_gait(biped, fit=fit)
     gait.save(out / "gait.json")
-    payload = Payload(str(biped.urdf_path), gait.to_dict())
+    payload = Payload.of(biped, gait)
     checks = gait.checks
     h = human_likeness(gait)
     results: dict[str, Any] = {
@@ -298,7 +307,7 @@ def reproduce(out_dir: str | Path, *, steps: int = 4, long_steps: int = 20, urdf
         "settings": {"steps": steps, "long_steps": long_steps, "sweep_fractions": list(sweep_fractions),
                      "threshold_tolerance": threshold_tolerance, "controllers": list(CONTROLLERS),
                      "floquet_settle_steps": floquet_settle_steps, "mass_scales": list(MASS_SCALES),
-                     "control_rate": 1000.0},
+                     "control_rate": DEFAULT_CONTROL_RATE},
         "walker": {"name": biped.body.name, "urdf": str(biped.urdf_path), "total_mass": biped.total_mass,
                    "leg_length": biped.body.leg_length, "foot_radius": biped.foot_radius},
         "gait": {"cost": gait.cost, "method": gait.method, "fit": gait.fit, "segments": gait.segments,
@@ -311,57 +320,57 @@ def reproduce(out_dir: str | Path, *, steps: int = 4, long_steps: int = 20, urdf
                  "hip_flexion_range": list(h.hip_flexion_range), "peak_swing_knee": h.peak_swing_knee},
         "paper": PAPER, "scenarios": {},
     }
-    series: dict[str, SimResult] = {}
+    series: dict[Scenario, SimResult] = {}
+    peak: dict[str, float] = {}  # N m, each controller's unlimited peak ankle torque (set after stage 2)
 
-    def run(batch: list[tuple[str, Job]], label: str) -> None:
-        from walker.study.parallel import ProgressBar
+    def job(scenario: Scenario, keep_series: bool = False) -> Job:
+        cond = scenario.condition
+        limit = None if cond.ankle_fraction is None else cond.ankle_fraction * peak[scenario.controller]
+        return Job(scenario.controller, limit, cond.mass_scale, scenario.steps, keep_series=keep_series)
 
+    def run(scenarios: list[Scenario], label: str, with_series: set[Scenario] = frozenset()) -> None:
         bar = ProgressBar(label) if progress is not None else None
-        keys: dict[Job, list[str]] = {}
-        for key, job in batch:  # one run serves every scenario that is the same job
-            keys.setdefault(job, []).append(key)
-        for job, outcome in run_jobs(list(keys), payload, workers=workers, progress=bar):
-            for key in keys[job]:
-                results["scenarios"][key] = outcome["summary"]
+        jobs: dict[Job, list[Scenario]] = {}
+        for scenario in scenarios:  # one run serves every scenario that is the same job
+            jobs.setdefault(job(scenario, scenario in with_series), []).append(scenario)
+        for done, outcome in run_jobs(list(jobs), payload, workers=workers, progress=bar):
+            for scenario in jobs[done]:
+                results["scenarios"][scenario.key] = outcome["summary"].to_dict()
                 if "result" in outcome:
-                    series[key] = SimResult.from_dict(outcome["result"])
+                    series[scenario] = SimResult.from_dict(outcome["result"])
 
-    _say(progress, f"[2/6] no torque limit and plant at 90% / 110%: 3 controllers x {steps} and {long_steps} steps")
-    batch = []
-    for c in CONTROLLERS:
-        for cond, scale in (("unlimited", 1.0), ("mass_090", MASS_SCALES[0]), ("mass_110", MASS_SCALES[1])):
-            batch.append((_scenario_key(c, cond, steps), Job(c, None, scale, steps, keep_series=True)))
-            batch.append((_scenario_key(c, cond, long_steps), Job(c, None, scale, long_steps)))
-    run(batch, "      scenarios")
+    _say(progress, f"[2/6] no torque limit and plant at {100 * MASS_LOW.mass_scale:.0f}% / "
+                   f"{100 * MASS_HIGH.mass_scale:.0f}%: 3 controllers x {steps} and {long_steps} steps")
+    paper_runs = [Scenario(c, cond, steps) for c in CONTROLLERS for cond in (UNLIMITED, MASS_LOW, MASS_HIGH)]
+    run(paper_runs + [Scenario(s.controller, s.condition, long_steps) for s in paper_runs], "      scenarios",
+        set(paper_runs))
 
     # Each controller's limits are fractions of its own unlimited peak ankle torque.
-    peak = {c: results["scenarios"][_scenario_key(c, "unlimited", steps)]["max_abs_torque"][0] for c in CONTROLLERS}
+    study = StudyResults(results)
+    peak.update({c: study.outcome(c, UNLIMITED).max_abs_torque[0] for c in CONTROLLERS})
     limited = {c: PAPER_LIMIT_FRACTION * peak[c] for c in CONTROLLERS}
     no_step = {c: PAPER_NO_STEP_FRACTION * peak[c] for c in CONTROLLERS}
     _say(progress, "[3/6] ankle limits: unlimited peaks " + ", ".join(f"{c.upper()} {peak[c]:.2f}" for c in peak)
          + f" N m; sweep of {len(sweep_fractions)} limits; {100 * PAPER_LIMIT_FRACTION:.0f}% over {long_steps} steps")
-    batch = []
-    for c in CONTROLLERS:
-        batch.append((_scenario_key(c, "ankle_limited", steps), Job(c, limited[c], 1.0, steps, keep_series=True)))
-        batch.append((_scenario_key(c, "ankle_limited", long_steps), Job(c, limited[c], 1.0, long_steps)))
-        batch.append((_scenario_key(c, "ankle_no_step", steps), Job(c, no_step[c], 1.0, steps)))
-        for f in sweep_fractions:
-            batch.append((_scenario_key(c, f"ankle_{f:.2f}", steps), Job(c, f * peak[c], 1.0, steps)))
-    run(batch, "      ankle runs")
+    sweep_conditions = [ankle_condition(f) for f in sweep_fractions]
+    limited_runs = [Scenario(c, ANKLE_LIMITED, steps) for c in CONTROLLERS]
+    run(limited_runs + [Scenario(c, ANKLE_LIMITED, long_steps) for c in CONTROLLERS]
+        + [Scenario(c, cond, steps) for c in CONTROLLERS for cond in (ANKLE_NO_STEP, *sweep_conditions)],
+        "      ankle runs", set(limited_runs))
     sweep_rows = []
-    for f in sweep_fractions:
-        row: dict[str, Any] = {"fraction": f}
+    for cond in sweep_conditions:
+        row: dict[str, Any] = {"fraction": cond.ankle_fraction}
         for c in CONTROLLERS:
-            r = results["scenarios"][_scenario_key(c, f"ankle_{f:.2f}", steps)]
-            row[c] = {"limit": f * peak[c], "steps_completed": r["steps_completed"], "failure": r["failure"],
-                      "max_error": max(r["max_abs_error"])}
+            r = study.outcome(c, cond)
+            row[c] = {"limit": cond.ankle_fraction * peak[c], "steps_completed": r.steps_completed,
+                      "failure": r.failure, "max_error": r.max_error}
         sweep_rows.append(row)
 
     _say(progress, f"[4/6] ankle thresholds by bisection (tolerance {threshold_tolerance} N m)")
     calls = [{"controller": c, "steps": k, "high": 1.5 * peak[c], "tolerance": threshold_tolerance}
              for c in CONTROLLERS for k in (1, steps)]
     found = run_calls(_threshold_task, calls, payload, workers=workers)
-    thresholds = {c: {} for c in CONTROLLERS}
+    thresholds: dict[str, dict[str, Any]] = {c: {} for c in CONTROLLERS}
     for call, value in zip(calls, found, strict=True):
         value["fraction_of_peak"] = value["walks_at"] / peak[call["controller"]]
         thresholds[call["controller"]]["one_step" if call["steps"] == 1 else "all_steps"] = value
@@ -375,16 +384,13 @@ def reproduce(out_dir: str | Path, *, steps: int = 4, long_steps: int = 20, urdf
     results["floquet"] = dict(zip(CONTROLLERS, floquet, strict=True))
 
     _say(progress, "[6/6] figures and report")
-    results["claims"] = [claim.__dict__ for claim in evaluate_claims(results)]
+    results["claims"] = [asdict(claim) for claim in evaluate_claims(results)]
     files = _figures(out, biped, gait, series, results)
     if html:
-        try:
-            from viz.meshcat_viewer import write_animation_html
+        from kneewalker.viz.meshcat_viewer import write_animation_html
 
-            smc = series[_scenario_key("smc", "unlimited", steps)]
-            files.append(str(write_animation_html(biped, smc, out / "walk_smc.html")))
-        except ImportError:
-            pass
+        smc = series[Scenario("smc", UNLIMITED, steps)]
+        files.append(str(write_animation_html(biped, smc, out / "walk_smc.html")))
     results["files"] = sorted(Path(f).name for f in files)
     results["wall_time"] = time.perf_counter() - t_start
     write_text_atomic(out / "results.json", json.dumps(_finite(results), indent=1))
@@ -408,4 +414,4 @@ def _finite(obj: Any) -> Any:
     return obj
 
 
-__all__ = ["Claim", "JOINTS", "evaluate_claims", "render_report", "reproduce"]
+__all__ = ["Claim", "evaluate_claims", "render_report", "reproduce"]

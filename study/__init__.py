@@ -1,0 +1,53 @@
+"""The paper's study as a Python API, and the command line: kneewalker's composition root.
+
+The top layer: it may import every other part of kneewalker (the walker
+model, the planner, the controllers and the plots); none of them imports it.
+
+* :mod:`kneewalker.study.scenarios`: controllers with the paper's gains, one scenario
+  run, torque-threshold bisection, Floquet multipliers of the step-to-step map;
+* :mod:`kneewalker.study.robustness`: robustness maps over a grid, on local processes or Dask;
+* :mod:`kneewalker.study.paper`: the whole paper study and its report;
+* :mod:`kneewalker.study.cli`: the ``kneewalker`` command.
+"""
+
+from kneewalker.study.paper import evaluate_claims, render_report, reproduce
+from kneewalker.study.parallel import Job, Payload, run_jobs
+from kneewalker.study.robustness import SweepResult, parse_range, sweep
+from kneewalker.study.scenarios import (
+    CONTROLLER_NAMES,
+    CONTROLLERS,
+    Floquet,
+    StudyContext,
+    Threshold,
+    ankle_limits,
+    floquet_multipliers,
+    make_controller,
+    run_scenario,
+    torque_threshold,
+    walker_floquet,
+    walker_step_map,
+)
+
+__all__ = [
+    "CONTROLLERS",
+    "Job",
+    "Payload",
+    "SweepResult",
+    "evaluate_claims",
+    "parse_range",
+    "render_report",
+    "reproduce",
+    "run_jobs",
+    "sweep",
+    "CONTROLLER_NAMES",
+    "Floquet",
+    "StudyContext",
+    "Threshold",
+    "ankle_limits",
+    "floquet_multipliers",
+    "make_controller",
+    "run_scenario",
+    "torque_threshold",
+    "walker_floquet",
+    "walker_step_map",
+]

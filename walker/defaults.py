@@ -1,0 +1,8 @@
+"""The walking defaults of the paper, written once: a slow human walk tracked at 1 kHz (SI units)."""
+
+#: s, duration of one step (paper section IV: "The step time is 0.88 s").
+DEFAULT_STEP_TIME = 0.88
+#: m, foot-centre distance at touchdown of the default gait (a slow human walk).
+DEFAULT_STEP_LENGTH = 0.55
+#: Hz, the controllers' update rate (torque held between updates).
+DEFAULT_CONTROL_RATE = 1000.0
