@@ -10,7 +10,8 @@ model, the planner, the controllers and the plots); none of them imports it.
 * :mod:`kneewalker.study.cli`: the ``kneewalker`` command.
 """
 
-from kneewalker.study.paper import evaluate_claims, render_report, reproduce
+from kneewalker.study.claims import Claim, evaluate_claims
+from kneewalker.study.paper import render_report, reproduce
 from kneewalker.study.parallel import Job, Payload, run_jobs
 from kneewalker.study.robustness import SweepResult, parse_range, sweep
 from kneewalker.study.scenarios import (
@@ -29,6 +30,7 @@ from kneewalker.study.scenarios import (
 )
 
 __all__ = [
+    "Claim",
     "CONTROLLERS",
     "Job",
     "Payload",

@@ -194,16 +194,18 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
     """Rerun the paper's whole study and write the report."""
+    from kneewalker.study.claims import AGREES, DIFFERS, NOT_TESTED, VERDICTS
     from kneewalker.study.paper import QUICK, reproduce
 
     reduced = QUICK if args.quick else {"steps": args.steps, "long_steps": args.long_steps}
     results = reproduce(args.output, urdf=args.urdf, workers=args.workers, html=not args.no_html, fit=args.fit,
                         progress=_progress, **reduced)
     claims = results["claims"]
-    agree = sum(c["agrees"] for c in claims)
-    print(f"paper claims: {agree} of {len(claims)} agree (details in the report)")
+    counts = {v: sum(c["verdict"] == v for c in claims) for v in VERDICTS}
+    print(f"paper claims: {counts[AGREES]} agree, {counts[DIFFERS]} differ, {counts[NOT_TESTED]} not tested "
+          f"(of {len(claims)}; rules in the report)")
     for c in claims:
-        print(f"  [{'agrees' if c['agrees'] else 'differs'}] {c['experiment']}: {c['claim']} -- ours: {c['ours']}")
+        print(f"  [{c['verdict']}] {c['experiment']}: {c['claim']} -- ours: {c['ours']}")
     print(f"wrote {args.output / 'report.md'}, {args.output / 'results.json'} and {len(results['files'])} figures "
           f"in {results['wall_time']:.1f} s")
     return 0

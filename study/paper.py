@@ -22,12 +22,13 @@ import json
 import math
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from kneewalker.study.claims import PAPER, RULES, VERDICTS, evaluate_claims
 from kneewalker.study.parallel import Job, Payload, ProgressBar, run_calls, run_jobs
 from kneewalker.study.records import (
     UNLIMITED,
@@ -59,102 +60,11 @@ ANKLE_NO_STEP = Condition("ankle_no_step", "ankle limit below the paper's one-st
                           ankle_fraction=PAPER_NO_STEP_FRACTION)
 MASS_LOW, MASS_HIGH = (mass_condition(s) for s in MASS_SCALES)
 
-PAPER = {
-    "unlimited_steps": 4, "peak_torque": 100.0, "smc_over_ctm_error": 10.0,
-    "limited_fraction": PAPER_LIMIT_FRACTION, "limited_smc_over_ctm_error": 1.5,
-    "no_step_fraction": PAPER_NO_STEP_FRACTION,
-    "mass_090_ctm_error_change": 0.37, "mass_090_smc_error_change": -0.68,
-    "mass_110_ctm_steps": 1, "mass_110_smc_steps": 4,
-    "figures": {"unlimited": [2, 3, 4, 5], "ankle_limited": [6, 7], "mass_090": [8, 9], "mass_110": [10, 11],
-                "gait": [1]},
-}
-
-
-@dataclass(frozen=True)
-class Claim:
-    """One of the paper's claims beside ours."""
-
-    experiment: str
-    claim: str
-    ours: str
-    agrees: bool
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "agrees", bool(self.agrees))
 
 
 def _say(progress: Callable[[str], None] | None, text: str) -> None:
     if progress is not None:
         progress(text)
-
-
-def evaluate_claims(results: dict[str, Any]) -> list[Claim]:
-    """The paper's claims (its section IV) judged on our results, qualitatively.
-
-    Torque thresholds are taken relative to our own unlimited peak ankle torque.
-    """
-    study = StudyResults(results)
-    n, long_n = study.steps, study.long_steps
-    get = study.outcome
-
-    claims = []
-    ok = [get(c, UNLIMITED).steps_completed for c in ("ctm", "smc")]
-    claims.append(Claim("no torque limit", f"both controllers walk {PAPER['unlimited_steps']} steps",
-                        f"CTM {ok[0]}, SMC {ok[1]} of {n} steps", all(k >= n for k in ok)))
-    peak = max(max(get(c, UNLIMITED).max_abs_torque) for c in ("ctm", "smc"))
-    claims.append(Claim("no torque limit", f"peak torque just above {PAPER['peak_torque']:.0f} N m",
-                        f"peak {peak:.1f} N m", 100.0 <= peak <= 125.0))
-    ratio = get("smc", UNLIMITED).max_error / get("ctm", UNLIMITED).max_error
-    claims.append(Claim("no torque limit", f"SMC error about {PAPER['smc_over_ctm_error']:.0f}x CTM's",
-                        f"SMC/CTM max error {ratio:.2f}x", 5.0 <= ratio <= 20.0))
-    rise = []
-    for c in ("ctm", "smc"):
-        r = get(c, UNLIMITED)
-        early, late = r.per_step_early_error, r.per_step_late_error
-        rise.append(all(early[k] > late[k] for k in range(1, min(len(early), n))))
-    claims.append(Claim("no torque limit", "errors rise after each impact and decay within the step",
-                        f"rise then decay in every step after the first: CTM {'yes' if rise[0] else 'no'}, "
-                        f"SMC {'yes' if rise[1] else 'no'}", all(rise)))
-
-    lim = results["ankle"]
-    fraction_pct = 100 * lim["limited_fraction"]
-    grows = []
-    for c in ("ctm", "smc"):
-        r = get(c, ANKLE_LIMITED, long_n)
-        errs = r.per_step_max_error
-        grows.append(r.steps_completed < long_n and len(errs) >= 2 and errs[-1] > errs[0])
-    ctm_l, smc_l = get("ctm", ANKLE_LIMITED, long_n), get("smc", ANKLE_LIMITED, long_n)
-    claims.append(Claim(f"ankle limit {fraction_pct:.0f}% of peak",
-                        "error grows step by step until a constraint is violated",
-                        f"CTM {ctm_l.steps_completed} of {long_n} steps ({ctm_l.failure or 'no failure'}), "
-                        f"SMC {smc_l.steps_completed} ({smc_l.failure or 'no failure'})", all(grows)))
-    ratio_l = get("smc", ANKLE_LIMITED).max_error / get("ctm", ANKLE_LIMITED).max_error
-    claims.append(Claim(f"ankle limit {fraction_pct:.0f}% of peak", "SMC error about 50% above CTM's",
-                        f"SMC/CTM max error {ratio_l:.2f}x", 1.25 <= ratio_l <= 1.75))
-    no_step_pct = 100 * lim["no_step_fraction"]
-    no_step = [get(c, ANKLE_NO_STEP).steps_completed for c in ("ctm", "smc")]
-    claims.append(Claim(f"ankle limit {no_step_pct:.0f}% of peak or below", "neither controller completes one step",
-                        f"CTM {no_step[0]}, SMC {no_step[1]} steps; one step needs: CTM "
-                        f"{lim['thresholds']['ctm']['one_step']['fraction_of_peak']:.2f} P, SMC "
-                        f"{lim['thresholds']['smc']['one_step']['fraction_of_peak']:.2f} P", max(no_step) == 0))
-
-    low, high = (mass_condition(s) for s in results["settings"]["mass_scales"])
-    steps_low = [get(c, low).steps_completed for c in ("ctm", "smc")]
-    low_pct = 100 * low.mass_scale
-    claims.append(Claim(f"plant at {low_pct:.0f}%", f"both walk {PAPER['unlimited_steps']} steps",
-                        f"CTM {steps_low[0]}, SMC {steps_low[1]} of {n}", min(steps_low) >= n))
-    for c, key in (("ctm", "mass_090_ctm_error_change"), ("smc", "mass_090_smc_error_change")):
-        change = get(c, low).max_error / get(c, UNLIMITED).max_error - 1.0
-        paper = PAPER[key]
-        claims.append(Claim(f"plant at {low_pct:.0f}%", f"{c.upper()} max error {100 * paper:+.0f}% vs nominal",
-                            f"{100 * change:+.1f}%", np.sign(change) == np.sign(paper)))
-    steps_high = [get(c, high).steps_completed for c in ("ctm", "smc")]
-    high_pct = 100 * high.mass_scale
-    claims.append(Claim(f"plant at {high_pct:.0f}%", f"CTM completes {PAPER['mass_110_ctm_steps']} step",
-                        f"CTM {steps_high[0]} of {n}", steps_high[0] < n))
-    claims.append(Claim(f"plant at {high_pct:.0f}%", f"SMC completes all {PAPER['mass_110_smc_steps']}",
-                        f"SMC {steps_high[1]} of {n}", steps_high[1] >= n))
-    return claims
 
 
 def _fmt_list(values: list[float], digits: int) -> str:
@@ -225,11 +135,17 @@ def render_report(results: dict[str, Any]) -> str:
         f = results["floquet"][c]
         lines.append(f"| {c.upper()} | {f['max_modulus']:.3e} | {f['fixed_point_residual']:.1e} | "
                      f"{'yes' if f['max_modulus'] < 1 else 'no'} |")
-    lines += ["", "## The paper's claims beside ours", "", "| experiment | paper | ours | verdict |",
-              "|---|---|---|---|"]
-    for claim in results["claims"]:
-        lines.append(f"| {claim['experiment']} | {claim['claim']} | {claim['ours']} | "
-                     f"{'agrees' if claim['agrees'] else 'differs'} |")
+    claims = results["claims"]
+    counts = ", ".join(f"{sum(c['verdict'] == v for c in claims)} {v}" for v in VERDICTS)
+    lines += ["", "## The paper's claims beside ours", "",
+              f"{counts}. *Not tested* means the condition the claim is about did not occur (an ankle limit that "
+              "did not change the tracking, a run that fell before the compared figure existed). Magnitudes agree "
+              f"within a factor of {results['verdict_rules']['magnitude_factor']} of the paper's figure, judged "
+              "apart from the direction.", "",
+              "| experiment | paper | ours | verdict | rule |", "|---|---|---|---|---|"]
+    for claim in claims:
+        lines.append(f"| {claim['experiment']} | {claim['claim']} | {claim['ours']} | **{claim['verdict']}** | "
+                     f"{claim['rule']} |")
     lines += ["", f"Wall time {results['wall_time']:.1f} s.", ""]
     return "\n".join(lines)
 
@@ -384,7 +300,8 @@ def reproduce(out_dir: str | Path, *, steps: int = 4, long_steps: int = 20, urdf
     results["floquet"] = dict(zip(CONTROLLERS, floquet, strict=True))
 
     _say(progress, "[6/6] figures and report")
-    results["claims"] = [asdict(claim) for claim in evaluate_claims(results)]
+    results["verdict_rules"] = RULES
+    results["claims"] = [asdict(claim) for claim in evaluate_claims(results, ANKLE_LIMITED, ANKLE_NO_STEP)]
     files = _figures(out, biped, gait, series, results)
     if html:
         from kneewalker.viz.meshcat_viewer import write_animation_html
@@ -414,4 +331,4 @@ def _finite(obj: Any) -> Any:
     return obj
 
 
-__all__ = ["Claim", "evaluate_claims", "render_report", "reproduce"]
+__all__ = ["render_report", "reproduce"]

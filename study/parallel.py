@@ -183,8 +183,9 @@ class ProgressBar:
 
     def __call__(self, done: int, total: int) -> None:
         if self._bar is None:
+            tty = sys.stderr.isatty()  # a log file gets a line every few seconds, not a redraw per run
             self._bar = tqdm(total=total, desc=self.label, unit="run", file=sys.stderr, dynamic_ncols=True,
-                             mininterval=0.5)
+                             mininterval=0.5 if tty else 5.0)
         self._bar.update(done - self._bar.n)
         if done >= total:
             self._bar.close()

@@ -68,6 +68,8 @@ class Outcome:
     Errors in rad, torques in N m, chatter in N m/s, energies in J, forces in N, times in s.
     ``per_step_early_error`` and ``per_step_late_error`` are the largest error norms
     in the first 20% and the last 10% of each step: the rise after an impact and the decay.
+    ``saturated_samples`` counts the control periods in which the simulator clipped the
+    commanded torques to their limits.
     """
 
     steps_completed: int
@@ -85,6 +87,7 @@ class Outcome:
     stance_foot_pulled: bool
     wall_time: float
     simulated_time: float
+    saturated_samples: int
     per_step_max_error: list[float]
     per_step_early_error: list[float]
     per_step_late_error: list[float]
@@ -103,6 +106,7 @@ class Outcome:
             chatter=m["chatter"], energy_per_step=m["energy_per_step"], min_normal_force=m["min_normal_force"],
             max_friction_ratio=m["max_friction_ratio"], stance_foot_pulled=m["stance_foot_pulled"],
             wall_time=m["wall_time"], simulated_time=result.duration,
+            saturated_samples=int(result.info.get("saturated_samples", 0)),
             per_step_max_error=[float(np.abs(result.error[s]).max()) for s in steps],
             per_step_early_error=[float(n[: max(1, len(n) // 5)].max()) for n in norms],
             per_step_late_error=[float(n[-max(1, len(n) // 10):].max()) for n in norms],

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import dataclasses
 import json
 import re
 import subprocess
@@ -12,7 +13,8 @@ import pytest
 from conftest import KNEEWALKER
 
 from kneewalker.study import StudyContext, floquet_multipliers, run_scenario, torque_threshold, walker_floquet
-from kneewalker.study.paper import evaluate_claims, render_report, reproduce
+from kneewalker.study.claims import evaluate_claims
+from kneewalker.study.paper import ANKLE_LIMITED, ANKLE_NO_STEP, render_report, reproduce
 from kneewalker.study.parallel import Payload
 from kneewalker.study.robustness import CELLS_FILE, parse_range, sweep
 
@@ -94,21 +96,82 @@ def _derived(results) -> list[float]:
     return out
 
 
+def _verdicts(results) -> dict[str, str]:
+    return {f"{c.experiment}: {c.claim}": c.verdict for c in evaluate_claims(results, ANKLE_LIMITED, ANKLE_NO_STEP)}
+
+
+def _claim(verdicts: dict[str, str], words: str) -> str:
+    (key,) = [k for k in verdicts if words in k]
+    return verdicts[key]
+
+
+def _set_error(outcome: dict, value: float) -> None:
+    outcome["max_abs_error"] = [value] * 4
+
+
 @pytest.mark.slow
 def test_claim_verdicts_follow_the_results(small_study):
     _, results = small_study
-    before = {c.claim: c.agrees for c in evaluate_claims(results)}
+    n, long_n = results["settings"]["steps"], results["settings"]["long_steps"]
+    sc = results["scenarios"]
+    before = _verdicts(results)
+    assert set(before.values()) <= {"agrees", "differs", "not tested"}
+    assert [c["verdict"] for c in results["claims"]] == list(before.values())  # stored as judged
+
+    # A count claim flips with the count.
     changed = copy.deepcopy(results)
-    n = changed["settings"]["steps"]
-    smc_110 = changed["scenarios"][f"smc/mass_110/{n}"]
-    smc_110["steps_completed"] = 0 if before["SMC completes all 4"] else n
-    # Make SMC's error exactly 10x CTM's if the claim differed, exactly equal if it agreed.
-    smc_err = max(changed["scenarios"][f"smc/unlimited/{n}"]["max_abs_error"])
-    ratio = 1.0 if before["SMC error about 10x CTM's"] else 10.0
-    changed["scenarios"][f"ctm/unlimited/{n}"]["max_abs_error"] = [smc_err / ratio] * 4
-    after = {c.claim: c.agrees for c in evaluate_claims(changed)}
-    assert after["SMC completes all 4"] != before["SMC completes all 4"]
-    assert after["SMC error about 10x CTM's"] != before["SMC error about 10x CTM's"]
+    changed["scenarios"][f"smc/mass_110/{n}"]["steps_completed"] = 0 if _claim(before, "SMC completes all") \
+        == "agrees" else n
+    assert _claim(_verdicts(changed), "SMC completes all") != _claim(before, "SMC completes all")
+
+    # A magnitude claim: 10x agrees, 10x in the wrong direction or 3x (beyond the factor 1.5) differs.
+    smc_err = max(sc[f"smc/unlimited/{n}"]["max_abs_error"])
+    for ratio, verdict in ((10.0, "agrees"), (12.0, "agrees"), (3.0, "differs"), (0.1, "differs")):
+        changed = copy.deepcopy(results)
+        _set_error(changed["scenarios"][f"ctm/unlimited/{n}"], smc_err / ratio)
+        assert _claim(_verdicts(changed), "SMC error about 10x") == verdict, ratio
+    # ... and it is not tested when a walk fell before the compared error existed.
+    changed = copy.deepcopy(results)
+    changed["scenarios"][f"ctm/unlimited/{n}"]["steps_completed"] = 0
+    assert _claim(_verdicts(changed), "SMC error about 10x") == "not tested"
+
+    # A percentage change: +37% agrees, +199% agrees in direction only (differs), -37% differs.
+    base = max(sc[f"ctm/unlimited/{n}"]["max_abs_error"])
+    for change, verdict in ((0.37, "agrees"), (0.5, "agrees"), (1.99, "differs"), (-0.37, "differs")):
+        changed = copy.deepcopy(results)
+        _set_error(changed["scenarios"][f"ctm/mass_090/{n}"], base * (1 + change))
+        assert _claim(_verdicts(changed), "CTM max error +37%") == verdict, change
+
+    # The limited-tracking claims are not tested unless the limit changed the tracking, then judged.
+    changed = copy.deepcopy(results)
+    for c in ("ctm", "smc"):
+        for steps in (n, long_n):
+            changed["scenarios"][f"{c}/ankle_limited/{steps}"]["saturated_samples"] = 0
+    assert _claim(_verdicts(changed), "error grows step by step") == "not tested"
+    assert _claim(_verdicts(changed), "SMC error about 50% above") == "not tested"
+    changed = copy.deepcopy(results)
+    for c, err in (("ctm", 0.02), ("smc", 0.03)):
+        for steps in (n, long_n):
+            limited = changed["scenarios"][f"{c}/ankle_limited/{steps}"]
+            limited["saturated_samples"] = 50
+            _set_error(limited, err)
+        long_run = changed["scenarios"][f"{c}/ankle_limited/{long_n}"]
+        long_run["steps_completed"] = 1
+        long_run["per_step_max_error"] = [err / 2, err]
+    assert _claim(_verdicts(changed), "SMC error about 50% above") == "agrees"
+    assert _claim(_verdicts(changed), "error grows step by step") == "agrees"
+    changed["scenarios"][f"ctm/ankle_limited/{long_n}"]["per_step_max_error"] = [0.02, 0.01]
+    assert _claim(_verdicts(changed), "error grows step by step") == "differs"
+
+    # The no-step claim: not tested when the limit never clipped, judged on the counts when it did.
+    changed = copy.deepcopy(results)
+    for c in ("ctm", "smc"):
+        changed["scenarios"][f"{c}/ankle_no_step/{n}"]["saturated_samples"] = 0
+    assert _claim(_verdicts(changed), "neither controller completes one step") == "not tested"
+    for c in ("ctm", "smc"):
+        changed["scenarios"][f"{c}/ankle_no_step/{n}"].update(saturated_samples=10, steps_completed=0)
+    assert _claim(_verdicts(changed), "neither controller completes one step") == "agrees"
+    changed["claims"] = [dataclasses.asdict(c) for c in evaluate_claims(changed, ANKLE_LIMITED, ANKLE_NO_STEP)]
     assert render_report(changed) != render_report(results)
 
 

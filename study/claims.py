@@ -1,0 +1,211 @@
+"""The paper's claims judged on our results: *agrees*, *differs* or *not tested*, each with its rule.
+
+*Not tested* means the condition a claim is about did not occur: an ankle
+limit that never changed the tracking, or a run that failed before the
+compared quantity existed. Magnitude claims are judged in direction and in
+magnitude separately: the magnitude agrees when our figure is within a
+factor of :data:`MAGNITUDE_FACTOR` of the paper's (for a change "+37%" the
+factors compared are 1.37 and ours, 1 + change).
+
+Every verdict is computed from the content of ``results.json`` (its
+``scenarios``, ``ankle`` and ``settings``), so the claims can be re-judged
+from the file alone.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+from kneewalker.study.records import UNLIMITED, Condition, Outcome, StudyResults, mass_condition
+
+AGREES, DIFFERS, NOT_TESTED = "agrees", "differs", "not tested"
+VERDICTS = (AGREES, DIFFERS, NOT_TESTED)
+
+#: A magnitude agrees when ours is within this factor of the paper's (either way).
+MAGNITUDE_FACTOR = 1.5
+#: An ankle limit "changed the tracking" when it bound and moved the largest error by more than this fraction.
+LIMIT_EFFECT = 0.01
+#: "Just above 100 N m": from the paper's figure to 25% above it.
+PEAK_BAND = (1.0, 1.25)
+
+#: The paper's figures the claims compare with (section IV).
+PAPER = {
+    "unlimited_steps": 4, "peak_torque": 100.0, "smc_over_ctm_error": 10.0,
+    "limited_smc_over_ctm_error": 1.5,
+    "mass_090_ctm_error_change": 0.37, "mass_090_smc_error_change": -0.68,
+    "mass_110_ctm_steps": 1, "mass_110_smc_steps": 4,
+    "figures": {"unlimited": [2, 3, 4, 5], "ankle_limited": [6, 7], "mass_090": [8, 9], "mass_110": [10, 11],
+                "gait": [1]},
+}
+#: The rule parameters, stored in results.json beside the verdicts they decide.
+RULES = {"magnitude_factor": MAGNITUDE_FACTOR, "limit_effect": LIMIT_EFFECT, "peak_band": list(PEAK_BAND)}
+
+
+@dataclass(frozen=True)
+class Claim:
+    """One of the paper's claims beside ours.
+
+    Attributes:
+        experiment: the condition (e.g. "plant at 90%").
+        claim: the paper's words.
+        ours: our figure, in words.
+        verdict: one of :data:`VERDICTS`.
+        rule: how the verdict was decided.
+        figures: the numbers behind ``ours`` (ratios, changes), so the report's numbers are all in results.json.
+    """
+
+    experiment: str
+    claim: str
+    ours: str
+    verdict: str
+    rule: str
+    figures: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def agrees(self) -> bool:
+        return self.verdict == AGREES
+
+
+def _judge(ok: bool) -> str:
+    return AGREES if ok else DIFFERS
+
+
+def _magnitude(ours_factor: float, paper_factor: float) -> tuple[bool, bool, float]:
+    """(direction agrees, magnitude agrees, ours / paper) for two factors (ratios, or 1 + change)."""
+    same_side = (ours_factor - 1.0) * (paper_factor - 1.0) > 0
+    ratio = ours_factor / paper_factor if paper_factor > 0 else math.inf
+    return same_side, 1.0 / MAGNITUDE_FACTOR <= ratio <= MAGNITUDE_FACTOR, ratio
+
+
+def _magnitude_claim(experiment: str, claim: str, what: str, ours_factor: float, paper_factor: float,
+                     shown: str, tested: bool, why_not: str) -> Claim:
+    rule = (f"direction and magnitude: agrees if on the paper's side of 1 and within a factor of "
+            f"{MAGNITUDE_FACTOR} of its {paper_factor:.2f}; not tested if {why_not}")
+    if not tested:
+        return Claim(experiment, claim, f"{what}: not measured ({why_not})", NOT_TESTED, rule,
+                     {"paper_factor": paper_factor})
+    direction, size, ratio = _magnitude(ours_factor, paper_factor)
+    text = (f"{what} {shown}: direction {'agrees' if direction else 'differs'}, "
+            f"magnitude {ratio:.2f}x the paper's")
+    return Claim(experiment, claim, text, _judge(direction and size), rule,
+                 {"ours_factor": ours_factor, "paper_factor": paper_factor, "magnitude_ratio": ratio})
+
+
+def _limit_changed_tracking(limited: Outcome, unlimited: Outcome) -> bool:
+    """The limit bound and moved the largest tracking error (or ended the walk)."""
+    if limited.saturated_samples == 0:
+        return False
+    if limited.steps_completed < unlimited.steps_completed:
+        return True
+    return abs(limited.max_error / unlimited.max_error - 1.0) > LIMIT_EFFECT
+
+
+def evaluate_claims(results: dict[str, Any], ankle_limited: Condition, ankle_no_step: Condition) -> list[Claim]:
+    """The paper's claims (its section IV) judged on our results.
+
+    Args:
+        results: the content of results.json.
+        ankle_limited, ankle_no_step: the conditions standing for the paper's "99" and "95 or below"
+            (fractions of each controller's own unlimited peak ankle torque).
+    """
+    study = StudyResults(results)
+    n, long_n = study.steps, study.long_steps
+    get = study.outcome
+    both = ("ctm", "smc")
+    claims = []
+
+    free = {c: get(c, UNLIMITED) for c in both}
+    walked = all(free[c].steps_completed >= n for c in both)
+    claims.append(Claim("no torque limit", f"both controllers walk {PAPER['unlimited_steps']} steps",
+                        f"CTM {free['ctm'].steps_completed}, SMC {free['smc'].steps_completed} of {n} steps",
+                        _judge(walked), f"agrees if CTM and SMC both complete all {n} steps"))
+    peak = max(max(free[c].max_abs_torque) for c in both)
+    lo, hi = (PAPER["peak_torque"] * b for b in PEAK_BAND)
+    claims.append(Claim("no torque limit", f"peak torque just above {PAPER['peak_torque']:.0f} N m",
+                        f"peak {peak:.1f} N m", _judge(lo <= peak <= hi),
+                        f"agrees if the largest torque of CTM and SMC is within {lo:.0f} to {hi:.0f} N m",
+                        {"peak": peak}))
+    ratio = free["smc"].max_error / free["ctm"].max_error
+    claims.append(_magnitude_claim("no torque limit", f"SMC error about {PAPER['smc_over_ctm_error']:.0f}x CTM's",
+                                   "SMC/CTM max error", ratio, PAPER["smc_over_ctm_error"], f"{ratio:.2f}x",
+                                   walked, "either run fell"))
+    rise = []
+    for c in both:
+        early, late = free[c].per_step_early_error, free[c].per_step_late_error
+        rise.append(all(early[k] > late[k] for k in range(1, min(len(early), n))))
+    rule = "agrees if, in every step after the first, the early error exceeds the late one; not tested if " \
+           "either walk has fewer than 2 steps"
+    if min(free[c].steps_completed for c in both) < 2:
+        claims.append(Claim("no torque limit", "errors rise after each impact and decay within the step",
+                            "fewer than 2 steps walked", NOT_TESTED, rule))
+    else:
+        claims.append(Claim("no torque limit", "errors rise after each impact and decay within the step",
+                            f"rise then decay in every step after the first: CTM {'yes' if rise[0] else 'no'}, "
+                            f"SMC {'yes' if rise[1] else 'no'}", _judge(all(rise)), rule))
+
+    lim = results["ankle"]
+    fraction_pct = 100 * lim["limited_fraction"]
+    experiment = f"ankle limit {fraction_pct:.0f}% of peak"
+    long_free = {c: get(c, UNLIMITED, long_n) for c in both}
+    long_lim = {c: get(c, ankle_limited, long_n) for c in both}
+    effective = all(_limit_changed_tracking(long_lim[c], long_free[c]) for c in both)
+    why_not = (f"the limit did not change the tracking (bound in {long_lim['ctm'].saturated_samples} and "
+               f"{long_lim['smc'].saturated_samples} control periods, largest errors within "
+               f"{100 * LIMIT_EFFECT:.0f}% of the unlimited runs')")
+    rule = (f"agrees if both walks fail within {long_n} steps with the last step's error above the first's; "
+            f"not tested if the limit did not change either controller's tracking "
+            f"(no clipping, or largest error within {100 * LIMIT_EFFECT:.0f}%)")
+    summary = (f"CTM {long_lim['ctm'].steps_completed} of {long_n} steps ({long_lim['ctm'].failure or 'no failure'}), "
+               f"SMC {long_lim['smc'].steps_completed} ({long_lim['smc'].failure or 'no failure'})")
+    if not effective:
+        claims.append(Claim(experiment, "error grows step by step until a constraint is violated",
+                            f"{summary}; {why_not}", NOT_TESTED, rule))
+    else:
+        grows = [long_lim[c].steps_completed < long_n and len(long_lim[c].per_step_max_error) >= 2
+                 and long_lim[c].per_step_max_error[-1] > long_lim[c].per_step_max_error[0] for c in both]
+        claims.append(Claim(experiment, "error grows step by step until a constraint is violated", summary,
+                            _judge(all(grows)), rule))
+    short_lim = {c: get(c, ankle_limited) for c in both}
+    short_effective = all(_limit_changed_tracking(short_lim[c], free[c]) for c in both)
+    ratio_l = short_lim["smc"].max_error / short_lim["ctm"].max_error
+    claims.append(_magnitude_claim(experiment, "SMC error about 50% above CTM's", "SMC/CTM max error", ratio_l,
+                                   PAPER["limited_smc_over_ctm_error"], f"{ratio_l:.2f}x", short_effective,
+                                   "the limit did not change the tracking"))
+
+    no_step_pct = 100 * lim["no_step_fraction"]
+    no_step = {c: get(c, ankle_no_step) for c in both}
+    thresholds = lim["thresholds"]
+    text = (f"CTM {no_step['ctm'].steps_completed}, SMC {no_step['smc'].steps_completed} steps; one step needs: CTM "
+            f"{thresholds['ctm']['one_step']['fraction_of_peak']:.2f} P, SMC "
+            f"{thresholds['smc']['one_step']['fraction_of_peak']:.2f} P")
+    rule = "agrees if neither completes a step; not tested if the limit never clipped a torque"
+    bound = all(no_step[c].saturated_samples > 0 for c in both)
+    claims.append(Claim(f"ankle limit {no_step_pct:.0f}% of peak or below", "neither controller completes one step",
+                        text, _judge(max(o.steps_completed for o in no_step.values()) == 0) if bound else NOT_TESTED,
+                        rule))
+
+    low, high = (mass_condition(s) for s in results["settings"]["mass_scales"])
+    at_low = {c: get(c, low) for c in both}
+    low_pct = 100 * low.mass_scale
+    claims.append(Claim(f"plant at {low_pct:.0f}%", f"both walk {PAPER['unlimited_steps']} steps",
+                        f"CTM {at_low['ctm'].steps_completed}, SMC {at_low['smc'].steps_completed} of {n}",
+                        _judge(min(o.steps_completed for o in at_low.values()) >= n),
+                        f"agrees if CTM and SMC both complete all {n} steps"))
+    for c, key in (("ctm", "mass_090_ctm_error_change"), ("smc", "mass_090_smc_error_change")):
+        change = at_low[c].max_error / free[c].max_error - 1.0
+        paper = PAPER[key]
+        tested = at_low[c].steps_completed >= n and free[c].steps_completed >= n
+        claims.append(_magnitude_claim(f"plant at {low_pct:.0f}%", f"{c.upper()} max error {100 * paper:+.0f}% vs "
+                                       "nominal", f"{c.upper()} max error change", 1.0 + change, 1.0 + paper,
+                                       f"{100 * change:+.1f}%", tested, "either run fell"))
+    at_high = {c: get(c, high) for c in both}
+    high_pct = 100 * high.mass_scale
+    claims.append(Claim(f"plant at {high_pct:.0f}%", f"CTM completes {PAPER['mass_110_ctm_steps']} step",
+                        f"CTM {at_high['ctm'].steps_completed} of {n}", _judge(at_high["ctm"].steps_completed < n),
+                        f"agrees if CTM fails before completing {n} steps"))
+    claims.append(Claim(f"plant at {high_pct:.0f}%", f"SMC completes all {PAPER['mass_110_smc_steps']}",
+                        f"SMC {at_high['smc'].steps_completed} of {n}", _judge(at_high["smc"].steps_completed >= n),
+                        f"agrees if SMC completes all {n} steps"))
+    return claims
