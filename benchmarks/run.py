@@ -7,10 +7,12 @@ Times are medians of repeated runs on this machine; nothing here is a test.
 from __future__ import annotations
 
 import argparse
+import json
 import shutil
 import statistics
 import time
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 
@@ -116,13 +118,31 @@ def bench_sim() -> None:
     biped = Biped.default()
     gait = optimize_gait(biped)
     for kind in ("ctm", "smc", "qp"):
-        walls = []
-        for _ in range(3):
-            result = Simulator(biped, make_controller(kind, biped, gait)).run(4)
-            walls.append(result.wall_time)
-        wall = statistics.median(walls)
-        row(f"4-step {kind.upper()} walk at 1 kHz", f"{wall * 1e3:.0f} ms",
-            f"real-time factor {result.duration / wall:.1f}x (target >= 50x), {len(result.t)} control periods")
+        # CTM and SMC as in the paper's unlimited walks; the QP with an ankle limit that binds (its closed form).
+        limits = np.array([25.0, np.inf, np.inf, np.inf]) if kind == "qp" else None
+        factors = {}
+        for backend in ("python", "compiled", "virtual-machine"):
+            walls = []
+            sim = Simulator(biped, make_controller(kind, biped, gait, torque_limits=limits), torque_limits=limits,
+                            backend=backend)
+            sim.run(1)  # builds (and, the first time on this machine, compiles) the closed loop
+            for _ in range(5 if backend != "python" else 3):
+                result = sim.run(4)
+                walls.append(result.wall_time)
+            wall = statistics.median(walls)
+            factors[backend] = result.duration / wall
+            target = {"python": "", "compiled": " (target >= 400x)", "virtual-machine": " (target >= 50x)"}[backend]
+            condition = "no limit" if limits is None else f"ankle {limits[0]:.0f} N m"
+            row(f"4-step {kind.upper()} walk, {condition}, {backend}", f"{wall * 1e3:.1f} ms",
+                f"real-time factor {factors[backend]:.0f}x{target}, path {result.info['backend']}, "
+                f"{result.steps_completed} steps")
+        row(f"{kind.upper()} compiled / Python, same run", f"{factors['compiled'] / factors['python']:.1f}x",
+            "(target >= 20x)")
+    result = Simulator(biped, make_controller("qp", biped, gait, torque_limits=np.array([25.0, 200.0, np.inf,
+                                                                                         np.inf])),
+                       torque_limits=np.array([25.0, 200.0, np.inf, np.inf])).run(4)
+    row("QP with two limited joints", f"{result.wall_time * 1e3:.0f} ms",
+        f"path {result.info['backend']} (the closed form covers one limited joint)")
     # The ceiling: Pinocchio's own calls per control period (4 RK4 stages + the controller's RNEA).
     qf, vf = biped.floating_state(*biped.to_relative(*gait.start_state()))
     tau = np.zeros(6)
@@ -133,28 +153,33 @@ def bench_sim() -> None:
     t_rnea = per_call_us(lambda: pin.rnea(model, data, qf, vf, vf))
     ceiling = 4 * t_fd + t_rnea
     row("Pinocchio calls per control period", f"{ceiling:.1f} us",
-        f"4 x forwardDynamics {t_fd:.1f} + RNEA {t_rnea:.1f}: ceiling {1e3 / ceiling:.0f}x real time")
-    per_period = wall / len(result.t) * 1e6
-    row("whole control period (QP run)", f"{per_period:.1f} us", "controller + RK4 + events + recording")
+        f"4 x forwardDynamics {t_fd:.1f} + RNEA {t_rnea:.1f}: the Python path's ceiling {1e3 / ceiling:.0f}x")
 
 
 def bench_study() -> None:
+    import os
+    import subprocess
+    import sys
     import tempfile
 
     from kneewalker.planning import optimize_gait
-    from kneewalker.study.paper import reproduce
     from kneewalker.study.parallel import Payload
     from kneewalker.study.robustness import sweep
     from kneewalker.walker import Biped
 
     with tempfile.TemporaryDirectory() as tmp:
-        t0 = time.perf_counter()
-        reproduce(f"{tmp}/reproduce")
-        row("whole `reproduce` (20-step runs, HTML included)", f"{time.perf_counter() - t0:.1f} s", "(target < 60 s)")
+        script = shutil.which("kneewalker", path=os.path.dirname(sys.executable)) or "kneewalker"
+        for label, env in (("cold compile cache", {"KNEEWALKER_CACHE_DIR": f"{tmp}/cold"}), ("warm cache", {})):
+            t0 = time.perf_counter()
+            subprocess.run([script, "reproduce", "-o", f"{tmp}/reproduce"], check=True, capture_output=True,
+                           env={**os.environ, **env})
+            target = "(target <= 15 s)" if "cold" in label else "(target <= 10 s)"
+            row(f"whole `kneewalker reproduce`, {label}", f"{time.perf_counter() - t0:.1f} s",
+                f"2 workers, HTML included {target}")
         biped = Biped.default()
         payload = Payload.of(biped, optimize_gait(biped))
-        grid = {"controllers": ["ctm", "smc"], "ankle_limits": [30.0, 40.0, 50.0], "mass_scales": [0.9, 1.0, 1.1],
-                "steps": 4}
+        grid = {"controllers": ["ctm", "smc"], "ankle_limits": [20.0, 25.0, 30.0, 35.0, 40.0, 45.0, 50.0, 55.0],
+                "mass_scales": [0.9, 1.0, 1.1, 1.2], "steps": 20}
         rates = {}
         for workers in (1, 2):
             t0 = time.perf_counter()
@@ -162,9 +187,15 @@ def bench_study() -> None:
             wall = time.perf_counter() - t0
             steps = sum(r["steps_completed"] for r in result.rows)
             rates[workers] = steps / wall
-            row(f"sweep throughput, {workers} worker(s)", f"{rates[workers]:.1f} steps/s",
-                f"{len(result.rows)} cells, {steps} steps in {wall:.1f} s")
+            row(f"sweep throughput, {workers} worker(s)", f"{rates[workers]:.0f} steps/s",
+                f"{len(result.rows)} cells, {steps} steps in {wall:.1f} s (target >= 400 per worker)")
         row("sweep parallel efficiency (2 workers)", f"{rates[2] / (2 * rates[1]):.2f}", "(target >= 0.8)")
+        t0 = time.perf_counter()
+        subprocess.run([script, "sweep", "--gait", f"{tmp}/reproduce/gait.json", "-o", f"{tmp}/map"], check=True,
+                       capture_output=True)
+        cells = len(json.loads(Path(f"{tmp}/map/sweep.json").read_text())["rows"])
+        row("default `kneewalker sweep`: 41 x 41 x 20 steps", f"{time.perf_counter() - t0:.1f} s",
+            f"{cells} cells (CTM, SMC, QP), 2 workers (target <= 90 s)")
 
 
 SECTIONS: dict[str, Callable[[], None]] = {"model": bench_model, "gait": bench_gait, "sim": bench_sim,

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from kneewalker.control import laws
 from kneewalker.control.base import Controller, DynamicsModel, Reference, desired_state, pd_gains
 
 
@@ -30,6 +31,8 @@ class ComputedTorque(Controller):
         self.omega_n = float(omega_n)
         self.Kd, self.Kp = pd_gains(self.omega_n, dynamics.nv)
         self._B_inv = np.linalg.inv(dynamics.actuation)
+        self._params = {"Kp": self.Kp, "Kd": self.Kd, "B_inv": self._B_inv}
+        self._no_state = np.zeros(0)
 
     def reset(self, t: float, q: np.ndarray, v: np.ndarray) -> None:
         """Stateless: nothing to clear."""
@@ -37,15 +40,22 @@ class ComputedTorque(Controller):
     def reference_acceleration(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """qdd_r of eq. (10), rad/s^2."""
         qd, vd, ad = desired_state(self.reference, t)
-        return ad - self.Kd * (v - vd) - self.Kp * (q - qd)
+        return laws.pd_reference_acceleration(q, v, qd, vd, ad, self.Kp, self.Kd)
 
     def generalized_force(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """tau of eq. (8), corrected signs, in the controller's coordinates.
 
         ``M a + C v + G`` is evaluated as the model's inverse dynamics at a = qdd_r (one RNEA).
         """
-        return self.dynamics.inverse_dynamics(q, v, self.reference_acceleration(t, q, v))
+        qd, vd, ad = desired_state(self.reference, t)
+        return laws.computed_torque_force(self.dynamics.inverse_dynamics, q, v, qd, vd, ad, self.Kp, self.Kd)
 
     def torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Physical torques T = B^-1 tau."""
-        return self._B_inv @ self.generalized_force(t, q, v)
+        qd, vd, ad = desired_state(self.reference, t)
+        return laws.computed_torque_law(laws.NUMPY, self.dynamics.inverse_dynamics, q, v, qd, vd, ad,
+                                        self._no_state, 0.0, self._params)[0]
+
+    def symbolic_law(self) -> laws.ControlLaw | None:
+        """This controller's law for a compiled closed loop (its gains as parameters)."""
+        return laws.ControlLaw("ctm", laws.computed_torque_law, dict(self._params), 0)

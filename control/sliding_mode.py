@@ -17,10 +17,9 @@ the walker's simulator calls at the start of every step.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
+from kneewalker.control import laws
 from kneewalker.control.base import Controller, DynamicsModel, Reference, desired_state, pd_gains
 from kneewalker.walker.errors import InvalidArgumentError
 
@@ -31,13 +30,12 @@ def regulated_eta(s: np.ndarray, epsilon: float, eta_c: float) -> np.ndarray:
     (With sigma = -1 inside the layer the bracket is 2 (e^|s| - 1)/(e^eps - 1); with
     sigma = +1 outside it is 2; at |s| = eps both give eta_c.)
     """
-    a = np.abs(s)
-    return np.where(a < epsilon, eta_c * np.expm1(a) / math.expm1(epsilon), eta_c)
+    return laws.regulated_eta(laws.NUMPY, s, epsilon, eta_c)
 
 
 def saturation(x: np.ndarray) -> np.ndarray:
     """Eq. (14): x clipped to [-1, 1]."""
-    return np.minimum(np.maximum(x, -1.0), 1.0)
+    return laws.saturation(laws.NUMPY, x)
 
 
 class SlidingMode(Controller):
@@ -66,6 +64,8 @@ class SlidingMode(Controller):
         self.epsilon = float(epsilon)
         self.eta_c = float(eta_c)
         self._B_inv = np.linalg.inv(dynamics.actuation)
+        self._params = {"Kp": self.Kp, "Kd": self.Kd, "K": self.K, "epsilon": np.array(self.epsilon),
+                        "eta_c": np.array(self.eta_c), "B_inv": self._B_inv}
         self.integral = np.zeros(dynamics.nv)
         self._t_last: float | None = None
         self.last_s = np.zeros(dynamics.nv)
@@ -78,15 +78,13 @@ class SlidingMode(Controller):
     def torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Physical torques of eq. (13)."""
         qd, vd, ad = desired_state(self.reference, t)
-        e = q - qd
-        if self._t_last is not None:
-            self.integral = self.integral + e * (t - self._t_last)
+        elapsed = 0.0 if self._t_last is None else t - self._t_last
         self._t_last = t
-        e_dot = v - vd
-        v_r = vd - self.Kd * e - self.Kp * self.integral
-        a_r = ad - self.Kd * e_dot - self.Kp * e
-        s = v - v_r
-        self.last_s = s
-        gain = self.K + regulated_eta(s, self.epsilon, self.eta_c)
-        tau = self.dynamics.inverse_dynamics(q, v, a_r) - gain * saturation(s / self.epsilon)
-        return self._B_inv @ tau
+        T, self.integral = laws.sliding_mode_law(laws.NUMPY, self.dynamics.inverse_dynamics, q, v, qd, vd, ad,
+                                                   self.integral, elapsed, self._params)
+        self.last_s = laws.sliding_surface(q, v, qd, vd, self.integral, self.Kp, self.Kd)
+        return T
+
+    def symbolic_law(self) -> laws.ControlLaw:
+        """This controller's law for a compiled closed loop (its gains as parameters)."""
+        return laws.ControlLaw("smc", laws.sliding_mode_law, dict(self._params), self.dynamics.nv)

@@ -21,6 +21,7 @@ import proxsuite
 
 from kneewalker.control.base import DynamicsModel, Reference
 from kneewalker.control.computed_torque import ComputedTorque
+from kneewalker.control.laws import ControlLaw, single_limit_qp_law
 from kneewalker.walker.errors import InvalidArgumentError
 
 
@@ -47,6 +48,19 @@ class TorqueQP(ComputedTorque):
         self._qp.settings.eps_rel = 0.0
         self._initialized = False
         self.qp_solves = 0
+
+    def symbolic_law(self) -> ControlLaw | None:
+        """The law in closed form for a compiled closed loop: computed torque's when no limit is finite (the QP
+        then returns it exactly), :func:`~kneewalker.control.laws.single_limit_qp_law` when one is; None
+        (the Python path) for more."""
+        finite = np.flatnonzero(np.isfinite(self.torque_limits))
+        if finite.size == 0:
+            return super().symbolic_law()
+        if finite.size > 1:
+            return None
+        joint = int(finite[0])
+        params = {**self._params, "limit": np.array(self.torque_limits[joint]), "B": self.dynamics.actuation.copy()}
+        return ControlLaw(f"qp{joint}", single_limit_qp_law(joint), params, 0)
 
     def torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Physical torques within the limits."""

@@ -4,8 +4,8 @@ from kneewalker.planning.collocation import METHODS, Collocation, transcribe
 from kneewalker.planning.gait import Gait, GaitChecks
 from kneewalker.planning.gait_nlp import COSTS, GaitNLP, GaitOptions, JointRanges, build_gait_nlp, solve_gait_nlp
 from kneewalker.planning.optimize import GaitOptimizationError, GaitPlanner, optimize_gait
-from kneewalker.planning.symbolic import SymbolicModel
 from kneewalker.planning.symbolic_walker import SymbolicWalker
+from kneewalker.walker.symbolic import SymbolicModel
 
 __all__ = [
     "COSTS",

@@ -144,6 +144,11 @@ class Gait:
                    np.asarray(T, float), coefficients, method, cost, segments, solver, None, urdf)
 
     @property
+    def power_coefficients(self) -> np.ndarray:
+        """(12, 11) coefficients of q, v, a (rad, rad/s, rad/s^2) in powers 0..10 of s = 2 t / T - 1 (a copy)."""
+        return self._stacked.copy()
+
+    @property
     def fit(self) -> str:
         """How the polynomials were fitted ("least-squares" or "endpoints")."""
         return str(self.solver.get("fit", "least-squares"))

@@ -11,10 +11,10 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from kneewalker.planning.symbolic import SymbolicModel
 from kneewalker.walker import Biped
 from kneewalker.walker.body import STANCE_FOOT_FRAME, SWING_FOOT_FRAME
 from kneewalker.walker.coordinates import A_INV, A_MATRIX, OFFSET
+from kneewalker.walker.symbolic import SymbolicModel
 
 #: Absolute-angle branch after relabeling: swing links near +pi, as in the reference gait.
 BRANCH = np.array([0.0, 0.0, 2.0 * np.pi, 2.0 * np.pi])

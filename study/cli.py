@@ -19,6 +19,7 @@ from kneewalker.planning.gait_nlp import COSTS, GaitOptions
 from kneewalker.study.scenarios import CONTROLLER_NAMES, CONTROLLERS
 from kneewalker.walker.defaults import DEFAULT_STEP_LENGTH, DEFAULT_STEP_TIME
 from kneewalker.walker.errors import WalkerError
+from kneewalker.walker.simulator import BACKENDS
 
 EXIT_USAGE = 2
 
@@ -177,7 +178,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     biped = _biped(args)
     limits = _torque_limits(args)
     plant = Biped.from_urdf(args.plant_urdf) if args.plant_urdf else None
-    context = StudyContext(biped, load_or_plan_gait(args.gait, biped))
+    context = StudyContext(biped, load_or_plan_gait(args.gait, biped), args.backend)
     _progress(f"simulating {CONTROLLER_NAMES[args.controller]} for {args.steps} steps ...")
     result = run_scenario(context, args.controller, steps=args.steps, torque_limits=limits,
                           mass_scale=1.0 if args.mass_scale is None else args.mass_scale, plant=plant,
@@ -199,7 +200,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
     reduced = QUICK if args.quick else {"steps": args.steps, "long_steps": args.long_steps}
     results = reproduce(args.output, urdf=args.urdf, workers=args.workers, html=not args.no_html, fit=args.fit,
-                        progress=_progress, **reduced)
+                        backend=args.backend, progress=_progress, **reduced)
     claims = results["claims"]
     counts = {v: sum(c["verdict"] == v for c in claims) for v in VERDICTS}
     print(f"paper claims: {counts[AGREES]} agree, {counts[DIFFERS]} differ, {counts[NOT_TESTED]} not tested "
@@ -224,14 +225,18 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     where = f"Dask scheduler {args.scheduler}" if args.scheduler else f"{args.workers or 'all'} local worker(s)"
     _progress(f"sweep: {len(controllers)} controllers x {len(limits)} ankle limits x {len(scales)} mass scales, "
               f"{args.steps} steps each, on {where}")
-    result = sweep(Payload.of(biped, gait), controllers=controllers, ankle_limits=limits,
+    result = sweep(Payload.of(biped, gait, args.backend), controllers=controllers, ankle_limits=limits,
                    mass_scales=scales, steps=args.steps, out_dir=args.output, workers=args.workers,
                    scheduler=args.scheduler, progress=ProgressBar("cells"))
     reused = len(result.rows) - result.computed
     print(f"{len(result.rows)} cells ({result.computed} computed now, {reused} from an earlier run)")
     for c in controllers:
         grid = result.grid(c)
-        print(f"{c.upper()}: steps walked (rows: mass scale; columns: ankle limit N m)")
+        walked = int((grid >= args.steps).sum())
+        print(f"{c.upper()}: {walked} of {grid.size} cells walk all {args.steps} steps")
+        if len(limits) > 12:
+            continue  # a wide map is read from its heatmap
+        print("  steps walked (rows: mass scale; columns: ankle limit N m)")
         print("        " + " ".join(f"{a:7.2f}" for a in limits))
         for m, row in zip(scales, grid, strict=True):
             print(f"  {m:5.2f} " + " ".join(f"{v:7.0f}" for v in row))
@@ -266,6 +271,20 @@ def cmd_view(args: argparse.Namespace) -> int:
         except KeyboardInterrupt:
             pass
     return 0
+
+
+#: The default robustness map: 41 ankle limits x 41 mass scales of 20-step walks.
+SWEEP_ANKLE_LIMITS = "1:41:1"
+SWEEP_MASS_SCALES = "0.8:1.2:0.01"
+SWEEP_STEPS = 20
+
+
+def add_backend(parser: argparse.ArgumentParser) -> None:
+    """The --backend option of the commands that walk."""
+    parser.add_argument("--backend", choices=BACKENDS, default="auto",
+                        help="simulator path: auto (compiled C when the controller has a symbolic law, the "
+                             "default), compiled, python (Pinocchio in the loop) or virtual-machine (the compiled "
+                             "path without a C compiler)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -331,6 +350,7 @@ def build_parser() -> argparse.ArgumentParser:
     group.add_argument("--mass-scale", type=float, metavar="S",
                        help="plant with every mass and inertia scaled by S (e.g. 0.9 or 1.1)")
     sim.add_argument("--omega-n", type=float, metavar="W", help="controller natural frequency, rad/s")
+    add_backend(sim)
     sim.add_argument("-o", "--output", type=Path, metavar="RESULT", help="save the run as JSON")
     sim.add_argument("--plot", type=Path, metavar="PNG", help="plot errors and torques per joint")
 
@@ -344,6 +364,7 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--urdf", type=Path, help="walker URDF (default: the shipped average adult)")
     rep.add_argument("--workers", type=int, help="local worker processes (default: one per core)")
     rep.add_argument("--no-html", action="store_true", help="skip the standalone HTML animation")
+    add_backend(rep)
     rep.add_argument("--quick", action="store_true",
                      help="a reduced study through the same code (2 and 3 steps, 2 sweep limits, coarse thresholds): "
                           "a smoke test in about 15 s")
@@ -356,11 +377,13 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--gait", type=Path, help="gait JSON (default: plan the default gait)")
     sw.add_argument("--controllers", default=",".join(CONTROLLERS),
                     help=f"comma list of {', '.join(CONTROLLERS)} (default all)")
-    sw.add_argument("--ankle-limits", required=True, metavar="START:STOP:STEP",
-                    help="ankle torque limits, N m (STOP included), or a comma list")
-    sw.add_argument("--mass-scales", default="1.0", metavar="START:STOP:STEP",
-                    help="plant mass scales (STOP included), or a comma list (default 1.0)")
-    sw.add_argument("--steps", type=int, default=4, help="steps per cell (default 4)")
+    sw.add_argument("--ankle-limits", default=SWEEP_ANKLE_LIMITS, metavar="START:STOP:STEP",
+                    help=f"ankle torque limits, N m (STOP included), or a comma list (default {SWEEP_ANKLE_LIMITS}: "
+                         "41 limits)")
+    sw.add_argument("--mass-scales", default=SWEEP_MASS_SCALES, metavar="START:STOP:STEP",
+                    help=f"plant mass scales (STOP included), or a comma list (default {SWEEP_MASS_SCALES}: 41 scales)")
+    sw.add_argument("--steps", type=int, default=SWEEP_STEPS, help=f"steps per cell (default {SWEEP_STEPS})")
+    add_backend(sw)
     where = sw.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int, help="local worker processes (default: one per core)")
     where.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler, e.g. tcp://127.0.0.1:8786")

@@ -18,10 +18,12 @@ computed from ``results.json``'s content by :func:`evaluate_claims`.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import time
 from collections.abc import Callable
+from concurrent.futures import Executor
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
@@ -29,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from kneewalker.study.claims import PAPER, RULES, VERDICTS, evaluate_claims
-from kneewalker.study.parallel import Job, Payload, ProgressBar, run_calls, run_jobs
+from kneewalker.study.parallel import Job, Payload, ProgressBar, run_calls, run_jobs, worker_pool
 from kneewalker.study.records import (
     UNLIMITED,
     Condition,
@@ -39,10 +41,12 @@ from kneewalker.study.records import (
     mass_condition,
 )
 from kneewalker.study.scenarios import CONTROLLER_NAMES, CONTROLLERS, torque_threshold, walker_floquet
+from kneewalker.walker import validate
 from kneewalker.walker.biped import Biped
 from kneewalker.walker.defaults import DEFAULT_CONTROL_RATE
 from kneewalker.walker.files import write_text_atomic
 from kneewalker.walker.result import SimResult
+from kneewalker.walker.simulator import BACKENDS
 
 #: Ankle limits of the sweep, as fractions of the unlimited peak ankle torque.
 SWEEP_FRACTIONS = (1.0, 0.99, 0.97, 0.95, 0.9, 0.85, 0.8, 0.7, 0.6, 0.5, 0.4)
@@ -150,29 +154,35 @@ def render_report(results: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def _figures(out: Path, biped: Biped, gait, series: dict[Scenario, SimResult], results: dict[str, Any]
-             ) -> list[str]:
+def _figures(out: Path, biped: Biped, gait, series: dict[Scenario, SimResult], results: dict[str, Any],
+             pool: Executor | None) -> list[str]:
+    """Every figure of the report; drawn on the worker pool when there is one (the gait tile here meanwhile)."""
     from kneewalker.viz.plots import plot_comparison, plot_gait_tile, plot_simulation, plot_steps_vs_limit
 
-    files = [plot_gait_tile(biped, gait, out / "fig_gait_tile.png")]
+    tasks: list[tuple[Callable[..., Path], tuple, dict[str, Any]]] = []
     for scenario, result in series.items():
         cond = scenario.condition.name
-        files.append(plot_simulation(result, out / f"fig_{cond}_{scenario.controller}.png",
-                                     title=f"{CONTROLLER_NAMES[scenario.controller]}, {cond.replace('_', ' ')}"))
+        tasks.append((plot_simulation, (result, out / f"fig_{cond}_{scenario.controller}.png"),
+                      {"title": f"{CONTROLLER_NAMES[scenario.controller]}, {cond.replace('_', ' ')}"}))
     n = results["settings"]["steps"]
     for condition in (UNLIMITED, MASS_LOW, MASS_HIGH, ANKLE_LIMITED):
         runs = {c.upper(): series[Scenario(c, condition, n)] for c in CONTROLLERS
                 if Scenario(c, condition, n) in series}
         if runs:
             cond = condition.name
-            files.append(plot_comparison(runs, out / f"fig_compare_{cond}.png",
-                                         title=f"tracking error, {cond.replace('_', ' ')}"))
+            tasks.append((plot_comparison, (runs, out / f"fig_compare_{cond}.png"),
+                          {"title": f"tracking error, {cond.replace('_', ' ')}"}))
     a = results["ankle"]
-    files.append(plot_steps_vs_limit({c: ([r["fraction"] for r in a["sweep"]],
-                                          [r[c]["steps_completed"] for r in a["sweep"]]) for c in CONTROLLERS},
-                                     1.0, out / "fig_ankle_sweep.png", steps=n,
-                                     x_label="ankle torque limit / own unlimited peak"))
-    return [str(f) for f in files]
+    tasks.append((plot_steps_vs_limit, ({c: ([r["fraction"] for r in a["sweep"]],
+                                             [r[c]["steps_completed"] for r in a["sweep"]]) for c in CONTROLLERS},
+                                        1.0, out / "fig_ankle_sweep.png"),
+                  {"steps": n, "x_label": "ankle torque limit / own unlimited peak"}))
+    if pool is None:
+        drawn = [function(*args, **kwargs) for function, args, kwargs in tasks]
+        return [str(f) for f in [plot_gait_tile(biped, gait, out / "fig_gait_tile.png"), *drawn]]
+    futures = [pool.submit(function, *args, **kwargs) for function, args, kwargs in tasks]
+    tile = plot_gait_tile(biped, gait, out / "fig_gait_tile.png")
+    return [str(f) for f in [tile, *(future.result() for future in futures)]]
 
 
 def _threshold_task(context, controller: str, steps: int, high: float, tolerance: float) -> dict[str, Any]:
@@ -189,7 +199,8 @@ def _floquet_task(context, controller: str, settle_steps: int) -> dict[str, Any]
 def reproduce(out_dir: str | Path, *, steps: int = 4, long_steps: int = 20, urdf: str | Path | None = None,
               workers: int | None = None, sweep_fractions: tuple[float, ...] = SWEEP_FRACTIONS,
               threshold_tolerance: float = 0.25, html: bool = True, floquet_settle_steps: int = 12,
-              fit: str = "least-squares", progress: Callable[[str], None] | None = None) -> dict[str, Any]:
+              fit: str = "least-squares", backend: str = "auto",
+              progress: Callable[[str], None] | None = None) -> dict[str, Any]:
     """Run the whole study and write its files; returns the results dictionary (results.json).
 
     Args:
@@ -203,6 +214,7 @@ def reproduce(out_dir: str | Path, *, steps: int = 4, long_steps: int = 20, urdf
         html: also write the standalone HTML animation of the SMC walk.
         floquet_settle_steps: steps walked to reach each controller's periodic walk.
         fit: the gait's polynomial fit, "least-squares" (the paper's) or "endpoints".
+        backend: the simulator path of every walk (see :class:`kneewalker.walker.Simulator`).
         progress: called with a line of text as each stage starts.
     """
     from kneewalker.planning import optimize_gait
@@ -215,7 +227,7 @@ def reproduce(out_dir: str | Path, *, steps: int = 4, long_steps: int = 20, urdf
     _say(progress, "[1/6] planning the gait (Hermite-Simpson collocation, IPOPT) ...")
     gait = optimize_gait(biped, fit=fit)
     gait.save(out / "gait.json")
-    payload = Payload.of(biped, gait)
+    payload = Payload.of(biped, gait, validate.choice("backend", backend, BACKENDS))
     checks = gait.checks
     h = human_likeness(gait)
     results: dict[str, Any] = {
@@ -223,7 +235,7 @@ def reproduce(out_dir: str | Path, *, steps: int = 4, long_steps: int = 20, urdf
         "settings": {"steps": steps, "long_steps": long_steps, "sweep_fractions": list(sweep_fractions),
                      "threshold_tolerance": threshold_tolerance, "controllers": list(CONTROLLERS),
                      "floquet_settle_steps": floquet_settle_steps, "mass_scales": list(MASS_SCALES),
-                     "control_rate": DEFAULT_CONTROL_RATE},
+                     "control_rate": DEFAULT_CONTROL_RATE, "backend": backend, "clock": "event"},
         "walker": {"name": biped.body.name, "urdf": str(biped.urdf_path), "total_mass": biped.total_mass,
                    "leg_length": biped.body.leg_length, "foot_radius": biped.foot_radius},
         "gait": {"cost": gait.cost, "method": gait.method, "fit": gait.fit, "segments": gait.segments,
@@ -236,6 +248,20 @@ def reproduce(out_dir: str | Path, *, steps: int = 4, long_steps: int = 20, urdf
                  "hip_flexion_range": list(h.hip_flexion_range), "peak_swing_knee": h.peak_swing_knee},
         "paper": PAPER, "scenarios": {},
     }
+    with worker_pool(workers) or contextlib.nullcontext() as pool:
+        _study(out, biped, gait, payload, results, steps, long_steps, sweep_fractions, threshold_tolerance,
+               floquet_settle_steps, html, pool, progress)
+    results["wall_time"] = time.perf_counter() - t_start
+    write_text_atomic(out / "results.json", json.dumps(_finite(results), indent=1))
+    write_text_atomic(out / "report.md", render_report(results))
+    return results
+
+
+def _study(out: Path, biped: Biped, gait, payload: Payload, results: dict[str, Any], steps: int, long_steps: int,
+           sweep_fractions: tuple[float, ...], threshold_tolerance: float, floquet_settle_steps: int, html: bool,
+           pool: Executor | None, progress: Callable[[str], None] | None) -> None:
+    """Stages 2-6 of :func:`reproduce`, filling ``results`` (the walks on ``pool`` when there is one)."""
+    workers = 1 if pool is None else None
     series: dict[Scenario, SimResult] = {}
     peak: dict[str, float] = {}  # N m, each controller's unlimited peak ankle torque (set after stage 2)
 
@@ -249,7 +275,7 @@ def reproduce(out_dir: str | Path, *, steps: int = 4, long_steps: int = 20, urdf
         jobs: dict[Job, list[Scenario]] = {}
         for scenario in scenarios:  # one run serves every scenario that is the same job
             jobs.setdefault(job(scenario, scenario in with_series), []).append(scenario)
-        for done, outcome in run_jobs(list(jobs), payload, workers=workers, progress=bar):
+        for done, outcome in run_jobs(list(jobs), payload, workers=workers, progress=bar, pool=pool):
             for scenario in jobs[done]:
                 results["scenarios"][scenario.key] = outcome["summary"].to_dict()
                 if "result" in outcome:
@@ -285,7 +311,7 @@ def reproduce(out_dir: str | Path, *, steps: int = 4, long_steps: int = 20, urdf
     _say(progress, f"[4/6] ankle thresholds by bisection (tolerance {threshold_tolerance} N m)")
     calls = [{"controller": c, "steps": k, "high": 1.5 * peak[c], "tolerance": threshold_tolerance}
              for c in CONTROLLERS for k in (1, steps)]
-    found = run_calls(_threshold_task, calls, payload, workers=workers)
+    found = run_calls(_threshold_task, calls, payload, workers=workers, pool=pool)
     thresholds: dict[str, dict[str, Any]] = {c: {} for c in CONTROLLERS}
     for call, value in zip(calls, found, strict=True):
         value["fraction_of_peak"] = value["walks_at"] / peak[call["controller"]]
@@ -296,23 +322,19 @@ def reproduce(out_dir: str | Path, *, steps: int = 4, long_steps: int = 20, urdf
 
     _say(progress, "[5/6] Floquet multipliers of each controller's step-to-step map")
     floquet = run_calls(_floquet_task, [{"controller": c, "settle_steps": floquet_settle_steps} for c in CONTROLLERS],
-                        payload, workers=workers)
+                        payload, workers=workers, pool=pool)
     results["floquet"] = dict(zip(CONTROLLERS, floquet, strict=True))
 
     _say(progress, "[6/6] figures and report")
     results["verdict_rules"] = RULES
     results["claims"] = [asdict(claim) for claim in evaluate_claims(results, ANKLE_LIMITED, ANKLE_NO_STEP)]
-    files = _figures(out, biped, gait, series, results)
+    files = _figures(out, biped, gait, series, results, pool)
     if html:
         from kneewalker.viz.meshcat_viewer import write_animation_html
 
         smc = series[Scenario("smc", UNLIMITED, steps)]
         files.append(str(write_animation_html(biped, smc, out / "walk_smc.html")))
     results["files"] = sorted(Path(f).name for f in files)
-    results["wall_time"] = time.perf_counter() - t_start
-    write_text_atomic(out / "results.json", json.dumps(_finite(results), indent=1))
-    write_text_atomic(out / "report.md", render_report(results))
-    return results
 
 
 def _finite(obj: Any) -> Any:

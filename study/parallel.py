@@ -13,7 +13,7 @@ import json
 import os
 import sys
 from collections.abc import Callable, Iterable, Iterator
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -26,20 +26,21 @@ from kneewalker.walker.errors import InvalidArgumentError, WalkerError
 
 @dataclass(frozen=True)
 class Payload:
-    """What a worker needs to rebuild the study context: the walker URDF and the gait."""
+    """What a worker needs to rebuild the study context: the walker URDF, the gait and the simulator backend."""
 
     urdf: str
     gait: dict
+    backend: str = "auto"
 
     @classmethod
-    def of(cls, biped, gait) -> Payload:
+    def of(cls, biped, gait, backend: str = "auto") -> Payload:
         """The payload of a walker and a :class:`kneewalker.planning.Gait`."""
-        return cls(str(biped.urdf_path), gait.to_dict())
+        return cls(str(biped.urdf_path), gait.to_dict(), backend)
 
     @property
     def key(self) -> str:
-        """Fingerprint of the payload (URDF path + gait content)."""
-        blob = json.dumps(self.gait["polynomial"]["coefficients"]) + self.urdf
+        """Fingerprint of the payload (URDF path + gait content + backend)."""
+        blob = json.dumps(self.gait["polynomial"]["coefficients"]) + self.urdf + self.backend
         return hashlib.sha1(blob.encode()).hexdigest()[:16]
 
 
@@ -73,7 +74,7 @@ def context_for(payload: Payload):
 
     key = payload.key
     if key not in _CONTEXTS:
-        _CONTEXTS[key] = StudyContext(Biped.from_urdf(payload.urdf), Gait.from_dict(payload.gait))
+        _CONTEXTS[key] = StudyContext(Biped.from_urdf(payload.urdf), Gait.from_dict(payload.gait), payload.backend)
     return _CONTEXTS[key]
 
 
@@ -100,14 +101,30 @@ def call_with_context(function: Callable[..., Any], payload: Payload, kwargs: di
     return function(context_for(payload), **kwargs)
 
 
+def worker_pool(workers: int | None = None) -> ProcessPoolExecutor | None:
+    """Local worker processes to share between stages (None for one worker: run in this process).
+
+    Use as a context manager: ``with worker_pool(n) as pool: run_jobs(..., pool=pool)``; each worker
+    builds its study context (and loads its compiled closed loops) once, not once per stage.
+    """
+    workers = workers or os.cpu_count() or 1
+    return ProcessPoolExecutor(max_workers=workers, initializer=_single_threaded_worker) if workers > 1 else None
+
+
 def run_calls(function: Callable[..., Any], calls: list[dict[str, Any]], payload: Payload, *,
-              workers: int | None = None) -> list[Any]:
-    """``function(context, **kwargs)`` for each kwargs in ``calls``, on local processes; results in order."""
+              workers: int | None = None, pool: Executor | None = None) -> list[Any]:
+    """``function(context, **kwargs)`` for each kwargs in ``calls``, on local processes; results in order.
+
+    Args:
+        pool: an executor to use (left running); otherwise one is made for ``workers`` processes.
+    """
+    if pool is not None:
+        return list(pool.map(call_with_context, [function] * len(calls), [payload] * len(calls), calls))
     workers = workers or os.cpu_count() or 1
     if workers <= 1 or len(calls) <= 1:
         return [call_with_context(function, payload, kw) for kw in calls]
-    with ProcessPoolExecutor(max_workers=min(workers, len(calls)), initializer=_single_threaded_worker) as pool:
-        return list(pool.map(call_with_context, [function] * len(calls), [payload] * len(calls), calls))
+    with ProcessPoolExecutor(max_workers=min(workers, len(calls)), initializer=_single_threaded_worker) as own:
+        return list(own.map(call_with_context, [function] * len(calls), [payload] * len(calls), calls))
 
 
 def _single_threaded_worker() -> None:
@@ -117,7 +134,8 @@ def _single_threaded_worker() -> None:
 
 
 def run_jobs(jobs: Iterable[Job], payload: Payload, *, workers: int | None = None, scheduler: str | None = None,
-             progress: Callable[[int, int], None] | None = None) -> Iterator[tuple[Job, dict[str, Any]]]:
+             progress: Callable[[int, int], None] | None = None, pool: Executor | None = None
+             ) -> Iterator[tuple[Job, dict[str, Any]]]:
     """Run jobs and yield (job, outcome) as each finishes (in completion order).
 
     Args:
@@ -126,6 +144,7 @@ def run_jobs(jobs: Iterable[Job], payload: Payload, *, workers: int | None = Non
         workers: local worker processes (default: one per core; 1 runs in this process).
         scheduler: address of a Dask distributed scheduler (then ``workers`` is ignored).
         progress: called with (done, total) after each job.
+        pool: an executor to use (left running) instead of new local processes.
     """
     jobs = list(jobs)
     total = len(jobs)
@@ -151,6 +170,9 @@ def run_jobs(jobs: Iterable[Job], payload: Payload, *, workers: int | None = Non
         finally:
             client.close()
         return
+    if pool is not None:
+        yield from _completed(pool, jobs, payload, progress)
+        return
     workers = workers or os.cpu_count() or 1
     if workers <= 1 or total <= 1:
         for job in jobs:
@@ -160,18 +182,22 @@ def run_jobs(jobs: Iterable[Job], payload: Payload, *, workers: int | None = Non
                 progress(done, total)
             yield job, outcome
         return
-    with ProcessPoolExecutor(max_workers=workers, initializer=_single_threaded_worker) as pool:
-        futures = {pool.submit(run_job, job, payload): job for job in jobs}
-        try:
-            for future in as_completed(futures):
-                done += 1
-                if progress:
-                    progress(done, total)
-                yield futures[future], future.result()
-        except BaseException:
-            for future in futures:
-                future.cancel()
-            raise
+    with ProcessPoolExecutor(max_workers=workers, initializer=_single_threaded_worker) as own:
+        yield from _completed(own, jobs, payload, progress)
+
+
+def _completed(pool: Executor, jobs: list[Job], payload: Payload, progress: Callable[[int, int], None] | None
+               ) -> Iterator[tuple[Job, dict[str, Any]]]:
+    futures = {pool.submit(run_job, job, payload): job for job in jobs}
+    try:
+        for done, future in enumerate(as_completed(futures), 1):
+            if progress:
+                progress(done, len(jobs))
+            yield futures[future], future.result()
+    except BaseException:
+        for future in futures:
+            future.cancel()
+        raise
 
 
 class ProgressBar:

@@ -98,7 +98,7 @@ def test_knee_pushed_backwards_is_a_hyperextension_failure(biped, default_gait):
 def test_qp_with_ankle_limit_stays_within_it(biped, default_gait):
     lim = (20.0, np.inf, np.inf, np.inf)
     ctrl = TorqueQP(biped.dynamics_model(), default_gait, torque_limits=lim)
-    r = Simulator(biped, ctrl, torque_limits=lim).run(2)
+    r = Simulator(biped, ctrl, torque_limits=lim, backend="python").run(2)  # proxsuite in the loop
     assert np.abs(r.T[:, 0]).max() <= 20.0
     assert ctrl.qp_solves > 0
 

@@ -8,6 +8,8 @@
 
 from __future__ import annotations
 
+import os
+import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -21,13 +23,24 @@ DPI = 100
 
 
 def _save(fig: Figure, path: str | Path) -> Path:
+    """PNG through a uniquely named temporary file in the same folder, renamed into place (removed on failure)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     FigureCanvasAgg(fig)
-    tmp = path.with_name(f".{path.stem}.tmp.png")
-    fig.savefig(tmp, dpi=DPI)
-    tmp.replace(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".png")
+    os.close(fd)
+    try:
+        fig.savefig(tmp, dpi=DPI)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
     return path
+
+
+def _joint_grid_layout(fig: Figure) -> None:
+    """Fixed margins for the 4-row joint grids: as tight as tight_layout here, at a third of its cost."""
+    fig.subplots_adjust(left=0.09, right=0.985, top=0.93, bottom=0.07, hspace=0.32, wspace=0.22)
 
 
 def _mark_impacts(ax, result: SimResult) -> None:
@@ -75,7 +88,7 @@ def errors_figure(result: SimResult, title: str = "") -> Figure:
     fig = Figure(figsize=(8, 8))
     _draw_errors(_joint_axes(fig, 0, 1), result)
     fig.suptitle(title or "tracking error")
-    fig.tight_layout()
+    _joint_grid_layout(fig)
     return fig
 
 
@@ -84,7 +97,7 @@ def torques_figure(result: SimResult, limits: Sequence[float] | None = None, tit
     fig = Figure(figsize=(8, 8))
     _draw_torques(_joint_axes(fig, 0, 1), result, _limits(result, limits))
     fig.suptitle(title or "joint torques")
-    fig.tight_layout()
+    _joint_grid_layout(fig)
     return fig
 
 
@@ -96,7 +109,7 @@ def simulation_figure(result: SimResult, title: str = "", limits: Sequence[float
     m = result.metrics()
     status = "walked" if result.failure is None else f"failed ({result.failure.reason})"
     fig.suptitle(title or f"{result.info.get('controller', '')}: {status}, {m['steps_completed']} steps")
-    fig.tight_layout()
+    _joint_grid_layout(fig)
     return fig
 
 
@@ -147,12 +160,15 @@ def plot_heatmap(values: np.ndarray, x_values: Sequence[float], y_values: Sequen
     fig = Figure(figsize=(8, 6))
     ax = fig.add_subplot(1, 1, 1)
     image = ax.imshow(values, origin="lower", aspect="auto", cmap="viridis")
-    ax.set_xticks(range(len(x_values)), [f"{x:g}" for x in x_values], rotation=45, fontsize=8)
-    ax.set_yticks(range(len(y_values)), [f"{y:g}" for y in y_values], fontsize=8)
-    for i in range(values.shape[0]):
-        for j in range(values.shape[1]):
-            if np.isfinite(values[i, j]):
-                ax.text(j, i, f"{values[i, j]:g}", ha="center", va="center", fontsize=7, color="w")
+    if values.size <= 400:  # numbers in the cells while they stay legible; the colour bar beyond
+        for i in range(values.shape[0]):
+            for j in range(values.shape[1]):
+                if np.isfinite(values[i, j]):
+                    ax.text(j, i, f"{values[i, j]:g}", ha="center", va="center", fontsize=7, color="w")
+    stride = max(1, len(x_values) // 20), max(1, len(y_values) // 20)  # at most about 20 tick labels an axis
+    ax.set_xticks(range(0, len(x_values), stride[0]), [f"{x:g}" for x in x_values][::stride[0]], rotation=45,
+                  fontsize=8)
+    ax.set_yticks(range(0, len(y_values), stride[1]), [f"{y:g}" for y in y_values][::stride[1]], fontsize=8)
     ax.set_xlabel(x_label)
     ax.set_ylabel(y_label)
     ax.set_title(title)
@@ -169,7 +185,7 @@ def plot_comparison(results: dict[str, SimResult], path: str | Path, title: str 
         _draw_errors(axes, result, label)
     axes[0].legend(fontsize=8)
     fig.suptitle(title)
-    fig.tight_layout()
+    _joint_grid_layout(fig)
     return _save(fig, path)
 
 

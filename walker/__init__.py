@@ -24,6 +24,7 @@ _EXPORTS = {
     "FAILURE_REASONS": "result", "JOINTS": "result", "Failure": "result",
     "ImpactEvent": "result", "SimResult": "result",
     "Simulator": "simulator",
+    "SymbolicModel": "symbolic", "inertia_vector": "symbolic",
     "urdf_variant": "variants",
 }
 
@@ -38,6 +39,7 @@ if TYPE_CHECKING:
     from .impact import ImpactResult, relabel_absolute, wrap_branch
     from .result import FAILURE_REASONS, JOINTS, Failure, ImpactEvent, SimResult
     from .simulator import Simulator
+    from .symbolic import SymbolicModel, inertia_vector
     from .variants import urdf_variant
 
 

@@ -29,7 +29,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from kneewalker.walker import coordinates, validate
-from kneewalker.walker.biped import Biped
+from kneewalker.walker.biped import Biped, BipedDynamics, StepKinematics
 from kneewalker.walker.defaults import DEFAULT_CONTROL_RATE, DEFAULT_STEP_TIME
 from kneewalker.walker.errors import InvalidArgumentError
 from kneewalker.walker.result import (
@@ -73,6 +73,42 @@ class StepController(Protocol):
         """Physical joint torques (4,) in N m at t s since the step began."""
 
 
+@runtime_checkable
+class PolynomialReference(Protocol):
+    """A reference given by polynomials, which a compiled closed loop can evaluate itself.
+
+    Attributes:
+        power_coefficients: (12, 11) coefficients of q, v, a (rad, rad/s, rad/s^2) in powers 0..10 of
+            ``s = 2 t / step_time - 1``, t clamped to [0, step_time].
+        step_time: s.
+    """
+
+    power_coefficients: np.ndarray
+    step_time: float
+
+
+@runtime_checkable
+class SymbolicController(Protocol):
+    """A controller whose law a compiled closed loop can evaluate (see ``kneewalker.control.laws``)."""
+
+    dynamics: Any
+
+    def symbolic_law(self) -> Any:
+        """The law in symbolic form, or None when this controller has none (then it runs in Python)."""
+
+
+def compiled_path_refusal(controller: StepController) -> str | None:
+    """Why ``controller`` cannot run on the compiled path (None if it can)."""
+    if not isinstance(controller, SymbolicController) or controller.symbolic_law() is None:
+        return f"{type(controller).__name__} offers no symbolic law"
+    dynamics = controller.dynamics
+    if not isinstance(dynamics, BipedDynamics) or dynamics.coords != "absolute":
+        return "the controller's model is not a walker's dynamics in absolute coordinates"
+    if not isinstance(controller.reference, PolynomialReference):
+        return "the reference is not a polynomial gait"
+    return None
+
+
 def _illinois(f: Callable[[float], float], a: float, b: float, fa: float, fb: float, tol: float) -> float:
     """Root of f in [a, b] (fa > 0 >= fb) by the Illinois variant of regula falsi."""
     side = 0
@@ -95,6 +131,9 @@ def _illinois(f: Callable[[float], float], a: float, b: float, fa: float, fb: fl
     return c
 
 
+BACKENDS = ("auto", "compiled", "python", "virtual-machine")
+
+
 class Simulator:
     """Walk a biped under a controller.
 
@@ -108,12 +147,15 @@ class Simulator:
         min_step_length: m, the swing foot must land at least this far ahead of the
             stance foot, else the contact is a scuff (default: 25% of the leg length).
         substeps: RK4 steps per control period.
+        backend: "auto" (compiled when the controller offers a symbolic law, else Python),
+            "compiled" (an error if it cannot), "python" (Pinocchio in the loop, the reference path) or
+            "virtual-machine" (the compiled path's functions in CasADi's virtual machine, no C compiler).
     """
 
     def __init__(self, biped: Biped, controller: StepController, *, plant: Biped | None = None,
                  torque_limits: np.ndarray | tuple[float, ...] | None = None,
                  control_rate: float = DEFAULT_CONTROL_RATE, step_time: float = DEFAULT_STEP_TIME,
-                 min_step_length: float | None = None, substeps: int = 1):
+                 min_step_length: float | None = None, substeps: int = 1, backend: str = "auto"):
         self.biped = biped
         self.controller = controller
         self.plant = (plant or biped).copy()  # own workspaces: simulators never share Pinocchio data
@@ -128,6 +170,7 @@ class Simulator:
         leg = self.plant.body.leg_length
         self.min_step_length = 0.25 * leg if min_step_length is None else float(min_step_length)
         self.substeps = validate.positive_int("substeps", substeps)
+        self.backend = validate.choice("backend", backend, BACKENDS)
         self.scuff_tolerance = 1e-4  # m of swing-foot penetration tolerated behind the stance foot
         self.fall_height = 0.6 * leg  # m: hip below 60% of its standing height is a fall
 
@@ -175,7 +218,8 @@ class Simulator:
                 reference's ``start_state()`` (a Gait's periodic state).
 
         Returns:
-            The :class:`SimResult` (check ``failure`` and ``steps_completed``).
+            The :class:`SimResult` (check ``failure`` and ``steps_completed``); its
+            ``info["backend"]`` says which path ran ("compiled", "virtual machine" or "python").
         """
         steps = validate.positive_int("steps", steps)
         controller = self.controller
@@ -187,95 +231,215 @@ class Simulator:
             q0 = q_start if q0 is None else q0
             v0 = v_start if v0 is None else v0
         q, v = coordinates.to_relative(validate.vector("q0", q0, 4), validate.vector("v0", v0, 4))
-
-        dt = 1.0 / self.control_rate
-        trace = _Trace(int(math.ceil(steps * 2.0 * self.step_time * self.control_rate)) + steps + 8)
-        impacts: list[ImpactEvent] = []
-        failure: Failure | None = None
-        limits = self.torque_limits
-        limited = bool(np.any(np.isfinite(limits)))
-        ref_q = reference.q if reference is not None else None
-        t = t_step = x_offset = 0.0
-        step = saturated = 0
-
-        kinematics = self._kinematics
-
-        def record(T: np.ndarray, contact: np.ndarray) -> None:
-            trace.add(t, step, x_offset, qc, vc, T, ref_q(t - t_step) if ref_q is not None else qc, contact)
-
+        run = _Run(self, steps)
         wall0 = time.perf_counter()
-        qc, vc = coordinates.to_absolute(q, v)
-        controller.reset(0.0, qc, vc)
-        height = kinematics(q).swing_height
-        while failure is None and not trace.full:
-            T_cmd = np.asarray(controller.torque(t - t_step, qc, vc), dtype=float)
-            T = np.minimum(np.maximum(T_cmd, -limits), limits) if limited else T_cmd
-            saturated += limited and not np.array_equal(T, T_cmd)
-            if not math.isfinite(float(T @ T)):
-                failure = Failure(NON_FINITE, t, step, f"controller returned torques {T_cmd.tolist()}")
-                break
-            q_next, v_next, contact = self._advance(q, v, T, dt)
-            record(T, contact)
-            if not math.isfinite(float(q_next @ q_next + v_next @ v_next)):
-                failure = Failure(NON_FINITE, t + dt, step, "the state became non-finite")
-                break
-            h_next, ahead_next, hip_z = kinematics(q_next)
-
-            if h_next <= 0.0 < height and ahead_next >= self.min_step_length:
-                event, after = self._touchdown(q, v, T, t, dt, height, h_next, step)
-                impacts.append(event)
-                step += 1
-                x_offset += after.x_shift
-                q, v = after.q, after.v
-                t = t_step = event.time
-                qc, vc = coordinates.to_absolute(q, v)
-                height = kinematics(q).swing_height
-                if step >= steps:
-                    qf, vf = self.plant.floating_state(q, v)
-                    record(T, self.plant.stance_dynamics(self._data, qf, vf, T).contact_force)
-                    break
-                controller.reset(0.0, qc, vc)
-                continue
-
-            q, v, t = q_next, v_next, t + dt
-            height = h_next
-            qc, vc = coordinates.to_absolute(q, v)
-            failure = self._check(q, t, t_step, step, h_next, ahead_next, hip_z)
-            if failure is not None:
-                record(T, contact)
+        loop = self._closed_loop()
+        if loop is None:
+            self._walk_python(run, q, v)
+        else:
+            self._walk_compiled(run, loop, q, v)
         wall = time.perf_counter() - wall0
-        arrays = trace.arrays()
+        arrays = run.trace.arrays()
         t_s, q_s, v_s, T_s = arrays[0], arrays[2], arrays[3], arrays[4]
         v_rel = coordinates.to_relative(q_s, v_s)[1]
         # Positive actuator work: joint power |T_i qd_rel,i| held over each (possibly cut) period.
         positive_work = float((np.abs(T_s[:-1] * v_rel[:-1]).sum(axis=1) * np.diff(t_s)).sum()) if len(t_s) > 1 \
             else 0.0
+        backend = "python" if loop is None else ("compiled" if loop.compiled else "virtual machine")
         info: dict[str, Any] = {"control_rate": self.control_rate,
-                                "torque_limits": [float(x) if np.isfinite(x) else None for x in limits],
+                                "torque_limits": [float(x) if np.isfinite(x) else None for x in self.torque_limits],
                                 "plant_urdf": str(self.plant.urdf_path), "model_urdf": str(self.biped.urdf_path),
                                 "controller": type(controller).__name__, "positive_work": positive_work,
-                                "saturated_samples": saturated, "step_time": self.step_time}
-        return SimResult(*arrays, impacts, steps, min(step, steps), failure, wall, info)
+                                "saturated_samples": run.saturated, "step_time": self.step_time, "backend": backend}
+        return SimResult(*arrays, run.impacts, steps, min(run.step, steps), run.failure, wall, info)
 
-    def _touchdown(self, q: np.ndarray, v: np.ndarray, T: np.ndarray, t: float, dt: float, height: float,
-                   h_next: float, step: int):
-        """Locate the touchdown inside the period on the same RK4 map; apply the impact map."""
-        plant, kinematics = self.plant, self._kinematics
+    # ------------------------------------------------------------------ backends
+    def _closed_loop(self):
+        """The compiled closed loop for this controller and plant, or None for the Python path."""
+        if self.backend == "python":
+            return None
+        controller = self.controller
+        why = compiled_path_refusal(controller)
+        if why is not None:
+            if self.backend == "compiled":
+                raise InvalidArgumentError(f"backend 'compiled' is not available: {why}")
+            return None
+        from kneewalker.walker.compiled import closed_loop  # CasADi only when it is used
 
+        return closed_loop(self.plant, controller.dynamics.biped, controller.symbolic_law(), self.substeps,
+                           compile=self.backend != "virtual-machine")
+
+    def _walk_python(self, run: _Run, q: np.ndarray, v: np.ndarray) -> None:
+        """Every control period in Python: the controller object, then RK4 on Pinocchio's dynamics."""
+        controller = self.controller
+        reference = controller.reference
+        ref_q = reference.q if reference is not None else None
+        limits = self.torque_limits
+        limited = bool(np.any(np.isfinite(limits)))
+        dt = 1.0 / self.control_rate
+        kinematics = self._kinematics
+        trace = run.trace
+
+        def record(T: np.ndarray, contact: np.ndarray) -> None:
+            t = run.t
+            trace.add(t, run.step, run.x_offset, qc, vc, T, ref_q(t - run.t_step) if ref_q is not None else qc,
+                      contact)
+
+        qc, vc = coordinates.to_absolute(q, v)
+        controller.reset(0.0, qc, vc)
+        height = kinematics(q).swing_height
+        while run.failure is None and not trace.full:
+            t = run.t
+            T_cmd = np.asarray(controller.torque(t - run.t_step, qc, vc), dtype=float)
+            T = np.minimum(np.maximum(T_cmd, -limits), limits) if limited else T_cmd
+            run.saturated += limited and not np.array_equal(T, T_cmd)
+            if not math.isfinite(float(T @ T)):
+                run.failure = Failure(NON_FINITE, t, run.step, f"controller returned torques {T_cmd.tolist()}")
+                break
+            q_next, v_next, contact = self._advance(q, v, T, dt)
+            record(T, contact)
+            if not math.isfinite(float(q_next @ q_next + v_next @ v_next)):
+                run.failure = Failure(NON_FINITE, t + dt, run.step, "the state became non-finite")
+                break
+            h_next, ahead_next, hip_z = kinematics(q_next)
+            if h_next <= 0.0 < height and ahead_next >= self.min_step_length:
+                q, v = self._touchdown(run, q, v, T, dt, height, h_next, self._advance, kinematics)
+                qc, vc = coordinates.to_absolute(q, v)
+                height = kinematics(q).swing_height
+                if run.step >= run.steps:
+                    self._record_last(run, q, v, T, qc, vc, ref_q)
+                    break
+                controller.reset(0.0, qc, vc)
+                continue
+            q, v, run.t = q_next, v_next, t + dt
+            height = h_next
+            qc, vc = coordinates.to_absolute(q, v)
+            run.failure = self._check(q, run.t, run.t_step, run.step, h_next, ahead_next, hip_z)
+            if run.failure is not None:
+                record(T, contact)
+
+    def _walk_compiled(self, run: _Run, loop, q: np.ndarray, v: np.ndarray) -> None:
+        """Control periods in compiled chunks; events (touchdown, failure) found in each chunk and handled here.
+
+        The same decisions as :meth:`_walk_python`, in the same order, on the chunk's arrays: the periods
+        after the first event are discarded.
+        """
+        reference = self.controller.reference
+        coeffs = reference.power_coefficients
+        advance_c, kinematics_c = loop.functions["advance"], loop.functions["kinematics"]
+        big, small = loop.sizes
+        dt = 1.0 / self.control_rate
+        # Short chunks once a long one would reach into the last short chunk's time before the reference's
+        # step end, where the touchdown is expected.
+        tail_from = reference.step_time - (big + small) * dt
+        limits = self.torque_limits
+        constants = (dt, limits, coeffs, reference.step_time, loop.law_values, loop.plant_inertias,
+                     loop.model_inertias)
+        plant_inertias = loop.plant_inertias
+
+        def advance(q0: np.ndarray, v0: np.ndarray, T: np.ndarray, h: float):
+            x = advance_c(np.concatenate((q0, v0)), T, h, plant_inertias)[0].ravel()
+            return x[:4].copy(), x[4:].copy(), None
+
+        def kinematics(q0: np.ndarray) -> StepKinematics:
+            return StepKinematics(*kinematics_c(q0)[0].ravel().tolist())
+
+        x = np.concatenate((q, v))
+        z = np.zeros(loop.state_size)
+        previous: float | None = None  # the last control call's time since the step began (None after a reset)
+        height = kinematics(q).swing_height
+        trace = run.trace
+        while run.failure is None and not trace.full:
+            tail = run.t - run.t_step >= tail_from
+            chunk, n = (loop.functions["tail"], small) if tail else (loop.functions["chunk"], big)
+            # Period start times accumulated as the Python path does (t += dt), and the controller's clock.
+            times = np.empty(n + 1)
+            times[0] = run.t
+            for k in range(n):
+                times[k + 1] = times[k] + dt
+            since = times[:-1] - run.t_step
+            elapsed = np.diff(since, prepend=since[0] if previous is None else previous)
+            out = chunk(x, z, since, elapsed, *constants)
+            X, Z, T, contact, qd, kin, clipped = (np.array(o) for o in out)  # copies: the buffers are reused
+            before = np.column_stack((x, X[:, :-1]))
+            h_before = np.concatenate(([height], kin[0, :-1]))
+            torque_ok = np.isfinite(T).all(axis=0)
+            finite = np.isfinite(X).all(axis=0)
+            touchdown = (kin[0] <= 0.0) & (h_before > 0.0) & (kin[1] >= self.min_step_length)
+            t_after = times[1:]
+            failing = ((-X[1] < 0.0) | (X[3] < 0.0)
+                       | ((kin[0] < -self.scuff_tolerance) & (kin[1] < self.min_step_length))
+                       | (kin[2] < self.fall_height) | (t_after - run.t_step > 2.0 * self.step_time))
+            events = np.flatnonzero(~torque_ok | ~finite | touchdown | failing)
+            last = int(events[0]) if events.size else n - 1
+            last = min(last, trace.capacity - trace.n - 1)
+            m = last + (1 if torque_ok[last] else 0)  # a non-finite torque is not applied, nor recorded
+            q_abs, v_abs = coordinates.to_absolute(before[:4, :m].T, before[4:, :m].T)
+            trace.add_many(times[:m], run.step, run.x_offset, q_abs, v_abs, T[:, :m].T, qd[:, :m].T,
+                           contact[:, :m].T)
+            run.saturated += int(clipped[0, :m].sum())
+            k = last
+            if not events.size or k != events[0]:
+                x, z, run.t, previous = X[:, k].copy(), Z[:, k].copy(), float(times[k + 1]), float(since[k])
+                height = float(kin[0, k])
+                continue
+            run.t = float(times[k])
+            if not torque_ok[k]:
+                run.failure = Failure(NON_FINITE, run.t, run.step, f"controller returned torques {T[:, k].tolist()}")
+                break
+            if not finite[k]:
+                run.failure = Failure(NON_FINITE, run.t + dt, run.step, "the state became non-finite")
+                break
+            if touchdown[k]:
+                q_new, v_new = self._touchdown(run, before[:4, k], before[4:, k], T[:, k], dt, float(h_before[k]),
+                                               float(kin[0, k]), advance, kinematics)
+                height = kinematics(q_new).swing_height
+                if run.step >= run.steps:
+                    qc, vc = coordinates.to_absolute(q_new, v_new)
+                    self._record_last(run, q_new, v_new, T[:, k], qc, vc, reference.q)
+                    break
+                x, z, previous = np.concatenate((q_new, v_new)), np.zeros(loop.state_size), None
+                continue
+            run.t = float(times[k + 1])
+            q_after = X[:4, k]
+            run.failure = self._check(q_after, run.t, run.t_step, run.step, *kin[:, k].tolist())
+            qa, va = coordinates.to_absolute(q_after, X[4:, k])
+            trace.add(run.t, run.step, run.x_offset, qa, va, T[:, k], reference.q(run.t - run.t_step),
+                      contact[:, k])
+
+    def _record_last(self, run: _Run, q: np.ndarray, v: np.ndarray, T: np.ndarray, qc: np.ndarray,
+                     vc: np.ndarray, ref_q) -> None:
+        """The sample at the last touchdown: post-impact state, the held torque, Pinocchio's contact force."""
+        qf, vf = self.plant.floating_state(q, v)
+        contact = self.plant.stance_dynamics(self._data, qf, vf, T).contact_force
+        run.trace.add(run.t, run.step, run.x_offset, qc, vc, T, ref_q(0.0) if ref_q is not None else qc, contact)
+
+    def _touchdown(self, run: _Run, q: np.ndarray, v: np.ndarray, T: np.ndarray, dt: float, height: float,
+                   h_next: float, advance, kinematics) -> tuple[np.ndarray, np.ndarray]:
+        """Locate the touchdown inside the period on the same RK4 map, apply the impact map, start the next step.
+
+        Returns the post-impact relative state; ``run`` gains the impact event, the step, the x offset and
+        the new step's start time.
+        """
         def height_at(s: float) -> float:
-            return kinematics(self._advance(q, v, T, s)[0]).swing_height
+            return kinematics(advance(q, v, T, s)[0]).swing_height
 
         s_hit = _illinois(height_at, 0.0, dt, height, h_next, 1e-13)
-        q_pre, v_pre, _ = self._advance(q, v, T, s_hit)
+        q_pre, v_pre, _ = advance(q, v, T, s_hit)
+        plant = self.plant
         descent = float(plant.swing_foot_velocity(q_pre, v_pre, "relative")[1])
         after = plant.impact(q_pre, v_pre, "relative")
         q_abs, v_abs = coordinates.to_absolute(q_pre, v_pre)
         event = ImpactEvent(
-            t + s_hit, step, (float(after.impulse[0]), float(after.impulse[1])), float(after.energy_lost),
+            run.t + s_hit, run.step, (float(after.impulse[0]), float(after.impulse[1])), float(after.energy_lost),
             (float(after.liftoff_velocity[0]), float(after.liftoff_velocity[1])),
             kinematics(q_pre).swing_height, -descent, tuple(float(x) for x in q_abs),
             tuple(float(x) for x in v_abs))
-        return event, after
+        run.impacts.append(event)
+        run.step += 1
+        run.x_offset += after.x_shift
+        run.t = run.t_step = event.time
+        return after.q, after.v
 
     def _check(self, q: np.ndarray, t: float, t_step: float, step: int, height: float, ahead: float,
                hip_z: float) -> Failure | None:
@@ -293,6 +457,18 @@ class Simulator:
         if t - t_step > 2.0 * self.step_time:
             return Failure(NO_TOUCHDOWN, t, step, f"no touchdown within {2.0 * self.step_time:.2f} s")
         return None
+
+
+class _Run:
+    """The state of one run between control periods: time, step, offsets, events, the trace."""
+
+    def __init__(self, sim: Simulator, steps: int):
+        self.steps = steps
+        self.trace = _Trace(int(math.ceil(steps * 2.0 * sim.step_time * sim.control_rate)) + steps + 8)
+        self.impacts: list[ImpactEvent] = []
+        self.failure: Failure | None = None
+        self.t = self.t_step = self.x_offset = 0.0
+        self.step = self.saturated = 0
 
 
 class _Trace:
@@ -318,6 +494,14 @@ class _Trace:
         self.q[n], self.v[n], self.T[n], self.qd[n] = q, v, T, qd
         self.contact[n] = contact[0], contact[1]
         self.n = n + 1
+
+    def add_many(self, t: np.ndarray, step: int, x: float, q: np.ndarray, v: np.ndarray, T: np.ndarray,
+                 qd: np.ndarray, contact: np.ndarray) -> None:
+        n, m = self.n, len(t)
+        rows = slice(n, n + m)
+        self.t[rows], self.step[rows], self.x[rows] = t, step, x
+        self.q[rows], self.v[rows], self.T[rows], self.qd[rows], self.contact[rows] = q, v, T, qd, contact
+        self.n = n + m
 
     def arrays(self) -> tuple[np.ndarray, ...]:
         """t, step, q, v, T, q_desired, contact, x_offset (copies, trimmed), in SimResult's order."""

@@ -8,6 +8,11 @@ unaligned), one coordinate each. Composite and multi-DoF joints (free-flyer,
 planar, spherical) raise :class:`kneewalker.walker.errors.InvalidArgumentError`; a
 planar floating base is expressed as three explicit joints (PX, PZ, RY).
 
+The inertias can be symbolic too (:meth:`SymbolicModel.inverse_dynamics` with an
+``inertias`` vector, :func:`inertia_vector` for a model's numbers): one
+compiled function then serves every body of the same kinematic structure,
+e.g. the walker with its masses scaled.
+
 Conventions follow Pinocchio: spatial motions and forces are (linear,
 angular) in the body frame of each joint; ``liMi`` maps child to parent
 coordinates; gravity is ``model.gravity``.
@@ -66,6 +71,33 @@ def _rotation(axis: np.ndarray, angle) -> ca.SX:
 
 def _skew_np(w: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+
+
+#: Inertial parameters per body in :func:`inertia_vector`: mass, COM (3), rotational inertia about the COM
+#: (xx, xy, xz, yy, yz, zz).
+PARAMETERS_PER_BODY = 10
+
+
+def inertia_vector(model: pin.Model) -> np.ndarray:
+    """The inertial parameters of every body (joint 1..n) of a Pinocchio model, 10 per body (SI units)."""
+    out = []
+    for i in range(1, model.njoints):
+        inertia = model.inertias[i]
+        Ic = np.array(inertia.inertia)
+        out += [float(inertia.mass), *np.array(inertia.lever), Ic[0, 0], Ic[0, 1], Ic[0, 2], Ic[1, 1], Ic[1, 2],
+                Ic[2, 2]]
+    return np.array(out)
+
+
+def _inertias_from_vector(p, n: int) -> list[tuple]:
+    """(mass, COM, inertia matrix) per body from :func:`inertia_vector`'s layout (numbers or CasADi)."""
+    out = []
+    for k in range(n):
+        b = PARAMETERS_PER_BODY * k
+        m, c = p[b], ca.vertcat(p[b + 1], p[b + 2], p[b + 3])
+        xx, xy, xz, yy, yz, zz = (p[b + 4 + j] for j in range(6))
+        out.append((m, c, ca.vertcat(ca.horzcat(xx, xy, xz), ca.horzcat(xy, yy, yz), ca.horzcat(xz, yz, zz))))
+    return out
 
 
 class SymbolicModel:
@@ -134,7 +166,23 @@ class SymbolicModel:
         return self.frame_placement(q, frame_id)[1]
 
     # ------------------------------------------------------------------ dynamics
-    def _rnea(self, q, v, a, gravity: bool):
+    @property
+    def n_inertia_parameters(self) -> int:
+        """Length of the ``inertias`` vector of :meth:`inverse_dynamics`."""
+        return PARAMETERS_PER_BODY * len(self._joints)
+
+    def inverse_dynamics(self, q, v, a, inertias=None, gravity: bool = True):
+        """RNEA as an expression: M(q) a + C(q, v) v + g(q), optionally with symbolic inertias.
+
+        Args:
+            q, v, a: CasADi expressions (nq, nv, nv).
+            inertias: None for the model's own, or a vector laid out as :func:`inertia_vector`.
+            gravity: include the gravity term.
+        """
+        bodies = None if inertias is None else _inertias_from_vector(inertias, len(self._joints))
+        return self._rnea(q, v, a, gravity, bodies)
+
+    def _rnea(self, q, v, a, gravity: bool, bodies: list | None = None):
         n = len(self._joints)
         vel: list[tuple] = [(ca.SX.zeros(3), ca.SX.zeros(3))]
         acc: list[tuple] = [(ca.SX(-self._gravity) if gravity else ca.SX.zeros(3), ca.SX.zeros(3))]
@@ -159,7 +207,7 @@ class SymbolicModel:
             a_ang = aw + S_ang * qdd + ca.cross(v_ang, vj_ang)
             vel.append((v_lin, v_ang))
             acc.append((a_lin, a_ang))
-            m, c, Ic = self._inertias[k]
+            m, c, Ic = self._inertias[k] if bodies is None else bodies[k]
             f_a, n_a = self._inertia_times(m, c, Ic, a_lin, a_ang)
             f_v, n_v = self._inertia_times(m, c, Ic, v_lin, v_ang)
             # f = I a + v x* (I v)
@@ -181,7 +229,7 @@ class SymbolicModel:
         return ca.vertcat(*tau)
 
     @staticmethod
-    def _inertia_times(m: float, c: np.ndarray, Ic: np.ndarray, lin, ang):
-        cc = ca.SX(c)
+    def _inertia_times(m, c, Ic, lin, ang):
+        cc = ca.SX(c) if isinstance(c, np.ndarray) else c
         f = m * (lin - ca.cross(cc, ang))
-        return f, ca.SX(Ic) @ ang + ca.cross(cc, f)
+        return f, (ca.SX(Ic) if isinstance(Ic, np.ndarray) else Ic) @ ang + ca.cross(cc, f)

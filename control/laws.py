@@ -1,0 +1,140 @@
+"""The control laws, written once for numpy and for CasADi.
+
+Each law is a function of plain arrays and an ``ops`` namespace (:data:`NUMPY`
+or :func:`casadi_ops`) for the few operations that are not arithmetic
+operators (abs, min, max, elementwise choice, expm1). The controllers call
+them with numpy; a simulator that compiles the closed loop calls the same
+functions with CasADi symbols, through the :class:`ControlLaw` a controller
+offers (:meth:`kneewalker.control.ComputedTorque.symbolic_law`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from types import SimpleNamespace
+from typing import Any
+
+import numpy as np
+
+#: The operations the laws need, for numpy arrays.
+NUMPY = SimpleNamespace(abs=np.abs, minimum=np.minimum, maximum=np.maximum, where=np.where, expm1=np.expm1,
+                        solve=np.linalg.solve, stack=lambda columns: np.column_stack(columns),
+                        vector=lambda entries: np.array(entries, dtype=float))
+
+
+def casadi_ops() -> SimpleNamespace:
+    """The same operations for CasADi expressions (imported on first use)."""
+    import casadi as ca
+
+    return SimpleNamespace(abs=ca.fabs, minimum=ca.fmin, maximum=ca.fmax, where=ca.if_else, expm1=ca.expm1,
+                           solve=ca.solve, stack=lambda columns: ca.horzcat(*columns),
+                           vector=lambda entries: ca.vertcat(*entries))
+
+
+def pd_reference_acceleration(q, v, qd, vd, ad, Kp, Kd):
+    """qdd_r = qdd_d - Kd (qd - qd_d) - Kp (q - q_d), paper eq. (10) (rad/s^2)."""
+    return ad - Kd * (v - vd) - Kp * (q - qd)
+
+
+def saturation(ops, x):
+    """Eq. (14): x clipped to [-1, 1]."""
+    return ops.minimum(ops.maximum(x, -1.0), 1.0)
+
+
+def regulated_eta(ops, s, epsilon, eta_c):
+    """Eq. (16) as read in :mod:`kneewalker.control.sliding_mode`: 0 at s = 0, eta_c at and beyond |s| = eps."""
+    a = ops.abs(s)
+    return ops.where(a < epsilon, eta_c * ops.expm1(a) / ops.expm1(epsilon), eta_c + 0 * a)
+
+
+def sliding_surface(q, v, qd, vd, integral, Kp, Kd):
+    """Eq. (12): s = qd - qd_r with qd_r = qd_d - Kd e - Kp int(e); ``integral`` is int(q - q_d) dt (rad s)."""
+    return v - (vd - Kd * (q - qd) - Kp * integral)
+
+
+def sliding_mode_terms(ops, q, v, qd, vd, ad, integral, Kp, Kd, K, epsilon, eta_c):
+    """Eqs. (12)-(16) but for the model term: (qdd_r, switching term (K + eta(s)) sat(s / eps)).
+
+    ``tau = M qdd_r + C qd + G - switching``.
+    """
+    s = sliding_surface(q, v, qd, vd, integral, Kp, Kd)
+    a_r = pd_reference_acceleration(q, v, qd, vd, ad, Kp, Kd)
+    return a_r, (K + regulated_eta(ops, s, epsilon, eta_c)) * saturation(ops, s / epsilon)
+
+
+#: ``law(ops, inverse_dynamics, q, v, qd, vd, ad, state, elapsed, params) -> (T, new_state)``.
+LawFunction = Callable[..., tuple[Any, Any]]
+
+
+@dataclass(frozen=True)
+class ControlLaw:
+    """A controller's law in a form that can be evaluated symbolically (and compiled).
+
+    Attributes:
+        name: what it is ("ctm", "smc"); one compiled function serves every law of the same name.
+        function: ``(ops, inverse_dynamics, q, v, qd, vd, ad, state, elapsed, params) -> (T, new_state)``:
+            the physical torques and the internal state after the call;
+            ``inverse_dynamics(q, v, a)`` is the controller's model, ``elapsed`` the time (s) since the
+            previous call (0 for the first call after a reset), ``params`` a dict like ``parameters``.
+        parameters: numeric values of the law's parameters (gains, boundary layer, ``B_inv`` with
+            T = B^-1 tau...), by name.
+        state_size: length of the internal state (0 for a memoryless law), zero after a reset.
+    """
+
+    name: str
+    function: LawFunction
+    parameters: dict[str, np.ndarray]
+    state_size: int
+
+    def symbolic(self, inverse_dynamics, q, v, qd, vd, ad, state, elapsed, params):
+        """The law on CasADi expressions (``params`` holds symbols shaped like ``parameters``)."""
+        return self.function(casadi_ops(), inverse_dynamics, q, v, qd, vd, ad, state, elapsed, params)
+
+
+def computed_torque_force(inverse_dynamics, q, v, qd, vd, ad, Kp, Kd):
+    """CTM's generalized force (eqs. 8, 10): tau = ID(q, qd, qdd_r) = M qdd_r + C qd + G."""
+    return inverse_dynamics(q, v, pd_reference_acceleration(q, v, qd, vd, ad, Kp, Kd))
+
+
+def computed_torque_law(ops, inverse_dynamics, q, v, qd, vd, ad, state, elapsed, params):
+    """CTM: T = B^-1 tau; memoryless."""
+    return params["B_inv"] @ computed_torque_force(inverse_dynamics, q, v, qd, vd, ad, params["Kp"],
+                                                   params["Kd"]), state
+
+
+def sliding_mode_law(ops, inverse_dynamics, q, v, qd, vd, ad, state, elapsed, params):
+    """Integral SMC (eqs. 12-16); ``state`` is the error integral, accumulated by the rectangle rule."""
+    integral = state + (q - qd) * elapsed
+    a_r, switching = sliding_mode_terms(ops, q, v, qd, vd, ad, integral, params["Kp"], params["Kd"],
+                                           params["K"], params["epsilon"], params["eta_c"])
+    return params["B_inv"] @ (inverse_dynamics(q, v, a_r) - switching), integral
+
+
+def single_limit_qp_law(joint: int) -> LawFunction:
+    """The torque QP's law when only ``joint`` is limited (``params["limit"]``, N m), in closed form.
+
+    The QP ``min (B T - tau*)' M^-1 (B T - tau*)`` with one bound: if computed torque's T*
+    respects it, T = T*; otherwise the bound is active (a convex quadratic under one linear
+    constraint) and the free torques follow from the optimality of the rest:
+    ``T_F = T*_F + H_FF^-1 H_Fj (T*_j - T_j)``, ``H = B' M^-1 B``. The same optimum as
+    :class:`kneewalker.control.TorqueQP`'s proxsuite solve, without an iterative solver.
+    """
+
+    def law(ops, inverse_dynamics, q, v, qd, vd, ad, state, elapsed, params):
+        tau_star = computed_torque_force(inverse_dynamics, q, v, qd, vd, ad, params["Kp"], params["Kd"])
+        B_inv, B = params["B_inv"], params["B"]
+        T_star = B_inv @ tau_star
+        n = T_star.shape[0]
+        zero = 0 * q
+        gravity = inverse_dynamics(q, zero, zero)
+        unit = np.eye(n)
+        M = ops.stack([inverse_dynamics(q, zero, unit[:, k]) - gravity for k in range(n)])
+        H = B.T @ ops.solve(M, B)
+        free = [k for k in range(n) if k != joint]
+        limit = params["limit"]
+        T_j = ops.minimum(ops.maximum(T_star[joint], -limit), limit)
+        correction = ops.solve(H[free, :][:, free], H[free, joint]) * (T_star[joint] - T_j)
+        return ops.vector([T_j if k == joint else T_star[k] + correction[free.index(k)] for k in range(n)]), state
+
+    return law

@@ -1,0 +1,421 @@
+"""The closed loop as compiled code: controller, zero-order hold and RK4 of the rolling stance, per control period.
+
+Built from the project's CasADi transcription of the Pinocchio model
+(:mod:`kneewalker.walker.symbolic`), for a plant and a controller's model of
+the same kinematic structure. Everything that a study sweeps over is a
+*parameter* of the compiled functions, not a constant baked into them: the
+plant's and the controller model's inertias, the law's gains, the torque
+limits, the reference polynomial and the step time. One compiled library
+therefore serves every gait, gain, limit and mass scale of one walker
+geometry and one control law.
+
+Functions (relative state ``x = (q, v)`` of :mod:`kneewalker.walker.biped`):
+
+* ``chunk``: ``N`` control periods in a row (``mapaccum``): per period the
+  law's torque from the absolute state, clipped to the limits and held while
+  ``substeps`` RK4 steps integrate the plant; out come the states, torques,
+  contact forces at the period starts, the desired angles and the step
+  kinematics after each period;
+* ``advance``: the plant alone over h seconds with a held torque (to locate
+  touchdowns inside a period);
+* ``kinematics``: swing-foot height and lead, hip height.
+
+Compiling: the generated C is compiled once with the system C compiler and
+cached on disk under a hash of the code (:func:`cache_dir`); without a
+compiler, or when compiling fails, CasADi's virtual machine runs the same
+functions (one warning says so).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import fcntl
+import hashlib
+import inspect
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from kneewalker.walker.biped import Biped
+from kneewalker.walker.body import STANCE_SHANK_JOINT, SWING_FOOT_FRAME
+from kneewalker.walker.coordinates import A_INV, A_MATRIX, OFFSET
+from kneewalker.walker.symbolic import SymbolicModel, inertia_vector
+
+#: Control periods per ``chunk`` call, long enough to amortize the call; and per ``tail`` call, used near
+#: the expected touchdown so that little is computed past it (periods after an event are discarded).
+CHUNK = 256
+TAIL = 32
+#: Bump when the generated functions change meaning (part of the cache key with the code's hash).
+FORMAT = 1
+_ENV_CACHE = "KNEEWALKER_CACHE_DIR"
+_warned: set[str] = set()
+
+
+def cache_dir() -> Path:
+    """Where compiled libraries are kept: ``$KNEEWALKER_CACHE_DIR``, else ``~/.cache/kneewalker/compiled``."""
+    env = os.environ.get(_ENV_CACHE)
+    return Path(env) if env else Path.home() / ".cache" / "kneewalker" / "compiled"
+
+
+def _warn_once(key: str, message: str) -> None:
+    if key not in _warned:
+        _warned.add(key)
+        warnings.warn(message, RuntimeWarning, stacklevel=3)
+
+
+class _RollingSymbolic:
+    """Symbolic rolling stance dynamics and kinematics of a walker geometry (inertias as parameters)."""
+
+    def __init__(self, biped: Biped):
+        self.sym = SymbolicModel(biped.model)
+        self.n_inertia = self.sym.n_inertia_parameters
+        #: Which inertial parameters are non-zero: the others are the constant 0 in the generated code, so
+        #: that the planar walker's many zero products vanish (a mass-scaled body has the same pattern).
+        self.pattern = inertia_vector(biped.model) != 0.0
+        self.E = ca.DM(biped.embedding)
+        self.c = ca.DM([0.0, biped.foot_radius, 0.0, 0.0, 0.0, 0.0])
+        self.R = biped.foot_radius
+        self.swing_frame = biped.model.getFrameId(SWING_FOOT_FRAME)
+
+    def structural(self, inertias):
+        """The parameter vector with the pattern's zeros as constants."""
+        return ca.vertcat(*[inertias[i] if nonzero else 0.0 for i, nonzero in enumerate(self.pattern)])
+
+    def inverse_dynamics(self, q, v, a, inertias):
+        """Relative-coordinate generalized force (= joint torques T) and the floating rows (contact force)."""
+        inertias = self.structural(inertias)
+        tau_f = self.sym.inverse_dynamics(self.E @ q + self.c, self.E @ v, self.E @ a, inertias)
+        return self.E.T @ tau_f, tau_f[0:2]
+
+    def forward_dynamics(self, q, v, T, inertias):
+        """a = M_r^-1 (T - h_r), M_r = E' M E (columns by RNEA without gravity and velocity)."""
+        qf = self.E @ q + self.c
+        inertias = self.structural(inertias)
+        zero = ca.SX.zeros(6)
+        h = self.E.T @ self.sym.inverse_dynamics(qf, self.E @ v, zero, inertias)
+        columns = [self.E.T @ self.sym.inverse_dynamics(qf, zero, self.E[:, k], inertias, gravity=False)
+                   for k in range(4)]
+        return ca.solve(ca.horzcat(*columns), T - h)
+
+    def kinematics(self, q):
+        """(swing-foot height, swing-foot lead over the stance-foot centre, hip height), m."""
+        qf = self.E @ q + self.c
+        placements = self.sym.placements(qf)
+        _, p_swing = self.sym.frame_placement(qf, self.swing_frame)
+        hip_z = placements[STANCE_SHANK_JOINT + 2][1][2]
+        return ca.vertcat(p_swing[2] - self.R, p_swing[0] - qf[0], hip_z)
+
+
+def _flat_parameters(law) -> tuple[list[str], list[tuple[int, ...]], np.ndarray]:
+    names = sorted(law.parameters)
+    shapes = [np.shape(law.parameters[k]) for k in names]
+    # Column-major, as CasADi reshapes.
+    values = np.concatenate([np.ravel(np.asarray(law.parameters[k], float), order="F") for k in names]) if names \
+        else np.zeros(0)
+    return names, shapes, values
+
+
+def build_functions(plant: Biped, model: Biped, law, substeps: int) -> dict[str, ca.Function]:
+    """The CasADi (SX inside) functions of the compiled closed loop; see the module docstring.
+
+    Args:
+        plant: the simulated walker (its geometry; its inertias are a parameter).
+        model: the controller's walker model (same geometry; inertias a parameter).
+        law: the controller's law in absolute coordinates: a
+            :class:`kneewalker.control.laws.ControlLaw` (anything with its ``name``, ``parameters``,
+            ``state_size`` and ``symbolic(...)`` returning the physical torques).
+        substeps: RK4 steps per control period.
+    """
+    rolling = _RollingSymbolic(plant)
+    ctrl = _RollingSymbolic(model)
+    names, shapes, values = _flat_parameters(law)
+    n_law = values.size
+    nz = law.state_size
+    A, A_inv, off = ca.DM(A_MATRIX), ca.DM(A_INV), ca.DM(OFFSET)
+
+    x = ca.SX.sym("x", 8)
+    z = ca.SX.sym("z", nz)
+    t = ca.SX.sym("t")  # s since the step began
+    elapsed = ca.SX.sym("elapsed")  # s since the previous control call (0 after a reset)
+    dt = ca.SX.sym("dt")  # control period, s
+    limits = ca.SX.sym("limits", 4)  # N m
+    coeffs = ca.SX.sym("coeffs", 12, 11)  # desired q, v, a: power-basis coefficients in s = 2 t / T - 1
+    step_time = ca.SX.sym("step_time")
+    p_law = ca.SX.sym("p_law", n_law)
+    p_plant = ca.SX.sym("p_plant", rolling.n_inertia)
+    p_model = ca.SX.sym("p_model", ctrl.n_inertia)
+
+    params: dict[str, Any] = {}
+    offset = 0
+    for name, shape in zip(names, shapes, strict=True):
+        size = int(np.prod(shape)) if shape else 1
+        block = p_law[offset:offset + size]
+        params[name] = ca.reshape(block, *shape) if len(shape) == 2 else block
+        offset += size
+
+    q, v = x[:4], x[4:]
+    q_abs, v_abs = A @ q + off, A @ v
+    s = 2.0 * ca.fmin(ca.fmax(t, 0.0), step_time) / step_time - 1.0
+    desired = coeffs @ ca.vertcat(*[s**k for k in range(11)])
+    qd, vd, ad = desired[0:4], desired[4:8], desired[8:12]
+
+    def controller_id(qa, va, aa):
+        # The controller's model in absolute coordinates: q_rel = A^-1 (q - off), tau_abs = A^-T T_rel.
+        T_rel, _ = ctrl.inverse_dynamics(A_inv @ (qa - off), A_inv @ va, A_inv @ aa, p_model)
+        return A_inv.T @ T_rel
+
+    T_cmd, z_next = law.symbolic(controller_id, q_abs, v_abs, qd, vd, ad, z, elapsed, params)
+    low, high = T_cmd < -limits, T_cmd > limits  # comparisons, not fmin/fmax: a NaN torque stays NaN
+    T = ca.if_else(low, -limits, ca.if_else(high, limits, T_cmd))
+    clipped = ca.sum1(low + high) > 0
+
+    T_in = ca.SX.sym("T", 4)
+    h = ca.SX.sym("h")
+    qs, vs = ca.SX.sym("qs", 4), ca.SX.sym("vs", 4)
+    accel = ca.Function("accel", [qs, vs, T_in, p_plant], [rolling.forward_dynamics(qs, vs, T_in, p_plant)])
+
+    def rk4(state, torque, step):
+        for _ in range(substeps):
+            hh = step / substeps
+            qq, vv = state[:4], state[4:]
+            a1 = accel(qq, vv, torque, p_plant)
+            a2 = accel(qq + 0.5 * hh * vv, vv + 0.5 * hh * a1, torque, p_plant)
+            v2 = vv + 0.5 * hh * a1
+            a3 = accel(qq + 0.5 * hh * v2, vv + 0.5 * hh * a2, torque, p_plant)
+            v3 = vv + 0.5 * hh * a2
+            a4 = accel(qq + hh * v3, vv + hh * a3, torque, p_plant)
+            v4 = vv + hh * a3
+            state = ca.vertcat(qq + hh / 6.0 * (vv + 2.0 * (v2 + v3) + v4), vv + hh / 6.0 * (a1 + 2.0 * (a2 + a3) + a4))
+        return state
+
+    a_start = accel(q, v, T, p_plant)
+    _, contact = rolling.inverse_dynamics(q, v, a_start, p_plant)
+    x_next = rk4(x, T, dt)
+    kin = ca.Function("kin", [qs], [rolling.kinematics(qs)])
+    outputs = ca.cse([x_next, z_next, T, contact, qd, kin(x_next[:4]), clipped])  # merge repeated kinematics
+    period_sx = ca.Function("period_sx", [x, z, t, elapsed, dt, limits, coeffs, step_time, p_law, p_plant,
+                                          p_model], outputs)
+    xs = ca.SX.sym("x", 8)
+    return {
+        "chunk": _chunk(period_sx, CHUNK, f"chunk_{law.name}"),
+        "tail": _chunk(period_sx, TAIL, f"tail_{law.name}"),
+        "advance": ca.Function("advance", [xs, T_in, h, p_plant], [rk4(xs, T_in, h)]),
+        "kinematics": kin,
+    }
+
+
+def _chunk(period: ca.Function, n: int, name: str) -> ca.Function:
+    """``n`` periods in a row, the state carried over; times per period, every other input shared.
+
+    Inputs: x0, z0, t (1 x n), elapsed (1 x n), then ``period``'s constant inputs. Outputs: the
+    period outputs side by side (one column per period).
+    """
+    args = period.mx_in()
+    times, elapsed = ca.MX.sym("t", 1, n), ca.MX.sym("elapsed", 1, n)
+    state, memory = args[0], args[1]
+    columns: list[list] = [[] for _ in range(period.n_out())]
+    for k in range(n):
+        out = period(state, memory, times[k], elapsed[k], *args[4:])
+        state, memory = out[0], out[1]
+        for j, value in enumerate(out):
+            columns[j].append(value)
+    return ca.Function(name, [args[0], args[1], times, elapsed, *args[4:]],
+                       [ca.horzcat(*c) for c in columns])
+
+
+def _build_library(compiler: str, source: str, library: Path) -> None:
+    """Compile C source into ``library``, through a temporary folder beside it and an atomic rename."""
+    with tempfile.TemporaryDirectory(dir=library.parent) as tmp:
+        c_file = Path(tmp, "loop.c")
+        c_file.write_text(source)
+        out = Path(tmp, library.name)
+        # -O1: as fast as -O2 on this straight-line code, in 60% of the compile time.
+        proc = subprocess.run([compiler, "-O1", "-fPIC", "-shared", str(c_file), "-o", str(out), "-lm"],
+                              capture_output=True, text=True, timeout=300)
+        if proc.returncode != 0:
+            raise OSError(f"{Path(compiler).name} failed: {proc.stderr.strip()[-300:]}")
+        os.replace(out, library)
+
+
+def _load(library: Path, names: dict[str, str]) -> dict[str, NativeFunction]:
+    lib = ctypes.CDLL(str(library))
+    return {key: NativeFunction(lib, name) for key, name in names.items()}
+
+
+def _compile(functions: dict[str, ca.Function], tag: str, recipe: str) -> dict[str, NativeFunction] | None:
+    """Generate C, compile it into the cache (once per code hash) and load it; None when that is not possible.
+
+    ``recipe`` fingerprints what the code is generated from; its index file in the cache names the library,
+    so that a later process loads it without generating the code again (see :func:`closed_loop`).
+    """
+    compiler = shutil.which(os.environ.get("CC", "cc")) or shutil.which("gcc")
+    if compiler is None:
+        _warn_once("no-compiler", "kneewalker: no C compiler found (set CC or install gcc): the closed loop runs "
+                                  "in CasADi's virtual machine, several times slower")
+        return None
+    with tempfile.TemporaryDirectory() as tmp:
+        gen = ca.CodeGenerator(f"kw_{tag}.c", {"with_header": False})
+        for f in functions.values():
+            gen.add(f)
+        gen.generate(tmp + os.sep)
+        source = Path(tmp, f"kw_{tag}.c").read_text()
+    digest = hashlib.sha256(f"{FORMAT}\n{source}".encode()).hexdigest()[:20]
+    folder = cache_dir()
+    library = folder / f"kw_{tag}_{digest}.so"
+    try:
+        if not library.is_file():
+            folder.mkdir(parents=True, exist_ok=True)
+            # One compile per library: a parallel worker that needs it too waits here, then loads it.
+            with open(folder / f"{library.name}.lock", "w") as lock:
+                fcntl.flock(lock, fcntl.LOCK_EX)
+                if not library.is_file():
+                    _build_library(compiler, source, library)
+        names = {key: f.name() for key, f in functions.items()}
+        loaded = _load(library, names)
+        index = json.dumps({"library": library.name, "functions": names})
+        _index_path(recipe).write_text(index)
+        return loaded
+    except (OSError, subprocess.SubprocessError, RuntimeError) as exc:
+        _warn_once(f"compile-failed-{tag}", f"kneewalker: compiling the closed loop failed ({exc}); running it in "
+                                            "CasADi's virtual machine instead")
+        return None
+
+
+class NativeFunction:
+    """A compiled CasADi function called through ctypes with preallocated buffers (no per-call conversions).
+
+    Called like the CasADi function with numbers or arrays (dense inputs); returns the outputs as numpy
+    arrays shaped like the function's, column-major as CasADi's. The returned arrays are reused by the
+    next call: copy what must outlive it.
+    """
+
+    def __init__(self, library: ctypes.CDLL, name: str):
+        self._f = getattr(library, name)
+        size = ctypes.c_longlong
+        sizes = [size() for _ in range(4)]
+        getattr(library, f"{name}_work")(*[ctypes.byref(s) for s in sizes])
+        sz_arg, sz_res, sz_iw, sz_w = (s.value for s in sizes)
+        self._in = [np.zeros(shape, order="F") for shape in _shapes(library, name, "in")]
+        self._out = [np.zeros(shape, order="F") for shape in _shapes(library, name, "out")]
+        double_p = ctypes.POINTER(ctypes.c_double)
+        self._arg = (double_p * max(sz_arg, len(self._in)))(*[a.ctypes.data_as(double_p) for a in self._in])
+        self._res = (double_p * max(sz_res, len(self._out)))(*[r.ctypes.data_as(double_p) for r in self._out])
+        self._iw = (ctypes.c_longlong * max(sz_iw, 1))()
+        self._w = (ctypes.c_double * max(sz_w, 1))()
+        self._f.restype = ctypes.c_int
+
+    def __call__(self, *args) -> list[np.ndarray]:
+        for buffer, value in zip(self._in, args, strict=True):
+            buffer[...] = value if np.ndim(value) != 1 or buffer.ndim != 2 or buffer.shape[1] != 1 \
+                else np.reshape(value, buffer.shape)
+        if self._f(self._arg, self._res, self._iw, self._w, 0) != 0:
+            raise RuntimeError("a compiled closed-loop function failed")
+        return self._out
+
+
+def _shapes(library: ctypes.CDLL, name: str, side: str) -> list[tuple[int, int]]:
+    """(rows, columns) of each input or output, from the generated code's own sparsity patterns."""
+    count = getattr(library, f"{name}_n_{side}")
+    count.restype = ctypes.c_longlong
+    pattern = getattr(library, f"{name}_sparsity_{side}")
+    pattern.restype = ctypes.POINTER(ctypes.c_longlong)
+    pattern.argtypes = [ctypes.c_longlong]
+    return [(int(pattern(i)[0]), int(pattern(i)[1])) for i in range(count())]
+
+
+class MachineFunction:
+    """The same call convention on CasADi's virtual machine (when nothing could be compiled)."""
+
+    def __init__(self, function: ca.Function):
+        self._f = function
+
+    def __call__(self, *args) -> list[np.ndarray]:
+        out = self._f(*args)
+        return [np.asarray(o) for o in (out if isinstance(out, tuple | list) else [out])]
+
+
+@dataclass
+class CompiledLoop:
+    """The closed loop of one plant, controller model and law, ready to run.
+
+    Attributes:
+        functions: ``chunk``, ``tail``, ``advance`` and ``kinematics`` (compiled, or CasADi's virtual machine).
+        compiled: True if they are compiled C.
+        law_values, plant_inertias, model_inertias: the numeric parameter vectors.
+        state_size: the law's internal state size.
+        sizes: control periods per ``chunk`` and per ``tail`` call.
+    """
+
+    functions: dict[str, Any]
+    compiled: bool
+    law_values: np.ndarray
+    plant_inertias: np.ndarray
+    model_inertias: np.ndarray
+    state_size: int
+    sizes: tuple[int, int] = (CHUNK, TAIL)
+
+
+_LOOPS: dict[tuple, tuple[dict[str, Any], bool]] = {}
+
+
+def closed_loop(plant: Biped, model: Biped, law, substeps: int, compile: bool = True) -> CompiledLoop:
+    """The :class:`CompiledLoop` of a plant, a controller model and a law (functions cached per process).
+
+    Args:
+        compile: False forces CasADi's virtual machine (no C compiler used).
+    """
+    key = (_geometry_key(plant), _geometry_key(model), law.name, law.state_size,
+           tuple((k, np.shape(v)) for k, v in sorted(law.parameters.items())), substeps, compile)
+    if key not in _LOOPS:
+        law_source = Path(inspect.getfile(law.function)).read_bytes()  # the law's own module
+        recipe = hashlib.sha256(repr((FORMAT, key, _SOURCES, law_source)).encode()).hexdigest()[:20]
+        cached = _cached(recipe) if compile else None
+        if cached is not None:
+            _LOOPS[key] = (cached, True)
+        else:
+            functions = build_functions(plant, model, law, substeps)
+            compiled = _compile(functions, f"{law.name}_{substeps}", recipe) if compile else None
+            machine = {k: MachineFunction(f) for k, f in functions.items()}
+            _LOOPS[key] = (compiled or machine, compiled is not None)
+    functions, is_compiled = _LOOPS[key]
+    _, _, values = _flat_parameters(law)
+    return CompiledLoop(functions, is_compiled, values, inertia_vector(plant.model), inertia_vector(model.model),
+                        law.state_size)
+
+
+def _index_path(recipe: str) -> Path:
+    return cache_dir() / f"recipe_{recipe}.json"
+
+
+def _cached(recipe: str) -> dict[str, NativeFunction] | None:
+    """The library a recipe was compiled into before, loaded; None if there is none (or it cannot be read)."""
+    try:
+        index = json.loads(_index_path(recipe).read_text())
+        library = cache_dir() / index["library"]
+        return _load(library, index["functions"]) if library.is_file() else None
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        return None
+
+
+#: What generates the code: a change to any of these sources makes new recipes (and new libraries).
+_SOURCES = hashlib.sha256(b"".join(Path(m.__file__).read_bytes() for m in (
+    sys.modules[__name__], sys.modules[SymbolicModel.__module__]))).hexdigest()
+
+
+def _geometry_key(biped: Biped) -> tuple:
+    """What the generated code depends on in a walker: joint placements, frames and foot radius (not inertias)."""
+    model = biped.model
+    placements = tuple(np.round(np.array(model.jointPlacements[i].homogeneous), 15).tobytes()
+                       for i in range(model.njoints))
+    frames = tuple(np.round(np.array(f.placement.homogeneous), 15).tobytes() for f in model.frames)
+    return placements, frames, round(biped.foot_radius, 15), tuple(inertia_vector(model) != 0.0)
