@@ -13,7 +13,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from kneewalker.walker.errors import InvalidArgumentError
+from kneewalker.walker.errors import InvalidArgumentError, NonFiniteError
 
 
 @runtime_checkable
@@ -105,8 +105,40 @@ class Controller(ABC):
         """Physical joint torques (N m, or N for prismatic joints) at time t for state (q, v)."""
 
 
+#: rad/s, the largest natural frequency a controller accepts (beyond it Kp = omega^2 loses all meaning).
+MAX_OMEGA_N = 1.0e4
+
+
 def pd_gains(omega_n: float, nv: int) -> tuple[np.ndarray, np.ndarray]:
     """Critically damped gains: Kd = 2 omega_n, Kp = omega_n^2 (paper eq. 11), per joint."""
-    if not np.isfinite(omega_n) or omega_n <= 0:
-        raise InvalidArgumentError(f"omega_n must be a positive number (rad/s), got {omega_n!r}")
-    return np.full(nv, 2.0 * omega_n), np.full(nv, omega_n**2)
+    if isinstance(omega_n, bool) or not isinstance(omega_n, int | float | np.floating | np.integer) \
+            or not 0 < omega_n <= MAX_OMEGA_N:
+        raise InvalidArgumentError(f"omega_n must be a number in (0, {MAX_OMEGA_N:g}] rad/s, got {omega_n!r}")
+    return np.full(nv, 2.0 * omega_n), np.full(nv, float(omega_n) ** 2)
+
+
+def checked_state(t: object, q: object, v: object, nv: int) -> tuple[float, np.ndarray, np.ndarray]:
+    """A controller call's arguments as (finite t in s, finite q and v of nv entries), or InvalidArgumentError."""
+    if isinstance(t, bool) or not isinstance(t, int | float | np.floating | np.integer) or not np.isfinite(t):
+        raise InvalidArgumentError(f"t must be a finite time in s, got {t!r}")
+    out = []
+    for name, value in (("q", q), ("v", v)):
+        if type(value) is np.ndarray and value.dtype == np.float64 and value.shape == (nv,):
+            arr = value  # the hot path: already a float vector
+        else:
+            try:
+                arr = np.asarray(value, dtype=float).reshape(-1)
+            except (TypeError, ValueError) as exc:
+                raise InvalidArgumentError(f"{name} must be a vector of {nv} numbers, got {value!r}") from exc
+        if arr.shape != (nv,) or not np.isfinite(arr).all():
+            raise InvalidArgumentError(f"{name} must be {nv} finite numbers, got {np.asarray(value).tolist()}")
+        out.append(arr)
+    return float(t), out[0], out[1]
+
+
+def finite_torques(T: np.ndarray, t: float) -> np.ndarray:
+    """``T`` if finite; NonFiniteError otherwise (finite inputs must not give NaN or inf torques)."""
+    if not np.isfinite(T).all():
+        raise NonFiniteError(f"the control law gave non-finite torques {T.tolist()} at t = {t} s from a finite "
+                             "state: the state is far outside the controller's range")
+    return T

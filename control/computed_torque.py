@@ -13,7 +13,15 @@ from __future__ import annotations
 import numpy as np
 
 from kneewalker.control import laws
-from kneewalker.control.base import Controller, DynamicsModel, Reference, desired_state, pd_gains
+from kneewalker.control.base import (
+    Controller,
+    DynamicsModel,
+    Reference,
+    checked_state,
+    desired_state,
+    finite_torques,
+    pd_gains,
+)
 
 
 class ComputedTorque(Controller):
@@ -28,14 +36,15 @@ class ComputedTorque(Controller):
     def __init__(self, dynamics: DynamicsModel, reference: Reference, omega_n: float = 40.0):
         self.dynamics = dynamics
         self.reference = reference
+        self.Kd, self.Kp = pd_gains(omega_n, dynamics.nv)
         self.omega_n = float(omega_n)
-        self.Kd, self.Kp = pd_gains(self.omega_n, dynamics.nv)
         self._B_inv = np.linalg.inv(dynamics.actuation)
         self._params = {"Kp": self.Kp, "Kd": self.Kd, "B_inv": self._B_inv}
         self._no_state = np.zeros(0)
 
     def reset(self, t: float, q: np.ndarray, v: np.ndarray) -> None:
-        """Stateless: nothing to clear."""
+        """Stateless: nothing to clear (the arguments are still checked)."""
+        checked_state(t, q, v, self.dynamics.nv)
 
     def reference_acceleration(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """qdd_r of eq. (10), rad/s^2."""
@@ -51,10 +60,16 @@ class ComputedTorque(Controller):
         return laws.computed_torque_force(self.dynamics.inverse_dynamics, q, v, qd, vd, ad, self.Kp, self.Kd)
 
     def torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """Physical torques T = B^-1 tau."""
+        """Physical torques T = B^-1 tau (N m).
+
+        Raises:
+            InvalidArgumentError: t, q or v not finite or of the wrong size.
+            NonFiniteError: the law gave non-finite torques (a state far outside its range).
+        """
+        t, q, v = checked_state(t, q, v, self.dynamics.nv)
         qd, vd, ad = desired_state(self.reference, t)
-        return laws.computed_torque_law(laws.NUMPY, self.dynamics.inverse_dynamics, q, v, qd, vd, ad,
-                                        self._no_state, 0.0, self._params)[0]
+        return finite_torques(laws.computed_torque_law(laws.NUMPY, self.dynamics.inverse_dynamics, q, v, qd, vd, ad,
+                                                       self._no_state, 0.0, self._params)[0], t)
 
     def symbolic_law(self) -> laws.ControlLaw | None:
         """This controller's law for a compiled closed loop (its gains as parameters)."""

@@ -20,7 +20,15 @@ from __future__ import annotations
 import numpy as np
 
 from kneewalker.control import laws
-from kneewalker.control.base import Controller, DynamicsModel, Reference, desired_state, pd_gains
+from kneewalker.control.base import (
+    Controller,
+    DynamicsModel,
+    Reference,
+    checked_state,
+    desired_state,
+    finite_torques,
+    pd_gains,
+)
 from kneewalker.walker.errors import InvalidArgumentError
 
 
@@ -54,13 +62,17 @@ class SlidingMode(Controller):
                  eta_c: float = 1.0, K: tuple[float, ...] | np.ndarray = (21.0, 16.0, 5.0, 5.0)):
         self.dynamics = dynamics
         self.reference = reference
+        self.Kd, self.Kp = pd_gains(omega_n, dynamics.nv)
         self.omega_n = float(omega_n)
-        self.Kd, self.Kp = pd_gains(self.omega_n, dynamics.nv)
         self.K = np.asarray(K, dtype=float).reshape(-1)
         if self.K.shape != (dynamics.nv,) or np.any(self.K < 0):
             raise InvalidArgumentError(f"K must be {dynamics.nv} non-negative gains, got {np.asarray(K).tolist()}")
-        if not epsilon > 0 or not eta_c >= 0:
-            raise InvalidArgumentError(f"epsilon must be > 0 and eta_c >= 0, got {epsilon}, {eta_c}")
+        if not np.isfinite(self.K).all():
+            raise InvalidArgumentError(f"K must be finite, got {self.K.tolist()}")
+        if not (isinstance(epsilon, int | float) and isinstance(eta_c, int | float) and np.isfinite(epsilon)
+                and np.isfinite(eta_c) and epsilon > 0 and eta_c >= 0):
+            raise InvalidArgumentError(f"epsilon must be > 0 and eta_c >= 0 (finite numbers), got {epsilon!r}, "
+                                       f"{eta_c!r}")
         self.epsilon = float(epsilon)
         self.eta_c = float(eta_c)
         self._B_inv = np.linalg.inv(dynamics.actuation)
@@ -72,18 +84,25 @@ class SlidingMode(Controller):
 
     def reset(self, t: float, q: np.ndarray, v: np.ndarray) -> None:
         """Clear the error integral (each step starts afresh)."""
+        checked_state(t, q, v, self.dynamics.nv)
         self.integral = np.zeros(self.dynamics.nv)
         self._t_last = None
 
     def torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """Physical torques of eq. (13)."""
+        """Physical torques of eq. (13), N m.
+
+        Raises:
+            InvalidArgumentError: t, q or v not finite or of the wrong size.
+            NonFiniteError: the law gave non-finite torques (a state far outside its range).
+        """
+        t, q, v = checked_state(t, q, v, self.dynamics.nv)
         qd, vd, ad = desired_state(self.reference, t)
         elapsed = 0.0 if self._t_last is None else t - self._t_last
         self._t_last = t
         T, self.integral = laws.sliding_mode_law(laws.NUMPY, self.dynamics.inverse_dynamics, q, v, qd, vd, ad,
                                                    self.integral, elapsed, self._params)
         self.last_s = laws.sliding_surface(q, v, qd, vd, self.integral, self.Kp, self.Kd)
-        return T
+        return finite_torques(T, t)
 
     def symbolic_law(self) -> laws.ControlLaw:
         """This controller's law for a compiled closed loop (its gains as parameters)."""

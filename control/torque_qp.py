@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 import proxsuite
 
-from kneewalker.control.base import DynamicsModel, Reference
+from kneewalker.control.base import DynamicsModel, Reference, checked_state, finite_torques
 from kneewalker.control.computed_torque import ComputedTorque
 from kneewalker.control.laws import ControlLaw, single_limit_qp_law
 from kneewalker.walker.errors import InvalidArgumentError
@@ -63,9 +63,17 @@ class TorqueQP(ComputedTorque):
         return ControlLaw(f"qp{joint}", single_limit_qp_law(joint), params, 0)
 
     def torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """Physical torques within the limits."""
+        """Physical torques within the limits, N m.
+
+        Raises:
+            InvalidArgumentError: t, q or v not finite or of the wrong size (before any QP is solved).
+            NonFiniteError: non-finite torques from a finite state.
+        """
+        t, q, v = checked_state(t, q, v, self.dynamics.nv)
         tau_star = self.generalized_force(t, q, v)
         T_ctm = self._B_inv @ tau_star
+        if not np.isfinite(T_ctm).all():
+            finite_torques(T_ctm, t)
         if np.all(np.abs(T_ctm) <= self.torque_limits):
             return T_ctm
         M = self.dynamics.terms(q, v)[0]
@@ -81,4 +89,4 @@ class TorqueQP(ComputedTorque):
             self._qp.update(H=H, g=g, l_box=-self._box, u_box=self._box)
         self._qp.solve()
         self.qp_solves += 1
-        return np.clip(self._qp.results.x, -self.torque_limits, self.torque_limits)
+        return finite_torques(np.clip(self._qp.results.x, -self.torque_limits, self.torque_limits), t)

@@ -18,10 +18,11 @@ from typing import Any
 import numpy as np
 from numpy.polynomial import chebyshev as cheb
 
-from kneewalker.planning.collocation import hermite_simpson_midpoint, segment_defects
+from kneewalker.planning.collocation import METHODS, hermite_simpson_midpoint, segment_defects
 from kneewalker.walker import Biped, coordinates, validate
 from kneewalker.walker.errors import DataFileError
 from kneewalker.walker.files import check_format, read_json, write_text_atomic
+from kneewalker.walker.validate import MAX_SEGMENTS, MAX_STEP_LENGTH, MAX_STEP_TIME
 
 FORMAT = "kneewalker-gait"
 VERSION = 1
@@ -272,17 +273,39 @@ class Gait:
             grid = data["grid"]
             arrays = {k: np.asarray(grid[k], dtype=float) for k in ("t", "q", "v", "T")}
             coefficients = np.asarray(data["polynomial"]["coefficients"], dtype=float)
+            if arrays["t"].ndim != 1:
+                raise ValueError("grid 't' must be a list of times")
             n = arrays["t"].shape[0]
             if coefficients.shape != (4, POLY_ORDER + 1) or any(arrays[k].shape != (n, 4) for k in "qvT"):
                 raise ValueError("array shapes do not match")
             if not all(np.all(np.isfinite(x)) for x in (*arrays.values(), coefficients)):
                 raise ValueError("non-finite numbers")
+            step_time = _bounded_field(data, "step_time", MAX_STEP_TIME, "s")
+            step_length = _bounded_field(data, "step_length", MAX_STEP_LENGTH, "m")
+            method, segments = data["method"], data["segments"]
+            if method not in METHODS:
+                raise ValueError(f"'method' must be one of {', '.join(METHODS)}, got {method!r}")
+            if isinstance(segments, bool) or not isinstance(segments, int) or not 1 <= segments <= MAX_SEGMENTS:
+                raise ValueError(f"'segments' must be a whole number from 1 to {MAX_SEGMENTS}, got {segments!r}")
+            nodes = (2 if method == "hermite-simpson" else 1) * segments + 1
+            if n != nodes:
+                raise ValueError(f"the grid has {n} nodes, {method} with {segments} segments has {nodes}")
+            t = arrays["t"]
+            if np.any(np.diff(t) <= 0) or abs(t[0]) > 1e-9 or abs(t[-1] - step_time) > 1e-6 * step_time:
+                raise ValueError(f"grid times must rise from 0 to the step time {step_time} s")
             checks = GaitChecks(**data["checks"]) if data.get("checks") else None
-            return cls(float(data["step_time"]), float(data["step_length"]), arrays["t"], arrays["q"], arrays["v"],
-                       arrays["T"], coefficients, str(data["method"]), str(data["cost"]), int(data["segments"]),
+            return cls(step_time, step_length, arrays["t"], arrays["q"], arrays["v"],
+                       arrays["T"], coefficients, method, str(data["cost"]), segments,
                        dict(data.get("solver") or {}), checks, str(data.get("urdf", "")))
-        except (KeyError, TypeError, ValueError) as exc:
+        except (KeyError, TypeError, ValueError, AttributeError, IndexError) as exc:
             raise DataFileError(f"{source}: malformed gait file ({exc})") from exc
+
+
+def _bounded_field(data: dict[str, Any], key: str, upper: float, unit: str) -> float:
+    value = data[key]
+    if isinstance(value, bool) or not isinstance(value, int | float) or not 0 < value <= upper:
+        raise ValueError(f"'{key}' must be a number in (0, {upper:g}] {unit}, got {value!r}")
+    return float(value)
 
 
 @dataclass(frozen=True)

@@ -10,6 +10,7 @@ import argparse
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any, NoReturn
 
 import numpy as np
 
@@ -17,8 +18,9 @@ from kneewalker.planning.collocation import METHODS
 from kneewalker.planning.gait import FITS
 from kneewalker.planning.gait_nlp import COSTS, GaitOptions
 from kneewalker.study.scenarios import CONTROLLER_NAMES, CONTROLLERS
+from kneewalker.walker import validate
 from kneewalker.walker.defaults import DEFAULT_STEP_LENGTH, DEFAULT_STEP_TIME
-from kneewalker.walker.errors import WalkerError
+from kneewalker.walker.errors import InvalidArgumentError, WalkerError
 from kneewalker.walker.simulator import BACKENDS
 
 EXIT_USAGE = 2
@@ -37,6 +39,18 @@ def _biped(args: argparse.Namespace):
     from kneewalker.walker.biped import Biped
 
     return Biped.from_urdf(args.urdf) if args.urdf else Biped.default()
+
+
+def _output_file(path: Path | None) -> None:
+    """Refuse, before any work, an output file that names an existing folder."""
+    if path is not None and path.is_dir():
+        raise InvalidArgumentError(f"{path}: is a folder, not an output file")
+
+
+def _output_folder(path: Path) -> None:
+    """Refuse, before any work, an output folder that names an existing file."""
+    if path.exists() and not path.is_dir():
+        raise InvalidArgumentError(f"{path}: is a file, not an output folder")
 
 
 def cmd_info(args: argparse.Namespace) -> int:
@@ -82,6 +96,8 @@ def cmd_gait(args: argparse.Namespace) -> int:
 
     biped = _biped(args)
     guess = Gait.load(args.warm_start) if args.warm_start else None
+    _output_file(args.output)
+    _output_file(args.plot)
     _progress(f"optimizing: step time {args.step_time} s, step length {args.step_length} m, cost {args.cost}, "
               f"{args.method} with {args.segments} segments ...")
     gait = optimize_gait(biped, step_time=args.step_time, step_length=args.step_length, cost=args.cost,
@@ -123,7 +139,6 @@ def cmd_gait(args: argparse.Namespace) -> int:
 
 def _torque_limits(args: argparse.Namespace) -> np.ndarray | None:
     """Limits from --torque-limits a,b,c,d and/or --ankle-limit X (N m); None if neither."""
-    from kneewalker.walker.errors import InvalidArgumentError
 
     limits = np.full(4, np.inf)
     given = False
@@ -179,6 +194,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     limits = _torque_limits(args)
     plant = Biped.from_urdf(args.plant_urdf) if args.plant_urdf else None
     context = StudyContext(biped, load_or_plan_gait(args.gait, biped), args.backend)
+    _output_file(args.output)
+    _output_file(args.plot)
     _progress(f"simulating {CONTROLLER_NAMES[args.controller]} for {args.steps} steps ...")
     result = run_scenario(context, args.controller, steps=args.steps, torque_limits=limits,
                           mass_scale=1.0 if args.mass_scale is None else args.mass_scale, plant=plant,
@@ -198,6 +215,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     from kneewalker.study.claims import AGREES, DIFFERS, NOT_TESTED, VERDICTS
     from kneewalker.study.paper import QUICK, reproduce
 
+    _output_folder(args.output)
     reduced = QUICK if args.quick else {"steps": args.steps, "long_steps": args.long_steps}
     results = reproduce(args.output, urdf=args.urdf, workers=args.workers, html=not args.no_html, fit=args.fit,
                         backend=args.backend, progress=_progress, **reduced)
@@ -217,18 +235,26 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from kneewalker.study.parallel import Payload, ProgressBar
     from kneewalker.study.robustness import parse_range, sweep
 
-    biped = _biped(args)
-    gait = load_or_plan_gait(args.gait, biped)
     controllers = [c.strip() for c in args.controllers.split(",") if c.strip()]
+    unknown = [c for c in controllers if c not in CONTROLLERS]
+    if not controllers or unknown:
+        raise InvalidArgumentError(f"--controllers must be a comma list of {', '.join(CONTROLLERS)}, "
+                                   f"got {args.controllers!r}")
+    _output_folder(args.output)
     limits = parse_range(args.ankle_limits, "--ankle-limits")
     scales = parse_range(args.mass_scales, "--mass-scales")
+    cells = len(controllers) * len(limits) * len(scales)
+    if cells > validate.MAX_CELLS:
+        raise InvalidArgumentError(f"the map would have {cells} cells, more than the {validate.MAX_CELLS} allowed")
+    biped = _biped(args)
+    gait = load_or_plan_gait(args.gait, biped)
     where = f"Dask scheduler {args.scheduler}" if args.scheduler else f"{args.workers or 'all'} local worker(s)"
-    _progress(f"sweep: {len(controllers)} controllers x {len(limits)} ankle limits x {len(scales)} mass scales, "
-              f"{args.steps} steps each, on {where}")
     result = sweep(Payload.of(biped, gait, args.backend), controllers=controllers, ankle_limits=limits,
                    mass_scales=scales, steps=args.steps, out_dir=args.output, workers=args.workers,
-                   scheduler=args.scheduler, progress=ProgressBar("cells"))
+                   scheduler=args.scheduler, progress=ProgressBar("cells"), fresh=args.fresh)
     reused = len(result.rows) - result.computed
+    print(f"sweep: {len(controllers)} controllers x {len(limits)} ankle limits x {len(scales)} mass scales, "
+          f"{args.steps} steps each, on {where}")
     print(f"{len(result.rows)} cells ({result.computed} computed now, {reused} from an earlier run)")
     for c in controllers:
         grid = result.grid(c)
@@ -246,12 +272,14 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 def cmd_view(args: argparse.Namespace) -> int:
     """Show a simulated walk (or the planned gait) in Meshcat, live or as a standalone HTML file."""
+    import signal
     import time
     import webbrowser
 
     from kneewalker.viz.meshcat_viewer import MeshcatViewer, ViewerError, gait_result
     from kneewalker.walker.result import SimResult
 
+    _output_file(args.html)
     biped = _biped(args)
     if args.result is not None:
         result = SimResult.load(args.result)
@@ -265,6 +293,10 @@ def cmd_view(args: argparse.Namespace) -> int:
         print(f"viewer: {viewer.url}  (Ctrl-C to stop)", flush=True)
         if not args.no_browser and not webbrowser.open(viewer.url):
             raise ViewerError(f"no web browser found: open {viewer.url} yourself, or pass --no-browser")
+        # SIGTERM (a supervisor) and SIGHUP (the terminal closed) end the viewer as Ctrl-C does: the with
+        # block then stops the server too.
+        for number in (signal.SIGTERM, signal.SIGHUP):
+            signal.signal(number, _interrupt)
         try:
             while viewer.server is None or viewer.server.poll() is None:
                 time.sleep(0.5)
@@ -272,6 +304,47 @@ def cmd_view(args: argparse.Namespace) -> int:
             pass
     return 0
 
+
+def _interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line on stderr and exit code 2, like every other error."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def _number(kind: type, check: Callable[[str, Any], Any]) -> Callable[[str], Any]:
+    """An argparse type: parse as ``kind`` and check with a :mod:`kneewalker.walker.validate` function."""
+    def convert(text: str) -> Any:
+        try:
+            value = kind(text)
+        except (ValueError, OverflowError) as exc:
+            raise argparse.ArgumentTypeError(f"not a {'whole number' if kind is int else 'number'}: {text!r}") \
+                from exc
+        try:
+            return check("value", value)
+        except WalkerError as exc:
+            raise argparse.ArgumentTypeError(str(exc).replace("value ", "", 1)) from exc
+    return convert
+
+
+def _int_in(low: int, high: int) -> Callable[[str], int]:
+    return _number(int, lambda name, x: validate.int_in(name, x, low, high))
+
+
+def _positive_up_to(upper: float) -> Callable[[str], float]:
+    return _number(float, lambda name, x: validate.bounded(name, x, upper))
+
+
+STEPS = _int_in(1, validate.MAX_STEPS)
+WORKERS = _int_in(1, validate.MAX_WORKERS)
+PORT = _int_in(1, 65535)
+LIMIT = _number(float, lambda name, x: x if x == float("inf") else validate.positive(name, x))
+MASS_SCALE = _positive_up_to(10.0)
+OMEGA_N = _positive_up_to(validate.MAX_OMEGA_N)
 
 #: The default robustness map: 41 ankle limits x 41 mass scales of 20-step walks.
 SWEEP_ANKLE_LIMITS = "1:41:1"
@@ -289,7 +362,7 @@ def add_backend(parser: argparse.ArgumentParser) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every sub-command."""
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="kneewalker",
         description="Planar biped with knees and rolling feet: model, gait optimization, "
                     "CTM/SMC/QP tracking control, the paper's study and a browser viewer.",
@@ -317,16 +390,16 @@ def build_parser() -> argparse.ArgumentParser:
     gait = add("gait", cmd_gait, "optimize a periodic gait (Hermite-Simpson collocation + IPOPT) and save it")
     gait.add_argument("--urdf", type=Path, help="walker URDF (default: the shipped average adult)")
     defaults = GaitOptions()
-    gait.add_argument("--step-time", type=float, default=DEFAULT_STEP_TIME,
+    gait.add_argument("--step-time", type=_positive_up_to(validate.MAX_STEP_TIME), default=DEFAULT_STEP_TIME,
                       help=f"step duration, s (default {DEFAULT_STEP_TIME})")
-    gait.add_argument("--step-length", type=float, default=DEFAULT_STEP_LENGTH,
+    gait.add_argument("--step-length", type=_positive_up_to(validate.MAX_STEP_LENGTH), default=DEFAULT_STEP_LENGTH,
                       help=f"foot-to-foot distance, m (default {DEFAULT_STEP_LENGTH})")
     gait.add_argument("--cost", choices=COSTS, default=defaults.cost,
                       help="integral of |T|^2 (default) or the paper's integral of L^2 + torque regularization")
     gait.add_argument("--method", choices=METHODS, default=defaults.method,
                       help=f"collocation method (default {defaults.method})")
-    gait.add_argument("--segments", type=int, default=defaults.segments,
-                      help=f"collocation segments (default {defaults.segments})")
+    gait.add_argument("--segments", type=_int_in(4, validate.MAX_SEGMENTS), default=defaults.segments,
+                      help=f"collocation segments, 4 to {validate.MAX_SEGMENTS} (default {defaults.segments})")
     gait.add_argument("--warm-start", type=Path, metavar="GAIT", help="start from a saved gait")
     gait.add_argument("--fit", choices=FITS, default=defaults.fit,
                       help="polynomial fit: the paper's least squares (default), or least squares held to the "
@@ -341,15 +414,16 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--gait", type=Path, help="gait JSON from `kneewalker gait` (default: plan the default gait)")
     sim.add_argument("--controller", choices=CONTROLLERS, required=True,
                      help="ctm: computed torque; smc: integral sliding mode; qp: torque-limited QP")
-    sim.add_argument("--steps", type=int, default=4, help="steps to walk (default 4)")
-    sim.add_argument("--ankle-limit", type=float, metavar="X", help="ankle torque limit, N m")
+    sim.add_argument("--steps", type=STEPS, default=4, help=f"steps to walk, 1 to {validate.MAX_STEPS} (default 4)")
+    sim.add_argument("--ankle-limit", type=LIMIT, metavar="X", help="ankle torque limit, N m")
     sim.add_argument("--torque-limits", metavar="a,b,c,d",
                      help="limits for ankle, stance knee, hip, swing knee, N m ('inf' for none)")
     group = sim.add_mutually_exclusive_group()
     group.add_argument("--plant-urdf", type=Path, help="simulate this walker while the controller keeps its model")
-    group.add_argument("--mass-scale", type=float, metavar="S",
+    group.add_argument("--mass-scale", type=MASS_SCALE, metavar="S",
                        help="plant with every mass and inertia scaled by S (e.g. 0.9 or 1.1)")
-    sim.add_argument("--omega-n", type=float, metavar="W", help="controller natural frequency, rad/s")
+    sim.add_argument("--omega-n", type=OMEGA_N, metavar="W",
+                     help=f"controller natural frequency, rad/s (at most {validate.MAX_OMEGA_N:g})")
     add_backend(sim)
     sim.add_argument("-o", "--output", type=Path, metavar="RESULT", help="save the run as JSON")
     sim.add_argument("--plot", type=Path, metavar="PNG", help="plot errors and torques per joint")
@@ -359,10 +433,10 @@ def build_parser() -> argparse.ArgumentParser:
               "Floquet multipliers) and write report.md, results.json and figures")
     rep.add_argument("-o", "--output", type=Path, default=Path("kneewalker-out"),
                      help="output folder (default ./kneewalker-out)")
-    rep.add_argument("--steps", type=int, default=4, help="steps per run, as in the paper (default 4)")
-    rep.add_argument("--long-steps", type=int, default=20, help="steps of the stability runs (default 20)")
+    rep.add_argument("--steps", type=STEPS, default=4, help="steps per run, as in the paper (default 4)")
+    rep.add_argument("--long-steps", type=STEPS, default=20, help="steps of the stability runs (default 20)")
     rep.add_argument("--urdf", type=Path, help="walker URDF (default: the shipped average adult)")
-    rep.add_argument("--workers", type=int, help="local worker processes (default: one per core)")
+    rep.add_argument("--workers", type=WORKERS, help="local worker processes (default: one per core)")
     rep.add_argument("--no-html", action="store_true", help="skip the standalone HTML animation")
     add_backend(rep)
     rep.add_argument("--quick", action="store_true",
@@ -382,12 +456,15 @@ def build_parser() -> argparse.ArgumentParser:
                          "41 limits)")
     sw.add_argument("--mass-scales", default=SWEEP_MASS_SCALES, metavar="START:STOP:STEP",
                     help=f"plant mass scales (STOP included), or a comma list (default {SWEEP_MASS_SCALES}: 41 scales)")
-    sw.add_argument("--steps", type=int, default=SWEEP_STEPS, help=f"steps per cell (default {SWEEP_STEPS})")
+    sw.add_argument("--steps", type=STEPS, default=SWEEP_STEPS, help=f"steps per cell (default {SWEEP_STEPS})")
     add_backend(sw)
     where = sw.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=int, help="local worker processes (default: one per core)")
+    where.add_argument("--workers", type=WORKERS, help="local worker processes (default: one per core)")
     where.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler, e.g. tcp://127.0.0.1:8786")
     sw.add_argument("-o", "--output", type=Path, required=True, help="output folder (cells kept for resuming)")
+    sw.add_argument("--fresh", action="store_true",
+                    help="discard the cells an earlier run left in the output folder (needed when its gait, walker, "
+                         "controllers or backend differ: a sweep never mixes cells of two setups)")
 
     view = add("view", cmd_view, "watch a simulated walk or the planned gait in the browser (Meshcat on "
                                  "127.0.0.1), or write it as a standalone HTML animation")
@@ -395,10 +472,11 @@ def build_parser() -> argparse.ArgumentParser:
     source = view.add_mutually_exclusive_group()
     source.add_argument("--result", type=Path, help="result JSON from `kneewalker simulate -o`")
     source.add_argument("--gait", type=Path, help="gait JSON: animate the planned gait (default: the default gait)")
-    view.add_argument("--steps", type=int, default=3, help="steps of a gait replay (default 3)")
+    view.add_argument("--steps", type=_int_in(1, validate.MAX_VIEW_STEPS), default=3,
+                      help=f"steps of a gait replay, 1 to {validate.MAX_VIEW_STEPS} (default 3)")
     view.add_argument("--html", type=Path, metavar="OUT", help="write a self-contained HTML animation and exit")
     view.add_argument("--no-browser", action="store_true", help="print the viewer URL without opening a browser")
-    view.add_argument("--port", type=int, help="viewer web port (default: first free from 7000)")
+    view.add_argument("--port", type=PORT, help="viewer web port, 1 to 65535 (default: first free from 7000)")
     return parser
 
 
@@ -412,7 +490,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"kneewalker: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     except OSError as exc:
-        print(f"kneewalker: error: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"kneewalker: error: {where}{exc.strerror or exc}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
         print("kneewalker: interrupted", file=sys.stderr)

@@ -157,8 +157,9 @@ def run_jobs(jobs: Iterable[Job], payload: Payload, *, workers: int | None = Non
             raise InvalidArgumentError("--scheduler needs Dask: pip install 'kneewalker[distributed]'") from exc
         try:
             client = Client(scheduler, timeout="10s")
-        except (OSError, TimeoutError) as exc:
-            raise WalkerError(f"cannot reach the Dask scheduler at {scheduler} ({exc})") from exc
+        except (OSError, TimeoutError, ValueError, TypeError) as exc:  # unreachable, or not an address at all
+            raise WalkerError(f"cannot reach the Dask scheduler at {scheduler!r} ({str(exc).splitlines()[0]})") \
+                from exc
         try:
             remote = client.scatter(payload, broadcast=True)
             futures = {client.submit(run_job, job, remote, pure=False): job for job in jobs}

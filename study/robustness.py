@@ -9,6 +9,7 @@ the rest. At the end the table is written as ``DIR/sweep.csv`` and
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
 import json
 import math
@@ -23,27 +24,71 @@ import numpy as np
 from kneewalker.study.parallel import Job, Payload, run_jobs
 from kneewalker.study.records import Outcome
 from kneewalker.study.scenarios import CONTROLLERS
+from kneewalker.walker import validate
+from kneewalker.walker.defaults import DEFAULT_CONTROL_RATE
 from kneewalker.walker.errors import DataFileError, InvalidArgumentError
-from kneewalker.walker.files import write_text_atomic
+from kneewalker.walker.files import read_capped, write_text_atomic
 
 CELLS_FILE = "cells.jsonl"
 
 
-def parse_range(text: str, name: str) -> list[float]:
-    """``START:STOP:STEP`` (STOP included) or a comma list or one number -> values."""
+#: Version of the cells' meaning; part of every setup fingerprint.
+CELLS_FORMAT = 2
+SETUP_FILE = "sweep-setup.json"
+
+
+def parse_range(text: str, name: str, limit: int = validate.MAX_CELLS) -> list[float]:
+    """``START:STOP:STEP`` (STOP included) or a comma list or one number -> finite positive values.
+
+    Raises:
+        InvalidArgumentError: naming the option ``name`` and the text given; also when the range would
+            hold more than ``limit`` values (checked before any list is built).
+    """
+    usage = f"{name} must be START:STOP:STEP or a comma list of positive numbers, got {text!r}"
     try:
         if ":" in text:
             parts = [float(p) for p in text.split(":")]
             if len(parts) != 3:
                 raise ValueError
             start, stop, step = parts
-            if step == 0 or (stop - start) * step < 0:
+            if not all(math.isfinite(x) for x in parts) or step == 0 or (stop - start) * step < 0:
                 raise ValueError
-            n = int(math.floor((stop - start) / step + 1e-9)) + 1
-            return [round(start + k * step, 10) for k in range(n)]
-        return [float(p) for p in text.split(",") if p.strip()]
+            count = math.floor((stop - start) / step + 1e-9) + 1
+            if count > limit:
+                raise InvalidArgumentError(f"{name} {text!r} holds {count:.3g} values, more than the {limit} allowed")
+            values = [round(start + k * step, 10) for k in range(int(count))]
+        else:
+            values = [float(p) for p in text.split(",") if p.strip()]
+            if len(values) > limit:
+                raise InvalidArgumentError(f"{name} holds {len(values)} values, more than the {limit} allowed")
+    except InvalidArgumentError:
+        raise
     except ValueError as exc:
-        raise InvalidArgumentError(f"{name} must be START:STOP:STEP or a comma list of numbers, got {text!r}") from exc
+        raise InvalidArgumentError(usage) from exc
+    if not values or not all(math.isfinite(x) and x > 0 for x in values):
+        raise InvalidArgumentError(usage)
+    return values
+
+
+def setup_fingerprint(payload: Payload) -> dict[str, str]:
+    """Everything a cell's result depends on besides its own controller, limit, mass scale and steps.
+
+    The gait's content, the walker URDF's content, the controllers' settings, the simulator backend,
+    the control rate and the cells' format, each hashed; ``setup`` hashes them all.
+    """
+    from kneewalker.study.scenarios import CONTROLLER_SETTINGS
+
+    def digest(obj: Any) -> str:
+        return hashlib.sha256(json.dumps(obj, sort_keys=True).encode()).hexdigest()[:16]
+
+    gait = {k: payload.gait.get(k) for k in ("step_time", "step_length", "polynomial", "grid", "method", "cost")}
+    try:
+        urdf = hashlib.sha256(Path(payload.urdf).read_bytes()).hexdigest()[:16]
+    except OSError as exc:
+        raise DataFileError(f"{payload.urdf}: cannot read the walker URDF ({exc.strerror or exc})") from exc
+    parts = {"gait": digest(gait), "urdf": urdf, "controllers": digest(CONTROLLER_SETTINGS),
+             "backend": payload.backend, "control rate": str(DEFAULT_CONTROL_RATE), "format": str(CELLS_FORMAT)}
+    return {**parts, "setup": digest(parts)}
 
 
 @dataclass
@@ -89,18 +134,26 @@ def _row(job: Job, outcome: Outcome) -> dict[str, Any]:
             "simulated_time": outcome.simulated_time, "wall_time": outcome.wall_time}
 
 
-def _read_cells(path: Path) -> dict[str, dict[str, Any]]:
+def _read_cells(path: Path, setup: str) -> dict[str, dict[str, Any]]:
+    """The finished cells of ``path``; refuses cells computed with another setup."""
     done: dict[str, dict[str, Any]] = {}
     if not path.exists():
         return done
-    lines = path.read_text().splitlines()
+    lines = read_capped(path, "sweep cells").splitlines()
     for number, line in enumerate(lines, 1):
         if not line.strip():
             continue
         try:
             entry = json.loads(line)
-            done[entry["key"]] = entry["row"]
-        except (json.JSONDecodeError, KeyError, TypeError) as exc:
+            key, row, theirs = entry["key"], entry["row"], entry.get("setup")
+            if not isinstance(key, str) or not isinstance(row, dict):
+                raise TypeError("a cell is a key and a row")
+            if theirs != setup:
+                raise DataFileError(f"{path}: line {number} was computed with another setup (gait, walker, "
+                                    "controllers, backend or format): pass --fresh to recompute, or choose another "
+                                    "output folder")
+            done[key] = row
+        except (json.JSONDecodeError, KeyError, TypeError, RecursionError) as exc:
             if number == len(lines):
                 # A last line cut short by an interruption: drop it (the cell is recomputed).
                 write_text_atomic(path, "".join(x + "\n" for x in lines[:-1]))
@@ -112,7 +165,7 @@ def _read_cells(path: Path) -> dict[str, dict[str, Any]]:
 def sweep(payload: Payload, *, controllers: Sequence[str], ankle_limits: Sequence[float],
           mass_scales: Sequence[float], steps: int, out_dir: str | Path, workers: int | None = None,
           scheduler: str | None = None, progress: Callable[[int, int], None] | None = None,
-          max_new_cells: int | None = None) -> SweepResult:
+          max_new_cells: int | None = None, fresh: bool = False) -> SweepResult:
     """Compute (or finish) a robustness map and write its files.
 
     Args:
@@ -126,16 +179,37 @@ def sweep(payload: Payload, *, controllers: Sequence[str], ankle_limits: Sequenc
         scheduler: Dask scheduler address.
         progress: callback (done, total).
         max_new_cells: stop after computing this many new cells (for staged runs); None = all.
+        fresh: discard the cells an earlier run left in ``out_dir`` (needed when its setup differs).
+
+    Raises:
+        InvalidArgumentError: a bad grid (before any work).
+        DataFileError: ``out_dir`` holds cells of another setup (and ``fresh`` is False), or unreadable cells.
     """
+    if not controllers:
+        raise InvalidArgumentError(f"controllers must name at least one of {', '.join(CONTROLLERS)}")
     for c in controllers:
         if c not in CONTROLLERS:
             raise InvalidArgumentError(f"controllers must be among {', '.join(CONTROLLERS)}; got {c!r}")
-    if not ankle_limits or not mass_scales or any(x <= 0 for x in (*ankle_limits, *mass_scales)):
+    if not ankle_limits or not mass_scales or any(not (math.isfinite(x) and x > 0)
+                                                  for x in (*ankle_limits, *mass_scales)):
         raise InvalidArgumentError("ankle limits and mass scales must be non-empty lists of positive numbers")
+    cells = len(controllers) * len(ankle_limits) * len(mass_scales)
+    if cells > validate.MAX_CELLS:
+        raise InvalidArgumentError(f"the map has {cells} cells, more than the {validate.MAX_CELLS} allowed")
+    steps = validate.int_in("steps", steps, 1, validate.MAX_STEPS)
+    if workers is not None:
+        validate.int_in("workers", workers, 1, validate.MAX_WORKERS)
+    fingerprint = setup_fingerprint(payload)
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OSError(exc.errno, exc.strerror or str(exc), str(out)) from exc
     cells_path = out / CELLS_FILE
-    done = _read_cells(cells_path)
+    if fresh:
+        cells_path.unlink(missing_ok=True)
+    done = _read_cells(cells_path, fingerprint["setup"])
+    write_text_atomic(out / SETUP_FILE, json.dumps(fingerprint, indent=1))
     jobs = [Job(c, float(a), float(m), int(steps)) for c in controllers for m in mass_scales for a in ankle_limits]
     todo = [j for j in jobs if j.key not in done]
     if max_new_cells is not None:
@@ -144,7 +218,7 @@ def sweep(payload: Payload, *, controllers: Sequence[str], ankle_limits: Sequenc
     with open(cells_path, "a") as fh:
         for job, outcome in run_jobs(todo, payload, workers=workers, scheduler=scheduler, progress=progress):
             row = _row(job, outcome["summary"])
-            fh.write(json.dumps({"key": job.key, "row": row}) + "\n")
+            fh.write(json.dumps({"key": job.key, "setup": fingerprint["setup"], "row": row}) + "\n")
             fh.flush()
             os.fsync(fh.fileno())
             done[job.key] = row

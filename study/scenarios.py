@@ -17,6 +17,12 @@ from kneewalker.walker.variants import urdf_variant
 
 CONTROLLERS = ("ctm", "smc", "qp")
 CONTROLLER_NAMES = {"ctm": "computed torque", "smc": "sliding mode", "qp": "torque QP"}
+#: The paper's gains of each controller (section III), as :func:`make_controller` sets them.
+CONTROLLER_SETTINGS = {
+    "ctm": {"omega_n": 40.0},
+    "smc": {"omega_n": 15.0, "epsilon": 0.5, "eta_c": 1.0, "K": [21.0, 16.0, 5.0, 5.0]},
+    "qp": {"omega_n": 40.0},
+}
 
 
 def make_controller(kind: str, biped: Biped, gait, *, omega_n: float | None = None,
@@ -32,12 +38,15 @@ def make_controller(kind: str, biped: Biped, gait, *, omega_n: float | None = No
         torque_limits: (4,) N m, used by "qp" (the others are saturated by the simulator).
     """
     dynamics = biped.dynamics_model("absolute")
+    settings = dict(CONTROLLER_SETTINGS.get(kind, {}))
+    if omega_n is not None:
+        settings["omega_n"] = omega_n
     if kind == "ctm":
-        return ComputedTorque(dynamics, gait, omega_n=40.0 if omega_n is None else omega_n)
+        return ComputedTorque(dynamics, gait, **settings)
     if kind == "smc":
-        return SlidingMode(dynamics, gait, omega_n=15.0 if omega_n is None else omega_n)
+        return SlidingMode(dynamics, gait, **settings)
     if kind == "qp":
-        return TorqueQP(dynamics, gait, omega_n=40.0 if omega_n is None else omega_n, torque_limits=torque_limits)
+        return TorqueQP(dynamics, gait, torque_limits=torque_limits, **settings)
     raise InvalidArgumentError(f"controller must be one of {', '.join(CONTROLLERS)}; got {kind!r}")
 
 

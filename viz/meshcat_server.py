@@ -11,15 +11,33 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import ctypes
+import ctypes.util
+import os
+import signal
 import sys
 
 HOST = "127.0.0.1"
+PR_SET_PDEATHSIG = 1
+
+
+def _end_with_parent(parent: int) -> None:
+    """Let the kernel end this server when the process that started it ends, however it ends (Linux)."""
+    with contextlib.suppress(OSError, AttributeError):
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+        libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+    if os.getppid() != parent:  # the parent was gone before the request took effect
+        sys.exit(0)
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--port", type=int, default=None, help="web port (default: first free from 7000)")
+    parser.add_argument("--parent", type=int, default=None, help="end when this process ends (its pid)")
     args = parser.parse_args(argv)
+    if args.parent is not None:
+        _end_with_parent(args.parent)
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))
 
     from meshcat.servers import zmqserver
 

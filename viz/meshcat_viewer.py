@@ -17,6 +17,7 @@ from __future__ import annotations
 import atexit
 import contextlib
 import io
+import os
 import subprocess
 import sys
 import time
@@ -45,7 +46,7 @@ class ViewerError(WalkerError, RuntimeError):
 
 def start_local_server(port: int | None = None, timeout: float = 20.0) -> tuple[subprocess.Popen, str, str]:
     """Start :mod:`kneewalker.viz.meshcat_server` (127.0.0.1 only); returns (process, zmq_url, web_url)."""
-    args = [sys.executable, "-u", "-m", "kneewalker.viz.meshcat_server"]
+    args = [sys.executable, "-u", "-m", "kneewalker.viz.meshcat_server", "--parent", str(os.getpid())]
     if port is not None:
         args += ["--port", str(port)]
     proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)

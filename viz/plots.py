@@ -8,8 +8,6 @@
 
 from __future__ import annotations
 
-import os
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -17,25 +15,16 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from kneewalker.walker.files import replace_atomic
 from kneewalker.walker.result import JOINTS, SimResult
 
 DPI = 100
 
 
 def _save(fig: Figure, path: str | Path) -> Path:
-    """PNG through a uniquely named temporary file in the same folder, renamed into place (removed on failure)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    """PNG written atomically (unique temporary name, removed on failure; mode from the umask)."""
     FigureCanvasAgg(fig)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".png")
-    os.close(fd)
-    try:
-        fig.savefig(tmp, dpi=DPI)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return replace_atomic(path, lambda tmp: fig.savefig(tmp, dpi=DPI, format="png"), suffix=".png")
 
 
 def _joint_grid_layout(fig: Figure) -> None:

@@ -41,6 +41,7 @@ from kneewalker.walker.body import (
     load_walker,
 )
 from kneewalker.walker.coordinates import A_INV, A_MATRIX, OFFSET, PHI
+from kneewalker.walker.errors import InvalidArgumentError, NonFiniteError
 from kneewalker.walker.impact import ImpactResult, relabel_absolute, solve_impact
 
 #: The shipped walker: ``urdf/`` sits beside ``walker/`` in the source tree and in the installed package.
@@ -161,7 +162,8 @@ class Biped:
         Raises:
             URDFError: if the file is missing, malformed or not a valid walker.
         """
-        return cls(load_walker(path), tuple(package_dirs or ()))
+        dirs = tuple(str(d) for d in (package_dirs or ()))
+        return cls(load_walker(path, dirs), dirs)
 
     @classmethod
     def default(cls) -> Biped:
@@ -206,9 +208,15 @@ class Biped:
             q_rel, v_rel: relative coordinates (rad, rad/s); v_rel may be None (zeros).
             x0: m, step-frame x of the stance disc's ground contact at theta = 0.
         """
+        q_rel = validate.vector("q_rel", q_rel, 4)
+        v_rel = None if v_rel is None else validate.vector("v_rel", v_rel, 4)
+        qf, vf = self.to_floating(q_rel, v_rel)
+        qf[0] += validate.finite("x0", x0)
+        return qf, vf
+
+    def to_floating(self, q_rel: np.ndarray, v_rel: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`floating_state` at x0 = 0 without argument checks (hot path: (4,) float arrays)."""
         qf = self.embedding @ q_rel + self._c["relative"]  # (R theta, R, theta, joints)
-        if x0:
-            qf[0] += x0
         vf = self.embedding @ v_rel if v_rel is not None else np.zeros(6)
         return qf, vf
 
@@ -222,7 +230,8 @@ class Biped:
         knee torques in N m). Units: M in kg m^2, C in kg m^2/s, G in N m.
         """
         validate.coords(coords)
-        return self._dynamics(self._work, validate.vector("q", q, 4), validate.vector("v", v, 4), coords)
+        return _finite("dynamics", self._dynamics(self._work, validate.vector("q", q, 4), validate.vector("v", v, 4),
+                                                  coords))
 
     def _dynamics(self, data: BipedData, q: np.ndarray, v: np.ndarray, coords: str
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -240,12 +249,12 @@ class Biped:
                          ) -> np.ndarray:
         """Accelerations (rad/s^2, in ``coords``) from physical joint torques T (N m)."""
         a = self._stance(q, v, T, coords).acceleration[2:6]
-        return A_MATRIX @ a if coords == "absolute" else a
+        return _finite("forward_dynamics", A_MATRIX @ a if coords == "absolute" else a)
 
     def _stance(self, q: np.ndarray, v: np.ndarray, T: np.ndarray, coords: str) -> StanceDynamics:
         """Checked arguments in ``coords`` -> :meth:`stance_dynamics` on the private workspace."""
         validate.coords(coords)
-        qf, vf = self.floating_state(self._rel(q, coords), self._rel_v(v, coords))
+        qf, vf = self.to_floating(self._rel(q, coords), self._rel_v(v, coords))
         return self.stance_dynamics(self._work, qf, vf, validate.vector("T", T, 4))
 
     def stance_dynamics(self, data: BipedData, q_float: np.ndarray, v_float: np.ndarray, T: np.ndarray
@@ -282,7 +291,7 @@ class Biped:
     def contact_force(self, q: np.ndarray, v: np.ndarray, T: np.ndarray, coords: str = "absolute"
                       ) -> ContactForce:
         """Ground reaction on the stance foot during stance (N), from the constrained dynamics."""
-        lam = self._stance(q, v, T, coords).contact_force
+        lam = _finite("contact_force", self._stance(q, v, T, coords).contact_force)
         return ContactForce(float(lam[0]), float(lam[1]))
 
     # ------------------------------------------------------------------ kinematics
@@ -302,6 +311,7 @@ class Biped:
         centre = data.oMi[j].translation[xz]
         swing = data.oMf[self._swing_frame].translation[xz]
         R = self.foot_radius
+        _finite("points", data.oMi[j + 3].translation, swing)
         return {
             "stance_contact": centre - np.array([0.0, R]),
             "stance_foot_centre": centre.copy(),
@@ -325,7 +335,7 @@ class Biped:
             data: the caller's workspace (:meth:`create_data`).
             q_rel: relative coordinates (rad).
         """
-        qf, _ = self.floating_state(q_rel)
+        qf, _ = self.to_floating(q_rel)
         model, d = self.model, data.pin
         pin.forwardKinematics(model, d, qf)
         swing = pin.updateFramePlacement(model, d, self._swing_frame).translation
@@ -354,6 +364,9 @@ class Biped:
             q_float: floating configuration (6,).
             swing: True for the swing foot, False for the stance foot.
         """
+        q_float = validate.vector("q_float", q_float, 6)
+        if not isinstance(swing, bool | np.bool_):
+            raise InvalidArgumentError(f"swing must be True or False, got {swing!r}")
         frame = self._swing_frame if swing else self._stance_frame
         J = pin.computeFrameJacobian(self.model, self._work.pin, q_float, frame, pin.LOCAL_WORLD_ALIGNED)
         # v_point = v_centre + w x (0, 0, -R): x gains -R w_y.
@@ -383,7 +396,7 @@ class Biped:
         """
         validate.coords(coords)
         q_rel, v_rel = self._rel(q, coords), self._rel_v(v, coords)
-        qf, vf = self.floating_state(q_rel, v_rel)
+        qf, vf = self.to_floating(q_rel, v_rel)
         kkt = solve_impact(self.model, self._work.pin, qf, vf, self.foot_point_jacobian(qf, swing=True))
         liftoff = self.foot_point_jacobian(qf, swing=False) @ kkt.v_after
         # Absolute link angular rates are cumulative sums of the pitch and joint rates.
@@ -392,6 +405,7 @@ class Biped:
         x_shift = float(swing_centre_x - self.foot_radius * q_new[0])
         if coords == "relative":
             q_new, v_new = coordinates.to_relative(q_new, v_new)
+        _finite("impact", q_new, v_new, kkt.impulse, liftoff)
         return ImpactResult(q_new, v_new, kkt.impulse, kkt.energy_lost, liftoff, x_shift)
 
     def relabel(self, q: np.ndarray, v: np.ndarray, coords: str = "absolute") -> tuple[np.ndarray, np.ndarray]:
@@ -407,6 +421,16 @@ class Biped:
     def dynamics_model(self, coords: str = "absolute") -> BipedDynamics:
         """The walker as a controller's dynamics interface (M, C, G and the torque map)."""
         return BipedDynamics(self, validate.coords(coords))
+
+
+def _finite(what: str, *values):
+    """``values`` (one, or all as a tuple) if every number is finite; NonFiniteError otherwise."""
+    for value in values:
+        parts = value if isinstance(value, tuple) else (value,)
+        if not all(np.isfinite(x).all() for x in parts):
+            raise NonFiniteError(f"Biped.{what}: finite arguments gave non-finite results (a state far outside "
+                                 "any walk: check the magnitudes of the angles and rates)")
+    return values[0] if len(values) == 1 else values
 
 
 class BipedDynamics:

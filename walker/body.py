@@ -15,8 +15,12 @@ message naming the file, the element and the offending value.
 
 from __future__ import annotations
 
+import contextlib
 import math
+import os
+import sys
 import xml.etree.ElementTree as ET
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -25,6 +29,7 @@ import pinocchio as pin
 import yourdfpy
 
 from kneewalker.walker.errors import URDFError
+from kneewalker.walker.validate import MAX_URDF_BYTES
 
 #: Names of the three root joints of the floating planar model (x, z, pitch).
 ROOT_JOINTS = ("root_x", "root_z", "root_pitch")
@@ -113,20 +118,112 @@ def _fail(path: Path, element: str, message: str) -> URDFError:
     return URDFError(f"{path}: {element}: {message}")
 
 
-def _parse(path: Path) -> yourdfpy.URDF:
-    if not path.is_file():
-        raise URDFError(f"{path}: file not found")
+#: Numeric attributes of URDF elements: (tag, attribute) -> how many numbers.
+_NUMBERS = {("origin", "xyz"): 3, ("origin", "rpy"): 3, ("axis", "xyz"): 3, ("mass", "value"): 1,
+            ("cylinder", "radius"): 1, ("cylinder", "length"): 1, ("sphere", "radius"): 1, ("box", "size"): 3,
+            ("mesh", "scale"): 3, ("limit", "lower"): 1, ("limit", "upper"): 1, ("limit", "effort"): 1,
+            ("limit", "velocity"): 1, ("dynamics", "damping"): 1, ("dynamics", "friction"): 1,
+            **{("inertia", k): 1 for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")}}
+_MESH_FORMATS = (".stl", ".dae", ".obj", ".ply")
+
+
+def _describe(element: ET.Element, parents: dict[ET.Element, ET.Element]) -> str:
+    """``link 'shank' <visual><geometry><mesh>``: the named ancestor and the path down to ``element``."""
+    tags = []
+    node: ET.Element | None = element
+    while node is not None and node.tag not in ("link", "joint", "robot"):
+        tags.append(f"<{node.tag}>")
+        node = parents.get(node)
+    owner = f"{node.tag} '{node.get('name')}' " if node is not None and node.tag != "robot" else ""
+    return owner + "".join(reversed(tags))
+
+
+def _prevalidate(path: Path, root: ET.Element, package_dirs: tuple[str, ...]) -> None:
+    """What the C++ URDF parser would reject with a multi-line message (or accept and fail on later)."""
+    parents = {child: parent for parent in root.iter() for child in parent}
+    for kind in ("link", "joint"):
+        seen: set[str] = set()
+        for element in root.findall(kind):
+            name = element.get("name")
+            if not name:
+                raise _fail(path, f"<{kind}>", "has no name")
+            if name in seen:
+                raise _fail(path, f"{kind} '{name}'", f"the name is used by two <{kind}> elements")
+            seen.add(name)
+    for element in root.iter():
+        for attribute, value in element.attrib.items():
+            count = _NUMBERS.get((element.tag, attribute))
+            if count is None:
+                continue
+            try:
+                numbers = [float(x) for x in value.split()]
+            except ValueError:
+                numbers = []
+            if len(numbers) != count or not all(math.isfinite(x) for x in numbers):
+                raise _fail(path, f"{_describe(element, parents)} {attribute}",
+                            f"must be {count} finite number{'s' if count > 1 else ''}, got {value!r}")
+        if element.tag == "mesh":
+            _check_mesh(path, element.get("filename") or "", _describe(element, parents), package_dirs)
+
+
+def _check_mesh(path: Path, filename: str, where: str, package_dirs: tuple[str, ...]) -> None:
+    """A mesh must be a local file of a known format: remote URLs are not fetched."""
+    if "://" in filename and not filename.startswith(("package://", "file://")):
+        raise _fail(path, f"{where} filename", f"only local meshes are read (package:// or a file), got {filename!r}")
+    if filename.startswith("package://"):
+        rest = filename[len("package://"):]
+        candidates = [Path(d) / rest for d in package_dirs]
+        if not any(c.is_file() for c in candidates):
+            searched = ", ".join(str(d) for d in package_dirs) or "no package folders (pass package_dirs)"
+            raise _fail(path, f"{where} filename", f"{filename!r} not found in {searched}")
+        target = next(c for c in candidates if c.is_file())
+    else:
+        local = filename[len("file://"):] if filename.startswith("file://") else filename
+        target = Path(local) if Path(local).is_absolute() else path.parent / local
+        if not target.is_file():
+            raise _fail(path, f"{where} filename", f"mesh file {str(target)!r} not found")
+    if target.suffix.lower() not in _MESH_FORMATS:
+        raise _fail(path, f"{where} filename", f"{filename!r} is not a mesh ({', '.join(_MESH_FORMATS)})")
+
+
+@contextlib.contextmanager
+def quiet_stderr() -> Iterator[None]:
+    """Keep a C++ library's diagnostics (urdfdom's) off the user's terminal: fd 2 goes to /dev/null."""
+    sys.stderr.flush()
+    saved = os.dup(2)
     try:
-        root = ET.parse(path).getroot()
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 2)
+            yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+
+
+def _parse(path: Path, package_dirs: tuple[str, ...] = ()) -> yourdfpy.URDF:
+    if not path.is_file():
+        raise URDFError(f"{path}: file not found" if not path.exists() else f"{path}: not a regular file")
+    if path.stat().st_size > MAX_URDF_BYTES:
+        raise URDFError(f"{path}: larger than the {MAX_URDF_BYTES // 2**20} MiB a walker URDF may have")
+    raw = path.read_bytes()
+    try:
+        raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise URDFError(f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start}); save the URDF as UTF-8") \
+            from exc
+    try:
+        root = ET.fromstring(raw)
     except ET.ParseError as exc:
         raise URDFError(f"{path}: not well-formed XML ({exc})") from exc
     if root.tag != "robot":
         raise _fail(path, f"<{root.tag}>", "the root element must be <robot>")
+    _prevalidate(path, root, package_dirs)
     try:
         return yourdfpy.URDF.load(str(path), build_scene_graph=False, load_meshes=False,
                                   load_collision_meshes=False)
     except Exception as exc:  # yourdfpy raises assorted types for bad content
-        raise URDFError(f"{path}: cannot be read as URDF ({exc})") from exc
+        raise URDFError(f"{path}: cannot be read as URDF ({str(exc).splitlines()[0] if str(exc) else exc!r})") \
+            from exc
 
 
 def _check_inertials(path: Path, robot: yourdfpy.Robot) -> None:
@@ -312,11 +409,12 @@ def _check_identical_legs(path: Path, floating: pin.Model, data: pin.Data, segme
     return bodies
 
 
-def load_walker(path: str | Path) -> LoadedWalker:
+def load_walker(path: str | Path, package_dirs: tuple[str, ...] = ()) -> LoadedWalker:
     """Read, validate and model a walker URDF.
 
     Args:
         path: URDF file.
+        package_dirs: folders where ``package://`` meshes are looked for.
 
     Returns:
         The validated :class:`LoadedWalker`.
@@ -325,7 +423,7 @@ def load_walker(path: str | Path) -> LoadedWalker:
         URDFError: the file is missing, malformed, or not a valid walker.
     """
     path = Path(path)
-    urdf = _parse(path)
+    urdf = _parse(path, tuple(str(d) for d in package_dirs))
     robot = urdf.robot
     _check_inertials(path, robot)
     segments, joints = _chain(path, robot)
@@ -339,9 +437,11 @@ def load_walker(path: str | Path) -> LoadedWalker:
         raise _fail(path, f"link '{segments[3]}' <collision><cylinder radius>",
                     f"both feet must have the same radius, got {radius_a} and {radius_b}")
     try:
-        fixed = pin.buildModelFromUrdf(str(path))
+        with quiet_stderr():
+            fixed = pin.buildModelFromUrdf(str(path))
     except Exception as exc:
-        raise URDFError(f"{path}: Pinocchio cannot build it ({exc})") from exc
+        raise URDFError(f"{path}: Pinocchio cannot build it ({str(exc).splitlines()[0] if str(exc) else exc!r})") \
+            from exc
     floating = _floating_model(fixed, centre_a)
 
     swing_joint = floating.njoints - 1
@@ -360,6 +460,11 @@ def load_walker(path: str | Path) -> LoadedWalker:
     m_t, c_t, i_t = (m_tb, c_tb, i_tb) if m_tb <= m_ta else (m_ta, c_ta, i_ta)
     thigh_length = float(hip[1] - knee_a[1])
     centre_below_knee = float(knee_a[1])
+    if radius_a > thigh_length + centre_below_knee:
+        # A rolling foot is a short arc under the shank, not a wheel larger than the leg.
+        raise _fail(path, f"link '{segments[0]}' <collision><cylinder radius>",
+                    f"foot radius {radius_a} m exceeds the leg from hip to arc centre "
+                    f"({thigh_length + centre_below_knee:.4f} m)")
     thigh = Segment(segments[2] if m_tb <= m_ta else segments[1], m_t, thigh_length, float(hip[1] - c_t[1]), i_t)
     shank = Segment(segments[3], m_sb, centre_below_knee + radius_a, float(knee_a[1] - c_sb[1]), i_sb)
     body = BodyDescription(

@@ -27,3 +27,7 @@ class DataFileError(WalkerError, ValueError):
 
 class SolverError(WalkerError, RuntimeError):
     """A numerical solve did not succeed."""
+
+
+class NonFiniteError(WalkerError, ArithmeticError):
+    """A computation from finite inputs came out NaN or infinite (a controller far outside its range)."""

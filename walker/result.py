@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass, field
+import math
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -11,6 +12,7 @@ import numpy as np
 
 from kneewalker.walker.errors import DataFileError
 from kneewalker.walker.files import check_format, read_json, write_text_atomic
+from kneewalker.walker.validate import MAX_STEPS
 
 FORMAT = "kneewalker-simulation"
 VERSION = 1
@@ -190,16 +192,43 @@ class SimResult:
             arr = data["arrays"]
             n = len(arr["t"])
             arrays = {k: np.asarray(arr[k], dtype=float) for k in ("t", "q", "v", "T", "q_desired", "contact",
-                                                                 "x_offset")}
+                                                                 "x_offset", "step")}
             for k, width in (("q", 4), ("v", 4), ("T", 4), ("q_desired", 4), ("contact", 2)):
                 if arrays[k].shape != (n, width):
                     raise ValueError(f"array '{k}' has shape {arrays[k].shape}, expected ({n}, {width})")
-            failure = Failure(**data["failure"]) if data.get("failure") else None
-            impacts = [ImpactEvent(**{k: tuple(v) if isinstance(v, list) else v for k, v in e.items()})
-                       for e in data["impacts"]]
-            return cls(arrays["t"], np.asarray(arr["step"], dtype=int), arrays["q"], arrays["v"], arrays["T"],
+            for k in ("x_offset", "step"):
+                if arrays[k].shape != (n,):
+                    raise ValueError(f"array '{k}' has shape {arrays[k].shape}, expected ({n},)")
+            for k, a in arrays.items():
+                if not np.isfinite(a).all():
+                    raise ValueError(f"array '{k}' holds non-finite numbers")
+            if n and np.any(np.diff(arrays["t"]) < 0):
+                raise ValueError("array 't' must not decrease")
+            if np.any(np.abs(arrays["step"]) > MAX_STEPS):
+                raise ValueError(f"array 'step' must hold step indices from 0 to {MAX_STEPS}")
+            step = arrays["step"].astype(int)
+            if np.any(step != arrays["step"]) or np.any(step < 0):
+                raise ValueError("array 'step' must hold step indices (whole numbers >= 0)")
+            failure = Failure(**_record(data["failure"], Failure)) if data.get("failure") else None
+            impacts = [ImpactEvent(**{k: tuple(float(x) for x in v) if isinstance(v, list) else v
+                                      for k, v in _record(e, ImpactEvent).items()}) for e in data["impacts"]]
+            counts = [data["steps_requested"], data["steps_completed"]]
+            if any(isinstance(c, bool) or not isinstance(c, int) or not 0 <= c <= MAX_STEPS for c in counts):
+                raise ValueError(f"step counts must be whole numbers from 0 to {MAX_STEPS}, got {counts}")
+            return cls(arrays["t"], step, arrays["q"], arrays["v"], arrays["T"],
                        arrays["q_desired"], arrays["contact"], arrays["x_offset"], impacts,
-                       int(data["steps_requested"]), int(data["steps_completed"]), failure, float(data["wall_time"]),
-                       dict(data.get("info") or {}))
-        except (KeyError, TypeError, ValueError) as exc:
+                       counts[0], counts[1], failure, float(data["wall_time"]), dict(data.get("info") or {}))
+        except (KeyError, TypeError, ValueError, AttributeError, IndexError) as exc:
             raise DataFileError(f"{path}: malformed result file ({exc})") from exc
+
+
+def _record(entry: Any, kind: type) -> dict[str, Any]:
+    """A stored event as a dict with exactly ``kind``'s fields, numbers finite (ValueError/TypeError otherwise)."""
+    names = [f.name for f in fields(kind)]
+    if not isinstance(entry, dict) or sorted(entry) != sorted(names):
+        raise TypeError(f"a {kind.__name__} entry must have the fields {', '.join(names)}, got {entry!r:.80}")
+    for key, value in entry.items():
+        values = value if isinstance(value, list) else [value]
+        if any(isinstance(x, float) and not math.isfinite(x) for x in values):
+            raise ValueError(f"{kind.__name__} field '{key}' is not finite")
+    return entry

@@ -31,7 +31,7 @@ import numpy as np
 from kneewalker.walker import coordinates, validate
 from kneewalker.walker.biped import Biped, BipedDynamics, StepKinematics
 from kneewalker.walker.defaults import DEFAULT_CONTROL_RATE, DEFAULT_STEP_TIME
-from kneewalker.walker.errors import InvalidArgumentError
+from kneewalker.walker.errors import InvalidArgumentError, NonFiniteError
 from kneewalker.walker.result import (
     FALL,
     KNEE_HYPEREXTENSION,
@@ -168,7 +168,8 @@ class Simulator:
         self.control_rate = validate.positive("control_rate", control_rate)
         self.step_time = validate.positive("step_time", step_time)
         leg = self.plant.body.leg_length
-        self.min_step_length = 0.25 * leg if min_step_length is None else float(min_step_length)
+        self.min_step_length = 0.25 * leg if min_step_length is None else \
+            validate.non_negative("min_step_length", min_step_length)
         self.substeps = validate.positive_int("substeps", substeps)
         self.backend = validate.choice("backend", backend, BACKENDS)
         self.scuff_tolerance = 1e-4  # m of swing-foot penetration tolerated behind the stance foot
@@ -185,7 +186,7 @@ class Simulator:
         Pinocchio call without conversions.
         """
         plant, data = self.plant, self._data
-        qf, vf = plant.floating_state(q, v)
+        qf, vf = plant.to_floating(q, v)
         x = np.concatenate((qf, vf))
         a1, contact = plant.stance_dynamics(data, qf, vf, T)
         k1 = np.concatenate((vf, a1))
@@ -221,7 +222,7 @@ class Simulator:
             The :class:`SimResult` (check ``failure`` and ``steps_completed``); its
             ``info["backend"]`` says which path ran ("compiled", "virtual machine" or "python").
         """
-        steps = validate.positive_int("steps", steps)
+        steps = validate.int_in("steps", steps, 1, validate.MAX_STEPS)
         controller = self.controller
         reference = controller.reference
         if q0 is None or v0 is None:
@@ -290,7 +291,14 @@ class Simulator:
         height = kinematics(q).swing_height
         while run.failure is None and not trace.full:
             t = run.t
-            T_cmd = np.asarray(controller.torque(t - run.t_step, qc, vc), dtype=float)
+            try:
+                T_cmd = np.asarray(controller.torque(t - run.t_step, qc, vc), dtype=float)
+            except NonFiniteError as exc:  # a controller far outside its range: the walk ends, as a result
+                run.failure = Failure(NON_FINITE, t, run.step, str(exc))
+                break
+            if T_cmd.shape != (4,):
+                raise InvalidArgumentError(f"{type(controller).__name__}.torque must return 4 torques (N m), "
+                                           f"got shape {T_cmd.shape}")
             T = np.minimum(np.maximum(T_cmd, -limits), limits) if limited else T_cmd
             run.saturated += limited and not np.array_equal(T, T_cmd)
             if not math.isfinite(float(T @ T)):
@@ -410,7 +418,7 @@ class Simulator:
     def _record_last(self, run: _Run, q: np.ndarray, v: np.ndarray, T: np.ndarray, qc: np.ndarray,
                      vc: np.ndarray, ref_q) -> None:
         """The sample at the last touchdown: post-impact state, the held torque, Pinocchio's contact force."""
-        qf, vf = self.plant.floating_state(q, v)
+        qf, vf = self.plant.to_floating(q, v)
         contact = self.plant.stance_dynamics(self._data, qf, vf, T).contact_force
         run.trace.add(run.t, run.step, run.x_offset, qc, vc, T, ref_q(0.0) if ref_q is not None else qc, contact)
 

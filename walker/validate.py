@@ -1,7 +1,8 @@
-"""The one boundary helper: argument checks with messages that name the value.
+"""The one boundary helper: argument checks with messages that name the value, and the documented bounds.
 
 Public functions call these on entry; internal hot paths (the simulator's
-inner loop) skip them and work on already-checked arrays.
+inner loop) skip them and work on already-checked arrays. Every bound below
+is checked before any allocation or work it limits (README, "Limits").
 """
 
 from __future__ import annotations
@@ -14,6 +15,27 @@ import numpy as np
 from kneewalker.walker.errors import InvalidArgumentError
 
 COORDS = ("absolute", "relative")
+
+#: Steps of one simulated walk.
+MAX_STEPS = 10_000
+#: Steps of a gait replay in the viewer.
+MAX_VIEW_STEPS = 200
+#: Collocation segments of a gait.
+MAX_SEGMENTS = 400
+#: Cells of one robustness map.
+MAX_CELLS = 200_000
+#: Local worker processes.
+MAX_WORKERS = 256
+#: rad/s, controller natural frequency.
+MAX_OMEGA_N = 1.0e4
+#: Bytes of an input file (gait, result, sweep cells).
+MAX_INPUT_BYTES = 64 * 2**20
+#: Bytes of a URDF file.
+MAX_URDF_BYTES = 8 * 2**20
+#: s, step time of a gait.
+MAX_STEP_TIME = 60.0
+#: m, step length of a gait.
+MAX_STEP_LENGTH = 10.0
 
 
 def vector(name: str, value: object, size: int) -> np.ndarray:
@@ -32,9 +54,47 @@ def vector(name: str, value: object, size: int) -> np.ndarray:
             raise InvalidArgumentError(f"{name} must be a vector of {size} numbers, got {value!r}") from exc
     if arr.size != size:
         raise InvalidArgumentError(f"{name} must have {size} entries, got {arr.size}")
-    if not math.isfinite(float(arr @ arr)):  # NaN/inf anywhere poisons the sum of squares
+    if not np.isfinite(arr).all():
         raise InvalidArgumentError(f"{name} must be finite, got {arr.tolist()}")
     return arr
+
+
+def finite(name: str, value: object) -> float:
+    """Return ``value`` as a finite float."""
+    if isinstance(value, bool | str | bytes):
+        raise InvalidArgumentError(f"{name} must be a number, got {value!r}")
+    try:
+        x = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError, OverflowError) as exc:
+        raise InvalidArgumentError(f"{name} must be a number, got {value!r}") from exc
+    if not math.isfinite(x):
+        raise InvalidArgumentError(f"{name} must be finite, got {value!r}")
+    return x
+
+
+def non_negative(name: str, value: object) -> float:
+    """Return ``value`` as a finite float >= 0."""
+    x = finite(name, value)
+    if x < 0.0:
+        raise InvalidArgumentError(f"{name} must be >= 0, got {value!r}")
+    return x
+
+
+def bounded(name: str, value: object, upper: float) -> float:
+    """Return ``value`` as a finite float in (0, upper]."""
+    x = positive(name, value)
+    if x > upper:
+        raise InvalidArgumentError(f"{name} must be at most {upper:g}, got {value!r}")
+    return x
+
+
+def int_in(name: str, value: object, low: int, high: int) -> int:
+    """Return ``value`` as an int in [low, high] (the bound named in the error)."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise InvalidArgumentError(f"{name} must be a whole number from {low} to {high}, got {value!r}")
+    if not low <= int(value) <= high:
+        raise InvalidArgumentError(f"{name} must be from {low} to {high}, got {value!r}")
+    return int(value)
 
 
 def choice(name: str, value: str, options: Iterable[str]) -> str:
@@ -52,9 +112,11 @@ def coords(value: str) -> str:
 
 def positive(name: str, value: object) -> float:
     """Return ``value`` as a finite float > 0."""
+    if isinstance(value, bool | str | bytes):
+        raise InvalidArgumentError(f"{name} must be a positive number, got {value!r}")
     try:
         x = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:
         raise InvalidArgumentError(f"{name} must be a positive number, got {value!r}") from exc
     if not math.isfinite(x) or x <= 0.0:
         raise InvalidArgumentError(f"{name} must be a positive number, got {value!r}")
