@@ -77,31 +77,35 @@ def bench_model() -> None:
 def bench_gait() -> None:
     import subprocess
 
-    from kneewalker.planning import GaitPlanner, optimize_gait
+    from kneewalker.planning import GaitPlanner, optimize_gait, optimize_gaits
     from kneewalker.walker import Biped
 
     biped = Biped.default()
-    t0 = time.perf_counter()
-    planner = GaitPlanner(biped)
-    gait = optimize_gait(biped, planner=planner)
-    cold = time.perf_counter() - t0
-    s = gait.solver
-    row("cold start, in-process (all set-up included)", f"{cold:.2f} s",
-        f"{s['iterations']} it; IPOPT {s['seconds']:.2f} s, solver set-up {s['setup_seconds']:.2f} s (target < 1.0 s)")
-    t0 = time.perf_counter()
-    warm = optimize_gait(biped, step_length=gait.step_length * 1.05, initial_guess=gait, planner=planner)
-    first_warm = time.perf_counter() - t0
-    row("warm start +5% length, first (new solver)", f"{first_warm:.2f} s", f"{warm.solver['iterations']} it")
-    t0 = time.perf_counter()
-    warm = optimize_gait(biped, step_length=gait.step_length * 1.05, initial_guess=gait, planner=planner)
-    again = time.perf_counter() - t0
-    row("warm start +5% length, cached solver", f"{again:.2f} s",
-        f"{warm.solver['iterations']} it (target < 0.3 s)")
-    for segments in (20, 40, 80, 160):
+    for label, refine in (("uniform 24-segment mesh (the old configuration)", False),
+                          ("refined to replay error 1e-5 rad (the default)", True)):
         t0 = time.perf_counter()
-        g = optimize_gait(biped, segments=segments, planner=GaitPlanner(biped))
-        row(f"cold start, {segments} segments", f"{time.perf_counter() - t0:.2f} s",
-            f"{g.solver['iterations']} it, IPOPT {g.solver['seconds']:.2f} s, set-up {g.solver['setup_seconds']:.2f} s")
+        planner = GaitPlanner(biped)
+        gait = optimize_gait(biped, planner=planner, refine=refine)
+        cold = time.perf_counter() - t0
+        s, c = gait.solver, gait.checks
+        target = " (target <= 0.5 s)" if refine else ""
+        row(f"cold solve, {label}", f"{cold:.2f} s",
+            f"{gait.segments} segments, {s.get('refinements', 0)} refinements, replay error "
+            f"{c.replay_error:.1e} rad{target}")
+        planner_warm = planner
+        optimize_gait(biped, step_length=gait.step_length * 1.05, initial_guess=gait, planner=planner_warm,
+                      refine=refine)  # builds the warm solver of this structure
+        t0 = time.perf_counter()
+        warm = optimize_gait(biped, step_length=gait.step_length * 1.05, initial_guess=gait, planner=planner_warm,
+                             refine=refine)
+        row(f"warm solve +5% length, {'refined' if refine else 'uniform'}", f"{time.perf_counter() - t0:.2f} s",
+            f"{warm.solver['iterations']} it, cached solver{' (target <= 0.15 s)' if refine else ''}")
+        t0 = time.perf_counter()
+        family = optimize_gaits(biped, [0.55, 0.60, 0.65, 0.70, 0.75, 0.80], planner=GaitPlanner(biped),
+                                refine=refine)
+        row(f"continuation 0.55 -> 0.80 m in 6, {'refined' if refine else 'uniform'}",
+            f"{time.perf_counter() - t0:.2f} s",
+            f"{sum(g.solver['iterations'] for g in family)} it in all{' (target <= 1.5 s)' if refine else ''}")
     t0 = time.perf_counter()
     subprocess.run([shutil.which("kneewalker") or "kneewalker", "gait", "-o", "/tmp/kneewalker-bench-gait.json"],
                    check=True, capture_output=True)

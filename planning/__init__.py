@@ -3,7 +3,7 @@
 from kneewalker.planning.collocation import METHODS, Collocation, transcribe
 from kneewalker.planning.gait import Gait, GaitChecks
 from kneewalker.planning.gait_nlp import COSTS, GaitNLP, GaitOptions, JointRanges, build_gait_nlp, solve_gait_nlp
-from kneewalker.planning.optimize import GaitOptimizationError, GaitPlanner, optimize_gait
+from kneewalker.planning.optimize import GaitOptimizationError, GaitPlanner, optimize_gait, optimize_gaits
 from kneewalker.planning.symbolic_walker import SymbolicWalker
 from kneewalker.walker.symbolic import SymbolicModel
 
@@ -22,6 +22,7 @@ __all__ = [
     "SymbolicWalker",
     "build_gait_nlp",
     "optimize_gait",
+    "optimize_gaits",
     "solve_gait_nlp",
     "transcribe",
 ]

@@ -26,6 +26,7 @@ import casadi as ca
 import numpy as np
 
 from kneewalker.walker import validate
+from kneewalker.walker.errors import InvalidArgumentError
 
 METHODS = ("hermite-simpson", "trapezoid")
 
@@ -62,6 +63,7 @@ class Collocation:
         q, v, a, u: SX expressions at each node, in the order of ``times``.
         knot: indices into the node lists of the knots (0 .. N).
         defects: SX column of the defect and dynamics-residual equalities.
+        outputs: per node, the residual function's entries past the first nq (often empty).
         slices: where each variable kind sits in ``x``: name -> (start, stop, stride info).
     """
 
@@ -80,31 +82,34 @@ class Collocation:
     defects: ca.SX
     index: dict[str, np.ndarray] = field(default_factory=dict)
     duration_expr: object = None
-
-    @property
-    def step(self):
-        """Segment length h (s): a number, or an expression when the duration is an NLP parameter."""
-        return (self.duration if self.duration_expr is None else self.duration_expr) / self.segments
+    outputs: list = field(default_factory=list)
+    mesh: np.ndarray | None = None
+    mesh_expr: object = None
+    widths: list = field(default_factory=list)
 
     def quadrature(self, values: list) -> ca.SX:
         """Integral over the duration of a scalar given at every node (Simpson or trapezoid)."""
-        h = self.step
         total = 0
         if self.method == "hermite-simpson":
-            for k in range(self.segments):
+            for k, h in enumerate(self.widths):
                 i = 2 * k
                 total += h / 6.0 * (values[i] + 4 * values[i + 1] + values[i + 2])
         else:
-            for k in range(self.segments):
+            for k, h in enumerate(self.widths):
                 total += h / 2.0 * (values[k] + values[k + 1])
         return total
 
     def unpack(self, x_value: np.ndarray) -> dict[str, np.ndarray]:
         """Numeric node values of a solution vector: t (n,), q, v, a (n, nq), u (n, nu)."""
-        inputs = [self.x] if self.duration_expr is None else [self.x, self.duration_expr]
+        inputs, values = [self.x], [x_value]
+        if self.duration_expr is not None:
+            inputs.append(self.duration_expr)
+            values.append(self.duration)
+        if self.mesh_expr is not None:
+            inputs.append(self.mesh_expr)
+            values.append(self.mesh)
         f = ca.Function("unpack", inputs, [ca.horzcat(*self.q).T, ca.horzcat(*self.v).T,
                                            ca.horzcat(*self.a).T, ca.horzcat(*self.u).T])
-        values = [x_value] if self.duration_expr is None else [x_value, self.duration]
         q, v, a, u = (np.array(m) for m in f(*values))
         return {"t": self.times.copy(), "q": q, "v": v, "a": a, "u": u}
 
@@ -118,8 +123,26 @@ class Collocation:
         return out
 
 
+def node_times(mesh: np.ndarray, duration: float, method: str) -> np.ndarray:
+    """Node times (s) of a mesh (segment widths as fractions of the duration): knots, and HS midpoints between."""
+    knots = duration * np.concatenate(([0.0], np.cumsum(mesh)))
+    knots[-1] = duration
+    if method != "hermite-simpson":
+        return knots
+    out = np.empty(2 * len(mesh) + 1)
+    out[0::2] = knots
+    out[1::2] = 0.5 * (knots[:-1] + knots[1:])
+    return out
+
+
+def uniform_mesh(segments: int) -> np.ndarray:
+    """Equal segment widths, as fractions of the duration."""
+    return np.full(segments, 1.0 / segments)
+
+
 def transcribe(nq: int, nu: int, segments: int, duration: float, method: str,
-               residual: ca.Function, duration_symbol: ca.MX | None = None) -> Collocation:
+               residual: ca.Function, duration_symbol: ca.MX | None = None, mesh: np.ndarray | None = None,
+               mesh_symbol: ca.MX | None = None) -> Collocation:
     """Build the decision variables and defects of a collocation.
 
     Args:
@@ -129,10 +152,14 @@ def transcribe(nq: int, nu: int, segments: int, duration: float, method: str,
         duration: s, final time (> 0).
         method: one of :data:`METHODS`.
         residual: CasADi Function ``residual(q, v, a, u)``, zero along the dynamics
-            (nq entries).
+            (nq entries); entries past the first nq are not constrained but kept as
+            :attr:`Collocation.outputs` (one evaluation serves both, e.g. a contact force).
         duration_symbol: optional NLP parameter standing for the duration in every
             expression (so one built problem serves any duration); ``duration`` then
             only sets the numeric node times.
+        mesh: segment widths as fractions of the duration (positive, summing to 1); default uniform.
+        mesh_symbol: optional NLP parameter (segments x 1) standing for the mesh, so that one built
+            problem serves every mesh of the same number of segments.
 
     Returns:
         The :class:`Collocation`; add costs and constraints on its node expressions.
@@ -140,8 +167,12 @@ def transcribe(nq: int, nu: int, segments: int, duration: float, method: str,
     validate.choice("method", method, METHODS)
     segments = validate.positive_int("segments", segments)
     duration = validate.positive("duration", duration)
-    h_num = duration / segments
-    h = h_num if duration_symbol is None else duration_symbol / segments
+    mesh = uniform_mesh(segments) if mesh is None else np.asarray(mesh, dtype=float)
+    if mesh.shape != (segments,) or not np.all(mesh > 0) or abs(mesh.sum() - 1.0) > 1e-9:
+        raise InvalidArgumentError(f"mesh must be {segments} positive fractions summing to 1, got {mesh.tolist()}")
+    total = duration if duration_symbol is None else duration_symbol
+    fractions = mesh if mesh_symbol is None else mesh_symbol
+    widths = [total * fractions[k] for k in range(segments)]
     blocks: list[ca.MX] = []
     offset = 0
     index: dict[str, list] = {"q": [], "v": [], "a": [], "u": []}
@@ -172,7 +203,7 @@ def transcribe(nq: int, nu: int, segments: int, duration: float, method: str,
             mids_u.append(new("u", nu))
     x = ca.vertcat(*blocks)
 
-    nodes_q, nodes_v, nodes_a, nodes_u, knot, times = [], [], [], [], [], []
+    nodes_q, nodes_v, nodes_a, nodes_u, knot = [], [], [], [], []
     defects = []
     for k in range(segments + 1):
         knot.append(len(nodes_q))
@@ -180,9 +211,9 @@ def transcribe(nq: int, nu: int, segments: int, duration: float, method: str,
         nodes_v.append(knots_v[k])
         nodes_a.append(knots_a[k])
         nodes_u.append(knots_u[k])
-        times.append(k * h_num)
         if k == segments:
             break
+        h = widths[k]
         q0, v0, a0 = knots_q[k], knots_v[k], knots_a[k]
         q1, v1, a1 = knots_q[k + 1], knots_v[k + 1], knots_a[k + 1]
         if hs:
@@ -193,11 +224,14 @@ def transcribe(nq: int, nu: int, segments: int, duration: float, method: str,
             nodes_v.append(vm)
             nodes_a.append(am)
             nodes_u.append(mids_u[k])
-            times.append((k + 0.5) * h_num)
         else:
             defects.extend(segment_defects(method, q0, v0, a0, q1, v1, a1, h))
     # One call per node: faster to differentiate and evaluate here than a mapped call.
+    outputs = []
     for qn, vn, an, un in zip(nodes_q, nodes_v, nodes_a, nodes_u, strict=True):
-        defects.append(residual(qn, vn, an, un))
-    return Collocation(method, segments, duration, nq, nu, x, np.array(times), nodes_q, nodes_v, nodes_a,
-                       nodes_u, knot, ca.vertcat(*defects), index, duration_symbol)  # type: ignore[arg-type]
+        r = residual(qn, vn, an, un)
+        defects.append(r[:nq])
+        outputs.append(r[nq:])
+    return Collocation(method, segments, duration, nq, nu, x, node_times(mesh, duration, method), nodes_q, nodes_v,
+                       nodes_a, nodes_u, knot, ca.vertcat(*defects), index, duration_symbol, outputs,  # type: ignore
+                       mesh, mesh_symbol, widths)

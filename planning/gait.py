@@ -62,6 +62,9 @@ class GaitChecks:
         min_knee_flexion: rad, smallest knee flexion of the polynomial gait (< 0 = hyperextension).
         min_normal_force: N, smallest stance normal force on the grid.
         max_friction_ratio: largest |F_t| / F_n on the grid.
+        replay_error: rad, the largest replay error of a segment (see :func:`replay_errors`).
+        replay_error_median: rad, the median over the segments.
+        replay_worst_segment: index of the segment with the largest replay error (0 = first).
     """
 
     max_defect: float
@@ -72,6 +75,55 @@ class GaitChecks:
     min_knee_flexion: float
     min_normal_force: float
     max_friction_ratio: float
+    replay_error: float = math.nan
+    replay_error_median: float = math.nan
+    replay_worst_segment: int = -1
+
+
+#: RK4 steps per segment of the replay: its own error stays orders below the collocation's.
+REPLAY_SUBSTEPS = 24
+
+
+def replay_errors(biped: Biped, t: np.ndarray, q: np.ndarray, v: np.ndarray, T: np.ndarray, method: str,
+                  substeps: int = REPLAY_SUBSTEPS) -> np.ndarray:
+    """How far each collocation segment, replayed with the numeric walker, lands from the next knot (rad).
+
+    Each segment starts from its knot's state (absolute q, v on the grid ``t``) and is integrated open
+    loop with Pinocchio's rolling dynamics under the collocation's own torque interpolation (quadratic
+    through the knots and midpoint for Hermite-Simpson, linear for trapezoid), by RK4 with ``substeps``
+    steps. The error is the largest |q| difference (relative coordinates) at the next knot. Unlike the
+    collocation defects, which vanish at the solution by construction, it measures the transcription's
+    accuracy.
+    """
+    stride = 2 if method == "hermite-simpson" else 1
+    qr, vr = coordinates.to_relative(q, v)
+    data = biped.create_data()
+    errors = []
+    for k in range((len(t) - 1) // stride):
+        i0, i1 = stride * k, stride * (k + 1)
+        h = t[i1] - t[i0]
+        T0, T1 = T[i0], T[i1]
+        Tm = T[i0 + 1] if stride == 2 else 0.5 * (T0 + T1)
+
+        def torque(s: float, T0=T0, Tm=Tm, T1=T1) -> np.ndarray:
+            return T0 * (1 - s) * (1 - 2 * s) + Tm * 4 * s * (1 - s) + T1 * s * (2 * s - 1)
+
+        def f(x: np.ndarray, s: float) -> np.ndarray:
+            qf, vf = biped.to_floating(x[:4], x[4:])
+            a = biped.stance_acceleration(data, qf, vf, torque(s))[2:6]
+            return np.concatenate((x[4:], a))
+
+        x = np.concatenate((qr[i0], vr[i0]))
+        dt = h / substeps
+        for j in range(substeps):
+            s0 = j / substeps
+            k1 = f(x, s0)
+            k2 = f(x + 0.5 * dt * k1, s0 + 0.5 / substeps)
+            k3 = f(x + 0.5 * dt * k2, s0 + 0.5 / substeps)
+            k4 = f(x + dt * k3, s0 + 1.0 / substeps)
+            x = x + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+        errors.append(float(np.abs(x[:4] - qr[i1]).max()))
+    return np.array(errors)
 
 
 @dataclass
@@ -145,6 +197,12 @@ class Gait:
                    np.asarray(T, float), coefficients, method, cost, segments, solver, None, urdf)
 
     @property
+    def mesh(self) -> np.ndarray:
+        """Segment widths of the collocation grid as fractions of the step time."""
+        stride = 2 if self.method == "hermite-simpson" else 1
+        return np.diff(self.grid_t[::stride]) / self.step_time
+
+    @property
     def power_coefficients(self) -> np.ndarray:
         """(12, 11) coefficients of q, v, a (rad, rad/s, rad/s^2) in powers 0..10 of s = 2 t / T - 1 (a copy)."""
         return self._stacked.copy()
@@ -196,19 +254,28 @@ class Gait:
         """m/s, step length over step time."""
         return self.step_length / self.step_time
 
+    def positive_work(self) -> float:
+        """J per step: the integral of sum_i |T_i qd_rel,i| over the grid (trapezoid rule)."""
+        _, v_rel = coordinates.to_relative(self.grid_q, self.grid_v)
+        power = np.abs(self.grid_T * v_rel).sum(axis=1)
+        return float(np.sum(0.5 * (power[1:] + power[:-1]) * np.diff(self.grid_t)))
+
+    def cost_of_transport(self, total_mass: float) -> float:
+        """Positive actuator work per weight and distance, dimensionless: W / (m g d)."""
+        return self.positive_work() / (total_mass * 9.81 * self.step_length)
+
     # ------------------------------------------------------------------ checks
     def check(self, biped: Biped) -> GaitChecks:
         """Compute :class:`GaitChecks` with the numeric walker and store them in ``self.checks``."""
         t, q, v, T = self.grid_t, self.grid_q, self.grid_v, self.grid_T
         qr, vr = coordinates.to_relative(q, v)
         a = np.array([biped.forward_dynamics(qi, vi, Ti, "relative") for qi, vi, Ti in zip(qr, vr, T, strict=True)])
-        h = self.step_time / self.segments
         # The transcription's own defect formulas, with accelerations from Pinocchio instead of the NLP.
         defects = []
         stride = 2 if self.method == "hermite-simpson" else 1
         for k in range(self.segments):
             i0, i1 = stride * k, stride * (k + 1)
-            args = (qr[i0], vr[i0], a[i0], qr[i1], vr[i1], a[i1], h)
+            args = (qr[i0], vr[i0], a[i0], qr[i1], vr[i1], a[i1], t[i1] - t[i0])
             vm = am = None
             if stride == 2:
                 qm, vm = hermite_simpson_midpoint(*args)
@@ -229,11 +296,14 @@ class Gait:
         all_q, _, _ = self.sample(np.linspace(0.0, self.step_time, 201))
         knee = min(min(biped.knee_flexion(qi)) for qi in all_q)
         forces = [biped.contact_force(qi, vi, Ti) for qi, vi, Ti in zip(q, v, T, strict=True)]
+        replay = replay_errors(biped, t, q, v, T, self.method)
         self.checks = GaitChecks(
             max_defect=float(max(defects)), periodicity_error=float(periodicity), fit_error=fit_error,
             fit_impact_mismatch=float(mismatch), min_clearance=float(clearance), min_knee_flexion=float(knee),
             min_normal_force=float(min(f.normal for f in forces)),
-            max_friction_ratio=float(max(f.friction_ratio for f in forces)))
+            max_friction_ratio=float(max(f.friction_ratio for f in forces)),
+            replay_error=float(replay.max()), replay_error_median=float(np.median(replay)),
+            replay_worst_segment=int(np.argmax(replay)))
         return self.checks
 
     # ------------------------------------------------------------------ files

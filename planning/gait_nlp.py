@@ -37,7 +37,7 @@ from typing import TYPE_CHECKING
 import casadi as ca
 import numpy as np
 
-from kneewalker.planning.collocation import METHODS, Collocation, transcribe
+from kneewalker.planning.collocation import METHODS, Collocation, transcribe, uniform_mesh
 from kneewalker.planning.symbolic_walker import SymbolicWalker
 from kneewalker.walker import Biped, coordinates, validate
 from kneewalker.walker.defaults import DEFAULT_STEP_LENGTH, DEFAULT_STEP_TIME
@@ -86,6 +86,11 @@ class GaitOptions:
     smoothness_weight: float = 0.01
     fit: str = "least-squares"
     friction: float | None = None
+    mesh: tuple[float, ...] | None = None
+
+    def mesh_fractions(self) -> np.ndarray:
+        """Segment widths as fractions of the step time (uniform unless ``mesh`` is given)."""
+        return uniform_mesh(self.segments) if self.mesh is None else np.asarray(self.mesh, dtype=float)
 
     def validated(self) -> GaitOptions:
         """Check every field; raise InvalidArgumentError before any solve."""
@@ -93,9 +98,7 @@ class GaitOptions:
         validate.positive("step_length", self.step_length)
         validate.choice("cost", self.cost, COSTS)
         validate.choice("method", self.method, METHODS)
-        validate.positive_int("segments", self.segments)
-        if self.segments < 4:
-            raise InvalidArgumentError(f"segments must be at least 4, got {self.segments}")
+        validate.int_in("segments", self.segments, 4, validate.MAX_SEGMENTS)
         if self.torque_limits is not None:
             limits = validate.vector("torque_limits", self.torque_limits, 4)
             if np.any(limits <= 0):
@@ -111,6 +114,10 @@ class GaitOptions:
         validate.choice("fit", self.fit, ("least-squares", "endpoints"))
         if self.friction is not None:
             validate.positive("friction", self.friction)
+        if self.mesh is not None:
+            mesh = np.asarray(self.mesh, dtype=float)
+            if mesh.shape != (self.segments,) or not np.all(mesh > 0) or abs(mesh.sum() - 1.0) > 1e-9:
+                raise InvalidArgumentError(f"mesh must be {self.segments} positive fractions summing to 1")
         return self
 
 
@@ -236,8 +243,11 @@ def build_gait_nlp(biped: Biped, options: GaitOptions, initial_guess: Gait | Non
     t_start = time.perf_counter()
     options = options.validated()
     sw = symbolic or SymbolicWalker(biped)
-    step_time = ca.MX.sym("step_time")  # a parameter: one built problem serves every step time
-    col = transcribe(4, 4, options.segments, options.step_time, options.method, sw.dynamics_residual, step_time)
+    step_time = ca.MX.sym("step_time")  # parameters: one built problem serves every step time and mesh
+    mesh = ca.MX.sym("mesh", options.segments)
+    # One RNEA per node gives the dynamics residual and the contact force.
+    col = transcribe(4, 4, options.segments, options.step_time, options.method, sw.stance_node, step_time,
+                     options.mesh_fractions(), mesh)
     impact_vars = ca.MX.sym("impact", 8)
     x = ca.vertcat(col.x, impact_vars)
     n_col = col.x.shape[0]
@@ -271,7 +281,7 @@ def build_gait_nlp(biped: Biped, options: GaitOptions, initial_guess: Gait | Non
         q = col.q[i]
         cons.add("joint ranges (midpoints)", ca.vertcat(-q[1], q[3], q[2]), [knee_lo, knee_lo, hip_lo],
                  [knee_hi, knee_hi, hip_hi])
-    forces = ca.horzcat(*[sw.contact_force(q, v, a) for q, v, a in zip(col.q, col.v, col.a, strict=True)])
+    forces = ca.horzcat(*col.outputs)
     cons.add("stance foot pushed", forces[1, :].T, 0.0, np.inf)
     if options.friction is not None:
         mu = options.friction
@@ -295,7 +305,9 @@ def build_gait_nlp(biped: Biped, options: GaitOptions, initial_guess: Gait | Non
     objective = col.quadrature(torque_sq) / step_time
     # Torque-rate penalty: without it the optimum hides impulsive motions in the last segments,
     # which no 10th-order polynomial can follow.
-    gaps = np.diff(fractions)
+    # Node gaps as fractions of the step, from the mesh parameter (half segments between HS nodes).
+    hs = options.method == "hermite-simpson"
+    gaps = [mesh[i // 2] / 2 if hs else mesh[i] for i in range(len(col.u) - 1)]
     rates = [ca.sumsqr(col.u[i + 1] - col.u[i]) / (TORQUE_SCALE**2 * gaps[i] ** 2) for i in range(len(col.u) - 1)]
     smooth = ca.sum1(ca.vertcat(*rates)) * (RATE_TIME / step_time) ** 2 / options.segments
     if options.cost == "lagrangian":
@@ -306,7 +318,7 @@ def build_gait_nlp(biped: Biped, options: GaitOptions, initial_guess: Gait | Non
         objective = col.quadrature(lag_sq) / step_time + options.torque_weight * objective
     objective = objective + options.smoothness_weight * smooth
 
-    problem = {"x": x, "p": step_time, "f": objective, "g": ca.vertcat(*cons.rows)}
+    problem = {"x": x, "p": ca.vertcat(step_time, mesh), "f": objective, "g": ca.vertcat(*cons.rows)}
     lam_x0 = lam_g0 = None
     warm = initial_guess.solver_state if initial_guess is not None else None
     if warm is not None and warm["x"].shape == (x.shape[0],) and warm["lam_g"].shape == (cons.count,):
@@ -323,11 +335,23 @@ def build_gait_nlp(biped: Biped, options: GaitOptions, initial_guess: Gait | Non
 
 
 def _resample(biped: Biped, gait: Gait, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Relative q, v, a and T of a previous gait at ``times`` (s of that gait)."""
-    q_abs, v_abs, a_abs = gait.sample(times)
+    """Relative q, v, a and T of a previous gait's grid at ``times`` (s of that gait).
+
+    q and v by cubic Hermite interpolation between the grid nodes (exact at them, unlike the gait's
+    polynomial), T linearly; a from the walker's dynamics, so each node starts consistent.
+    """
+    t, q_grid, v_grid = gait.grid_t, gait.grid_q, gait.grid_v
+    times = np.clip(times, t[0], t[-1])
+    i = np.clip(np.searchsorted(t, times, side="right") - 1, 0, len(t) - 2)
+    h = (t[i + 1] - t[i])[:, None]
+    s = ((times - t[i]) / h[:, 0])[:, None]
+    h00, h10, h01, h11 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, s**3 - s**2
+    q_abs = h00 * q_grid[i] + h10 * h * v_grid[i] + h01 * q_grid[i + 1] + h11 * h * v_grid[i + 1]
+    dh00, dh10, dh01, dh11 = 6 * s**2 - 6 * s, 3 * s**2 - 4 * s + 1, -6 * s**2 + 6 * s, 3 * s**2 - 2 * s
+    v_abs = (dh00 * q_grid[i] + dh01 * q_grid[i + 1]) / h + dh10 * v_grid[i] + dh11 * v_grid[i + 1]
+    T = np.column_stack([np.interp(times, t, gait.grid_T[:, j]) for j in range(4)])
     q, v = coordinates.to_relative(q_abs, v_abs)
-    a = coordinates.to_relative(q_abs, a_abs)[1]  # accelerations map like rates
-    T = np.column_stack([np.interp(times, gait.grid_t, gait.grid_T[:, j]) for j in range(4)])
+    a = np.array([biped.forward_dynamics(qi, vi, Ti, "relative") for qi, vi, Ti in zip(q, v, T, strict=True)])
     return q, v, a, T
 
 
@@ -377,7 +401,7 @@ def solve_gait_nlp(nlp: GaitNLP, solver: ca.Function | None = None, *, warm: boo
     t0 = time.perf_counter()
     solver = solver or make_solver(nlp, warm=warm)
     args = {"x0": nlp.x0, "lbx": nlp.lbx, "ubx": nlp.ubx, "lbg": nlp.lbg, "ubg": nlp.ubg,
-            "p": nlp.options.step_time}
+            "p": np.concatenate(([nlp.options.step_time], nlp.options.mesh_fractions()))}
     if nlp.lam_g0 is not None:
         args.update({"lam_x0": nlp.lam_x0, "lam_g0": nlp.lam_g0})
     sol = solver(**args)

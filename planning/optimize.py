@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import math
 import time
+from dataclasses import replace
 
 import casadi as ca
+import numpy as np
 
-from kneewalker.planning.gait import Gait
+from kneewalker.planning.gait import Gait, replay_errors
 from kneewalker.planning.gait_nlp import (
     GaitNLP,
     GaitOptions,
@@ -18,9 +21,41 @@ from kneewalker.planning.gait_nlp import (
     solve_gait_nlp,
 )
 from kneewalker.planning.symbolic_walker import SymbolicWalker
-from kneewalker.walker import Biped
+from kneewalker.walker import Biped, validate
 from kneewalker.walker.defaults import DEFAULT_STEP_LENGTH, DEFAULT_STEP_TIME
-from kneewalker.walker.errors import SolverError
+from kneewalker.walker.errors import InvalidArgumentError, SolverError
+
+#: rad, the replay error the refined mesh must reach (a segment's landing error, :func:`replay_errors`).
+REPLAY_TOLERANCE = 1e-5
+#: Refinement passes at most.
+MAX_REFINEMENTS = 4
+#: The refined mesh aims at this fraction of the tolerance (the error model is only a model).
+SAFETY = 0.5
+
+
+#: Local order of each method's landing error in the segment width: C h^order.
+LOCAL_ORDER = {"hermite-simpson": 5, "trapezoid": 3}
+
+
+def refined_mesh(mesh: np.ndarray, errors: np.ndarray, tolerance: float, order: int = 5) -> np.ndarray:
+    """A mesh whose segments should each replay within ``tolerance``, from the errors of ``mesh``.
+
+    The model: a segment of width h errs by C h^order (5 for Hermite-Simpson), C piecewise constant
+    over the old segments. The new widths make C w^order = SAFETY x tolerance everywhere,
+    equidistributed, with as many segments as that needs (never fewer than before).
+    """
+    errors = np.maximum(errors, 1e-16)
+    constant = errors / mesh**order
+    width = (SAFETY * tolerance / constant) ** (1.0 / order)  # fraction of the step a new segment may span
+    density = 1.0 / width
+    knots = np.concatenate(([0.0], np.cumsum(mesh)))
+    cumulative = np.concatenate(([0.0], np.cumsum(density * mesh)))
+    count = max(len(mesh), int(math.ceil(cumulative[-1])))
+    targets = np.linspace(0.0, cumulative[-1], count + 1)
+    new_knots = np.interp(targets, cumulative, knots)
+    new_knots[0], new_knots[-1] = 0.0, 1.0
+    out = np.diff(new_knots)
+    return out / out.sum()
 
 
 class GaitOptimizationError(SolverError):
@@ -60,9 +95,33 @@ class GaitPlanner:
         solution.setup_seconds = setup
         return solution
 
-    def optimize(self, options: GaitOptions, initial_guess: Gait | None = None, max_iter: int = 500) -> Gait:
-        """Build, solve, fit and check; see :func:`optimize_gait`."""
+    def optimize(self, options: GaitOptions, initial_guess: Gait | None = None, max_iter: int = 500,
+                 refine: bool = True, tolerance: float = REPLAY_TOLERANCE) -> Gait:
+        """Build, solve, fit and check, then refine the mesh until the replay error is below ``tolerance``.
+
+        See :func:`optimize_gait`. Each refinement pass moves (and, if needed, adds) segments where the
+        replay error says the transcription is least accurate, and warm-starts from the last gait.
+        """
         options = options.validated()
+        tolerance = validate.positive("tolerance", tolerance)
+        gait = self._solve_once(options, initial_guess, max_iter)
+        total = gait.solver["iterations"]
+        passes = 0
+        while refine and gait.checks.replay_error > tolerance and passes < MAX_REFINEMENTS:
+            mesh = refined_mesh(gait.mesh, replay_errors(self.biped, gait.grid_t, gait.grid_q, gait.grid_v,
+                                                         gait.grid_T, gait.method), tolerance,
+                                LOCAL_ORDER[gait.method])
+            if len(mesh) > validate.MAX_SEGMENTS:
+                break
+            options = replace(options, segments=len(mesh), mesh=tuple(mesh))
+            gait = self._solve_once(options, gait, max_iter)
+            total += gait.solver["iterations"]
+            passes += 1
+        gait.solver.update({"refinements": passes, "replay_tolerance": tolerance if refine else None,
+                            "mesh": gait.mesh.tolist(), "iterations_total": total})
+        return gait
+
+    def _solve_once(self, options: GaitOptions, initial_guess: Gait | None, max_iter: int) -> Gait:
         nlp = self.build(options, initial_guess)
         solution = self.solve(nlp, warm=initial_guess is not None, max_iter=max_iter)
         if not solution.success:
@@ -89,7 +148,8 @@ def optimize_gait(biped: Biped, *, step_time: float = DEFAULT_STEP_TIME,
                   method: str = "hermite-simpson", segments: int = 24,
                   torque_limits: tuple[float, float, float, float] | None = None,
                   joint_ranges: JointRanges | None = None, initial_guess: Gait | None = None,
-                  planner: GaitPlanner | None = None, max_iter: int = 500, fit: str = "least-squares") -> Gait:
+                  planner: GaitPlanner | None = None, max_iter: int = 500, fit: str = "least-squares",
+                  refine: bool = True, tolerance: float = REPLAY_TOLERANCE) -> Gait:
     """Plan one periodic step of the walker by direct collocation and IPOPT.
 
     Args:
@@ -111,6 +171,9 @@ def optimize_gait(biped: Biped, *, step_time: float = DEFAULT_STEP_TIME,
         max_iter: IPOPT iteration limit.
         fit: polynomial fit, "least-squares" (the paper's, default) or "endpoints"
             (through the periodic impact states exactly; see :meth:`Gait.from_grid`).
+        refine: refine the mesh (segments moved and added where the transcription errs most) until
+            every segment replays within ``tolerance`` with the numeric walker.
+        tolerance: rad, the replay error to reach (default 1e-5).
 
     Returns:
         The :class:`Gait`, polynomial-fitted and checked with the numeric walker.
@@ -122,4 +185,31 @@ def optimize_gait(biped: Biped, *, step_time: float = DEFAULT_STEP_TIME,
     options = GaitOptions(step_time=step_time, step_length=step_length, cost=cost, method=method,
                           segments=segments, torque_limits=torque_limits,
                           joint_ranges=joint_ranges or JointRanges(), fit=fit).validated()
-    return (planner or GaitPlanner(biped)).optimize(options, initial_guess, max_iter)
+    return (planner or GaitPlanner(biped)).optimize(options, initial_guess, max_iter, refine, tolerance)
+
+
+def optimize_gaits(biped: Biped, step_lengths: list[float], *, planner: GaitPlanner | None = None,
+                   **options) -> list[Gait]:
+    """A family of gaits over step lengths (m) by continuation: each solve warm-starts from the last.
+
+    Args:
+        biped: the walker.
+        step_lengths: m, in the order to solve them (a continuation walks them one by one, so
+            neighbouring values make each solve cheap).
+        planner: reused across the family (made if None).
+        options: as :func:`optimize_gait` (step time, cost, refinement...).
+
+    Raises:
+        InvalidArgumentError: an empty or bad list (before any solve).
+        GaitOptimizationError: a member did not converge (the status and the step length are named).
+    """
+    lengths = [validate.bounded("step length", x, validate.MAX_STEP_LENGTH) for x in step_lengths]
+    if not lengths:
+        raise InvalidArgumentError("step_lengths must hold at least one step length (m)")
+    planner = planner or GaitPlanner(biped)
+    family: list[Gait] = []
+    for length in lengths:
+        family.append(optimize_gait(biped, step_length=length, planner=planner,
+                                    initial_guess=family[-1] if family else options.pop("initial_guess", None),
+                                    **options))
+    return family

@@ -28,6 +28,7 @@ class SymbolicWalker:
         inverse_dynamics(q, v, a) -> T: joint torques for given accelerations.
         dynamics_residual(q, v, a, T) -> inverse_dynamics(q, v, a) - T.
         contact_force(q, v, a) -> (F_t, F_n): ground reaction at the contact point.
+        stance_node(q, v, a, T) -> (dynamics residual (4), contact force (2)) from one RNEA.
         swing_foot(q) -> (x_centre, z_lowest): swing foot centre x and lowest-point height.
         swing_foot_velocity(q, v) -> (vx, vz) of the swing foot's lowest material point.
         stance_foot_x(q) -> x of the stance foot centre.
@@ -54,6 +55,8 @@ class SymbolicWalker:
                                              ["q", "v", "a", "u"], ["r"])
         # Floating rows x, z of the inverse dynamics are the constraint force at the contact point.
         self.contact_force = ca.Function("contact_force", [q, v, a], [tau_f[0:2]], ["q", "v", "a"], ["F"])
+        self.stance_node = ca.Function("stance_node", [q, v, a, u], [ca.vertcat(E.T @ tau_f - u, tau_f[0:2])],
+                                       ["q", "v", "a", "u"], ["r"])
 
         swing_id = model.getFrameId(SWING_FOOT_FRAME)
         stance_id = model.getFrameId(STANCE_FOOT_FRAME)

@@ -98,10 +98,13 @@ def cmd_gait(args: argparse.Namespace) -> int:
     guess = Gait.load(args.warm_start) if args.warm_start else None
     _output_file(args.output)
     _output_file(args.plot)
+    if args.step_lengths is not None:
+        return _gait_family(args, biped, guess)
     _progress(f"optimizing: step time {args.step_time} s, step length {args.step_length} m, cost {args.cost}, "
               f"{args.method} with {args.segments} segments ...")
     gait = optimize_gait(biped, step_time=args.step_time, step_length=args.step_length, cost=args.cost,
-                         method=args.method, segments=args.segments, initial_guess=guess, fit=args.fit)
+                         method=args.method, segments=args.segments, initial_guess=guess, fit=args.fit,
+                         refine=not args.no_refine, tolerance=args.tolerance)
     s = gait.solver
     c = gait.checks
     print(f"solver: {s['status']}, {s['iterations']} iterations, {s['seconds']:.2f} s "
@@ -110,6 +113,12 @@ def cmd_gait(args: argparse.Namespace) -> int:
     print(f"  NLP: {s['variables']} variables, {s['constraints']} constraints")
     print("checks (numeric walker):")
     print(f"  max collocation defect       {c.max_defect:.2e}")
+    mesh = np.asarray(s.get("mesh") or gait.mesh)
+    print(f"  segment replay error         max {c.replay_error:.1e} rad (segment {c.replay_worst_segment + 1} of "
+          f"{gait.segments}), median {c.replay_error_median:.1e} rad; tolerance "
+          + (f"{s['replay_tolerance']:.0e}" if s.get("replay_tolerance") else "none (not refined)"))
+    print(f"  mesh                         {gait.segments} segments after {s.get('refinements', 0)} refinement(s), "
+          f"{1000 * mesh.min() * gait.step_time:.1f} to {1000 * mesh.max() * gait.step_time:.1f} ms wide")
     print(f"  periodicity error            {c.periodicity_error:.2e}")
     print(f"  polynomial fit error         {c.fit_error:.2e} rad")
     print(f"  fit impact mismatch          {c.fit_impact_mismatch:.3f} (rad, rad/s)")
@@ -134,6 +143,30 @@ def cmd_gait(args: argparse.Namespace) -> int:
         from kneewalker.viz.plots import plot_gait_tile
 
         print(f"wrote {plot_gait_tile(biped, gait, args.plot)}")
+    return 0
+
+
+def _gait_family(args: argparse.Namespace, biped, guess) -> int:
+    """``gait --step-lengths``: the continuation over step lengths, a table of peak torques and costs of transport."""
+    from kneewalker.planning import optimize_gaits
+    from kneewalker.study.robustness import parse_range
+
+    lengths = parse_range(args.step_lengths, "--step-lengths", limit=100)
+    _progress(f"optimizing {len(lengths)} gaits by continuation over step lengths {lengths[0]:g} to {lengths[-1]:g} m")
+    family = optimize_gaits(biped, lengths, step_time=args.step_time, cost=args.cost, method=args.method,
+                            segments=args.segments, fit=args.fit, refine=not args.no_refine,
+                            tolerance=args.tolerance, initial_guess=guess)
+    print("step length m  speed m/s  iterations  peak |T| N m (ankle, stance knee, hip, swing knee)  "
+          "cost of transport")
+    for gait in family:
+        peak = np.abs(gait.grid_T).max(axis=0)
+        print(f"  {gait.step_length:11.3f} {gait.walking_speed:10.3f} {gait.solver['iterations']:11d}  "
+              + ", ".join(f"{x:6.1f}" for x in peak)
+              + f"{'':14s}{gait.cost_of_transport(biped.total_mass):.3f}")
+    stem, suffix = args.output.stem, args.output.suffix or ".json"
+    for gait in family:
+        path = args.output.with_name(f"{stem}_{gait.step_length:.3f}{suffix}")
+        print(f"wrote {gait.save(path)}")
     return 0
 
 
@@ -401,6 +434,13 @@ def build_parser() -> argparse.ArgumentParser:
     gait.add_argument("--segments", type=_int_in(4, validate.MAX_SEGMENTS), default=defaults.segments,
                       help=f"collocation segments, 4 to {validate.MAX_SEGMENTS} (default {defaults.segments})")
     gait.add_argument("--warm-start", type=Path, metavar="GAIT", help="start from a saved gait")
+    gait.add_argument("--no-refine", action="store_true",
+                      help="keep the uniform mesh (no refinement to the replay-error tolerance)")
+    gait.add_argument("--tolerance", type=_positive_up_to(1.0), default=1e-5, metavar="RAD",
+                      help="replay error every segment must reach, rad (default 1e-5)")
+    gait.add_argument("--step-lengths", metavar="START:STOP:STEP",
+                      help="plan a family by continuation over these step lengths (m; STOP included) and print "
+                           "their peak torques and costs of transport; writes GAIT_<length>.json beside -o")
     gait.add_argument("--fit", choices=FITS, default=defaults.fit,
                       help="polynomial fit: the paper's least squares (default), or least squares held to the "
                            "periodic start/end states, so steps start without the fit's impact mismatch")

@@ -12,6 +12,7 @@ import pytest
 from conftest import KNEEWALKER
 
 from kneewalker.planning import Gait, GaitOptimizationError, GaitOptions, optimize_gait
+from kneewalker.planning.gait import replay_errors
 from kneewalker.walker import DataFileError, InvalidArgumentError, WalkerError
 
 FIT_BOUND = 0.01  # rad: the default gait's fit error is about 0.004 rad
@@ -40,19 +41,14 @@ def test_default_gait_converges_and_checks_hold(biped, default_gait):
     assert q.shape == v.shape == a.shape == (101, 4)
 
 
-def test_each_segment_is_a_trajectory_of_the_pinocchio_dynamics(biped, default_gait):
-    """Replay every segment open loop (fine RK4, the collocation's quadratic torque) from its knot.
-
-    It lands on the next knot to the collocation's accuracy: about 1e-5 rad inside the step,
-    worse in the first and last segments, where the optimum's torques change fastest.
-    """
-    g = default_gait
-    h = g.step_time / g.segments
-    n = 50
-    dt = h / n
+def _replay_by_hand(biped, g, n=50):
+    """Every segment replayed open loop (fine RK4 on the public forward dynamics, the collocation's quadratic
+    torque) from its knot: how far it lands from the next knot (rad)."""
     errors = []
     for k in range(g.segments):
         i0 = 2 * k
+        h = g.grid_t[i0 + 2] - g.grid_t[i0]
+        dt = h / n
         T0, Tm, T1 = g.grid_T[i0], g.grid_T[i0 + 1], g.grid_T[i0 + 2]
 
         def f(q, v, s, T0=T0, Tm=Tm, T1=T1):
@@ -69,10 +65,30 @@ def test_each_segment_is_a_trajectory_of_the_pinocchio_dynamics(biped, default_g
             q, v = q + dt * v + dt * dt / 6 * (a1 + a2 + a3), v + dt / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
         q_knot, _ = biped.to_relative(g.grid_q[i0 + 2], g.grid_v[i0 + 2])
         errors.append(np.abs(q - q_knot).max())
-    errors = np.array(errors)
-    assert errors.max() < 1e-2
-    assert errors[1:-1].max() < 2e-4
-    assert np.median(errors) < 3e-5
+    return np.array(errors)
+
+
+def test_the_refined_gait_replays_within_tolerance_and_the_checks_say_so(biped, default_gait):
+    """Two replays (the checks' and one written here) agree, and every segment lands within 1e-5 rad."""
+    g = default_gait
+    by_hand = _replay_by_hand(biped, g)
+    library = replay_errors(biped, g.grid_t, g.grid_q, g.grid_v, g.grid_T, g.method)
+    assert np.allclose(by_hand, library, rtol=1e-3, atol=1e-9)
+    assert by_hand.max() <= 1e-5
+    assert g.checks.replay_error == pytest.approx(library.max())
+    assert g.checks.replay_worst_segment == int(np.argmax(library))
+    assert g.solver["refinements"] >= 1 and g.segments > 24
+    mesh = np.asarray(g.solver["mesh"])
+    assert mesh.sum() == pytest.approx(1.0) and mesh[0] < mesh[len(mesh) // 2] > mesh[-1]  # graded to the ends
+
+
+def test_a_coarse_mesh_fails_the_tolerance_and_refining_it_meets_it(biped, planner):
+    coarse = optimize_gait(biped, segments=12, refine=False, planner=planner)
+    errors = _replay_by_hand(biped, coarse)
+    assert errors.max() > 1e-4  # the ends of a uniform coarse mesh are far off
+    refined = optimize_gait(biped, segments=12, planner=planner)
+    assert _replay_by_hand(biped, refined).max() <= 1e-5 < errors.max()
+    assert refined.segments > 12
 
 
 def test_trapezoid_converges(biped, planner):
@@ -89,7 +105,7 @@ def test_lagrangian_cost_converges(biped, planner):
 def test_warm_start_takes_fewer_iterations(biped, planner, default_gait):
     g = optimize_gait(biped, step_length=default_gait.step_length * 1.05, initial_guess=default_gait,
                       planner=planner)
-    assert g.solver["iterations"] < default_gait.solver["iterations"]
+    assert g.solver["iterations_total"] < default_gait.solver["iterations_total"]
     assert biped.foot_distance(g.grid_q[-1]) == pytest.approx(default_gait.step_length * 1.05, abs=1e-6)
 
 
