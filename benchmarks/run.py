@@ -190,16 +190,20 @@ def bench_study() -> None:
             result = sweep(payload, out_dir=f"{tmp}/sweep{workers}", workers=workers, **grid)
             wall = time.perf_counter() - t0
             steps = sum(r["steps_completed"] for r in result.rows)
-            rates[workers] = steps / wall
-            row(f"sweep throughput, {workers} worker(s)", f"{rates[workers]:.0f} steps/s",
-                f"{len(result.rows)} cells, {steps} steps in {wall:.1f} s (target >= 400 per worker)")
+            rates[workers] = steps / result.compute_seconds
+            row(f"sweep throughput, {workers} worker(s)", f"{rates[workers] / workers:.0f} steps/s/worker",
+                f"{len(result.rows)} cells, {steps} steps in {result.compute_seconds:.1f} s of cells "
+                f"(+ {wall - result.compute_seconds:.1f} s of files) (target >= 400 per worker)")
         row("sweep parallel efficiency (2 workers)", f"{rates[2] / (2 * rates[1]):.2f}", "(target >= 0.8)")
         t0 = time.perf_counter()
         subprocess.run([script, "sweep", "--gait", f"{tmp}/reproduce/gait.json", "-o", f"{tmp}/map"], check=True,
                        capture_output=True)
-        cells = len(json.loads(Path(f"{tmp}/map/sweep.json").read_text())["rows"])
-        row("default `kneewalker sweep`: 41 x 41 x 20 steps", f"{time.perf_counter() - t0:.1f} s",
-            f"{cells} cells (CTM, SMC, QP), 2 workers (target <= 90 s)")
+        wall = time.perf_counter() - t0
+        rows = json.loads(Path(f"{tmp}/map/sweep.json").read_text())["rows"]
+        steps = sum(r["steps_completed"] for r in rows)
+        row("default `kneewalker sweep`: 41 x 41 x 20 steps", f"{wall:.1f} s",
+            f"{len(rows)} cells (CTM, SMC, QP), {steps} steps: {steps / wall / 2:.0f} steps/s/worker, 2 workers, "
+            "everything included (target <= 90 s)")
 
 
 SECTIONS: dict[str, Callable[[], None]] = {"model": bench_model, "gait": bench_gait, "sim": bench_sim,

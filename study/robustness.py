@@ -14,6 +14,7 @@ import io
 import json
 import math
 import os
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -101,6 +102,7 @@ class SweepResult:
         rows: one dict per cell (controller, ankle_limit, mass_scale, steps_completed, failure, max error...).
         computed: cells computed by this call (the rest were read from an earlier, interrupted run).
         out_dir: where the files are.
+        compute_seconds: wall time spent computing cells (workers' start-up included, output files not).
     """
 
     controllers: list[str]
@@ -110,6 +112,7 @@ class SweepResult:
     rows: list[dict[str, Any]]
     computed: int
     out_dir: Path
+    compute_seconds: float = 0.0
 
     def grid(self, controller: str) -> np.ndarray:
         """Steps walked, rows = mass scales, columns = ankle limits."""
@@ -215,17 +218,22 @@ def sweep(payload: Payload, *, controllers: Sequence[str], ankle_limits: Sequenc
     if max_new_cells is not None:
         todo = todo[:max_new_cells]
     computed = 0
+    started = synced = time.monotonic()
     with open(cells_path, "a") as fh:
         for job, outcome in run_jobs(todo, payload, workers=workers, scheduler=scheduler, progress=progress):
             row = _row(job, outcome["summary"])
             fh.write(json.dumps({"key": job.key, "setup": fingerprint["setup"], "row": row}) + "\n")
-            fh.flush()
-            os.fsync(fh.fileno())
+            fh.flush()  # in the OS's hands: a killed sweep keeps every finished cell
+            if time.monotonic() - synced > 1.0:  # on disk at least once a second, for a crash of the machine
+                os.fsync(fh.fileno())
+                synced = time.monotonic()
             done[job.key] = row
             computed += 1
+        os.fsync(fh.fileno())
+    compute_seconds = time.monotonic() - started
     rows = [done[j.key] for j in jobs if j.key in done]
     result = SweepResult(list(controllers), [float(a) for a in ankle_limits], [float(m) for m in mass_scales],
-                         int(steps), rows, computed, out)
+                         int(steps), rows, computed, out, compute_seconds)
     if len(rows) == len(jobs):
         write_outputs(result)
     return result
@@ -242,7 +250,7 @@ def write_outputs(result: SweepResult) -> list[Path]:
     writer.writeheader()
     for row in sorted(result.rows, key=lambda r: (r["controller"], r["mass_scale"], r["ankle_limit"])):
         writer.writerow(row)
-    meta = {k: v for k, v in asdict(result).items() if k != "out_dir"}
+    meta = {k: v for k, v in asdict(result).items() if k not in ("out_dir", "compute_seconds")}
     paths = [write_text_atomic(out / "sweep.csv", buf.getvalue()),
              write_text_atomic(out / "sweep.json", json.dumps(meta, indent=1))]
     for c in result.controllers:

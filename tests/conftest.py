@@ -45,6 +45,15 @@ def write_mutated_urdf(tmp_path: Path, name: str, mutate: Callable[[ET.Element],
     return out
 
 
+def set_attribute(tag: str, name: str, path: str | None, attr: str, value: str) -> Callable[[ET.Element], None]:
+    """A mutation: set ``attr`` on ``path`` (or the element itself) inside the <tag name=name> element."""
+    def mutate(root: ET.Element) -> None:
+        el = find(root, tag, name)
+        target = el.find(path) if path else el
+        target.set(attr, value)
+    return mutate
+
+
 def find(root: ET.Element, tag: str, name: str) -> ET.Element:
     """The <tag name=name> element of a URDF tree."""
     for el in root.iter(tag):

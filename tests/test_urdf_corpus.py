@@ -11,18 +11,12 @@ import subprocess
 import xml.etree.ElementTree as ET
 
 import pytest
-from conftest import KNEEWALKER, find, write_mutated_urdf
+from conftest import KNEEWALKER, find, set_attribute, write_mutated_urdf
 
 from kneewalker.walker import Biped, URDFError
 from kneewalker.walker.biped import DEFAULT_URDF
 
-
-def _set(tag, name, path, attr, value):
-    def mutate(root):
-        el = find(root, tag, name)
-        target = el.find(path) if path else el
-        target.set(attr, value)
-    return mutate
+_set = set_attribute
 
 
 def _duplicate(tag, name):

@@ -24,6 +24,7 @@ touched the ground at ``theta = 0`` (``x0 = 0`` unless given), z from the ground
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import NamedTuple
@@ -427,7 +428,8 @@ def _finite(what: str, *values):
     """``values`` (one, or all as a tuple) if every number is finite; NonFiniteError otherwise."""
     for value in values:
         parts = value if isinstance(value, tuple) else (value,)
-        if not all(np.isfinite(x).all() for x in parts):
+        # One sum per array: a NaN or inf anywhere makes it non-finite (cheaper than isfinite on every entry).
+        if not math.isfinite(sum(float(np.sum(x)) for x in parts)):
             raise NonFiniteError(f"Biped.{what}: finite arguments gave non-finite results (a state far outside "
                                  "any walk: check the magnitudes of the angles and rates)")
     return values[0] if len(values) == 1 else values

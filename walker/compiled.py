@@ -412,8 +412,23 @@ _SOURCES = hashlib.sha256(b"".join(Path(m.__file__).read_bytes() for m in (
     sys.modules[__name__], sys.modules[SymbolicModel.__module__]))).hexdigest()
 
 
+_GEOMETRY: dict[int, tuple[Any, tuple]] = {}
+
+
 def _geometry_key(biped: Biped) -> tuple:
-    """What the generated code depends on in a walker: joint placements, frames and foot radius (not inertias)."""
+    """What the generated code depends on in a walker: joint placements, frames and foot radius (not inertias).
+
+    Cached per Pinocchio model (copies of a Biped share theirs): a sweep builds a simulator per cell.
+    """
+    cached = _GEOMETRY.get(id(biped.model))
+    if cached is not None and cached[0] is biped.model:
+        return cached[1]
+    key = _compute_geometry_key(biped)
+    _GEOMETRY[id(biped.model)] = (biped.model, key)
+    return key
+
+
+def _compute_geometry_key(biped: Biped) -> tuple:
     model = biped.model
     placements = tuple(np.round(np.array(model.jointPlacements[i].homogeneous), 15).tobytes()
                        for i in range(model.njoints))

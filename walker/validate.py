@@ -112,13 +112,11 @@ def coords(value: str) -> str:
 
 def positive(name: str, value: object) -> float:
     """Return ``value`` as a finite float > 0."""
-    if isinstance(value, bool | str | bytes):
-        raise InvalidArgumentError(f"{name} must be a positive number, got {value!r}")
     try:
-        x = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError, OverflowError) as exc:
+        x = finite(name, value)
+    except InvalidArgumentError as exc:
         raise InvalidArgumentError(f"{name} must be a positive number, got {value!r}") from exc
-    if not math.isfinite(x) or x <= 0.0:
+    if x <= 0.0:
         raise InvalidArgumentError(f"{name} must be a positive number, got {value!r}")
     return x
 
