@@ -87,6 +87,7 @@ class GaitOptions:
     fit: str = "least-squares"
     friction: float | None = None
     mesh: tuple[float, ...] | None = None
+    passive_ankle: bool = False
 
     def mesh_fractions(self) -> np.ndarray:
         """Segment widths as fractions of the step time (uniform unless ``mesh`` is given)."""
@@ -300,6 +301,9 @@ def build_gait_nlp(biped: Biped, options: GaitOptions, initial_guess: Gait | Non
         for rows in col.index["u"]:
             lbx[rows] = -lim
             ubx[rows] = lim
+    if options.passive_ankle:  # the ankle torque fixed at exactly 0 (IPOPT takes fixed variables out)
+        for rows in col.index["u"]:
+            lbx[rows[0]] = ubx[rows[0]] = 0.0
 
     torque_sq = [ca.sumsqr(u) / TORQUE_SCALE**2 for u in col.u]
     objective = col.quadrature(torque_sq) / step_time

@@ -118,7 +118,8 @@ class GaitPlanner:
             total += gait.solver["iterations"]
             passes += 1
         gait.solver.update({"refinements": passes, "replay_tolerance": tolerance if refine else None,
-                            "mesh": gait.mesh.tolist(), "iterations_total": total})
+                            "mesh": gait.mesh.tolist(), "iterations_total": total,
+                            "passive_ankle": options.passive_ankle})
         return gait
 
     def _solve_once(self, options: GaitOptions, initial_guess: Gait | None, max_iter: int) -> Gait:
@@ -149,7 +150,7 @@ def optimize_gait(biped: Biped, *, step_time: float = DEFAULT_STEP_TIME,
                   torque_limits: tuple[float, float, float, float] | None = None,
                   joint_ranges: JointRanges | None = None, initial_guess: Gait | None = None,
                   planner: GaitPlanner | None = None, max_iter: int = 500, fit: str = "least-squares",
-                  refine: bool = True, tolerance: float = REPLAY_TOLERANCE) -> Gait:
+                  refine: bool = True, tolerance: float = REPLAY_TOLERANCE, passive_ankle: bool = False) -> Gait:
     """Plan one periodic step of the walker by direct collocation and IPOPT.
 
     Args:
@@ -174,6 +175,7 @@ def optimize_gait(biped: Biped, *, step_time: float = DEFAULT_STEP_TIME,
         refine: refine the mesh (segments moved and added where the transcription errs most) until
             every segment replays within ``tolerance`` with the numeric walker.
         tolerance: rad, the replay error to reach (default 1e-5).
+        passive_ankle: the ankle torque fixed at exactly 0 at every node (an underactuated walker).
 
     Returns:
         The :class:`Gait`, polynomial-fitted and checked with the numeric walker.
@@ -184,7 +186,7 @@ def optimize_gait(biped: Biped, *, step_time: float = DEFAULT_STEP_TIME,
     """
     options = GaitOptions(step_time=step_time, step_length=step_length, cost=cost, method=method,
                           segments=segments, torque_limits=torque_limits,
-                          joint_ranges=joint_ranges or JointRanges(), fit=fit).validated()
+                          joint_ranges=joint_ranges or JointRanges(), fit=fit, passive_ankle=passive_ankle).validated()
     return (planner or GaitPlanner(biped)).optimize(options, initial_guess, max_iter, refine, tolerance)
 
 

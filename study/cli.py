@@ -21,7 +21,7 @@ from kneewalker.study.scenarios import CONTROLLER_NAMES, CONTROLLERS
 from kneewalker.walker import validate
 from kneewalker.walker.defaults import DEFAULT_STEP_LENGTH, DEFAULT_STEP_TIME
 from kneewalker.walker.errors import InvalidArgumentError, WalkerError
-from kneewalker.walker.simulator import BACKENDS
+from kneewalker.walker.simulator import BACKENDS, CLOCKS
 
 EXIT_USAGE = 2
 
@@ -104,7 +104,7 @@ def cmd_gait(args: argparse.Namespace) -> int:
               f"{args.method} with {args.segments} segments ...")
     gait = optimize_gait(biped, step_time=args.step_time, step_length=args.step_length, cost=args.cost,
                          method=args.method, segments=args.segments, initial_guess=guess, fit=args.fit,
-                         refine=not args.no_refine, tolerance=args.tolerance)
+                         refine=not args.no_refine, tolerance=args.tolerance, passive_ankle=args.passive_ankle)
     s = gait.solver
     c = gait.checks
     print(f"solver: {s['status']}, {s['iterations']} iterations, {s['seconds']:.2f} s "
@@ -155,7 +155,7 @@ def _gait_family(args: argparse.Namespace, biped, guess) -> int:
     _progress(f"optimizing {len(lengths)} gaits by continuation over step lengths {lengths[0]:g} to {lengths[-1]:g} m")
     family = optimize_gaits(biped, lengths, step_time=args.step_time, cost=args.cost, method=args.method,
                             segments=args.segments, fit=args.fit, refine=not args.no_refine,
-                            tolerance=args.tolerance, initial_guess=guess)
+                            tolerance=args.tolerance, initial_guess=guess, passive_ankle=args.passive_ankle)
     print("step length m  speed m/s  iterations  peak |T| N m (ankle, stance knee, hip, swing knee)  "
           "cost of transport")
     for gait in family:
@@ -226,7 +226,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     biped = _biped(args)
     limits = _torque_limits(args)
     plant = Biped.from_urdf(args.plant_urdf) if args.plant_urdf else None
-    context = StudyContext(biped, load_or_plan_gait(args.gait, biped), args.backend)
+    context = StudyContext(biped, load_or_plan_gait(args.gait, biped), args.backend, args.clock)
     _output_file(args.output)
     _output_file(args.plot)
     _progress(f"simulating {CONTROLLER_NAMES[args.controller]} for {args.steps} steps ...")
@@ -251,7 +251,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     _output_folder(args.output)
     reduced = QUICK if args.quick else {"steps": args.steps, "long_steps": args.long_steps}
     results = reproduce(args.output, urdf=args.urdf, workers=args.workers, html=not args.no_html, fit=args.fit,
-                        backend=args.backend, progress=_progress, **reduced)
+                        backend=args.backend, clock=args.clock, progress=_progress, **reduced)
     claims = results["claims"]
     counts = {v: sum(c["verdict"] == v for c in claims) for v in VERDICTS}
     print(f"paper claims: {counts[AGREES]} agree, {counts[DIFFERS]} differ, {counts[NOT_TESTED]} not tested "
@@ -282,7 +282,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     biped = _biped(args)
     gait = load_or_plan_gait(args.gait, biped)
     where = f"Dask scheduler {args.scheduler}" if args.scheduler else f"{args.workers or 'all'} local worker(s)"
-    result = sweep(Payload.of(biped, gait, args.backend), controllers=controllers, ankle_limits=limits,
+    result = sweep(Payload.of(biped, gait, args.backend, args.clock), controllers=controllers, ankle_limits=limits,
                    mass_scales=scales, steps=args.steps, out_dir=args.output, workers=args.workers,
                    scheduler=args.scheduler, progress=ProgressBar("cells"), fresh=args.fresh)
     reused = len(result.rows) - result.computed
@@ -386,11 +386,14 @@ SWEEP_STEPS = 20
 
 
 def add_backend(parser: argparse.ArgumentParser) -> None:
-    """The --backend option of the commands that walk."""
+    """The --backend and --clock options of the commands that walk."""
     parser.add_argument("--backend", choices=BACKENDS, default="auto",
                         help="simulator path: auto (compiled C when the controller has a symbolic law, the "
                              "default), compiled, python (Pinocchio in the loop) or virtual-machine (the compiled "
                              "path without a C compiler)")
+    parser.add_argument("--clock", choices=CLOCKS, default="event",
+                        help="event: the controller restarts at the located touchdown (default); fixed: a digital "
+                             "controller on its 1 kHz clock, the last torques held from the touchdown to the next tick")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -434,6 +437,8 @@ def build_parser() -> argparse.ArgumentParser:
     gait.add_argument("--segments", type=_int_in(4, validate.MAX_SEGMENTS), default=defaults.segments,
                       help=f"collocation segments, 4 to {validate.MAX_SEGMENTS} (default {defaults.segments})")
     gait.add_argument("--warm-start", type=Path, metavar="GAIT", help="start from a saved gait")
+    gait.add_argument("--passive-ankle", action="store_true",
+                      help="fix the ankle torque at exactly 0 (an underactuated walker's gait)")
     gait.add_argument("--no-refine", action="store_true",
                       help="keep the uniform mesh (no refinement to the replay-error tolerance)")
     gait.add_argument("--tolerance", type=_positive_up_to(1.0), default=1e-5, metavar="RAD",

@@ -46,7 +46,7 @@ from kneewalker.walker.biped import Biped
 from kneewalker.walker.defaults import DEFAULT_CONTROL_RATE
 from kneewalker.walker.files import write_text_atomic
 from kneewalker.walker.result import SimResult
-from kneewalker.walker.simulator import BACKENDS
+from kneewalker.walker.simulator import BACKENDS, CLOCKS
 
 #: Ankle limits of the sweep, as fractions of the unlimited peak ankle torque.
 SWEEP_FRACTIONS = (1.0, 0.99, 0.97, 0.95, 0.9, 0.85, 0.8, 0.7, 0.6, 0.5, 0.4)
@@ -92,6 +92,9 @@ def render_report(results: dict[str, Any]) -> str:
               f"periodicity error {g['periodicity_error']:.1e}, polynomial fit error {g['fit_error']:.4f} rad, "
               f"impact mismatch of the fit {g['fit_impact_mismatch']:.3f}; peak torques "
               f"{_fmt_list(g['peak_torque'], 1)} N m.", ""]
+    lines += [f"Control clock: {s.get('clock', 'event')} (event: each controller restarts at the located "
+              "touchdown; fixed: on its own 1 kHz clock, the last torques held until the next tick). Simulator "
+              f"path: {s.get('backend', 'auto')}.", ""]
     lines += ["Per-joint lists are ankle / stance knee / hip / swing knee. Errors in rad, torques in N m, "
               "chatter in N m/s (torque total variation per second).", ""]
     header = ("| scenario | controller | steps | failure | max error | RMS error | max torque | chatter |\n"
@@ -199,7 +202,7 @@ def _floquet_task(context, controller: str, settle_steps: int) -> dict[str, Any]
 def reproduce(out_dir: str | Path, *, steps: int = 4, long_steps: int = 20, urdf: str | Path | None = None,
               workers: int | None = None, sweep_fractions: tuple[float, ...] = SWEEP_FRACTIONS,
               threshold_tolerance: float = 0.25, html: bool = True, floquet_settle_steps: int = 12,
-              fit: str = "least-squares", backend: str = "auto",
+              fit: str = "least-squares", backend: str = "auto", clock: str = "event",
               progress: Callable[[str], None] | None = None) -> dict[str, Any]:
     """Run the whole study and write its files; returns the results dictionary (results.json).
 
@@ -215,6 +218,7 @@ def reproduce(out_dir: str | Path, *, steps: int = 4, long_steps: int = 20, urdf
         floquet_settle_steps: steps walked to reach each controller's periodic walk.
         fit: the gait's polynomial fit, "least-squares" (the paper's) or "endpoints".
         backend: the simulator path of every walk (see :class:`kneewalker.walker.Simulator`).
+        clock: the controllers' clock, "event" or "fixed" (see :class:`kneewalker.walker.Simulator`).
         progress: called with a line of text as each stage starts.
     """
     from kneewalker.planning import optimize_gait
@@ -227,7 +231,8 @@ def reproduce(out_dir: str | Path, *, steps: int = 4, long_steps: int = 20, urdf
     _say(progress, "[1/6] planning the gait (Hermite-Simpson collocation, IPOPT) ...")
     gait = optimize_gait(biped, fit=fit)
     gait.save(out / "gait.json")
-    payload = Payload.of(biped, gait, validate.choice("backend", backend, BACKENDS))
+    payload = Payload.of(biped, gait, validate.choice("backend", backend, BACKENDS),
+                         validate.choice("clock", clock, CLOCKS))
     checks = gait.checks
     h = human_likeness(gait)
     results: dict[str, Any] = {
@@ -235,7 +240,7 @@ def reproduce(out_dir: str | Path, *, steps: int = 4, long_steps: int = 20, urdf
         "settings": {"steps": steps, "long_steps": long_steps, "sweep_fractions": list(sweep_fractions),
                      "threshold_tolerance": threshold_tolerance, "controllers": list(CONTROLLERS),
                      "floquet_settle_steps": floquet_settle_steps, "mass_scales": list(MASS_SCALES),
-                     "control_rate": DEFAULT_CONTROL_RATE, "backend": backend, "clock": "event"},
+                     "control_rate": DEFAULT_CONTROL_RATE, "backend": backend, "clock": clock},
         "walker": {"name": biped.body.name, "urdf": str(biped.urdf_path), "total_mass": biped.total_mass,
                    "leg_length": biped.body.leg_length, "foot_radius": biped.foot_radius},
         "gait": {"cost": gait.cost, "method": gait.method, "fit": gait.fit, "segments": gait.segments,

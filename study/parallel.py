@@ -31,16 +31,17 @@ class Payload:
     urdf: str
     gait: dict
     backend: str = "auto"
+    clock: str = "event"
 
     @classmethod
-    def of(cls, biped, gait, backend: str = "auto") -> Payload:
+    def of(cls, biped, gait, backend: str = "auto", clock: str = "event") -> Payload:
         """The payload of a walker and a :class:`kneewalker.planning.Gait`."""
-        return cls(str(biped.urdf_path), gait.to_dict(), backend)
+        return cls(str(biped.urdf_path), gait.to_dict(), backend, clock)
 
     @property
     def key(self) -> str:
         """Fingerprint of the payload (URDF path + gait content + backend)."""
-        blob = json.dumps(self.gait["polynomial"]["coefficients"]) + self.urdf + self.backend
+        blob = json.dumps(self.gait["polynomial"]["coefficients"]) + self.urdf + self.backend + self.clock
         return hashlib.sha1(blob.encode()).hexdigest()[:16]
 
 
@@ -74,7 +75,8 @@ def context_for(payload: Payload):
 
     key = payload.key
     if key not in _CONTEXTS:
-        _CONTEXTS[key] = StudyContext(Biped.from_urdf(payload.urdf), Gait.from_dict(payload.gait), payload.backend)
+        _CONTEXTS[key] = StudyContext(Biped.from_urdf(payload.urdf), Gait.from_dict(payload.gait), payload.backend,
+                                      payload.clock)
     return _CONTEXTS[key]
 
 

@@ -88,7 +88,8 @@ def setup_fingerprint(payload: Payload) -> dict[str, str]:
     except OSError as exc:
         raise DataFileError(f"{payload.urdf}: cannot read the walker URDF ({exc.strerror or exc})") from exc
     parts = {"gait": digest(gait), "urdf": urdf, "controllers": digest(CONTROLLER_SETTINGS),
-             "backend": payload.backend, "control rate": str(DEFAULT_CONTROL_RATE), "format": str(CELLS_FORMAT)}
+             "backend": payload.backend, "clock": payload.clock, "control rate": str(DEFAULT_CONTROL_RATE),
+             "format": str(CELLS_FORMAT)}
     return {**parts, "setup": digest(parts)}
 
 

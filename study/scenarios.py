@@ -57,11 +57,12 @@ def ankle_limits(limit: float | None) -> np.ndarray | None:
 
 @dataclass
 class StudyContext:
-    """The walker, its gait, the simulator backend of every run, and the plants built so far (one per mass scale)."""
+    """The walker, its gait, the simulator backend and clock of every run, and the plants built so far."""
 
     biped: Biped
     gait: Any
     backend: str = "auto"
+    clock: str = "event"
     _plants: dict[float, Biped] = field(default_factory=dict)
 
     def plant(self, mass_scale: float) -> Biped:
@@ -93,7 +94,7 @@ def run_scenario(context: StudyContext, controller: str, *, steps: int = 4, ankl
     limits = torque_limits if torque_limits is not None else ankle_limits(ankle_limit)
     ctrl = make_controller(controller, context.biped, context.gait, omega_n=omega_n, torque_limits=limits)
     sim = Simulator(context.biped, ctrl, plant=plant or context.plant(mass_scale), torque_limits=limits,
-                    step_time=context.gait.step_time, backend=context.backend)
+                    step_time=context.gait.step_time, backend=context.backend, clock=context.clock)
     result = sim.run(steps, q0, v0)
     result.info.update({"controller_kind": controller, "mass_scale": mass_scale,
                         "ankle_limit": None if limits is None else float(limits[0])})

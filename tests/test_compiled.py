@@ -182,3 +182,23 @@ def test_the_cache_folder_follows_the_environment(monkeypatch, tmp_path):
     assert cache_dir() == tmp_path / "elsewhere"
     monkeypatch.delenv("KNEEWALKER_CACHE_DIR")
     assert cache_dir().parts[-2:] == ("kneewalker", "compiled")
+
+
+@pytest.mark.parametrize("make", [ComputedTorque, SlidingMode], ids=["ctm", "smc"])
+def test_a_fixed_control_clock_samples_on_its_grid_on_both_paths(biped, default_gait, make):
+    """clock="fixed": every control call on the 1 ms grid from the start, the impact between ticks."""
+    walks = {}
+    for backend in ("python", "compiled"):
+        controller = make(biped.dynamics_model(), default_gait)
+        walks[backend] = Simulator(biped, controller, clock="fixed", backend=backend).run(3)
+    a, b = walks["python"], walks["compiled"]
+    assert a.steps_completed == 3 and a.info["clock"] == "fixed"
+    assert_same_walk(a, b)
+    ticks = a.t[:-1] * 1000.0  # the last sample is the final touchdown itself
+    assert np.abs(ticks - np.round(ticks)).max() < 1e-6
+    impacts = [e.time for e in a.impacts]
+    assert any(abs(t * 1000.0 - round(t * 1000.0)) > 1e-3 for t in impacts)  # touchdowns fall between ticks
+    event = Simulator(biped, make(biped.dynamics_model(), default_gait), backend="compiled").run(3)
+    assert event.info["clock"] == "event"
+    after = np.searchsorted(event.t, event.impacts[0].time)
+    assert event.t[after] == pytest.approx(event.impacts[0].time, abs=1e-12)  # event clock: restart at impact

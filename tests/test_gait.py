@@ -194,3 +194,11 @@ def test_built_nlp_describes_every_constraint_block(planner):
     assert f"{nlp.n_variables} variables, {nlp.n_constraints} constraints" in text
     for name, block in nlp.blocks.items():
         assert re.search(rf"{re.escape(name)}\s+{len(block)} rows", text), name
+
+
+def test_a_passive_ankle_gait_has_exactly_zero_ankle_torque(biped, planner):
+    g = optimize_gait(biped, passive_ankle=True, planner=planner)
+    assert g.solver["passive_ankle"] is True
+    assert np.all(g.grid_T[:, 0] == 0.0)
+    assert g.checks.periodicity_error < 1e-6 and g.checks.replay_error <= 1e-5
+    assert np.abs(g.grid_T[:, 1:]).max() > 1.0  # the other joints do the work

@@ -132,6 +132,7 @@ def _illinois(f: Callable[[float], float], a: float, b: float, fa: float, fb: fl
 
 
 BACKENDS = ("auto", "compiled", "python", "virtual-machine")
+CLOCKS = ("event", "fixed")
 
 
 class Simulator:
@@ -147,6 +148,9 @@ class Simulator:
         min_step_length: m, the swing foot must land at least this far ahead of the
             stance foot, else the contact is a scuff (default: 25% of the leg length).
         substeps: RK4 steps per control period.
+        clock: "event" (the controller restarts at the located touchdown instant) or "fixed" (a digital
+            controller on a fixed clock: the touchdown falls between ticks, the last torques are held,
+            relabeled with the legs, until the next tick, where the controller restarts).
         backend: "auto" (compiled when the controller offers a symbolic law, else Python),
             "compiled" (an error if it cannot), "python" (Pinocchio in the loop, the reference path) or
             "virtual-machine" (the compiled path's functions in CasADi's virtual machine, no C compiler).
@@ -155,7 +159,8 @@ class Simulator:
     def __init__(self, biped: Biped, controller: StepController, *, plant: Biped | None = None,
                  torque_limits: np.ndarray | tuple[float, ...] | None = None,
                  control_rate: float = DEFAULT_CONTROL_RATE, step_time: float = DEFAULT_STEP_TIME,
-                 min_step_length: float | None = None, substeps: int = 1, backend: str = "auto"):
+                 min_step_length: float | None = None, substeps: int = 1, backend: str = "auto",
+                 clock: str = "event"):
         self.biped = biped
         self.controller = controller
         self.plant = (plant or biped).copy()  # own workspaces: simulators never share Pinocchio data
@@ -172,6 +177,7 @@ class Simulator:
             validate.non_negative("min_step_length", min_step_length)
         self.substeps = validate.positive_int("substeps", substeps)
         self.backend = validate.choice("backend", backend, BACKENDS)
+        self.clock = validate.choice("clock", clock, CLOCKS)
         self.scuff_tolerance = 1e-4  # m of swing-foot penetration tolerated behind the stance foot
         self.fall_height = 0.6 * leg  # m: hip below 60% of its standing height is a fall
 
@@ -251,7 +257,8 @@ class Simulator:
                                 "torque_limits": [float(x) if np.isfinite(x) else None for x in self.torque_limits],
                                 "plant_urdf": str(self.plant.urdf_path), "model_urdf": str(self.biped.urdf_path),
                                 "controller": type(controller).__name__, "positive_work": positive_work,
-                                "saturated_samples": run.saturated, "step_time": self.step_time, "backend": backend}
+                                "saturated_samples": run.saturated, "step_time": self.step_time, "backend": backend,
+                                "clock": self.clock}
         return SimResult(*arrays, run.impacts, steps, min(run.step, steps), run.failure, wall, info)
 
     # ------------------------------------------------------------------ backends
@@ -312,11 +319,14 @@ class Simulator:
             h_next, ahead_next, hip_z = kinematics(q_next)
             if h_next <= 0.0 < height and ahead_next >= self.min_step_length:
                 q, v = self._touchdown(run, q, v, T, dt, height, h_next, self._advance, kinematics)
-                qc, vc = coordinates.to_absolute(q, v)
-                height = kinematics(q).swing_height
                 if run.step >= run.steps:
+                    qc, vc = coordinates.to_absolute(q, v)
                     self._record_last(run, q, v, T, qc, vc, ref_q)
                     break
+                if self.clock == "fixed":
+                    q, v = self._hold_to_tick(run, q, v, T, t + dt, self._advance)
+                qc, vc = coordinates.to_absolute(q, v)
+                height = kinematics(q).swing_height
                 controller.reset(0.0, qc, vc)
                 continue
             q, v, run.t = q_next, v_next, t + dt
@@ -401,11 +411,13 @@ class Simulator:
             if touchdown[k]:
                 q_new, v_new = self._touchdown(run, before[:4, k], before[4:, k], T[:, k], dt, float(h_before[k]),
                                                float(kin[0, k]), advance, kinematics)
-                height = kinematics(q_new).swing_height
                 if run.step >= run.steps:
                     qc, vc = coordinates.to_absolute(q_new, v_new)
                     self._record_last(run, q_new, v_new, T[:, k], qc, vc, reference.q)
                     break
+                if self.clock == "fixed":
+                    q_new, v_new = self._hold_to_tick(run, q_new, v_new, T[:, k], float(times[k + 1]), advance)
+                height = kinematics(q_new).swing_height
                 x, z, previous = np.concatenate((q_new, v_new)), np.zeros(loop.state_size), None
                 continue
             run.t = float(times[k + 1])
@@ -421,6 +433,19 @@ class Simulator:
         qf, vf = self.plant.to_floating(q, v)
         contact = self.plant.stance_dynamics(self._data, qf, vf, T).contact_force
         run.trace.add(run.t, run.step, run.x_offset, qc, vc, T, ref_q(0.0) if ref_q is not None else qc, contact)
+
+    def _hold_to_tick(self, run: _Run, q: np.ndarray, v: np.ndarray, T: np.ndarray, tick: float, advance
+                      ) -> tuple[np.ndarray, np.ndarray]:
+        """Fixed clock: the motors hold their last command from the impact to the next tick (relative state).
+
+        The legs have swapped roles, so the held torques are relabeled with them: the old stance knee's
+        motor drives the new swing knee, the hip motor's torque changes sign, and the new stance ankle,
+        the old swing foot's, had no command.
+        """
+        held = np.array([0.0, T[3], -T[2], T[1]])
+        q, v, _ = advance(q, v, held, tick - run.t)
+        run.t = tick
+        return q, v
 
     def _touchdown(self, run: _Run, q: np.ndarray, v: np.ndarray, T: np.ndarray, dt: float, height: float,
                    h_next: float, advance, kinematics) -> tuple[np.ndarray, np.ndarray]:
