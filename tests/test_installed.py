@@ -41,7 +41,9 @@ def test_the_package_is_imported_from_the_installed_distribution():
     where = Path(kneewalker.walker.__file__).resolve()
     if _editable():
         pytest.skip("an editable install maps kneewalker onto the source tree by design")
-    assert REPO not in where.parents, f"kneewalker.walker imported from the source tree: {where}"
+    # The venv may live inside the clone (the README puts it in .venv): what matters is site-packages.
+    assert "site-packages" in where.parts, f"kneewalker.walker imported from outside site-packages: {where}"
+    assert (REPO / "walker") not in where.parents, f"kneewalker.walker imported from the source tree: {where}"
 
 
 def test_every_product_source_file_is_installed():
