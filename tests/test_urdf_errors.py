@@ -118,3 +118,6 @@ def test_cli_help_lists_every_command():
     gait_help = subprocess.run([KNEEWALKER, "gait", "--help"], capture_output=True,
                                text=True, timeout=60).stdout
     assert "default ./gait.json" in gait_help
+    reproduce_help = subprocess.run([KNEEWALKER, "reproduce", "--help"], capture_output=True, text=True,
+                                    timeout=60).stdout
+    assert "90% / 110% plants" in reproduce_help and "%%" not in reproduce_help
