@@ -207,3 +207,45 @@ def test_command_line_values_parse_or_fail_in_one_line(command, data, value):
             return
     parsed = getattr(args, option.lstrip("-").replace("-", "_"))
     assert isinstance(parsed, int | float) and math.isfinite(parsed) or parsed == float("inf")
+
+
+URDF_ATTRIBUTES = [("joint", "hip", "origin", "xyz"), ("joint", "knee_a", "axis", "xyz"),
+                   ("link", "thigh_b", "inertial/mass", "value"), ("link", "shank_a", "inertial/inertia", "iyy"),
+                   ("link", "shank_b", "collision/geometry/cylinder", "radius"),
+                   ("link", "shank_a", "collision/origin", "rpy"), ("joint", "knee_b", None, "type"),
+                   ("link", "hat", "visual/geometry/sphere", "radius")]
+
+
+@FUZZ
+@given(where=st.sampled_from(URDF_ATTRIBUTES),
+       value=st.one_of(st.text(max_size=20), st.lists(numbers, min_size=1, max_size=4).map(
+           lambda xs: " ".join(repr(float(x)) for x in xs))))
+def test_urdf_attributes_of_any_value_load_or_raise_urdf_error(tmp_path_factory, where, value):
+    from conftest import set_attribute, write_mutated_urdf
+
+    from kneewalker.walker import Biped, URDFError
+
+    path = write_mutated_urdf(tmp_path_factory.mktemp("urdf"), "fuzz", set_attribute(*where, value))
+    try:
+        biped = Biped.from_urdf(path)
+    except URDFError as exc:
+        assert str(exc).startswith(str(path)) and "\n" not in str(exc)
+        return
+    assert biped.total_mass > 0 and math.isfinite(biped.foot_radius)
+
+
+@FUZZ
+@given(lines=st.lists(st.one_of(st.text(max_size=40), st.binary(max_size=40).map(lambda b: b.decode("latin-1")),
+                                st.just('{"key": "k", "row": {}}')), max_size=5))
+def test_sweep_cells_of_any_content_are_read_or_refused_cleanly(tmp_path_factory, biped, default_gait, lines):
+    from kneewalker.study.parallel import Payload
+    from kneewalker.study.robustness import CELLS_FILE, _read_cells, setup_fingerprint
+
+    folder = tmp_path_factory.mktemp("cells")
+    (folder / CELLS_FILE).write_bytes("\n".join(lines).encode("utf-8", "surrogateescape"))
+    setup = setup_fingerprint(Payload.of(biped, default_gait))["setup"]
+    try:
+        cells = _read_cells(folder / CELLS_FILE, setup)
+    except DataFileError:
+        return
+    assert all(isinstance(k, str) and isinstance(v, dict) for k, v in cells.items())
