@@ -429,7 +429,10 @@ def _finite(what: str, *values):
     for value in values:
         parts = value if isinstance(value, tuple) else (value,)
         # One sum per array: a NaN or inf anywhere makes it non-finite (cheaper than isfinite on every entry).
-        if not math.isfinite(sum(float(np.sum(x)) for x in parts)):
+        total = 0.0
+        for x in parts:
+            total += x.sum()
+        if not math.isfinite(total):
             raise NonFiniteError(f"Biped.{what}: finite arguments gave non-finite results (a state far outside "
                                  "any walk: check the magnitudes of the angles and rates)")
     return values[0] if len(values) == 1 else values
