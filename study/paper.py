@@ -89,7 +89,8 @@ def render_report(results: dict[str, Any]) -> str:
               f"Gait (cost {g['cost']}, {g['method']}, {g['segments']} segments, {g['fit']} polynomial fit): "
               f"step {g['step_length']:.2f} m in "
               f"{g['step_time']:.2f} s ({g['speed']:.2f} m/s); IPOPT {g['status']} in {g['iterations']} iterations; "
-              f"periodicity error {g['periodicity_error']:.1e}, polynomial fit error {g['fit_error']:.4f} rad, "
+              f"periodicity error {g['periodicity_error']:.1e}, segment replay error {g['replay_error']:.1e} rad "
+              f"after {g['refinements']} mesh refinements, polynomial fit error {g['fit_error']:.4f} rad, "
               f"impact mismatch of the fit {g['fit_impact_mismatch']:.3f}; peak torques "
               f"{_fmt_list(g['peak_torque'], 1)} N m.", ""]
     lines += [f"Control clock: {s.get('clock', 'event')} (event: each controller restarts at the located "
@@ -143,7 +144,8 @@ def render_report(results: dict[str, Any]) -> str:
         lines.append(f"| {c.upper()} | {f['max_modulus']:.3e} | {f['fixed_point_residual']:.1e} | "
                      f"{'yes' if f['max_modulus'] < 1 else 'no'} |")
     claims = results["claims"]
-    counts = ", ".join(f"{sum(c['verdict'] == v for c in claims)} {v}" for v in VERDICTS)
+    plural = {"agrees": "agree", "differs": "differ"}
+    counts = ", ".join(f"{sum(c['verdict'] == v for c in claims)} {plural.get(v, v)}" for v in VERDICTS)
     lines += ["", "## The paper's claims beside ours", "",
               f"{counts}. *Not tested* means the condition the claim is about did not occur (an ankle limit that "
               "did not change the tracking, a run that fell before the compared figure existed). Magnitudes agree "
@@ -248,6 +250,7 @@ def reproduce(out_dir: str | Path, *, steps: int = 4, long_steps: int = 20, urdf
                  "step_length": gait.step_length, "speed": gait.walking_speed, "status": gait.solver["status"],
                  "iterations": gait.solver["iterations"], "solve_seconds": gait.solver["seconds"],
                  "periodicity_error": checks.periodicity_error, "fit_error": checks.fit_error,
+                 "replay_error": checks.replay_error, "refinements": gait.solver.get("refinements", 0),
                  "fit_impact_mismatch": checks.fit_impact_mismatch, "min_clearance": checks.min_clearance,
                  "min_knee_flexion": checks.min_knee_flexion, "peak_torque": list(h.peak_torque),
                  "hip_flexion_range": list(h.hip_flexion_range), "peak_swing_knee": h.peak_swing_knee},
