@@ -257,18 +257,19 @@ def reproduce(out_dir: str | Path, *, steps: int = 4, long_steps: int = 20, urdf
         "paper": PAPER, "scenarios": {},
     }
     with worker_pool(workers) or contextlib.nullcontext() as pool:
-        _study(out, biped, gait, payload, results, steps, long_steps, sweep_fractions, threshold_tolerance,
-               floquet_settle_steps, html, pool, progress)
+        _study(out, biped, gait, payload, results, html, pool, progress)
     results["wall_time"] = time.perf_counter() - t_start
     write_text_atomic(out / "results.json", json.dumps(_finite(results), indent=1))
     write_text_atomic(out / "report.md", render_report(results))
     return results
 
 
-def _study(out: Path, biped: Biped, gait, payload: Payload, results: dict[str, Any], steps: int, long_steps: int,
-           sweep_fractions: tuple[float, ...], threshold_tolerance: float, floquet_settle_steps: int, html: bool,
+def _study(out: Path, biped: Biped, gait, payload: Payload, results: dict[str, Any], html: bool,
            pool: Executor | None, progress: Callable[[str], None] | None) -> None:
-    """Stages 2-6 of :func:`reproduce`, filling ``results`` (the walks on ``pool`` when there is one)."""
+    """Stages 2-6 of :func:`reproduce`, filling ``results`` by its ``settings`` (walks on ``pool`` if given)."""
+    s = results["settings"]
+    steps, long_steps, sweep_fractions = s["steps"], s["long_steps"], s["sweep_fractions"]
+    threshold_tolerance, floquet_settle_steps = s["threshold_tolerance"], s["floquet_settle_steps"]
     workers = 1 if pool is None else None
     series: dict[Scenario, SimResult] = {}
     peak: dict[str, float] = {}  # N m, each controller's unlimited peak ankle torque (set after stage 2)

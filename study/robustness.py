@@ -24,7 +24,7 @@ import numpy as np
 
 from kneewalker.study.parallel import Job, Payload, run_jobs
 from kneewalker.study.records import Outcome
-from kneewalker.study.scenarios import CONTROLLERS
+from kneewalker.study.scenarios import CONTROLLER_SETTINGS, CONTROLLERS
 from kneewalker.walker import validate
 from kneewalker.walker.defaults import DEFAULT_CONTROL_RATE
 from kneewalker.walker.errors import DataFileError, InvalidArgumentError
@@ -77,8 +77,6 @@ def setup_fingerprint(payload: Payload) -> dict[str, str]:
     The gait's content, the walker URDF's content, the controllers' settings, the simulator backend,
     the control rate and the cells' format, each hashed; ``setup`` hashes them all.
     """
-    from kneewalker.study.scenarios import CONTROLLER_SETTINGS
-
     def digest(obj: Any) -> str:
         return hashlib.sha256(json.dumps(obj, sort_keys=True).encode()).hexdigest()[:16]
 

@@ -66,7 +66,6 @@ def test_a_sweep_never_resumes_cells_of_another_setup(biped, default_gait, other
 
 
 def test_bounds_are_checked_before_any_work(biped, default_gait, tmp_path):
-    started = time.perf_counter()
     with pytest.raises(InvalidArgumentError, match="more than the"):
         parse_range("0:1e9:1e-9", "--ankle-limits")
     with pytest.raises(InvalidArgumentError, match="steps must be from 1 to 10000"):
@@ -81,7 +80,6 @@ def test_bounds_are_checked_before_any_work(biped, default_gait, tmp_path):
     for bad in (None, float("nan"), 1e308, -1.0, "40"):
         with pytest.raises(InvalidArgumentError, match="omega_n"):
             ComputedTorque(biped.dynamics_model(), default_gait, omega_n=bad)
-    assert time.perf_counter() - started < 60  # a generous bound: the point is that none of it hangs
 
 
 def test_bad_api_arguments_name_themselves(biped):

@@ -271,9 +271,7 @@ class Biped:
         Args:
             data: the caller's workspace (:meth:`create_data`).
         """
-        tau = data.tau
-        tau[2:] = T
-        a = pin.forwardDynamics(self.model, data.pin, q_float, v_float, tau, self._rolling_jacobian, self._zeros2)
+        a = self.stance_acceleration(data, q_float, v_float, T)
         return StanceDynamics(a, data.pin.lambda_c.copy())
 
     def stance_acceleration(self, data: BipedData, q_float: np.ndarray, v_float: np.ndarray, T: np.ndarray

@@ -385,9 +385,8 @@ class Simulator:
             finite = np.isfinite(X).all(axis=0)
             touchdown = (kin[0] <= 0.0) & (h_before > 0.0) & (kin[1] >= self.min_step_length)
             t_after = times[1:]
-            failing = ((-X[1] < 0.0) | (X[3] < 0.0)
-                       | ((kin[0] < -self.scuff_tolerance) & (kin[1] < self.min_step_length))
-                       | (kin[2] < self.fall_height) | (t_after - run.t_step > 2.0 * self.step_time))
+            knee, scuff, fall, late = self._failure_flags(X[:4], t_after - run.t_step, kin[0], kin[1], kin[2])
+            failing = knee | scuff | fall | late
             events = np.flatnonzero(~torque_ok | ~finite | touchdown | failing)
             last = int(events[0]) if events.size else n - 1
             last = min(last, trace.capacity - trace.n - 1)
@@ -474,20 +473,31 @@ class Simulator:
         run.t = run.t_step = event.time
         return after.q, after.v
 
+    def _failure_flags(self, q, elapsed, height, ahead, hip_z):
+        """(knee hyperextension, scuff, fall, no touchdown) of relative q (4,) or (4, n) states.
+
+        One set of rules for both paths: scalars give booleans, the compiled path's chunk arrays give masks.
+        """
+        return ((-q[1] < 0.0) | (q[3] < 0.0),
+                (height < -self.scuff_tolerance) & (ahead < self.min_step_length),
+                hip_z < self.fall_height,
+                elapsed > 2.0 * self.step_time)
+
     def _check(self, q: np.ndarray, t: float, t_step: float, step: int, height: float, ahead: float,
                hip_z: float) -> Failure | None:
         """The failure, if the state (relative q) at time t ends the walk."""
-        stance_flex, swing_flex = -q[1], q[3]
-        if stance_flex < 0.0 or swing_flex < 0.0:
+        knee, scuff, fall, late = self._failure_flags(q, t - t_step, height, ahead, hip_z)
+        if knee:
+            stance_flex, swing_flex = -q[1], q[3]
             which = "stance" if stance_flex < 0.0 else "swing"
             value = math.degrees(min(stance_flex, swing_flex))
             return Failure(KNEE_HYPEREXTENSION, t, step, f"{which} knee bent backwards to {value:.2f} deg")
-        if height < -self.scuff_tolerance and ahead < self.min_step_length:
+        if scuff:
             return Failure(SCUFF, t, step, f"swing foot struck the ground {ahead:.3f} m from the stance foot "
                                            f"(needs >= {self.min_step_length:.3f} m)")
-        if hip_z < self.fall_height:
+        if fall:
             return Failure(FALL, t, step, f"hip height {hip_z:.3f} m below {self.fall_height:.3f} m")
-        if t - t_step > 2.0 * self.step_time:
+        if late:
             return Failure(NO_TOUCHDOWN, t, step, f"no touchdown within {2.0 * self.step_time:.2f} s")
         return None
 
