@@ -11,8 +11,10 @@ from typing import TYPE_CHECKING, Any
 
 from kneewalker.control.base import Controller, DynamicsModel, Reference, Trajectory, desired_state, pd_gains
 from kneewalker.control.computed_torque import ComputedTorque
+from kneewalker.control.hybrid_zero_dynamics import HybridZeroDynamics
 from kneewalker.control.sliding_mode import SlidingMode, regulated_eta, saturation
 from kneewalker.control.torque_qp import TorqueQP
+from kneewalker.control.zero_dynamics import ZeroDynamicsOrbit, zero_dynamics_orbit
 
 if TYPE_CHECKING:
     from kneewalker.control.pinocchio_dynamics import PinocchioDynamics
@@ -21,15 +23,18 @@ __all__ = [
     "ComputedTorque",
     "Controller",
     "DynamicsModel",
+    "HybridZeroDynamics",
     "PinocchioDynamics",
     "Reference",
     "SlidingMode",
     "TorqueQP",
     "Trajectory",
+    "ZeroDynamicsOrbit",
     "desired_state",
     "pd_gains",
     "regulated_eta",
     "saturation",
+    "zero_dynamics_orbit",
 ]
 
 

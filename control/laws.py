@@ -17,10 +17,12 @@ from typing import Any
 
 import numpy as np
 
+from kneewalker.walker.virtual_constraints import bezier
+
 #: The operations the laws need, for numpy arrays.
 NUMPY = SimpleNamespace(abs=np.abs, minimum=np.minimum, maximum=np.maximum, where=np.where, expm1=np.expm1,
                         solve=np.linalg.solve, stack=lambda columns: np.column_stack(columns),
-                        vector=lambda entries: np.array(entries, dtype=float))
+                        vector=lambda entries: np.array(entries, dtype=float), dot=np.dot, outer=np.outer)
 
 
 def casadi_ops() -> SimpleNamespace:
@@ -29,7 +31,7 @@ def casadi_ops() -> SimpleNamespace:
 
     return SimpleNamespace(abs=ca.fabs, minimum=ca.fmin, maximum=ca.fmax, where=ca.if_else, expm1=ca.expm1,
                            solve=ca.solve, stack=lambda columns: ca.horzcat(*columns),
-                           vector=lambda entries: ca.vertcat(*entries))
+                           vector=lambda entries: ca.vertcat(*entries), dot=ca.dot, outer=lambda a, b: a @ b.T)
 
 
 def pd_reference_acceleration(q, v, qd, vd, ad, Kp, Kd):
@@ -126,10 +128,7 @@ def single_limit_qp_law(joint: int) -> LawFunction:
         B_inv, B = params["B_inv"], params["B"]
         T_star = B_inv @ tau_star
         n = T_star.shape[0]
-        zero = 0 * q
-        gravity = inverse_dynamics(q, zero, zero)
-        unit = np.eye(n)
-        M = ops.stack([inverse_dynamics(q, zero, unit[:, k]) - gravity for k in range(n)])
+        M = mass_matrix(ops, inverse_dynamics, q)
         H = B.T @ ops.solve(M, B)
         free = [k for k in range(n) if k != joint]
         limit = params["limit"]
@@ -138,3 +137,33 @@ def single_limit_qp_law(joint: int) -> LawFunction:
         return ops.vector([T_j if k == joint else T_star[k] + correction[free.index(k)] for k in range(n)]), state
 
     return law
+
+
+def mass_matrix(ops, inverse_dynamics, q):
+    """M(q) by columns of the inverse dynamics without velocity and gravity: M e_k = ID(q, 0, e_k) - ID(q, 0, 0)."""
+    zero = 0 * q
+    gravity = inverse_dynamics(q, zero, zero)
+    unit = np.eye(q.shape[0])
+    return ops.stack([inverse_dynamics(q, zero, unit[:, k]) - gravity for k in range(q.shape[0])])
+
+
+def hybrid_zero_dynamics_law(ops, inverse_dynamics, q, v, qd, vd, ad, state, elapsed, params):
+    """Input-output linearization of the virtual constraints (see :mod:`kneewalker.control.hybrid_zero_dynamics`).
+
+    The reference (qd, vd, ad) is not used: the law depends on the state alone. Memoryless.
+    """
+    c, H, alpha, span = params["c"], params["H"], params["alpha"], params["span"]
+    s = (ops.dot(c, q) - params["theta_start"]) / span
+    s_dot = ops.dot(c, v) / span
+    h, dh, ddh = bezier(alpha, s)
+    y = H @ q - h
+    dy = H @ v - dh * s_dot
+    J = H - ops.outer(dh, c) / span  # dy/dq: y'' = J a - h''(s) s_dot^2
+    wanted = ddh * s_dot**2 - params["Kp"] * y - params["Kd"] * dy
+    M = mass_matrix(ops, inverse_dynamics, q)
+    bias = inverse_dynamics(q, v, 0 * q)  # C v + G
+    B_a = params["B_a"]
+    M_inv_B = ops.solve(M, B_a)
+    M_inv_bias = ops.solve(M, bias)
+    u = ops.solve(J @ M_inv_B, wanted + J @ M_inv_bias)
+    return params["S"] @ u, state

@@ -30,7 +30,7 @@ class TorqueQP(ComputedTorque):
 
     Args:
         dynamics, reference, omega_n: as :class:`ComputedTorque` (omega_n = 40 rad/s).
-        torque_limits: (nu,) positive bounds on |T| (N m); ``inf`` for an unlimited joint.
+        torque_limits: (nu,) bounds on |T| (N m); ``inf`` for an unlimited joint, 0 for an unpowered one.
     """
 
     def __init__(self, dynamics: DynamicsModel, reference: Reference, omega_n: float = 40.0,
@@ -38,8 +38,8 @@ class TorqueQP(ComputedTorque):
         super().__init__(dynamics, reference, omega_n)
         nu = dynamics.actuation.shape[1]
         limits = np.full(nu, np.inf) if torque_limits is None else np.asarray(torque_limits, float).reshape(-1)
-        if limits.shape != (nu,) or np.any(~(limits > 0)):
-            raise InvalidArgumentError(f"torque_limits must be {nu} positive numbers (N m), "
+        if limits.shape != (nu,) or np.any(~(limits >= 0)):
+            raise InvalidArgumentError(f"torque_limits must be {nu} numbers >= 0 (N m), "
                                        f"got {np.asarray(torque_limits).tolist()}")
         self.torque_limits = limits
         self._box = np.where(np.isfinite(limits), limits, 1e20)

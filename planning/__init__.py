@@ -2,13 +2,23 @@
 
 from kneewalker.planning.collocation import METHODS, Collocation, transcribe
 from kneewalker.planning.gait import Gait, GaitChecks
-from kneewalker.planning.gait_nlp import COSTS, GaitNLP, GaitOptions, JointRanges, build_gait_nlp, solve_gait_nlp
+from kneewalker.planning.gait_nlp import (
+    COSTS,
+    DEFAULT_HZD_DEGREE,
+    GaitNLP,
+    GaitOptions,
+    JointRanges,
+    build_gait_nlp,
+    hip_phase_weights,
+    solve_gait_nlp,
+)
 from kneewalker.planning.optimize import GaitOptimizationError, GaitPlanner, optimize_gait, optimize_gaits
 from kneewalker.planning.symbolic_walker import SymbolicWalker
 from kneewalker.walker.symbolic import SymbolicModel
 
 __all__ = [
     "COSTS",
+    "DEFAULT_HZD_DEGREE",
     "METHODS",
     "Collocation",
     "Gait",
@@ -21,6 +31,7 @@ __all__ = [
     "SymbolicModel",
     "SymbolicWalker",
     "build_gait_nlp",
+    "hip_phase_weights",
     "optimize_gait",
     "optimize_gaits",
     "solve_gait_nlp",

@@ -20,9 +20,10 @@ from numpy.polynomial import chebyshev as cheb
 
 from kneewalker.planning.collocation import METHODS, hermite_simpson_midpoint, segment_defects
 from kneewalker.walker import Biped, coordinates, validate
-from kneewalker.walker.errors import DataFileError
+from kneewalker.walker.errors import DataFileError, InvalidArgumentError
 from kneewalker.walker.files import check_format, read_json, write_text_atomic
 from kneewalker.walker.validate import MAX_SEGMENTS, MAX_STEP_LENGTH, MAX_STEP_TIME
+from kneewalker.walker.virtual_constraints import VirtualConstraints
 
 FORMAT = "kneewalker-gait"
 VERSION = 1
@@ -156,6 +157,8 @@ class Gait:
     solver: dict[str, Any] = field(default_factory=dict)
     checks: GaitChecks | None = None
     urdf: str = ""
+    #: The virtual constraints the gait satisfies at its knots (a hybrid-zero-dynamics gait), else None.
+    virtual_constraints: VirtualConstraints | None = None
     #: In-memory primal-dual point of the solve (not saved): lets a warm start resume exactly.
     solver_state: dict[str, np.ndarray] | None = field(default=None, repr=False, compare=False)
 
@@ -320,6 +323,7 @@ class Gait:
                      "T": self.grid_T.tolist()},
             "solver": self.solver,
             "checks": None if self.checks is None else self.checks.__dict__,
+            "virtual_constraints": None if self.virtual_constraints is None else self.virtual_constraints.to_dict(),
         }
 
     def save(self, path: str | Path) -> Path:
@@ -364,9 +368,22 @@ class Gait:
             if np.any(np.diff(t) <= 0) or abs(t[0]) > 1e-9 or abs(t[-1] - step_time) > 1e-6 * step_time:
                 raise ValueError(f"grid times must rise from 0 to the step time {step_time} s")
             checks = GaitChecks(**data["checks"]) if data.get("checks") else None
+            constraints = data.get("virtual_constraints")
+            if constraints is not None:
+                try:
+                    constraints = VirtualConstraints.from_dict(constraints, source)
+                except InvalidArgumentError as exc:
+                    raise ValueError(str(exc).removeprefix(f"{source}: ")) from exc
+                if constraints.phase_weights.shape != (4,):
+                    raise ValueError("virtual_constraints must have 4 phase weights")
+                falls = np.flatnonzero(np.diff(arrays["q"] @ constraints.phase_weights) <= 0.0)
+                if falls.size:
+                    k = int(falls[0])
+                    raise ValueError(f"virtual_constraints: the phase c . q is not monotonic over the gait (it "
+                                     f"falls between t = {arrays['t'][k]:.4f} and {arrays['t'][k + 1]:.4f} s)")
             return cls(step_time, step_length, arrays["t"], arrays["q"], arrays["v"],
                        arrays["T"], coefficients, method, str(data["cost"]), segments,
-                       dict(data.get("solver") or {}), checks, str(data.get("urdf", "")))
+                       dict(data.get("solver") or {}), checks, str(data.get("urdf", "")), constraints)
         except (KeyError, TypeError, ValueError, AttributeError, IndexError) as exc:
             raise DataFileError(f"{source}: malformed gait file ({exc})") from exc
 

@@ -17,7 +17,13 @@ Constraints:
   ground at touchdown, leaving upward and arriving downward;
 * step length reached: swing foot centre ``step_length`` ahead at touchdown;
 * the stance foot is pushed, never pulled (normal force >= 0);
-* optional torque limits (N m) as bounds on T.
+* optional torque limits (N m) as bounds on T;
+* optional (with a passive ankle) virtual constraints for hybrid-zero-dynamics
+  control: the actuated links' absolute angles are Bézier polynomials of the
+  phase ``s`` of the hip-over-foot angle (:func:`hip_phase_weights`) at every
+  knot, in position and rate, the phase rises monotonically, and the Bézier
+  coefficients are decision variables (:mod:`kneewalker.walker.virtual_constraints`).
+  Periodicity through the impact then makes the constraints impact invariant.
 
 Costs (divided by the step time and a nominal scale so IPOPT sees O(1)):
 
@@ -40,8 +46,10 @@ import numpy as np
 from kneewalker.planning.collocation import METHODS, Collocation, transcribe, uniform_mesh
 from kneewalker.planning.symbolic_walker import SymbolicWalker
 from kneewalker.walker import Biped, coordinates, validate
+from kneewalker.walker.coordinates import A_MATRIX, OFFSET
 from kneewalker.walker.defaults import DEFAULT_STEP_LENGTH, DEFAULT_STEP_TIME
 from kneewalker.walker.errors import InvalidArgumentError
+from kneewalker.walker.virtual_constraints import MAX_DEGREE, VirtualConstraints, bezier
 
 if TYPE_CHECKING:
     from kneewalker.planning.gait import Gait
@@ -88,6 +96,7 @@ class GaitOptions:
     friction: float | None = None
     mesh: tuple[float, ...] | None = None
     passive_ankle: bool = False
+    virtual_constraint_degree: int | None = None
 
     def mesh_fractions(self) -> np.ndarray:
         """Segment widths as fractions of the step time (uniform unless ``mesh`` is given)."""
@@ -119,7 +128,34 @@ class GaitOptions:
             mesh = np.asarray(self.mesh, dtype=float)
             if mesh.shape != (self.segments,) or not np.all(mesh > 0) or abs(mesh.sum() - 1.0) > 1e-9:
                 raise InvalidArgumentError(f"mesh must be {self.segments} positive fractions summing to 1")
+        if self.virtual_constraint_degree is not None:
+            validate.int_in("virtual_constraint_degree", self.virtual_constraint_degree, 2, MAX_DEGREE)
+            if not self.passive_ankle:
+                raise InvalidArgumentError("virtual constraints (hybrid zero dynamics) need a passive ankle: "
+                                           "set passive_ankle=True")
         return self
+
+
+#: The Bézier degree of the virtual constraints unless asked otherwise (the usual choice in HZD work).
+DEFAULT_HZD_DEGREE = 6
+#: The fraction of the mean phase rate the phase rate must keep at every knot (a monotonic phase).
+MIN_PHASE_RATE = 0.2
+#: Absolute links the virtual constraints control: stance thigh, swing thigh, swing shank.
+CONTROLLED_LINKS = np.eye(4)[1:]
+
+
+def hip_phase_weights(biped: Biped) -> np.ndarray:
+    """c (4,) of the phase ``theta = c . q_abs``: the hip's lead over the stance disc, linearised.
+
+    The hip sits ``R q1 + d sin q1 + l sin q2`` ahead of where the stance disc touched at q1 = 0
+    (R foot radius, d disc centre below the knee, l thigh length); its linear part, normalised, is
+    a phase that rises through a forward step while the ankle is passive (the stance-shank angle
+    alone need not).
+    """
+    body = biped.body
+    shank = biped.foot_radius + body.foot_centre_below_knee
+    thigh = body.thigh.length
+    return np.array([shank, thigh, 0.0, 0.0]) / (shank + thigh)
 
 
 @dataclass
@@ -149,11 +185,24 @@ class GaitNLP:
     build_seconds: float = 0.0
     lam_x0: np.ndarray | None = None
     lam_g0: np.ndarray | None = None
+    constraint_index: slice | None = None
+    phase_weights: np.ndarray | None = None
 
     def structure(self) -> tuple:
         """What fixes the NLP's expressions (everything else is a bound or the step-time parameter)."""
         o = self.options
-        return (o.method, o.segments, o.cost, o.torque_weight, o.smoothness_weight, o.friction)
+        return (o.method, o.segments, o.cost, o.torque_weight, o.smoothness_weight, o.friction,
+                o.virtual_constraint_degree)
+
+    def virtual_constraints(self, x: np.ndarray, nodes: dict[str, np.ndarray]) -> VirtualConstraints | None:
+        """The solution's virtual constraints (None when the NLP has none); ``nodes`` as unpacked."""
+        if self.constraint_index is None or self.phase_weights is None:
+            return None
+        degree = self.options.virtual_constraint_degree
+        alpha = np.asarray(x[self.constraint_index]).reshape(degree + 1, 3).T
+        q_abs = nodes["q"] @ A_MATRIX.T + OFFSET
+        theta = q_abs @ self.phase_weights
+        return VirtualConstraints(self.phase_weights, CONTROLLED_LINKS, float(theta[0]), float(theta[-1]), alpha)
 
     @property
     def n_variables(self) -> int:
@@ -250,7 +299,9 @@ def build_gait_nlp(biped: Biped, options: GaitOptions, initial_guess: Gait | Non
     col = transcribe(4, 4, options.segments, options.step_time, options.method, sw.stance_node, step_time,
                      options.mesh_fractions(), mesh)
     impact_vars = ca.MX.sym("impact", 8)
-    x = ca.vertcat(col.x, impact_vars)
+    degree = options.virtual_constraint_degree
+    alpha_vars = ca.MX.sym("alpha", 0 if degree is None else 3 * (degree + 1))
+    x = ca.vertcat(col.x, impact_vars, alpha_vars)
     n_col = col.x.shape[0]
     v_plus, F = impact_vars[:6], impact_vars[6:]
     ranges = options.joint_ranges
@@ -288,6 +339,10 @@ def build_gait_nlp(biped: Biped, options: GaitOptions, initial_guess: Gait | Non
         mu = options.friction
         cons.add("friction cone", ca.vertcat((mu * forces[1, :] - forces[0, :]).T,
                                              (mu * forces[1, :] + forces[0, :]).T), 0.0, np.inf)
+
+    weights = hip_phase_weights(biped) if degree is not None else None
+    if degree is not None:
+        _add_virtual_constraints(cons, col, ca.reshape(alpha_vars, 3, degree + 1), weights, step_time)
 
     lbx = np.full(x.shape[0], -np.inf)
     ubx = np.full(x.shape[0], np.inf)
@@ -333,9 +388,52 @@ def build_gait_nlp(biped: Biped, options: GaitOptions, initial_guess: Gait | Non
             q, v, a, u = initial_guess_arrays(biped, options, col.times)
         else:
             q, v, a, u = _resample(biped, initial_guess, col.times * (initial_guess.step_time / Tf))
-        x0 = np.concatenate([col.pack(col.times, q, v, a, u), _impact_guess(biped, q[-1], v[-1])])
+        previous = None if initial_guess is None else initial_guess.virtual_constraints
+        if degree is None:
+            alpha0 = np.zeros(0)
+        elif previous is not None and previous.degree == degree:
+            alpha0 = previous.alpha.ravel(order="F")
+        else:
+            alpha0 = _alpha_guess(q, v, weights, degree)
+        x0 = np.concatenate([col.pack(col.times, q, v, a, u), _impact_guess(biped, q[-1], v[-1]), alpha0])
+    constraint_index = None if degree is None else slice(n_col + 8, x.shape[0])
     return GaitNLP(options, col, problem, lbx, ubx, np.concatenate(cons.lb), np.concatenate(cons.ub), x0,
-                   cons.blocks, slice(n_col, n_col + 8), time.perf_counter() - t_start, lam_x0, lam_g0)
+                   cons.blocks, slice(n_col, n_col + 8), time.perf_counter() - t_start, lam_x0, lam_g0,
+                   constraint_index, weights)
+
+
+def _add_virtual_constraints(cons: _Constraints, col: Collocation, alpha, weights: np.ndarray, step_time) -> None:
+    """y = 0 and dy/dt = 0 at every knot, and a monotonic phase (see the module docstring)."""
+    A, offset = ca.DM(A_MATRIX), ca.DM(OFFSET)
+    c = ca.DM(weights).T
+    theta0 = c @ (A @ col.q[0] + offset)
+    span = c @ (A @ col.q[col.knot[-1]] + offset) - theta0
+    # One SX function per knot keeps the MX graph (and the derivatives CasADi builds from it) small.
+    qs, vs, al, th0, sp = (ca.SX.sym(n, k) for n, k in (("q", 4), ("v", 4), ("alpha", alpha.numel()),
+                                                        ("theta0", 1), ("span", 1)))
+    qa, va = A @ qs + offset, A @ vs
+    s = (c @ qa - th0) / sp
+    h, dh, _ = bezier(ca.reshape(al, alpha.shape[0], alpha.shape[1]), s)
+    s_dot = (c @ va) / sp
+    H = ca.DM(CONTROLLED_LINKS)
+    knot_residual = ca.Function("virtual_constraints", [qs, vs, al, th0, sp],
+                                [ca.vertcat(H @ qa - h, H @ va - dh * s_dot), s_dot])
+    flat = ca.vec(alpha)
+    for i in col.knot:
+        residual, rate = knot_residual(col.q[i], col.v[i], flat, theta0, span)
+        cons.add("virtual constraints y = 0, dy/dt = 0", residual, 0.0, 0.0)
+        cons.add("monotonic phase", rate * step_time - MIN_PHASE_RATE, 0.0, np.inf)
+
+
+def _alpha_guess(q_rel: np.ndarray, v_rel: np.ndarray, weights: np.ndarray, degree: int) -> np.ndarray:
+    """Bézier coefficients through the guess's controlled angles at s = k / M (column-major, as the NLP's)."""
+    q_abs, _ = coordinates.to_absolute(q_rel, v_rel)
+    theta = q_abs @ weights
+    s = (theta - theta[0]) / (theta[-1] - theta[0])
+    order = np.argsort(s)
+    targets = np.linspace(0.0, 1.0, degree + 1)
+    alpha = np.array([np.interp(targets, s[order], (q_abs @ CONTROLLED_LINKS.T)[order, j]) for j in range(3)])
+    return alpha.ravel(order="F")
 
 
 def _resample(biped: Biped, gait: Gait, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

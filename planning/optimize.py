@@ -104,13 +104,24 @@ class GaitPlanner:
         """
         options = options.validated()
         tolerance = validate.positive("tolerance", tolerance)
+        t_start = time.perf_counter()
+        total = passes = 0
+        if options.virtual_constraint_degree is not None and initial_guess is None:
+            # The constrained problem has little freedom and IPOPT does not find it from the generic
+            # guess: start from the unconstrained passive-ankle gait, and refine the mesh on that
+            # cheaper problem first.
+            initial_guess = self._solve_once(replace(options, virtual_constraint_degree=None), None, max_iter)
+            total += initial_guess.solver["iterations"]
+            if refine and initial_guess.checks.replay_error > tolerance:
+                mesh = self._refined(initial_guess, tolerance)
+                if len(mesh) <= validate.MAX_SEGMENTS:
+                    options = replace(options, segments=len(mesh), mesh=tuple(mesh))
+                    passes += 1
+            initial_guess.solver_state = None
         gait = self._solve_once(options, initial_guess, max_iter)
-        total = gait.solver["iterations"]
-        passes = 0
+        total += gait.solver["iterations"]
         while refine and gait.checks.replay_error > tolerance and passes < MAX_REFINEMENTS:
-            mesh = refined_mesh(gait.mesh, replay_errors(self.biped, gait.grid_t, gait.grid_q, gait.grid_v,
-                                                         gait.grid_T, gait.method), tolerance,
-                                LOCAL_ORDER[gait.method])
+            mesh = self._refined(gait, tolerance)
             if len(mesh) > validate.MAX_SEGMENTS:
                 break
             options = replace(options, segments=len(mesh), mesh=tuple(mesh))
@@ -119,8 +130,14 @@ class GaitPlanner:
             passes += 1
         gait.solver.update({"refinements": passes, "replay_tolerance": tolerance if refine else None,
                             "mesh": gait.mesh.tolist(), "iterations_total": total,
+                            "total_seconds": time.perf_counter() - t_start,
                             "passive_ankle": options.passive_ankle})
         return gait
+
+    def _refined(self, gait: Gait, tolerance: float) -> np.ndarray:
+        """The mesh the replay errors of ``gait`` ask for (see :func:`refined_mesh`)."""
+        errors = replay_errors(self.biped, gait.grid_t, gait.grid_q, gait.grid_v, gait.grid_T, gait.method)
+        return refined_mesh(gait.mesh, errors, tolerance, LOCAL_ORDER[gait.method])
 
     def _solve_once(self, options: GaitOptions, initial_guess: Gait | None, max_iter: int) -> Gait:
         nlp = self.build(options, initial_guess)
@@ -140,6 +157,7 @@ class GaitPlanner:
                     "objective": solution.objective,
                     "variables": nlp.n_variables, "constraints": nlp.n_constraints})
         gait.solver_state = {"x": solution.x, "lam_x": solution.lam_x, "lam_g": solution.lam_g}
+        gait.virtual_constraints = nlp.virtual_constraints(solution.x, solution.nodes)
         gait.check(self.biped)
         return gait
 
@@ -150,7 +168,8 @@ def optimize_gait(biped: Biped, *, step_time: float = DEFAULT_STEP_TIME,
                   torque_limits: tuple[float, float, float, float] | None = None,
                   joint_ranges: JointRanges | None = None, initial_guess: Gait | None = None,
                   planner: GaitPlanner | None = None, max_iter: int = 500, fit: str = "least-squares",
-                  refine: bool = True, tolerance: float = REPLAY_TOLERANCE, passive_ankle: bool = False) -> Gait:
+                  refine: bool = True, tolerance: float = REPLAY_TOLERANCE, passive_ankle: bool = False,
+                  virtual_constraint_degree: int | None = None) -> Gait:
     """Plan one periodic step of the walker by direct collocation and IPOPT.
 
     Args:
@@ -176,6 +195,9 @@ def optimize_gait(biped: Biped, *, step_time: float = DEFAULT_STEP_TIME,
             every segment replays within ``tolerance`` with the numeric walker.
         tolerance: rad, the replay error to reach (default 1e-5).
         passive_ankle: the ankle torque fixed at exactly 0 at every node (an underactuated walker).
+        virtual_constraint_degree: with ``passive_ankle``, also make the gait satisfy virtual constraints
+            of this Bézier degree (6 is the usual choice) in the hip-over-foot phase, for
+            :class:`kneewalker.control.HybridZeroDynamics`; the gait's ``virtual_constraints`` holds them.
 
     Returns:
         The :class:`Gait`, polynomial-fitted and checked with the numeric walker.
@@ -186,7 +208,8 @@ def optimize_gait(biped: Biped, *, step_time: float = DEFAULT_STEP_TIME,
     """
     options = GaitOptions(step_time=step_time, step_length=step_length, cost=cost, method=method,
                           segments=segments, torque_limits=torque_limits,
-                          joint_ranges=joint_ranges or JointRanges(), fit=fit, passive_ankle=passive_ankle).validated()
+                          joint_ranges=joint_ranges or JointRanges(), fit=fit, passive_ankle=passive_ankle,
+                          virtual_constraint_degree=virtual_constraint_degree).validated()
     return (planner or GaitPlanner(biped)).optimize(options, initial_guess, max_iter, refine, tolerance)
 
 

@@ -18,7 +18,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-from kneewalker.study.records import UNLIMITED, Condition, Outcome, StudyResults, mass_condition
+from kneewalker.study.records import UNLIMITED, ZERO_ANKLE, Condition, Outcome, StudyResults, mass_condition
 
 AGREES, DIFFERS, NOT_TESTED = "agrees", "differs", "not tested"
 VERDICTS = (AGREES, DIFFERS, NOT_TESTED)
@@ -208,4 +208,25 @@ def evaluate_claims(results: dict[str, Any], ankle_limited: Condition, ankle_no_
     claims.append(Claim(f"plant at {high_pct:.0f}%", f"SMC completes all {PAPER['mass_110_smc_steps']}",
                         f"SMC {at_high['smc'].steps_completed} of {n}", _judge(at_high["smc"].steps_completed >= n),
                         f"agrees if SMC completes all {n} steps"))
+    claims.append(passive_ankle_claim(results))
     return claims
+
+
+def passive_ankle_claim(results: dict[str, Any]) -> Claim:
+    """The new row: a controller for the underactuated walker walks with no ankle torque where CTM and SMC cannot."""
+    claim = "a controller designed for the underactuated walker walks with no ankle torque where CTM and SMC cannot"
+    rule = ("agrees if HZD walks all the long-run steps with the ankle at 0 N m while CTM and SMC at 0 N m do not "
+            "complete the paper's steps; not tested if the HZD section did not run")
+    experiment = "ankle at 0 N m (beyond the paper)"
+    section = results.get("hzd")
+    zero_row = next((row for row in results["ankle"]["sweep"] if row["fraction"] == 0.0), None)
+    if not section or zero_row is None:
+        return Claim(experiment, claim, "not measured (no HZD section or no 0 N m row)", NOT_TESTED, rule)
+    n, long_n = results["settings"]["steps"], results["settings"]["long_steps"]
+    hzd_steps = StudyResults(results).outcome("hzd", ZERO_ANKLE, long_n).steps_completed
+    ctm, smc = zero_row["ctm"]["steps_completed"], zero_row["smc"]["steps_completed"]
+    ours = f"HZD {hzd_steps} of {long_n} steps; CTM {ctm}, SMC {smc} of {n}"
+    verdict = AGREES if hzd_steps >= long_n and ctm < n and smc < n else DIFFERS
+    return Claim(experiment, claim, ours, verdict, rule,
+                 {"hzd_steps": hzd_steps, "ctm_steps": ctm, "smc_steps": smc})
+

@@ -17,7 +17,7 @@ import numpy as np
 from kneewalker.planning.collocation import METHODS
 from kneewalker.planning.gait import FITS
 from kneewalker.planning.gait_nlp import COSTS, GaitOptions
-from kneewalker.study.scenarios import CONTROLLER_NAMES, CONTROLLERS
+from kneewalker.study.scenarios import ALL_CONTROLLERS, CONTROLLER_NAMES, CONTROLLERS, HZD, passive_ankle_constraints
 from kneewalker.walker import validate
 from kneewalker.walker.defaults import DEFAULT_STEP_LENGTH, DEFAULT_STEP_TIME
 from kneewalker.walker.errors import InvalidArgumentError, WalkerError
@@ -78,20 +78,25 @@ def _progress(message: str) -> None:
     print(message, file=sys.stderr, flush=True)
 
 
-def load_or_plan_gait(gait_path: Path | None, biped, quiet: bool = False):
-    """The gait of ``gait_path``, or the default gait planned now (what ``kneewalker gait`` makes)."""
-    from kneewalker.planning import Gait, optimize_gait
+def load_or_plan_gait(gait_path: Path | None, biped, quiet: bool = False, hzd: bool = False):
+    """The gait of ``gait_path``, or the default gait planned now (what ``kneewalker gait`` makes).
+
+    With ``hzd`` the default is the passive-ankle gait with virtual constraints (``kneewalker gait --hzd``).
+    """
+    from kneewalker.planning import DEFAULT_HZD_DEGREE, Gait, optimize_gait
 
     if gait_path is not None:
         return Gait.load(gait_path)
     if not quiet:
-        _progress("planning the default gait (no --gait given) ...")
+        _progress(f"planning the default {'passive-ankle HZD ' if hzd else ''}gait (no --gait given) ...")
+    if hzd:
+        return optimize_gait(biped, passive_ankle=True, virtual_constraint_degree=DEFAULT_HZD_DEGREE)
     return optimize_gait(biped)
 
 
 def cmd_gait(args: argparse.Namespace) -> int:
     """Optimize a periodic gait and save it."""
-    from kneewalker.planning import Gait, optimize_gait
+    from kneewalker.planning import DEFAULT_HZD_DEGREE, Gait, optimize_gait
     from kneewalker.planning.gait import HUMAN_REFERENCE, human_likeness
 
     biped = _biped(args)
@@ -104,7 +109,9 @@ def cmd_gait(args: argparse.Namespace) -> int:
               f"{args.method} with {args.segments} segments ...")
     gait = optimize_gait(biped, step_time=args.step_time, step_length=args.step_length, cost=args.cost,
                          method=args.method, segments=args.segments, initial_guess=guess, fit=args.fit,
-                         refine=not args.no_refine, tolerance=args.tolerance, passive_ankle=args.passive_ankle)
+                         refine=not args.no_refine, tolerance=args.tolerance,
+                         passive_ankle=args.passive_ankle or args.hzd,
+                         virtual_constraint_degree=DEFAULT_HZD_DEGREE if args.hzd else None)
     s = gait.solver
     c = gait.checks
     print(f"solver: {s['status']}, {s['iterations']} iterations, {s['seconds']:.2f} s "
@@ -126,6 +133,10 @@ def cmd_gait(args: argparse.Namespace) -> int:
     print(f"  min knee flexion             {np.degrees(c.min_knee_flexion):.2f} deg")
     print(f"  min normal force             {c.min_normal_force:.1f} N; friction ratio needed "
           f"{c.max_friction_ratio:.2f}")
+    vc = gait.virtual_constraints
+    if vc is not None:
+        print(f"virtual constraints: Bézier degree {vc.degree} in the hip-over-foot phase, "
+              f"theta {vc.theta_start:+.4f} to {vc.theta_end:+.4f} rad; the ankle is passive")
     h = human_likeness(gait)
     ref = HUMAN_REFERENCE
     print("human-likeness            this gait            typical slow walk")
@@ -148,14 +159,15 @@ def cmd_gait(args: argparse.Namespace) -> int:
 
 def _gait_family(args: argparse.Namespace, biped, guess) -> int:
     """``gait --step-lengths``: the continuation over step lengths, a table of peak torques and costs of transport."""
-    from kneewalker.planning import optimize_gaits
+    from kneewalker.planning import DEFAULT_HZD_DEGREE, optimize_gaits
     from kneewalker.study.robustness import parse_range
 
     lengths = parse_range(args.step_lengths, "--step-lengths", limit=100)
     _progress(f"optimizing {len(lengths)} gaits by continuation over step lengths {lengths[0]:g} to {lengths[-1]:g} m")
     family = optimize_gaits(biped, lengths, step_time=args.step_time, cost=args.cost, method=args.method,
                             segments=args.segments, fit=args.fit, refine=not args.no_refine,
-                            tolerance=args.tolerance, initial_guess=guess, passive_ankle=args.passive_ankle)
+                            tolerance=args.tolerance, initial_guess=guess, passive_ankle=args.passive_ankle or args.hzd,
+                            virtual_constraint_degree=DEFAULT_HZD_DEGREE if args.hzd else None)
     print("step length m  speed m/s  iterations  peak |T| N m (ankle, stance knee, hip, swing knee)  "
           "cost of transport")
     for gait in family:
@@ -182,14 +194,14 @@ def _torque_limits(args: argparse.Namespace) -> np.ndarray | None:
         except ValueError as exc:
             raise InvalidArgumentError(f"--torque-limits must be 4 numbers a,b,c,d (N m), got {args.torque_limits!r}"
                                        ) from exc
-        if len(values) != 4 or any(not v > 0 for v in values):
-            raise InvalidArgumentError(f"--torque-limits must be 4 positive numbers a,b,c,d (N m), "
+        if len(values) != 4 or any(not v >= 0 for v in values):
+            raise InvalidArgumentError(f"--torque-limits must be 4 numbers >= 0 a,b,c,d (N m), "
                                        f"got {args.torque_limits!r}")
         limits = np.array(values)
         given = True
     if getattr(args, "ankle_limit", None) is not None:
-        if not args.ankle_limit > 0:
-            raise InvalidArgumentError(f"--ankle-limit must be positive (N m), got {args.ankle_limit}")
+        if not args.ankle_limit >= 0:
+            raise InvalidArgumentError(f"--ankle-limit must be >= 0 (N m), got {args.ankle_limit}")
         limits[0] = args.ankle_limit
         given = True
     return limits if given else None
@@ -226,14 +238,25 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     biped = _biped(args)
     limits = _torque_limits(args)
     plant = Biped.from_urdf(args.plant_urdf) if args.plant_urdf else None
-    context = StudyContext(biped, load_or_plan_gait(args.gait, biped), args.backend, args.clock)
     _output_file(args.output)
     _output_file(args.plot)
+    hzd = args.controller == HZD
+    gait = load_or_plan_gait(args.gait, biped, hzd=hzd)
+    if hzd:
+        passive_ankle_constraints(gait)  # before any walking: a gait HZD cannot use is an argument error
+    context = StudyContext(biped, gait, args.backend, args.clock)
     _progress(f"simulating {CONTROLLER_NAMES[args.controller]} for {args.steps} steps ...")
     result = run_scenario(context, args.controller, steps=args.steps, torque_limits=limits,
                           mass_scale=1.0 if args.mass_scale is None else args.mass_scale, plant=plant,
                           omega_n=args.omega_n)
     print_metrics(result)
+    if hzd:
+        vc = gait.virtual_constraints
+        y = np.abs(vc.output(result.q, result.v)[0]).max(axis=1)
+        print(f"virtual constraints: max |y| {y.max():.2e} rad over the walk, {y[len(y) // 2:].max():.2e} rad "
+              f"over its second half; max |ankle torque| {np.abs(result.T[:, 0]).max():.1e} N m "
+              "(the errors above are against the gait's time course, which HZD does not follow: it is "
+              "paced by the phase)")
     if args.output:
         print(f"wrote {result.save(args.output)}")
     if args.plot:
@@ -375,7 +398,7 @@ def _positive_up_to(upper: float) -> Callable[[str], float]:
 STEPS = _int_in(1, validate.MAX_STEPS)
 WORKERS = _int_in(1, validate.MAX_WORKERS)
 PORT = _int_in(1, 65535)
-LIMIT = _number(float, lambda name, x: x if x == float("inf") else validate.positive(name, x))
+LIMIT = _number(float, lambda name, x: x if x == float("inf") else validate.non_negative(name, x))
 MASS_SCALE = _positive_up_to(10.0)
 OMEGA_N = _positive_up_to(validate.MAX_OMEGA_N)
 
@@ -439,6 +462,9 @@ def build_parser() -> argparse.ArgumentParser:
     gait.add_argument("--warm-start", type=Path, metavar="GAIT", help="start from a saved gait")
     gait.add_argument("--passive-ankle", action="store_true",
                       help="fix the ankle torque at exactly 0 (an underactuated walker's gait)")
+    gait.add_argument("--hzd", action="store_true",
+                      help="a passive-ankle gait that also satisfies virtual constraints (Bézier polynomials of the "
+                           "hip-over-foot phase), for `simulate --controller hzd`")
     gait.add_argument("--no-refine", action="store_true",
                       help="keep the uniform mesh (no refinement to the replay-error tolerance)")
     gait.add_argument("--tolerance", type=_positive_up_to(1.0), default=1e-5, metavar="RAD",
@@ -453,12 +479,15 @@ def build_parser() -> argparse.ArgumentParser:
                       help=f"output gait JSON (default ./{DEFAULT_GAIT_PATH})")
     gait.add_argument("--plot", type=Path, metavar="PNG", help="also draw the gait as a stick-figure tile")
 
-    sim = add("simulate", cmd_simulate, "track a gait with a controller (CTM, SMC or torque QP) through steps "
-                                        "with impacts, torque limits and model mismatch")
+    sim = add("simulate", cmd_simulate, "track a gait with a controller (CTM, SMC, torque QP, or HZD on a "
+                                        "passive-ankle gait) through steps with impacts, torque limits and model "
+                                        "mismatch")
     sim.add_argument("--urdf", type=Path, help="the controller's walker model (default: the shipped one)")
-    sim.add_argument("--gait", type=Path, help="gait JSON from `kneewalker gait` (default: plan the default gait)")
-    sim.add_argument("--controller", choices=CONTROLLERS, required=True,
-                     help="ctm: computed torque; smc: integral sliding mode; qp: torque-limited QP")
+    sim.add_argument("--gait", type=Path, help="gait JSON from `kneewalker gait` (default: plan the default gait; "
+                                               "for hzd the default `gait --hzd` gait)")
+    sim.add_argument("--controller", choices=ALL_CONTROLLERS, required=True,
+                     help="ctm: computed torque; smc: integral sliding mode; qp: torque-limited QP; hzd: hybrid zero "
+                          "dynamics, the ankle passive (needs a gait from `kneewalker gait --hzd`)")
     sim.add_argument("--steps", type=STEPS, default=4, help=f"steps to walk, 1 to {validate.MAX_STEPS} (default 4)")
     sim.add_argument("--ankle-limit", type=LIMIT, metavar="X", help="ankle torque limit, N m")
     sim.add_argument("--torque-limits", metavar="a,b,c,d",

@@ -8,7 +8,10 @@ Experiments, each with computed torque, sliding mode and the torque QP:
    bisection the thresholds below which not one step, and not all
    ``steps`` steps, are completed;
 3. plant masses and inertias at 90% and 110% of the controller's model (Figs. 8-11);
-4. limit-cycle stability: Floquet multipliers of each controller's step-to-step map.
+4. limit-cycle stability: Floquet multipliers of each controller's step-to-step map;
+5. beyond the paper, walking with a passive ankle: hybrid zero dynamics on its own gait, beside the
+   three at an ankle limit of 0 N m (:mod:`kneewalker.study.passive_ankle`);
+6. the ankle thresholds again on the other control clock (event or fixed).
 
 Everything is written to the output folder: ``results.json`` (every number),
 ``report.md`` (tables and the paper's claims, each marked agrees/differs with
@@ -23,7 +26,7 @@ import json
 import math
 import time
 from collections.abc import Callable
-from concurrent.futures import Executor
+from concurrent.futures import Executor, Future
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
@@ -32,15 +35,32 @@ import numpy as np
 
 from kneewalker.study.claims import PAPER, RULES, VERDICTS, evaluate_claims
 from kneewalker.study.parallel import Job, Payload, ProgressBar, run_calls, run_jobs, worker_pool
+from kneewalker.study.passive_ankle import (
+    BASIN_OFFSETS,
+    BASIN_SPEEDS,
+    basin_task,
+    orbit_summary,
+    plan_hzd_gait,
+    render_section,
+    zero_ankle_mass,
+)
 from kneewalker.study.records import (
     UNLIMITED,
+    ZERO_ANKLE,
     Condition,
     Scenario,
     StudyResults,
     ankle_condition,
     mass_condition,
 )
-from kneewalker.study.scenarios import CONTROLLER_NAMES, CONTROLLERS, torque_threshold, walker_floquet
+from kneewalker.study.scenarios import (
+    CONTROLLER_NAMES,
+    CONTROLLER_SETTINGS,
+    CONTROLLERS,
+    HZD,
+    torque_threshold,
+    walker_floquet,
+)
 from kneewalker.walker import validate
 from kneewalker.walker.biped import Biped
 from kneewalker.walker.defaults import DEFAULT_CONTROL_RATE
@@ -49,15 +69,15 @@ from kneewalker.walker.result import SimResult
 from kneewalker.walker.simulator import BACKENDS, CLOCKS
 
 #: Ankle limits of the sweep, as fractions of the unlimited peak ankle torque.
-SWEEP_FRACTIONS = (1.0, 0.99, 0.97, 0.95, 0.9, 0.85, 0.8, 0.7, 0.6, 0.5, 0.4)
+SWEEP_FRACTIONS = (1.0, 0.99, 0.97, 0.95, 0.9, 0.85, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3, 0.2, 0.1, 0.0)
 #: The paper's "99 N m" limit relative to its ~100 N m unlimited peak.
 PAPER_LIMIT_FRACTION = 0.99
 #: The paper's "95 N m or below" relative to its ~100 N m peak.
 PAPER_NO_STEP_FRACTION = 0.95
 MASS_SCALES = (0.9, 1.1)
 #: ``reproduce(**QUICK)``: the whole study through the same code, reduced to a smoke test.
-QUICK = {"steps": 2, "long_steps": 3, "sweep_fractions": (1.0, 0.5), "threshold_tolerance": 2.0,
-         "floquet_settle_steps": 3}
+QUICK = {"steps": 2, "long_steps": 3, "sweep_fractions": (1.0, 0.5, 0.0), "threshold_tolerance": 2.0,
+         "floquet_settle_steps": 3, "basin_speeds": (0.9, 1.1), "basin_offsets": (0.0,)}
 
 ANKLE_LIMITED = Condition("ankle_limited", "ankle limit near the peak", ankle_fraction=PAPER_LIMIT_FRACTION)
 ANKLE_NO_STEP = Condition("ankle_no_step", "ankle limit below the paper's one-step bound",
@@ -118,24 +138,37 @@ def render_report(results: dict[str, Any]) -> str:
                              f"{_fmt_list(r.max_abs_torque, 1)} | {_fmt_list(r.chatter, 0)} |")
         lines.append("")
     a = results["ankle"]
+    hzd_zero = results["scenarios"].get(f"{HZD}/{ZERO_ANKLE.name}/{n}")
+    hzd_cell = "" if hzd_zero is None else f"{hzd_zero['steps_completed']} at 0.00" + (
+        f" ({hzd_zero['failure']})" if hzd_zero["failure"] else "")
     lines += ["## Ankle torque sweep", "",
-              "Each controller's limits are fractions of its own unlimited peak ankle torque P ("
+              f"Clock: {s.get('clock', 'event')}. Each controller's limits are fractions of its own unlimited peak "
+              "ankle torque P ("
               + ", ".join(f"{c.upper()} {a['peak'][c]:.2f}" for c in CONTROLLERS)
-              + f" N m). Steps completed (of {n}) and the limit in N m:", "",
-              "| fraction of P | " + " | ".join(c.upper() for c in CONTROLLERS) + " |",
-              "|---|" + "---|" * len(CONTROLLERS)]
+              + f" N m). Steps completed (of {n}) and the limit in N m"
+              + ("; HZD walks its own passive-ankle gait with the ankle at 0 N m, so one run serves every row" if
+                 hzd_cell else "") + ":", "",
+              "| fraction of P | " + " | ".join(c.upper() for c in CONTROLLERS) + (" | HZD |" if hzd_cell else " |"),
+              "|---|" + "---|" * (len(CONTROLLERS) + bool(hzd_cell))]
     for row in a["sweep"]:
         cells = " | ".join(f"{row[c]['steps_completed']} at {row[c]['limit']:.2f}"
                            + (f" ({row[c]['failure']})" if row[c]["failure"] else "")
                            for c in CONTROLLERS)
-        lines.append(f"| {row['fraction']:.2f} | {cells} |")
-    lines += ["", "Thresholds by bisection (N m, walks at / fails at; and the walking limit as a fraction of P):", "",
-              "| controller | one step | all steps | one step / P | all steps / P |", "|---|---|---|---|---|"]
-    for c in CONTROLLERS:
-        t = a["thresholds"][c]
-        lines.append(f"| {c.upper()} | {t['one_step']['walks_at']:.2f} / {t['one_step']['fails_at']:.2f} | "
-                     f"{t['all_steps']['walks_at']:.2f} / {t['all_steps']['fails_at']:.2f} | "
-                     f"{t['one_step']['fraction_of_peak']:.2f} | {t['all_steps']['fraction_of_peak']:.2f} |")
+        lines.append(f"| {row['fraction']:.2f} | {cells} |" + (f" {hzd_cell} |" if hzd_cell else ""))
+    lines += ["", "Thresholds by bisection (N m, walks at / fails at; and the walking limit as a fraction of P), "
+              "on both control clocks:", "",
+              "| clock | controller | P | one step | all steps | one step / P | all steps / P |",
+              "|---|---|---|---|---|---|---|"]
+    clocks = [(s.get("clock", "event"), a["peak"], a["thresholds"])]
+    if "other_clock" in a:
+        clocks.append((a["other_clock"]["clock"], a["other_clock"]["peak"], a["other_clock"]["thresholds"]))
+    for clock, peaks, thresholds in clocks:
+        for c in CONTROLLERS:
+            t = thresholds[c]
+            lines.append(f"| {clock} | {c.upper()} | {peaks[c]:.2f} | {t['one_step']['walks_at']:.2f} / "
+                         f"{t['one_step']['fails_at']:.2f} | {t['all_steps']['walks_at']:.2f} / "
+                         f"{t['all_steps']['fails_at']:.2f} | {t['one_step']['fraction_of_peak']:.2f} | "
+                         f"{t['all_steps']['fraction_of_peak']:.2f} |")
     lines += ["", "## Limit-cycle stability", "",
               "Floquet multipliers of the closed-loop step-to-step map (central differences at the periodic walk):",
               "", "| controller | largest modulus | fixed-point residual | stable |", "|---|---|---|---|"]
@@ -143,6 +176,11 @@ def render_report(results: dict[str, Any]) -> str:
         f = results["floquet"][c]
         lines.append(f"| {c.upper()} | {f['max_modulus']:.3e} | {f['fixed_point_residual']:.1e} | "
                      f"{'yes' if f['max_modulus'] < 1 else 'no'} |")
+    if results.get("hzd"):
+        f = results["hzd"]["floquet"]
+        lines.append(f"| HZD (passive ankle, own gait) | {f['max_modulus']:.3e} | {f['fixed_point_residual']:.1e} | "
+                     f"{'yes' if f['max_modulus'] < 1 else 'no'} |")
+    lines += ["", *render_section(results)]
     claims = results["claims"]
     plural = {"agrees": "agree", "differs": "differ"}
     counts = ", ".join(f"{sum(c['verdict'] == v for c in claims)} {plural.get(v, v)}" for v in VERDICTS)
@@ -160,12 +198,20 @@ def render_report(results: dict[str, Any]) -> str:
 
 
 def _figures(out: Path, biped: Biped, gait, series: dict[Scenario, SimResult], results: dict[str, Any],
-             pool: Executor | None) -> list[str]:
+             pool: Executor | None, hzd_constraints=None) -> list[str]:
     """Every figure of the report; drawn on the worker pool when there is one (the gait tile here meanwhile)."""
-    from kneewalker.viz.plots import plot_comparison, plot_gait_tile, plot_simulation, plot_steps_vs_limit
+    from kneewalker.viz.plots import (
+        plot_comparison,
+        plot_gait_tile,
+        plot_simulation,
+        plot_steps_vs_limit,
+        plot_zero_dynamics_walk,
+    )
 
     tasks: list[tuple[Callable[..., Path], tuple, dict[str, Any]]] = []
     for scenario, result in series.items():
+        if scenario.controller == HZD:
+            continue  # drawn below, with its phase portrait
         cond = scenario.condition.name
         tasks.append((plot_simulation, (result, out / f"fig_{cond}_{scenario.controller}.png"),
                       {"title": f"{CONTROLLER_NAMES[scenario.controller]}, {cond.replace('_', ' ')}"}))
@@ -178,10 +224,20 @@ def _figures(out: Path, biped: Biped, gait, series: dict[Scenario, SimResult], r
             tasks.append((plot_comparison, (runs, out / f"fig_compare_{cond}.png"),
                           {"title": f"tracking error, {cond.replace('_', ' ')}"}))
     a = results["ankle"]
-    tasks.append((plot_steps_vs_limit, ({c: ([r["fraction"] for r in a["sweep"]],
-                                             [r[c]["steps_completed"] for r in a["sweep"]]) for c in CONTROLLERS},
-                                        1.0, out / "fig_ankle_sweep.png"),
-                  {"steps": n, "x_label": "ankle torque limit / own unlimited peak"}))
+    curves = {c: ([r["fraction"] for r in a["sweep"]], [r[c]["steps_completed"] for r in a["sweep"]])
+              for c in CONTROLLERS}
+    hzd_walk = series.get(Scenario(HZD, ZERO_ANKLE, n))
+    if hzd_walk is not None:  # its ankle torque is 0 at every limit: one run serves every fraction
+        curves["hzd"] = ([r["fraction"] for r in a["sweep"]], [hzd_walk.steps_completed] * len(a["sweep"]))
+    tasks.append((plot_steps_vs_limit, (curves, 1.0, out / "fig_ankle_sweep.png"),
+                  {"steps": n, "x_label": "ankle torque limit / own unlimited peak (HZD: its ankle is passive)"}))
+    long_hzd = series.get(Scenario(HZD, ZERO_ANKLE, results["settings"]["long_steps"]))
+    if long_hzd is not None and hzd_constraints is not None:
+        tasks.append((plot_zero_dynamics_walk, (long_hzd, hzd_constraints, out / "fig_hzd_phase_portrait.png"),
+                      {"title": f"hybrid zero dynamics, passive ankle, {long_hzd.steps_completed} steps"}))
+        tasks.append((plot_simulation, (long_hzd, out / "fig_hzd_walk.png"),
+                      {"title": "hybrid zero dynamics on its passive-ankle gait (errors against the gait's time "
+                                "course)"}))
     if pool is None:
         drawn = [function(*args, **kwargs) for function, args, kwargs in tasks]
         return [str(f) for f in [plot_gait_tile(biped, gait, out / "fig_gait_tile.png"), *drawn]]
@@ -198,13 +254,15 @@ def _threshold_task(context, controller: str, steps: int, high: float, tolerance
 def _floquet_task(context, controller: str, settle_steps: int) -> dict[str, Any]:
     f = walker_floquet(context, controller, settle_steps=settle_steps)
     return {"max_modulus": f.max_modulus, "fixed_point_residual": f.fixed_point_residual, "epsilon": f.epsilon,
-            "multipliers_abs": sorted((float(abs(m)) for m in f.multipliers), reverse=True)}
+            "multipliers_abs": sorted((float(abs(m)) for m in f.multipliers), reverse=True),
+            "fixed_point": f.fixed_point.tolist()}
 
 
 def reproduce(out_dir: str | Path, *, steps: int = 4, long_steps: int = 20, urdf: str | Path | None = None,
               workers: int | None = None, sweep_fractions: tuple[float, ...] = SWEEP_FRACTIONS,
               threshold_tolerance: float = 0.25, html: bool = True, floquet_settle_steps: int = 12,
               fit: str = "least-squares", backend: str = "auto", clock: str = "event",
+              basin_speeds: tuple[float, ...] = BASIN_SPEEDS, basin_offsets: tuple[float, ...] = BASIN_OFFSETS,
               progress: Callable[[str], None] | None = None) -> dict[str, Any]:
     """Run the whole study and write its files; returns the results dictionary (results.json).
 
@@ -220,7 +278,9 @@ def reproduce(out_dir: str | Path, *, steps: int = 4, long_steps: int = 20, urdf
         floquet_settle_steps: steps walked to reach each controller's periodic walk.
         fit: the gait's polynomial fit, "least-squares" (the paper's) or "endpoints".
         backend: the simulator path of every walk (see :class:`kneewalker.walker.Simulator`).
-        clock: the controllers' clock, "event" or "fixed" (see :class:`kneewalker.walker.Simulator`).
+        clock: the controllers' clock, "event" or "fixed" (see :class:`kneewalker.walker.Simulator`); the
+            ankle thresholds are also measured on the other one.
+        basin_speeds, basin_offsets: the HZD basin probe's starts (see :mod:`kneewalker.study.passive_ankle`).
         progress: called with a line of text as each stage starts.
     """
     from kneewalker.planning import optimize_gait
@@ -230,34 +290,38 @@ def reproduce(out_dir: str | Path, *, steps: int = 4, long_steps: int = 20, urdf
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     biped = Biped.from_urdf(urdf) if urdf else Biped.default()
-    _say(progress, "[1/6] planning the gait (Hermite-Simpson collocation, IPOPT) ...")
-    gait = optimize_gait(biped, fit=fit)
-    gait.save(out / "gait.json")
-    payload = Payload.of(biped, gait, validate.choice("backend", backend, BACKENDS),
-                         validate.choice("clock", clock, CLOCKS))
-    checks = gait.checks
-    h = human_likeness(gait)
-    results: dict[str, Any] = {
-        "format": "kneewalker-reproduce", "version": 1,
-        "settings": {"steps": steps, "long_steps": long_steps, "sweep_fractions": list(sweep_fractions),
-                     "threshold_tolerance": threshold_tolerance, "controllers": list(CONTROLLERS),
-                     "floquet_settle_steps": floquet_settle_steps, "mass_scales": list(MASS_SCALES),
-                     "control_rate": DEFAULT_CONTROL_RATE, "backend": backend, "clock": clock},
-        "walker": {"name": biped.body.name, "urdf": str(biped.urdf_path), "total_mass": biped.total_mass,
-                   "leg_length": biped.body.leg_length, "foot_radius": biped.foot_radius},
-        "gait": {"cost": gait.cost, "method": gait.method, "fit": gait.fit, "segments": gait.segments,
-                 "step_time": gait.step_time,
-                 "step_length": gait.step_length, "speed": gait.walking_speed, "status": gait.solver["status"],
-                 "iterations": gait.solver["iterations"], "solve_seconds": gait.solver["seconds"],
-                 "periodicity_error": checks.periodicity_error, "fit_error": checks.fit_error,
-                 "replay_error": checks.replay_error, "refinements": gait.solver.get("refinements", 0),
-                 "fit_impact_mismatch": checks.fit_impact_mismatch, "min_clearance": checks.min_clearance,
-                 "min_knee_flexion": checks.min_knee_flexion, "peak_torque": list(h.peak_torque),
-                 "hip_flexion_range": list(h.hip_flexion_range), "peak_swing_knee": h.peak_swing_knee},
-        "paper": PAPER, "scenarios": {},
-    }
+    backend = validate.choice("backend", backend, BACKENDS)
+    clock = validate.choice("clock", clock, CLOCKS)
     with worker_pool(workers) or contextlib.nullcontext() as pool:
-        _study(out, biped, gait, payload, results, html, pool, progress)
+        # The passive-ankle gait is planned on a worker while this process plans the paper's gait.
+        hzd_gait_future = pool.submit(plan_hzd_gait, str(biped.urdf_path)) if pool is not None else None
+        _say(progress, "[1/8] planning the gait (Hermite-Simpson collocation, IPOPT) ...")
+        gait = optimize_gait(biped, fit=fit)
+        gait.save(out / "gait.json")
+        payload = Payload.of(biped, gait, backend, clock)
+        checks = gait.checks
+        h = human_likeness(gait)
+        results: dict[str, Any] = {
+            "format": "kneewalker-reproduce", "version": 1,
+            "settings": {"steps": steps, "long_steps": long_steps, "sweep_fractions": list(sweep_fractions),
+                         "threshold_tolerance": threshold_tolerance, "controllers": list(CONTROLLERS),
+                         "floquet_settle_steps": floquet_settle_steps, "mass_scales": list(MASS_SCALES),
+                         "control_rate": DEFAULT_CONTROL_RATE, "backend": backend, "clock": clock,
+                         "basin_speeds": list(basin_speeds), "basin_offsets": list(basin_offsets)},
+            "walker": {"name": biped.body.name, "urdf": str(biped.urdf_path), "total_mass": biped.total_mass,
+                       "leg_length": biped.body.leg_length, "foot_radius": biped.foot_radius},
+            "gait": {"cost": gait.cost, "method": gait.method, "fit": gait.fit, "segments": gait.segments,
+                     "step_time": gait.step_time,
+                     "step_length": gait.step_length, "speed": gait.walking_speed, "status": gait.solver["status"],
+                     "iterations": gait.solver["iterations"], "solve_seconds": gait.solver["seconds"],
+                     "periodicity_error": checks.periodicity_error, "fit_error": checks.fit_error,
+                     "replay_error": checks.replay_error, "refinements": gait.solver.get("refinements", 0),
+                     "fit_impact_mismatch": checks.fit_impact_mismatch, "min_clearance": checks.min_clearance,
+                     "min_knee_flexion": checks.min_knee_flexion, "peak_torque": list(h.peak_torque),
+                     "hip_flexion_range": list(h.hip_flexion_range), "peak_swing_knee": h.peak_swing_knee},
+            "paper": PAPER, "scenarios": {},
+        }
+        _study(out, biped, gait, payload, results, html, pool, progress, hzd_gait_future)
     results["wall_time"] = time.perf_counter() - t_start
     write_text_atomic(out / "results.json", json.dumps(_finite(results), indent=1))
     write_text_atomic(out / "report.md", render_report(results))
@@ -265,8 +329,11 @@ def reproduce(out_dir: str | Path, *, steps: int = 4, long_steps: int = 20, urdf
 
 
 def _study(out: Path, biped: Biped, gait, payload: Payload, results: dict[str, Any], html: bool,
-           pool: Executor | None, progress: Callable[[str], None] | None) -> None:
-    """Stages 2-6 of :func:`reproduce`, filling ``results`` by its ``settings`` (walks on ``pool`` if given)."""
+           pool: Executor | None, progress: Callable[[str], None] | None, hzd_gait_future: Future | None = None
+           ) -> None:
+    """Stages 2-8 of :func:`reproduce`, filling ``results`` by its ``settings`` (walks on ``pool`` if given)."""
+    from kneewalker.planning import Gait
+
     s = results["settings"]
     steps, long_steps, sweep_fractions = s["steps"], s["long_steps"], s["sweep_fractions"]
     threshold_tolerance, floquet_settle_steps = s["threshold_tolerance"], s["floquet_settle_steps"]
@@ -276,21 +343,23 @@ def _study(out: Path, biped: Biped, gait, payload: Payload, results: dict[str, A
 
     def job(scenario: Scenario, keep_series: bool = False) -> Job:
         cond = scenario.condition
-        limit = None if cond.ankle_fraction is None else cond.ankle_fraction * peak[scenario.controller]
+        limit = None if cond.ankle_fraction is None else \
+            0.0 if cond.ankle_fraction == 0.0 else cond.ankle_fraction * peak[scenario.controller]
         return Job(scenario.controller, limit, cond.mass_scale, scenario.steps, keep_series=keep_series)
 
-    def run(scenarios: list[Scenario], label: str, with_series: set[Scenario] = frozenset()) -> None:
+    def run(scenarios: list[Scenario], label: str, with_series: set[Scenario] = frozenset(),
+            on: Payload = payload) -> None:
         bar = ProgressBar(label) if progress is not None else None
         jobs: dict[Job, list[Scenario]] = {}
         for scenario in scenarios:  # one run serves every scenario that is the same job
             jobs.setdefault(job(scenario, scenario in with_series), []).append(scenario)
-        for done, outcome in run_jobs(list(jobs), payload, workers=workers, progress=bar, pool=pool):
+        for done, outcome in run_jobs(list(jobs), on, workers=workers, progress=bar, pool=pool):
             for scenario in jobs[done]:
                 results["scenarios"][scenario.key] = outcome["summary"].to_dict()
                 if "result" in outcome:
                     series[scenario] = SimResult.from_dict(outcome["result"])
 
-    _say(progress, f"[2/6] no torque limit and plant at {100 * MASS_LOW.mass_scale:.0f}% / "
+    _say(progress, f"[2/8] no torque limit and plant at {100 * MASS_LOW.mass_scale:.0f}% / "
                    f"{100 * MASS_HIGH.mass_scale:.0f}%: 3 controllers x {steps} and {long_steps} steps")
     paper_runs = [Scenario(c, cond, steps) for c in CONTROLLERS for cond in (UNLIMITED, MASS_LOW, MASS_HIGH)]
     run(paper_runs + [Scenario(s.controller, s.condition, long_steps) for s in paper_runs], "      scenarios",
@@ -301,7 +370,7 @@ def _study(out: Path, biped: Biped, gait, payload: Payload, results: dict[str, A
     peak.update({c: study.outcome(c, UNLIMITED).max_abs_torque[0] for c in CONTROLLERS})
     limited = {c: PAPER_LIMIT_FRACTION * peak[c] for c in CONTROLLERS}
     no_step = {c: PAPER_NO_STEP_FRACTION * peak[c] for c in CONTROLLERS}
-    _say(progress, "[3/6] ankle limits: unlimited peaks " + ", ".join(f"{c.upper()} {peak[c]:.2f}" for c in peak)
+    _say(progress, "[3/8] ankle limits: unlimited peaks " + ", ".join(f"{c.upper()} {peak[c]:.2f}" for c in peak)
          + f" N m; sweep of {len(sweep_fractions)} limits; {100 * PAPER_LIMIT_FRACTION:.0f}% over {long_steps} steps")
     sweep_conditions = [ankle_condition(f) for f in sweep_fractions]
     limited_runs = [Scenario(c, ANKLE_LIMITED, steps) for c in CONTROLLERS]
@@ -317,7 +386,7 @@ def _study(out: Path, biped: Biped, gait, payload: Payload, results: dict[str, A
                       "failure": r.failure, "max_error": r.max_error}
         sweep_rows.append(row)
 
-    _say(progress, f"[4/6] ankle thresholds by bisection (tolerance {threshold_tolerance} N m)")
+    _say(progress, f"[4/8] ankle thresholds by bisection (tolerance {threshold_tolerance} N m)")
     calls = [{"controller": c, "steps": k, "high": 1.5 * peak[c], "tolerance": threshold_tolerance}
              for c in CONTROLLERS for k in (1, steps)]
     found = run_calls(_threshold_task, calls, payload, workers=workers, pool=pool)
@@ -329,15 +398,71 @@ def _study(out: Path, biped: Biped, gait, payload: Payload, results: dict[str, A
                         "no_step_fraction": PAPER_NO_STEP_FRACTION, "no_step_limit": no_step, "sweep": sweep_rows,
                         "thresholds": thresholds}
 
-    _say(progress, "[5/6] Floquet multipliers of each controller's step-to-step map")
+    _say(progress, "[5/8] Floquet multipliers of each controller's step-to-step map")
     floquet = run_calls(_floquet_task, [{"controller": c, "settle_steps": floquet_settle_steps} for c in CONTROLLERS],
                         payload, workers=workers, pool=pool)
     results["floquet"] = dict(zip(CONTROLLERS, floquet, strict=True))
 
-    _say(progress, "[6/6] figures and report")
+    _say(progress, "[6/8] walking with a passive ankle: hybrid zero dynamics on its own gait")
+    hzd_gait = Gait.from_dict(hzd_gait_future.result() if hzd_gait_future is not None
+                              else plan_hzd_gait(str(biped.urdf_path)))
+    hzd_gait.save(out / "gait_hzd.json")
+    hzd_payload = Payload.of(biped, hzd_gait, payload.backend, payload.clock)
+    hzd_runs = [Scenario(HZD, ZERO_ANKLE, steps), Scenario(HZD, ZERO_ANKLE, long_steps),
+                *(Scenario(HZD, zero_ankle_mass(x), long_steps) for x in s["mass_scales"])]
+    run(hzd_runs, "      HZD runs", set(hzd_runs), on=hzd_payload)
+    hzd_floquet = run_calls(_floquet_task, [{"controller": HZD, "settle_steps": 2 * long_steps}], hzd_payload,
+                            workers=workers, pool=pool)[0]
+    orbit = orbit_summary(biped, hzd_gait)
+    basin_calls = [{"speed_scale": sp, "offset": off, "steps": long_steps, "s_dot": orbit["s_dot_start"],
+                    "fixed_point": hzd_floquet["fixed_point"]}
+                   for off in s["basin_offsets"] for sp in s["basin_speeds"]] if orbit["exists"] else []
+    basin = run_calls(basin_task, basin_calls, hzd_payload, workers=workers, pool=pool)
+    vc = hzd_gait.virtual_constraints
+    rows = []
+    for scenario in hzd_runs:
+        r = series[scenario]
+        summary = results["scenarios"][scenario.key]
+        y = float(np.abs(vc.output(r.q, r.v)[0]).max())
+        rows.append({"title": scenario.condition.title, "steps_requested": scenario.steps,
+                     "steps_completed": summary["steps_completed"], "failure": summary["failure"],
+                     "max_output": y, "max_abs_torque": summary["max_abs_torque"],
+                     "energy_per_step": summary["energy_per_step"], "max_ankle_torque": float(np.abs(r.T[:, 0]).max())})
+    hs = hzd_gait.solver
+    results["hzd"] = {
+        "gait": {"degree": vc.degree, "segments": hzd_gait.segments, "refinements": hs.get("refinements", 0),
+                 "replay_error": hzd_gait.checks.replay_error, "seconds": hs.get("total_seconds"),
+                 "iterations_total": hs.get("iterations_total"),
+                 "peak_torque": np.abs(hzd_gait.grid_T).max(axis=0).tolist(),
+                 "virtual_constraints": vc.to_dict()},
+        "omega_n": CONTROLLER_SETTINGS[HZD]["omega_n"], "runs": rows, "orbit": orbit, "floquet": hzd_floquet,
+        "basin": basin, "basin_steps": long_steps}
+    weight_distance = biped.total_mass * 9.81 * gait.step_length
+    results["cost_of_transport"] = {
+        **{c: study.outcome(c, UNLIMITED).energy_per_step / weight_distance for c in CONTROLLERS},
+        HZD: study.outcome(HZD, ZERO_ANKLE, long_steps).energy_per_step / (biped.total_mass * 9.81
+                                                                          * hzd_gait.step_length)}
+
+    other = "fixed" if payload.clock == "event" else "event"
+    _say(progress, f"[7/8] ankle thresholds on the {other} clock")
+    other_payload = Payload(payload.urdf, payload.gait, payload.backend, other)
+    other_peaks = {}
+    for done, outcome in run_jobs([Job(c, None, 1.0, steps) for c in CONTROLLERS], other_payload, workers=workers,
+                                  pool=pool):
+        other_peaks[done.controller] = outcome["summary"].max_abs_torque[0]
+    other_calls = [{"controller": c, "steps": k, "high": 1.5 * other_peaks[c], "tolerance": threshold_tolerance}
+                   for c in CONTROLLERS for k in (1, steps)]
+    other_found = run_calls(_threshold_task, other_calls, other_payload, workers=workers, pool=pool)
+    other_thresholds: dict[str, dict[str, Any]] = {c: {} for c in CONTROLLERS}
+    for call, value in zip(other_calls, other_found, strict=True):
+        value["fraction_of_peak"] = value["walks_at"] / other_peaks[call["controller"]]
+        other_thresholds[call["controller"]]["one_step" if call["steps"] == 1 else "all_steps"] = value
+    results["ankle"]["other_clock"] = {"clock": other, "peak": other_peaks, "thresholds": other_thresholds}
+
+    _say(progress, "[8/8] figures and report")
     results["verdict_rules"] = RULES
     results["claims"] = [asdict(claim) for claim in evaluate_claims(results, ANKLE_LIMITED, ANKLE_NO_STEP)]
-    files = _figures(out, biped, gait, series, results, pool)
+    files = _figures(out, biped, gait, series, results, pool, vc)
     if html:
         from kneewalker.viz.meshcat_viewer import write_animation_html
 

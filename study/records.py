@@ -45,6 +45,8 @@ def ankle_condition(fraction: float) -> Condition:
 
 
 UNLIMITED = Condition("unlimited", "no torque limit")
+#: The ankle limited to 0 N m: an unpowered ankle.
+ZERO_ANKLE = Condition("ankle_zero", "no ankle torque (limit 0 N m)", ankle_fraction=0.0)
 
 
 @dataclass(frozen=True)

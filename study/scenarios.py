@@ -9,20 +9,43 @@ from typing import Any
 import numpy as np
 
 from kneewalker.control import ComputedTorque, SlidingMode, TorqueQP
+from kneewalker.control.hybrid_zero_dynamics import HybridZeroDynamics
 from kneewalker.walker.biped import Biped
 from kneewalker.walker.errors import InvalidArgumentError
 from kneewalker.walker.result import SimResult
 from kneewalker.walker.simulator import Simulator
 from kneewalker.walker.variants import urdf_variant
+from kneewalker.walker.virtual_constraints import VirtualConstraints
 
+#: The paper's study: the fully actuated controllers.
 CONTROLLERS = ("ctm", "smc", "qp")
-CONTROLLER_NAMES = {"ctm": "computed torque", "smc": "sliding mode", "qp": "torque QP"}
-#: The paper's gains of each controller (section III), as :func:`make_controller` sets them.
+#: Hybrid zero dynamics: the passive-ankle controller (it needs a gait with virtual constraints).
+HZD = "hzd"
+ALL_CONTROLLERS = (*CONTROLLERS, HZD)
+CONTROLLER_NAMES = {"ctm": "computed torque", "smc": "sliding mode", "qp": "torque QP", HZD: "hybrid zero dynamics"}
+#: The paper's gains of each controller (section III), as :func:`make_controller` sets them; HZD's output
+#: dynamics as fast as CTM's error dynamics.
 CONTROLLER_SETTINGS = {
     "ctm": {"omega_n": 40.0},
     "smc": {"omega_n": 15.0, "epsilon": 0.5, "eta_c": 1.0, "K": [21.0, 16.0, 5.0, 5.0]},
     "qp": {"omega_n": 40.0},
+    HZD: {"omega_n": 40.0},
 }
+#: N m: the largest ankle torque a gait's grid may hold and still count as a passive-ankle gait.
+PASSIVE_ANKLE_TOLERANCE = 1e-9
+
+
+def passive_ankle_constraints(gait) -> VirtualConstraints:
+    """The virtual constraints of a passive-ankle gait, or InvalidArgumentError saying what is missing."""
+    constraints = getattr(gait, "virtual_constraints", None)
+    if constraints is None:
+        raise InvalidArgumentError("the hzd controller needs a gait with virtual constraints: plan one with "
+                                   "`kneewalker gait --hzd` (this gait has none)")
+    ankle = float(np.abs(gait.grid_T[:, 0]).max())
+    if ankle > PASSIVE_ANKLE_TOLERANCE:
+        raise InvalidArgumentError(f"the hzd controller needs a passive-ankle gait; this gait's ankle torque "
+                                   f"reaches {ankle:.3g} N m")
+    return constraints
 
 
 def make_controller(kind: str, biped: Biped, gait, *, omega_n: float | None = None,
@@ -30,8 +53,9 @@ def make_controller(kind: str, biped: Biped, gait, *, omega_n: float | None = No
     """A controller of the walker's nominal model tracking ``gait`` with the paper's gains.
 
     Args:
-        kind: "ctm" (omega_n 40 rad/s), "smc" (omega_n 15, eps 0.5, eta_c 1, K 21/16/5/5) or "qp"
-            (computed torque with a box QP on the torques, omega_n 40).
+        kind: "ctm" (omega_n 40 rad/s), "smc" (omega_n 15, eps 0.5, eta_c 1, K 21/16/5/5), "qp"
+            (computed torque with a box QP on the torques, omega_n 40) or "hzd" (hybrid zero dynamics on
+            the gait's virtual constraints, output omega_n 40, the ankle passive).
         biped: the controller's model (not necessarily the plant).
         gait: the reference (a :class:`kneewalker.planning.Gait`).
         omega_n: override of the natural frequency, rad/s.
@@ -47,7 +71,9 @@ def make_controller(kind: str, biped: Biped, gait, *, omega_n: float | None = No
         return SlidingMode(dynamics, gait, **settings)
     if kind == "qp":
         return TorqueQP(dynamics, gait, torque_limits=torque_limits, **settings)
-    raise InvalidArgumentError(f"controller must be one of {', '.join(CONTROLLERS)}; got {kind!r}")
+    if kind == HZD:
+        return HybridZeroDynamics(dynamics, passive_ankle_constraints(gait), reference=gait, **settings)
+    raise InvalidArgumentError(f"controller must be one of {', '.join(ALL_CONTROLLERS)}; got {kind!r}")
 
 
 def ankle_limits(limit: float | None) -> np.ndarray | None:

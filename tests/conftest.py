@@ -94,3 +94,11 @@ def robot_data_urdf(relative: str) -> Path:
 
     dist = md.distribution("example-robot-data")
     return Path(dist.locate_file("cmeel.prefix/share/example-robot-data/robots")) / relative
+
+
+@pytest.fixture(scope="session")
+def hzd_gait(biped, planner):
+    """The default passive-ankle gait with virtual constraints (``kneewalker gait --hzd``), planned once."""
+    from kneewalker.planning import DEFAULT_HZD_DEGREE, optimize_gait
+
+    return optimize_gait(biped, passive_ankle=True, virtual_constraint_degree=DEFAULT_HZD_DEGREE, planner=planner)

@@ -63,17 +63,27 @@ def test_every_layer_is_checked():
     assert layers == set(ALLOWED)
 
 
-def test_control_uses_only_the_error_hierarchy_of_the_walker():
+#: What ``control`` may take from the bottom layer: the error hierarchy and the virtual constraints, the data
+#: type the gait planner hands the HZD controller. Neither knows the walker model (checked below).
+CONTROL_USES = {"kneewalker.walker.errors", "kneewalker.walker.virtual_constraints"}
+
+
+def test_control_uses_only_the_model_free_modules_of_the_walker():
     for path in sorted((REPO / "control").rglob("*.py")):
         tree = ast.parse(path.read_text())
         for node in ast.walk(tree):
             if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("kneewalker.walker"):
-                assert node.module == "kneewalker.walker.errors", f"{path.name} imports {node.module}"
+                assert node.module in CONTROL_USES, f"{path.name} imports {node.module}"
+    for module in CONTROL_USES:  # ... and those import nothing of the walker but the errors
+        tree = ast.parse((REPO / "walker" / f"{module.rsplit('.', 1)[1]}.py").read_text())
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("kneewalker"):
+                assert node.module == "kneewalker.walker.errors", f"{module} imports {node.module}"
 
 
 def test_control_and_the_errors_load_without_the_model():
     code = ("import sys, kneewalker.control, kneewalker.walker.errors\n"
-            "from kneewalker.control import ComputedTorque, SlidingMode, TorqueQP\n"
+            "from kneewalker.control import ComputedTorque, HybridZeroDynamics, SlidingMode, TorqueQP\n"
             "heavy = sorted(m for m in ('pinocchio', 'yourdfpy', 'casadi', 'meshcat') if m in sys.modules)\n"
             "print(','.join(heavy))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=REPO.parent)

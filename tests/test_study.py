@@ -32,8 +32,8 @@ def payload(biped, default_gait):
 @pytest.fixture(scope="module")
 def small_study(tmp_path_factory):
     out = tmp_path_factory.mktemp("reproduce")
-    results = reproduce(out, steps=2, long_steps=3, sweep_fractions=(1.0, 0.5), threshold_tolerance=2.0,
-                        floquet_settle_steps=3, workers=2, html=False)
+    results = reproduce(out, steps=2, long_steps=3, sweep_fractions=(1.0, 0.5, 0.0), threshold_tolerance=2.0,
+                        floquet_settle_steps=3, workers=2, html=False, basin_speeds=(0.6, 1.1), basin_offsets=(0.05,))
     return out, results
 
 
@@ -53,11 +53,23 @@ def _numbers(obj) -> list[float]:
 def test_reproduce_writes_report_results_and_figures(small_study):
     out, results = small_study
     for name in ("report.md", "results.json", "gait.json", "fig_gait_tile.png", "fig_unlimited_smc.png",
-                 "fig_ankle_sweep.png", "fig_mass_110_ctm.png"):
+                 "fig_ankle_sweep.png", "fig_mass_110_ctm.png", "gait_hzd.json", "fig_hzd_phase_portrait.png",
+                 "fig_hzd_walk.png"):
         assert (out / name).stat().st_size > 0, name
     on_disk = json.loads((out / "results.json").read_text())
     assert on_disk["claims"] and len(on_disk["scenarios"]) >= 3 * 3 * 2
     assert set(on_disk["floquet"]) == {"ctm", "smc", "qp"}
+    # The passive-ankle section: HZD walks every run with its ankle torque exactly 0, on a stable orbit, and
+    # of the basin's two starts the slow one falls and the fast one walks back toward the periodic walk.
+    hzd = on_disk["hzd"]
+    assert all(r["steps_completed"] == r["steps_requested"] and r["max_ankle_torque"] == 0.0 for r in hzd["runs"])
+    assert 0 < hzd["orbit"]["multiplier"] < 1 and hzd["orbit"]["fixed_point_vs_gait"] < 1e-3
+    slow, fast = hzd["basin"]
+    assert slow["steps_completed"] == 0 and fast["steps_completed"] == 3
+    assert fast["end_distance"] < fast["start_distance"]
+    other = on_disk["ankle"]["other_clock"]
+    assert other["clock"] == "fixed" and set(other["thresholds"]) == {"ctm", "smc", "qp"}
+    assert set(on_disk["cost_of_transport"]) == {"ctm", "smc", "qp", "hzd"}
 
 
 @pytest.mark.slow
@@ -173,6 +185,20 @@ def test_claim_verdicts_follow_the_results(small_study):
     assert _claim(_verdicts(changed), "neither controller completes one step") == "agrees"
     changed["claims"] = [dataclasses.asdict(c) for c in evaluate_claims(changed, ANKLE_LIMITED, ANKLE_NO_STEP)]
     assert render_report(changed) != render_report(results)
+
+    # The passive-ankle row: HZD walks at 0 N m where CTM and SMC do not; it differs when either half fails,
+    # and it is not tested without the HZD section.
+    words = "walks with no ankle torque where CTM and SMC cannot"
+    assert _claim(before, words) == "agrees"
+    changed = copy.deepcopy(results)
+    changed["scenarios"][f"hzd/ankle_zero/{long_n}"]["steps_completed"] = long_n - 1
+    assert _claim(_verdicts(changed), words) == "differs"
+    changed = copy.deepcopy(results)
+    next(row for row in changed["ankle"]["sweep"] if row["fraction"] == 0.0)["ctm"]["steps_completed"] = n
+    assert _claim(_verdicts(changed), words) == "differs"
+    changed = copy.deepcopy(results)
+    del changed["hzd"]
+    assert _claim(_verdicts(changed), words) == "not tested"
 
 
 @pytest.mark.slow

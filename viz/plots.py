@@ -195,3 +195,47 @@ def plot_steps_vs_limit(curves: dict[str, tuple[Sequence[float], Sequence[int]]]
     ax.legend()
     fig.tight_layout()
     return _save(fig, path)
+
+
+def plot_zero_dynamics_walk(result: SimResult, constraints, path: str | Path, title: str = "") -> Path:
+    """A walk under virtual constraints: its phase portrait, the outputs and the torques; 1200 x 450 px.
+
+    Args:
+        result: the walk (absolute coordinates).
+        constraints: the :class:`kneewalker.walker.virtual_constraints.VirtualConstraints` it enforces.
+    """
+    c, span = constraints.phase_weights, constraints.span
+    theta = result.q @ c
+    theta_dot = result.v @ c
+    y = np.abs(constraints.output(result.q, result.v)[0]).max(axis=1)
+    fig = Figure(figsize=(12, 4.5))
+    ax = fig.add_subplot(1, 3, 1)
+    steps = result.step_slices()
+    for k, rows in enumerate(steps):
+        late = k / max(1, len(steps) - 1)  # 0 for the first step, 1 for the last
+        ax.plot(theta[rows], theta_dot[rows], lw=1.0, color=(0.9 * late, 0.2, 1.0 - 0.9 * late))
+    ax.axvline(constraints.theta_start, color="0.6", ls="--", lw=0.8)
+    ax.axvline(constraints.theta_end, color="0.6", ls="--", lw=0.8)
+    ax.set_xlabel("phase theta = c . q (rad)")
+    ax.set_ylabel("d theta / dt (rad/s)")
+    ax.set_title(f"phase portrait, {len(steps)} steps (early blue to late red)", fontsize=9)
+    ax.grid(alpha=0.3)
+    ax = fig.add_subplot(1, 3, 2)
+    ax.semilogy(result.t, np.maximum(y, 1e-12), lw=0.8)
+    _mark_impacts(ax, result)
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("max |y| (rad)")
+    ax.set_title(f"virtual-constraint outputs (theta span {span:.3f} rad)", fontsize=9)
+    ax.grid(alpha=0.3)
+    ax = fig.add_subplot(1, 3, 3)
+    for i in range(4):
+        ax.plot(result.t, result.T[:, i], lw=0.8, label=JOINTS[i])
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("torque (N m)")
+    ax.set_title("joint torques (the ankle's is 0)", fontsize=9)
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3)
+    if title:
+        fig.suptitle(title)
+    fig.subplots_adjust(left=0.06, right=0.99, top=0.86, bottom=0.12, wspace=0.3)
+    return _save(fig, path)

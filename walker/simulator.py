@@ -142,7 +142,8 @@ class Simulator:
         biped: the walker the controller was designed for (used for the plant if ``plant`` is None).
         controller: ``reset(t, q, v)`` + ``torque(t, q, v)`` -> physical torques (N m).
         plant: the walker that is simulated (e.g. from another URDF); default ``biped``.
-        torque_limits: (4,) bounds on |T| (N m) applied to the commanded torques; None = unlimited.
+        torque_limits: (4,) bounds on |T| (N m) applied to the commanded torques (inf: unlimited, 0: an
+            unpowered joint); None = unlimited.
         control_rate: Hz, controller update rate (torque held in between).
         step_time: s, nominal step time: no touchdown within ``2 * step_time`` is a failure.
         min_step_length: m, the swing foot must land at least this far ahead of the
@@ -167,8 +168,8 @@ class Simulator:
         self._data = self.plant.create_data()  # the hot path's workspace
         self._kinematics = functools.partial(self.plant.step_kinematics, self._data)
         limits = np.full(4, np.inf) if torque_limits is None else np.asarray(torque_limits, float).reshape(-1)
-        if limits.shape != (4,) or np.any(~(limits > 0)):  # inf allowed (unlimited joint), NaN refused
-            raise InvalidArgumentError(f"torque_limits must be 4 positive numbers (N m), got {torque_limits!r}")
+        if limits.shape != (4,) or np.any(~(limits >= 0)):  # inf: unlimited, 0: unpowered; NaN refused
+            raise InvalidArgumentError(f"torque_limits must be 4 numbers >= 0 (N m), got {torque_limits!r}")
         self.torque_limits = limits
         self.control_rate = validate.positive("control_rate", control_rate)
         self.step_time = validate.positive("step_time", step_time)
