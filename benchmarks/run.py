@@ -1,6 +1,6 @@
 """kneewalker benchmarks: one script, one table of figures.
 
-Usage: ``python benchmarks/run.py [--only model,gait,sim,study] [--quick]``.
+Usage: ``python benchmarks/run.py [--only model,gait,sim,hzd,study]``.
 Times are medians of repeated runs on this machine; nothing here is a test.
 """
 
@@ -160,6 +160,48 @@ def bench_sim() -> None:
         f"4 x forwardDynamics {t_fd:.1f} + RNEA {t_rnea:.1f}: the Python path's ceiling {1e3 / ceiling:.0f}x")
 
 
+def bench_hzd() -> None:
+    from kneewalker.control import HybridZeroDynamics, zero_dynamics_orbit
+    from kneewalker.planning import DEFAULT_HZD_DEGREE, optimize_gait
+    from kneewalker.walker import Biped, Simulator
+
+    biped = Biped.default()
+    t0 = time.perf_counter()
+    passive = optimize_gait(biped, passive_ankle=True)
+    row("passive-ankle gait, cold, refined", f"{time.perf_counter() - t0:.2f} s",
+        f"{passive.segments} segments, replay error {passive.checks.replay_error:.1e} rad (target <= 2 s)")
+    t0 = time.perf_counter()
+    gait = optimize_gait(biped, passive_ankle=True, virtual_constraint_degree=DEFAULT_HZD_DEGREE)
+    row("HZD gait (passive ankle + Bezier constraints), cold", f"{time.perf_counter() - t0:.2f} s",
+        f"{gait.segments} segments, {gait.solver['iterations_total']} IPOPT iterations over every pass, replay "
+        f"error {gait.checks.replay_error:.1e} rad (target <= 2 s)")
+    vc = gait.virtual_constraints
+    controller = HybridZeroDynamics(biped.dynamics_model(), vc, reference=gait)
+
+    def impact(q, v):
+        after = biped.impact(q, v)
+        return after.q, after.v
+
+    t0 = time.perf_counter()
+    orbit = zero_dynamics_orbit(biped.dynamics_model(), vc, impact)
+    row("zero-dynamics orbit and restricted Poincare map", f"{(time.perf_counter() - t0) * 1e3:.0f} ms",
+        f"multiplier {orbit.multiplier:.3f}")
+    factors = {}
+    for backend, steps in (("python", 20), ("compiled", 20), ("compiled", 100)):
+        sim = Simulator(biped, controller, step_time=gait.step_time, backend=backend)
+        sim.run(1)
+        walls = []
+        for _ in range(3):
+            result = sim.run(steps)
+            walls.append(result.wall_time)
+        wall = statistics.median(walls)
+        factors[(backend, steps)] = result.duration / wall
+        row(f"{steps}-step HZD walk, ankle passive, {backend}", f"{wall * 1e3:.0f} ms",
+            f"real-time factor {factors[(backend, steps)]:.0f}x, {result.steps_completed} steps, max |T_ankle| "
+            f"{np.abs(result.T[:, 0]).max():.1e} N m")
+    row("HZD compiled / Python, same run", f"{factors[('compiled', 20)] / factors[('python', 20)]:.1f}x")
+
+
 def bench_study() -> None:
     import os
     import subprocess
@@ -207,7 +249,7 @@ def bench_study() -> None:
 
 
 SECTIONS: dict[str, Callable[[], None]] = {"model": bench_model, "gait": bench_gait, "sim": bench_sim,
-                                           "study": bench_study}
+                                           "hzd": bench_hzd, "study": bench_study}
 
 
 def main() -> None:

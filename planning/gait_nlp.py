@@ -380,8 +380,11 @@ def build_gait_nlp(biped: Biped, options: GaitOptions, initial_guess: Gait | Non
     problem = {"x": x, "p": ca.vertcat(step_time, mesh), "f": objective, "g": ca.vertcat(*cons.rows)}
     lam_x0 = lam_g0 = None
     warm = initial_guess.solver_state if initial_guess is not None else None
-    if warm is not None and warm["x"].shape == (x.shape[0],) and warm["lam_g"].shape == (cons.count,):
-        # Same transcription: restart from the previous primal-dual point.
+    same_mesh = initial_guess is not None and initial_guess.segments == options.segments \
+        and np.allclose(initial_guess.mesh, options.mesh_fractions(), rtol=0.0, atol=1e-12)
+    if warm is not None and same_mesh and warm["x"].shape == (x.shape[0],) and warm["lam_g"].shape == (cons.count,):
+        # Same transcription on the same mesh: restart from the previous primal-dual point (on a moved mesh
+        # the old node values sit at the wrong times, and IPOPT takes longer from them than from a resample).
         x0, lam_x0, lam_g0 = warm["x"].copy(), warm["lam_x"].copy(), warm["lam_g"].copy()
     else:
         if initial_guess is None:

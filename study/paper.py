@@ -197,21 +197,16 @@ def render_report(results: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def _figures(out: Path, biped: Biped, gait, series: dict[Scenario, SimResult], results: dict[str, Any],
-             pool: Executor | None, hzd_constraints=None) -> list[str]:
-    """Every figure of the report; drawn on the worker pool when there is one (the gait tile here meanwhile)."""
-    from kneewalker.viz.plots import (
-        plot_comparison,
-        plot_gait_tile,
-        plot_simulation,
-        plot_steps_vs_limit,
-        plot_zero_dynamics_walk,
-    )
+#: A figure to draw: ``function(*args, **kwargs)`` returns the path written.
+FigureTask = tuple[Callable[..., Path], tuple, dict[str, Any]]
 
-    tasks: list[tuple[Callable[..., Path], tuple, dict[str, Any]]] = []
+
+def _paper_figures(out: Path, series: dict[Scenario, SimResult], results: dict[str, Any]) -> list[FigureTask]:
+    """The figures of the paper's experiments (stages 2-3): one per kept walk and the comparisons."""
+    from kneewalker.viz.plots import plot_comparison, plot_simulation
+
+    tasks: list[FigureTask] = []
     for scenario, result in series.items():
-        if scenario.controller == HZD:
-            continue  # drawn below, with its phase portrait
         cond = scenario.condition.name
         tasks.append((plot_simulation, (result, out / f"fig_{cond}_{scenario.controller}.png"),
                       {"title": f"{CONTROLLER_NAMES[scenario.controller]}, {cond.replace('_', ' ')}"}))
@@ -223,27 +218,39 @@ def _figures(out: Path, biped: Biped, gait, series: dict[Scenario, SimResult], r
             cond = condition.name
             tasks.append((plot_comparison, (runs, out / f"fig_compare_{cond}.png"),
                           {"title": f"tracking error, {cond.replace('_', ' ')}"}))
+    return tasks
+
+
+def _passive_ankle_figures(out: Path, series: dict[Scenario, SimResult], results: dict[str, Any],
+                           hzd_constraints) -> list[FigureTask]:
+    """The ankle sweep with HZD beside the others, and the HZD walk with its phase portrait."""
+    from kneewalker.viz.plots import plot_simulation, plot_steps_vs_limit, plot_zero_dynamics_walk
+
+    n, long_n = results["settings"]["steps"], results["settings"]["long_steps"]
     a = results["ankle"]
     curves = {c: ([r["fraction"] for r in a["sweep"]], [r[c]["steps_completed"] for r in a["sweep"]])
               for c in CONTROLLERS}
+    tasks: list[FigureTask] = []
     hzd_walk = series.get(Scenario(HZD, ZERO_ANKLE, n))
     if hzd_walk is not None:  # its ankle torque is 0 at every limit: one run serves every fraction
         curves["hzd"] = ([r["fraction"] for r in a["sweep"]], [hzd_walk.steps_completed] * len(a["sweep"]))
     tasks.append((plot_steps_vs_limit, (curves, 1.0, out / "fig_ankle_sweep.png"),
                   {"steps": n, "x_label": "ankle torque limit / own unlimited peak (HZD: its ankle is passive)"}))
-    long_hzd = series.get(Scenario(HZD, ZERO_ANKLE, results["settings"]["long_steps"]))
-    if long_hzd is not None and hzd_constraints is not None:
+    long_hzd = series.get(Scenario(HZD, ZERO_ANKLE, long_n))
+    if long_hzd is not None:
         tasks.append((plot_zero_dynamics_walk, (long_hzd, hzd_constraints, out / "fig_hzd_phase_portrait.png"),
                       {"title": f"hybrid zero dynamics, passive ankle, {long_hzd.steps_completed} steps"}))
         tasks.append((plot_simulation, (long_hzd, out / "fig_hzd_walk.png"),
                       {"title": "hybrid zero dynamics on its passive-ankle gait (errors against the gait's time "
                                 "course)"}))
+    return tasks
+
+
+def _draw(tasks: list[FigureTask], pool: Executor | None) -> list[Future | Path]:
+    """Start drawing on the pool (futures), or draw here (paths) without one."""
     if pool is None:
-        drawn = [function(*args, **kwargs) for function, args, kwargs in tasks]
-        return [str(f) for f in [plot_gait_tile(biped, gait, out / "fig_gait_tile.png"), *drawn]]
-    futures = [pool.submit(function, *args, **kwargs) for function, args, kwargs in tasks]
-    tile = plot_gait_tile(biped, gait, out / "fig_gait_tile.png")
-    return [str(f) for f in [tile, *(future.result() for future in futures)]]
+        return [function(*args, **kwargs) for function, args, kwargs in tasks]
+    return [pool.submit(function, *args, **kwargs) for function, args, kwargs in tasks]
 
 
 def _threshold_task(context, controller: str, steps: int, high: float, tolerance: float) -> dict[str, Any]:
@@ -294,7 +301,7 @@ def reproduce(out_dir: str | Path, *, steps: int = 4, long_steps: int = 20, urdf
     clock = validate.choice("clock", clock, CLOCKS)
     with worker_pool(workers) or contextlib.nullcontext() as pool:
         # The passive-ankle gait is planned on a worker while this process plans the paper's gait.
-        hzd_gait_future = pool.submit(plan_hzd_gait, str(biped.urdf_path)) if pool is not None else None
+        hzd_gait_future = pool.submit(plan_hzd_gait, str(biped.urdf_path), backend) if pool is not None else None
         _say(progress, "[1/8] planning the gait (Hermite-Simpson collocation, IPOPT) ...")
         gait = optimize_gait(biped, fit=fit)
         gait.save(out / "gait.json")
@@ -404,8 +411,17 @@ def _study(out: Path, biped: Biped, gait, payload: Payload, results: dict[str, A
     results["floquet"] = dict(zip(CONTROLLERS, floquet, strict=True))
 
     _say(progress, "[6/8] walking with a passive ankle: hybrid zero dynamics on its own gait")
+    # While the passive-ankle gait may still be planning: the paper's figures on the pool, the rest here.
+    drawing = _draw(_paper_figures(out, dict(series), results), pool)
+    from kneewalker.viz.plots import plot_gait_tile
+
+    drawing.append(plot_gait_tile(biped, gait, out / "fig_gait_tile.png"))
+    if html:
+        from kneewalker.viz.meshcat_viewer import write_animation_html
+
+        drawing.append(write_animation_html(biped, series[Scenario("smc", UNLIMITED, steps)], out / "walk_smc.html"))
     hzd_gait = Gait.from_dict(hzd_gait_future.result() if hzd_gait_future is not None
-                              else plan_hzd_gait(str(biped.urdf_path)))
+                              else plan_hzd_gait(str(biped.urdf_path), payload.backend))
     hzd_gait.save(out / "gait_hzd.json")
     hzd_payload = Payload.of(biped, hzd_gait, payload.backend, payload.clock)
     hzd_runs = [Scenario(HZD, ZERO_ANKLE, steps), Scenario(HZD, ZERO_ANKLE, long_steps),
@@ -462,12 +478,8 @@ def _study(out: Path, biped: Biped, gait, payload: Payload, results: dict[str, A
     _say(progress, "[8/8] figures and report")
     results["verdict_rules"] = RULES
     results["claims"] = [asdict(claim) for claim in evaluate_claims(results, ANKLE_LIMITED, ANKLE_NO_STEP)]
-    files = _figures(out, biped, gait, series, results, pool, vc)
-    if html:
-        from kneewalker.viz.meshcat_viewer import write_animation_html
-
-        smc = series[Scenario("smc", UNLIMITED, steps)]
-        files.append(str(write_animation_html(biped, smc, out / "walk_smc.html")))
+    drawing += _draw(_passive_ankle_figures(out, series, results, vc), pool)
+    files = [item.result() if isinstance(item, Future) else item for item in drawing]
     results["files"] = sorted(Path(f).name for f in files)
 
 

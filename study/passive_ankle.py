@@ -41,12 +41,19 @@ def zero_ankle_mass(scale: float) -> Condition:
     return Condition(f"{base.name}_ankle_zero", f"{base.title}, no ankle torque", 0.0, scale)
 
 
-def plan_hzd_gait(urdf: str) -> dict:
-    """The default HZD gait of the walker at ``urdf`` as a gait dictionary (a picklable task for a worker)."""
+def plan_hzd_gait(urdf: str, backend: str = "auto") -> dict:
+    """The default HZD gait of the walker at ``urdf`` as a gait dictionary (a picklable task for a worker).
+
+    A one-step walk on ``backend`` follows, so that a compiled HZD loop is built (and cached) while the
+    rest of the study runs, not when the HZD runs need it.
+    """
     from kneewalker.planning import DEFAULT_HZD_DEGREE, optimize_gait
+    from kneewalker.study.scenarios import StudyContext
     from kneewalker.walker.biped import Biped
 
-    gait = optimize_gait(Biped.from_urdf(urdf), passive_ankle=True, virtual_constraint_degree=DEFAULT_HZD_DEGREE)
+    biped = Biped.from_urdf(urdf)
+    gait = optimize_gait(biped, passive_ankle=True, virtual_constraint_degree=DEFAULT_HZD_DEGREE)
+    run_scenario(StudyContext(biped, gait, backend), HZD, steps=1, ankle_limit=0.0)
     return gait.to_dict()
 
 
@@ -129,8 +136,8 @@ def render_section(results: dict) -> list[str]:
               f"{orbit['gait_step_time']:.2f} s; impact invariance error {orbit['invariance_error']:.1e}.",
               f"- full closed loop at 1 kHz: largest Floquet multiplier **{floquet['max_modulus']:.3f}** "
               f"(next {', '.join(f'{m:.3f}' for m in floquet['multipliers_abs'][1:4])}; fixed-point residual "
-              f"{floquet['fixed_point_residual']:.1e}). The zero-order hold moves the orbit a little: the closed "
-              "loop's is not exactly the zero dynamics'.", ""]
+              f"{floquet['fixed_point_residual']:.1e}). The zero dynamics' multiplier is the limit of fast output "
+              "dynamics on a fast clock; the 1 kHz zero-order hold moves the closed loop's away from it.", ""]
     basin = section["basin"]
     speeds = sorted({b["speed_scale"] for b in basin})
     offsets = sorted({b["offset"] for b in basin})
@@ -144,7 +151,7 @@ def render_section(results: dict) -> list[str]:
               "| offset \\ ds/dt scale | " + " | ".join(f"{x:.2f}" for x in speeds) + " |",
               "|---|" + "---|" * len(speeds)]
     for off in offsets:
-        lines.append(f"| {off:+.2f} | " + " | ".join(
+        lines.append(f"| {off:+.3f} | " + " | ".join(
             f"{cell[(sp, off)]['steps_completed']}{'*' if cell[(sp, off)]['converged'] else ''}" for sp in speeds)
             + " |")
     cot = results.get("cost_of_transport", {})

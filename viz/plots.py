@@ -218,7 +218,7 @@ def plot_zero_dynamics_walk(result: SimResult, constraints, path: str | Path, ti
     ax.axvline(constraints.theta_end, color="0.6", ls="--", lw=0.8)
     ax.set_xlabel("phase theta = c . q (rad)")
     ax.set_ylabel("d theta / dt (rad/s)")
-    ax.set_title(f"phase portrait, {len(steps)} steps (early blue to late red)", fontsize=9)
+    ax.set_title(f"phase portrait, {result.steps_completed} steps (early blue to late red)", fontsize=9)
     ax.grid(alpha=0.3)
     ax = fig.add_subplot(1, 3, 2)
     ax.semilogy(result.t, np.maximum(y, 1e-12), lw=0.8)
