@@ -33,3 +33,18 @@ def test_pendulum_swing_up_with_the_collocation_core():
         for q, v, a, u in zip(result.q, result.v, result.a, result.u, strict=True):
             assert np.abs(pin.rnea(model, data, q, v, a) - B @ u).max() < 1e-6
         assert np.abs(result.u).max() <= 5.0 + 1e-9
+
+
+def test_the_readme_python_examples_run_and_print_what_they_say(capsys):
+    """The README's Python blocks, run in order on the installed package; the printed figures match its comments."""
+    import re
+
+    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
+    blocks = re.findall(r"```python\n(.*?)```", readme, re.S)
+    assert len(blocks) >= 2
+    namespace: dict = {}
+    exec(compile("\n".join(blocks[:2]), "README.md", "exec"), namespace)
+    printed = capsys.readouterr().out.splitlines()
+    assert printed[-2] == "20 0.0"  # HZD walks 20 steps with the ankle torque exactly 0
+    assert 0.0 < float(printed[-1]) < 1.0  # and its zero dynamics contract
+    assert namespace["result"].steps_completed == 20

@@ -17,7 +17,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from kneewalker.control import ComputedTorque, SlidingMode, TorqueQP
+from kneewalker.control import ComputedTorque, HybridZeroDynamics, SlidingMode, TorqueQP
 from kneewalker.planning import Gait
 from kneewalker.study.cli import build_parser
 from kneewalker.study.robustness import parse_range
@@ -136,6 +136,32 @@ def test_gait_loader_accepts_or_raises_data_file_error(default_gait, data):
     except DataFileError:
         return
     assert np.isfinite(gait.desired(0.3)).all() and gait.step_time > 0
+
+
+@FUZZ
+@given(st.data())
+def test_hzd_gait_loader_accepts_or_raises_data_file_error(hzd_gait, data):
+    """The same for a gait with virtual constraints: every field of them mutated too."""
+    raw = _mutations(data.draw, json.loads(json.dumps(hzd_gait.to_dict())))
+    try:
+        gait = Gait.from_dict(raw)
+    except DataFileError:
+        return
+    vc = gait.virtual_constraints
+    if vc is not None:
+        y, dy = vc.output(gait.grid_q[0], gait.grid_v[0])
+        assert np.isfinite(y).all() and np.isfinite(dy).all() and np.all(np.diff(gait.grid_q @ vc.phase_weights) > 0)
+
+
+@FUZZ
+@given(t=junk, q=vectors, v=vectors)
+def test_the_hzd_controller_refuses_bad_states_and_never_returns_nan(biped, hzd_gait, t, q, v):
+    controller = HybridZeroDynamics(biped.dynamics_model(), hzd_gait.virtual_constraints)
+    try:
+        T = controller.torque(t, q, v)
+    except (WalkerError, NonFiniteError):
+        return
+    assert np.isfinite(T).all() and T[0] == 0.0
 
 
 @pytest.fixture(scope="module")
