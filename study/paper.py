@@ -258,6 +258,19 @@ def _threshold_task(context, controller: str, steps: int, high: float, tolerance
     return {"walks_at": t.walks_at, "fails_at": t.fails_at, "tolerance": t.tolerance, "evaluations": t.evaluations}
 
 
+def _thresholds(payload: Payload, peak: dict[str, float], steps: int, tolerance: float, workers: int | None,
+                pool: Executor | None) -> dict[str, dict[str, Any]]:
+    """Each controller's ankle thresholds for one step and for ``steps``, bracketed from 1.5 x its ``peak`` (N m)."""
+    calls = [{"controller": c, "steps": k, "high": 1.5 * peak[c], "tolerance": tolerance}
+             for c in CONTROLLERS for k in (1, steps)]
+    found = run_calls(_threshold_task, calls, payload, workers=workers, pool=pool)
+    thresholds: dict[str, dict[str, Any]] = {c: {} for c in CONTROLLERS}
+    for call, value in zip(calls, found, strict=True):
+        value["fraction_of_peak"] = value["walks_at"] / peak[call["controller"]]
+        thresholds[call["controller"]]["one_step" if call["steps"] == 1 else "all_steps"] = value
+    return thresholds
+
+
 def _floquet_task(context, controller: str, settle_steps: int) -> dict[str, Any]:
     f = walker_floquet(context, controller, settle_steps=settle_steps)
     return {"max_modulus": f.max_modulus, "fixed_point_residual": f.fixed_point_residual, "epsilon": f.epsilon,
@@ -394,13 +407,7 @@ def _study(out: Path, biped: Biped, gait, payload: Payload, results: dict[str, A
         sweep_rows.append(row)
 
     _say(progress, f"[4/8] ankle thresholds by bisection (tolerance {threshold_tolerance} N m)")
-    calls = [{"controller": c, "steps": k, "high": 1.5 * peak[c], "tolerance": threshold_tolerance}
-             for c in CONTROLLERS for k in (1, steps)]
-    found = run_calls(_threshold_task, calls, payload, workers=workers, pool=pool)
-    thresholds: dict[str, dict[str, Any]] = {c: {} for c in CONTROLLERS}
-    for call, value in zip(calls, found, strict=True):
-        value["fraction_of_peak"] = value["walks_at"] / peak[call["controller"]]
-        thresholds[call["controller"]]["one_step" if call["steps"] == 1 else "all_steps"] = value
+    thresholds = _thresholds(payload, peak, steps, threshold_tolerance, workers, pool)
     results["ankle"] = {"peak": peak, "limited_fraction": PAPER_LIMIT_FRACTION, "limited_limit": limited,
                         "no_step_fraction": PAPER_NO_STEP_FRACTION, "no_step_limit": no_step, "sweep": sweep_rows,
                         "thresholds": thresholds}
@@ -466,14 +473,9 @@ def _study(out: Path, biped: Biped, gait, payload: Payload, results: dict[str, A
     for done, outcome in run_jobs([Job(c, None, 1.0, steps) for c in CONTROLLERS], other_payload, workers=workers,
                                   pool=pool):
         other_peaks[done.controller] = outcome["summary"].max_abs_torque[0]
-    other_calls = [{"controller": c, "steps": k, "high": 1.5 * other_peaks[c], "tolerance": threshold_tolerance}
-                   for c in CONTROLLERS for k in (1, steps)]
-    other_found = run_calls(_threshold_task, other_calls, other_payload, workers=workers, pool=pool)
-    other_thresholds: dict[str, dict[str, Any]] = {c: {} for c in CONTROLLERS}
-    for call, value in zip(other_calls, other_found, strict=True):
-        value["fraction_of_peak"] = value["walks_at"] / other_peaks[call["controller"]]
-        other_thresholds[call["controller"]]["one_step" if call["steps"] == 1 else "all_steps"] = value
-    results["ankle"]["other_clock"] = {"clock": other, "peak": other_peaks, "thresholds": other_thresholds}
+    results["ankle"]["other_clock"] = {
+        "clock": other, "peak": other_peaks,
+        "thresholds": _thresholds(other_payload, other_peaks, steps, threshold_tolerance, workers, pool)}
 
     _say(progress, "[8/8] figures and report")
     results["verdict_rules"] = RULES

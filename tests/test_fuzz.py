@@ -128,25 +128,16 @@ def _mutations(draw, data):
 
 
 @FUZZ
-@given(st.data())
-def test_gait_loader_accepts_or_raises_data_file_error(default_gait, data):
-    raw = _mutations(data.draw, json.loads(json.dumps(default_gait.to_dict())))
+@given(data=st.data())
+@pytest.mark.parametrize("planned", ["default_gait", "hzd_gait"])
+def test_gait_loader_accepts_or_raises_data_file_error(request, planned, data):
+    """Gait files mutated anywhere (a gait with virtual constraints: every field of them too)."""
+    raw = _mutations(data.draw, json.loads(json.dumps(request.getfixturevalue(planned).to_dict())))
     try:
         gait = Gait.from_dict(raw)
     except DataFileError:
         return
     assert np.isfinite(gait.desired(0.3)).all() and gait.step_time > 0
-
-
-@FUZZ
-@given(st.data())
-def test_hzd_gait_loader_accepts_or_raises_data_file_error(hzd_gait, data):
-    """The same for a gait with virtual constraints: every field of them mutated too."""
-    raw = _mutations(data.draw, json.loads(json.dumps(hzd_gait.to_dict())))
-    try:
-        gait = Gait.from_dict(raw)
-    except DataFileError:
-        return
     vc = gait.virtual_constraints
     if vc is not None:
         y, dy = vc.output(gait.grid_q[0], gait.grid_v[0])
