@@ -97,6 +97,7 @@ class GaitOptions:
     mesh: tuple[float, ...] | None = None
     passive_ankle: bool = False
     virtual_constraint_degree: int | None = None
+    max_zero_dynamics_multiplier: float | None = None
 
     def mesh_fractions(self) -> np.ndarray:
         """Segment widths as fractions of the step time (uniform unless ``mesh`` is given)."""
@@ -133,6 +134,11 @@ class GaitOptions:
             if not self.passive_ankle:
                 raise InvalidArgumentError("virtual constraints (hybrid zero dynamics) need a passive ankle: "
                                            "set passive_ankle=True")
+        if self.max_zero_dynamics_multiplier is not None:
+            bound = validate.positive("max_zero_dynamics_multiplier", self.max_zero_dynamics_multiplier)
+            if bound > 1.0 or self.virtual_constraint_degree is None:
+                raise InvalidArgumentError("max_zero_dynamics_multiplier must be in (0, 1] and needs virtual "
+                                           f"constraints (virtual_constraint_degree), got {bound}")
         return self
 
 
@@ -192,7 +198,7 @@ class GaitNLP:
         """What fixes the NLP's expressions (everything else is a bound or the step-time parameter)."""
         o = self.options
         return (o.method, o.segments, o.cost, o.torque_weight, o.smoothness_weight, o.friction,
-                o.virtual_constraint_degree)
+                o.virtual_constraint_degree, o.max_zero_dynamics_multiplier is not None)
 
     def virtual_constraints(self, x: np.ndarray, nodes: dict[str, np.ndarray]) -> VirtualConstraints | None:
         """The solution's virtual constraints (None when the NLP has none); ``nodes`` as unpacked."""
@@ -342,7 +348,8 @@ def build_gait_nlp(biped: Biped, options: GaitOptions, initial_guess: Gait | Non
 
     weights = hip_phase_weights(biped) if degree is not None else None
     if degree is not None:
-        _add_virtual_constraints(cons, col, ca.reshape(alpha_vars, 3, degree + 1), weights, step_time)
+        _add_virtual_constraints(cons, col, ca.reshape(alpha_vars, 3, degree + 1), weights, step_time, sw,
+                                 options.max_zero_dynamics_multiplier)
 
     lbx = np.full(x.shape[0], -np.inf)
     ubx = np.full(x.shape[0], np.inf)
@@ -405,8 +412,17 @@ def build_gait_nlp(biped: Biped, options: GaitOptions, initial_guess: Gait | Non
                    constraint_index, weights)
 
 
-def _add_virtual_constraints(cons: _Constraints, col: Collocation, alpha, weights: np.ndarray, step_time) -> None:
-    """y = 0 and dy/dt = 0 at every knot, and a monotonic phase (see the module docstring)."""
+def _add_virtual_constraints(cons: _Constraints, col: Collocation, alpha, weights: np.ndarray, step_time,
+                             sw: SymbolicWalker, max_multiplier: float | None) -> None:
+    """y = 0 and dy/dt = 0 at every knot, and a monotonic phase (see the module docstring).
+
+    With ``max_multiplier``, also the zero dynamics' restricted Poincaré multiplier at most that:
+    its log, ``2 log(s_dot_0 / s_dot_N) - integral of 2 k / m ds``
+    (:mod:`kneewalker.control.zero_dynamics`), at most the bound's. ``m`` and ``k`` come from the ankle row of the
+    rolling inverse dynamics (relative coordinates, whose generalized forces are the joint torques)
+    along the manifold's tangent ``dq/ds`` and curvature ``d2q/ds2`` at each knot; the integral is the
+    trapezoid rule over the knots' phases.
+    """
     A, offset = ca.DM(A_MATRIX), ca.DM(OFFSET)
     c = ca.DM(weights).T
     theta0 = c @ (A @ col.q[0] + offset)
@@ -420,12 +436,32 @@ def _add_virtual_constraints(cons: _Constraints, col: Collocation, alpha, weight
     s_dot = (c @ va) / sp
     H = ca.DM(CONTROLLED_LINKS)
     knot_residual = ca.Function("virtual_constraints", [qs, vs, al, th0, sp],
-                                [ca.vertcat(H @ qa - h, H @ va - dh * s_dot), s_dot])
+                                [ca.vertcat(H @ qa - h, H @ va - dh * s_dot), s_dot, s])
     flat = ca.vec(alpha)
+    rates, phases = [], []
     for i in col.knot:
-        residual, rate = knot_residual(col.q[i], col.v[i], flat, theta0, span)
+        residual, rate, phase = knot_residual(col.q[i], col.v[i], flat, theta0, span)
         cons.add("virtual constraints y = 0, dy/dt = 0", residual, 0.0, 0.0)
         cons.add("monotonic phase", rate * step_time - MIN_PHASE_RATE, 0.0, np.inf)
+        rates.append(rate)
+        phases.append(phase)
+    if max_multiplier is None:
+        return
+    # The manifold's tangent and curvature in s, relative coordinates: q_abs = Q^-1 (theta, h(s)).
+    _, dh_s, ddh_s = bezier(ca.reshape(al, alpha.shape[0], alpha.shape[1]), s)
+    Q_inv = ca.DM(np.linalg.inv(np.vstack((weights, CONTROLLED_LINKS))))
+    A_inv = ca.DM(np.linalg.inv(A_MATRIX))
+    dq = A_inv @ Q_inv @ ca.vertcat(sp, dh_s)
+    ddq = A_inv @ Q_inv @ ca.vertcat(0.0, ddh_s)
+    zero = ca.SX.zeros(4)
+    gravity = sw.inverse_dynamics(qs, zero, zero)[0]
+    m = sw.inverse_dynamics(qs, zero, dq)[0] - gravity
+    k = sw.inverse_dynamics(qs, dq, ddq)[0] - gravity
+    ratio = ca.Function("zero_dynamics_ratio", [qs, al, th0, sp], [2.0 * k / m])
+    values = [ratio(col.q[i], flat, theta0, span) for i in col.knot]
+    integral = sum(0.5 * (phases[j + 1] - phases[j]) * (values[j] + values[j + 1]) for j in range(len(values) - 1))
+    cons.add("zero-dynamics multiplier (log)", 2.0 * ca.log(rates[0] / rates[-1]) - integral, -np.inf,
+             math.log(max_multiplier))
 
 
 def _alpha_guess(q_rel: np.ndarray, v_rel: np.ndarray, weights: np.ndarray, degree: int) -> np.ndarray:

@@ -110,7 +110,8 @@ class GaitPlanner:
             # The constrained problem has little freedom and IPOPT does not find it from the generic
             # guess: start from the unconstrained passive-ankle gait, and refine the mesh on that
             # cheaper problem first.
-            initial_guess = self._solve_once(replace(options, virtual_constraint_degree=None), None, max_iter)
+            initial_guess = self._solve_once(replace(options, virtual_constraint_degree=None,
+                                                     max_zero_dynamics_multiplier=None), None, max_iter)
             total += initial_guess.solver["iterations"]
             if refine and initial_guess.checks.replay_error > tolerance:
                 mesh = self._refined(initial_guess, tolerance)
@@ -169,7 +170,8 @@ def optimize_gait(biped: Biped, *, step_time: float = DEFAULT_STEP_TIME,
                   joint_ranges: JointRanges | None = None, initial_guess: Gait | None = None,
                   planner: GaitPlanner | None = None, max_iter: int = 500, fit: str = "least-squares",
                   refine: bool = True, tolerance: float = REPLAY_TOLERANCE, passive_ankle: bool = False,
-                  virtual_constraint_degree: int | None = None) -> Gait:
+                  virtual_constraint_degree: int | None = None,
+                  max_zero_dynamics_multiplier: float | None = None) -> Gait:
     """Plan one periodic step of the walker by direct collocation and IPOPT.
 
     Args:
@@ -198,6 +200,9 @@ def optimize_gait(biped: Biped, *, step_time: float = DEFAULT_STEP_TIME,
         virtual_constraint_degree: with ``passive_ankle``, also make the gait satisfy virtual constraints
             of this Bézier degree (6 is the usual choice) in the hip-over-foot phase, for
             :class:`kneewalker.control.HybridZeroDynamics`; the gait's ``virtual_constraints`` holds them.
+        max_zero_dynamics_multiplier: with virtual constraints, a stability-aware gait: the restricted
+            Poincaré multiplier of its zero dynamics at most this (in (0, 1]; the NLP's trapezoid estimate,
+            :func:`kneewalker.control.zero_dynamics_orbit` measures it after).
 
     Returns:
         The :class:`Gait`, polynomial-fitted and checked with the numeric walker.
@@ -209,7 +214,8 @@ def optimize_gait(biped: Biped, *, step_time: float = DEFAULT_STEP_TIME,
     options = GaitOptions(step_time=step_time, step_length=step_length, cost=cost, method=method,
                           segments=segments, torque_limits=torque_limits,
                           joint_ranges=joint_ranges or JointRanges(), fit=fit, passive_ankle=passive_ankle,
-                          virtual_constraint_degree=virtual_constraint_degree).validated()
+                          virtual_constraint_degree=virtual_constraint_degree,
+                          max_zero_dynamics_multiplier=max_zero_dynamics_multiplier).validated()
     return (planner or GaitPlanner(biped)).optimize(options, initial_guess, max_iter, refine, tolerance)
 
 

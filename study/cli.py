@@ -99,6 +99,9 @@ def cmd_gait(args: argparse.Namespace) -> int:
     from kneewalker.planning import DEFAULT_HZD_DEGREE, Gait, optimize_gait
     from kneewalker.planning.gait import HUMAN_REFERENCE, human_likeness
 
+    if args.hzd_max_multiplier is not None and not args.hzd:
+        raise InvalidArgumentError("--hzd-max-multiplier needs --hzd (it bounds the zero dynamics of the virtual "
+                                   "constraints)")
     biped = _biped(args)
     guess = Gait.load(args.warm_start) if args.warm_start else None
     _output_file(args.output)
@@ -111,7 +114,8 @@ def cmd_gait(args: argparse.Namespace) -> int:
                          method=args.method, segments=args.segments, initial_guess=guess, fit=args.fit,
                          refine=not args.no_refine, tolerance=args.tolerance,
                          passive_ankle=args.passive_ankle or args.hzd,
-                         virtual_constraint_degree=DEFAULT_HZD_DEGREE if args.hzd else None)
+                         virtual_constraint_degree=DEFAULT_HZD_DEGREE if args.hzd else None,
+                         max_zero_dynamics_multiplier=args.hzd_max_multiplier)
     s = gait.solver
     c = gait.checks
     print(f"solver: {s['status']}, {s['iterations']} iterations, {s['seconds']:.2f} s "
@@ -135,8 +139,14 @@ def cmd_gait(args: argparse.Namespace) -> int:
           f"{c.max_friction_ratio:.2f}")
     vc = gait.virtual_constraints
     if vc is not None:
+        from kneewalker.study.passive_ankle import orbit_summary
+
+        orbit = orbit_summary(biped, gait)
         print(f"virtual constraints: Bézier degree {vc.degree} in the hip-over-foot phase, "
               f"theta {vc.theta_start:+.4f} to {vc.theta_end:+.4f} rad; the ankle is passive")
+        print(f"  zero dynamics: restricted Poincaré multiplier {orbit['multiplier']:.3f} "
+              f"({'stable' if orbit['exists'] and orbit['multiplier'] < 1 else 'no stable orbit'}), fixed point "
+              f"{orbit['fixed_point_vs_gait']:.1e} from the gait's phase rate")
     h = human_likeness(gait)
     ref = HUMAN_REFERENCE
     print("human-likeness            this gait            typical slow walk")
@@ -167,7 +177,8 @@ def _gait_family(args: argparse.Namespace, biped, guess) -> int:
     family = optimize_gaits(biped, lengths, step_time=args.step_time, cost=args.cost, method=args.method,
                             segments=args.segments, fit=args.fit, refine=not args.no_refine,
                             tolerance=args.tolerance, initial_guess=guess, passive_ankle=args.passive_ankle or args.hzd,
-                            virtual_constraint_degree=DEFAULT_HZD_DEGREE if args.hzd else None)
+                            virtual_constraint_degree=DEFAULT_HZD_DEGREE if args.hzd else None,
+                            max_zero_dynamics_multiplier=args.hzd_max_multiplier)
     print("step length m  speed m/s  iterations  peak |T| N m (ankle, stance knee, hip, swing knee)  "
           "cost of transport")
     for gait in family:
@@ -465,6 +476,9 @@ def build_parser() -> argparse.ArgumentParser:
     gait.add_argument("--hzd", action="store_true",
                       help="a passive-ankle gait that also satisfies virtual constraints (Bézier polynomials of the "
                            "hip-over-foot phase), for `simulate --controller hzd`")
+    gait.add_argument("--hzd-max-multiplier", type=_positive_up_to(1.0), metavar="X",
+                      help="with --hzd, a stability-aware gait: the zero dynamics' restricted Poincaré multiplier at "
+                           "most X, in (0, 1] (costs torque)")
     gait.add_argument("--no-refine", action="store_true",
                       help="keep the uniform mesh (no refinement to the replay-error tolerance)")
     gait.add_argument("--tolerance", type=_positive_up_to(1.0), default=1e-5, metavar="RAD",

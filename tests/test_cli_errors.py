@@ -103,6 +103,8 @@ CASES = [
     ("simulate urdf nan", ["simulate", "--controller", "ctm", "--gait", G, "--urdf", "{d}/nan_origin.urdf"]),
     ("simulate output is a folder", ["simulate", "--controller", "ctm", "--gait", G, "--steps", "1", "-o", "{d}"]),
     ("gait segments huge", ["gait", "--segments", "3000", "-o", "{out}"]),
+    ("gait multiplier without hzd", ["gait", "--hzd-max-multiplier", "0.7", "-o", "{out}"]),
+    ("gait multiplier above one", ["gait", "--hzd", "--hzd-max-multiplier", "1.5", "-o", "{out}"]),
     ("gait segments few", ["gait", "--segments", "2", "-o", "{out}"]),
     ("gait step time zero", ["gait", "--step-time", "0", "-o", "{out}"]),
     ("gait step length negative", ["gait", "--step-length", "-1", "-o", "{out}"]),

@@ -236,6 +236,10 @@ def test_bad_virtual_constraints_and_gaits_are_refused(biped, default_gait):
         GaitOptions(virtual_constraint_degree=6).validated()
     with pytest.raises(InvalidArgumentError, match="virtual_constraint_degree"):
         optimize_gait(biped, passive_ankle=True, virtual_constraint_degree=1)
+    with pytest.raises(InvalidArgumentError, match="max_zero_dynamics_multiplier"):
+        GaitOptions(passive_ankle=True, max_zero_dynamics_multiplier=0.5).validated()
+    with pytest.raises(InvalidArgumentError, match="max_zero_dynamics_multiplier"):
+        GaitOptions(passive_ankle=True, virtual_constraint_degree=6, max_zero_dynamics_multiplier=1.5).validated()
     with pytest.raises(InvalidArgumentError, match="outputs must be"):
         VirtualConstraints([1.0, 0.0, 0.0], [[0.0, 1.0, 0.0]], 0.0, 1.0, np.zeros((2, 5)))
     with pytest.raises(InvalidArgumentError, match="singular"):
@@ -261,3 +265,17 @@ def test_the_cli_walks_hzd_and_refuses_a_gait_without_constraints(hzd_gait, defa
                          capture_output=True, text=True, cwd=tmp_path)
     assert bad.returncode == 2 and "Traceback" not in bad.stderr
     assert bad.stderr.strip().splitlines()[-1].startswith("kneewalker: error: the hzd controller needs a gait")
+
+
+@pytest.mark.slow
+def test_a_stability_aware_gait_bounds_the_zero_dynamics_multiplier(biped, planner, hzd_gait, orbit):
+    """The NLP's trapezoid estimate of the multiplier against the phase-integrated zero dynamics."""
+    bound = 0.7
+    assert orbit.multiplier > bound  # the default gait's is not already below it
+    stable = optimize_gait(biped, passive_ankle=True, virtual_constraint_degree=6, max_zero_dynamics_multiplier=bound,
+                           planner=planner)
+    measured = zero_dynamics_orbit(biped.dynamics_model(), stable.virtual_constraints, impact_map(biped))
+    assert measured.exists and measured.multiplier == pytest.approx(bound, rel=0.01)  # the bound is active
+    assert stable.solver["objective"] > hzd_gait.solver["objective"]  # stability costs torque
+    walk = run_scenario(StudyContext(biped, stable), "hzd", steps=20, ankle_limit=0.0)
+    assert walk.steps_completed == 20
