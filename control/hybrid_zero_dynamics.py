@@ -73,10 +73,11 @@ class HybridZeroDynamics(Controller):
         self.passive = tuple(int(j) for j in passive)
         self.reference = reference
         self.omega_n = float(omega_n)
-        Kd, Kp = pd_gains(omega_n, self.selection.shape[1])
+        #: Output-dynamics gains per output (y'' = -Kp y - Kd y'), 1/s^2 and 1/s.
+        self.Kd, self.Kp = pd_gains(omega_n, self.selection.shape[1])
         self._params = {"c": constraints.phase_weights, "H": constraints.outputs, "alpha": constraints.alpha,
                         "theta_start": np.float64(constraints.theta_start), "span": np.float64(constraints.span),
-                        "Kp": Kp, "Kd": Kd, "B_a": B @ self.selection, "S": self.selection}
+                        "Kp": self.Kp, "Kd": self.Kd, "B_a": B @ self.selection, "S": self.selection}
         self._no_state = np.zeros(0)
 
     def reset(self, t: float, q: np.ndarray, v: np.ndarray) -> None:

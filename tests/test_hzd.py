@@ -106,7 +106,7 @@ def test_the_torque_linearizes_the_output_dynamics(biped, hzd, hzd_gait, rng):
         y, dy = vc.output(q, v)
         h = 1e-5
         ddy = (_output_rate(biped, vc, q, v, T, h) - _output_rate(biped, vc, q, v, T, -h)) / (2 * h)
-        wanted = -hzd._params["Kp"] * y - hzd._params["Kd"] * dy
+        wanted = -hzd.Kp * y - hzd.Kd * dy
         assert np.allclose(ddy, wanted, atol=1e-4 * (1 + np.abs(wanted).max()))
 
 
