@@ -528,6 +528,10 @@ def make_solver(nlp: GaitNLP, *, warm: bool = False, max_iter: int = 500, tol: f
     if warm:
         opts.update({"ipopt.mu_init": 1e-4, "ipopt.warm_start_init_point": "yes",
                      "ipopt.warm_start_bound_push": 1e-6, "ipopt.warm_start_mult_bound_push": 1e-6})
+    if nlp.options.virtual_constraint_degree is not None:
+        # The constrained problem starts far from feasible (from a gait without the constraints):
+        # IPOPT's adaptive barrier update took 84 iterations over its passes instead of 95 here.
+        opts["ipopt.mu_strategy"] = "adaptive"
     return ca.nlpsol("gait", "ipopt", nlp.problem, opts)
 
 
