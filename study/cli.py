@@ -292,8 +292,11 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
           f"(of {len(claims)}; rules in the report)")
     for c in claims:
         print(f"  [{c['verdict']}] {c['experiment']}: {c['claim']} -- ours: {c['ours']}")
-    print(f"wrote {args.output / 'report.md'}, {args.output / 'results.json'} and {len(results['files'])} figures "
-          f"in {results['wall_time']:.1f} s")
+    figures = sum(name.endswith(".png") for name in results["files"])
+    others = len(results["files"]) - figures
+    print(f"wrote {args.output / 'report.md'}, {args.output / 'results.json'}, {figures} figures"
+          + (f" and {others} animation{'s' if others > 1 else ''}" if others else "")
+          + f" in {results['wall_time']:.1f} s")
     return 0
 
 
