@@ -306,9 +306,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from kneewalker.study.robustness import parse_range, sweep
 
     controllers = [c.strip() for c in args.controllers.split(",") if c.strip()]
-    unknown = [c for c in controllers if c not in CONTROLLERS]
+    unknown = [c for c in controllers if c not in ALL_CONTROLLERS]
     if not controllers or unknown:
-        raise InvalidArgumentError(f"--controllers must be a comma list of {', '.join(CONTROLLERS)}, "
+        raise InvalidArgumentError(f"--controllers must be a comma list of {', '.join(ALL_CONTROLLERS)}, "
                                    f"got {args.controllers!r}")
     _output_folder(args.output)
     limits = parse_range(args.ankle_limits, "--ankle-limits")
@@ -317,7 +317,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if cells > validate.MAX_CELLS:
         raise InvalidArgumentError(f"the map would have {cells} cells, more than the {validate.MAX_CELLS} allowed")
     biped = _biped(args)
-    gait = load_or_plan_gait(args.gait, biped)
+    gait = load_or_plan_gait(args.gait, biped, hzd=HZD in controllers)
+    if HZD in controllers:
+        passive_ankle_constraints(gait)
     where = f"Dask scheduler {args.scheduler}" if args.scheduler else f"{args.workers or 'all'} local worker(s)"
     result = sweep(Payload.of(biped, gait, args.backend, args.clock), controllers=controllers, ankle_limits=limits,
                    mass_scales=scales, steps=args.steps, out_dir=args.output, workers=args.workers,
@@ -541,7 +543,8 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--urdf", type=Path, help="walker URDF (default: the shipped average adult)")
     sw.add_argument("--gait", type=Path, help="gait JSON (default: plan the default gait)")
     sw.add_argument("--controllers", default=",".join(CONTROLLERS),
-                    help=f"comma list of {', '.join(CONTROLLERS)} (default all)")
+                    help=f"comma list of {', '.join(ALL_CONTROLLERS)} (default {','.join(CONTROLLERS)}); hzd needs a "
+                         "`gait --hzd` gait, whose passive ankle makes the ankle-limit axis change nothing")
     sw.add_argument("--ankle-limits", default=SWEEP_ANKLE_LIMITS, metavar="START:STOP:STEP",
                     help=f"ankle torque limits, N m (STOP included), or a comma list (default {SWEEP_ANKLE_LIMITS}: "
                          "41 limits)")

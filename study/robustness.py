@@ -24,7 +24,7 @@ import numpy as np
 
 from kneewalker.study.parallel import Job, Payload, run_jobs
 from kneewalker.study.records import Outcome
-from kneewalker.study.scenarios import CONTROLLER_SETTINGS, CONTROLLERS
+from kneewalker.study.scenarios import ALL_CONTROLLERS, CONTROLLER_SETTINGS, HZD
 from kneewalker.walker import validate
 from kneewalker.walker.defaults import DEFAULT_CONTROL_RATE
 from kneewalker.walker.errors import DataFileError, InvalidArgumentError
@@ -188,10 +188,13 @@ def sweep(payload: Payload, *, controllers: Sequence[str], ankle_limits: Sequenc
         DataFileError: ``out_dir`` holds cells of another setup (and ``fresh`` is False), or unreadable cells.
     """
     if not controllers:
-        raise InvalidArgumentError(f"controllers must name at least one of {', '.join(CONTROLLERS)}")
+        raise InvalidArgumentError(f"controllers must name at least one of {', '.join(ALL_CONTROLLERS)}")
     for c in controllers:
-        if c not in CONTROLLERS:
-            raise InvalidArgumentError(f"controllers must be among {', '.join(CONTROLLERS)}; got {c!r}")
+        if c not in ALL_CONTROLLERS:
+            raise InvalidArgumentError(f"controllers must be among {', '.join(ALL_CONTROLLERS)}; got {c!r}")
+    if HZD in controllers and not payload.gait.get("virtual_constraints"):
+        raise InvalidArgumentError("the hzd controller needs a gait with virtual constraints: plan one with "
+                                   "`kneewalker gait --hzd` (this gait has none)")
     if not ankle_limits or not mass_scales or any(not (math.isfinite(x) and x > 0)
                                                   for x in (*ankle_limits, *mass_scales)):
         raise InvalidArgumentError("ankle limits and mass scales must be non-empty lists of positive numbers")

@@ -134,6 +134,8 @@ CASES = [
     ("sweep limits huge", ["sweep", "--gait", G, "--ankle-limits", "0:1e9:1e-9", "-o", "{outdir}"]),
     ("sweep limits words", ["sweep", "--gait", G, "--ankle-limits", "a:b", "-o", "{outdir}"]),
     ("sweep masses zero", ["sweep", "--gait", G, "--ankle-limits", "10", "--mass-scales", "0", "-o", "{outdir}"]),
+    ("sweep hzd without constraints", ["sweep", "--gait", G, "--controllers", "hzd", "--ankle-limits", "1", "-o",
+                                       "{outdir}"]),
     ("sweep workers zero", ["sweep", "--gait", G, "--ankle-limits", "10", "--workers", "0", "-o", "{outdir}"]),
     ("sweep workers negative", ["sweep", "--gait", G, "--ankle-limits", "10", "--workers", "-1", "-o", "{outdir}"]),
     ("sweep scheduler garbage", ["sweep", "--gait", G, "--ankle-limits", "10", "--mass-scales", "1",
