@@ -35,7 +35,7 @@ import numpy as np
 from kneewalker.control.base import DynamicsModel
 from kneewalker.control.hybrid_zero_dynamics import actuated_selection
 from kneewalker.walker.errors import InvalidArgumentError
-from kneewalker.walker.virtual_constraints import VirtualConstraints, bezier
+from kneewalker.walker.virtual_constraints import VirtualConstraints
 
 #: RK4 steps in s over one step (the ODE is smooth; 400 steps put its error far below the gait's).
 PHASE_STEPS = 400
@@ -89,11 +89,7 @@ def unactuated_direction(actuation: np.ndarray, passive: tuple[int, ...]) -> np.
 def phase_coefficients(dynamics: DynamicsModel, constraints: VirtualConstraints, w: np.ndarray, s: float
                        ) -> tuple[float, float, float]:
     """(m, k, g) of the zero dynamics ``m s_ddot + k s_dot^2 + g = 0`` at phase s."""
-    h, dh, ddh = bezier(constraints.alpha, s)
-    Q = np.vstack((constraints.phase_weights, constraints.outputs))
-    q = np.linalg.solve(Q, np.concatenate(([constraints.theta_start + s * constraints.span], h)))
-    dq = np.linalg.solve(Q, np.concatenate(([constraints.span], dh)))
-    ddq = np.linalg.solve(Q, np.concatenate(([0.0], ddh)))
+    q, dq, ddq = constraints.manifold(s)
     zero = np.zeros_like(q)
     gravity = dynamics.inverse_dynamics(q, zero, zero)
     m = w @ (dynamics.inverse_dynamics(q, zero, dq) - gravity)
@@ -101,15 +97,19 @@ def phase_coefficients(dynamics: DynamicsModel, constraints: VirtualConstraints,
     return float(m), float(k), float(w @ gravity)
 
 
-def _flow(dynamics: DynamicsModel, constraints: VirtualConstraints, w: np.ndarray, zeta0: float,
-          steps: int) -> np.ndarray:
-    """zeta at s = 0, 1/steps, ..., 1 from zeta(0) = zeta0 (RK4 in s)."""
-    def f(s: float, zeta: float) -> float:
+def _flows(dynamics: DynamicsModel, constraints: VirtualConstraints, w: np.ndarray, zeta0: np.ndarray,
+           steps: int) -> np.ndarray:
+    """zeta at s = 0, 1/steps, ..., 1 (rows) from each zeta(0) in ``zeta0`` (columns), RK4 in s.
+
+    The flows share their coefficients at every stage, so they are integrated together.
+    """
+    def f(s: float, zeta: np.ndarray) -> np.ndarray:
         m, k, g = phase_coefficients(dynamics, constraints, w, s)
         return -(2.0 * k * zeta + g) / m
 
-    out = np.empty(steps + 1)
-    out[0] = zeta = zeta0
+    zeta = np.asarray(zeta0, dtype=float)
+    out = np.empty((steps + 1, zeta.size))
+    out[0] = zeta
     ds = 1.0 / steps
     for i in range(steps):
         s = i * ds
@@ -117,7 +117,7 @@ def _flow(dynamics: DynamicsModel, constraints: VirtualConstraints, w: np.ndarra
         k2 = f(s + 0.5 * ds, zeta + 0.5 * ds * k1)
         k3 = f(s + 0.5 * ds, zeta + 0.5 * ds * k2)
         k4 = f(s + ds, zeta + ds * k3)
-        zeta += ds / 6.0 * (k1 + 2.0 * (k2 + k3) + k4)
+        zeta = zeta + ds / 6.0 * (k1 + 2.0 * (k2 + k3) + k4)
         out[i + 1] = zeta
     return out
 
@@ -134,8 +134,8 @@ def zero_dynamics_orbit(dynamics: DynamicsModel, constraints: VirtualConstraints
         steps: RK4 steps in s.
     """
     w = unactuated_direction(dynamics.actuation, tuple(passive))
-    a_flow = _flow(dynamics, constraints, w, 1.0, steps)
-    b_flow = _flow(dynamics, constraints, w, 0.0, steps)
+    flows = _flows(dynamics, constraints, w, np.array([1.0, 0.0]), steps)
+    a_flow, b_flow = flows[:, 0], flows[:, 1]
     a, b = a_flow[-1] - b_flow[-1], b_flow[-1]  # affine in zeta(0)
     q_end, v_end = constraints.manifold_state(1.0, 1.0)
     q_plus, v_plus = impact(q_end, v_end)
@@ -151,10 +151,9 @@ def zero_dynamics_orbit(dynamics: DynamicsModel, constraints: VirtualConstraints
     s_dot = np.sqrt(np.maximum(zeta, 0.0) * 2.0)
     step_time = float(np.sum(0.5 * (1.0 / s_dot[1:] + 1.0 / s_dot[:-1])) / steps) if exists else math.nan
     s_dot_end = float(s_dot[-1])
-    # Impact invariance at the fixed point: the post-impact state against the manifold's start.
-    q_minus, v_minus = constraints.manifold_state(1.0, s_dot_end)
-    q_plus, v_plus = impact(q_minus, v_minus)
-    y, dy = constraints.output(q_plus, v_plus)
+    # Impact invariance at the fixed point: the post-impact state against the manifold's start (the impact
+    # is linear in the velocity, so the unit-rate impact above scales to it).
+    y, dy = constraints.output(q_plus, v_plus * s_dot_end)
     invariance = float(max(np.abs(y).max(), np.abs(dy).max(), abs(constraints.phase(q_plus))))
     return ZeroDynamicsOrbit(float(multiplier), float(math.sqrt(2.0 * zeta_star)), s_dot_end, delta,
                              (float(a), float(b)), step_time, float(s_dot.min()), invariance, exists)

@@ -432,7 +432,7 @@ def _add_virtual_constraints(cons: _Constraints, col: Collocation, alpha, weight
                                                         ("theta0", 1), ("span", 1)))
     qa, va = A @ qs + offset, A @ vs
     s = (c @ qa - th0) / sp
-    h, dh, _ = bezier(ca.reshape(al, alpha.shape[0], alpha.shape[1]), s)
+    h, dh, ddh = bezier(ca.reshape(al, alpha.shape[0], alpha.shape[1]), s)
     s_dot = (c @ va) / sp
     H = ca.DM(CONTROLLED_LINKS)
     knot_residual = ca.Function("virtual_constraints", [qs, vs, al, th0, sp],
@@ -448,11 +448,10 @@ def _add_virtual_constraints(cons: _Constraints, col: Collocation, alpha, weight
     if max_multiplier is None:
         return
     # The manifold's tangent and curvature in s, relative coordinates: q_abs = Q^-1 (theta, h(s)).
-    _, dh_s, ddh_s = bezier(ca.reshape(al, alpha.shape[0], alpha.shape[1]), s)
     Q_inv = ca.DM(np.linalg.inv(np.vstack((weights, CONTROLLED_LINKS))))
     A_inv = ca.DM(np.linalg.inv(A_MATRIX))
-    dq = A_inv @ Q_inv @ ca.vertcat(sp, dh_s)
-    ddq = A_inv @ Q_inv @ ca.vertcat(0.0, ddh_s)
+    dq = A_inv @ Q_inv @ ca.vertcat(sp, dh)
+    ddq = A_inv @ Q_inv @ ca.vertcat(0.0, ddh)
     zero = ca.SX.zeros(4)
     gravity = sw.inverse_dynamics(qs, zero, zero)[0]
     m = sw.inverse_dynamics(qs, zero, dq)[0] - gravity

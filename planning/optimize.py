@@ -118,7 +118,6 @@ class GaitPlanner:
                 if len(mesh) <= validate.MAX_SEGMENTS:
                     options = replace(options, segments=len(mesh), mesh=tuple(mesh))
                     passes += 1
-            initial_guess.solver_state = None
         gait = self._solve_once(options, initial_guess, max_iter)
         total += gait.solver["iterations"]
         while refine and gait.checks.replay_error > tolerance and passes < MAX_REFINEMENTS:

@@ -318,8 +318,6 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         raise InvalidArgumentError(f"the map would have {cells} cells, more than the {validate.MAX_CELLS} allowed")
     biped = _biped(args)
     gait = load_or_plan_gait(args.gait, biped, hzd=HZD in controllers)
-    if HZD in controllers:
-        passive_ankle_constraints(gait)
     where = f"Dask scheduler {args.scheduler}" if args.scheduler else f"{args.workers or 'all'} local worker(s)"
     result = sweep(Payload.of(biped, gait, args.backend, args.clock), controllers=controllers, ankle_limits=limits,
                    mass_scales=scales, steps=args.steps, out_dir=args.output, workers=args.workers,

@@ -86,8 +86,7 @@ def basin_start(constraints, s_dot: float, speed_scale: float, offset: float) ->
     The phase and the stance leg stay on the orbit's post-impact configuration.
     """
     q, v = constraints.manifold_state(0.0, s_dot * speed_scale)
-    Q = np.vstack((constraints.phase_weights, constraints.outputs))
-    return q + np.linalg.solve(Q, np.concatenate(([0.0], offset * SWING_LEG))), v
+    return q + constraints.configuration(0.0, offset * SWING_LEG), v
 
 
 def basin_task(context, speed_scale: float, offset: float, steps: int, s_dot: float,

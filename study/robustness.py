@@ -24,7 +24,7 @@ import numpy as np
 
 from kneewalker.study.parallel import Job, Payload, run_jobs
 from kneewalker.study.records import Outcome
-from kneewalker.study.scenarios import ALL_CONTROLLERS, CONTROLLER_SETTINGS, HZD
+from kneewalker.study.scenarios import ALL_CONTROLLERS, CONTROLLER_SETTINGS, HZD, passive_ankle_constraints
 from kneewalker.walker import validate
 from kneewalker.walker.defaults import DEFAULT_CONTROL_RATE
 from kneewalker.walker.errors import DataFileError, InvalidArgumentError
@@ -192,9 +192,10 @@ def sweep(payload: Payload, *, controllers: Sequence[str], ankle_limits: Sequenc
     for c in controllers:
         if c not in ALL_CONTROLLERS:
             raise InvalidArgumentError(f"controllers must be among {', '.join(ALL_CONTROLLERS)}; got {c!r}")
-    if HZD in controllers and not payload.gait.get("virtual_constraints"):
-        raise InvalidArgumentError("the hzd controller needs a gait with virtual constraints: plan one with "
-                                   "`kneewalker gait --hzd` (this gait has none)")
+    if HZD in controllers:
+        from kneewalker.planning import Gait
+
+        passive_ankle_constraints(Gait.from_dict(payload.gait))
     if not ankle_limits or not mass_scales or any(not (math.isfinite(x) and x > 0)
                                                   for x in (*ankle_limits, *mass_scales)):
         raise InvalidArgumentError("ankle limits and mass scales must be non-empty lists of positive numbers")

@@ -123,13 +123,23 @@ class VirtualConstraints:
         h, dh, _ = bezier(self.alpha, s)
         return q @ self.outputs.T - h, v @ self.outputs.T - dh * s_dot
 
+    def configuration(self, theta: float, outputs: np.ndarray) -> np.ndarray:
+        """The q with phase ``c . q = theta`` (rad) and ``H q = outputs``: ``Q^-1 (theta, outputs)``, Q = [c; H].
+
+        Linear, so it also maps rates and accelerations (pass d theta and d(H q)).
+        """
+        return np.linalg.solve(np.vstack((self.phase_weights, self.outputs)), np.concatenate(([theta], outputs)))
+
+    def manifold(self, s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The zero-dynamics manifold at phase s: q(s), dq/ds and d2q/ds2 (where y = 0 and dy/dt = 0)."""
+        h, dh, ddh = bezier(self.alpha, s)
+        return (self.configuration(self.theta_start + s * self.span, h), self.configuration(self.span, dh),
+                self.configuration(0.0, ddh))
+
     def manifold_state(self, s: float, s_dot: float) -> tuple[np.ndarray, np.ndarray]:
         """The state (q, v) on the zero-dynamics manifold (y = 0, dy/dt = 0) at phase s and rate ds/dt (1/s)."""
-        h, dh, _ = bezier(self.alpha, s)
-        Q = np.vstack((self.phase_weights, self.outputs))
-        q = np.linalg.solve(Q, np.concatenate(([self.theta_start + s * self.span], h)))
-        v = np.linalg.solve(Q, np.concatenate(([self.span], dh))) * s_dot
-        return q, v
+        q, dq, _ = self.manifold(s)
+        return q, dq * s_dot
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready."""
