@@ -123,6 +123,98 @@ class Collocation:
         return out
 
 
+@dataclass(frozen=True)
+class CollocationLayout:
+    """Where a stage-built collocation (:mod:`kneewalker.planning.separable`) keeps its variables.
+
+    Knot k holds (q, v, a, u) in ``knot_size`` consecutive entries of x, knot after knot from
+    ``start``; then, for Hermite-Simpson, each segment's midpoint holds (a, u): its q and v follow
+    from the cubic Hermite interpolant of the segment's knots (:func:`hermite_simpson_midpoint`).
+    Nodes are the knots and midpoints in time order.
+    """
+
+    method: str
+    segments: int
+    nq: int
+    nu: int
+    start: int = 0
+
+    @property
+    def knot_size(self) -> int:
+        return 3 * self.nq + self.nu
+
+    @property
+    def mid_size(self) -> int:
+        return self.nq + self.nu if self.method == "hermite-simpson" else 0
+
+    @property
+    def n_variables(self) -> int:
+        return self.knot_size * (self.segments + 1) + self.mid_size * self.segments
+
+    @property
+    def n_nodes(self) -> int:
+        return 2 * self.segments + 1 if self.method == "hermite-simpson" else self.segments + 1
+
+    @property
+    def knot_nodes(self) -> list[int]:
+        """Node indices of the knots."""
+        return list(range(0, self.n_nodes, 2 if self.method == "hermite-simpson" else 1))
+
+    def knots(self) -> np.ndarray:
+        """(knot_size, N + 1) indices into x: column k is knot k's (q, v, a, u)."""
+        return self.start + np.arange(self.knot_size * (self.segments + 1)).reshape(-1, self.knot_size).T
+
+    def mids(self) -> np.ndarray:
+        """(mid_size, N) indices into x: column k is segment k's midpoint (a, u)."""
+        first = self.start + self.knot_size * (self.segments + 1)
+        return first + np.arange(self.mid_size * self.segments).reshape(self.segments, self.mid_size).T
+
+    def segment_variables(self) -> np.ndarray:
+        """(2 knot_size + mid_size, N) indices: segment k's first knot, last knot and midpoint."""
+        knots = self.knots()
+        return np.vstack([knots[:, :-1], knots[:, 1:], self.mids()])
+
+    def rows(self, name: str) -> list[np.ndarray]:
+        """Indices into x of q, v, a or u at every node that holds it as a variable (knots; a, u also at midpoints)."""
+        part = {"q": 0, "v": 1, "a": 2, "u": 3}[name]
+        lo = part * self.nq
+        hi = lo + (self.nu if name == "u" else self.nq)
+        out = [column[lo:hi] for column in self.knots().T]
+        if self.mid_size and name in ("a", "u"):
+            lo, hi = (0, self.nq) if name == "a" else (self.nq, self.nq + self.nu)
+            out += [column[lo:hi] for column in self.mids().T]
+        return out
+
+    def pack(self, q: np.ndarray, v: np.ndarray, a: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """This layout's slice of x from node-sampled arrays (the inverse of :meth:`unpack`)."""
+        knots = slice(0, self.n_nodes, 2 if self.mid_size else 1)
+        out = [np.hstack([q[knots], v[knots], a[knots], u[knots]]).ravel()]
+        if self.mid_size:
+            out.append(np.hstack([a[1::2], u[1::2]]).ravel())
+        return np.concatenate(out)
+
+    def unpack(self, x: np.ndarray, mesh: np.ndarray, duration: float) -> dict[str, np.ndarray]:
+        """Node values of a solution: t (s, n), q, v, a (n, nq), u (n, nu); ``mesh`` as fractions of ``duration``."""
+        nq, n_knots = self.nq, self.segments + 1
+        values = np.asarray(x, dtype=float)[self.start:self.start + self.n_variables]
+        Z = values[: self.knot_size * n_knots].reshape(n_knots, self.knot_size)
+        q, v, a, u = Z[:, :nq], Z[:, nq:2 * nq], Z[:, 2 * nq:3 * nq], Z[:, 3 * nq:]
+        times = node_times(np.asarray(mesh, dtype=float), duration, self.method)
+        if not self.mid_size:
+            return {"t": times, "q": q.copy(), "v": v.copy(), "a": a.copy(), "u": u.copy()}
+        M = values[self.knot_size * n_knots:].reshape(self.segments, self.mid_size)
+        h = duration * np.asarray(mesh, dtype=float)[:, None]
+        qm, vm = hermite_simpson_midpoint(q[:-1], v[:-1], a[:-1], q[1:], v[1:], a[1:], h)
+
+        def interleave(knot_values: np.ndarray, mid_values: np.ndarray) -> np.ndarray:
+            out = np.empty((self.n_nodes, knot_values.shape[1]))
+            out[0::2], out[1::2] = knot_values, mid_values
+            return out
+
+        return {"t": times, "q": interleave(q, qm), "v": interleave(v, vm), "a": interleave(a, M[:, :nq]),
+                "u": interleave(u, M[:, nq:])}
+
+
 def node_times(mesh: np.ndarray, duration: float, method: str) -> np.ndarray:
     """Node times (s) of a mesh (segment widths as fractions of the duration): knots, and HS midpoints between."""
     knots = duration * np.concatenate(([0.0], np.cumsum(mesh)))

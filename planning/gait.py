@@ -81,8 +81,9 @@ class GaitChecks:
     replay_worst_segment: int = -1
 
 
-#: RK4 steps per segment of the replay: its own error stays orders below the collocation's.
-REPLAY_SUBSTEPS = 24
+#: RK4 steps per segment of the replay. Its own error stays orders below the tolerance: on the default
+#: gait 1.3e-9 rad against 96 steps, where the replay error is 8e-6.
+REPLAY_SUBSTEPS = 16
 
 
 def replay_errors(biped: Biped, t: np.ndarray, q: np.ndarray, v: np.ndarray, T: np.ndarray, method: str,

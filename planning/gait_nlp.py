@@ -37,27 +37,33 @@ from __future__ import annotations
 
 import math
 import time
+import weakref
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
 
-from kneewalker.planning.collocation import METHODS, Collocation, transcribe, uniform_mesh
+from kneewalker.planning.collocation import METHODS, CollocationLayout, node_times, uniform_mesh
+from kneewalker.planning.gait_stages import (
+    CONTROLLED_LINKS,
+    NQ,
+    GaitStages,
+    clearance_profile,
+    hip_phase_weights,  # noqa: F401  (re-exported: part of this module's interface)
+)
+from kneewalker.planning.separable import SeparableNLP, Stage, assemble
 from kneewalker.planning.symbolic_walker import SymbolicWalker
 from kneewalker.walker import Biped, coordinates, validate
 from kneewalker.walker.coordinates import A_MATRIX, OFFSET
 from kneewalker.walker.defaults import DEFAULT_STEP_LENGTH, DEFAULT_STEP_TIME
 from kneewalker.walker.errors import InvalidArgumentError
-from kneewalker.walker.virtual_constraints import MAX_DEGREE, VirtualConstraints, bezier
+from kneewalker.walker.virtual_constraints import MAX_DEGREE, VirtualConstraints
 
 if TYPE_CHECKING:
     from kneewalker.planning.gait import Gait
 
 COSTS = ("torque", "lagrangian")
-TORQUE_SCALE = 100.0  # N m
-LAGRANGIAN_SCALE = 500.0  # J
-RATE_TIME = 0.1  # s, time scale of the torque-rate penalty
 
 
 @dataclass(frozen=True)
@@ -144,24 +150,6 @@ class GaitOptions:
 
 #: The Bézier degree of the virtual constraints unless asked otherwise (the usual choice in HZD work).
 DEFAULT_HZD_DEGREE = 6
-#: The fraction of the mean phase rate the phase rate must keep at every knot (a monotonic phase).
-MIN_PHASE_RATE = 0.2
-#: Absolute links the virtual constraints control: stance thigh, swing thigh, swing shank.
-CONTROLLED_LINKS = np.eye(4)[1:]
-
-
-def hip_phase_weights(biped: Biped) -> np.ndarray:
-    """c (4,) of the phase ``theta = c . q_abs``: the hip's lead over the stance disc, linearised.
-
-    The hip sits ``R q1 + d sin q1 + l sin q2`` ahead of where the stance disc touched at q1 = 0
-    (R foot radius, d disc centre below the knee, l thigh length); its linear part, normalised, is
-    a phase that rises through a forward step while the ankle is passive (the stance-shank angle
-    alone need not).
-    """
-    body = biped.body
-    shank = biped.foot_radius + body.foot_centre_below_knee
-    thigh = body.thigh.length
-    return np.array([shank, thigh, 0.0, 0.0]) / (shank + thigh)
 
 
 @dataclass
@@ -170,16 +158,17 @@ class GaitNLP:
 
     Attributes:
         options: the problem definition.
-        collocation: the transcription (node expressions, unpacking).
-        problem: CasADi NLP dict {"x", "f", "g"}.
+        layout: where the collocation's variables sit in x (unpacking).
+        problem: CasADi NLP dict {"x", "p", "f", "g"}; p is (step time, mesh).
         lbx, ubx, lbg, ubg: bounds.
         x0: initial guess.
         blocks: constraint rows by name: name -> row indices into ``g``.
         impact_index: slice of ``x`` holding (v_plus, F).
+        derivatives: the exact gradient, constraint Jacobian and Lagrangian Hessian (nlpsol's options).
     """
 
     options: GaitOptions
-    collocation: Collocation
+    layout: CollocationLayout
     problem: dict
     lbx: np.ndarray
     ubx: np.ndarray
@@ -193,6 +182,7 @@ class GaitNLP:
     lam_g0: np.ndarray | None = None
     constraint_index: slice | None = None
     phase_weights: np.ndarray | None = None
+    derivatives: dict = field(default_factory=dict)
 
     def structure(self) -> tuple:
         """What fixes the NLP's expressions (everything else is a bound or the step-time parameter)."""
@@ -225,24 +215,6 @@ class GaitNLP:
         for name, rows in self.blocks.items():
             lines.append(f"  {name:<28} {len(rows):5d} rows")
         return "\n".join(lines)
-
-
-class _Constraints:
-    def __init__(self) -> None:
-        self.rows: list[ca.SX] = []
-        self.lb: list[np.ndarray] = []
-        self.ub: list[np.ndarray] = []
-        self.blocks: dict[str, list[int]] = {}
-        self.count = 0
-
-    def add(self, name: str, expr, lb, ub) -> None:
-        expr = ca.vec(expr) if isinstance(expr, ca.MX) else ca.vec(ca.MX(expr))
-        n = expr.shape[0]
-        self.rows.append(expr)
-        self.lb.append(np.broadcast_to(np.asarray(lb, float), (n,)).copy())
-        self.ub.append(np.broadcast_to(np.asarray(ub, float), (n,)).copy())
-        self.blocks.setdefault(name, []).extend(range(self.count, self.count + n))
-        self.count += n
 
 
 def initial_guess_arrays(biped: Biped, options: GaitOptions, times: np.ndarray
@@ -290,6 +262,10 @@ def build_gait_nlp(biped: Biped, options: GaitOptions, initial_guess: Gait | Non
                    symbolic: SymbolicWalker | None = None) -> GaitNLP:
     """Transcribe the gait problem (nothing is solved here).
 
+    The NLP is assembled from the pieces of :mod:`kneewalker.planning.gait_stages`, mapped over the
+    segments and knots (:mod:`kneewalker.planning.separable`); the assembly is kept per walker and problem
+    structure, so a second build of the same structure only computes bounds and the initial guess.
+
     Args:
         biped: the walker.
         options: the problem (validated here).
@@ -299,105 +275,62 @@ def build_gait_nlp(biped: Biped, options: GaitOptions, initial_guess: Gait | Non
     t_start = time.perf_counter()
     options = options.validated()
     sw = symbolic or SymbolicWalker(biped)
-    step_time = ca.MX.sym("step_time")  # parameters: one built problem serves every step time and mesh
-    mesh = ca.MX.sym("mesh", options.segments)
-    # One RNEA per node gives the dynamics residual and the contact force.
-    col = transcribe(4, 4, options.segments, options.step_time, options.method, sw.stance_node, step_time,
-                     options.mesh_fractions(), mesh)
-    impact_vars = ca.MX.sym("impact", 8)
     degree = options.virtual_constraint_degree
-    alpha_vars = ca.MX.sym("alpha", 0 if degree is None else 3 * (degree + 1))
-    x = ca.vertcat(col.x, impact_vars, alpha_vars)
-    n_col = col.x.shape[0]
-    v_plus, F = impact_vars[:6], impact_vars[6:]
-    ranges = options.joint_ranges
+    weights = hip_phase_weights(biped) if degree is not None else None
+    built = _assembled(sw, options, weights)
+    layout = built.layout
+    mesh = options.mesh_fractions()
     Tf = options.step_time
-    fractions = col.times / Tf
-    cons = _Constraints()
-    cons.add("collocation + dynamics", col.defects, 0.0, 0.0)
-
-    qN, vN = col.q[col.knot[-1]], col.v[col.knot[-1]]
-    q0, v0 = col.q[0], col.v[0]
-    cons.add("impact KKT", sw.impact_residual(qN, vN, v_plus, F), 0.0, 0.0)
-    q_re, v_re = sw.relabel(qN, v_plus)
-    cons.add("periodicity", ca.vertcat(q0 - q_re, v0 - v_re), 0.0, 0.0)
-    cons.add("impulse pushes", F[1], 0.0, np.inf)
-    foot_N = sw.swing_foot(qN)
-    cons.add("touchdown on ground", foot_N[1], 0.0, 0.0)
-    cons.add("step length", foot_N[0] - sw.stance_foot_x(qN), options.step_length, options.step_length)
-    cons.add("swing foot leaves upward", sw.swing_foot_velocity(q0, v0)[1], 0.0, np.inf)
-    cons.add("swing foot arrives downward", sw.swing_foot_velocity(qN, vN)[1], -np.inf, 0.0)
-
+    times = node_times(mesh, Tf, options.method)
+    ranges = options.joint_ranges
     knee_lo, knee_hi = ranges.knee_flexion
     hip_lo, hip_hi = ranges.thigh_angle
-    n_nodes = len(col.q)
-    heights = ca.vertcat(*[sw.swing_foot(q)[1] for q in col.q[1:-1]])
-    cons.add("swing foot clearance", heights, ranges.min_clearance * np.sin(math.pi * fractions[1:-1]),
-             ranges.max_lift)
-    mids = [i for i in range(n_nodes) if i not in set(col.knot)]  # knots get box bounds instead
-    for i in mids:
-        q = col.q[i]
-        cons.add("joint ranges (midpoints)", ca.vertcat(-q[1], q[3], q[2]), [knee_lo, knee_lo, hip_lo],
-                 [knee_hi, knee_hi, hip_hi])
-    forces = ca.horzcat(*col.outputs)
-    cons.add("stance foot pushed", forces[1, :].T, 0.0, np.inf)
-    if options.friction is not None:
-        mu = options.friction
-        cons.add("friction cone", ca.vertcat((mu * forces[1, :] - forces[0, :]).T,
-                                             (mu * forces[1, :] + forces[0, :]).T), 0.0, np.inf)
+    knot_fractions = times[layout.knot_nodes] / Tf
+    clearance = {"swing foot clearance": (clearance_profile(ranges.min_clearance, knot_fractions[1:-1])[:, None],
+                                          ranges.max_lift)}
+    pushed = {"collocation + dynamics": (0.0, 0.0), "stance foot pushed": (0.0, np.inf), "friction cone": (0.0, np.inf)}
+    bounds = {"segment": {**pushed, "swing foot clearance": (
+                  clearance_profile(ranges.min_clearance, 0.5 * (knot_fractions[:-1] + knot_fractions[1:]))[:, None],
+                  ranges.max_lift),
+                  "joint ranges (midpoints)": ([knee_lo, knee_lo, hip_lo], [knee_hi, knee_hi, hip_hi])},
+              "knot": pushed, "clearance": clearance,
+              "boundary": {"impact KKT": (0.0, 0.0), "periodicity": (0.0, 0.0), "impulse pushes": (0.0, np.inf),
+                           "touchdown on ground": (0.0, 0.0),
+                           "step length": (options.step_length, options.step_length),
+                           "swing foot leaves upward": (0.0, np.inf), "swing foot arrives downward": (-np.inf, 0.0)},
+              "virtual_constraints": {"virtual constraints y = 0, dy/dt = 0": (0.0, 0.0),
+                                      "monotonic phase": (0.0, np.inf)},
+              "zero_dynamics_multiplier": {"zero-dynamics multiplier (log)": (
+                  -np.inf, math.log(options.max_zero_dynamics_multiplier or 1.0))}}
+    lbg, ubg = zip(*(_stage_bounds(stage, bounds[stage.functions.value.name()]) for stage in built.stages), strict=True)
+    n_x = built.nlp.problem["x"].shape[0]
 
-    weights = hip_phase_weights(biped) if degree is not None else None
-    if degree is not None:
-        _add_virtual_constraints(cons, col, ca.reshape(alpha_vars, 3, degree + 1), weights, step_time, sw,
-                                 options.max_zero_dynamics_multiplier)
-
-    lbx = np.full(x.shape[0], -np.inf)
-    ubx = np.full(x.shape[0], np.inf)
-    for rows in col.index["q"]:
-        if rows is None:
-            continue
+    lbx = np.full(n_x, -np.inf)
+    ubx = np.full(n_x, np.inf)
+    for rows in layout.rows("q"):
         lbx[rows] = [-math.pi / 2, -knee_hi, hip_lo, knee_lo]
         ubx[rows] = [math.pi / 2, -knee_lo, hip_hi, knee_hi]
+    torque_rows = np.array(layout.rows("u"))
     if options.torque_limits is not None:
         lim = np.asarray(options.torque_limits, float)
-        for rows in col.index["u"]:
-            lbx[rows] = -lim
-            ubx[rows] = lim
+        lbx[torque_rows], ubx[torque_rows] = -lim, lim
     if options.passive_ankle:  # the ankle torque fixed at exactly 0 (IPOPT takes fixed variables out)
-        for rows in col.index["u"]:
-            lbx[rows[0]] = ubx[rows[0]] = 0.0
+        lbx[torque_rows[:, 0]] = ubx[torque_rows[:, 0]] = 0.0
 
-    torque_sq = [ca.sumsqr(u) / TORQUE_SCALE**2 for u in col.u]
-    objective = col.quadrature(torque_sq) / step_time
-    # Torque-rate penalty: without it the optimum hides impulsive motions in the last segments,
-    # which no 10th-order polynomial can follow.
-    # Node gaps as fractions of the step, from the mesh parameter (half segments between HS nodes).
-    hs = options.method == "hermite-simpson"
-    gaps = [mesh[i // 2] / 2 if hs else mesh[i] for i in range(len(col.u) - 1)]
-    rates = [ca.sumsqr(col.u[i + 1] - col.u[i]) / (TORQUE_SCALE**2 * gaps[i] ** 2) for i in range(len(col.u) - 1)]
-    smooth = ca.sum1(ca.vertcat(*rates)) * (RATE_TIME / step_time) ** 2 / options.segments
-    if options.cost == "lagrangian":
-        lag_sq = []
-        for q, v in zip(col.q, col.v, strict=True):
-            ke, pe = sw.energy(q, v)
-            lag_sq.append(((ke - pe) / LAGRANGIAN_SCALE) ** 2)
-        objective = col.quadrature(lag_sq) / step_time + options.torque_weight * objective
-    objective = objective + options.smoothness_weight * smooth
-
-    problem = {"x": x, "p": ca.vertcat(step_time, mesh), "f": objective, "g": ca.vertcat(*cons.rows)}
     lam_x0 = lam_g0 = None
+    n_g = sum(len(b) for b in lbg)
     warm = initial_guess.solver_state if initial_guess is not None else None
     same_mesh = initial_guess is not None and initial_guess.segments == options.segments \
-        and np.allclose(initial_guess.mesh, options.mesh_fractions(), rtol=0.0, atol=1e-12)
-    if warm is not None and same_mesh and warm["x"].shape == (x.shape[0],) and warm["lam_g"].shape == (cons.count,):
+        and np.allclose(initial_guess.mesh, mesh, rtol=0.0, atol=1e-12)
+    if warm is not None and same_mesh and warm["x"].shape == (n_x,) and warm["lam_g"].shape == (n_g,):
         # Same transcription on the same mesh: restart from the previous primal-dual point (on a moved mesh
         # the old node values sit at the wrong times, and IPOPT takes longer from them than from a resample).
         x0, lam_x0, lam_g0 = warm["x"].copy(), warm["lam_x"].copy(), warm["lam_g"].copy()
     else:
         if initial_guess is None:
-            q, v, a, u = initial_guess_arrays(biped, options, col.times)
+            q, v, a, u = initial_guess_arrays(biped, options, times)
         else:
-            q, v, a, u = _resample(biped, initial_guess, col.times * (initial_guess.step_time / Tf))
+            q, v, a, u = _resample(biped, initial_guess, times * (initial_guess.step_time / Tf))
         previous = None if initial_guess is None else initial_guess.virtual_constraints
         if degree is None:
             alpha0 = np.zeros(0)
@@ -405,62 +338,80 @@ def build_gait_nlp(biped: Biped, options: GaitOptions, initial_guess: Gait | Non
             alpha0 = previous.alpha.ravel(order="F")
         else:
             alpha0 = _alpha_guess(q, v, weights, degree)
-        x0 = np.concatenate([col.pack(col.times, q, v, a, u), _impact_guess(biped, q[-1], v[-1]), alpha0])
-    constraint_index = None if degree is None else slice(n_col + 8, x.shape[0])
-    return GaitNLP(options, col, problem, lbx, ubx, np.concatenate(cons.lb), np.concatenate(cons.ub), x0,
-                   cons.blocks, slice(n_col, n_col + 8), time.perf_counter() - t_start, lam_x0, lam_g0,
-                   constraint_index, weights)
+        x0 = np.concatenate([layout.pack(q, v, a, u), _impact_guess(biped, q[-1], v[-1]), alpha0])
+    return GaitNLP(options, layout, built.nlp.problem, lbx, ubx, np.concatenate(lbg), np.concatenate(ubg), x0,
+                   built.nlp.blocks, built.impact_index, time.perf_counter() - t_start, lam_x0, lam_g0,
+                   built.constraint_index, weights, built.nlp.derivatives)
 
 
-def _add_virtual_constraints(cons: _Constraints, col: Collocation, alpha, weights: np.ndarray, step_time,
-                             sw: SymbolicWalker, max_multiplier: float | None) -> None:
-    """y = 0 and dy/dt = 0 at every knot, and a monotonic phase (see the module docstring).
+@dataclass
+class _Assembly:
+    """An assembled gait NLP of one structure (no bounds, no guess): see :func:`_assembled`."""
 
-    With ``max_multiplier``, also the zero dynamics' restricted Poincaré multiplier at most that:
-    its log, ``2 log(s_dot_0 / s_dot_N) - integral of 2 k / m ds``
-    (:mod:`kneewalker.control.zero_dynamics`), at most the bound's. ``m`` and ``k`` come from the ankle row of the
-    rolling inverse dynamics (relative coordinates, whose generalized forces are the joint torques)
-    along the manifold's tangent ``dq/ds`` and curvature ``d2q/ds2`` at each knot; the integral is the
-    trapezoid rule over the knots' phases.
+    nlp: SeparableNLP
+    stages: list[Stage]
+    layout: CollocationLayout
+    impact_index: slice
+    constraint_index: slice | None
+
+
+#: Per symbolic walker: its pieces, and its assembled NLPs by structure.
+_ASSEMBLIES: weakref.WeakKeyDictionary[SymbolicWalker, tuple[GaitStages, dict[tuple, _Assembly]]] = \
+    weakref.WeakKeyDictionary()
+
+
+def _assembled(sw: SymbolicWalker, options: GaitOptions, weights: np.ndarray | None) -> _Assembly:
+    """The NLP's expressions and exact derivatives for ``options``' structure, built once per walker."""
+    pieces, assemblies = _ASSEMBLIES.setdefault(sw, (GaitStages(sw), {}))
+    o = options
+    key = (o.method, o.segments, o.cost, o.torque_weight, o.smoothness_weight, o.friction,
+           o.virtual_constraint_degree, o.max_zero_dynamics_multiplier is not None)
+    if key in assemblies:
+        return assemblies[key]
+    N, degree = o.segments, o.virtual_constraint_degree
+    layout = CollocationLayout(o.method, N, NQ, NQ)
+    n_col = layout.n_variables
+    n_alpha = 0 if degree is None else 3 * (degree + 1)
+    x = ca.MX.sym("x", n_col + 8 + n_alpha)
+    p = ca.MX.sym("p", 1 + N)  # parameters: one built problem serves every step time and mesh
+    step_time, mesh = p[0], p[1:]
+    knots = layout.knots()
+    impact = n_col + np.arange(8)
+    segment_parameters = ca.vertcat(mesh.T, ca.repmat(step_time, 1, N), ca.MX(ca.DM.ones(1, N) / N))
+    stages = [Stage(pieces.segment(o.method, o.cost, o.torque_weight, o.smoothness_weight, o.friction),
+                    layout.segment_variables(), segment_parameters),
+              Stage(pieces.knot(o.friction), knots),
+              Stage(pieces.clearance(), knots[:NQ, 1:-1]),
+              Stage(pieces.boundary(), np.concatenate([knots[:2 * NQ, 0], knots[:2 * NQ, -1], impact])[:, None])]
+    constraint_index = None
+    if degree is not None:
+        alpha = n_col + 8 + np.arange(n_alpha)
+        count = N + 1
+        per_knot = np.vstack([knots[:2 * NQ], np.repeat(alpha[:, None], count, axis=1),
+                              np.repeat(knots[:NQ, :1], count, axis=1), np.repeat(knots[:NQ, -1:], count, axis=1)])
+        stages.append(Stage(pieces.virtual_constraints(degree, weights), per_knot, ca.repmat(step_time, 1, count)))
+        if o.max_zero_dynamics_multiplier is not None:
+            whole = np.concatenate([knots[:NQ].T.ravel(), knots[NQ:2 * NQ, 0], knots[NQ:2 * NQ, -1], alpha])
+            stages.append(Stage(pieces.zero_dynamics_multiplier(degree, weights, count), whole[:, None]))
+        constraint_index = slice(n_col + 8, n_col + 8 + n_alpha)
+    assemblies[key] = _Assembly(assemble(x, p, stages), stages, layout, slice(n_col, n_col + 8), constraint_index)
+    return assemblies[key]
+
+
+def _stage_bounds(stage: Stage, bounds: dict[str, tuple]) -> tuple[np.ndarray, np.ndarray]:
+    """lbg, ubg of a stage's rows, instance after instance (as :func:`assemble` orders them).
+
+    ``bounds``: block name -> (lower, upper), each broadcastable to (instances, rows of the block).
     """
-    A, offset = ca.DM(A_MATRIX), ca.DM(OFFSET)
-    c = ca.DM(weights).T
-    theta0 = c @ (A @ col.q[0] + offset)
-    span = c @ (A @ col.q[col.knot[-1]] + offset) - theta0
-    # One SX function per knot keeps the MX graph (and the derivatives CasADi builds from it) small.
-    qs, vs, al, th0, sp = (ca.SX.sym(n, k) for n, k in (("q", 4), ("v", 4), ("alpha", alpha.numel()),
-                                                        ("theta0", 1), ("span", 1)))
-    qa, va = A @ qs + offset, A @ vs
-    s = (c @ qa - th0) / sp
-    h, dh, ddh = bezier(ca.reshape(al, alpha.shape[0], alpha.shape[1]), s)
-    s_dot = (c @ va) / sp
-    H = ca.DM(CONTROLLED_LINKS)
-    knot_residual = ca.Function("virtual_constraints", [qs, vs, al, th0, sp],
-                                [ca.vertcat(H @ qa - h, H @ va - dh * s_dot), s_dot, s])
-    flat = ca.vec(alpha)
-    rates, phases = [], []
-    for i in col.knot:
-        residual, rate, phase = knot_residual(col.q[i], col.v[i], flat, theta0, span)
-        cons.add("virtual constraints y = 0, dy/dt = 0", residual, 0.0, 0.0)
-        cons.add("monotonic phase", rate * step_time - MIN_PHASE_RATE, 0.0, np.inf)
-        rates.append(rate)
-        phases.append(phase)
-    if max_multiplier is None:
-        return
-    # The manifold's tangent and curvature in s, relative coordinates: q_abs = Q^-1 (theta, h(s)).
-    Q_inv = ca.DM(np.linalg.inv(np.vstack((weights, CONTROLLED_LINKS))))
-    A_inv = ca.DM(np.linalg.inv(A_MATRIX))
-    dq = A_inv @ Q_inv @ ca.vertcat(sp, dh)
-    ddq = A_inv @ Q_inv @ ca.vertcat(0.0, ddh)
-    zero = ca.SX.zeros(4)
-    gravity = sw.inverse_dynamics(qs, zero, zero)[0]
-    m = sw.inverse_dynamics(qs, zero, dq)[0] - gravity
-    k = sw.inverse_dynamics(qs, dq, ddq)[0] - gravity
-    ratio = ca.Function("zero_dynamics_ratio", [qs, al, th0, sp], [2.0 * k / m])
-    values = [ratio(col.q[i], flat, theta0, span) for i in col.knot]
-    integral = sum(0.5 * (phases[j + 1] - phases[j]) * (values[j] + values[j + 1]) for j in range(len(values) - 1))
-    cons.add("zero-dynamics multiplier (log)", 2.0 * ca.log(rates[0] / rates[-1]) - integral, -np.inf,
-             math.log(max_multiplier))
+    names = stage.functions.rows
+    lower = np.empty((stage.count, len(names)))
+    upper = np.empty((stage.count, len(names)))
+    for name in dict.fromkeys(names):
+        columns = [i for i, n in enumerate(names) if n == name]
+        lo, hi = bounds[name]
+        lower[:, columns] = np.broadcast_to(np.asarray(lo, float), (stage.count, len(columns)))
+        upper[:, columns] = np.broadcast_to(np.asarray(hi, float), (stage.count, len(columns)))
+    return lower.ravel(), upper.ravel()
 
 
 def _alpha_guess(q_rel: np.ndarray, v_rel: np.ndarray, weights: np.ndarray, degree: int) -> np.ndarray:
@@ -523,7 +474,7 @@ def make_solver(nlp: GaitNLP, *, warm: bool = False, max_iter: int = 500, tol: f
             starting from the given multipliers).
     """
     opts = {"ipopt.max_iter": max_iter, "ipopt.tol": tol, "ipopt.print_level": print_level, "print_time": False,
-            "ipopt.sb": "yes", "ipopt.constr_viol_tol": 1e-9, "ipopt.linear_solver": "mumps"}
+            "ipopt.sb": "yes", "ipopt.constr_viol_tol": 1e-9, "ipopt.linear_solver": "mumps", **nlp.derivatives}
     if warm:
         opts.update({"ipopt.mu_init": 1e-4, "ipopt.warm_start_init_point": "yes",
                      "ipopt.warm_start_bound_push": 1e-6, "ipopt.warm_start_mult_bound_push": 1e-6})
@@ -552,9 +503,10 @@ def solve_gait_nlp(nlp: GaitNLP, solver: ca.Function | None = None, *, warm: boo
     seconds = time.perf_counter() - t0
     stats = solver.stats()
     x = np.array(sol["x"]).ravel()
+    nodes = nlp.layout.unpack(x, nlp.options.mesh_fractions(), nlp.options.step_time)
     return NLPSolution(x, float(sol["f"]), bool(stats["success"]), str(stats["return_status"]),
-                       int(stats["iter_count"]), seconds, nlp.collocation.unpack(x[: nlp.impact_index.start]),
-                       np.array(sol["lam_x"]).ravel(), np.array(sol["lam_g"]).ravel())
+                       int(stats["iter_count"]), seconds, nodes, np.array(sol["lam_x"]).ravel(),
+                       np.array(sol["lam_g"]).ravel())
 
 
 def nodes_to_absolute(nodes: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:

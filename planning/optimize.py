@@ -118,6 +118,10 @@ class GaitPlanner:
                 if len(mesh) <= validate.MAX_SEGMENTS:
                     options = replace(options, segments=len(mesh), mesh=tuple(mesh))
                     passes += 1
+        elif refine and initial_guess is not None and initial_guess.method == options.method and options.mesh is None:
+            # A refined mesh carries over: a neighbouring gait needs about the same one, and on the same mesh
+            # IPOPT restarts from the previous primal-dual point.
+            options = replace(options, segments=initial_guess.segments, mesh=tuple(initial_guess.mesh))
         gait = self._solve_once(options, initial_guess, max_iter)
         total += gait.solver["iterations"]
         while refine and gait.checks.replay_error > tolerance and passes < MAX_REFINEMENTS:

@@ -1,0 +1,245 @@
+"""The gait NLP's pieces: one SX function per kind of segment, knot and boundary condition.
+
+Each piece is a :class:`kneewalker.planning.separable.StageFunctions` of a few variables (relative
+coordinates, SI units), differentiated once per walker and reused by every NLP built for it:
+every mesh, segment count, step time and step length (:mod:`kneewalker.planning.gait_nlp` maps
+them over the instances).
+
+Variables of a knot (``KNOT_SIZE``): q, v, a, T. A Hermite-Simpson midpoint holds a and T; its q
+and v come from the segment's cubic Hermite interpolant.
+"""
+
+from __future__ import annotations
+
+import math
+
+import casadi as ca
+import numpy as np
+
+from kneewalker.planning.collocation import hermite_simpson_midpoint, segment_defects
+from kneewalker.planning.separable import StageFunctions
+from kneewalker.planning.symbolic_walker import SymbolicWalker
+from kneewalker.walker import Biped
+from kneewalker.walker.coordinates import A_MATRIX, OFFSET
+from kneewalker.walker.virtual_constraints import bezier
+
+TORQUE_SCALE = 100.0  # N m
+LAGRANGIAN_SCALE = 500.0  # J
+RATE_TIME = 0.1  # s, time scale of the torque-rate penalty
+#: The fraction of the mean phase rate the phase rate must keep at every knot (a monotonic phase).
+MIN_PHASE_RATE = 0.2
+#: Absolute links the virtual constraints control: stance thigh, swing thigh, swing shank.
+CONTROLLED_LINKS = np.eye(4)[1:]
+NQ = 4
+KNOT_SIZE = 4 * NQ
+MID_SIZE = 2 * NQ
+#: Variables of the boundary piece: q, v at the first knot, q, v at the last, v_plus (6) and F (2).
+BOUNDARY_SIZE = 4 * NQ + 8
+
+
+def hip_phase_weights(biped: Biped) -> np.ndarray:
+    """c (4,) of the phase ``theta = c . q_abs``: the hip's lead over the stance disc, linearised.
+
+    The hip sits ``R q1 + d sin q1 + l sin q2`` ahead of where the stance disc touched at q1 = 0
+    (R foot radius, d disc centre below the knee, l thigh length); its linear part, normalised, is
+    a phase that rises through a forward step while the ankle is passive (the stance-shank angle
+    alone need not).
+    """
+    body = biped.body
+    shank = biped.foot_radius + body.foot_centre_below_knee
+    thigh = body.thigh.length
+    return np.array([shank, thigh, 0.0, 0.0]) / (shank + thigh)
+
+
+def _split(z):
+    return z[0:NQ], z[NQ:2 * NQ], z[2 * NQ:3 * NQ], z[3 * NQ:4 * NQ]
+
+
+class GaitStages:
+    """The pieces of the gait NLPs of one walker, each built (and differentiated) on first use."""
+
+    def __init__(self, symbolic: SymbolicWalker):
+        self.symbolic = symbolic
+        self._built: dict[tuple, StageFunctions] = {}
+
+    def _get(self, key: tuple, build) -> StageFunctions:
+        if key not in self._built:
+            self._built[key] = build()
+        return self._built[key]
+
+    def _contact_rows(self, r, friction: float | None) -> list[tuple[str, ca.SX]]:
+        """Dynamics residual (r[:4]) and the contact force's rows (r[4] tangential, r[5] normal)."""
+        rows = [("collocation + dynamics", r[:NQ]), ("stance foot pushed", r[5])]
+        if friction is not None:
+            rows.append(("friction cone", ca.vertcat(friction * r[5] - r[4], friction * r[5] + r[4])))
+        return rows
+
+    def segment(self, method: str, cost: str, torque_weight: float, smoothness_weight: float,
+                friction: float | None) -> StageFunctions:
+        """One collocation segment: its defects, and for Hermite-Simpson its midpoint's dynamics,
+        contact force, clearance and joint ranges; its share of the cost.
+
+        Variables: first knot, last knot (and the midpoint's a, T). Parameters: the segment's width as a
+        fraction of the step, the step time (s), 1 / (number of segments).
+        """
+        return self._get(("segment", method, cost, torque_weight, smoothness_weight, friction),
+                         lambda: self._segment(method, cost, torque_weight, smoothness_weight, friction))
+
+    def _segment(self, method, cost, torque_weight, smoothness_weight, friction) -> StageFunctions:
+        sw = self.symbolic
+        hs = method == "hermite-simpson"
+        w = ca.SX.sym("w", 2 * KNOT_SIZE + (MID_SIZE if hs else 0))
+        p = ca.SX.sym("p", 3)
+        fraction, step_time, per_segment = p[0], p[1], p[2]
+        q0, v0, a0, u0 = _split(w[:KNOT_SIZE])
+        q1, v1, a1, u1 = _split(w[KNOT_SIZE:2 * KNOT_SIZE])
+        h = step_time * fraction
+        scale = TORQUE_SCALE**2
+        rate_weight = smoothness_weight * (RATE_TIME / step_time) ** 2 * per_segment / scale
+
+        def lagrangian_sq(q, v):
+            kinetic, potential = sw.energy(q, v)
+            return ((kinetic - potential) / LAGRANGIAN_SCALE) ** 2
+
+        if hs:
+            am, um = w[2 * KNOT_SIZE:2 * KNOT_SIZE + NQ], w[2 * KNOT_SIZE + NQ:]
+            qm, vm = hermite_simpson_midpoint(q0, v0, a0, q1, v1, a1, h)
+            dq, dv = segment_defects(method, q0, v0, a0, q1, v1, a1, h, vm, am)
+            r = sw.stance_node(qm, vm, am, um)
+            contact = self._contact_rows(r, friction)
+            rows = [("collocation + dynamics", ca.vertcat(dq, dv, r[:NQ])), *contact[1:],
+                    ("swing foot clearance", sw.swing_foot(qm)[1]),
+                    ("joint ranges (midpoints)", ca.vertcat(-qm[1], qm[3], qm[2]))]
+            # Integrals over the step divided by the step time: Simpson's rule in fractions of the step.
+            torque = fraction / 6.0 * (ca.sumsqr(u0) + 4 * ca.sumsqr(um) + ca.sumsqr(u1)) / scale
+            lagrangian = fraction / 6.0 * (lagrangian_sq(q0, v0) + 4 * lagrangian_sq(qm, vm) + lagrangian_sq(q1, v1))
+            rates = (ca.sumsqr(um - u0) + ca.sumsqr(u1 - um)) / (fraction / 2.0) ** 2
+        else:
+            dq, dv = segment_defects(method, q0, v0, a0, q1, v1, a1, h)
+            rows = [("collocation + dynamics", ca.vertcat(dq, dv))]
+            torque = fraction / 2.0 * (ca.sumsqr(u0) + ca.sumsqr(u1)) / scale
+            lagrangian = fraction / 2.0 * (lagrangian_sq(q0, v0) + lagrangian_sq(q1, v1))
+            rates = ca.sumsqr(u1 - u0) / fraction**2
+        # Torque-rate penalty: without it the optimum hides impulsive motions in the last segments,
+        # which no 10th-order polynomial can follow.
+        objective = lagrangian + torque_weight * torque if cost == "lagrangian" else torque
+        return StageFunctions.of("segment", w, p, objective + rate_weight * rates, rows)
+
+    def knot(self, friction: float | None) -> StageFunctions:
+        """A knot's rolling dynamics residual and contact force. Variables: the knot."""
+        def build():
+            w = ca.SX.sym("w", KNOT_SIZE)
+            r = self.symbolic.stance_node(*_split(w))
+            return StageFunctions.of("knot", w, ca.SX.sym("p", 0), 0, self._contact_rows(r, friction))
+        return self._get(("knot", friction), build)
+
+    def clearance(self) -> StageFunctions:
+        """The swing foot's lowest point above ground. Variables: a knot's q."""
+        def build():
+            q = ca.SX.sym("q", NQ)
+            return StageFunctions.of("clearance", q, ca.SX.sym("p", 0), 0,
+                                     [("swing foot clearance", self.symbolic.swing_foot(q)[1])])
+        return self._get(("clearance",), build)
+
+    def boundary(self) -> StageFunctions:
+        """Periodicity through the impact and relabeling, and the touchdown conditions.
+
+        Variables: q, v at the first knot, q, v at the last, the post-impact floating velocity (6) and the
+        heel-strike impulse F (2).
+        """
+        def build():
+            sw = self.symbolic
+            w = ca.SX.sym("w", BOUNDARY_SIZE)
+            q0, v0, qN, vN = w[0:4], w[4:8], w[8:12], w[12:16]
+            v_plus, F = w[16:22], w[22:24]
+            q_re, v_re = sw.relabel(qN, v_plus)
+            foot = sw.swing_foot(qN)
+            rows = [("impact KKT", sw.impact_residual(qN, vN, v_plus, F)),
+                    ("periodicity", ca.vertcat(q0 - q_re, v0 - v_re)),
+                    ("impulse pushes", F[1]),
+                    ("touchdown on ground", foot[1]),
+                    ("step length", foot[0] - sw.stance_foot_x(qN)),
+                    ("swing foot leaves upward", sw.swing_foot_velocity(q0, v0)[1]),
+                    ("swing foot arrives downward", sw.swing_foot_velocity(qN, vN)[1])]
+            return StageFunctions.of("boundary", w, ca.SX.sym("p", 0), 0, rows)
+        return self._get(("boundary",), build)
+
+    def virtual_constraints(self, degree: int, weights: np.ndarray) -> StageFunctions:
+        """y = 0, dy/dt = 0 and a monotonic phase at one knot.
+
+        Variables: the knot's q, v, the Bézier coefficients (3 (degree + 1), column-major), q at the first
+        and at the last knot (which fix the phase's range). Parameter: the step time (s).
+        """
+        def build():
+            n_alpha = 3 * (degree + 1)
+            w = ca.SX.sym("w", 2 * NQ + n_alpha + 2 * NQ)
+            q, v, alpha = w[0:NQ], w[NQ:2 * NQ], w[2 * NQ:2 * NQ + n_alpha]
+            q_first, q_last = w[2 * NQ + n_alpha:3 * NQ + n_alpha], w[3 * NQ + n_alpha:]
+            step_time = ca.SX.sym("step_time")
+            s, s_dot, h, dh, _ = _phase(q, v, alpha, q_first, q_last, weights, degree)
+            A, offset, H = ca.DM(A_MATRIX), ca.DM(OFFSET), ca.DM(CONTROLLED_LINKS)
+            outputs = ca.vertcat(H @ (A @ q + offset) - h, H @ (A @ v) - dh * s_dot)
+            rows = [("virtual constraints y = 0, dy/dt = 0", outputs),
+                    ("monotonic phase", s_dot * step_time - MIN_PHASE_RATE)]
+            return StageFunctions.of("virtual_constraints", w, step_time, 0, rows)
+        return self._get(("virtual constraints", degree, tuple(weights)), build)
+
+    def zero_dynamics_multiplier(self, degree: int, weights: np.ndarray, knots: int) -> StageFunctions:
+        """The log of the zero dynamics' restricted Poincaré multiplier, estimated over the knots.
+
+        ``2 log(s_dot_0 / s_dot_N) - integral of 2 k / m ds`` (:mod:`kneewalker.control.zero_dynamics`):
+        ``m`` and ``k`` come from the ankle row of the rolling inverse dynamics (relative coordinates, whose
+        generalized forces are the joint torques) along the manifold's tangent ``dq/ds`` and curvature
+        ``d2q/ds2`` at each knot; the integral is the trapezoid rule over the knots' phases.
+
+        Variables: q at every knot (knot after knot), v at the first and the last knot, the coefficients.
+        """
+        def build():
+            sw = self.symbolic
+            n_alpha = 3 * (degree + 1)
+            w = ca.SX.sym("w", NQ * knots + 2 * NQ + n_alpha)
+            qs = [w[NQ * j:NQ * (j + 1)] for j in range(knots)]
+            v_first, v_last = w[NQ * knots:NQ * knots + NQ], w[NQ * knots + NQ:NQ * knots + 2 * NQ]
+            alpha = w[NQ * knots + 2 * NQ:]
+            # The manifold's tangent and curvature in s, relative coordinates: q_abs = Q^-1 (theta, h(s)).
+            Q_inv = ca.DM(np.linalg.inv(np.vstack((weights, CONTROLLED_LINKS))))
+            A_inv = ca.DM(np.linalg.inv(A_MATRIX))
+            zero = ca.SX.zeros(NQ)
+            phases, ratios, rates = [], [], []
+            for j, q in enumerate(qs):
+                v = v_first if j == 0 else v_last
+                s, s_dot, _, dh, ddh = _phase(q, v, alpha, qs[0], qs[-1], weights, degree)
+                span = _span(qs[0], qs[-1], weights)
+                dq = A_inv @ Q_inv @ ca.vertcat(span, dh)
+                ddq = A_inv @ Q_inv @ ca.vertcat(0.0, ddh)
+                gravity = sw.inverse_dynamics(q, zero, zero)[0]
+                m = sw.inverse_dynamics(q, zero, dq)[0] - gravity
+                k = sw.inverse_dynamics(q, dq, ddq)[0] - gravity
+                phases.append(s)
+                ratios.append(2.0 * k / m)
+                rates.append(s_dot)
+            integral = sum(0.5 * (phases[j + 1] - phases[j]) * (ratios[j] + ratios[j + 1]) for j in range(knots - 1))
+            row = 2.0 * ca.log(rates[0] / rates[-1]) - integral
+            return StageFunctions.of("zero_dynamics_multiplier", w, ca.SX.sym("p", 0), 0,
+                                     [("zero-dynamics multiplier (log)", row)])
+        return self._get(("zero-dynamics multiplier", degree, tuple(weights), knots), build)
+
+
+def _span(q_first, q_last, weights: np.ndarray):
+    c, A = ca.DM(weights).T, ca.DM(A_MATRIX)
+    return c @ (A @ q_last) - c @ (A @ q_first)
+
+
+def _phase(q, v, alpha, q_first, q_last, weights: np.ndarray, degree: int):
+    """Phase s, its rate (1/s) and the Bézier outputs h, dh/ds, d2h/ds2 at (q, v) (relative coordinates)."""
+    c, A, offset = ca.DM(weights).T, ca.DM(A_MATRIX), ca.DM(OFFSET)
+    theta0 = c @ (A @ q_first + offset)
+    span = _span(q_first, q_last, weights)
+    s = (c @ (A @ q + offset) - theta0) / span
+    h, dh, ddh = bezier(ca.reshape(alpha, 3, degree + 1), s)
+    return s, (c @ (A @ v)) / span, h, dh, ddh
+
+
+def clearance_profile(min_clearance: float, fractions: np.ndarray) -> np.ndarray:
+    """m, the swing foot's required clearance at the given fractions of the step."""
+    return min_clearance * np.sin(math.pi * np.asarray(fractions, dtype=float))
