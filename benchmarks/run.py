@@ -105,7 +105,7 @@ def bench_gait() -> None:
                                 refine=refine)
         row(f"continuation 0.55 -> 0.80 m in 6, {'refined' if refine else 'uniform'}",
             f"{time.perf_counter() - t0:.2f} s",
-            f"{sum(g.solver['iterations'] for g in family)} it in all{' (target <= 1.5 s)' if refine else ''}")
+            f"{sum(g.solver['iterations_total'] for g in family)} it in all{' (target <= 1.5 s)' if refine else ''}")
     t0 = time.perf_counter()
     subprocess.run([shutil.which("kneewalker") or "kneewalker", "gait", "-o", "/tmp/kneewalker-bench-gait.json"],
                    check=True, capture_output=True)

@@ -66,6 +66,7 @@ class GaitChecks:
         replay_error: rad, the largest replay error of a segment (see :func:`replay_errors`).
         replay_error_median: rad, the median over the segments.
         replay_worst_segment: index of the segment with the largest replay error (0 = first).
+        segment_replay_errors: rad, the replay error of every segment, in time order.
     """
 
     max_defect: float
@@ -79,6 +80,7 @@ class GaitChecks:
     replay_error: float = math.nan
     replay_error_median: float = math.nan
     replay_worst_segment: int = -1
+    segment_replay_errors: tuple[float, ...] = ()
 
 
 #: RK4 steps per segment of the replay. Its own error stays orders below the tolerance: on the default
@@ -307,7 +309,7 @@ class Gait:
             min_normal_force=float(min(f.normal for f in forces)),
             max_friction_ratio=float(max(f.friction_ratio for f in forces)),
             replay_error=float(replay.max()), replay_error_median=float(np.median(replay)),
-            replay_worst_segment=int(np.argmax(replay)))
+            replay_worst_segment=int(np.argmax(replay)), segment_replay_errors=tuple(replay.tolist()))
         return self.checks
 
     # ------------------------------------------------------------------ files
@@ -368,7 +370,8 @@ class Gait:
             t = arrays["t"]
             if np.any(np.diff(t) <= 0) or abs(t[0]) > 1e-9 or abs(t[-1] - step_time) > 1e-6 * step_time:
                 raise ValueError(f"grid times must rise from 0 to the step time {step_time} s")
-            checks = GaitChecks(**data["checks"]) if data.get("checks") else None
+            checks = GaitChecks(**{**data["checks"], "segment_replay_errors": tuple(
+                data["checks"].get("segment_replay_errors", ()))}) if data.get("checks") else None
             constraints = data.get("virtual_constraints")
             if constraints is not None:
                 try:

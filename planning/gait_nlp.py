@@ -474,7 +474,9 @@ def make_solver(nlp: GaitNLP, *, warm: bool = False, max_iter: int = 500, tol: f
             starting from the given multipliers).
     """
     opts = {"ipopt.max_iter": max_iter, "ipopt.tol": tol, "ipopt.print_level": print_level, "print_time": False,
-            "ipopt.sb": "yes", "ipopt.constr_viol_tol": 1e-9, "ipopt.linear_solver": "mumps", **nlp.derivatives}
+            "ipopt.sb": "yes", "ipopt.constr_viol_tol": 1e-9, "ipopt.linear_solver": "mumps",
+            # MUMPS' own row/column scaling: the same iterations without it, 12-16% less time per solve here.
+            "ipopt.mumps_permuting_scaling": 0, "ipopt.mumps_scaling": 0, **nlp.derivatives}
     if warm:
         opts.update({"ipopt.mu_init": 1e-4, "ipopt.warm_start_init_point": "yes",
                      "ipopt.warm_start_bound_push": 1e-6, "ipopt.warm_start_mult_bound_push": 1e-6})

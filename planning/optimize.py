@@ -9,7 +9,7 @@ from dataclasses import replace
 import casadi as ca
 import numpy as np
 
-from kneewalker.planning.gait import Gait, replay_errors
+from kneewalker.planning.gait import Gait
 from kneewalker.planning.gait_nlp import (
     GaitNLP,
     GaitOptions,
@@ -31,6 +31,12 @@ REPLAY_TOLERANCE = 1e-5
 MAX_REFINEMENTS = 4
 #: The refined mesh aims at this fraction of the tolerance (the error model is only a model).
 SAFETY = 0.5
+
+
+#: A mesh carried over to a neighbouring gait is refined for this fraction of the tolerance.
+CARRY_MARGIN = 0.5
+#: IPOPT iterations a warm start gets before it is retried with the cold settings (warm solves take 20-30).
+WARM_MAX_ITER = 50
 
 
 #: Local order of each method's landing error in the segment width: C h^order.
@@ -55,6 +61,13 @@ def refined_mesh(mesh: np.ndarray, errors: np.ndarray, tolerance: float, order: 
     new_knots = np.interp(targets, cumulative, knots)
     new_knots[0], new_knots[-1] = 0.0, 1.0
     out = np.diff(new_knots)
+    return out / out.sum()
+
+
+def bisected(mesh: np.ndarray, split: np.ndarray) -> np.ndarray:
+    """``mesh`` with every segment where ``split`` is true cut in two equal halves (its error drops about 32x
+    for Hermite-Simpson: unlike moving knots, it cannot make another segment worse)."""
+    out = np.concatenate([[w / 2, w / 2] if cut else [w] for w, cut in zip(mesh, split, strict=True)])
     return out / out.sum()
 
 
@@ -100,7 +113,8 @@ class GaitPlanner:
         """Build, solve, fit and check, then refine the mesh until the replay error is below ``tolerance``.
 
         See :func:`optimize_gait`. Each refinement pass moves (and, if needed, adds) segments where the
-        replay error says the transcription is least accurate, and warm-starts from the last gait.
+        replay error says the transcription is least accurate, and warm-starts from the last gait. With an
+        ``initial_guess`` (and no ``options.mesh``), the first pass starts on the guess's refined mesh.
         """
         options = options.validated()
         tolerance = validate.positive("tolerance", tolerance)
@@ -111,7 +125,7 @@ class GaitPlanner:
             # guess: start from the unconstrained passive-ankle gait, and refine the mesh on that
             # cheaper problem first.
             initial_guess = self._solve_once(replace(options, virtual_constraint_degree=None,
-                                                     max_zero_dynamics_multiplier=None), None, max_iter)
+                                                     max_zero_dynamics_multiplier=None), None, max_iter, warm=False)
             total += initial_guess.solver["iterations"]
             if refine and initial_guess.checks.replay_error > tolerance:
                 mesh = self._refined(initial_guess, tolerance)
@@ -119,18 +133,30 @@ class GaitPlanner:
                     options = replace(options, segments=len(mesh), mesh=tuple(mesh))
                     passes += 1
         elif refine and initial_guess is not None and initial_guess.method == options.method and options.mesh is None:
-            # A refined mesh carries over: a neighbouring gait needs about the same one, and on the same mesh
-            # IPOPT restarts from the previous primal-dual point.
-            options = replace(options, segments=initial_guess.segments, mesh=tuple(initial_guess.mesh))
-        gait = self._solve_once(options, initial_guess, max_iter)
+            # A refined mesh carries over: a neighbouring gait needs about the same one. It is refined further,
+            # to CARRY_MARGIN of the tolerance by the neighbour's own errors, so that one pass usually meets the
+            # tolerance (+5% step length on the default walker: 1 pass of 24 iterations instead of 2 of 46).
+            mesh = initial_guess.mesh
+            if initial_guess.checks is not None and initial_guess.checks.segment_replay_errors:
+                mesh = self._refined(initial_guess, CARRY_MARGIN * tolerance)
+            options = replace(options, segments=len(mesh), mesh=tuple(mesh))
+        gait = self._solve_once(options, initial_guess, max_iter, warm=initial_guess is not None)
         total += gait.solver["iterations"]
+        warm = not gait.solver["warm_failed"]
+        moved = False
         while refine and gait.checks.replay_error > tolerance and passes < MAX_REFINEMENTS:
             mesh = self._refined(gait, tolerance)
+            if len(mesh) == gait.segments:
+                if moved:  # moving the knots did not get there once: split the segments that miss
+                    mesh = bisected(gait.mesh, np.asarray(gait.checks.segment_replay_errors) > SAFETY * tolerance)
+                moved = True
             if len(mesh) > validate.MAX_SEGMENTS:
                 break
             options = replace(options, segments=len(mesh), mesh=tuple(mesh))
-            gait = self._solve_once(options, gait, max_iter)
+            # Once a warm start has failed for this gait, its later passes start with the cold settings.
+            gait = self._solve_once(options, gait, max_iter, warm=warm)
             total += gait.solver["iterations"]
+            warm = warm and not gait.solver["warm_failed"]
             passes += 1
         gait.solver.update({"refinements": passes, "replay_tolerance": tolerance if refine else None,
                             "mesh": gait.mesh.tolist(), "iterations_total": total,
@@ -140,12 +166,22 @@ class GaitPlanner:
 
     def _refined(self, gait: Gait, tolerance: float) -> np.ndarray:
         """The mesh the replay errors of ``gait`` ask for (see :func:`refined_mesh`)."""
-        errors = replay_errors(self.biped, gait.grid_t, gait.grid_q, gait.grid_v, gait.grid_T, gait.method)
+        errors = np.asarray(gait.checks.segment_replay_errors)
         return refined_mesh(gait.mesh, errors, tolerance, LOCAL_ORDER[gait.method])
 
-    def _solve_once(self, options: GaitOptions, initial_guess: Gait | None, max_iter: int) -> Gait:
+    def _solve_once(self, options: GaitOptions, initial_guess: Gait | None, max_iter: int, warm: bool) -> Gait:
+        """One solve on one mesh; ``warm``: IPOPT's restart settings (a guess is then needed)."""
         nlp = self.build(options, initial_guess)
-        solution = self.solve(nlp, warm=initial_guess is not None, max_iter=max_iter)
+        if not warm:
+            nlp = replace(nlp, lam_x0=None, lam_g0=None)
+        solution = self.solve(nlp, warm=warm, max_iter=min(max_iter, WARM_MAX_ITER) if warm else max_iter)
+        warm_failed = warm and not solution.success
+        if warm_failed:
+            # A restart with a small barrier parameter stalls when the active set moves (seen at a 0.75 -> 0.80 m
+            # continuation step): solve again from the same point with the cold settings and no multipliers.
+            cold_start = replace(nlp, lam_x0=None, lam_g0=None)
+            solution = self.solve(cold_start, warm=False, max_iter=max_iter)
+            solution.iterations += min(max_iter, WARM_MAX_ITER)
         if not solution.success:
             raise GaitOptimizationError(
                 f"gait optimization failed: IPOPT status {solution.status} after {solution.iterations} iterations "
@@ -158,7 +194,7 @@ class GaitPlanner:
             urdf=str(self.biped.urdf_path), fit=options.fit,
             solver={"status": solution.status, "iterations": solution.iterations, "seconds": solution.seconds,
                     "build_seconds": nlp.build_seconds, "setup_seconds": solution.setup_seconds,
-                    "objective": solution.objective,
+                    "objective": solution.objective, "warm_failed": warm_failed,
                     "variables": nlp.n_variables, "constraints": nlp.n_constraints})
         gait.solver_state = {"x": solution.x, "lam_x": solution.lam_x, "lam_g": solution.lam_g}
         gait.virtual_constraints = nlp.virtual_constraints(solution.x, solution.nodes)

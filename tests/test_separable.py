@@ -1,0 +1,97 @@
+"""The stage-assembled NLP: its exact derivatives against CasADi's own differentiation and finite differences."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from kneewalker.planning import GaitOptions
+from kneewalker.planning.optimize import bisected
+from kneewalker.planning.separable import Stage, StageFunctions, assemble
+from kneewalker.walker import InvalidArgumentError
+
+
+def _reference(problem: dict) -> ca.Function:
+    """f, grad f, g, jac g and the upper Hessian of the Lagrangian by CasADi's AD of the whole graph."""
+    x, p, f, g = problem["x"], problem["p"], problem["f"], problem["g"]
+    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", g.shape[0])
+    hessian = ca.triu(ca.hessian(lam_f * f + ca.dot(lam_g, g), x)[0])
+    return ca.Function("reference", [x, p, lam_f, lam_g], [f, ca.gradient(f, x), g, ca.jacobian(g, x), hessian])
+
+
+def _compare(nlp, x, p, lam_f, lam_g) -> list[float]:
+    """Largest differences (f, grad, g, jac, hess) between the assembled derivatives and the reference."""
+    d = nlp.derivatives
+    f, grad = d["grad_f"](x, p)
+    g, jac = d["jac_g"](x, p)
+    hess = d["hess_lag"](x, p, lam_f, lam_g)
+    ref = _reference(nlp.problem)(x, p, lam_f, lam_g)
+    ours = (f, grad, g, jac, hess)
+    return [float(np.abs(np.array(ca.densify(a)) - np.array(ca.densify(b))).max())
+            for a, b in zip(ours, ref, strict=True)]
+
+
+@pytest.mark.parametrize("options", [
+    GaitOptions(segments=5),
+    GaitOptions(segments=4, method="trapezoid", cost="lagrangian", friction=0.8),
+    GaitOptions(segments=5, passive_ankle=True, virtual_constraint_degree=4, max_zero_dynamics_multiplier=0.9),
+], ids=["hermite-simpson", "trapezoid-lagrangian-friction", "virtual-constraints"])
+def test_gait_nlp_derivatives_equal_casadi_automatic_differentiation(planner, options):
+    nlp = planner.build(options)
+    rng = np.random.default_rng(3)
+    x = nlp.x0 + 0.02 * rng.standard_normal(nlp.x0.size)
+    p = np.concatenate(([options.step_time], options.mesh_fractions()))
+    lam_g = rng.standard_normal(nlp.n_constraints)
+    differences = _compare(nlp, x, p, 0.7, lam_g)
+    scale = float(np.abs(np.array(ca.densify(nlp.derivatives["hess_lag"](x, p, 0.7, lam_g)))).max())
+    assert scale > 1.0  # a Hessian that is not trivially zero
+    assert max(differences[:4]) < 1e-9 and differences[4] < 1e-9 * scale
+
+
+def test_shared_and_repeated_variables_add_up_against_finite_differences():
+    """Two instances share x[1]; one instance reads x[2] twice: every derivative adds, as the chain rule says."""
+    w, p = ca.SX.sym("w", 2), ca.SX.sym("p", 1)
+    piece = StageFunctions.of("piece", w, p, p[0] * w[0] ** 2 * ca.sin(w[1]),
+                              [("product", w[0] * w[1] ** 3), ("sum", ca.exp(w[0]) + w[1])])
+    x = ca.MX.sym("x", 3)
+    P = ca.MX.sym("P", 2)
+    nlp = assemble(x, P, [Stage(piece, np.array([[0, 1], [1, 2]]).T, P.T),  # (x0, x1) and (x1, x2)
+                          Stage(piece, np.array([[2], [2]]), ca.DM([[0.5]]))])  # (x2, x2)
+    assert nlp.blocks == {"product": [0, 2, 4], "sum": [1, 3, 5]}
+    f_g = ca.Function("fg", [x, P], [nlp.problem["f"], nlp.problem["g"]])
+    x0, p0 = np.array([0.3, -0.7, 1.1]), np.array([1.5, -2.0])
+    lam = np.array([0.4, -1.2, 0.9, 0.3, -0.6, 1.7])
+    f0, grad = (np.array(v).ravel() for v in nlp.derivatives["grad_f"](x0, p0))
+    jac = np.array(ca.densify(nlp.derivatives["jac_g"](x0, p0)[1]))
+    upper = np.array(ca.densify(nlp.derivatives["hess_lag"](x0, p0, 1.0, lam)))
+    hess = upper + upper.T - np.diag(np.diag(upper))
+    eps = 1e-6
+
+    def lagrangian_gradient(xv):
+        xs = ca.MX.sym("xs", 3)
+        f, g = f_g(xs, p0)
+        return np.array(ca.Function("dl", [xs], [ca.gradient(f + ca.dot(ca.DM(lam), g), xs)])(xv)).ravel()
+
+    for i in range(3):
+        step = np.zeros(3)
+        step[i] = eps
+        f_plus, g_plus = (np.array(v).ravel() for v in f_g(x0 + step, p0))
+        f_minus, g_minus = (np.array(v).ravel() for v in f_g(x0 - step, p0))
+        assert (f_plus - f_minus)[0] / (2 * eps) == pytest.approx(grad[i], rel=1e-6, abs=1e-8)
+        assert np.allclose((g_plus - g_minus) / (2 * eps), jac[:, i], rtol=1e-6, atol=1e-8)
+        column = (lagrangian_gradient(x0 + step) - lagrangian_gradient(x0 - step)) / (2 * eps)
+        assert np.allclose(column, hess[:, i], rtol=1e-6, atol=1e-7)
+
+
+def test_a_stage_reading_outside_x_is_refused():
+    w, p = ca.SX.sym("w", 2), ca.SX.sym("p", 0)
+    piece = StageFunctions.of("piece", w, p, 0, [("row", w[0] - w[1])])
+    with pytest.raises(InvalidArgumentError, match="stage piece"):
+        assemble(ca.MX.sym("x", 2), ca.MX.sym("p", 0), [Stage(piece, np.array([[0], [2]]))])
+
+
+def test_bisection_halves_exactly_the_marked_segments():
+    mesh = np.array([0.2, 0.3, 0.5])
+    out = bisected(mesh, np.array([False, True, False]))
+    assert np.allclose(out, [0.2, 0.15, 0.15, 0.5]) and out.sum() == pytest.approx(1.0)
