@@ -1,4 +1,4 @@
-"""Direct collocation of a second-order system on a fixed-duration uniform grid.
+"""Direct collocation of a second-order system on a fixed-duration grid (uniform or a given mesh).
 
 The system is given implicitly, ``residual(q, v, a, u) = 0`` (for a robot:
 inverse dynamics minus actuation), so the transcription needs no mass-matrix
@@ -15,7 +15,9 @@ from the cubic Hermite interpolant). Defects:
 
     q_k1 - q_k = h/2 (v_k + v_k1),            v_k1 - v_k = h/2 (a_k + a_k1)
 
-Generic: the walker gait and the examples' pendulum swing-up both use it.
+Two front ends share these equations: :func:`transcribe` builds them as MX expressions per node (the
+examples' pendulum swing-up uses it), and :class:`CollocationLayout` places the variables for an NLP
+assembled from per-segment pieces (:mod:`kneewalker.planning.separable`; the walker's gait).
 """
 
 from __future__ import annotations

@@ -1,5 +1,9 @@
 """The periodic-gait NLP: build it (inspectable), then solve it with IPOPT.
 
+The NLP is assembled from the pieces of :mod:`kneewalker.planning.gait_stages` (one SX function per
+segment, knot and boundary condition, each with its exact derivatives) mapped over the mesh
+(:mod:`kneewalker.planning.separable`).
+
 Decision variables (relative coordinates, see :mod:`kneewalker.walker.biped`): q, v,
 a, T at every collocation node, plus the post-impact floating velocity
 ``v_plus`` (6) and the heel-strike impulse ``F`` (2).
