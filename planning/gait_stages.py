@@ -12,6 +12,7 @@ and v come from the segment's cubic Hermite interpolant.
 from __future__ import annotations
 
 import math
+import weakref
 
 import casadi as ca
 import numpy as np
@@ -59,8 +60,17 @@ class GaitStages:
     """The pieces of the gait NLPs of one walker, each built (and differentiated) on first use."""
 
     def __init__(self, symbolic: SymbolicWalker):
-        self.symbolic = symbolic
+        # A weak reference: the gait NLP keeps these per walker in a weak-keyed cache, which a strong one
+        # would keep alive for ever.
+        self._symbolic = weakref.ref(symbolic)
         self._built: dict[tuple, StageFunctions] = {}
+
+    @property
+    def symbolic(self) -> SymbolicWalker:
+        walker = self._symbolic()
+        if walker is None:
+            raise RuntimeError("the symbolic walker of these gait pieces no longer exists")
+        return walker
 
     def _get(self, key: tuple, build) -> StageFunctions:
         if key not in self._built:

@@ -95,3 +95,20 @@ def test_bisection_halves_exactly_the_marked_segments():
     mesh = np.array([0.2, 0.3, 0.5])
     out = bisected(mesh, np.array([False, True, False]))
     assert np.allclose(out, [0.2, 0.15, 0.15, 0.5]) and out.sum() == pytest.approx(1.0)
+
+
+def test_the_per_walker_cache_lets_the_walker_go(biped):
+    """The assembled NLPs are kept per symbolic walker, and go with it (sweeps build many planners)."""
+    import gc
+    import weakref
+
+    from kneewalker.planning import GaitPlanner
+    from kneewalker.planning.gait_nlp import _ASSEMBLIES
+
+    planner = GaitPlanner(biped)
+    planner.build(GaitOptions(segments=4))
+    walker = weakref.ref(planner.symbolic)
+    assert walker() in _ASSEMBLIES
+    del planner
+    gc.collect()
+    assert walker() is None
