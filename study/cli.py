@@ -121,6 +121,7 @@ def cmd_gait(args: argparse.Namespace) -> int:
     print(f"solver: {s['status']}, {s['iterations']} iterations, {s['seconds']:.2f} s "
           f"(+ {s['build_seconds']:.2f} s NLP build, {s['setup_seconds']:.2f} s solver set-up), "
           f"objective {s['objective']:.6g}")
+    print(f"  all passes: {s['iterations_total']} iterations, {s['total_seconds']:.2f} s with the checks")
     print(f"  NLP: {s['variables']} variables, {s['constraints']} constraints")
     print("checks (numeric walker):")
     print(f"  max collocation defect       {c.max_defect:.2e}")
@@ -183,7 +184,7 @@ def _gait_family(args: argparse.Namespace, biped, guess) -> int:
           "cost of transport")
     for gait in family:
         peak = np.abs(gait.grid_T).max(axis=0)
-        print(f"  {gait.step_length:11.3f} {gait.walking_speed:10.3f} {gait.solver['iterations']:11d}  "
+        print(f"  {gait.step_length:11.3f} {gait.walking_speed:10.3f} {gait.solver['iterations_total']:11d}  "
               + ", ".join(f"{x:6.1f}" for x in peak)
               + f"{'':14s}{gait.cost_of_transport(biped.total_mass):.3f}")
     stem, suffix = args.output.stem, args.output.suffix or ".json"
