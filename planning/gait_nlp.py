@@ -109,6 +109,11 @@ class GaitOptions:
     virtual_constraint_degree: int | None = None
     max_zero_dynamics_multiplier: float | None = None
 
+    def structure(self) -> tuple:
+        """The fields that fix the NLP's expressions; the others are bounds or parameters (step time, mesh)."""
+        return (self.method, self.segments, self.cost, self.torque_weight, self.smoothness_weight, self.friction,
+                self.virtual_constraint_degree, self.max_zero_dynamics_multiplier is not None)
+
     def mesh_fractions(self) -> np.ndarray:
         """Segment widths as fractions of the step time (uniform unless ``mesh`` is given)."""
         return uniform_mesh(self.segments) if self.mesh is None else np.asarray(self.mesh, dtype=float)
@@ -189,10 +194,8 @@ class GaitNLP:
     derivatives: dict = field(default_factory=dict)
 
     def structure(self) -> tuple:
-        """What fixes the NLP's expressions (everything else is a bound or the step-time parameter)."""
-        o = self.options
-        return (o.method, o.segments, o.cost, o.torque_weight, o.smoothness_weight, o.friction,
-                o.virtual_constraint_degree, o.max_zero_dynamics_multiplier is not None)
+        """What fixes the NLP's expressions (everything else is a bound or a parameter: step time, mesh)."""
+        return self.options.structure()
 
     def virtual_constraints(self, x: np.ndarray, nodes: dict[str, np.ndarray]) -> VirtualConstraints | None:
         """The solution's virtual constraints (None when the NLP has none); ``nodes`` as unpacked."""
@@ -368,8 +371,7 @@ def _assembled(sw: SymbolicWalker, options: GaitOptions, weights: np.ndarray | N
     """The NLP's expressions and exact derivatives for ``options``' structure, built once per walker."""
     pieces, assemblies = _ASSEMBLIES.setdefault(sw, (GaitStages(sw), {}))
     o = options
-    key = (o.method, o.segments, o.cost, o.torque_weight, o.smoothness_weight, o.friction,
-           o.virtual_constraint_degree, o.max_zero_dynamics_multiplier is not None)
+    key = o.structure()
     if key in assemblies:
         return assemblies[key]
     N, degree = o.segments, o.virtual_constraint_degree

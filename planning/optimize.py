@@ -179,9 +179,9 @@ class GaitPlanner:
         if warm_failed:
             # A restart with a small barrier parameter stalls when the active set moves (seen at a 0.75 -> 0.80 m
             # continuation step): solve again from the same point with the cold settings and no multipliers.
-            cold_start = replace(nlp, lam_x0=None, lam_g0=None)
-            solution = self.solve(cold_start, warm=False, max_iter=max_iter)
-            solution.iterations += min(max_iter, WARM_MAX_ITER)
+            stalled = solution.iterations
+            solution = self.solve(replace(nlp, lam_x0=None, lam_g0=None), warm=False, max_iter=max_iter)
+            solution.iterations += stalled
         if not solution.success:
             raise GaitOptimizationError(
                 f"gait optimization failed: IPOPT status {solution.status} after {solution.iterations} iterations "
