@@ -468,7 +468,21 @@ class NLPSolution:
     setup_seconds: float = 0.0
 
 
-def make_solver(nlp: GaitNLP, *, warm: bool = False, max_iter: int = 500, tol: float = 1e-8,
+#: IPOPT settings by how a solve starts. A restart from a previous solution starts with a small barrier
+#: parameter (its complementarity is already small) and keeps the point off the bounds by little:
+#: "continuation" (the problem's parameters moved, the active set may too: 1e-4 was best at +5% step length;
+#: 1e-6 there takes 90 iterations) and "refinement" (the same problem on a new mesh: 1e-6 takes 17-19
+#: iterations per pass on the default gait, where 1e-4 takes 25).
+STARTS: dict[str, dict] = {
+    "cold": {},
+    "continuation": {"ipopt.mu_init": 1e-4, "ipopt.warm_start_init_point": "yes",
+                     "ipopt.warm_start_bound_push": 1e-6, "ipopt.warm_start_mult_bound_push": 1e-6},
+    "refinement": {"ipopt.mu_init": 1e-6, "ipopt.warm_start_init_point": "yes",
+                   "ipopt.warm_start_bound_push": 1e-6, "ipopt.warm_start_mult_bound_push": 1e-6},
+}
+
+
+def make_solver(nlp: GaitNLP, *, start: str = "cold", max_iter: int = 500, tol: float = 1e-8,
                 print_level: int = 0) -> ca.Function:
     """The IPOPT solver (exact CasADi derivatives, MUMPS) of a built gait NLP.
 
@@ -476,16 +490,16 @@ def make_solver(nlp: GaitNLP, *, warm: bool = False, max_iter: int = 500, tol: f
     step time, step length, ranges and torque limits are parameters and bounds.
 
     Args:
-        warm: tuned for restarts from a previous solution (small initial barrier parameter,
-            starting from the given multipliers).
+        start: "cold", or a restart from a previous solution (see :data:`STARTS`): "continuation"
+            (a neighbouring problem's solution) or "refinement" (the same problem's, on another mesh).
     """
     opts = {"ipopt.max_iter": max_iter, "ipopt.tol": tol, "ipopt.print_level": print_level, "print_time": False,
             "ipopt.sb": "yes", "ipopt.constr_viol_tol": 1e-9, "ipopt.linear_solver": "mumps",
             # MUMPS' own row/column scaling: the same iterations without it, 12-16% less time per solve here.
             "ipopt.mumps_permuting_scaling": 0, "ipopt.mumps_scaling": 0, **nlp.derivatives}
-    if warm:
-        opts.update({"ipopt.mu_init": 1e-4, "ipopt.warm_start_init_point": "yes",
-                     "ipopt.warm_start_bound_push": 1e-6, "ipopt.warm_start_mult_bound_push": 1e-6})
+    if start not in STARTS:
+        raise InvalidArgumentError(f"start must be one of {', '.join(STARTS)}, got {start!r}")
+    opts.update(STARTS[start])
     if nlp.options.virtual_constraint_degree is not None:
         # The constrained problem starts far from feasible (from a gait without the constraints):
         # IPOPT's adaptive barrier update took 84 iterations over its passes instead of 95 here.
@@ -493,16 +507,16 @@ def make_solver(nlp: GaitNLP, *, warm: bool = False, max_iter: int = 500, tol: f
     return ca.nlpsol("gait", "ipopt", nlp.problem, opts)
 
 
-def solve_gait_nlp(nlp: GaitNLP, solver: ca.Function | None = None, *, warm: bool = False) -> NLPSolution:
+def solve_gait_nlp(nlp: GaitNLP, solver: ca.Function | None = None, *, start: str = "cold") -> NLPSolution:
     """Solve a built gait NLP.
 
     Args:
         nlp: from :func:`build_gait_nlp`.
         solver: from :func:`make_solver` for an NLP of the same structure (made here if None).
-        warm: when making the solver, tune it for a restart (see :func:`make_solver`).
+        start: when making the solver, how the solve starts (see :func:`make_solver`).
     """
     t0 = time.perf_counter()
-    solver = solver or make_solver(nlp, warm=warm)
+    solver = solver or make_solver(nlp, start=start)
     args = {"x0": nlp.x0, "lbx": nlp.lbx, "ubx": nlp.ubx, "lbg": nlp.lbg, "ubg": nlp.ubg,
             "p": np.concatenate(([nlp.options.step_time], nlp.options.mesh_fractions()))}
     if nlp.lam_g0 is not None:

@@ -35,7 +35,7 @@ SAFETY = 0.5
 
 #: A mesh carried over to a neighbouring gait is refined for this fraction of the tolerance.
 CARRY_MARGIN = 0.5
-#: IPOPT iterations a warm start gets before it is retried with the cold settings (warm solves take 20-30).
+#: IPOPT iterations a restart gets before it is retried with the cold settings (restarts take 15-30).
 WARM_MAX_ITER = 50
 
 
@@ -49,9 +49,15 @@ def refined_mesh(mesh: np.ndarray, errors: np.ndarray, tolerance: float, order: 
     The model: a segment of width h errs by C h^order (5 for Hermite-Simpson), C piecewise constant
     over the old segments. The new widths make C w^order = SAFETY x tolerance everywhere,
     equidistributed, with as many segments as that needs (never fewer than before).
+
+    A segment's C is the largest of its own and its two neighbours': the landing error is the largest
+    |component| of a signed vector, which can nearly cancel in one segment while the solution's
+    derivatives, which set C, vary smoothly. Without this the default gait's coarse mesh widened
+    segments whose error was small by chance, and the refined mesh missed by 3x there.
     """
     errors = np.maximum(errors, 1e-16)
-    constant = errors / mesh**order
+    padded = np.pad(errors / mesh**order, 1, mode="edge")
+    constant = np.maximum(np.maximum(padded[:-2], padded[1:-1]), padded[2:])
     width = (SAFETY * tolerance / constant) ** (1.0 / order)  # fraction of the step a new segment may span
     density = 1.0 / width
     knots = np.concatenate(([0.0], np.cumsum(mesh)))
@@ -97,12 +103,12 @@ class GaitPlanner:
         """Build (but do not solve) the NLP of ``options``."""
         return build_gait_nlp(self.biped, options, initial_guess, self.symbolic)
 
-    def solve(self, nlp: GaitNLP, *, warm: bool = False, max_iter: int = 500) -> NLPSolution:
-        """Solve a built NLP with a cached solver of its structure."""
-        key = (*nlp.structure(), warm, max_iter)
+    def solve(self, nlp: GaitNLP, *, start: str = "cold", max_iter: int = 500) -> NLPSolution:
+        """Solve a built NLP with a cached solver of its structure (``start``: see :func:`make_solver`)."""
+        key = (*nlp.structure(), start, max_iter)
         t0 = time.perf_counter()
         if key not in self._solvers:
-            self._solvers[key] = make_solver(nlp, warm=warm, max_iter=max_iter)
+            self._solvers[key] = make_solver(nlp, start=start, max_iter=max_iter)
         setup = time.perf_counter() - t0
         solution = solve_gait_nlp(nlp, self._solvers[key])
         solution.setup_seconds = setup
@@ -113,7 +119,7 @@ class GaitPlanner:
         """Build, solve, fit and check, then refine the mesh until the replay error is below ``tolerance``.
 
         See :func:`optimize_gait`. Each refinement pass moves (and, if needed, adds) segments where the
-        replay error says the transcription is least accurate, and warm-starts from the last gait. With an
+        replay error says the transcription is least accurate, and restarts from the last gait. With an
         ``initial_guess`` (and no ``options.mesh``), the first pass starts on the guess's refined mesh.
         """
         options = options.validated()
@@ -125,7 +131,7 @@ class GaitPlanner:
             # guess: start from the unconstrained passive-ankle gait, and refine the mesh on that
             # cheaper problem first.
             initial_guess = self._solve_once(replace(options, virtual_constraint_degree=None,
-                                                     max_zero_dynamics_multiplier=None), None, max_iter, warm=False)
+                                                     max_zero_dynamics_multiplier=None), None, max_iter, "cold")
             total += initial_guess.solver["iterations"]
             if refine and initial_guess.checks.replay_error > tolerance:
                 mesh = self._refined(initial_guess, tolerance)
@@ -140,9 +146,9 @@ class GaitPlanner:
             if initial_guess.checks is not None and initial_guess.checks.segment_replay_errors:
                 mesh = self._refined(initial_guess, CARRY_MARGIN * tolerance)
             options = replace(options, segments=len(mesh), mesh=tuple(mesh))
-        gait = self._solve_once(options, initial_guess, max_iter, warm=initial_guess is not None)
+        gait = self._solve_once(options, initial_guess, max_iter, "cold" if initial_guess is None else "continuation")
         total += gait.solver["iterations"]
-        warm = not gait.solver["warm_failed"]
+        restart = "refinement"
         moved = False
         while refine and gait.checks.replay_error > tolerance and passes < MAX_REFINEMENTS:
             mesh = self._refined(gait, tolerance)
@@ -153,10 +159,12 @@ class GaitPlanner:
             if len(mesh) > validate.MAX_SEGMENTS:
                 break
             options = replace(options, segments=len(mesh), mesh=tuple(mesh))
-            # Once a warm start has failed for this gait, its later passes start with the cold settings.
-            gait = self._solve_once(options, gait, max_iter, warm=warm)
+            # The same problem on a new mesh: a restart with a smaller barrier parameter than a continuation's.
+            # Once it has failed for this gait, the later passes start with the cold settings.
+            gait = self._solve_once(options, gait, max_iter, restart)
             total += gait.solver["iterations"]
-            warm = warm and not gait.solver["warm_failed"]
+            if gait.solver["warm_failed"]:
+                restart = "cold"
             passes += 1
         gait.solver.update({"refinements": passes, "replay_tolerance": tolerance if refine else None,
                             "mesh": gait.mesh.tolist(), "iterations_total": total,
@@ -169,18 +177,19 @@ class GaitPlanner:
         errors = np.asarray(gait.checks.segment_replay_errors)
         return refined_mesh(gait.mesh, errors, tolerance, LOCAL_ORDER[gait.method])
 
-    def _solve_once(self, options: GaitOptions, initial_guess: Gait | None, max_iter: int, warm: bool) -> Gait:
-        """One solve on one mesh; ``warm``: IPOPT's restart settings (a guess is then needed)."""
+    def _solve_once(self, options: GaitOptions, initial_guess: Gait | None, max_iter: int, start: str) -> Gait:
+        """One solve on one mesh; ``start``: IPOPT's settings (:data:`STARTS`; a restart needs a guess)."""
         nlp = self.build(options, initial_guess)
+        warm = start != "cold"
         if not warm:
             nlp = replace(nlp, lam_x0=None, lam_g0=None)
-        solution = self.solve(nlp, warm=warm, max_iter=min(max_iter, WARM_MAX_ITER) if warm else max_iter)
+        solution = self.solve(nlp, start=start, max_iter=min(max_iter, WARM_MAX_ITER) if warm else max_iter)
         warm_failed = warm and not solution.success
         if warm_failed:
             # A restart with a small barrier parameter stalls when the active set moves (seen at a 0.75 -> 0.80 m
             # continuation step): solve again from the same point with the cold settings and no multipliers.
             stalled = solution.iterations
-            solution = self.solve(replace(nlp, lam_x0=None, lam_g0=None), warm=False, max_iter=max_iter)
+            solution = self.solve(replace(nlp, lam_x0=None, lam_g0=None), start="cold", max_iter=max_iter)
             solution.iterations += stalled
         if not solution.success:
             raise GaitOptimizationError(
@@ -194,7 +203,7 @@ class GaitPlanner:
             urdf=str(self.biped.urdf_path), fit=options.fit,
             solver={"status": solution.status, "iterations": solution.iterations, "seconds": solution.seconds,
                     "build_seconds": nlp.build_seconds, "setup_seconds": solution.setup_seconds,
-                    "objective": solution.objective, "warm_failed": warm_failed,
+                    "objective": solution.objective, "start": start, "warm_failed": warm_failed,
                     "variables": nlp.n_variables, "constraints": nlp.n_constraints})
         gait.solver_state = {"x": solution.x, "lam_x": solution.lam_x, "lam_g": solution.lam_g}
         gait.virtual_constraints = nlp.virtual_constraints(solution.x, solution.nodes)

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from kneewalker.planning import GaitOptions
-from kneewalker.planning.optimize import bisected
+from kneewalker.planning.optimize import SAFETY, bisected, refined_mesh
 from kneewalker.planning.separable import Stage, StageFunctions, assemble
 from kneewalker.walker import InvalidArgumentError
 
@@ -95,6 +95,31 @@ def test_bisection_halves_exactly_the_marked_segments():
     mesh = np.array([0.2, 0.3, 0.5])
     out = bisected(mesh, np.array([False, True, False]))
     assert np.allclose(out, [0.2, 0.15, 0.15, 0.5]) and out.sum() == pytest.approx(1.0)
+
+
+def test_the_refined_mesh_equidistributes_the_modelled_error():
+    """Under the model C h^5, a region with 32x the error constant gets segments half as wide, and every
+    new segment errs by at most SAFETY x tolerance (by about that much: none finer than needed)."""
+    mesh = np.full(20, 0.05)
+    constant = np.where(np.arange(20) < 10, 1.0, 32.0)
+    tolerance = 1e-4 * 0.05**5
+    out = refined_mesh(mesh, constant * mesh**5, tolerance)
+    assert out.sum() == pytest.approx(1.0)
+    centres = np.cumsum(out) - out / 2
+    left, right = out[centres < 0.45], out[centres > 0.6]  # away from the jump (smoothed over a neighbour)
+    assert np.allclose(left, left[0]) and np.allclose(right, right[0])
+    assert right[0] / left[0] == pytest.approx(0.5, rel=0.05)
+    for width, c in ((left[0], 1.0), (right[0], 32.0)):
+        assert 0.6 * SAFETY * tolerance < c * width**5 <= SAFETY * tolerance
+
+
+def test_an_error_small_by_chance_does_not_widen_its_segment():
+    """A segment whose landing error nearly cancelled (1e-9 among 1e-6) keeps its neighbours' density."""
+    mesh = np.full(10, 0.1)
+    errors = np.full(10, 1e-6)
+    errors[5] = 1e-9
+    out = refined_mesh(mesh, errors, 1e-6)
+    assert np.allclose(out, out[0])  # uniform, as if segment 5 erred like the others
 
 
 def test_the_per_walker_cache_lets_the_walker_go(biped):
