@@ -101,33 +101,32 @@ def replay_errors(biped: Biped, t: np.ndarray, q: np.ndarray, v: np.ndarray, T: 
     """
     stride = 2 if method == "hermite-simpson" else 1
     qr, vr = coordinates.to_relative(q, v)
+    start = stride * np.arange((len(t) - 1) // stride)
+    end = start + stride
+    h = (t[end] - t[start])[:, None]
+    T0, T1 = T[start], T[end]
+    Tm = T[start + 1] if stride == 2 else 0.5 * (T0 + T1)
     data = biped.create_data()
-    errors = []
-    for k in range((len(t) - 1) // stride):
-        i0, i1 = stride * k, stride * (k + 1)
-        h = t[i1] - t[i0]
-        T0, T1 = T[i0], T[i1]
-        Tm = T[i0 + 1] if stride == 2 else 0.5 * (T0 + T1)
+    embedding_t = biped.embedding.T
+    offset = biped.to_floating(np.zeros(4))[0]
 
-        def torque(s: float, T0=T0, Tm=Tm, T1=T1) -> np.ndarray:
-            return T0 * (1 - s) * (1 - 2 * s) + Tm * 4 * s * (1 - s) + T1 * s * (2 * s - 1)
+    def f(x: np.ndarray, s: float) -> np.ndarray:
+        # Every segment at once: x is (segments, 8), s the fraction of each segment elapsed.
+        torque = T0 * (1 - s) * (1 - 2 * s) + Tm * 4 * s * (1 - s) + T1 * s * (2 * s - 1)
+        qf, vf = x[:, :4] @ embedding_t + offset, x[:, 4:] @ embedding_t
+        a = [biped.stance_acceleration(data, qf[k], vf[k], torque[k])[2:6] for k in range(len(x))]
+        return np.hstack((x[:, 4:], a))
 
-        def f(x: np.ndarray, s: float) -> np.ndarray:
-            qf, vf = biped.to_floating(x[:4], x[4:])
-            a = biped.stance_acceleration(data, qf, vf, torque(s))[2:6]
-            return np.concatenate((x[4:], a))
-
-        x = np.concatenate((qr[i0], vr[i0]))
-        dt = h / substeps
-        for j in range(substeps):
-            s0 = j / substeps
-            k1 = f(x, s0)
-            k2 = f(x + 0.5 * dt * k1, s0 + 0.5 / substeps)
-            k3 = f(x + 0.5 * dt * k2, s0 + 0.5 / substeps)
-            k4 = f(x + dt * k3, s0 + 1.0 / substeps)
-            x = x + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
-        errors.append(float(np.abs(x[:4] - qr[i1]).max()))
-    return np.array(errors)
+    x = np.hstack((qr[start], vr[start]))
+    dt = h / substeps
+    for j in range(substeps):
+        s0 = j / substeps
+        k1 = f(x, s0)
+        k2 = f(x + 0.5 * dt * k1, s0 + 0.5 / substeps)
+        k3 = f(x + 0.5 * dt * k2, s0 + 0.5 / substeps)
+        k4 = f(x + dt * k3, s0 + 1.0 / substeps)
+        x = x + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return np.abs(x[:, :4] - qr[end]).max(axis=1)
 
 
 @dataclass
