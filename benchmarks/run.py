@@ -74,38 +74,74 @@ def bench_model() -> None:
     row("Biped.impact (KKT + relabel)", f"{t_imp:.2f} us")
 
 
-def bench_gait() -> None:
-    import subprocess
+def _median_seconds(fn: Callable[[], object], repeat: int = 3) -> tuple[float, object]:
+    """Median wall time (s) of ``fn`` over ``repeat`` runs, and the last result."""
+    times, out = [], None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times), out
 
-    from kneewalker.planning import GaitPlanner, optimize_gait, optimize_gaits
+
+def bench_gait() -> None:
+    import os
+    import subprocess
+    import tempfile
+
+    from kneewalker.planning import GaitOptions, GaitPlanner, SymbolicWalker, optimize_gait, optimize_gaits
+    from kneewalker.planning.gait_stages import GaitStages
+    from kneewalker.planning.native_stages import NATIVE, NativeStages
     from kneewalker.walker import Biped
 
     biped = Biped.default()
-    for label, refine in (("uniform 24-segment mesh (the old configuration)", False),
-                          ("refined to replay error 1e-5 rad (the default)", True)):
+    # The compiled pieces: compiled once per machine (timed here in a fresh cache), then loaded from disk.
+    sw = SymbolicWalker(biped)
+    pieces = GaitStages(sw)
+    default = [pieces.segment("hermite-simpson", "torque", 0.05, 0.01, None), pieces.knot(None),
+               pieces.clearance(), pieces.boundary()]
+    previous = os.environ.get("KNEEWALKER_CACHE_DIR")
+    with tempfile.TemporaryDirectory() as tmp:
+        os.environ["KNEEWALKER_CACHE_DIR"] = tmp
+        fresh = NativeStages()
         t0 = time.perf_counter()
-        planner = GaitPlanner(biped)
-        gait = optimize_gait(biped, planner=planner, refine=refine)
-        cold = time.perf_counter() - t0
+        for piece in default:
+            fresh.twin(piece)
+        fresh.wait()
+        compile_seconds = time.perf_counter() - t0
+    if previous is None:
+        del os.environ["KNEEWALKER_CACHE_DIR"]
+    else:
+        os.environ["KNEEWALKER_CACHE_DIR"] = previous
+    row("compile the default gait's pieces (once per machine)", f"{compile_seconds:.1f} s",
+        "in the background: solves meanwhile run in the virtual machine")
+    GaitPlanner(biped).build(GaitOptions())
+    NATIVE.wait()
+
+    lengths = [0.55, 0.60, 0.65, 0.70, 0.75, 0.80]
+    for compiled in (True, False):
+        label = "compiled pieces" if compiled else "virtual machine"
+        cold, gait = _median_seconds(lambda c=compiled: optimize_gait(biped, planner=GaitPlanner(biped, compiled=c)))
         s, c = gait.solver, gait.checks
-        target = " (target <= 0.5 s)" if refine else ""
-        row(f"cold solve, {label}", f"{cold:.2f} s",
-            f"{gait.segments} segments, {s.get('refinements', 0)} refinements, replay error "
-            f"{c.replay_error:.1e} rad{target}")
-        planner_warm = planner
-        optimize_gait(biped, step_length=gait.step_length * 1.05, initial_guess=gait, planner=planner_warm,
-                      refine=refine)  # builds the warm solver of this structure
+        row(f"cold solve, refined to 1e-5 rad, {label}", f"{cold:.2f} s",
+            f"{gait.segments} segments, {s['refinements'] + 1} passes, {s['iterations_total']} it, replay error "
+            f"{c.replay_error:.1e} rad{' (target <= 0.5 s)' if compiled else ''}")
+        planner = GaitPlanner(biped, compiled=compiled)
+        warm_time, warm = _median_seconds(lambda g=gait, p=planner: optimize_gait(
+            biped, step_length=g.step_length * 1.05, initial_guess=g, planner=p))
+        row(f"warm solve +5% length, {label}", f"{warm_time:.2f} s",
+            f"{warm.solver['refinements'] + 1} pass(es), {warm.solver['iterations_total']} it, cached solver"
+            f"{' (target <= 0.15 s)' if compiled else ''}")
         t0 = time.perf_counter()
-        warm = optimize_gait(biped, step_length=gait.step_length * 1.05, initial_guess=gait, planner=planner_warm,
-                             refine=refine)
-        row(f"warm solve +5% length, {'refined' if refine else 'uniform'}", f"{time.perf_counter() - t0:.2f} s",
-            f"{warm.solver['iterations']} it, cached solver{' (target <= 0.15 s)' if refine else ''}")
-        t0 = time.perf_counter()
-        family = optimize_gaits(biped, [0.55, 0.60, 0.65, 0.70, 0.75, 0.80], planner=GaitPlanner(biped),
-                                refine=refine)
-        row(f"continuation 0.55 -> 0.80 m in 6, {'refined' if refine else 'uniform'}",
-            f"{time.perf_counter() - t0:.2f} s",
-            f"{sum(g.solver['iterations_total'] for g in family)} it in all{' (target <= 1.5 s)' if refine else ''}")
+        family = optimize_gaits(biped, lengths, planner=GaitPlanner(biped, compiled=compiled))
+        total = time.perf_counter() - t0
+        members = ", ".join(f"{g.solver['total_seconds']:.2f}" for g in family)
+        row(f"continuation 0.55 -> 0.80 m in 6, {label}", f"{total:.2f} s",
+            f"{sum(g.solver['iterations_total'] for g in family)} it; per member {members} s"
+            f"{' (target <= 1.5 s)' if compiled else ''}")
+    uniform, _ = _median_seconds(lambda: optimize_gait(biped, planner=GaitPlanner(biped, compiled=False),
+                                                       refine=False))
+    row("cold solve, uniform 24 segments (the old configuration)", f"{uniform:.2f} s", "virtual machine, not refined")
     t0 = time.perf_counter()
     subprocess.run([shutil.which("kneewalker") or "kneewalker", "gait", "-o", "/tmp/kneewalker-bench-gait.json"],
                    check=True, capture_output=True)

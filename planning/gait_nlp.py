@@ -56,6 +56,7 @@ from kneewalker.planning.gait_stages import (
     clearance_profile,
     hip_phase_weights,  # noqa: F401  (re-exported: part of this module's interface)
 )
+from kneewalker.planning.native_stages import NATIVE
 from kneewalker.planning.separable import SeparableNLP, Stage, assemble
 from kneewalker.planning.symbolic_walker import SymbolicWalker
 from kneewalker.walker import Biped, coordinates, validate
@@ -174,6 +175,8 @@ class GaitNLP:
         blocks: constraint rows by name: name -> row indices into ``g``.
         impact_index: slice of ``x`` holding (v_plus, F).
         derivatives: the exact gradient, constraint Jacobian and Lagrangian Hessian (nlpsol's options).
+        native: per piece (segment, knot, clearance, boundary, then the virtual constraints' if any),
+            whether its derivatives run compiled.
     """
 
     options: GaitOptions
@@ -192,10 +195,12 @@ class GaitNLP:
     constraint_index: slice | None = None
     phase_weights: np.ndarray | None = None
     derivatives: dict = field(default_factory=dict)
+    native: tuple[bool, ...] = ()
 
     def structure(self) -> tuple:
-        """What fixes the NLP's expressions (everything else is a bound or a parameter: step time, mesh)."""
-        return self.options.structure()
+        """What fixes the NLP's expressions (everything else is a bound or a parameter: step time, mesh),
+        and which pieces run compiled (:mod:`kneewalker.planning.native_stages`)."""
+        return (*self.options.structure(), self.native)
 
     def virtual_constraints(self, x: np.ndarray, nodes: dict[str, np.ndarray]) -> VirtualConstraints | None:
         """The solution's virtual constraints (None when the NLP has none); ``nodes`` as unpacked."""
@@ -266,7 +271,7 @@ def _impact_guess(biped: Biped, q_rel: np.ndarray, v_rel: np.ndarray) -> np.ndar
 
 
 def build_gait_nlp(biped: Biped, options: GaitOptions, initial_guess: Gait | None = None,
-                   symbolic: SymbolicWalker | None = None) -> GaitNLP:
+                   symbolic: SymbolicWalker | None = None, compiled: bool = True) -> GaitNLP:
     """Transcribe the gait problem (nothing is solved here).
 
     The NLP is assembled from the pieces of :mod:`kneewalker.planning.gait_stages`, mapped over the
@@ -278,13 +283,15 @@ def build_gait_nlp(biped: Biped, options: GaitOptions, initial_guess: Gait | Non
         options: the problem (validated here).
         initial_guess: a :class:`kneewalker.planning.gait.Gait` to start from, or None for the default guess.
         symbolic: a prebuilt :class:`SymbolicWalker` of ``biped`` (built if None).
+        compiled: evaluate the pieces' derivatives with their compiled twins where those are ready
+            (:mod:`kneewalker.planning.native_stages`; their compile starts here on first use).
     """
     t_start = time.perf_counter()
     options = options.validated()
     sw = symbolic or SymbolicWalker(biped)
     degree = options.virtual_constraint_degree
     weights = hip_phase_weights(biped) if degree is not None else None
-    built = _assembled(sw, options, weights)
+    built = _assembled(sw, options, weights, compiled)
     layout = built.layout
     mesh = options.mesh_fractions()
     Tf = options.step_time
@@ -348,7 +355,7 @@ def build_gait_nlp(biped: Biped, options: GaitOptions, initial_guess: Gait | Non
         x0 = np.concatenate([layout.pack(q, v, a, u), _impact_guess(biped, q[-1], v[-1]), alpha0])
     return GaitNLP(options, layout, built.nlp.problem, lbx, ubx, np.concatenate(lbg), np.concatenate(ubg), x0,
                    built.nlp.blocks, built.impact_index, time.perf_counter() - t_start, lam_x0, lam_g0,
-                   built.constraint_index, weights, built.nlp.derivatives)
+                   built.constraint_index, weights, built.nlp.derivatives, built.native)
 
 
 @dataclass
@@ -360,6 +367,7 @@ class _Assembly:
     layout: CollocationLayout
     impact_index: slice
     constraint_index: slice | None
+    native: tuple[bool, ...]
 
 
 #: Per symbolic walker: its pieces, and its assembled NLPs by structure.
@@ -367,14 +375,24 @@ _ASSEMBLIES: weakref.WeakKeyDictionary[SymbolicWalker, tuple[GaitStages, dict[tu
     weakref.WeakKeyDictionary()
 
 
-def _assembled(sw: SymbolicWalker, options: GaitOptions, weights: np.ndarray | None) -> _Assembly:
-    """The NLP's expressions and exact derivatives for ``options``' structure, built once per walker."""
+def _assembled(sw: SymbolicWalker, options: GaitOptions, weights: np.ndarray | None, compiled: bool) -> _Assembly:
+    """The NLP's expressions and exact derivatives for ``options``' structure, built once per walker
+    (and again when more of its pieces have compiled twins ready)."""
     pieces, assemblies = _ASSEMBLIES.setdefault(sw, (GaitStages(sw), {}))
     o = options
-    key = o.structure()
+    N, degree = o.segments, o.virtual_constraint_degree
+    functions = [pieces.segment(o.method, o.cost, o.torque_weight, o.smoothness_weight, o.friction),
+                 pieces.knot(o.friction), pieces.clearance(), pieces.boundary()]
+    if degree is not None:
+        functions.append(pieces.virtual_constraints(degree, weights))
+        if o.max_zero_dynamics_multiplier is not None:
+            functions.append(pieces.zero_dynamics_multiplier(degree, weights, N + 1))
+    twins = [NATIVE.twin(f) if compiled else None for f in functions]
+    native = tuple(twin is not None for twin in twins)
+    key = (o.structure(), native)
     if key in assemblies:
         return assemblies[key]
-    N, degree = o.segments, o.virtual_constraint_degree
+    functions = [twin or f for twin, f in zip(twins, functions, strict=True)]
     layout = CollocationLayout(o.method, N, NQ, NQ)
     n_col = layout.n_variables
     n_alpha = 0 if degree is None else 3 * (degree + 1)
@@ -384,23 +402,23 @@ def _assembled(sw: SymbolicWalker, options: GaitOptions, weights: np.ndarray | N
     knots = layout.knots()
     impact = n_col + np.arange(8)
     segment_parameters = ca.vertcat(mesh.T, ca.repmat(step_time, 1, N), ca.MX(ca.DM.ones(1, N) / N))
-    stages = [Stage(pieces.segment(o.method, o.cost, o.torque_weight, o.smoothness_weight, o.friction),
-                    layout.segment_variables(), segment_parameters),
-              Stage(pieces.knot(o.friction), knots),
-              Stage(pieces.clearance(), knots[:NQ, 1:-1]),
-              Stage(pieces.boundary(), np.concatenate([knots[:2 * NQ, 0], knots[:2 * NQ, -1], impact])[:, None])]
+    stages = [Stage(functions[0], layout.segment_variables(), segment_parameters),
+              Stage(functions[1], knots),
+              Stage(functions[2], knots[:NQ, 1:-1]),
+              Stage(functions[3], np.concatenate([knots[:2 * NQ, 0], knots[:2 * NQ, -1], impact])[:, None])]
     constraint_index = None
     if degree is not None:
         alpha = n_col + 8 + np.arange(n_alpha)
         count = N + 1
         per_knot = np.vstack([knots[:2 * NQ], np.repeat(alpha[:, None], count, axis=1),
                               np.repeat(knots[:NQ, :1], count, axis=1), np.repeat(knots[:NQ, -1:], count, axis=1)])
-        stages.append(Stage(pieces.virtual_constraints(degree, weights), per_knot, ca.repmat(step_time, 1, count)))
+        stages.append(Stage(functions[4], per_knot, ca.repmat(step_time, 1, count)))
         if o.max_zero_dynamics_multiplier is not None:
             whole = np.concatenate([knots[:NQ].T.ravel(), knots[NQ:2 * NQ, 0], knots[NQ:2 * NQ, -1], alpha])
-            stages.append(Stage(pieces.zero_dynamics_multiplier(degree, weights, count), whole[:, None]))
+            stages.append(Stage(functions[5], whole[:, None]))
         constraint_index = slice(n_col + 8, n_col + 8 + n_alpha)
-    assemblies[key] = _Assembly(assemble(x, p, stages), stages, layout, slice(n_col, n_col + 8), constraint_index)
+    assemblies[key] = _Assembly(assemble(x, p, stages), stages, layout, slice(n_col, n_col + 8), constraint_index,
+                                native)
     return assemblies[key]
 
 

@@ -11,8 +11,12 @@ and v come from the segment's cubic Hermite interpolant.
 
 from __future__ import annotations
 
+import hashlib
 import math
+import sys
 import weakref
+from dataclasses import replace
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -64,6 +68,7 @@ class GaitStages:
         # would keep alive for ever.
         self._symbolic = weakref.ref(symbolic)
         self._built: dict[tuple, StageFunctions] = {}
+        self._fingerprint = walker_fingerprint(symbolic.biped)
 
     @property
     def symbolic(self) -> SymbolicWalker:
@@ -74,7 +79,8 @@ class GaitStages:
 
     def _get(self, key: tuple, build) -> StageFunctions:
         if key not in self._built:
-            self._built[key] = build()
+            recipe = hashlib.sha256(repr((self._fingerprint, _SOURCES, ca.__version__, key)).encode()).hexdigest()
+            self._built[key] = replace(build(), recipe=recipe[:20])
         return self._built[key]
 
     def _contact_rows(self, r, friction: float | None) -> list[tuple[str, ca.SX]]:
@@ -233,6 +239,28 @@ class GaitStages:
             return StageFunctions.of("zero_dynamics_multiplier", w, ca.SX.sym("p", 0), 0,
                                      [("zero-dynamics multiplier (log)", row)])
         return self._get(("zero-dynamics multiplier", degree, tuple(weights), knots), build)
+
+
+def walker_fingerprint(biped: Biped) -> str:
+    """A hash of everything of ``biped`` the pieces are built from: joint placements, inertias, frames,
+    gravity, foot radius and the rolling embedding (two walkers with one fingerprint have the same pieces)."""
+    model = biped.model
+    parts = [np.array(model.jointPlacements[i].homogeneous) for i in range(model.njoints)]
+    parts += [np.array(inertia.toDynamicParameters()) for inertia in model.inertias]
+    parts += [np.array(frame.placement.homogeneous) for frame in model.frames]
+    parts += [np.array(model.gravity.linear), np.array([biped.foot_radius]), np.asarray(biped.embedding)]
+    text = repr([model.names[i] for i in range(model.njoints)] + [frame.name for frame in model.frames])
+    digest = hashlib.sha256(text.encode())
+    for part in parts:
+        digest.update(np.ascontiguousarray(part, dtype=float).tobytes())
+    return digest.hexdigest()
+
+
+#: The code that builds the pieces: a change to any of these makes new recipes.
+_SOURCES = hashlib.sha256(b"".join(Path(sys.modules[name].__file__).read_bytes() for name in (
+    __name__, "kneewalker.planning.separable", "kneewalker.planning.symbolic_walker",
+    "kneewalker.planning.collocation", "kneewalker.walker.symbolic", "kneewalker.walker.coordinates",
+    "kneewalker.walker.virtual_constraints"))).hexdigest()
 
 
 def _span(q_first, q_last, weights: np.ndarray):

@@ -94,18 +94,25 @@ class GaitPlanner:
     cost), so sweeps and warm-started re-solves only pay IPOPT's iterations.
     """
 
-    def __init__(self, biped: Biped):
+    def __init__(self, biped: Biped, compiled: bool = True):
+        """Args:
+            biped: the walker.
+            compiled: use the NLP pieces compiled to C once they are (compiled in the background on
+                first use and cached on disk: :mod:`kneewalker.planning.native_stages`); False keeps
+                every evaluation in CasADi's virtual machine.
+        """
         self.biped = biped
+        self.compiled = compiled
         self.symbolic = SymbolicWalker(biped)
         self._solvers: dict[tuple, ca.Function] = {}
 
     def build(self, options: GaitOptions, initial_guess: Gait | None = None) -> GaitNLP:
         """Build (but do not solve) the NLP of ``options``."""
-        return build_gait_nlp(self.biped, options, initial_guess, self.symbolic)
+        return build_gait_nlp(self.biped, options, initial_guess, self.symbolic, self.compiled)
 
     def solve(self, nlp: GaitNLP, *, start: str = "cold", max_iter: int = 500) -> NLPSolution:
         """Solve a built NLP with a cached solver of its structure (``start``: see :func:`make_solver`)."""
-        key = (*nlp.structure(), start, max_iter)
+        key = (*nlp.structure(), start, max_iter)  # the structure includes which pieces run compiled
         t0 = time.perf_counter()
         if key not in self._solvers:
             self._solvers[key] = make_solver(nlp, start=start, max_iter=max_iter)
@@ -204,7 +211,8 @@ class GaitPlanner:
             solver={"status": solution.status, "iterations": solution.iterations, "seconds": solution.seconds,
                     "build_seconds": nlp.build_seconds, "setup_seconds": solution.setup_seconds,
                     "objective": solution.objective, "start": start, "warm_failed": warm_failed,
-                    "variables": nlp.n_variables, "constraints": nlp.n_constraints})
+                    "variables": nlp.n_variables, "constraints": nlp.n_constraints,
+                    "compiled_pieces": sum(nlp.native), "pieces": len(nlp.native)})
         gait.solver_state = {"x": solution.x, "lam_x": solution.lam_x, "lam_g": solution.lam_g}
         gait.virtual_constraints = nlp.virtual_constraints(solution.x, solution.nodes)
         gait.check(self.biped)

@@ -36,6 +36,9 @@ class StageFunctions:
         hessian: ``(w, p, sigma, lam) -> nonzeros of the Hessian of sigma cost + lam . g`` (full
             symmetric pattern, at ``hessian_rows``, ``hessian_cols``).
         rows: names of the constraint rows, one per row of g (for reports).
+        evaluate: evaluates ``value`` where it need not be differentiated (in the derivative functions);
+            a compiled twin sets it (:mod:`kneewalker.planning.native_stages`), None means ``value``.
+        recipe: what the piece is built from, hashed (names its compiled twin); "" for none.
     """
 
     value: ca.Function
@@ -47,6 +50,8 @@ class StageFunctions:
     hessian_rows: np.ndarray
     hessian_cols: np.ndarray
     rows: tuple[str, ...]
+    evaluate: ca.Function | None = None
+    recipe: str = ""
 
     @property
     def n_variables(self) -> int:
@@ -129,6 +134,7 @@ def assemble(x: ca.MX, p: ca.MX, stages: list[Stage]) -> SeparableNLP:
     nx = int(x.shape[0])
     lam_f = ca.MX.sym("lam_f")
     costs, rows, multipliers = [], [], []
+    evaluated_costs, evaluated_rows = [], []  # the same, by the pieces' ``evaluate`` (for the derivatives)
     gradients, jacobians, hessians = [], [], []
     grad_at, jac_r, jac_c, hess_r, hess_c = [], [], [], [], []
     blocks: dict[str, list[int]] = {}
@@ -143,6 +149,13 @@ def assemble(x: ca.MX, p: ca.MX, stages: list[Stage]) -> SeparableNLP:
         cost, g = fns.value.map(count)(W, P)
         costs.append(ca.sum2(cost))
         rows.append(ca.vec(g))
+        if fns.evaluate is None:
+            evaluated_costs.append(costs[-1])
+            evaluated_rows.append(rows[-1])
+        else:
+            cost, g = fns.evaluate.map(count)(W, P)
+            evaluated_costs.append(ca.sum2(cost))
+            evaluated_rows.append(ca.vec(g))
         lam = ca.MX.sym(f"lam_{fns.value.name()}", n_g * count)
         multipliers.append(lam)
         gradients.append(ca.vec(fns.gradient.map(count)(W, P)))
@@ -158,10 +171,8 @@ def assemble(x: ca.MX, p: ca.MX, stages: list[Stage]) -> SeparableNLP:
         for local, name in enumerate(fns.rows):
             blocks.setdefault(name, []).extend((starts + local).tolist())
         offset += n_g * count
-    f = costs[0]
-    for term in costs[1:]:
-        f = f + term
-    g = ca.vertcat(*rows)
+    f, f_evaluated = _sum(costs), _sum(evaluated_costs)
+    g, g_evaluated = ca.vertcat(*rows), ca.vertcat(*evaluated_rows)
     lam_g = ca.vertcat(*multipliers)
 
     at = np.concatenate(grad_at)
@@ -171,12 +182,20 @@ def assemble(x: ca.MX, p: ca.MX, stages: list[Stage]) -> SeparableNLP:
     upper = r <= c  # IPOPT takes the upper triangle; each global pair once (both local orders land here)
     hessian = _scatter(r, c, (nx, nx), ca.vertcat(*hessians), keep=upper)
     derivatives = {
-        "grad_f": ca.Function("nlp_grad_f", [x, p], [f, ca.densify(gradient)], ["x", "p"], ["f", "grad_f_x"]),
-        "jac_g": ca.Function("nlp_jac_g", [x, p], [g, jacobian], ["x", "p"], ["g", "jac_g_x"]),
+        "grad_f": ca.Function("nlp_grad_f", [x, p], [f_evaluated, ca.densify(gradient)], ["x", "p"],
+                              ["f", "grad_f_x"]),
+        "jac_g": ca.Function("nlp_jac_g", [x, p], [g_evaluated, jacobian], ["x", "p"], ["g", "jac_g_x"]),
         "hess_lag": ca.Function("nlp_hess_l", [x, p, lam_f, lam_g], [hessian],
                                 ["x", "p", "lam_f", "lam_g"], ["hess_gamma_x_x"]),
     }
     return SeparableNLP({"x": x, "p": p, "f": f, "g": g}, derivatives, blocks)
+
+
+def _sum(terms: list[ca.MX]) -> ca.MX:
+    total = terms[0]
+    for term in terms[1:]:
+        total = total + term
+    return total
 
 
 def _nonzeros(expr: ca.SX) -> ca.SX:

@@ -122,7 +122,8 @@ def cmd_gait(args: argparse.Namespace) -> int:
           f"(+ {s['build_seconds']:.2f} s NLP build, {s['setup_seconds']:.2f} s solver set-up), "
           f"objective {s['objective']:.6g}")
     print(f"  all passes: {s['iterations_total']} iterations, {s['total_seconds']:.2f} s with the checks")
-    print(f"  NLP: {s['variables']} variables, {s['constraints']} constraints")
+    compiled = f", derivatives of {s['compiled_pieces']} of {s['pieces']} pieces compiled" if "pieces" in s else ""
+    print(f"  NLP: {s['variables']} variables, {s['constraints']} constraints{compiled}")
     print("checks (numeric walker):")
     print(f"  max collocation defect       {c.max_defect:.2e}")
     mesh = np.asarray(s.get("mesh") or gait.mesh)

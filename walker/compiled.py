@@ -29,16 +29,11 @@ functions (one warning says so).
 from __future__ import annotations
 
 import ctypes
-import fcntl
 import hashlib
 import inspect
 import json
-import os
-import shutil
 import subprocess
 import sys
-import tempfile
-import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -46,9 +41,11 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from kneewalker.walker import native
 from kneewalker.walker.biped import Biped
 from kneewalker.walker.body import STANCE_SHANK_JOINT, SWING_FOOT_FRAME
 from kneewalker.walker.coordinates import A_INV, A_MATRIX, OFFSET
+from kneewalker.walker.native import cache_dir
 from kneewalker.walker.symbolic import SymbolicModel, inertia_vector
 
 #: Control periods per ``chunk`` call, long enough to amortize the call; and per ``tail`` call, used near
@@ -57,22 +54,6 @@ CHUNK = 256
 TAIL = 32
 #: Bump when the generated functions change meaning (part of the cache key with the code's hash).
 FORMAT = 1
-_ENV_CACHE = "KNEEWALKER_CACHE_DIR"
-_warned: set[str] = set()
-
-
-def cache_dir() -> Path:
-    """Where compiled libraries are kept: ``$KNEEWALKER_CACHE_DIR``, else ``~/.cache/kneewalker/compiled``."""
-    env = os.environ.get(_ENV_CACHE)
-    return Path(env) if env else Path.home() / ".cache" / "kneewalker" / "compiled"
-
-
-def _warn_once(key: str, message: str) -> None:
-    if key not in _warned:
-        _warned.add(key)
-        warnings.warn(message, RuntimeWarning, stacklevel=3)
-
-
 class _RollingSymbolic:
     """Symbolic rolling stance dynamics and kinematics of a walker geometry (inertias as parameters)."""
 
@@ -233,20 +214,6 @@ def _chunk(period: ca.Function, n: int, name: str) -> ca.Function:
                        [ca.horzcat(*c) for c in columns])
 
 
-def _build_library(compiler: str, source: str, library: Path) -> None:
-    """Compile C source into ``library``, through a temporary folder beside it and an atomic rename."""
-    with tempfile.TemporaryDirectory(dir=library.parent) as tmp:
-        c_file = Path(tmp, "loop.c")
-        c_file.write_text(source)
-        out = Path(tmp, library.name)
-        # -O1: as fast as -O2 on this straight-line code, in 60% of the compile time.
-        proc = subprocess.run([compiler, "-O1", "-fPIC", "-shared", str(c_file), "-o", str(out), "-lm"],
-                              capture_output=True, text=True, timeout=300)
-        if proc.returncode != 0:
-            raise OSError(f"{Path(compiler).name} failed: {proc.stderr.strip()[-300:]}")
-        os.replace(out, library)
-
-
 def _load(library: Path, names: dict[str, str]) -> dict[str, NativeFunction]:
     lib = ctypes.CDLL(str(library))
     return {key: NativeFunction(lib, name) for key, name in names.items()}
@@ -258,36 +225,22 @@ def _compile(functions: dict[str, ca.Function], tag: str, recipe: str) -> dict[s
     ``recipe`` fingerprints what the code is generated from; its index file in the cache names the library,
     so that a later process loads it without generating the code again (see :func:`closed_loop`).
     """
-    compiler = shutil.which(os.environ.get("CC", "cc")) or shutil.which("gcc")
-    if compiler is None:
-        _warn_once("no-compiler", "kneewalker: no C compiler found (set CC or install gcc): the closed loop runs "
-                                  "in CasADi's virtual machine, several times slower")
+    if native.compiler() is None:
+        native.warn_once("no-compiler", "kneewalker: no C compiler found (set CC or install gcc): the closed loop "
+                                        "runs in CasADi's virtual machine, several times slower")
         return None
-    with tempfile.TemporaryDirectory() as tmp:
-        gen = ca.CodeGenerator(f"kw_{tag}.c", {"with_header": False})
-        for f in functions.values():
-            gen.add(f)
-        gen.generate(tmp + os.sep)
-        source = Path(tmp, f"kw_{tag}.c").read_text()
-    digest = hashlib.sha256(f"{FORMAT}\n{source}".encode()).hexdigest()[:20]
-    folder = cache_dir()
-    library = folder / f"kw_{tag}_{digest}.so"
+    source = native.generate_source(list(functions.values()), tag)
+    library = native.library_path(source, tag, salt=str(FORMAT))
     try:
-        if not library.is_file():
-            folder.mkdir(parents=True, exist_ok=True)
-            # One compile per library: a parallel worker that needs it too waits here, then loads it.
-            with open(folder / f"{library.name}.lock", "w") as lock:
-                fcntl.flock(lock, fcntl.LOCK_EX)
-                if not library.is_file():
-                    _build_library(compiler, source, library)
+        native.build_library(source, library)
         names = {key: f.name() for key, f in functions.items()}
         loaded = _load(library, names)
         index = json.dumps({"library": library.name, "functions": names})
         _index_path(recipe).write_text(index)
         return loaded
     except (OSError, subprocess.SubprocessError, RuntimeError) as exc:
-        _warn_once(f"compile-failed-{tag}", f"kneewalker: compiling the closed loop failed ({exc}); running it in "
-                                            "CasADi's virtual machine instead")
+        native.warn_once(f"compile-failed-{tag}", f"kneewalker: compiling the closed loop failed ({exc}); running "
+                                                  "it in CasADi's virtual machine instead")
         return None
 
 

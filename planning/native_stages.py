@@ -1,0 +1,166 @@
+"""The gait NLP's pieces as native code: compiled to C in the background, cached on disk, used once ready.
+
+A piece's derivatives (gradient, constraint Jacobian, Lagrangian Hessian) evaluated in CasADi's
+virtual machine take about 40% of a gait solve; compiled, a tenth of that (the default gait's
+Hessian: 2 ms -> 0.3 ms at 42 segments). Compiling the pieces of one walker takes a few seconds
+of C compiler, so it never delays a solve:
+
+* the first time a piece is needed, its C is generated and the compiler started in a detached
+  process (one at a time; the others wait in a queue), and the solve runs in the virtual machine;
+* NLPs built after the compiler has finished use the compiled piece (``ca.external``), in this
+  process and in every later one (the library stays in :func:`kneewalker.walker.native.cache_dir`,
+  found again by the piece's *recipe*: a hash of the walker's model and of the code that builds
+  the piece).
+
+The compiled and the virtual-machine pieces compute the same operations in the same order: the
+solves agree to the last bit in the tests. Only the derivatives are compiled: the NLP's own f
+and g stay symbolic, which is what ``nlpsol`` differentiates when it sets up.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+from collections import deque
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import casadi as ca
+
+from kneewalker.planning.separable import StageFunctions
+from kneewalker.walker import native
+
+#: Bump when the compiled pieces change meaning (part of every recipe).
+FORMAT = 1
+#: The compiled functions of a piece (the value function is compiled as ``evaluate``).
+COMPILED = ("gradient", "jacobian", "hessian")
+#: Pieces with more SX instructions than this stay in the virtual machine. The largest compiled are the
+#: Lagrangian-cost segment (54,000, about 10 s of compiler); the zero-dynamics multiplier row spans the
+#: whole trajectory (1.7 million at 40 segments, a new piece per segment count): the compiler would take
+#: minutes and gigabytes for it.
+MAX_INSTRUCTIONS = 80_000
+
+
+@dataclass
+class _Build:
+    recipe: str
+    functions: StageFunctions
+    library: Path | None = None
+    process: subprocess.Popen | None = None
+
+
+class NativeStages:
+    """Compiled twins of stage functions, by recipe (one per process: :data:`NATIVE`).
+
+    Attributes:
+        failed: recipes whose compile failed in this process (not retried; their pieces stay in the
+            virtual machine).
+    """
+
+    def __init__(self) -> None:
+        self._ready: dict[str, StageFunctions] = {}
+        self._queue: deque[_Build] = deque()
+        self._running: _Build | None = None
+        self._known: set[str] = set()
+        self.failed: set[str] = set()
+
+    def twin(self, functions: StageFunctions) -> StageFunctions | None:
+        """The compiled twin of ``functions`` if it is ready; otherwise None, and its compile is scheduled.
+
+        ``functions.recipe`` names the piece (an empty recipe, or a piece of more than
+        :data:`MAX_INSTRUCTIONS`, is never compiled).
+        """
+        recipe = functions.recipe
+        if not recipe or size(functions) > MAX_INSTRUCTIONS:
+            return None
+        self._advance()
+        if recipe in self._ready:
+            return self._ready[recipe]
+        if recipe in self._known:
+            return None
+        self._known.add(recipe)
+        loaded = _load_cached(recipe, functions)
+        if loaded is not None:
+            self._ready[recipe] = loaded
+            return loaded
+        self._queue.append(_Build(recipe, functions))
+        self._advance()
+        return None
+
+    def wait(self, timeout: float = 120.0) -> None:
+        """Block until every scheduled compile has finished (tests and benchmarks)."""
+        while self._running is not None or self._queue:
+            if self._running is not None and self._running.process is not None:
+                try:
+                    self._running.process.wait(timeout)
+                except subprocess.TimeoutExpired:
+                    return
+            self._advance()
+
+    def _advance(self) -> None:
+        """Collect a finished compile and start the next one."""
+        build = self._running
+        if build is not None:
+            if build.process is not None and build.process.poll() is None:
+                return
+            self._running = None
+            loaded = _load(build.library, build.functions) if build.library is not None else None
+            if loaded is None:
+                self.failed.add(build.recipe)
+            else:
+                self._ready[build.recipe] = loaded
+        while self._running is None and self._queue:
+            build = self._queue.popleft()
+            try:
+                functions = [getattr(build.functions, name) for name in COMPILED]
+                source = native.generate_source([*functions, _evaluate(build.functions)], f"stage_{build.recipe}")
+                build.library = native.library_path(source, "stage", salt=str(FORMAT))
+                _index_path(build.recipe).parent.mkdir(parents=True, exist_ok=True)
+                _index_path(build.recipe).write_text(json.dumps({"library": build.library.name}))
+                if build.library.is_file():  # compiled by another process since
+                    self._ready[build.recipe] = _load(build.library, build.functions) or build.functions
+                    continue
+                build.process = native.start_build(source, build.library)
+                self._running = build
+            except (OSError, RuntimeError):
+                # No compiler, or a cache that cannot be written: the virtual machine serves, a little slower.
+                self.failed.add(build.recipe)
+
+
+def size(functions: StageFunctions) -> int:
+    """SX instructions of a piece's compiled functions together."""
+    return functions.value.n_instructions() + sum(getattr(functions, name).n_instructions() for name in COMPILED)
+
+
+def _evaluate(functions: StageFunctions) -> ca.Function:
+    """The value function under the name its compiled twin has in the library."""
+    value = functions.value
+    return ca.Function(f"{value.name()}_evaluate", value.sx_in(), value.call(value.sx_in()))
+
+
+def _index_path(recipe: str) -> Path:
+    return native.cache_dir() / f"recipe_stage_{recipe}.json"
+
+
+def _load_cached(recipe: str, functions: StageFunctions) -> StageFunctions | None:
+    try:
+        library = native.cache_dir() / json.loads(_index_path(recipe).read_text())["library"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    return _load(library, functions) if library.is_file() else None
+
+
+def _load(library: Path, functions: StageFunctions) -> StageFunctions | None:
+    """``functions`` with its derivatives (and ``evaluate``) taken from the compiled ``library``."""
+    if not library.is_file():
+        return None
+    try:
+        compiled = {name: ca.external(getattr(functions, name).name(), str(library)) for name in COMPILED}
+        evaluate = ca.external(f"{functions.value.name()}_evaluate", str(library))
+    except RuntimeError:
+        return None
+    return replace(functions, **compiled, evaluate=evaluate)
+
+
+#: The process's compiled pieces.
+NATIVE = NativeStages()
