@@ -10,6 +10,7 @@ import argparse
 import json
 import shutil
 import statistics
+import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -84,6 +85,18 @@ def _median_seconds(fn: Callable[[], object], repeat: int = 3) -> tuple[float, o
     return statistics.median(times), out
 
 
+#: Times optimize_gait on the default walker in a fresh interpreter (imports and the walker excluded).
+_FIRST_SOLVE = """
+import time
+from kneewalker.planning import optimize_gait
+from kneewalker.walker import Biped
+biped = Biped.default()
+t0 = time.perf_counter()
+optimize_gait(biped)
+print(time.perf_counter() - t0)
+"""
+
+
 def bench_gait() -> None:
     import os
     import subprocess
@@ -139,6 +152,9 @@ def bench_gait() -> None:
         row(f"continuation 0.55 -> 0.80 m in 6, {label}", f"{total:.2f} s",
             f"{sum(g.solver['iterations_total'] for g in family)} it; per member {members} s"
             f"{' (target <= 1.5 s)' if compiled else ''}")
+    first = subprocess.run([sys.executable, "-c", _FIRST_SOLVE], check=True, capture_output=True, text=True)
+    row("cold solve, the first in a fresh process", f"{float(first.stdout):.2f} s",
+        "symbolic model, pieces and solvers built; compiled pieces loaded from the disk cache")
     uniform, _ = _median_seconds(lambda: optimize_gait(biped, planner=GaitPlanner(biped, compiled=False),
                                                        refine=False))
     row("cold solve, uniform 24 segments (the old configuration)", f"{uniform:.2f} s", "virtual machine, not refined")

@@ -41,7 +41,7 @@ from __future__ import annotations
 
 import math
 import time
-import weakref
+from collections import OrderedDict
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -55,6 +55,7 @@ from kneewalker.planning.gait_stages import (
     GaitStages,
     clearance_profile,
     hip_phase_weights,  # noqa: F401  (re-exported: part of this module's interface)
+    walker_fingerprint,
 )
 from kneewalker.planning.native_stages import NATIVE
 from kneewalker.planning.separable import SeparableNLP, Stage, assemble
@@ -282,16 +283,16 @@ def build_gait_nlp(biped: Biped, options: GaitOptions, initial_guess: Gait | Non
         biped: the walker.
         options: the problem (validated here).
         initial_guess: a :class:`kneewalker.planning.gait.Gait` to start from, or None for the default guess.
-        symbolic: a prebuilt :class:`SymbolicWalker` of ``biped`` (built if None).
+        symbolic: a prebuilt :class:`SymbolicWalker` of ``biped``, used if this body's pieces are not
+            built yet (:func:`pieces_of`; built if None).
         compiled: evaluate the pieces' derivatives with their compiled twins where those are ready
             (:mod:`kneewalker.planning.native_stages`; their compile starts here on first use).
     """
     t_start = time.perf_counter()
     options = options.validated()
-    sw = symbolic or SymbolicWalker(biped)
     degree = options.virtual_constraint_degree
     weights = hip_phase_weights(biped) if degree is not None else None
-    built = _assembled(sw, options, weights, compiled)
+    built = _assembled(biped, symbolic, options, weights, compiled)
     layout = built.layout
     mesh = options.mesh_fractions()
     Tf = options.step_time
@@ -370,15 +371,34 @@ class _Assembly:
     native: tuple[bool, ...]
 
 
-#: Per symbolic walker: its pieces, and its assembled NLPs by structure.
-_ASSEMBLIES: weakref.WeakKeyDictionary[SymbolicWalker, tuple[GaitStages, dict[tuple, _Assembly]]] = \
-    weakref.WeakKeyDictionary()
+#: Bodies whose pieces and assembled NLPs are kept (least recently used first out), and assembled NLPs kept
+#: per body: sweeps over bodies and refinement over segment counts would otherwise grow them without end.
+MAX_BODIES = 8
+MAX_ASSEMBLIES = 24
+#: By body (:func:`walker_fingerprint`): its pieces, and its assembled NLPs by structure. Planners of the same
+#: body share them, so a new planner derives nothing.
+_ASSEMBLIES: OrderedDict[str, tuple[GaitStages, OrderedDict[tuple, _Assembly]]] = OrderedDict()
 
 
-def _assembled(sw: SymbolicWalker, options: GaitOptions, weights: np.ndarray | None, compiled: bool) -> _Assembly:
-    """The NLP's expressions and exact derivatives for ``options``' structure, built once per walker
+def pieces_of(biped: Biped, symbolic: SymbolicWalker | None = None) -> GaitStages:
+    """The gait pieces of ``biped``'s body, shared by every planner of it (``symbolic`` is used only if the
+    body is new here; it must be ``biped``'s)."""
+    fingerprint = walker_fingerprint(biped)
+    entry = _ASSEMBLIES.pop(fingerprint, None)
+    if entry is None:
+        entry = (GaitStages(symbolic or SymbolicWalker(biped)), OrderedDict())
+    _ASSEMBLIES[fingerprint] = entry
+    while len(_ASSEMBLIES) > MAX_BODIES:
+        _ASSEMBLIES.popitem(last=False)
+    return entry[0]
+
+
+def _assembled(biped: Biped, symbolic: SymbolicWalker | None, options: GaitOptions, weights: np.ndarray | None,
+               compiled: bool) -> _Assembly:
+    """The NLP's expressions and exact derivatives for ``options``' structure, built once per body
     (and again when more of its pieces have compiled twins ready)."""
-    pieces, assemblies = _ASSEMBLIES.setdefault(sw, (GaitStages(sw), {}))
+    pieces = pieces_of(biped, symbolic)
+    assemblies = _ASSEMBLIES[pieces.fingerprint][1]
     o = options
     N, degree = o.segments, o.virtual_constraint_degree
     functions = [pieces.segment(o.method, o.cost, o.torque_weight, o.smoothness_weight, o.friction),
@@ -391,7 +411,10 @@ def _assembled(sw: SymbolicWalker, options: GaitOptions, weights: np.ndarray | N
     native = tuple(twin is not None for twin in twins)
     key = (o.structure(), native)
     if key in assemblies:
+        assemblies.move_to_end(key)
         return assemblies[key]
+    while len(assemblies) >= MAX_ASSEMBLIES:
+        assemblies.popitem(last=False)
     functions = [twin or f for twin, f in zip(twins, functions, strict=True)]
     layout = CollocationLayout(o.method, N, NQ, NQ)
     n_col = layout.n_variables

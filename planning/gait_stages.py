@@ -14,7 +14,6 @@ from __future__ import annotations
 import hashlib
 import math
 import sys
-import weakref
 from dataclasses import replace
 from pathlib import Path
 
@@ -61,25 +60,21 @@ def _split(z):
 
 
 class GaitStages:
-    """The pieces of the gait NLPs of one walker, each built (and differentiated) on first use."""
+    """The pieces of the gait NLPs of one walker, each built (and differentiated) on first use.
+
+    Attributes:
+        symbolic: the walker's symbolic twin the pieces are built from.
+        fingerprint: the body's :func:`walker_fingerprint` (every walker with it has these pieces).
+    """
 
     def __init__(self, symbolic: SymbolicWalker):
-        # A weak reference: the gait NLP keeps these per walker in a weak-keyed cache, which a strong one
-        # would keep alive for ever.
-        self._symbolic = weakref.ref(symbolic)
+        self.symbolic = symbolic
+        self.fingerprint = walker_fingerprint(symbolic.biped)
         self._built: dict[tuple, StageFunctions] = {}
-        self._fingerprint = walker_fingerprint(symbolic.biped)
-
-    @property
-    def symbolic(self) -> SymbolicWalker:
-        walker = self._symbolic()
-        if walker is None:
-            raise RuntimeError("the symbolic walker of these gait pieces no longer exists")
-        return walker
 
     def _get(self, key: tuple, build) -> StageFunctions:
         if key not in self._built:
-            recipe = hashlib.sha256(repr((self._fingerprint, _SOURCES, ca.__version__, key)).encode()).hexdigest()
+            recipe = hashlib.sha256(repr((self.fingerprint, _SOURCES, ca.__version__, key)).encode()).hexdigest()
             self._built[key] = replace(build(), recipe=recipe[:20])
         return self._built[key]
 

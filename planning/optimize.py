@@ -18,6 +18,7 @@ from kneewalker.planning.gait_nlp import (
     build_gait_nlp,
     make_solver,
     nodes_to_absolute,
+    pieces_of,
     solve_gait_nlp,
 )
 from kneewalker.planning.symbolic_walker import SymbolicWalker
@@ -89,9 +90,9 @@ class GaitOptimizationError(SolverError):
 class GaitPlanner:
     """Plans gaits for one walker, keeping its symbolic model and IPOPT solvers between calls.
 
-    Building the solver (CasADi derivatives) costs about as much as a cold
-    solve; a planner pays it once per problem structure (method, segments,
-    cost), so sweeps and warm-started re-solves only pay IPOPT's iterations.
+    The symbolic pieces of the NLP are derived once per body and shared by every planner of it
+    (:func:`kneewalker.planning.gait_nlp.pieces_of`); a planner keeps its IPOPT solvers per problem
+    structure (method, segments, cost), so sweeps and warm-started re-solves only pay IPOPT's iterations.
     """
 
     def __init__(self, biped: Biped, compiled: bool = True):
@@ -103,12 +104,16 @@ class GaitPlanner:
         """
         self.biped = biped
         self.compiled = compiled
-        self.symbolic = SymbolicWalker(biped)
         self._solvers: dict[tuple, ca.Function] = {}
+
+    @property
+    def symbolic(self) -> SymbolicWalker:
+        """The walker's symbolic twin, shared with every planner of the same body (:func:`pieces_of`)."""
+        return pieces_of(self.biped).symbolic
 
     def build(self, options: GaitOptions, initial_guess: Gait | None = None) -> GaitNLP:
         """Build (but do not solve) the NLP of ``options``."""
-        return build_gait_nlp(self.biped, options, initial_guess, self.symbolic, self.compiled)
+        return build_gait_nlp(self.biped, options, initial_guess, None, self.compiled)
 
     def solve(self, nlp: GaitNLP, *, start: str = "cold", max_iter: int = 500) -> NLPSolution:
         """Solve a built NLP with a cached solver of its structure (``start``: see :func:`make_solver`)."""

@@ -122,18 +122,20 @@ def test_an_error_small_by_chance_does_not_widen_its_segment():
     assert np.allclose(out, out[0])  # uniform, as if segment 5 erred like the others
 
 
-def test_the_per_walker_cache_lets_the_walker_go(biped):
-    """The assembled NLPs are kept per symbolic walker, and go with it (sweeps build many planners)."""
-    import gc
-    import weakref
+def test_planners_of_one_body_share_its_pieces_and_the_cache_is_bounded(biped, tmp_path, monkeypatch):
+    """A second planner of the same body (another object) derives nothing; sweeps over bodies do not grow
+    the cache past MAX_BODIES."""
+    from kneewalker.planning import GaitPlanner, gait_nlp
+    from kneewalker.walker import Biped, urdf_variant
 
-    from kneewalker.planning import GaitPlanner
-    from kneewalker.planning.gait_nlp import _ASSEMBLIES
-
-    planner = GaitPlanner(biped)
-    planner.build(GaitOptions(segments=4))
-    walker = weakref.ref(planner.symbolic)
-    assert walker() in _ASSEMBLIES
-    del planner
-    gc.collect()
-    assert walker() is None
+    options = GaitOptions(segments=4)
+    first = GaitPlanner(biped).build(options)
+    again = GaitPlanner(Biped.from_urdf(biped.urdf_path)).build(options)
+    assert again.problem is first.problem and again.derivatives is first.derivatives
+    monkeypatch.setattr(gait_nlp, "MAX_BODIES", 2)
+    bodies = [Biped.from_urdf(urdf_variant(biped.urdf_path, mass_scale=s, output=tmp_path / f"m{s}.urdf"))
+              for s in (1.1, 1.2)]
+    for body in bodies:
+        GaitPlanner(body).build(options)
+    fingerprints = list(gait_nlp._ASSEMBLIES)
+    assert len(fingerprints) == 2 and gait_nlp.walker_fingerprint(biped) not in fingerprints
