@@ -119,7 +119,7 @@ def bench_gait() -> None:
         fresh = NativeStages()
         t0 = time.perf_counter()
         for piece in default:
-            fresh.twin(piece)
+            fresh.schedule(piece)
         fresh.wait()
         compile_seconds = time.perf_counter() - t0
     if previous is None:
@@ -127,8 +127,9 @@ def bench_gait() -> None:
     else:
         os.environ["KNEEWALKER_CACHE_DIR"] = previous
     row("compile the default gait's pieces (once per machine)", f"{compile_seconds:.1f} s",
-        "in the background: solves meanwhile run in the virtual machine")
-    GaitPlanner(biped).build(GaitOptions())
+        f"in the background once used in {NATIVE.compile_after} NLP builds; meanwhile the virtual machine serves")
+    for _ in range(NATIVE.compile_after):  # enough uses that the compiled pieces are loaded (or compiled)
+        GaitPlanner(biped).build(GaitOptions())
     NATIVE.wait()
 
     lengths = [0.55, 0.60, 0.65, 0.70, 0.75, 0.80]

@@ -5,8 +5,9 @@ virtual machine take about 40% of a gait solve; compiled, a tenth of that (the d
 Hessian: 2 ms -> 0.3 ms at 42 segments). Compiling the pieces of one walker takes a few seconds
 of C compiler, so it never delays a solve:
 
-* the first time a piece is needed, its C is generated and the compiler started in a detached
-  process (one at a time; the others wait in a queue), and the solve runs in the virtual machine;
+* once a piece has served :data:`COMPILE_AFTER` NLP builds in a process (a one-off solve does not
+  pay for a compile), its C is generated and the compiler started in a detached, low-priority
+  process (one at a time; the others wait in a queue), and the solves go on in the virtual machine;
 * NLPs built after the compiler has finished use the compiled piece (``ca.external``), in this
   process and in every later one (the library stays in :func:`kneewalker.walker.native.cache_dir`,
   found again by the piece's *recipe*: a hash of the walker's model and of the code that builds
@@ -34,6 +35,11 @@ from kneewalker.walker import native
 FORMAT = 1
 #: The compiled functions of a piece (the value function is compiled as ``evaluate``).
 COMPILED = ("gradient", "jacobian", "hessian")
+#: A piece is compiled once it has served this many NLP builds (about one solve each) in one process, unless
+#: its library is on disk already. A cold refined solve builds 3 NLPs, ``kneewalker reproduce`` 6: compiling
+#: costs 4 s of compiler for the default walker's pieces, which a one-off job never earns back (measured:
+#: a cold-cache ``reproduce`` took 2-3 s longer with the compile running beside its workers).
+COMPILE_AFTER = 8
 #: Pieces with more SX instructions than this stay in the virtual machine. The largest compiled are the
 #: Lagrangian-cost segment (54,000, about 10 s of compiler); the zero-dynamics multiplier row spans the
 #: whole trajectory (1.7 million at 40 segments, a new piece per segment count): the compiler would take
@@ -57,18 +63,20 @@ class NativeStages:
             virtual machine).
     """
 
-    def __init__(self) -> None:
+    def __init__(self, compile_after: int = COMPILE_AFTER) -> None:
+        self.compile_after = compile_after
         self._ready: dict[str, StageFunctions] = {}
         self._queue: deque[_Build] = deque()
         self._running: _Build | None = None
-        self._known: set[str] = set()
+        self._uses: dict[str, int] = {}
+        self._scheduled: set[str] = set()
         self.failed: set[str] = set()
 
     def twin(self, functions: StageFunctions) -> StageFunctions | None:
-        """The compiled twin of ``functions`` if it is ready; otherwise None, and its compile is scheduled.
+        """The compiled twin of ``functions`` if it is ready (compiled here, or found on disk); otherwise None.
 
-        ``functions.recipe`` names the piece (an empty recipe, or a piece of more than
-        :data:`MAX_INSTRUCTIONS`, is never compiled).
+        Counts a use of the piece: at the ``compile_after``-th its compile is scheduled. ``functions.recipe``
+        names the piece (an empty recipe, or a piece of more than :data:`MAX_INSTRUCTIONS`, is never compiled).
         """
         recipe = functions.recipe
         if not recipe or size(functions) > MAX_INSTRUCTIONS:
@@ -76,16 +84,24 @@ class NativeStages:
         self._advance()
         if recipe in self._ready:
             return self._ready[recipe]
-        if recipe in self._known:
-            return None
-        self._known.add(recipe)
-        loaded = _load_cached(recipe, functions)
-        if loaded is not None:
-            self._ready[recipe] = loaded
-            return loaded
-        self._queue.append(_Build(recipe, functions))
-        self._advance()
+        uses = self._uses.get(recipe, 0) + 1
+        self._uses[recipe] = uses
+        if uses == 1:
+            loaded = _load_cached(recipe, functions)
+            if loaded is not None:
+                self._ready[recipe] = loaded
+                return loaded
+        if uses >= self.compile_after:
+            self.schedule(functions)
         return None
+
+    def schedule(self, functions: StageFunctions) -> None:
+        """Compile ``functions`` in the background now, whatever its uses (once per process)."""
+        if not functions.recipe or functions.recipe in self._scheduled or functions.recipe in self._ready:
+            return
+        self._scheduled.add(functions.recipe)
+        self._queue.append(_Build(functions.recipe, functions))
+        self._advance()
 
     def wait(self, timeout: float = 120.0) -> None:
         """Block until every scheduled compile has finished (tests and benchmarks)."""

@@ -28,7 +28,7 @@ def cache(monkeypatch, tmp_path):
 
 def test_a_compiled_piece_computes_what_the_virtual_machine_computes(segment, cache, rng):
     piece, _ = segment
-    native = NativeStages()
+    native = NativeStages(compile_after=1)
     assert native.twin(piece) is None  # scheduled, not waited for
     native.wait()
     twin = native.twin(piece)
@@ -53,7 +53,8 @@ def test_a_compiled_piece_computes_what_the_virtual_machine_computes(segment, ca
 def test_a_solve_on_compiled_pieces_is_the_virtual_machines_solve(biped):
     options = GaitOptions(segments=16).validated()
     planner = GaitPlanner(biped)
-    planner.build(options)  # schedules the compiles (the process's cache, as users have)
+    for _ in range(NATIVE.compile_after):  # enough uses to schedule the compiles (the user's disk cache)
+        planner.build(options)
     NATIVE.wait()
     nlp = planner.build(options)
     assert all(nlp.native), nlp.native
@@ -68,11 +69,22 @@ def test_a_solve_on_compiled_pieces_is_the_virtual_machines_solve(biped):
 def test_without_a_compiler_the_pieces_stay_in_the_virtual_machine(segment, cache, monkeypatch):
     piece, _ = segment
     monkeypatch.setenv("CC", "false")  # a compiler that always fails
-    native = NativeStages()
+    native = NativeStages(compile_after=1)
     assert native.twin(piece) is None
     native.wait()
     assert native.twin(piece) is None and piece.recipe in native.failed
     assert not any(path.suffix == ".so" for path in cache.iterdir())  # nothing half-written is left
+
+
+def test_a_piece_is_compiled_only_once_it_has_been_used_enough(segment, cache):
+    """A one-off solve does not pay for a compile: the piece waits for its third use here."""
+    piece, _ = segment
+    native = NativeStages(compile_after=3)
+    assert native.twin(piece) is None and native.twin(piece) is None
+    assert native._running is None and not native._queue
+    assert native.twin(piece) is None and native._running is not None  # the third use starts the compiler
+    native.wait()
+    assert native.twin(piece) is not None
 
 
 def test_recipes_follow_the_body_not_the_object(biped, tmp_path):

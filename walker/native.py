@@ -99,8 +99,9 @@ def start_build(source: str, library: Path) -> subprocess.Popen:
     """Start compiling ``source`` into ``library`` in a detached process; returns it (poll it to know when).
 
     The process writes a temporary file beside the library and renames it when the compiler succeeds,
-    so the library is whole or absent. It outlives the caller (its own session), so a short-lived
-    process still leaves the library for the next one.
+    so the library is whole or absent. It runs at the lowest CPU priority (``nice 19``), and it
+    outlives the caller (its own session), so a short-lived process still leaves the library for
+    the next one.
 
     Raises:
         OSError: no compiler, or the cache cannot be written.
@@ -113,8 +114,12 @@ def start_build(source: str, library: Path) -> subprocess.Popen:
     with os.fdopen(fd, "w") as c_file:
         c_file.write(source)
     partial = f"{c_name[:-2]}.so"
+    command = _command(cc, Path(c_name), Path(partial))
+    nice = shutil.which("nice")
+    if nice is not None:  # lowest priority: a background compile must not slow what runs meanwhile
+        command = [nice, "-n", "19", *command]
     # The shell renames on success and removes the temporaries either way.
-    script = f"{shlex.join(_command(cc, Path(c_name), Path(partial)))} && mv -f {shlex.quote(partial)} " \
+    script = f"{shlex.join(command)} && mv -f {shlex.quote(partial)} " \
              f"{shlex.quote(str(library))}; status=$?; rm -f {shlex.quote(c_name)} {shlex.quote(partial)}; exit $status"
     return subprocess.Popen(["sh", "-c", script], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL, start_new_session=True)
