@@ -286,7 +286,8 @@ def build_gait_nlp(biped: Biped, options: GaitOptions, initial_guess: Gait | Non
         symbolic: a prebuilt :class:`SymbolicWalker` of ``biped``, used if this body's pieces are not
             built yet (:func:`pieces_of`; built if None).
         compiled: evaluate the pieces' derivatives with their compiled twins where those are ready
-            (:mod:`kneewalker.planning.native_stages`; their compile starts here on first use).
+            (:mod:`kneewalker.planning.native_stages`: each build counts a use of the pieces, and enough
+            uses start their compile).
     """
     t_start = time.perf_counter()
     options = options.validated()

@@ -1,8 +1,8 @@
 """The gait NLP's pieces as native code: compiled to C in the background, cached on disk, used once ready.
 
 A piece's derivatives (gradient, constraint Jacobian, Lagrangian Hessian) evaluated in CasADi's
-virtual machine take about 40% of a gait solve; compiled, a tenth of that (the default gait's
-Hessian: 2 ms -> 0.3 ms at 42 segments). Compiling the pieces of one walker takes a few seconds
+virtual machine take about 40% of a gait solve; compiled, a quarter of that (the Hessian at 35
+segments: 2.5 ms -> 0.3 ms a call). Compiling the pieces of one walker takes a few seconds
 of C compiler, so it never delays a solve:
 
 * once a piece has served :data:`COMPILE_AFTER` NLP builds in a process (a one-off solve does not
@@ -134,7 +134,11 @@ class NativeStages:
                 _index_path(build.recipe).parent.mkdir(parents=True, exist_ok=True)
                 _index_path(build.recipe).write_text(json.dumps({"library": build.library.name}))
                 if build.library.is_file():  # compiled by another process since
-                    self._ready[build.recipe] = _load(build.library, build.functions) or build.functions
+                    loaded = _load(build.library, build.functions)
+                    if loaded is None:
+                        self.failed.add(build.recipe)
+                    else:
+                        self._ready[build.recipe] = loaded
                     continue
                 build.process = native.start_build(source, build.library)
                 self._running = build
@@ -155,7 +159,7 @@ def _evaluate(functions: StageFunctions) -> ca.Function:
 
 
 def _index_path(recipe: str) -> Path:
-    return native.cache_dir() / f"recipe_stage_{recipe}.json"
+    return native.cache_dir() / f"recipe_stage{FORMAT}_{recipe}.json"
 
 
 def _load_cached(recipe: str, functions: StageFunctions) -> StageFunctions | None:

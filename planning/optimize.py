@@ -98,8 +98,8 @@ class GaitPlanner:
     def __init__(self, biped: Biped, compiled: bool = True):
         """Args:
             biped: the walker.
-            compiled: use the NLP pieces compiled to C once they are (compiled in the background on
-                first use and cached on disk: :mod:`kneewalker.planning.native_stages`); False keeps
+            compiled: use the NLP pieces compiled to C once they are (compiled in the background once
+                used enough, and cached on disk: :mod:`kneewalker.planning.native_stages`); False keeps
                 every evaluation in CasADi's virtual machine.
         """
         self.biped = biped
