@@ -66,14 +66,21 @@ def test_a_solve_on_compiled_pieces_is_the_virtual_machines_solve(biped):
     assert np.array_equal(a.x, b.x)
 
 
-def test_without_a_compiler_the_pieces_stay_in_the_virtual_machine(segment, cache, monkeypatch):
+@pytest.mark.parametrize("trouble", ["compiler fails", "read-only cache"])
+def test_without_a_compiler_or_a_cache_the_pieces_stay_in_the_virtual_machine(segment, cache, monkeypatch,
+                                                                              tmp_path, trouble):
     piece, _ = segment
-    monkeypatch.setenv("CC", "false")  # a compiler that always fails
+    if trouble == "compiler fails":
+        monkeypatch.setenv("CC", "false")  # a compiler that always fails
+    else:  # a folder nobody can create, root included: its parent is a file
+        (tmp_path / "blocker").write_text("")
+        monkeypatch.setenv("KNEEWALKER_CACHE_DIR", str(tmp_path / "blocker" / "cache"))
     native = NativeStages(compile_after=1)
     assert native.twin(piece) is None
     native.wait()
     assert native.twin(piece) is None and piece.recipe in native.failed
-    assert not any(path.suffix == ".so" for path in cache.iterdir())  # nothing half-written is left
+    if cache.exists():
+        assert not any(path.suffix in (".so", ".c") for path in cache.iterdir())  # nothing half-written is left
 
 
 def test_a_piece_is_compiled_only_once_it_has_been_used_enough(segment, cache):
