@@ -160,7 +160,9 @@ class GaitPlanner:
             options = replace(options, segments=len(mesh), mesh=tuple(mesh))
         gait = self._solve_once(options, initial_guess, max_iter, "cold" if initial_guess is None else "continuation")
         total += gait.solver["iterations"]
-        restart = "refinement"
+        # A failed continuation restart marks a gait whose solution moves a lot with the mesh too (at 0.80 m the
+        # refinement restart then stalled as well, 50 iterations lost): its passes start cold.
+        restart = "cold" if gait.solver["warm_failed"] else "refinement"
         moved = False
         while refine and gait.checks.replay_error > tolerance and passes < MAX_REFINEMENTS:
             mesh = self._refined(gait, tolerance)
