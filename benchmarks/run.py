@@ -101,35 +101,26 @@ def bench_gait() -> None:
     import os
     import subprocess
     import tempfile
+    from unittest import mock
 
-    from kneewalker.planning import GaitOptions, GaitPlanner, SymbolicWalker, optimize_gait, optimize_gaits
-    from kneewalker.planning.gait_stages import GaitStages
+    from kneewalker.planning import GaitOptions, GaitPlanner, optimize_gait, optimize_gaits
+    from kneewalker.planning.gait_nlp import nlp_pieces
     from kneewalker.planning.native_stages import NATIVE, NativeStages
     from kneewalker.walker import Biped
 
     biped = Biped.default()
     # The compiled pieces: compiled once per machine (timed here in a fresh cache), then loaded from disk.
-    sw = SymbolicWalker(biped)
-    pieces = GaitStages(sw)
-    default = [pieces.segment("hermite-simpson", "torque", 0.05, 0.01, None), pieces.knot(None),
-               pieces.clearance(), pieces.boundary()]
-    previous = os.environ.get("KNEEWALKER_CACHE_DIR")
-    with tempfile.TemporaryDirectory() as tmp:
-        os.environ["KNEEWALKER_CACHE_DIR"] = tmp
+    with tempfile.TemporaryDirectory() as tmp, mock.patch.dict(os.environ, {"KNEEWALKER_CACHE_DIR": tmp}):
         fresh = NativeStages()
         t0 = time.perf_counter()
-        for piece in default:
+        for piece in nlp_pieces(biped, GaitOptions()):
             fresh.schedule(piece)
         fresh.wait()
         compile_seconds = time.perf_counter() - t0
-    if previous is None:
-        del os.environ["KNEEWALKER_CACHE_DIR"]
-    else:
-        os.environ["KNEEWALKER_CACHE_DIR"] = previous
     row("compile the default gait's pieces (once per machine)", f"{compile_seconds:.1f} s",
         f"in the background once used in {NATIVE.compile_after} NLP builds; meanwhile the virtual machine serves")
-    for _ in range(NATIVE.compile_after):  # enough uses that the compiled pieces are loaded (or compiled)
-        GaitPlanner(biped).build(GaitOptions())
+    for piece in nlp_pieces(biped, GaitOptions()):  # loaded from the user's cache, or compiled into it
+        NATIVE.schedule(piece)
     NATIVE.wait()
 
     lengths = [0.55, 0.60, 0.65, 0.70, 0.75, 0.80]

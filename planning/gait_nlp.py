@@ -54,11 +54,11 @@ from kneewalker.planning.gait_stages import (
     NQ,
     GaitStages,
     clearance_profile,
-    hip_phase_weights,  # noqa: F401  (re-exported: part of this module's interface)
+    hip_phase_weights,
     walker_fingerprint,
 )
 from kneewalker.planning.native_stages import NATIVE
-from kneewalker.planning.separable import SeparableNLP, Stage, assemble
+from kneewalker.planning.separable import SeparableNLP, Stage, StageFunctions, assemble
 from kneewalker.planning.symbolic_walker import SymbolicWalker
 from kneewalker.walker import Biped, coordinates, validate
 from kneewalker.walker.coordinates import A_MATRIX, OFFSET
@@ -292,7 +292,7 @@ def build_gait_nlp(biped: Biped, options: GaitOptions, initial_guess: Gait | Non
     t_start = time.perf_counter()
     options = options.validated()
     degree = options.virtual_constraint_degree
-    weights = hip_phase_weights(biped) if degree is not None else None
+    weights = _phase_weights(biped, options)
     built = _assembled(biped, symbolic, options, weights, compiled)
     layout = built.layout
     mesh = options.mesh_fractions()
@@ -384,6 +384,11 @@ _ASSEMBLIES: OrderedDict[str, tuple[GaitStages, OrderedDict[tuple, _Assembly]]] 
 def pieces_of(biped: Biped, symbolic: SymbolicWalker | None = None) -> GaitStages:
     """The gait pieces of ``biped``'s body, shared by every planner of it (``symbolic`` is used only if the
     body is new here; it must be ``biped``'s)."""
+    return _body(biped, symbolic)[0]
+
+
+def _body(biped: Biped, symbolic: SymbolicWalker | None) -> tuple[GaitStages, OrderedDict[tuple, _Assembly]]:
+    """The body's cache entry (its pieces and assembled NLPs), made the most recently used."""
     fingerprint = walker_fingerprint(biped)
     entry = _ASSEMBLIES.pop(fingerprint, None)
     if entry is None:
@@ -391,23 +396,38 @@ def pieces_of(biped: Biped, symbolic: SymbolicWalker | None = None) -> GaitStage
     _ASSEMBLIES[fingerprint] = entry
     while len(_ASSEMBLIES) > MAX_BODIES:
         _ASSEMBLIES.popitem(last=False)
-    return entry[0]
+    return entry
+
+
+def nlp_pieces(biped: Biped, options: GaitOptions) -> list[StageFunctions]:
+    """The pieces the gait NLP of ``options`` is assembled from, in its stage order: segment, knot, clearance,
+    boundary, then with virtual constraints theirs (and the zero-dynamics multiplier row if bounded)."""
+    return _pieces(pieces_of(biped), options.validated(), _phase_weights(biped, options))
+
+
+def _phase_weights(biped: Biped, options: GaitOptions) -> np.ndarray | None:
+    return hip_phase_weights(biped) if options.virtual_constraint_degree is not None else None
+
+
+def _pieces(pieces: GaitStages, o: GaitOptions, weights: np.ndarray | None) -> list[StageFunctions]:
+    functions = [pieces.segment(o.method, o.cost, o.torque_weight, o.smoothness_weight, o.friction),
+                 pieces.knot(o.friction), pieces.clearance(), pieces.boundary()]
+    degree = o.virtual_constraint_degree
+    if degree is not None:
+        functions.append(pieces.virtual_constraints(degree, weights))
+        if o.max_zero_dynamics_multiplier is not None:
+            functions.append(pieces.zero_dynamics_multiplier(degree, weights, o.segments + 1))
+    return functions
 
 
 def _assembled(biped: Biped, symbolic: SymbolicWalker | None, options: GaitOptions, weights: np.ndarray | None,
                compiled: bool) -> _Assembly:
     """The NLP's expressions and exact derivatives for ``options``' structure, built once per body
     (and again when more of its pieces have compiled twins ready)."""
-    pieces = pieces_of(biped, symbolic)
-    assemblies = _ASSEMBLIES[pieces.fingerprint][1]
+    pieces, assemblies = _body(biped, symbolic)
     o = options
     N, degree = o.segments, o.virtual_constraint_degree
-    functions = [pieces.segment(o.method, o.cost, o.torque_weight, o.smoothness_weight, o.friction),
-                 pieces.knot(o.friction), pieces.clearance(), pieces.boundary()]
-    if degree is not None:
-        functions.append(pieces.virtual_constraints(degree, weights))
-        if o.max_zero_dynamics_multiplier is not None:
-            functions.append(pieces.zero_dynamics_multiplier(degree, weights, N + 1))
+    functions = _pieces(pieces, o, weights)
     twins = [NATIVE.twin(f) if compiled else None for f in functions]
     native = tuple(twin is not None for twin in twins)
     key = (o.structure(), native)

@@ -149,13 +149,10 @@ def assemble(x: ca.MX, p: ca.MX, stages: list[Stage]) -> SeparableNLP:
         cost, g = fns.value.map(count)(W, P)
         costs.append(ca.sum2(cost))
         rows.append(ca.vec(g))
-        if fns.evaluate is None:
-            evaluated_costs.append(costs[-1])
-            evaluated_rows.append(rows[-1])
-        else:
+        if fns.evaluate is not None:
             cost, g = fns.evaluate.map(count)(W, P)
-            evaluated_costs.append(ca.sum2(cost))
-            evaluated_rows.append(ca.vec(g))
+        evaluated_costs.append(ca.sum2(cost))
+        evaluated_rows.append(ca.vec(g))
         lam = ca.MX.sym(f"lam_{fns.value.name()}", n_g * count)
         multipliers.append(lam)
         gradients.append(ca.vec(fns.gradient.map(count)(W, P)))

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from kneewalker.planning import GaitOptions, GaitPlanner, SymbolicWalker
+from kneewalker.planning.gait_nlp import nlp_pieces
 from kneewalker.planning.gait_stages import GaitStages
 from kneewalker.planning.native_stages import NATIVE, NativeStages
 from kneewalker.walker import Biped, urdf_variant
@@ -53,8 +54,8 @@ def test_a_compiled_piece_computes_what_the_virtual_machine_computes(segment, ca
 def test_a_solve_on_compiled_pieces_is_the_virtual_machines_solve(biped):
     options = GaitOptions(segments=16).validated()
     planner = GaitPlanner(biped)
-    for _ in range(NATIVE.compile_after):  # enough uses to schedule the compiles (the user's disk cache)
-        planner.build(options)
+    for piece in nlp_pieces(biped, options):  # into the process's cache, as users have it
+        NATIVE.schedule(piece)
     NATIVE.wait()
     nlp = planner.build(options)
     assert all(nlp.native), nlp.native
