@@ -58,6 +58,7 @@ from kneewalker.planning.gait_stages import (
     walker_fingerprint,
 )
 from kneewalker.planning.native_stages import NATIVE
+from kneewalker.planning.reach import pose_bounds
 from kneewalker.planning.separable import SeparableNLP, Stage, StageFunctions, assemble
 from kneewalker.planning.symbolic_walker import SymbolicWalker
 from kneewalker.walker import Biped, coordinates, validate
@@ -323,9 +324,9 @@ def build_gait_nlp(biped: Biped, options: GaitOptions, initial_guess: Gait | Non
 
     lbx = np.full(n_x, -np.inf)
     ubx = np.full(n_x, np.inf)
+    q_lo, q_hi = pose_bounds(ranges.knee_flexion, ranges.thigh_angle)
     for rows in layout.rows("q"):
-        lbx[rows] = [-math.pi / 2, -knee_hi, hip_lo, knee_lo]
-        ubx[rows] = [math.pi / 2, -knee_lo, hip_hi, knee_hi]
+        lbx[rows], ubx[rows] = q_lo, q_hi
     torque_rows = np.array(layout.rows("u"))
     if options.torque_limits is not None:
         lim = np.asarray(options.torque_limits, float)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import replace
 
 import casadi as ca
@@ -21,6 +22,7 @@ from kneewalker.planning.gait_nlp import (
     pieces_of,
     solve_gait_nlp,
 )
+from kneewalker.planning.reach import NEAR_REACH, touchdown_reach
 from kneewalker.planning.symbolic_walker import SymbolicWalker
 from kneewalker.walker import Biped, validate
 from kneewalker.walker.defaults import DEFAULT_STEP_LENGTH, DEFAULT_STEP_TIME
@@ -136,6 +138,7 @@ class GaitPlanner:
         """
         options = options.validated()
         tolerance = validate.positive("tolerance", tolerance)
+        reach = self.require_reach(options.step_length, options.joint_ranges)
         t_start = time.perf_counter()
         total = passes = 0
         if options.virtual_constraint_degree is not None and initial_guess is None:
@@ -158,11 +161,16 @@ class GaitPlanner:
             if initial_guess.checks is not None and initial_guess.checks.segment_replay_errors:
                 mesh = self._refined(initial_guess, CARRY_MARGIN * tolerance)
             options = replace(options, segments=len(mesh), mesh=tuple(mesh))
-        gait = self._solve_once(options, initial_guess, max_iter, "cold" if initial_guess is None else "continuation")
+        # Near the reach the touchdown pose is pinned by the ranges and the active set there moves with the step
+        # length and the mesh: warm restarts stall (0.75 -> 0.80 m: 50 iterations lost, then the cold retry), so
+        # every pass starts cold from the guess.
+        pinned = options.step_length >= NEAR_REACH * reach
+        first = "cold" if initial_guess is None or pinned else "continuation"
+        gait = self._solve_once(options, initial_guess, max_iter, first)
         total += gait.solver["iterations"]
-        # A failed continuation restart marks a gait whose solution moves a lot with the mesh too (at 0.80 m the
-        # refinement restart then stalled as well, 50 iterations lost): its passes start cold.
-        restart = "cold" if gait.solver["warm_failed"] else "refinement"
+        # A failed continuation restart marks a gait whose solution moves a lot with the mesh too: its passes
+        # start cold.
+        restart = "cold" if pinned or gait.solver["warm_failed"] else "refinement"
         moved = False
         while refine and gait.checks.replay_error > tolerance and passes < MAX_REFINEMENTS:
             mesh = self._refined(gait, tolerance)
@@ -183,8 +191,24 @@ class GaitPlanner:
         gait.solver.update({"refinements": passes, "replay_tolerance": tolerance if refine else None,
                             "mesh": gait.mesh.tolist(), "iterations_total": total,
                             "total_seconds": time.perf_counter() - t_start,
-                            "passive_ankle": options.passive_ankle})
+                            "passive_ankle": options.passive_ankle, "touchdown_reach": reach})
         return gait
+
+    def require_reach(self, step_length: float, ranges: JointRanges) -> float:
+        """The walker's reach at touchdown within ``ranges`` (m, :func:`touchdown_reach`), once checked that
+        ``step_length`` (m) is within it.
+
+        Raises:
+            InvalidArgumentError: ``step_length`` is beyond the reach: no gait can land there.
+        """
+        reach = touchdown_reach(self.biped, ranges.knee_flexion, ranges.thigh_angle, self.symbolic).step_length
+        if step_length > reach:
+            knee, thigh = np.degrees(ranges.knee_flexion), np.degrees(ranges.thigh_angle)
+            raise InvalidArgumentError(
+                f"step length {step_length:g} m is beyond the reach of {self.biped.urdf_path.name} at touchdown, "
+                f"{reach:.4f} m with knee flexion {knee[0]:g} to {knee[1]:g} deg and thigh angle {thigh[0]:g} to "
+                f"{thigh[1]:g} deg: no gait can land there")
+        return reach
 
     def _refined(self, gait: Gait, tolerance: float) -> np.ndarray:
         """The mesh the replay errors of ``gait`` ask for (see :func:`refined_mesh`)."""
@@ -268,10 +292,13 @@ def optimize_gait(biped: Biped, *, step_time: float = DEFAULT_STEP_TIME,
             :func:`kneewalker.control.zero_dynamics_orbit` measures it after).
 
     Returns:
-        The :class:`Gait`, polynomial-fitted and checked with the numeric walker.
+        The :class:`Gait`, polynomial-fitted and checked with the numeric walker; ``solver["touchdown_reach"]``
+        holds the walker's reach (m). Close to it (above about 97%) the touchdown pose is pinned by the joint
+        ranges, and torques and solve time grow fast.
 
     Raises:
-        InvalidArgumentError: before any solve, for a bad argument.
+        InvalidArgumentError: before any solve, for a bad argument, or a step length beyond the walker's
+            reach at touchdown (:func:`kneewalker.planning.reach.touchdown_reach`).
         GaitOptimizationError: IPOPT did not converge (status and iterations attached).
     """
     options = GaitOptions(step_time=step_time, step_length=step_length, cost=cost, method=method,
@@ -282,28 +309,56 @@ def optimize_gait(biped: Biped, *, step_time: float = DEFAULT_STEP_TIME,
     return (planner or GaitPlanner(biped)).optimize(options, initial_guess, max_iter, refine, tolerance)
 
 
-def optimize_gaits(biped: Biped, step_lengths: list[float], *, planner: GaitPlanner | None = None,
-                   **options) -> list[Gait]:
-    """A family of gaits over step lengths (m) by continuation: each solve warm-starts from the last.
+def optimize_gaits(biped: Biped, step_lengths: Sequence[float] | None = None, *,
+                   speeds: Sequence[float] | None = None, planner: GaitPlanner | None = None,
+                   on_member: Callable[[int, float, float], None] | None = None, **options) -> list[Gait]:
+    """A family of gaits by continuation over step lengths or walking speeds: each solve warm-starts from the last.
 
     Args:
         biped: the walker.
-        step_lengths: m, in the order to solve them (a continuation walks them one by one, so
-            neighbouring values make each solve cheap).
+        step_lengths: m, at the given ``step_time`` (the speed grows with the length), in the order to solve
+            them: a continuation walks them one by one, so neighbouring values make each solve cheap.
+        speeds: m/s instead, at the given ``step_length``: each member's step time is step length / speed.
         planner: reused across the family (made if None).
-        options: as :func:`optimize_gait` (step time, cost, refinement...).
+        on_member: called before each member's solve with its index, step length (m) and step time (s), once
+            every member has been checked (for progress).
+        options: as :func:`optimize_gait` (step time or length, cost, refinement, an ``initial_guess`` for the
+            first member...).
+
+    Returns:
+        The gaits, in the order asked.
 
     Raises:
-        InvalidArgumentError: an empty or bad list (before any solve).
+        InvalidArgumentError: not exactly one of ``step_lengths`` and ``speeds``, an empty or bad list, a step
+            time out of range or a step length beyond the reach (before any solve).
         GaitOptimizationError: a member did not converge (the status and the step length are named).
     """
-    lengths = [validate.bounded("step length", x, validate.MAX_STEP_LENGTH) for x in step_lengths]
-    if not lengths:
-        raise InvalidArgumentError("step_lengths must hold at least one step length (m)")
+    if (step_lengths is None) == (speeds is None):
+        raise InvalidArgumentError("give exactly one of step_lengths (m) and speeds (m/s)")
+    if step_lengths is not None:
+        lengths = [validate.bounded("step length", x, validate.MAX_STEP_LENGTH) for x in step_lengths]
+        members = [{"step_length": x} for x in lengths]
+    else:
+        length = validate.bounded("step_length", options.pop("step_length", DEFAULT_STEP_LENGTH),
+                                  validate.MAX_STEP_LENGTH)
+        if "step_time" in options:
+            raise InvalidArgumentError("speeds set each member's step time (step length / speed): give "
+                                       "step_length, not step_time")
+        members = [{"step_length": length, "step_time": validate.bounded(
+            f"step time (step length {length:g} m / speed {v!r} m/s)", length / validate.positive("speed", v),
+            validate.MAX_STEP_TIME)} for v in speeds]
+    if not members:
+        raise InvalidArgumentError(f"{'step_lengths' if speeds is None else 'speeds'} must hold at least one value")
     planner = planner or GaitPlanner(biped)
+    ranges = GaitOptions(joint_ranges=options.get("joint_ranges") or JointRanges()).validated().joint_ranges
+    for member in members:  # every member checked before the first solve
+        planner.require_reach(member["step_length"], ranges)
+    guess = options.pop("initial_guess", None)
     family: list[Gait] = []
-    for length in lengths:
-        family.append(optimize_gait(biped, step_length=length, planner=planner,
-                                    initial_guess=family[-1] if family else options.pop("initial_guess", None),
-                                    **options))
+    for index, member in enumerate(members):
+        if on_member is not None:
+            on_member(index, member["step_length"], member.get("step_time", options.get("step_time",
+                                                                                        DEFAULT_STEP_TIME)))
+        family.append(optimize_gait(biped, planner=planner, initial_guess=family[-1] if family else guess,
+                                    **options, **member))
     return family

@@ -17,6 +17,7 @@ import numpy as np
 from kneewalker.planning.collocation import METHODS
 from kneewalker.planning.gait import FITS
 from kneewalker.planning.gait_nlp import COSTS, GaitOptions
+from kneewalker.planning.reach import NEAR_REACH
 from kneewalker.study.scenarios import ALL_CONTROLLERS, CONTROLLER_NAMES, CONTROLLERS, HZD, passive_ankle_constraints
 from kneewalker.walker import validate
 from kneewalker.walker.defaults import DEFAULT_STEP_LENGTH, DEFAULT_STEP_TIME
@@ -106,7 +107,7 @@ def cmd_gait(args: argparse.Namespace) -> int:
     guess = Gait.load(args.warm_start) if args.warm_start else None
     _output_file(args.output)
     _output_file(args.plot)
-    if args.step_lengths is not None:
+    if args.step_lengths is not None or args.speeds is not None:
         return _gait_family(args, biped, guess)
     _progress(f"optimizing: step time {args.step_time} s, step length {args.step_length} m, cost {args.cost}, "
               f"{args.method} with {args.segments} segments ...")
@@ -124,6 +125,11 @@ def cmd_gait(args: argparse.Namespace) -> int:
     print(f"  all passes: {s['iterations_total']} iterations, {s['total_seconds']:.2f} s with the checks")
     compiled = f", derivatives of {s['compiled_pieces']} of {s['pieces']} pieces compiled" if "pieces" in s else ""
     print(f"  NLP: {s['variables']} variables, {s['constraints']} constraints{compiled}")
+    reach = s["touchdown_reach"]
+    print(f"  step length {gait.step_length:g} m: {100 * gait.step_length / reach:.1f}% of the reach at touchdown "
+          f"({reach:.3f} m within the joint ranges)"
+          + ("; the touchdown pose is pinned near it, so torques grow fast" if gait.step_length >= NEAR_REACH * reach
+             else ""))
     print("checks (numeric walker):")
     print(f"  max collocation defect       {c.max_defect:.2e}")
     mesh = np.asarray(s.get("mesh") or gait.mesh)
@@ -170,28 +176,49 @@ def cmd_gait(args: argparse.Namespace) -> int:
 
 
 def _gait_family(args: argparse.Namespace, biped, guess) -> int:
-    """``gait --step-lengths``: the continuation over step lengths, a table of peak torques and costs of transport."""
+    """``gait --step-lengths`` / ``--speeds``: a continuation, a table of peak torques and costs of transport."""
     from kneewalker.planning import DEFAULT_HZD_DEGREE, optimize_gaits
     from kneewalker.study.robustness import parse_range
 
-    lengths = parse_range(args.step_lengths, "--step-lengths", limit=100)
-    _progress(f"optimizing {len(lengths)} gaits by continuation over step lengths {lengths[0]:g} to {lengths[-1]:g} m")
-    family = optimize_gaits(biped, lengths, step_time=args.step_time, cost=args.cost, method=args.method,
-                            segments=args.segments, fit=args.fit, refine=not args.no_refine,
-                            tolerance=args.tolerance, initial_guess=guess, passive_ankle=args.passive_ankle or args.hzd,
-                            virtual_constraint_degree=DEFAULT_HZD_DEGREE if args.hzd else None,
-                            max_zero_dynamics_multiplier=args.hzd_max_multiplier)
-    print("step length m  speed m/s  iterations  peak |T| N m (ankle, stance knee, hip, swing knee)  "
-          "cost of transport")
+    if args.step_lengths is not None and args.speeds is not None:
+        raise InvalidArgumentError("give one of --step-lengths and --speeds, not both")
+    common = {"cost": args.cost, "method": args.method, "segments": args.segments, "fit": args.fit,
+              "refine": not args.no_refine, "tolerance": args.tolerance, "initial_guess": guess,
+              "passive_ankle": args.passive_ankle or args.hzd,
+              "virtual_constraint_degree": DEFAULT_HZD_DEGREE if args.hzd else None,
+              "max_zero_dynamics_multiplier": args.hzd_max_multiplier}
+    if args.speeds is None:
+        values = parse_range(args.step_lengths, "--step-lengths", limit=100)
+        what, members = f"step lengths {values[0]:g} to {values[-1]:g} m at step time {args.step_time:g} s", \
+            {"step_lengths": values, "step_time": args.step_time}
+    else:
+        values = parse_range(args.speeds, "--speeds", limit=100)
+        what, members = f"speeds {values[0]:g} to {values[-1]:g} m/s at step length {args.step_length:g} m", \
+            {"speeds": values, "step_length": args.step_length}
+
+    def progress(index: int, length: float, step_time: float) -> None:
+        if index == 0:  # every member is checked by now: an error before this leaves one line
+            _progress(f"optimizing {len(values)} gaits by continuation over {what}")
+        _progress(f"  gait {index + 1} of {len(values)}: step length {length:g} m, step time {step_time:.3f} s ...")
+
+    family = optimize_gaits(biped, on_member=progress, **members, **common)
+    print("step length m  step time s  speed m/s  reach %  iterations  "
+          "peak |T| N m (ankle, stance knee, hip, swing knee)  cost of transport")
     for gait in family:
         peak = np.abs(gait.grid_T).max(axis=0)
-        print(f"  {gait.step_length:11.3f} {gait.walking_speed:10.3f} {gait.solver['iterations_total']:11d}  "
+        print(f"  {gait.step_length:11.3f} {gait.step_time:12.3f} {gait.walking_speed:10.3f} "
+              f"{100 * gait.step_length / gait.solver['touchdown_reach']:8.1f} {gait.solver['iterations_total']:11d}  "
               + ", ".join(f"{x:6.1f}" for x in peak)
               + f"{'':14s}{gait.cost_of_transport(biped.total_mass):.3f}")
+    near = [g for g in family if g.step_length >= NEAR_REACH * g.solver["touchdown_reach"]]
+    if near:
+        print(f"note: {', '.join(f'{g.step_length:g}' for g in near)} m within {100 * (1 - NEAR_REACH):.0f}% of the "
+              f"reach at touchdown ({near[0].solver['touchdown_reach']:.3f} m, set by the knee-flexion and "
+              "thigh-angle ranges): the touchdown pose is pinned there, so torques and solve times grow fast")
     stem, suffix = args.output.stem, args.output.suffix or ".json"
-    for gait in family:
-        path = args.output.with_name(f"{stem}_{gait.step_length:.3f}{suffix}")
-        print(f"wrote {gait.save(path)}")
+    for gait, value in zip(family, values, strict=True):
+        name = f"{stem}_{value:.3f}{suffix}" if args.speeds is None else f"{stem}_{value:.3f}mps{suffix}"
+        print(f"wrote {gait.save(args.output.with_name(name))}")
     return 0
 
 
@@ -491,6 +518,9 @@ def build_parser() -> argparse.ArgumentParser:
     gait.add_argument("--step-lengths", metavar="START:STOP:STEP",
                       help="plan a family by continuation over these step lengths (m; STOP included) and print "
                            "their peak torques and costs of transport; writes GAIT_<length>.json beside -o")
+    gait.add_argument("--speeds", metavar="START:STOP:STEP",
+                      help="plan a family by continuation over walking speeds (m/s; STOP included) at --step-length,"
+                           " each with step time = step length / speed; writes GAIT_<speed>mps.json beside -o")
     gait.add_argument("--fit", choices=FITS, default=defaults.fit,
                       help="polynomial fit: the paper's least squares (default), or least squares held to the "
                            "periodic start/end states, so steps start without the fit's impact mismatch")

@@ -109,19 +109,20 @@ def test_warm_start_takes_fewer_iterations(biped, planner, default_gait):
     assert biped.foot_distance(g.grid_q[-1]) == pytest.approx(default_gait.step_length * 1.05, abs=1e-6)
 
 
-def test_infeasible_request_raises_and_writes_nothing(tmp_path):
+def test_a_step_beyond_the_reach_fails_before_any_solve_and_writes_nothing(tmp_path):
     out = tmp_path / "gait.json"
     proc = subprocess.run([KNEEWALKER, "gait", "--step-length", "3", "-o", str(out)],
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 2
-    assert "IPOPT status" in proc.stderr and "Traceback" not in proc.stderr
+    assert "beyond the reach" in proc.stderr and "0.801" in proc.stderr and "Traceback" not in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 2  # the progress line and the error line
     assert not out.exists() and not list(tmp_path.iterdir())
 
 
 def test_infeasible_error_carries_status(biped, planner):
+    # Within the reach, but 1 N m cannot hold the walker up: IPOPT gives up.
     with pytest.raises(GaitOptimizationError) as info:
-        optimize_gait(biped, step_length=3.0, planner=planner, max_iter=150)
+        optimize_gait(biped, torque_limits=(1.0, 1.0, 1.0, 1.0), planner=planner, max_iter=150)
     assert info.value.status and info.value.iterations > 0
     assert isinstance(info.value, WalkerError) and isinstance(info.value, RuntimeError)
 
