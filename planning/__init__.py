@@ -1,6 +1,7 @@
 """Gait planning: CasADi transcription of Pinocchio models, direct collocation, the periodic gait."""
 
 from kneewalker.planning.collocation import METHODS, Collocation, transcribe
+from kneewalker.planning.continuation import optimize_gaits
 from kneewalker.planning.gait import Gait, GaitChecks
 from kneewalker.planning.gait_nlp import (
     COSTS,
@@ -12,7 +13,7 @@ from kneewalker.planning.gait_nlp import (
     hip_phase_weights,
     solve_gait_nlp,
 )
-from kneewalker.planning.optimize import GaitOptimizationError, GaitPlanner, optimize_gait, optimize_gaits
+from kneewalker.planning.optimize import GaitOptimizationError, GaitPlanner, optimize_gait
 from kneewalker.planning.symbolic_walker import SymbolicWalker
 from kneewalker.walker.symbolic import SymbolicModel
 

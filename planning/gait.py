@@ -254,6 +254,22 @@ class Gait:
         out = out.reshape(-1, 12)
         return out[:, 0:4], out[:, 4:8], out[:, 8:12]
 
+    def interpolate(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The collocation grid between its nodes at ``times`` (s, clamped to the step): absolute q (rad) and v
+        (rad/s) by cubic Hermite interpolation, exact at the nodes (unlike the polynomials), and T (N m)
+        linearly; three (len(times), 4) arrays."""
+        t, q_grid, v_grid = self.grid_t, self.grid_q, self.grid_v
+        times = np.clip(np.asarray(times, float).reshape(-1), t[0], t[-1])
+        i = np.clip(np.searchsorted(t, times, side="right") - 1, 0, len(t) - 2)
+        h = (t[i + 1] - t[i])[:, None]
+        s = ((times - t[i]) / h[:, 0])[:, None]
+        h00, h10, h01, h11 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, s**3 - s**2
+        q = h00 * q_grid[i] + h10 * h * v_grid[i] + h01 * q_grid[i + 1] + h11 * h * v_grid[i + 1]
+        dh00, dh10, dh01, dh11 = 6 * s**2 - 6 * s, 3 * s**2 - 4 * s + 1, -6 * s**2 + 6 * s, 3 * s**2 - 2 * s
+        v = (dh00 * q_grid[i] + dh01 * q_grid[i + 1]) / h + dh10 * v_grid[i] + dh11 * v_grid[i + 1]
+        T = np.column_stack([np.interp(times, t, self.grid_T[:, j]) for j in range(4)])
+        return q, v, T
+
     @property
     def walking_speed(self) -> float:
         """m/s, step length over step time."""

@@ -495,21 +495,9 @@ def _alpha_guess(q_rel: np.ndarray, v_rel: np.ndarray, weights: np.ndarray, degr
 
 
 def _resample(biped: Biped, gait: Gait, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Relative q, v, a and T of a previous gait's grid at ``times`` (s of that gait).
-
-    q and v by cubic Hermite interpolation between the grid nodes (exact at them, unlike the gait's
-    polynomial), T linearly; a from the walker's dynamics, so each node starts consistent.
-    """
-    t, q_grid, v_grid = gait.grid_t, gait.grid_q, gait.grid_v
-    times = np.clip(times, t[0], t[-1])
-    i = np.clip(np.searchsorted(t, times, side="right") - 1, 0, len(t) - 2)
-    h = (t[i + 1] - t[i])[:, None]
-    s = ((times - t[i]) / h[:, 0])[:, None]
-    h00, h10, h01, h11 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, s**3 - s**2
-    q_abs = h00 * q_grid[i] + h10 * h * v_grid[i] + h01 * q_grid[i + 1] + h11 * h * v_grid[i + 1]
-    dh00, dh10, dh01, dh11 = 6 * s**2 - 6 * s, 3 * s**2 - 4 * s + 1, -6 * s**2 + 6 * s, 3 * s**2 - 2 * s
-    v_abs = (dh00 * q_grid[i] + dh01 * q_grid[i + 1]) / h + dh10 * v_grid[i] + dh11 * v_grid[i + 1]
-    T = np.column_stack([np.interp(times, t, gait.grid_T[:, j]) for j in range(4)])
+    """Relative q, v, a and T of a previous gait's grid at ``times`` (s of that gait) (:meth:`Gait.interpolate`);
+    a from the walker's dynamics, so each node starts consistent."""
+    q_abs, v_abs, T = gait.interpolate(times)
     q, v = coordinates.to_relative(q_abs, v_abs)
     a = np.array([biped.forward_dynamics(qi, vi, Ti, "relative") for qi, vi, Ti in zip(q, v, T, strict=True)])
     return q, v, a, T

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import replace
 
 import casadi as ca
@@ -46,6 +46,13 @@ WARM_MAX_ITER = 50
 LOCAL_ORDER = {"hermite-simpson": 5, "trapezoid": 3}
 
 
+def error_constants(mesh: np.ndarray, errors: np.ndarray, order: int = 5) -> np.ndarray:
+    """Each segment's C in its error model C h^order (rad per step fraction^order, :func:`refined_mesh`): the
+    largest of its own and its two neighbours' errors over width^order (``mesh``: fractions of the step)."""
+    padded = np.pad(np.maximum(errors, 1e-16) / mesh**order, 1, mode="edge")
+    return np.maximum(np.maximum(padded[:-2], padded[1:-1]), padded[2:])
+
+
 def refined_mesh(mesh: np.ndarray, errors: np.ndarray, tolerance: float, order: int = 5) -> np.ndarray:
     """A mesh whose segments should each replay within ``tolerance``, from the errors of ``mesh``.
 
@@ -58,9 +65,7 @@ def refined_mesh(mesh: np.ndarray, errors: np.ndarray, tolerance: float, order: 
     derivatives, which set C, vary smoothly. Without this the default gait's coarse mesh widened
     segments whose error was small by chance, and the refined mesh missed by 3x there.
     """
-    errors = np.maximum(errors, 1e-16)
-    padded = np.pad(errors / mesh**order, 1, mode="edge")
-    constant = np.maximum(np.maximum(padded[:-2], padded[1:-1]), padded[2:])
+    constant = error_constants(mesh, errors, order)
     width = (SAFETY * tolerance / constant) ** (1.0 / order)  # fraction of the step a new segment may span
     density = 1.0 / width
     knots = np.concatenate(([0.0], np.cumsum(mesh)))
@@ -258,7 +263,7 @@ def optimize_gait(biped: Biped, *, step_time: float = DEFAULT_STEP_TIME,
                   planner: GaitPlanner | None = None, max_iter: int = 500, fit: str = "least-squares",
                   refine: bool = True, tolerance: float = REPLAY_TOLERANCE, passive_ankle: bool = False,
                   virtual_constraint_degree: int | None = None,
-                  max_zero_dynamics_multiplier: float | None = None) -> Gait:
+                  max_zero_dynamics_multiplier: float | None = None, mesh: Sequence[float] | None = None) -> Gait:
     """Plan one periodic step of the walker by direct collocation and IPOPT.
 
     Args:
@@ -273,6 +278,8 @@ def optimize_gait(biped: Biped, *, step_time: float = DEFAULT_STEP_TIME,
             bent throughout (lower potential energy) at peak torques near 180 N m.
         method: "hermite-simpson" (default) or "trapezoid".
         segments: number of collocation segments.
+        mesh: the first pass's segment widths as fractions of the step time, summing to 1 (their number
+            replaces ``segments``); uniform if None. Refinement moves and adds segments from there.
         torque_limits: optional (ankle, stance knee, hip, swing knee) bounds, N m.
         joint_ranges: human ranges (:class:`JointRanges`); None for the defaults.
         initial_guess: warm start from a previous gait.
@@ -302,63 +309,9 @@ def optimize_gait(biped: Biped, *, step_time: float = DEFAULT_STEP_TIME,
         GaitOptimizationError: IPOPT did not converge (status and iterations attached).
     """
     options = GaitOptions(step_time=step_time, step_length=step_length, cost=cost, method=method,
-                          segments=segments, torque_limits=torque_limits,
+                          segments=segments if mesh is None else len(mesh), torque_limits=torque_limits,
                           joint_ranges=joint_ranges or JointRanges(), fit=fit, passive_ankle=passive_ankle,
                           virtual_constraint_degree=virtual_constraint_degree,
-                          max_zero_dynamics_multiplier=max_zero_dynamics_multiplier).validated()
+                          max_zero_dynamics_multiplier=max_zero_dynamics_multiplier,
+                          mesh=None if mesh is None else tuple(map(float, mesh))).validated()
     return (planner or GaitPlanner(biped)).optimize(options, initial_guess, max_iter, refine, tolerance)
-
-
-def optimize_gaits(biped: Biped, step_lengths: Sequence[float] | None = None, *,
-                   speeds: Sequence[float] | None = None, planner: GaitPlanner | None = None,
-                   on_member: Callable[[int, float, float], None] | None = None, **options) -> list[Gait]:
-    """A family of gaits by continuation over step lengths or walking speeds: each solve warm-starts from the last.
-
-    Args:
-        biped: the walker.
-        step_lengths: m, at the given ``step_time`` (the speed grows with the length), in the order to solve
-            them: a continuation walks them one by one, so neighbouring values make each solve cheap.
-        speeds: m/s instead, at the given ``step_length``: each member's step time is step length / speed.
-        planner: reused across the family (made if None).
-        on_member: called before each member's solve with its index, step length (m) and step time (s), once
-            every member has been checked (for progress).
-        options: as :func:`optimize_gait` (step time or length, cost, refinement, an ``initial_guess`` for the
-            first member...).
-
-    Returns:
-        The gaits, in the order asked.
-
-    Raises:
-        InvalidArgumentError: not exactly one of ``step_lengths`` and ``speeds``, an empty or bad list, a step
-            time out of range or a step length beyond the reach (before any solve).
-        GaitOptimizationError: a member did not converge (the status and the step length are named).
-    """
-    if (step_lengths is None) == (speeds is None):
-        raise InvalidArgumentError("give exactly one of step_lengths (m) and speeds (m/s)")
-    if step_lengths is not None:
-        lengths = [validate.bounded("step length", x, validate.MAX_STEP_LENGTH) for x in step_lengths]
-        members = [{"step_length": x} for x in lengths]
-    else:
-        length = validate.bounded("step_length", options.pop("step_length", DEFAULT_STEP_LENGTH),
-                                  validate.MAX_STEP_LENGTH)
-        if "step_time" in options:
-            raise InvalidArgumentError("speeds set each member's step time (step length / speed): give "
-                                       "step_length, not step_time")
-        members = [{"step_length": length, "step_time": validate.bounded(
-            f"step time (step length {length:g} m / speed {v!r} m/s)", length / validate.positive("speed", v),
-            validate.MAX_STEP_TIME)} for v in speeds]
-    if not members:
-        raise InvalidArgumentError(f"{'step_lengths' if speeds is None else 'speeds'} must hold at least one value")
-    planner = planner or GaitPlanner(biped)
-    ranges = GaitOptions(joint_ranges=options.get("joint_ranges") or JointRanges()).validated().joint_ranges
-    for member in members:  # every member checked before the first solve
-        planner.require_reach(member["step_length"], ranges)
-    guess = options.pop("initial_guess", None)
-    family: list[Gait] = []
-    for index, member in enumerate(members):
-        if on_member is not None:
-            on_member(index, member["step_length"], member.get("step_time", options.get("step_time",
-                                                                                        DEFAULT_STEP_TIME)))
-        family.append(optimize_gait(biped, planner=planner, initial_guess=family[-1] if family else guess,
-                                    **options, **member))
-    return family
