@@ -103,9 +103,10 @@ def bench_gait() -> None:
     import tempfile
     from unittest import mock
 
-    from kneewalker.planning import GaitOptions, GaitPlanner, optimize_gait, optimize_gaits
+    from kneewalker.planning import GaitOptions, GaitPlanner, JointRanges, optimize_gait, optimize_gaits
     from kneewalker.planning.gait_nlp import nlp_pieces
     from kneewalker.planning.native_stages import NATIVE, NativeStages
+    from kneewalker.planning.reach import touchdown_reach
     from kneewalker.walker import Biped
 
     biped = Biped.default()
@@ -144,6 +145,29 @@ def bench_gait() -> None:
         row(f"continuation 0.55 -> 0.80 m in 6, {label}", f"{total:.2f} s",
             f"{sum(g.solver['iterations_total'] for g in family)} it; per member {members} s"
             f"{' (target <= 1.5 s)' if compiled else ''}")
+        if compiled:
+            # The same family without the predictors: each member from the last one, on its carried mesh.
+            t0 = time.perf_counter()
+            chain, plain = GaitPlanner(biped), []
+            for length in lengths:
+                plain.append(optimize_gait(biped, step_length=length, planner=chain,
+                                           initial_guess=plain[-1] if plain else None))
+            slower = time.perf_counter() - t0
+            row("continuation 0.55 -> 0.80 m, each member from the last (no predictors)", f"{slower:.2f} s",
+                f"{sum(g.solver['iterations_total'] for g in plain)} it; predictors {slower / total:.2f}x faster")
+            reach = family[-1].solver["touchdown_reach"]
+            short = [g.solver["total_seconds"] for g in family[:-1]]
+            row("  the same family's first five members (0.55 -> 0.75 m)", f"{sum(short):.2f} s",
+                f"0.80 m is {100 * lengths[-1] / reach:.1f}% of the reach at touchdown ({reach:.3f} m): its "
+                f"touchdown pose is pinned by the joint ranges")
+            t0 = time.perf_counter()
+            speeds = optimize_gaits(biped, speeds=[0.6, 0.7, 0.8, 0.9, 1.0], planner=GaitPlanner(biped))
+            row("continuation over speeds 0.6 -> 1.0 m/s in 5 (step length 0.55 m)",
+                f"{time.perf_counter() - t0:.2f} s", f"{sum(g.solver['iterations_total'] for g in speeds)} it")
+            t0 = time.perf_counter()
+            wide = touchdown_reach(biped, JointRanges().knee_flexion, (-0.8, 0.8), GaitPlanner(biped).symbolic)
+            row("reach at touchdown, new joint ranges (thighs +-0.8 rad)", f"{(time.perf_counter() - t0) * 1e3:.0f} ms",
+                f"{wide.step_length:.3f} m; kept per body and ranges")
     first = subprocess.run([sys.executable, "-c", _FIRST_SOLVE], check=True, capture_output=True, text=True)
     row("cold solve, the first in a fresh process", f"{float(first.stdout):.2f} s",
         "symbolic model, pieces and solvers built; compiled pieces loaded from the disk cache")
