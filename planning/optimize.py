@@ -32,10 +32,10 @@ from kneewalker.walker.errors import InvalidArgumentError, SolverError
 REPLAY_TOLERANCE = 1e-5
 #: Refinement passes at most.
 MAX_REFINEMENTS = 4
-#: The refined mesh aims at this fraction of the tolerance (the error model is only a model). 0.35 rather than
-#: 0.5: over eight configurations (default, 0.65 and 0.75 m, 0.7 s, Lagrangian cost, passive ankle, HZD,
-#: trapezoid) planning took 3.7 s instead of 3.9-4.1, the default gait one refinement pass instead of two.
-SAFETY = 0.35
+#: The refined mesh aims at this fraction of the tolerance (the error model is only a model). 0.35 planned
+#: eight configurations 5% faster, but moved the study's post-impact figures a lot (CTM's unlimited peak ankle
+#: torque 28.6 -> 50.1 N m) for a gait no more accurate: kept at 0.5.
+SAFETY = 0.5
 
 
 #: A mesh carried over to a neighbouring gait is refined for this fraction of the tolerance.
