@@ -10,7 +10,7 @@ continuation (Allgower and Georg, "Numerical Continuation Methods"):
   With one member, its mesh is carried over as :meth:`GaitPlanner.optimize` does for any guess.
 
 On the default walker, 0.55 -> 0.80 m in six members: the 0.80 m member (99.9% of the reach) took three
-refinement passes on the carried mesh and one on the predicted one.
+refinement passes on the carried mesh and one on the predicted one (232 IPOPT iterations against 112).
 """
 
 from __future__ import annotations

@@ -310,10 +310,11 @@ def optimize_gait(biped: Biped, *, step_time: float = DEFAULT_STEP_TIME,
             reach at touchdown (:func:`kneewalker.planning.reach.touchdown_reach`).
         GaitOptimizationError: IPOPT did not converge (status and iterations attached).
     """
+    widths = None if mesh is None else tuple(validate.vector("mesh", mesh, int(np.size(mesh))).tolist())
     options = GaitOptions(step_time=step_time, step_length=step_length, cost=cost, method=method,
-                          segments=segments if mesh is None else len(mesh), torque_limits=torque_limits,
+                          segments=segments if widths is None else len(widths), torque_limits=torque_limits,
                           joint_ranges=joint_ranges or JointRanges(), fit=fit, passive_ankle=passive_ankle,
                           virtual_constraint_degree=virtual_constraint_degree,
                           max_zero_dynamics_multiplier=max_zero_dynamics_multiplier,
-                          mesh=None if mesh is None else tuple(map(float, mesh))).validated()
+                          mesh=widths).validated()
     return (planner or GaitPlanner(biped)).optimize(options, initial_guess, max_iter, refine, tolerance)

@@ -128,7 +128,8 @@ def test_infeasible_error_carries_status(biped, planner):
 
 
 @pytest.mark.parametrize("kwargs", [{"step_time": 0.0}, {"step_time": -1}, {"cost": "fun"}, {"method": "rk4"},
-                                    {"step_length": math.nan}, {"segments": 2}])
+                                    {"step_length": math.nan}, {"segments": 2}, {"mesh": [0.25, 0.25, 0.25, 0.3]},
+                                    {"mesh": ["a", "b", "c", "d"]}, {"mesh": [0.5, -0.25, 0.5, 0.25]}])
 def test_invalid_arguments_raise_before_solving(biped, kwargs):
     with pytest.raises(InvalidArgumentError):
         optimize_gait(biped, **kwargs)
