@@ -14,6 +14,7 @@ from kneewalker.planning.gait_nlp import (
     solve_gait_nlp,
 )
 from kneewalker.planning.optimize import GaitOptimizationError, GaitPlanner, optimize_gait
+from kneewalker.planning.reach import Reach, touchdown_reach
 from kneewalker.planning.symbolic_walker import SymbolicWalker
 from kneewalker.walker.symbolic import SymbolicModel
 
@@ -29,6 +30,7 @@ __all__ = [
     "GaitOptions",
     "GaitPlanner",
     "JointRanges",
+    "Reach",
     "SymbolicModel",
     "SymbolicWalker",
     "build_gait_nlp",
@@ -36,5 +38,6 @@ __all__ = [
     "optimize_gait",
     "optimize_gaits",
     "solve_gait_nlp",
+    "touchdown_reach",
     "transcribe",
 ]

@@ -114,7 +114,7 @@ def optimize_gaits(biped: Biped, step_lengths: Sequence[float] | None = None, *,
         raise InvalidArgumentError("a family predicts each member's mesh: give segments, not mesh")
     if step_lengths is not None:
         parameters = [validate.bounded("step length", x, validate.MAX_STEP_LENGTH) for x in step_lengths]
-        step_time = options.pop("step_time", DEFAULT_STEP_TIME)
+        step_time = validate.bounded("step_time", options.pop("step_time", DEFAULT_STEP_TIME), validate.MAX_STEP_TIME)
         members = [(x, step_time) for x in parameters]
     else:
         length = validate.bounded("step_length", options.pop("step_length", DEFAULT_STEP_LENGTH),

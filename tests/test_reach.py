@@ -83,6 +83,8 @@ def test_a_step_beyond_the_reach_raises_before_any_solver_is_built(biped):
 
 
 @pytest.mark.parametrize("kwargs", [{}, {"step_lengths": [0.6], "speeds": [0.7]}, {"speeds": []},
+                                    {"step_lengths": [0.6, 0.65], "step_time": -1.0},
+                                    {"step_lengths": [0.6], "mesh": [0.5, 0.5]},
                                     {"speeds": [0.7], "step_time": 0.8}, {"speeds": [1e-5]}, {"speeds": [-1.0]}])
 def test_a_bad_family_request_raises_before_solving(biped, kwargs):
     planner = GaitPlanner(biped)
