@@ -3,11 +3,12 @@
 Each member is corrected by IPOPT from a prediction made from the members before it, as in numerical
 continuation (Allgower and Georg, "Numerical Continuation Methods"):
 
-* the gait: from two members, the secant extrapolation of the last one in the step's phase;
-* the mesh: from two members, the last one's error constants (:func:`error_constants`) times their growth
+* the gait: the secant extrapolation of the last two members in the step's phase;
+* the mesh: the last member's error constants (:func:`error_constants`) times their growth
   since the one before, so that a member whose transcription gets harder (towards the reach at touchdown,
   :mod:`kneewalker.planning.reach`) starts on a mesh fine enough for it instead of needing extra passes.
-  With one member, its mesh is carried over as :meth:`GaitPlanner.optimize` does for any guess.
+  Both once the last two members were each reached by a warm restart from the one before (one smooth branch);
+  until then the last member is the guess and its mesh is carried over, as :meth:`GaitPlanner.optimize` does.
 
 On the default walker, 0.55 -> 0.80 m in six members: the 0.80 m member (99.9% of the reach) took three
 refinement passes on the carried mesh and one on the predicted one (232 IPOPT iterations against 112).
@@ -101,7 +102,7 @@ def optimize_gaits(biped: Biped, step_lengths: Sequence[float] | None = None, *,
             first member...).
 
     Returns:
-        The gaits, in the order asked.
+        The gaits, in the order asked; ``solver["predicted"]`` says which started from the predictions.
 
     Raises:
         InvalidArgumentError: not exactly one of ``step_lengths`` and ``speeds``, an empty or bad list, a step
@@ -138,8 +139,12 @@ def optimize_gaits(biped: Biped, step_lengths: Sequence[float] | None = None, *,
     for index, (length, step_time) in enumerate(members):
         if on_member is not None:
             on_member(index, length, step_time)
-        mesh = None
-        if len(family) >= 2:
+        mesh, predicted = None, False
+        # The secant needs the family on one smooth branch: the last two members each converged as a warm
+        # restart from the one before. After a jump (a failed restart, seen with the Lagrangian cost) it
+        # extrapolated across the jump: 615 IPOPT iterations over four members instead of 522.
+        if len(family) >= 2 and family[-1].solver["continued"] and family[-2].solver["continued"]:
+            predicted = True
             step = parameters[index - 1] - parameters[index - 2]
             ratio = (parameters[index] - parameters[index - 1]) / step if step else 0.0
             guess = predicted_guess(family[-2], family[-1], ratio, length, step_time)
@@ -149,4 +154,5 @@ def optimize_gaits(biped: Biped, step_lengths: Sequence[float] | None = None, *,
             guess = family[-1]
         family.append(optimize_gait(biped, step_length=length, step_time=step_time, planner=planner,
                                     initial_guess=guess, mesh=mesh, **options))
+        family[-1].solver["predicted"] = predicted
     return family

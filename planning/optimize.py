@@ -175,6 +175,8 @@ class GaitPlanner:
         first = "cold" if initial_guess is None or pinned else "continuation"
         gait = self._solve_once(options, initial_guess, max_iter, first)
         total += gait.solver["iterations"]
+        # The first pass converged from the guess as a warm restart: the gait continues its guess's branch.
+        continued = first == "continuation" and not gait.solver["warm_failed"]
         # A failed continuation restart marks a gait whose solution moves a lot with the mesh too: its passes
         # start cold.
         restart = "cold" if pinned or gait.solver["warm_failed"] else "refinement"
@@ -198,7 +200,8 @@ class GaitPlanner:
         gait.solver.update({"refinements": passes, "replay_tolerance": tolerance if refine else None,
                             "mesh": gait.mesh.tolist(), "iterations_total": total,
                             "total_seconds": time.perf_counter() - t_start,
-                            "passive_ankle": options.passive_ankle, "touchdown_reach": reach})
+                            "passive_ankle": options.passive_ankle, "touchdown_reach": reach,
+                            "continued": continued})
         return gait
 
     def require_reach(self, step_length: float, ranges: JointRanges) -> float:

@@ -49,11 +49,16 @@ def test_the_growth_is_capped_and_never_predicts_a_fall():
 def family(biped):
     from kneewalker.planning import GaitPlanner
 
-    return optimize_gaits(biped, [0.60, 0.65, 0.70], planner=GaitPlanner(biped))
+    return optimize_gaits(biped, [0.55, 0.60, 0.65, 0.70], planner=GaitPlanner(biped))
+
+
+def test_the_predictions_start_once_two_members_continued_one_branch(family):
+    assert [g.solver["continued"] for g in family] == [False, True, True, True]  # the first is a cold solve
+    assert [g.solver["predicted"] for g in family] == [False, False, False, True]
 
 
 def test_the_secant_prediction_is_closer_to_the_next_gait_than_the_last_gait_is(family):
-    first, second, third = family
+    _, first, second, third = family
     guess = predicted_guess(first, second, 1.0, third.step_length, third.step_time)
     times = np.linspace(0.0, third.step_time, 201)
     actual = third.interpolate(times)
@@ -67,8 +72,8 @@ def test_the_secant_prediction_is_closer_to_the_next_gait_than_the_last_gait_is(
 
 
 def test_a_member_started_from_the_predictions_meets_the_tolerance_in_one_warm_pass(biped, family):
-    first, _, third = family
-    assert third.checks.replay_error <= third.solver["replay_tolerance"]
-    assert third.solver["refinements"] == 0 and third.solver["start"] == "continuation"
-    assert third.solver["iterations_total"] < first.solver["iterations_total"] / 2
-    assert biped.foot_distance(third.grid_q[-1]) == pytest.approx(0.70, abs=1e-6)
+    first, predicted = family[0], family[-1]
+    assert predicted.checks.replay_error <= predicted.solver["replay_tolerance"]
+    assert predicted.solver["refinements"] == 0 and predicted.solver["start"] == "continuation"
+    assert predicted.solver["iterations_total"] < first.solver["iterations_total"] / 2
+    assert biped.foot_distance(predicted.grid_q[-1]) == pytest.approx(0.70, abs=1e-6)
