@@ -11,7 +11,7 @@ continuation (Allgower and Georg, "Numerical Continuation Methods"):
   until then the last member is the guess and its mesh is carried over, as :meth:`GaitPlanner.optimize` does.
 
 On the default walker, 0.55 -> 0.80 m in six members: the 0.80 m member (99.9% of the reach) took three
-refinement passes on the carried mesh and one on the predicted one (232 IPOPT iterations against 112).
+refinement passes on the carried mesh and one on the predicted one (232 IPOPT iterations against 104).
 """
 
 from __future__ import annotations
