@@ -141,14 +141,16 @@ def optimize_gaits(biped: Biped, step_lengths: Sequence[float] | None = None, *,
             on_member(index, length, step_time)
         mesh, predicted = None, False
         # The secant needs the family on one smooth branch: the last two members each converged as a warm
-        # restart from the one before. After a jump (a failed restart, seen with the Lagrangian cost) it
-        # extrapolated across the jump: 615 IPOPT iterations over four members instead of 522.
+        # restart from their guess (``solver["continued"]``). The first member's guess is the caller's or, with
+        # virtual constraints, its own unconstrained gait, which counts too (it saved 68 iterations there).
+        # After a jump (a failed restart, seen with the Lagrangian cost) the secant extrapolated across it:
+        # 615 IPOPT iterations over four members instead of 522.
         if len(family) >= 2 and family[-1].solver["continued"] and family[-2].solver["continued"]:
             predicted = True
             step = parameters[index - 1] - parameters[index - 2]
             ratio = (parameters[index] - parameters[index - 1]) / step if step else 0.0
             guess = predicted_guess(family[-2], family[-1], ratio, length, step_time)
-            if refine and family[-1].checks is not None and family[-2].checks is not None:
+            if refine:
                 mesh = predicted_mesh(family[-2], family[-1], ratio, tolerance)
         elif family:
             guess = family[-1]

@@ -22,7 +22,7 @@ from kneewalker.planning.gait_nlp import (
     pieces_of,
     solve_gait_nlp,
 )
-from kneewalker.planning.reach import NEAR_REACH, touchdown_reach
+from kneewalker.planning.reach import pinned, touchdown_reach
 from kneewalker.planning.symbolic_walker import SymbolicWalker
 from kneewalker.walker import Biped, validate
 from kneewalker.walker.defaults import DEFAULT_STEP_LENGTH, DEFAULT_STEP_TIME
@@ -171,15 +171,16 @@ class GaitPlanner:
         # Near the reach the touchdown pose is pinned by the ranges and the active set there moves with the step
         # length and the mesh: warm restarts stall (0.75 -> 0.80 m: 50 iterations lost, then the cold retry), so
         # every pass starts cold from the guess.
-        pinned = options.step_length >= NEAR_REACH * reach
-        first = "cold" if initial_guess is None or pinned else "continuation"
+        near_reach = pinned(options.step_length, reach)
+        first = "cold" if initial_guess is None or near_reach else "continuation"
         gait = self._solve_once(options, initial_guess, max_iter, first)
         total += gait.solver["iterations"]
-        # The first pass converged from the guess as a warm restart: the gait continues its guess's branch.
+        # The first pass converged from the guess as a warm restart: the gait continues its guess's branch (with
+        # virtual constraints and no guess, the guess is the unconstrained gait solved first).
         continued = first == "continuation" and not gait.solver["warm_failed"]
         # A failed continuation restart marks a gait whose solution moves a lot with the mesh too: its passes
         # start cold.
-        restart = "cold" if pinned or gait.solver["warm_failed"] else "refinement"
+        restart = "cold" if near_reach or gait.solver["warm_failed"] else "refinement"
         moved = False
         while refine and gait.checks.replay_error > tolerance and passes < MAX_REFINEMENTS:
             mesh = self._refined(gait, tolerance)

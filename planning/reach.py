@@ -41,6 +41,11 @@ class Reach:
 #: and longer): warm restarts stall there and torques grow fast.
 NEAR_REACH = 0.97
 
+def pinned(step_length: float, reach: float) -> bool:
+    """Whether a step (m) is close enough to the reach (m) that its touchdown pose is pinned (:data:`NEAR_REACH`)."""
+    return step_length >= NEAR_REACH * reach
+
+
 #: Reaches kept (walker fingerprint and ranges -> Reach).
 MAX_CACHED = 32
 _REACH: OrderedDict[tuple, Reach] = OrderedDict()

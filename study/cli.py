@@ -17,7 +17,7 @@ import numpy as np
 from kneewalker.planning.collocation import METHODS
 from kneewalker.planning.gait import FITS
 from kneewalker.planning.gait_nlp import COSTS, GaitOptions
-from kneewalker.planning.reach import NEAR_REACH
+from kneewalker.planning.reach import NEAR_REACH, pinned
 from kneewalker.study.scenarios import ALL_CONTROLLERS, CONTROLLER_NAMES, CONTROLLERS, HZD, passive_ankle_constraints
 from kneewalker.walker import validate
 from kneewalker.walker.defaults import DEFAULT_STEP_LENGTH, DEFAULT_STEP_TIME
@@ -128,8 +128,7 @@ def cmd_gait(args: argparse.Namespace) -> int:
     reach = s["touchdown_reach"]
     print(f"  step length {gait.step_length:g} m: {100 * gait.step_length / reach:.1f}% of the reach at touchdown "
           f"({reach:.3f} m within the joint ranges)"
-          + ("; the touchdown pose is pinned near it, so torques grow fast" if gait.step_length >= NEAR_REACH * reach
-             else ""))
+          + ("; the touchdown pose is pinned near it, so torques grow fast" if pinned(gait.step_length, reach) else ""))
     print("checks (numeric walker):")
     print(f"  max collocation defect       {c.max_defect:.2e}")
     mesh = np.asarray(s.get("mesh") or gait.mesh)
@@ -210,7 +209,7 @@ def _gait_family(args: argparse.Namespace, biped, guess) -> int:
               f"{100 * gait.step_length / gait.solver['touchdown_reach']:8.1f} {gait.solver['iterations_total']:11d}  "
               + ", ".join(f"{x:6.1f}" for x in peak)
               + f"{'':14s}{gait.cost_of_transport(biped.total_mass):.3f}")
-    near = [g for g in family if g.step_length >= NEAR_REACH * g.solver["touchdown_reach"]]
+    near = [g for g in family if pinned(g.step_length, g.solver["touchdown_reach"])]
     if near:
         print(f"note: {', '.join(f'{g.step_length:g}' for g in near)} m within {100 * (1 - NEAR_REACH):.0f}% of the "
               f"reach at touchdown ({near[0].solver['touchdown_reach']:.3f} m, set by the knee-flexion and "

@@ -56,9 +56,9 @@ def test_no_pose_the_numeric_walker_finds_steps_further_than_the_reach(biped, rn
     lo, hi = pose_bounds(RANGES.knee_flexion, RANGES.thigh_angle)
     levels = [(lo[j], 0.5 * (lo[j] + hi[j]), hi[j]) for j in (1, 2, 3)]
     angles = list(itertools.product(*levels)) + [tuple(rng.uniform(lo[1:], hi[1:])) for _ in range(60)]
+    # _ground_poses scans the stance shank over its whole range, so every pose it returns is inside the bounds.
     distances = [biped.foot_distance(pose, coords="relative")
-                 for triple in angles for pose in _ground_poses(biped, *triple)
-                 if lo[0] <= pose[0] <= hi[0]]
+                 for triple in angles for pose in _ground_poses(biped, *triple)]
     assert len(distances) > 40
     assert max(distances) == pytest.approx(reach, abs=1e-8)
 
