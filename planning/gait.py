@@ -2,9 +2,14 @@
 
 Joint trajectories are kept in **absolute** coordinates (the paper's q). Each
 is fitted by a 10th-order polynomial in the scaled time ``s = 2 t / T - 1``
-(least squares in the Chebyshev basis, which is well conditioned on
-[-1, 1]); evaluation uses the equivalent power-basis coefficients on the same
-scaled domain, all joints and derivatives in one matrix product.
+(Chebyshev basis, which is well conditioned on [-1, 1]); evaluation uses the
+equivalent power-basis coefficients on the same scaled domain, all joints and
+derivatives in one matrix product.
+
+The default fit is the continuous least-squares (L2) projection of the
+collocation's own interpolant over the whole step, a property of the
+trajectory: two gaits that agree agree in their coefficients, whatever meshes
+they were solved on (:func:`fit_coefficients`).
 """
 
 from __future__ import annotations
@@ -28,24 +33,81 @@ from kneewalker.walker.virtual_constraints import VirtualConstraints
 FORMAT = "kneewalker-gait"
 VERSION = 1
 POLY_ORDER = 10
-FITS = ("least-squares", "endpoints")
+#: Polynomial fits (:func:`fit_coefficients`): "least-squares" (continuous L2, the default), "endpoints"
+#: (continuous L2 held to the periodic states at both ends) and "nodes" (least squares at the grid nodes, the
+#: fit of earlier releases, whose weighting follows the mesh).
+FITS = ("least-squares", "endpoints", "nodes")
+#: Gauss-Legendre points per collocation segment of the continuous fits. On a segment the squared residual of
+#: a cubic interpolant against a 10th-order polynomial has degree 20, which 11 points integrate exactly.
+FIT_QUADRATURE_POINTS = 11
 
 
-def _endpoint_fit(s: np.ndarray, q: np.ndarray, v_start: np.ndarray, v_end: np.ndarray, step_time: float
-                  ) -> np.ndarray:
-    """Chebyshev least squares with q(+-1) = the grid's ends and dq/dt at the ends = v (KKT solve)."""
-    k = np.arange(POLY_ORDER + 1)
-    V = cheb.chebvander(s, POLY_ORDER)
+def hermite_interpolate(t: np.ndarray, q: np.ndarray, v: np.ndarray, times: np.ndarray
+                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Cubic Hermite interpolation of q (any units) with rates v through the nodes ``t`` (s) at ``times``.
+
+    ``times`` are clamped to [t[0], t[-1]]. Returns q and dq/dt at ``times`` and the index of the node interval
+    each falls in; (len(times), n) arrays for (len(t), n) ``q`` and ``v``.
+    """
+    times = np.clip(np.asarray(times, float).reshape(-1), t[0], t[-1])
+    i = np.clip(np.searchsorted(t, times, side="right") - 1, 0, len(t) - 2)
+    h = (t[i + 1] - t[i])[:, None]
+    s = ((times - t[i]) / h[:, 0])[:, None]
+    h00, h10, h01, h11 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, s**3 - s**2
+    q_out = h00 * q[i] + h10 * h * v[i] + h01 * q[i + 1] + h11 * h * v[i + 1]
+    dh00, dh10, dh01, dh11 = 6 * s**2 - 6 * s, 3 * s**2 - 4 * s + 1, -6 * s**2 + 6 * s, 3 * s**2 - 2 * s
+    v_out = (dh00 * q[i] + dh01 * q[i + 1]) / h + dh10 * v[i] + dh11 * v[i + 1]
+    return q_out, v_out, i
+
+
+def collocation_quadrature(knots: np.ndarray, points: int = FIT_QUADRATURE_POINTS) -> tuple[np.ndarray, np.ndarray]:
+    """Composite Gauss-Legendre rule over the segments between ``knots`` (s): nodes (s) and weights (s)."""
+    x, w = np.polynomial.legendre.leggauss(points)
+    a, b = knots[:-1, None], knots[1:, None]
+    return (0.5 * (a + b) + 0.5 * (b - a) * x).reshape(-1), (0.5 * (b - a) * w).reshape(-1)
+
+
+def fit_coefficients(fit: str, t: np.ndarray, q: np.ndarray, v: np.ndarray, step_time: float,
+                     method: str = "hermite-simpson") -> np.ndarray:
+    """(4, 11) Chebyshev coefficients of the 10th-order polynomials in s = 2 t / T - 1 fitted to a gait grid.
+
+    Args:
+        fit: one of :data:`FITS`.
+
+            * "least-squares" minimises the integral over the step of |p(t) - q(t)|^2, where q(t) is the
+              collocation's own interpolant: the cubic Hermite through the segment knots with q and dq/dt = v
+              there. At a Hermite-Simpson solution its slope at each midpoint is the midpoint's v (Simpson's
+              rule is the defect), and at a trapezoid solution it is the method's quadratic; the integral is
+              exact by :data:`FIT_QUADRATURE_POINTS` Gauss points per segment. This is the paper's method
+              (least squares on the optimizer's time grid, a uniform one in OptimTraj) in the limit of a fine
+              grid, and so it does not move with where refinement puts the nodes.
+            * "endpoints" is the same integral with q and dq/dt held exactly to the grid's first and last states
+              (a KKT solve), so the reference passes through the periodic impact states.
+            * "nodes" is least squares at the grid nodes (knots and midpoints): weighted wherever the mesh
+              packs nodes, so two meshes of one gait fit differently. Kept to reproduce earlier releases.
+        t: (n,) s, node times from 0 to ``step_time``; q, v: (n, 4) absolute angles (rad) and rates (rad/s).
+        method: the collocation method of the grid ("hermite-simpson": the knots are every other node).
+    """
+    validate.choice("fit", fit, FITS)
+    t, q, v = np.asarray(t, float), np.asarray(q, float), np.asarray(v, float)
+    if fit == "nodes":
+        return np.array([cheb.chebfit(2.0 * t / step_time - 1.0, q[:, j], POLY_ORDER) for j in range(4)])
+    stride = 2 if method == "hermite-simpson" else 1
+    knots = t[::stride]
+    times, weights = collocation_quadrature(knots)
+    values, _, _ = hermite_interpolate(knots, q[::stride], v[::stride], times)
+    V = cheb.chebvander(2.0 * times / step_time - 1.0, POLY_ORDER)
+    gram, rhs = V.T @ (weights[:, None] * V), V.T @ (weights[:, None] * values)
+    if fit == "least-squares":
+        return np.linalg.solve(gram, rhs).T
     # T_k(1) = 1, T_k(-1) = (-1)^k, T_k'(1) = k^2, T_k'(-1) = (-1)^(k+1) k^2; d/dt = 2/T d/ds.
+    k = np.arange(POLY_ORDER + 1)
     sign = (-1.0) ** k
     C = np.vstack([sign, np.ones_like(sign), -sign * k**2 * (2.0 / step_time), k**2 * (2.0 / step_time)])
-    n, m = V.shape[1], C.shape[0]
-    K = np.block([[V.T @ V, C.T], [C, np.zeros((m, m))]])
-    out = []
-    for j in range(4):
-        rhs = np.concatenate([V.T @ q[:, j], [q[0, j], q[-1, j], v_start[j], v_end[j]]])
-        out.append(np.linalg.solve(K, rhs)[:n])
-    return np.array(out)
+    n, m = gram.shape[0], C.shape[0]
+    kkt = np.block([[gram, C.T], [C, np.zeros((m, m))]])
+    held = np.vstack([q[0], q[-1], v[0], v[-1]])
+    return np.linalg.solve(kkt, np.vstack([rhs, held]))[:n].T
 
 
 @dataclass(frozen=True)
@@ -186,20 +248,26 @@ class Gait:
         """Fit the 10th-order polynomials to an absolute-coordinate grid.
 
         Args:
-            fit: "least-squares" (the paper's: the fit misses the impact map a little, so each
-                tracked step starts with a mismatch) or "endpoints" (least squares with q and v
-                held exactly at both ends, so the reference passes through the periodic
-                impact states).
+            fit: "least-squares" (the paper's, as a continuous L2 fit of the collocation's interpolant: the
+                polynomials miss the impact map a little, so each tracked step starts with a mismatch),
+                "endpoints" (the same, held exactly to the periodic states at both ends) or "nodes" (least
+                squares at the grid nodes, which depends on the mesh); see :func:`fit_coefficients`.
         """
-        validate.choice("fit", fit, FITS)
-        s = 2.0 * np.asarray(t) / step_time - 1.0
-        if fit == "least-squares":
-            coefficients = np.array([cheb.chebfit(s, q[:, j], POLY_ORDER) for j in range(4)])
-        else:
-            coefficients = _endpoint_fit(s, q, v[0], v[-1], step_time)
+        coefficients = fit_coefficients(fit, t, q, v, step_time, method)
         solver = {**(solver or {}), "fit": fit}
         return cls(step_time, step_length, np.asarray(t, float), np.asarray(q, float), np.asarray(v, float),
                    np.asarray(T, float), coefficients, method, cost, segments, solver, None, urdf)
+
+    def refit(self, fit: str, biped: Biped | None = None) -> Gait:
+        """The same grid with its polynomials fitted another way (one of :data:`FITS`), checked with ``biped``
+        if given (the checks hold the fit's error and impact mismatch); ``self`` is left as it is."""
+        gait = Gait.from_grid(step_time=self.step_time, step_length=self.step_length, t=self.grid_t, q=self.grid_q,
+                              v=self.grid_v, T=self.grid_T, method=self.method, cost=self.cost,
+                              segments=self.segments, solver=self.solver, urdf=self.urdf, fit=fit)
+        gait.virtual_constraints = self.virtual_constraints
+        if biped is not None:
+            gait.check(biped)
+        return gait
 
     @property
     def mesh(self) -> np.ndarray:
@@ -214,7 +282,7 @@ class Gait:
 
     @property
     def fit(self) -> str:
-        """How the polynomials were fitted ("least-squares" or "endpoints")."""
+        """How the polynomials were fitted (one of :data:`FITS`)."""
         return str(self.solver.get("fit", "least-squares"))
 
     # ------------------------------------------------------------------ evaluation
@@ -258,15 +326,9 @@ class Gait:
         """The collocation grid between its nodes at ``times`` (s, clamped to the step): absolute q (rad) and v
         (rad/s) by cubic Hermite interpolation, exact at the nodes (unlike the polynomials), and T (N m)
         linearly; three (len(times), 4) arrays."""
-        t, q_grid, v_grid = self.grid_t, self.grid_q, self.grid_v
+        t = self.grid_t
         times = np.clip(np.asarray(times, float).reshape(-1), t[0], t[-1])
-        i = np.clip(np.searchsorted(t, times, side="right") - 1, 0, len(t) - 2)
-        h = (t[i + 1] - t[i])[:, None]
-        s = ((times - t[i]) / h[:, 0])[:, None]
-        h00, h10, h01, h11 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, s**3 - s**2
-        q = h00 * q_grid[i] + h10 * h * v_grid[i] + h01 * q_grid[i + 1] + h11 * h * v_grid[i + 1]
-        dh00, dh10, dh01, dh11 = 6 * s**2 - 6 * s, 3 * s**2 - 4 * s + 1, -6 * s**2 + 6 * s, 3 * s**2 - 2 * s
-        v = (dh00 * q_grid[i] + dh01 * q_grid[i + 1]) / h + dh10 * v_grid[i] + dh11 * v_grid[i + 1]
+        q, v, _ = hermite_interpolate(t, self.grid_q, self.grid_v, times)
         T = np.column_stack([np.interp(times, t, self.grid_T[:, j]) for j in range(4)])
         return q, v, T
 

@@ -49,6 +49,7 @@ import casadi as ca
 import numpy as np
 
 from kneewalker.planning.collocation import METHODS, CollocationLayout, node_times, uniform_mesh
+from kneewalker.planning.gait import FITS
 from kneewalker.planning.gait_stages import (
     CONTROLLED_LINKS,
     NQ,
@@ -140,7 +141,7 @@ class GaitOptions:
         if r.min_clearance < 0 or r.min_clearance >= r.max_lift:
             raise InvalidArgumentError(f"joint_ranges.min_clearance must be in [0, max_lift), got {r.min_clearance}")
         validate.positive("torque_weight", self.torque_weight)
-        validate.choice("fit", self.fit, ("least-squares", "endpoints"))
+        validate.choice("fit", self.fit, FITS)
         if self.friction is not None:
             validate.positive("friction", self.friction)
         if self.mesh is not None:
