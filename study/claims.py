@@ -39,6 +39,14 @@ PAPER = {
     "figures": {"unlimited": [2, 3, 4, 5], "ankle_limited": [6, 7], "mass_090": [8, 9], "mass_110": [10, 11],
                 "gait": [1]},
 }
+#: The claims' stable identifiers, in the order :func:`evaluate_claims` returns them.
+CLAIM_KEYS = ("unlimited.walk", "unlimited.peak", "unlimited.smc_over_ctm", "unlimited.rise_decay",
+              "limited.error_grows", "limited.smc_over_ctm", "no_step.no_step", "mass_low.walk",
+              "mass_low.ctm_change", "mass_low.smc_change", "mass_high.ctm_fails", "mass_high.smc_walks",
+              "passive_ankle.hzd")
+#: How the paper's ankle limits "99" and "95" are read: as fractions of each controller's own unlimited peak ankle
+#: torque (the study's default: the paper's peak, "just above 100", was at the ankle, ours is not), or as N m.
+ANKLE_READINGS = ("relative", "absolute")
 #: The rule parameters, stored in results.json beside the verdicts they decide.
 RULES = {"magnitude_factor": MAGNITUDE_FACTOR, "limit_effect": LIMIT_EFFECT, "peak_band": list(PEAK_BAND)}
 
@@ -54,6 +62,8 @@ class Claim:
         verdict: one of :data:`VERDICTS`.
         rule: how the verdict was decided.
         figures: the numbers behind ``ours`` (ratios, changes), so the report's numbers are all in results.json.
+        key: a stable identifier of the claim (one of :data:`CLAIM_KEYS`), the same whatever the figures, so
+            that one claim can be followed across configurations of the study.
     """
 
     experiment: str
@@ -62,6 +72,7 @@ class Claim:
     verdict: str
     rule: str
     figures: dict[str, float] = field(default_factory=dict)
+    key: str = ""
 
     @property
     def agrees(self) -> bool:
@@ -79,18 +90,25 @@ def _magnitude(ours_factor: float, paper_factor: float) -> tuple[bool, bool, flo
     return same_side, 1.0 / MAGNITUDE_FACTOR <= ratio <= MAGNITUDE_FACTOR, ratio
 
 
-def _magnitude_claim(experiment: str, claim: str, what: str, ours_factor: float, paper_factor: float,
+def _magnitude_claim(key: str, experiment: str, claim: str, what: str, ours_factor: float, paper_factor: float,
                      shown: str, tested: bool, why_not: str) -> Claim:
     rule = (f"direction and magnitude: agrees if on the paper's side of 1 and within a factor of "
             f"{MAGNITUDE_FACTOR} of its {paper_factor:.2f}; not tested if {why_not}")
     if not tested:
         return Claim(experiment, claim, f"{what}: not measured ({why_not})", NOT_TESTED, rule,
-                     {"paper_factor": paper_factor})
+                     {"paper_factor": paper_factor}, key)
     direction, size, ratio = _magnitude(ours_factor, paper_factor)
     text = (f"{what} {shown}: direction {'agrees' if direction else 'differs'}, "
             f"magnitude {ratio:.2f}x the paper's")
     return Claim(experiment, claim, text, _judge(direction and size), rule,
-                 {"ours_factor": ours_factor, "paper_factor": paper_factor, "magnitude_ratio": ratio})
+                 {"ours_factor": ours_factor, "paper_factor": paper_factor, "magnitude_ratio": ratio}, key)
+
+
+def _limit_experiment(ankle: dict[str, Any], which: str) -> str:
+    """The experiment's name for the "limited" or "no_step" ankle limit of results.json's ``ankle`` section."""
+    if ankle.get("reading", "relative") == "absolute":
+        return f"ankle limit {min(ankle[which + '_limit'].values()):.0f} N m"
+    return f"ankle limit {100 * ankle[which + '_fraction']:.0f}% of peak"
 
 
 def _limit_changed_tracking(limited: Outcome, unlimited: Outcome) -> bool:
@@ -120,17 +138,17 @@ def evaluate_claims(results: dict[str, Any], ankle_limited: Condition, ankle_no_
     walked = all(free[c].steps_completed >= n for c in both)
     claims.append(Claim("no torque limit", f"both controllers walk {PAPER['unlimited_steps']} steps",
                         f"CTM {free['ctm'].steps_completed}, SMC {free['smc'].steps_completed} of {n} steps",
-                        _judge(walked), f"agrees if CTM and SMC both complete all {n} steps"))
+                        _judge(walked), f"agrees if CTM and SMC both complete all {n} steps", key=CLAIM_KEYS[0]))
     peak = max(max(free[c].max_abs_torque) for c in both)
     lo, hi = (PAPER["peak_torque"] * b for b in PEAK_BAND)
     claims.append(Claim("no torque limit", f"peak torque just above {PAPER['peak_torque']:.0f} N m",
                         f"peak {peak:.1f} N m", _judge(lo <= peak <= hi),
                         f"agrees if the largest torque of CTM and SMC is within {lo:.0f} to {hi:.0f} N m",
-                        {"peak": peak}))
+                        {"peak": peak}, CLAIM_KEYS[1]))
     ratio = free["smc"].max_error / free["ctm"].max_error
-    claims.append(_magnitude_claim("no torque limit", f"SMC error about {PAPER['smc_over_ctm_error']:.0f}x CTM's",
-                                   "SMC/CTM max error", ratio, PAPER["smc_over_ctm_error"], f"{ratio:.2f}x",
-                                   walked, "either run fell"))
+    claims.append(_magnitude_claim(CLAIM_KEYS[2], "no torque limit",
+                                   f"SMC error about {PAPER['smc_over_ctm_error']:.0f}x CTM's", "SMC/CTM max error",
+                                   ratio, PAPER["smc_over_ctm_error"], f"{ratio:.2f}x", walked, "either run fell"))
     rise = []
     for c in both:
         early, late = free[c].per_step_early_error, free[c].per_step_late_error
@@ -139,15 +157,14 @@ def evaluate_claims(results: dict[str, Any], ankle_limited: Condition, ankle_no_
            "either walk has fewer than 2 steps"
     if min(free[c].steps_completed for c in both) < 2:
         claims.append(Claim("no torque limit", "errors rise after each impact and decay within the step",
-                            "fewer than 2 steps walked", NOT_TESTED, rule))
+                            "fewer than 2 steps walked", NOT_TESTED, rule, key=CLAIM_KEYS[3]))
     else:
         claims.append(Claim("no torque limit", "errors rise after each impact and decay within the step",
                             f"rise then decay in every step after the first: CTM {'yes' if rise[0] else 'no'}, "
-                            f"SMC {'yes' if rise[1] else 'no'}", _judge(all(rise)), rule))
+                            f"SMC {'yes' if rise[1] else 'no'}", _judge(all(rise)), rule, key=CLAIM_KEYS[3]))
 
     lim = results["ankle"]
-    fraction_pct = 100 * lim["limited_fraction"]
-    experiment = f"ankle limit {fraction_pct:.0f}% of peak"
+    experiment = _limit_experiment(lim, "limited")
     long_free = {c: get(c, UNLIMITED, long_n) for c in both}
     long_lim = {c: get(c, ankle_limited, long_n) for c in both}
     effective = all(_limit_changed_tracking(long_lim[c], long_free[c]) for c in both)
@@ -161,20 +178,19 @@ def evaluate_claims(results: dict[str, Any], ankle_limited: Condition, ankle_no_
                f"SMC {long_lim['smc'].steps_completed} ({long_lim['smc'].failure or 'no failure'})")
     if not effective:
         claims.append(Claim(experiment, "error grows step by step until a constraint is violated",
-                            f"{summary}; {why_not}", NOT_TESTED, rule))
+                            f"{summary}; {why_not}", NOT_TESTED, rule, key=CLAIM_KEYS[4]))
     else:
         grows = [long_lim[c].steps_completed < long_n and len(long_lim[c].per_step_max_error) >= 2
                  and long_lim[c].per_step_max_error[-1] > long_lim[c].per_step_max_error[0] for c in both]
         claims.append(Claim(experiment, "error grows step by step until a constraint is violated", summary,
-                            _judge(all(grows)), rule))
+                            _judge(all(grows)), rule, key=CLAIM_KEYS[4]))
     short_lim = {c: get(c, ankle_limited) for c in both}
     short_effective = all(_limit_changed_tracking(short_lim[c], free[c]) for c in both)
     ratio_l = short_lim["smc"].max_error / short_lim["ctm"].max_error
-    claims.append(_magnitude_claim(experiment, "SMC error about 50% above CTM's", "SMC/CTM max error", ratio_l,
-                                   PAPER["limited_smc_over_ctm_error"], f"{ratio_l:.2f}x", short_effective,
+    claims.append(_magnitude_claim(CLAIM_KEYS[5], experiment, "SMC error about 50% above CTM's", "SMC/CTM max error",
+                                   ratio_l, PAPER["limited_smc_over_ctm_error"], f"{ratio_l:.2f}x", short_effective,
                                    "the limit did not change the tracking"))
 
-    no_step_pct = 100 * lim["no_step_fraction"]
     no_step = {c: get(c, ankle_no_step) for c in both}
     thresholds = lim["thresholds"]
     text = (f"CTM {no_step['ctm'].steps_completed}, SMC {no_step['smc'].steps_completed} steps; one step needs: CTM "
@@ -182,9 +198,9 @@ def evaluate_claims(results: dict[str, Any], ankle_limited: Condition, ankle_no_
             f"{thresholds['smc']['one_step']['fraction_of_peak']:.2f} P")
     rule = "agrees if neither completes a step; not tested if the limit never clipped a torque"
     bound = all(no_step[c].saturated_samples > 0 for c in both)
-    claims.append(Claim(f"ankle limit {no_step_pct:.0f}% of peak or below", "neither controller completes one step",
+    claims.append(Claim(f"{_limit_experiment(lim, 'no_step')} or below", "neither controller completes one step",
                         text, _judge(max(o.steps_completed for o in no_step.values()) == 0) if bound else NOT_TESTED,
-                        rule))
+                        rule, key=CLAIM_KEYS[6]))
 
     low, high = (mass_condition(s) for s in results["settings"]["mass_scales"])
     at_low = {c: get(c, low) for c in both}
@@ -192,22 +208,24 @@ def evaluate_claims(results: dict[str, Any], ankle_limited: Condition, ankle_no_
     claims.append(Claim(f"plant at {low_pct:.0f}%", f"both walk {PAPER['unlimited_steps']} steps",
                         f"CTM {at_low['ctm'].steps_completed}, SMC {at_low['smc'].steps_completed} of {n}",
                         _judge(min(o.steps_completed for o in at_low.values()) >= n),
-                        f"agrees if CTM and SMC both complete all {n} steps"))
-    for c, key in (("ctm", "mass_090_ctm_error_change"), ("smc", "mass_090_smc_error_change")):
+                        f"agrees if CTM and SMC both complete all {n} steps", key=CLAIM_KEYS[7]))
+    for c, key, claim_key in (("ctm", "mass_090_ctm_error_change", CLAIM_KEYS[8]),
+                               ("smc", "mass_090_smc_error_change", CLAIM_KEYS[9])):
         change = at_low[c].max_error / free[c].max_error - 1.0
         paper = PAPER[key]
         tested = at_low[c].steps_completed >= n and free[c].steps_completed >= n
-        claims.append(_magnitude_claim(f"plant at {low_pct:.0f}%", f"{c.upper()} max error {100 * paper:+.0f}% vs "
-                                       "nominal", f"{c.upper()} max error change", 1.0 + change, 1.0 + paper,
+        claims.append(_magnitude_claim(claim_key, f"plant at {low_pct:.0f}%",
+                                       f"{c.upper()} max error {100 * paper:+.0f}% vs nominal",
+                                       f"{c.upper()} max error change", 1.0 + change, 1.0 + paper,
                                        f"{100 * change:+.1f}%", tested, "either run fell"))
     at_high = {c: get(c, high) for c in both}
     high_pct = 100 * high.mass_scale
     claims.append(Claim(f"plant at {high_pct:.0f}%", f"CTM completes {PAPER['mass_110_ctm_steps']} step",
                         f"CTM {at_high['ctm'].steps_completed} of {n}", _judge(at_high["ctm"].steps_completed < n),
-                        f"agrees if CTM fails before completing {n} steps"))
+                        f"agrees if CTM fails before completing {n} steps", key=CLAIM_KEYS[10]))
     claims.append(Claim(f"plant at {high_pct:.0f}%", f"SMC completes all {PAPER['mass_110_smc_steps']}",
                         f"SMC {at_high['smc'].steps_completed} of {n}", _judge(at_high["smc"].steps_completed >= n),
-                        f"agrees if SMC completes all {n} steps"))
+                        f"agrees if SMC completes all {n} steps", key=CLAIM_KEYS[11]))
     claims.append(passive_ankle_claim(results))
     return claims
 
@@ -221,12 +239,13 @@ def passive_ankle_claim(results: dict[str, Any]) -> Claim:
     section = results.get("hzd")
     zero_row = next((row for row in results["ankle"]["sweep"] if row["fraction"] == 0.0), None)
     if not section or zero_row is None:
-        return Claim(experiment, claim, "not measured (no HZD section or no 0 N m row)", NOT_TESTED, rule)
+        return Claim(experiment, claim, "not measured (no HZD section or no 0 N m row)", NOT_TESTED, rule,
+                     key=CLAIM_KEYS[12])
     n, long_n = results["settings"]["steps"], results["settings"]["long_steps"]
     hzd_steps = StudyResults(results).outcome("hzd", ZERO_ANKLE, long_n).steps_completed
     ctm, smc = zero_row["ctm"]["steps_completed"], zero_row["smc"]["steps_completed"]
     ours = f"HZD {hzd_steps} of {long_n} steps; CTM {ctm}, SMC {smc} of {n}"
     verdict = AGREES if hzd_steps >= long_n and ctm < n and smc < n else DIFFERS
     return Claim(experiment, claim, ours, verdict, rule,
-                 {"hzd_steps": hzd_steps, "ctm_steps": ctm, "smc_steps": smc})
+                 {"hzd_steps": hzd_steps, "ctm_steps": ctm, "smc_steps": smc}, CLAIM_KEYS[12])
 

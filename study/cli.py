@@ -308,18 +308,34 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 def cmd_reproduce(args: argparse.Namespace) -> int:
     """Rerun the paper's whole study and write the report."""
     from kneewalker.study.claims import AGREES, DIFFERS, NOT_TESTED, VERDICTS
+    from kneewalker.study.ensemble import StudyChoices, ensemble_design
     from kneewalker.study.paper import QUICK, reproduce
 
     _output_folder(args.output)
     reduced = QUICK if args.quick else {"steps": args.steps, "long_steps": args.long_steps}
+    design = ensemble_design(StudyChoices(fit=args.fit, clock=args.clock)) if args.ensemble else None
+    if args.scheduler and not args.ensemble:
+        raise InvalidArgumentError("--scheduler distributes the ensemble's configurations: it needs --ensemble")
     results = reproduce(args.output, urdf=args.urdf, workers=args.workers, html=not args.no_html, fit=args.fit,
-                        backend=args.backend, clock=args.clock, progress=_progress, **reduced)
+                        backend=args.backend, clock=args.clock, ensemble=design, scheduler=args.scheduler,
+                        progress=_progress, **reduced)
     claims = results["claims"]
     counts = {v: sum(c["verdict"] == v for c in claims) for v in VERDICTS}
     print(f"paper claims: {counts[AGREES]} agree, {counts[DIFFERS]} differ, {counts[NOT_TESTED]} not tested "
           f"(of {len(claims)}; rules in the report)")
     for c in claims:
-        print(f"  [{c['verdict']}] {c['experiment']}: {c['claim']} -- ours: {c['ours']}")
+        r = c.get("robustness")
+        word = f", {r['word']} ({r['agrees']}/{r['of']} agree)" if r else ""
+        print(f"  [{c['verdict']}{word}] {c['experiment']}: {c['claim']} -- ours: {c['ours']}")
+        if r and r["remedy"]:
+            print(f"      over the ensemble: {r['remedy']}")
+    if design is None:
+        print(f"robustness over numerical choices: not run (it does not fit reproduce's time budget); "
+              f"`kneewalker reproduce --ensemble` reruns every claim over {len(ensemble_design())} configurations")
+    else:
+        e = results["ensemble"]
+        print(f"ensemble: {len(e['configurations'])} configurations in {e['wall_time']:.1f} s; "
+              f"{sum(r['word'] == 'robust' for r in e['robustness'])} of {len(e['robustness'])} claims robust")
     figures = sum(name.endswith(".png") for name in results["files"])
     others = len(results["files"]) - figures
     print(f"wrote {args.output / 'report.md'}, {args.output / 'results.json'}, {figures} figures"
@@ -468,7 +484,8 @@ def build_parser() -> argparse.ArgumentParser:
         description="Planar biped with knees and rolling feet: model, gait optimization, "
                     "CTM/SMC/QP tracking control, the paper's study and a browser viewer.",
         epilog="examples:\n"
-               "  kneewalker reproduce -o out          the paper's whole study (about 40 s)\n"
+               "  kneewalker reproduce -o out          the paper's whole study (about 10 s once compiled)\n"
+               "  kneewalker reproduce --ensemble      ... and every claim over the admissible numerical choices\n"
                "  kneewalker gait -o gait.json         plan the default gait\n"
                "  kneewalker simulate --controller smc --mass-scale 1.1 --plot smc.png\n"
                "  kneewalker view --html walk.html     a walk you can open in any browser\n"
@@ -521,8 +538,9 @@ def build_parser() -> argparse.ArgumentParser:
                       help="plan a family by continuation over walking speeds (m/s; STOP included) at --step-length,"
                            " each with step time = step length / speed; writes GAIT_<speed>mps.json beside -o")
     gait.add_argument("--fit", choices=FITS, default=defaults.fit,
-                      help="polynomial fit: the paper's least squares (default), or least squares held to the "
-                           "periodic start/end states, so steps start without the fit's impact mismatch")
+                      help="polynomial fit: the paper's least squares over the whole step (default), the same held "
+                           "to the periodic start/end states so steps start without the fit's impact mismatch "
+                           "(endpoints), or least squares at the grid nodes, which moves with the mesh (nodes)")
     gait.add_argument("-o", "--output", type=Path, default=DEFAULT_GAIT_PATH,
                       help=f"output gait JSON (default ./{DEFAULT_GAIT_PATH})")
     gait.add_argument("--plot", type=Path, metavar="PNG", help="also draw the gait as a stick-figure tile")
@@ -565,7 +583,14 @@ def build_parser() -> argparse.ArgumentParser:
                      help="a reduced study through the same code (2 and 3 steps, 2 sweep limits, coarse thresholds): "
                           "a smoke test in about 15 s")
     rep.add_argument("--fit", choices=FITS, default="least-squares",
-                     help="gait polynomial fit: the paper's least squares (default) or held to the periodic states")
+                     help="gait polynomial fit: the paper's least squares over the step (default), held to the "
+                          "periodic states (endpoints), or least squares at the grid nodes (nodes, earlier releases)")
+    rep.add_argument("--ensemble", action="store_true",
+                     help="also rerun the headline figures and every claim over an ensemble of admissible choices "
+                          "(fit, first mesh, tolerance, control rate, clock, reading of the 99/95 ankle limits, SMC "
+                          "boundary layer: one at a time, plus fit x mesh) and mark each claim robust or fragile")
+    rep.add_argument("--scheduler", metavar="ADDRESS",
+                     help="with --ensemble, run its configurations on a Dask cluster, e.g. tcp://127.0.0.1:8786")
 
     sw = add("sweep", cmd_sweep, "robustness map: steps walked over controllers x ankle limits x plant mass "
                                  "scales, on local processes or a Dask cluster; resumes an interrupted sweep")

@@ -11,7 +11,9 @@ Experiments, each with computed torque, sliding mode and the torque QP:
 4. limit-cycle stability: Floquet multipliers of each controller's step-to-step map;
 5. beyond the paper, walking with a passive ankle: hybrid zero dynamics on its own gait, beside the
    three at an ankle limit of 0 N m (:mod:`kneewalker.study.passive_ankle`);
-6. the ankle thresholds again on the other control clock (event or fixed).
+6. the ankle thresholds again on the other control clock (event or fixed);
+7. with ``ensemble``, the headline figures and every claim again over an ensemble of admissible numerical
+   choices (:mod:`kneewalker.study.ensemble`): each figure with its spread, each claim robust or fragile.
 
 Everything is written to the output folder: ``results.json`` (every number),
 ``report.md`` (tables and the paper's claims, each marked agrees/differs with
@@ -25,15 +27,16 @@ import contextlib
 import json
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from concurrent.futures import Executor, Future
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from kneewalker.study.claims import PAPER, RULES, VERDICTS, evaluate_claims
+from kneewalker.study.ensemble import StudyChoices
 from kneewalker.study.parallel import Job, Payload, ProgressBar, run_calls, run_jobs, worker_pool
 from kneewalker.study.passive_ankle import (
     BASIN_OFFSETS,
@@ -45,9 +48,15 @@ from kneewalker.study.passive_ankle import (
     zero_ankle_mass,
 )
 from kneewalker.study.records import (
+    ANKLE_LIMITED,
+    ANKLE_NO_STEP,
+    MASS_HIGH,
+    MASS_LOW,
+    MASS_SCALES,
+    PAPER_LIMIT_FRACTION,
+    PAPER_NO_STEP_FRACTION,
     UNLIMITED,
     ZERO_ANKLE,
-    Condition,
     Scenario,
     StudyResults,
     ankle_condition,
@@ -65,24 +74,15 @@ from kneewalker.walker import validate
 from kneewalker.walker.biped import Biped
 from kneewalker.walker.defaults import DEFAULT_CONTROL_RATE
 from kneewalker.walker.files import write_text_atomic
-from kneewalker.walker.result import SimResult
+from kneewalker.walker.result import IMPACT_WINDOW, SimResult
 from kneewalker.walker.simulator import BACKENDS, CLOCKS
 
 #: Ankle limits of the sweep, as fractions of the unlimited peak ankle torque.
 SWEEP_FRACTIONS = (1.0, 0.99, 0.97, 0.95, 0.9, 0.85, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3, 0.2, 0.1, 0.0)
-#: The paper's "99 N m" limit relative to its ~100 N m unlimited peak.
-PAPER_LIMIT_FRACTION = 0.99
-#: The paper's "95 N m or below" relative to its ~100 N m peak.
-PAPER_NO_STEP_FRACTION = 0.95
-MASS_SCALES = (0.9, 1.1)
 #: ``reproduce(**QUICK)``: the whole study through the same code, reduced to a smoke test.
 QUICK = {"steps": 2, "long_steps": 3, "sweep_fractions": (1.0, 0.5, 0.0), "threshold_tolerance": 2.0,
          "floquet_settle_steps": 3, "basin_speeds": (0.9, 1.1), "basin_offsets": (0.0,)}
 
-ANKLE_LIMITED = Condition("ankle_limited", "ankle limit near the peak", ankle_fraction=PAPER_LIMIT_FRACTION)
-ANKLE_NO_STEP = Condition("ankle_no_step", "ankle limit below the paper's one-step bound",
-                          ankle_fraction=PAPER_NO_STEP_FRACTION)
-MASS_LOW, MASS_HIGH = (mass_condition(s) for s in MASS_SCALES)
 
 
 
@@ -189,12 +189,45 @@ def render_report(results: dict[str, Any]) -> str:
               "did not change the tracking, a run that fell before the compared figure existed). Magnitudes agree "
               f"within a factor of {results['verdict_rules']['magnitude_factor']} of the paper's figure, judged "
               "apart from the direction.", "",
-              "| experiment | paper | ours | verdict | rule |", "|---|---|---|---|---|"]
+              "| experiment | paper | ours | verdict | over the ensemble | rule |", "|---|---|---|---|---|---|"]
     for claim in claims:
+        r = claim.get("robustness")
+        spread = f"{r['word']}, agrees in {r['agrees']} of {r['of']}" if r else "-"
         lines.append(f"| {claim['experiment']} | {claim['claim']} | {claim['ours']} | **{claim['verdict']}** | "
-                     f"{claim['rule']} |")
-    lines += ["", f"Wall time {results['wall_time']:.1f} s.", ""]
+                     f"{spread} | {claim['rule']} |")
+    lines += ["", *_peak_split_section(results)]
+    if results.get("ensemble"):
+        from kneewalker.study.ensemble import EnsembleResult, render_ensemble
+
+        lines += render_ensemble(EnsembleResult.from_dict(results["ensemble"]))
+    else:
+        lines += ["## Robustness over numerical choices", "",
+                  "Not run: `kneewalker reproduce --ensemble` reruns the headline figures and every claim over "
+                  "the fit, the first mesh, the tolerance, the control rate and clock, the reading of the ankle "
+                  "limits and SMC's boundary layer, and marks each claim robust or fragile.", ""]
+    lines += [f"Wall time {results['wall_time']:.1f} s.", ""]
     return "\n".join(lines)
+
+
+def _peak_split_section(results: dict[str, Any]) -> list[str]:
+    """Where each controller's unlimited peak torques occur: just after an impact, or mid-step."""
+    n = results["settings"]["steps"]
+    study = StudyResults(results)
+    lines = ["## What the peak torques measure", "",
+             f"Each controller's largest torques over {n} steps without a limit, split into the first "
+             f"{results['settings']['impact_window']} s after each touchdown (the impact's kick: the tracked step "
+             "starts with the fit's impact mismatch) and the rest of the step (N m, ankle / stance knee / hip / swing "
+             "knee):", "",
+             "| controller | after impact | rest of the step | the peak is |", "|---|---|---|---|"]
+    for c in CONTROLLERS:
+        r = study.outcome(c, UNLIMITED)
+        if not r.max_abs_torque_after_impact:
+            continue
+        where = "an impact kick" if max(r.max_abs_torque_after_impact) > max(r.max_abs_torque_mid_step) else \
+            "mid-step"
+        lines.append(f"| {c.upper()} | {_fmt_list(r.max_abs_torque_after_impact, 1)} | "
+                     f"{_fmt_list(r.max_abs_torque_mid_step, 1)} | {where} |")
+    return [*lines, ""]
 
 
 #: A figure to draw: ``function(*args, **kwargs)`` returns the path written.
@@ -283,6 +316,7 @@ def reproduce(out_dir: str | Path, *, steps: int = 4, long_steps: int = 20, urdf
               threshold_tolerance: float = 0.25, html: bool = True, floquet_settle_steps: int = 12,
               fit: str = "least-squares", backend: str = "auto", clock: str = "event",
               basin_speeds: tuple[float, ...] = BASIN_SPEEDS, basin_offsets: tuple[float, ...] = BASIN_OFFSETS,
+              ensemble: Sequence[StudyChoices] | None = None, scheduler: str | None = None,
               progress: Callable[[str], None] | None = None) -> dict[str, Any]:
     """Run the whole study and write its files; returns the results dictionary (results.json).
 
@@ -301,6 +335,9 @@ def reproduce(out_dir: str | Path, *, steps: int = 4, long_steps: int = 20, urdf
         clock: the controllers' clock, "event" or "fixed" (see :class:`kneewalker.walker.Simulator`); the
             ankle thresholds are also measured on the other one.
         basin_speeds, basin_offsets: the HZD basin probe's starts (see :mod:`kneewalker.study.passive_ankle`).
+        ensemble: configurations to rerun the headline figures and claims over (the first is compared with the
+            others; :func:`kneewalker.study.ensemble.ensemble_design` makes the standard one); None: none.
+        scheduler: a Dask scheduler's address for the ensemble's configurations (the rest runs locally).
         progress: called with a line of text as each stage starts.
     """
     from kneewalker.planning import optimize_gait
@@ -327,7 +364,8 @@ def reproduce(out_dir: str | Path, *, steps: int = 4, long_steps: int = 20, urdf
                          "threshold_tolerance": threshold_tolerance, "controllers": list(CONTROLLERS),
                          "floquet_settle_steps": floquet_settle_steps, "mass_scales": list(MASS_SCALES),
                          "control_rate": DEFAULT_CONTROL_RATE, "backend": backend, "clock": clock,
-                         "basin_speeds": list(basin_speeds), "basin_offsets": list(basin_offsets)},
+                         "basin_speeds": list(basin_speeds), "basin_offsets": list(basin_offsets),
+                         "impact_window": IMPACT_WINDOW},
             "walker": {"name": biped.body.name, "urdf": str(biped.urdf_path), "total_mass": biped.total_mass,
                        "leg_length": biped.body.leg_length, "foot_radius": biped.foot_radius},
             "gait": {"cost": gait.cost, "method": gait.method, "fit": gait.fit, "segments": gait.segments,
@@ -342,6 +380,8 @@ def reproduce(out_dir: str | Path, *, steps: int = 4, long_steps: int = 20, urdf
             "paper": PAPER, "scenarios": {},
         }
         _study(out, biped, gait, payload, results, html, pool, progress, hzd_gait_future)
+        if ensemble:
+            _ensemble(out, biped, list(ensemble), results, pool, scheduler, progress)
     results["wall_time"] = time.perf_counter() - t_start
     write_text_atomic(out / "results.json", json.dumps(_finite(results), indent=1))
     write_text_atomic(out / "report.md", render_report(results))
@@ -363,8 +403,7 @@ def _study(out: Path, biped: Biped, gait, payload: Payload, results: dict[str, A
 
     def job(scenario: Scenario, keep_series: bool = False) -> Job:
         cond = scenario.condition
-        limit = None if cond.ankle_fraction is None else \
-            0.0 if cond.ankle_fraction == 0.0 else cond.ankle_fraction * peak[scenario.controller]
+        limit = cond.limit_for(peak.get(scenario.controller, math.nan))
         return Job(scenario.controller, limit, cond.mass_scale, scenario.steps, keep_series=keep_series)
 
     def run(scenarios: list[Scenario], label: str, with_series: set[Scenario] = frozenset(),
@@ -468,7 +507,7 @@ def _study(out: Path, biped: Biped, gait, payload: Payload, results: dict[str, A
 
     other = "fixed" if payload.clock == "event" else "event"
     _say(progress, f"[7/8] ankle thresholds on the {other} clock")
-    other_payload = Payload(payload.urdf, payload.gait, payload.backend, other)
+    other_payload = replace(payload, clock=other)
     other_peaks = {}
     for done, outcome in run_jobs([Job(c, None, 1.0, steps) for c in CONTROLLERS], other_payload, workers=workers,
                                   pool=pool):
@@ -483,6 +522,28 @@ def _study(out: Path, biped: Biped, gait, payload: Payload, results: dict[str, A
     drawing += _draw(_passive_ankle_figures(out, series, results, vc), pool)
     files = [item.result() if isinstance(item, Future) else item for item in drawing]
     results["files"] = sorted(Path(f).name for f in files)
+
+
+def _ensemble(out: Path, biped: Biped, design: list[StudyChoices], results: dict[str, Any], pool: Executor | None,
+              scheduler: str | None, progress: Callable[[str], None] | None) -> None:
+    """Stage 9 of :func:`reproduce`: the ensemble, its figures, and each claim's robustness beside its verdict."""
+    from kneewalker.study.ensemble import run_ensemble, spread_figure, verdict_matrix_figure
+
+    s = results["settings"]
+    bar = ProgressBar("      configurations") if progress is not None else None
+    result = run_ensemble(str(biped.urdf_path), design, steps=s["steps"], long_steps=s["long_steps"],
+                          threshold_tolerance=s["threshold_tolerance"], backend=s["backend"], pool=pool,
+                          scheduler=scheduler, progress=progress,
+                          on_configuration=bar)
+    results["ensemble"] = result.to_dict()
+    words = {r.key: r for r in result.robustness()}
+    for claim in results["claims"]:
+        r = words.get(claim["key"])
+        if r is not None:
+            claim["robustness"] = {"word": r.word, "agrees": r.agrees, "of": len(r.verdicts), "remedy": r.remedy}
+    files = [verdict_matrix_figure(result, out / "fig_ensemble_verdicts.png"),
+             spread_figure(result, out / "fig_ensemble_spread.png")]
+    results["files"] = sorted({*results["files"], *(Path(f).name for f in files)})
 
 
 def _finite(obj: Any) -> Any:

@@ -20,28 +20,34 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from kneewalker.study.records import Outcome
+from kneewalker.study.records import PAPER_SMC_EPSILON, Outcome
+from kneewalker.walker.defaults import DEFAULT_CONTROL_RATE
 from kneewalker.walker.errors import InvalidArgumentError, WalkerError
 
 
 @dataclass(frozen=True)
 class Payload:
-    """What a worker needs to rebuild the study context: the walker URDF, the gait and the simulator backend."""
+    """What a worker needs to rebuild the study context: the walker URDF, the gait, and how runs are simulated
+    and controlled (see :class:`kneewalker.study.StudyContext`)."""
 
     urdf: str
     gait: dict
     backend: str = "auto"
     clock: str = "event"
+    control_rate: float = DEFAULT_CONTROL_RATE
+    smc_epsilon: float = PAPER_SMC_EPSILON
 
     @classmethod
-    def of(cls, biped, gait, backend: str = "auto", clock: str = "event") -> Payload:
+    def of(cls, biped, gait, backend: str = "auto", clock: str = "event", control_rate: float = DEFAULT_CONTROL_RATE,
+           smc_epsilon: float = PAPER_SMC_EPSILON) -> Payload:
         """The payload of a walker and a :class:`kneewalker.planning.Gait`."""
-        return cls(str(biped.urdf_path), gait.to_dict(), backend, clock)
+        return cls(str(biped.urdf_path), gait.to_dict(), backend, clock, float(control_rate), float(smc_epsilon))
 
     @property
     def key(self) -> str:
-        """Fingerprint of the payload (URDF path + gait content + backend)."""
-        blob = json.dumps(self.gait["polynomial"]["coefficients"]) + self.urdf + self.backend + self.clock
+        """Fingerprint of the payload (URDF path + gait content + how runs are simulated and controlled)."""
+        blob = (json.dumps(self.gait["polynomial"]["coefficients"]) + self.urdf + self.backend + self.clock
+                + repr(self.control_rate) + repr(self.smc_epsilon))
         return hashlib.sha1(blob.encode()).hexdigest()[:16]
 
 
@@ -76,7 +82,7 @@ def context_for(payload: Payload):
     key = payload.key
     if key not in _CONTEXTS:
         _CONTEXTS[key] = StudyContext(Biped.from_urdf(payload.urdf), Gait.from_dict(payload.gait), payload.backend,
-                                      payload.clock)
+                                      payload.clock, payload.control_rate, payload.smc_epsilon)
     return _CONTEXTS[key]
 
 
@@ -120,13 +126,63 @@ def run_calls(function: Callable[..., Any], calls: list[dict[str, Any]], payload
     Args:
         pool: an executor to use (left running); otherwise one is made for ``workers`` processes.
     """
+    tasks = [{"function": function, "payload": payload, "kwargs": kw} for kw in calls]
+    return map_tasks(call_with_context, tasks, workers=workers, pool=pool)
+
+
+def map_tasks(function: Callable[..., Any], calls: list[dict[str, Any]], *, workers: int | None = None,
+              scheduler: str | None = None, pool: Executor | None = None,
+              progress: Callable[[int, int], None] | None = None) -> list[Any]:
+    """``function(**kwargs)`` for each kwargs in ``calls`` (a picklable module-level function); results in order.
+
+    Args:
+        workers: local worker processes (default: one per core; 1 runs in this process).
+        scheduler: address of a Dask distributed scheduler (then ``workers`` and ``pool`` are ignored).
+        pool: an executor to use (left running) instead of new local processes.
+        progress: called with (done, total) as calls finish.
+    """
+    total = len(calls)
+    out: list[Any] = [None] * total
+
+    def collect(futures: dict[Any, int], completed: Callable[[Any], Iterable[Any]]) -> list[Any]:
+        for done, future in enumerate(completed(futures), 1):
+            out[futures[future]] = future.result()
+            if progress:
+                progress(done, total)
+        return out
+
+    if scheduler is not None:
+        client, dask_completed = _dask_client(scheduler)
+        try:
+            return collect({client.submit(function, pure=False, **kw): i for i, kw in enumerate(calls)},
+                           dask_completed)
+        finally:
+            client.close()
+    if pool is None and ((workers or os.cpu_count() or 1) <= 1 or total <= 1):
+        for i, kw in enumerate(calls):
+            out[i] = function(**kw)
+            if progress:
+                progress(i + 1, total)
+        return out
     if pool is not None:
-        return list(pool.map(call_with_context, [function] * len(calls), [payload] * len(calls), calls))
-    workers = workers or os.cpu_count() or 1
-    if workers <= 1 or len(calls) <= 1:
-        return [call_with_context(function, payload, kw) for kw in calls]
-    with ProcessPoolExecutor(max_workers=min(workers, len(calls)), initializer=_single_threaded_worker) as own:
-        return list(own.map(call_with_context, [function] * len(calls), [payload] * len(calls), calls))
+        return collect({pool.submit(function, **kw): i for i, kw in enumerate(calls)}, as_completed)
+    size = min(workers or os.cpu_count() or 1, total)
+    with ProcessPoolExecutor(max_workers=size, initializer=_single_threaded_worker) as own:
+        return collect({own.submit(function, **kw): i for i, kw in enumerate(calls)}, as_completed)
+
+
+def _dask_client(scheduler: str):
+    """A Dask client of ``scheduler`` and Dask's ``as_completed``, or a one-line error."""
+    try:
+        from distributed import Client
+        from distributed import as_completed as dask_completed
+    except ImportError as exc:  # the 'distributed' extra
+        raise InvalidArgumentError("--scheduler needs Dask: pip install 'kneewalker[distributed]'") from exc
+    try:
+        client = Client(scheduler, timeout="10s")
+    except (OSError, TimeoutError, ValueError, TypeError) as exc:  # unreachable, or not an address at all
+        raise WalkerError(f"cannot reach the Dask scheduler at {scheduler!r} ({str(exc).splitlines()[0]})") from exc
+    return client, dask_completed
 
 
 def _single_threaded_worker() -> None:
@@ -152,16 +208,7 @@ def run_jobs(jobs: Iterable[Job], payload: Payload, *, workers: int | None = Non
     total = len(jobs)
     done = 0
     if scheduler is not None:
-        try:
-            from distributed import Client
-            from distributed import as_completed as dask_completed
-        except ImportError as exc:  # the 'distributed' extra
-            raise InvalidArgumentError("--scheduler needs Dask: pip install 'kneewalker[distributed]'") from exc
-        try:
-            client = Client(scheduler, timeout="10s")
-        except (OSError, TimeoutError, ValueError, TypeError) as exc:  # unreachable, or not an address at all
-            raise WalkerError(f"cannot reach the Dask scheduler at {scheduler!r} ({str(exc).splitlines()[0]})") \
-                from exc
+        client, dask_completed = _dask_client(scheduler)
         try:
             remote = client.scatter(payload, broadcast=True)
             futures = {client.submit(run_job, job, remote, pure=False): job for job in jobs}

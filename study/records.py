@@ -8,12 +8,15 @@ number of steps; its :class:`Outcome` is the summary of the run. In
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
 import numpy as np
 
 from kneewalker.walker.result import SimResult
+
+#: rad/s, the paper's SMC boundary layer epsilon (section III.B).
+PAPER_SMC_EPSILON = 0.5
 
 
 @dataclass(frozen=True)
@@ -24,14 +27,25 @@ class Condition:
         name: stable identifier (results.json keys and figure names).
         title: human-readable, for the report.
         ankle_fraction: ankle torque limit as a fraction of the controller's own
-            unlimited peak ankle torque; None = no limit.
+            unlimited peak ankle torque; None = no limit (unless ``ankle_limit`` is set).
         mass_scale: the plant's masses and inertias relative to the controller's model.
+        ankle_limit: N m, an absolute ankle torque limit, the same for every controller (the paper's
+            "99" read as N m); used instead of ``ankle_fraction`` when set.
     """
 
     name: str
     title: str
     ankle_fraction: float | None = None
     mass_scale: float = 1.0
+    ankle_limit: float | None = None
+
+    def limit_for(self, peak: float) -> float | None:
+        """The ankle limit (N m) for a controller whose unlimited peak ankle torque is ``peak`` (N m)."""
+        if self.ankle_limit is not None:
+            return float(self.ankle_limit)
+        if self.ankle_fraction is None:
+            return None
+        return 0.0 if self.ankle_fraction == 0.0 else self.ankle_fraction * peak
 
 
 def mass_condition(scale: float) -> Condition:
@@ -45,6 +59,23 @@ def ankle_condition(fraction: float) -> Condition:
 
 
 UNLIMITED = Condition("unlimited", "no torque limit")
+#: The paper's "99 N m" limit relative to its ~100 N m unlimited peak.
+PAPER_LIMIT_FRACTION = 0.99
+#: The paper's "95 N m or below" relative to its ~100 N m peak.
+PAPER_NO_STEP_FRACTION = 0.95
+#: N m, the paper's two ankle limits as it wrote them.
+PAPER_LIMIT_NM, PAPER_NO_STEP_NM = 99.0, 95.0
+#: The plants of the uncertainty experiment: masses and inertias at 90% and 110%.
+MASS_SCALES = (0.9, 1.1)
+#: The paper's "99" and "95" read as fractions of each controller's own unlimited peak ankle torque (the default).
+ANKLE_LIMITED = Condition("ankle_limited", "ankle limit near the peak", ankle_fraction=PAPER_LIMIT_FRACTION)
+ANKLE_NO_STEP = Condition("ankle_no_step", "ankle limit below the paper's one-step bound",
+                          ankle_fraction=PAPER_NO_STEP_FRACTION)
+#: The same two limits read as the paper's N m.
+ANKLE_LIMITED_NM = Condition("ankle_limited", f"ankle limit {PAPER_LIMIT_NM:.0f} N m", ankle_limit=PAPER_LIMIT_NM)
+ANKLE_NO_STEP_NM = Condition("ankle_no_step", f"ankle limit {PAPER_NO_STEP_NM:.0f} N m",
+                             ankle_limit=PAPER_NO_STEP_NM)
+MASS_LOW, MASS_HIGH = (mass_condition(s) for s in MASS_SCALES)
 #: The ankle limited to 0 N m: an unpowered ankle.
 ZERO_ANKLE = Condition("ankle_zero", "no ankle torque (limit 0 N m)", ankle_fraction=0.0)
 
@@ -71,7 +102,9 @@ class Outcome:
     ``per_step_early_error`` and ``per_step_late_error`` are the largest error norms
     in the first 20% and the last 10% of each step: the rise after an impact and the decay.
     ``saturated_samples`` counts the control periods in which the simulator clipped the
-    commanded torques to their limits.
+    commanded torques to their limits. ``max_abs_torque_after_impact`` and ``max_abs_torque_mid_step``
+    split ``max_abs_torque`` into the first 20 ms of each step (the impact's kick: each step starts at a
+    touchdown) and the rest (:meth:`kneewalker.walker.SimResult.peak_torques`).
     """
 
     steps_completed: int
@@ -94,6 +127,8 @@ class Outcome:
     per_step_early_error: list[float]
     per_step_late_error: list[float]
     impacts: list[dict[str, Any]]
+    max_abs_torque_after_impact: list[float] = field(default_factory=list)
+    max_abs_torque_mid_step: list[float] = field(default_factory=list)
 
     @classmethod
     def of(cls, result: SimResult) -> Outcome:
@@ -101,6 +136,7 @@ class Outcome:
         m = result.metrics()
         steps = result.step_slices()
         norms = [np.linalg.norm(result.error[s], axis=1) for s in steps]
+        peaks = result.peak_torques()
         return cls(
             steps_completed=m["steps_completed"], steps_requested=m["steps_requested"], failure=m["failure"],
             failure_time=m["failure_time"], failure_detail=None if result.failure is None else result.failure.detail,
@@ -113,12 +149,14 @@ class Outcome:
             per_step_early_error=[float(n[: max(1, len(n) // 5)].max()) for n in norms],
             per_step_late_error=[float(n[-max(1, len(n) // 10):].max()) for n in norms],
             impacts=[{"time": e.time, "energy_lost": e.energy_lost, "impulse": list(e.impulse)}
-                     for e in result.impacts])
+                     for e in result.impacts],
+            max_abs_torque_after_impact=list(peaks.after_impact), max_abs_torque_mid_step=list(peaks.mid_step))
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> Outcome:
-        """From :meth:`to_dict` output (as stored in results.json); extra keys are ignored."""
-        return cls(**{f.name: data[f.name] for f in fields(cls)})
+        """From :meth:`to_dict` output (as stored in results.json); extra keys are ignored, and the peak split
+        of files written before it existed is left empty."""
+        return cls(**{f.name: data[f.name] for f in fields(cls) if f.name in data})
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dictionary."""

@@ -10,7 +10,9 @@ import numpy as np
 
 from kneewalker.control import ComputedTorque, SlidingMode, TorqueQP
 from kneewalker.control.hybrid_zero_dynamics import HybridZeroDynamics
+from kneewalker.study.records import PAPER_SMC_EPSILON
 from kneewalker.walker.biped import Biped
+from kneewalker.walker.defaults import DEFAULT_CONTROL_RATE
 from kneewalker.walker.errors import InvalidArgumentError
 from kneewalker.walker.result import SimResult
 from kneewalker.walker.simulator import Simulator
@@ -27,7 +29,7 @@ CONTROLLER_NAMES = {"ctm": "computed torque", "smc": "sliding mode", "qp": "torq
 #: dynamics as fast as CTM's error dynamics.
 CONTROLLER_SETTINGS = {
     "ctm": {"omega_n": 40.0},
-    "smc": {"omega_n": 15.0, "epsilon": 0.5, "eta_c": 1.0, "K": [21.0, 16.0, 5.0, 5.0]},
+    "smc": {"omega_n": 15.0, "epsilon": PAPER_SMC_EPSILON, "eta_c": 1.0, "K": [21.0, 16.0, 5.0, 5.0]},
     "qp": {"omega_n": 40.0},
     HZD: {"omega_n": 40.0},
 }
@@ -49,7 +51,7 @@ def passive_ankle_constraints(gait) -> VirtualConstraints:
 
 
 def make_controller(kind: str, biped: Biped, gait, *, omega_n: float | None = None,
-                    torque_limits: np.ndarray | None = None):
+                    torque_limits: np.ndarray | None = None, smc_epsilon: float | None = None):
     """A controller of the walker's nominal model tracking ``gait`` with the paper's gains.
 
     Args:
@@ -60,11 +62,14 @@ def make_controller(kind: str, biped: Biped, gait, *, omega_n: float | None = No
         gait: the reference (a :class:`kneewalker.planning.Gait`).
         omega_n: override of the natural frequency, rad/s.
         torque_limits: (4,) N m, used by "qp" (the others are saturated by the simulator).
+        smc_epsilon: rad/s, override of SMC's boundary layer (the paper's 0.5); ignored by the others.
     """
     dynamics = biped.dynamics_model("absolute")
     settings = dict(CONTROLLER_SETTINGS.get(kind, {}))
     if omega_n is not None:
         settings["omega_n"] = omega_n
+    if smc_epsilon is not None and kind == "smc":
+        settings["epsilon"] = smc_epsilon
     if kind == "ctm":
         return ComputedTorque(dynamics, gait, **settings)
     if kind == "smc":
@@ -83,12 +88,20 @@ def ankle_limits(limit: float | None) -> np.ndarray | None:
 
 @dataclass
 class StudyContext:
-    """The walker, its gait, the simulator backend and clock of every run, and the plants built so far."""
+    """The walker, its gait, how every run is simulated and controlled, and the plants built so far.
+
+    Attributes:
+        backend, clock: the simulator path and control clock (see :class:`kneewalker.walker.Simulator`).
+        control_rate: Hz, the controllers' update rate.
+        smc_epsilon: rad/s, SMC's boundary layer (the paper's 0.5).
+    """
 
     biped: Biped
     gait: Any
     backend: str = "auto"
     clock: str = "event"
+    control_rate: float = DEFAULT_CONTROL_RATE
+    smc_epsilon: float = PAPER_SMC_EPSILON
     _plants: dict[float, Biped] = field(default_factory=dict)
 
     def plant(self, mass_scale: float) -> Biped:
@@ -118,9 +131,11 @@ def run_scenario(context: StudyContext, controller: str, *, steps: int = 4, ankl
         q0, v0: start state (absolute); default the gait's periodic start.
     """
     limits = torque_limits if torque_limits is not None else ankle_limits(ankle_limit)
-    ctrl = make_controller(controller, context.biped, context.gait, omega_n=omega_n, torque_limits=limits)
+    ctrl = make_controller(controller, context.biped, context.gait, omega_n=omega_n, torque_limits=limits,
+                           smc_epsilon=context.smc_epsilon)
     sim = Simulator(context.biped, ctrl, plant=plant or context.plant(mass_scale), torque_limits=limits,
-                    step_time=context.gait.step_time, backend=context.backend, clock=context.clock)
+                    step_time=context.gait.step_time, backend=context.backend, clock=context.clock,
+                    control_rate=context.control_rate)
     result = sim.run(steps, q0, v0)
     result.info.update({"controller_kind": controller, "mass_scale": mass_scale,
                         "ankle_limit": None if limits is None else float(limits[0])})

@@ -156,3 +156,28 @@ def test_parallel_workers_may_write_the_same_variant(biped, tmp_path):
     assert set(paths) == {str(out)}
     assert Biped.from_urdf(out).total_mass == pytest.approx(0.95 * biped.total_mass)
     assert not [p for p in tmp_path.iterdir() if p.name.endswith(".tmp")]
+
+
+@pytest.mark.parametrize("name", ["ctm", "smc"])
+def test_peak_torques_split_at_the_impacts(runs, name):
+    """The split into the 20 ms after each touchdown and the rest, recomputed from the impact times alone."""
+    r = runs[name]
+    peaks = r.peak_torques()
+    starts = np.array([0.0] + [e.time for e in r.impacts[:-1]])
+    since = r.t[:, None] - starts[None, :]
+    after = np.any((since >= -1e-12) & (since < peaks.window), axis=1)
+    assert np.allclose(peaks.after_impact, np.abs(r.T[after]).max(axis=0), rtol=0, atol=1e-12)
+    assert np.allclose(peaks.mid_step, np.abs(r.T[~after]).max(axis=0), rtol=0, atol=1e-12)
+    assert np.allclose(np.maximum(peaks.after_impact, peaks.mid_step), r.metrics()["max_abs_torque"])
+    # 4 steps of 20 ms at 1 kHz: about 80 samples belong to the impacts.
+    assert 4 * 19 <= after.sum() <= 4 * 21 + 1
+
+
+def test_peak_torques_place_a_constructed_kick(runs):
+    r = runs["ctm"]
+    kicked = SimResult(**{**r.__dict__, "T": r.T.copy()})
+    k = int(np.flatnonzero(r.step == 2)[3])  # 3 ms into the third step
+    kicked.T[k, 0] = 1e3
+    assert kicked.peak_torques().after_impact[0] == 1e3
+    assert kicked.peak_torques().mid_step[0] == r.peak_torques().mid_step[0]
+    assert kicked.peak_torques(window=0.002).mid_step[0] == 1e3

@@ -13,7 +13,8 @@ import pytest
 from conftest import KNEEWALKER
 
 from kneewalker.study import StudyContext, floquet_multipliers, run_scenario, torque_threshold, walker_floquet
-from kneewalker.study.claims import evaluate_claims
+from kneewalker.study.claims import CLAIM_KEYS, NOT_TESTED, evaluate_claims
+from kneewalker.study.ensemble import FRAGILE, PAPER_FAITHFUL, ROBUST, EnsembleResult
 from kneewalker.study.paper import ANKLE_LIMITED, ANKLE_NO_STEP, render_report, reproduce
 from kneewalker.study.parallel import Payload
 from kneewalker.study.robustness import CELLS_FILE, parse_range, sweep
@@ -32,8 +33,11 @@ def payload(biped, default_gait):
 @pytest.fixture(scope="module")
 def small_study(tmp_path_factory):
     out = tmp_path_factory.mktemp("reproduce")
+    # A reduced ensemble: the study's own configuration and the paper's limits read as N m.
+    ensemble = [PAPER_FAITHFUL, dataclasses.replace(PAPER_FAITHFUL, ankle_reading="absolute")]
     results = reproduce(out, steps=2, long_steps=3, sweep_fractions=(1.0, 0.5, 0.0), threshold_tolerance=2.0,
-                        floquet_settle_steps=3, workers=2, html=False, basin_speeds=(0.6, 1.1), basin_offsets=(0.05,))
+                        floquet_settle_steps=3, workers=2, html=False, basin_speeds=(0.6, 1.1), basin_offsets=(0.05,),
+                        ensemble=ensemble)
     return out, results
 
 
@@ -70,6 +74,30 @@ def test_reproduce_writes_report_results_and_figures(small_study):
     other = on_disk["ankle"]["other_clock"]
     assert other["clock"] == "fixed" and set(other["thresholds"]) == {"ctm", "smc", "qp"}
     assert set(on_disk["cost_of_transport"]) == {"ctm", "smc", "qp", "hzd"}
+
+
+@pytest.mark.slow
+def test_ensemble_reproduces_the_study_and_a_reading_makes_claims_fragile(small_study):
+    """The ensemble's first configuration is the study's own, judged by a second pipeline
+    (:func:`run_configuration`): the same verdicts. Read as N m, the paper's 95 never clips an ankle torque
+    of about 30 N m, so "neither completes one step" is no longer tested and becomes fragile."""
+    out, results = small_study
+    ensemble = EnsembleResult.from_dict(results["ensemble"])
+    base, absolute = ensemble.configurations
+    assert [c.verdict for c in base.claims] == [c["verdict"] for c in results["claims"]]
+    assert base.figures.ctm_peak_ankle == pytest.approx(results["ankle"]["peak"]["ctm"], rel=1e-12)
+    assert len(ensemble.verdict_matrix()) == len(CLAIM_KEYS) and all(len(r) == 2 for r in ensemble.verdict_matrix())
+    assert absolute.verdict("no_step.no_step") == NOT_TESTED != base.verdict("no_step.no_step")
+    words = {r.key: r for r in ensemble.robustness()}
+    assert words["no_step.no_step"].word == FRAGILE
+    for key in ("unlimited.walk", "unlimited.peak", "mass_low.walk", "mass_high.smc_walks", "passive_ankle.hzd"):
+        assert words[key].word == ROBUST, key  # nothing about the ankle limits changed in these
+    stored = {c["key"]: c["robustness"]["word"] for c in results["claims"]}
+    assert stored == {k: r.word for k, r in words.items()}
+    for name in ("fig_ensemble_verdicts.png", "fig_ensemble_spread.png"):
+        assert (out / name).stat().st_size > 10_000
+    report = (out / "report.md").read_text()
+    assert "## Robustness over numerical choices" in report and "## What the peak torques measure" in report
 
 
 @pytest.mark.slow

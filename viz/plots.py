@@ -3,11 +3,14 @@
 * :func:`plot_errors` / :func:`plot_torques`: one axis per joint vs time, impacts marked, limits drawn;
 * :func:`plot_simulation`: both side by side;
 * :func:`plot_gait_tile`: the gait as a stick-figure tile (paper Fig. 1);
-* :func:`plot_heatmap`: a robustness map (steps walked over a grid).
+* :func:`plot_heatmap`: a robustness map (steps walked over a grid);
+* :func:`plot_verdict_matrix` / :func:`plot_figure_spread`: claims and figures over an ensemble of
+  configurations.
 """
 
 from __future__ import annotations
 
+import textwrap
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -239,3 +242,76 @@ def plot_zero_dynamics_walk(result: SimResult, constraints, path: str | Path, ti
         fig.suptitle(title)
     fig.subplots_adjust(left=0.06, right=0.99, top=0.86, bottom=0.12, wspace=0.3)
     return _save(fig, path)
+
+
+#: Colours of the claim verdicts in :func:`plot_verdict_matrix`.
+VERDICT_COLOURS = {"agrees": "#2e7d32", "differs": "#c62828", "not tested": "#9e9e9e"}
+
+
+def plot_verdict_matrix(verdicts: Sequence[Sequence[str]], claims: Sequence[str], configurations: Sequence[str],
+                        path: str | Path, title: str = "the paper's claims over the ensemble") -> Path:
+    """Claims (rows) x configurations (columns), each cell coloured by its verdict (:data:`VERDICT_COLOURS`)."""
+    rows, cols = len(claims), len(configurations)
+    fig = Figure(figsize=(4.5 + 0.42 * cols, 1.8 + 0.36 * rows))
+    ax = fig.add_subplot(1, 1, 1)
+    for i, row in enumerate(verdicts):
+        for j, verdict in enumerate(row):
+            ax.add_patch(_rectangle(j, i, VERDICT_COLOURS.get(verdict, "white")))
+    ax.set_xlim(0, cols)
+    ax.set_ylim(rows, 0)
+    ax.set_xticks(np.arange(cols) + 0.5, [f"{j}: {c}" for j, c in enumerate(configurations)], rotation=60,
+                  ha="right", fontsize=7)
+    ax.set_yticks(np.arange(rows) + 0.5, [c if len(c) <= 70 else c[:67] + "..." for c in claims], fontsize=7)
+    ax.set_title(title, fontsize=9)
+    from matplotlib.patches import Patch
+
+    ax.legend(handles=[Patch(color=c, label=v) for v, c in VERDICT_COLOURS.items()], fontsize=7, ncol=3,
+              loc="lower left", bbox_to_anchor=(0.0, 1.04), frameon=False)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def _rectangle(x: float, y: float, colour: str):
+    from matplotlib.patches import Rectangle
+
+    return Rectangle((x, y), 1, 1, facecolor=colour, edgecolor="white", linewidth=1.5)
+
+
+def plot_figure_spread(figures: dict[str, Sequence[float]], configurations: Sequence[str], path: str | Path,
+                       title: str = "headline figures over the ensemble") -> Path:
+    """One small panel per figure: its value (x, in its own unit) in each configuration (y, by index), the first
+    configuration drawn as a diamond and its value as a dashed line; non-finite values (a run that fell) left out.
+    """
+    names = list(figures)
+    columns = 2
+    rows = int(np.ceil(len(names) / columns))
+    n = len(configurations)
+    fig = Figure(figsize=(10.0, 0.9 + rows * (0.5 + 0.12 * n) + 0.16 * n))
+    colours = _colours(n)
+    for k, name in enumerate(names):
+        ax = fig.add_subplot(rows, columns, k + 1)
+        values = np.asarray(figures[name], float)
+        lo, hi = (np.nanmin(values), np.nanmax(values)) if np.isfinite(values).any() else (0.0, 1.0)
+        ax.hlines(np.arange(n), lo, hi, color="0.9", lw=0.6, zorder=0)
+        for j, value in enumerate(values):
+            if np.isfinite(value):
+                ax.scatter(value, j, color=colours[j], s=40 if j == 0 else 18, marker="D" if j == 0 else "o",
+                           zorder=2)
+        if np.isfinite(values[0]):
+            ax.axvline(values[0], color="0.4", lw=0.8, ls="--", zorder=1)
+        ax.set_ylim(n - 0.5, -0.5)
+        ax.set_yticks(np.arange(n), [str(j) for j in range(n)], fontsize=6)
+        ax.tick_params(axis="x", labelsize=7)
+        ax.set_title(name, fontsize=8)
+    key = "   ".join(f"{j}: {c}" for j, c in enumerate(configurations))
+    fig.suptitle(title, fontsize=10)
+    fig.text(0.01, 0.005, "\n".join(textwrap.wrap("configurations: " + key, 170)), fontsize=6.5, va="bottom")
+    fig.tight_layout(rect=(0, 0.04, 1, 0.97))
+    return _save(fig, path)
+
+
+def _colours(n: int) -> list:
+    from matplotlib import colormaps
+
+    cmap = colormaps["tab20"]
+    return [cmap(i % 20) for i in range(n)]

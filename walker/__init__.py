@@ -21,8 +21,8 @@ _EXPORTS = {
     "WalkerError": "errors",
     "ImpactResult": "impact", "relabel_absolute": "impact", "wrap_branch": "impact",
     "DEFAULT_CONTROL_RATE": "defaults", "DEFAULT_STEP_LENGTH": "defaults", "DEFAULT_STEP_TIME": "defaults",
-    "FAILURE_REASONS": "result", "JOINTS": "result", "Failure": "result",
-    "ImpactEvent": "result", "SimResult": "result",
+    "FAILURE_REASONS": "result", "IMPACT_WINDOW": "result", "JOINTS": "result", "Failure": "result",
+    "ImpactEvent": "result", "PeakTorques": "result", "SimResult": "result",
     "Simulator": "simulator",
     "SymbolicModel": "symbolic", "inertia_vector": "symbolic",
     "urdf_variant": "variants",
@@ -37,7 +37,7 @@ if TYPE_CHECKING:
     from .defaults import DEFAULT_CONTROL_RATE, DEFAULT_STEP_LENGTH, DEFAULT_STEP_TIME
     from .errors import DataFileError, InvalidArgumentError, SolverError, URDFError, WalkerError
     from .impact import ImpactResult, relabel_absolute, wrap_branch
-    from .result import FAILURE_REASONS, JOINTS, Failure, ImpactEvent, SimResult
+    from .result import FAILURE_REASONS, IMPACT_WINDOW, JOINTS, Failure, ImpactEvent, PeakTorques, SimResult
     from .simulator import Simulator
     from .symbolic import SymbolicModel, inertia_vector
     from .variants import urdf_variant

@@ -25,6 +25,24 @@ FALL = "fall"
 NO_TOUCHDOWN = "no touchdown"
 NON_FINITE = "non-finite state"
 FAILURE_REASONS = (KNEE_HYPEREXTENSION, SCUFF, FALL, NO_TOUCHDOWN, NON_FINITE)
+#: s, the part of each step counted as its impact's: the first 20 ms after the touchdown it starts with.
+IMPACT_WINDOW = 0.02
+
+
+@dataclass(frozen=True)
+class PeakTorques:
+    """Where a walk's largest torques occur, per joint (:data:`JOINTS` order), N m.
+
+    Attributes:
+        after_impact: largest |T| in the first ``window`` s of each step, just after the touchdown that
+            starts it (the first step starts from the orbit's post-impact state): the impact's kick.
+        mid_step: largest |T| in the rest of every step.
+        window: s.
+    """
+
+    after_impact: tuple[float, ...]
+    mid_step: tuple[float, ...]
+    window: float
 
 
 @dataclass(frozen=True)
@@ -148,6 +166,27 @@ class SimResult:
             "wall_time": self.wall_time,
             "real_time_factor": duration / self.wall_time if self.wall_time > 0 else float("inf"),
         }
+
+    def peak_torques(self, window: float = IMPACT_WINDOW) -> PeakTorques:
+        """The largest |T| per joint split into the first ``window`` s (default 20 ms) of each step and the rest.
+
+        A step's start is its first sample: the touchdown that began it (or t = 0). The record a completed walk
+        ends with, the state just after its last touchdown, holds the last step's torques and counts with that
+        step. A class with no samples has peaks of 0.
+        """
+        after = np.zeros(len(self.t), bool)
+        parts = self.step_slices()
+        if len(parts) > 1 and parts[-1].stop - parts[-1].start == 1 and self.impacts \
+                and self.t[parts[-1].start] == self.impacts[-1].time:
+            parts = parts[:-1]
+        for part in parts:
+            after[part] = self.t[part] - self.t[part.start] < window
+        absolute = np.abs(self.T)
+
+        def peak(mask: np.ndarray) -> tuple[float, ...]:
+            return tuple(absolute[mask].max(axis=0).tolist()) if mask.any() else (0.0,) * 4
+
+        return PeakTorques(peak(after), peak(~after), float(window))
 
     def step_slices(self) -> list[slice]:
         """Sample ranges of each step begun."""
