@@ -316,8 +316,42 @@ def bench_study() -> None:
             "everything included (target <= 90 s)")
 
 
+def bench_ensemble() -> None:
+    import contextlib
+    import os
+    import subprocess
+    import sys
+    import tempfile
+
+    from kneewalker.study.ensemble import ensemble_design, run_ensemble
+    from kneewalker.study.parallel import worker_pool
+    from kneewalker.walker import Biped
+
+    urdf = str(Biped.default().urdf_path)
+    design = ensemble_design()
+    seconds = {}
+    for workers in (2, 1):
+        t0 = time.perf_counter()
+        with worker_pool(workers) or contextlib.nullcontext() as pool:
+            result = run_ensemble(urdf, design, pool=pool, workers=workers)
+        seconds[workers] = time.perf_counter() - t0
+        busy = sum(c.wall_time for c in result.configurations)
+        row(f"full ensemble, {len(design)} configurations, {workers} worker(s)", f"{seconds[workers]:.1f} s",
+            f"{busy:.1f} s in configurations, the rest planning {2 * len({c.gait_key for c in design})} gaits"
+            + (" (target <= 90 s, warm compile cache)" if workers == 2 else ""))
+    row("ensemble 1 worker / 2 workers, same run", f"{seconds[1] / seconds[2]:.2f}x")
+    with tempfile.TemporaryDirectory() as tmp:
+        script = shutil.which("kneewalker", path=os.path.dirname(sys.executable)) or "kneewalker"
+        for flags in ([], ["--ensemble"]):
+            t0 = time.perf_counter()
+            subprocess.run([script, "reproduce", "-o", f"{tmp}/out", "--no-html", *flags], check=True,
+                           capture_output=True)
+            row(f"`kneewalker reproduce {' '.join(flags)}` (no HTML), warm cache", f"{time.perf_counter() - t0:.1f} s",
+                "2 workers")
+
+
 SECTIONS: dict[str, Callable[[], None]] = {"model": bench_model, "gait": bench_gait, "sim": bench_sim,
-                                           "hzd": bench_hzd, "study": bench_study}
+                                           "hzd": bench_hzd, "study": bench_study, "ensemble": bench_ensemble}
 
 
 def main() -> None:

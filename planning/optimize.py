@@ -33,8 +33,9 @@ REPLAY_TOLERANCE = 1e-5
 #: Refinement passes at most.
 MAX_REFINEMENTS = 4
 #: The refined mesh aims at this fraction of the tolerance (the error model is only a model). 0.35 planned
-#: eight configurations 4-9% faster, but moved transient figures of the study a lot (CTM's unlimited peak ankle
-#: torque 28.6 -> 50.1 N m, a spike just before touchdown) for a gait no more accurate: kept at 0.5.
+#: eight configurations 4-9% faster, but with the node fit of earlier releases moved transient figures of the
+#: study a lot (CTM's unlimited peak ankle torque 28.6 -> 50.1 N m, a spike just before touchdown) for a gait no
+#: more accurate: kept at 0.5.
 SAFETY = 0.5
 
 

@@ -6,11 +6,14 @@ model, the planner, the controllers and the plots); none of them imports it.
 * :mod:`kneewalker.study.scenarios`: controllers with the paper's gains, one scenario
   run, torque-threshold bisection, Floquet multipliers of the step-to-step map;
 * :mod:`kneewalker.study.robustness`: robustness maps over a grid, on local processes or Dask;
+* :mod:`kneewalker.study.ensemble`: every headline figure and claim over an ensemble of admissible numerical
+  choices (robust or fragile);
 * :mod:`kneewalker.study.paper`: the whole paper study and its report;
 * :mod:`kneewalker.study.cli`: the ``kneewalker`` command.
 """
 
 from kneewalker.study.claims import Claim, evaluate_claims
+from kneewalker.study.ensemble import EnsembleResult, StudyChoices, ensemble_design, run_ensemble
 from kneewalker.study.paper import render_report, reproduce
 from kneewalker.study.parallel import Job, Payload, run_jobs
 from kneewalker.study.robustness import SweepResult, parse_range, sweep
@@ -31,6 +34,10 @@ from kneewalker.study.scenarios import (
 
 __all__ = [
     "Claim",
+    "EnsembleResult",
+    "StudyChoices",
+    "ensemble_design",
+    "run_ensemble",
     "CONTROLLERS",
     "Job",
     "Payload",

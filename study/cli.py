@@ -311,11 +311,11 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     from kneewalker.study.ensemble import StudyChoices, ensemble_design
     from kneewalker.study.paper import QUICK, reproduce
 
+    if args.scheduler and not args.ensemble:
+        raise InvalidArgumentError("--scheduler distributes the ensemble's configurations: it needs --ensemble")
     _output_folder(args.output)
     reduced = QUICK if args.quick else {"steps": args.steps, "long_steps": args.long_steps}
     design = ensemble_design(StudyChoices(fit=args.fit, clock=args.clock)) if args.ensemble else None
-    if args.scheduler and not args.ensemble:
-        raise InvalidArgumentError("--scheduler distributes the ensemble's configurations: it needs --ensemble")
     results = reproduce(args.output, urdf=args.urdf, workers=args.workers, html=not args.no_html, fit=args.fit,
                         backend=args.backend, clock=args.clock, ensemble=design, scheduler=args.scheduler,
                         progress=_progress, **reduced)

@@ -20,6 +20,7 @@ import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field, fields, replace
+from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
@@ -418,9 +419,10 @@ def run_configuration(urdf: str, choices: StudyChoices, gait: dict, hzd_gait: di
     return ConfigurationResult(choices, figures, claims, time.perf_counter() - t0)
 
 
-def run_ensemble(urdf: str, design: Sequence[StudyChoices] | None = None, *, steps: int = 4, long_steps: int = 20,
-                 threshold_tolerance: float = 0.25, backend: str = "auto", workers: int | None = None,
-                 scheduler: str | None = None, pool=None, progress: Callable[[str], None] | None = None,
+def run_ensemble(urdf: str | Path, design: Sequence[StudyChoices] | None = None, *, steps: int = 4,
+                 long_steps: int = 20, threshold_tolerance: float = 0.25, backend: str = "auto",
+                 workers: int | None = None, scheduler: str | None = None, pool=None,
+                 progress: Callable[[str], None] | None = None,
                  on_configuration: Callable[[int, int], None] | None = None) -> EnsembleResult:
     """Rerun the study's headline figures and claims over ``design`` (default: :func:`ensemble_design`).
 

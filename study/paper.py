@@ -37,7 +37,7 @@ import numpy as np
 
 from kneewalker.study.claims import PAPER, RULES, VERDICTS, evaluate_claims
 from kneewalker.study.ensemble import StudyChoices
-from kneewalker.study.parallel import Job, Payload, ProgressBar, run_calls, run_jobs, worker_pool
+from kneewalker.study.parallel import Job, Payload, ProgressBar, dask_client, run_calls, run_jobs, worker_pool
 from kneewalker.study.passive_ankle import (
     BASIN_OFFSETS,
     BASIN_SPEEDS,
@@ -344,9 +344,12 @@ def reproduce(out_dir: str | Path, *, steps: int = 4, long_steps: int = 20, urdf
     from kneewalker.planning.gait import human_likeness
 
     t_start = time.perf_counter()
+    biped = Biped.from_urdf(urdf) if urdf else Biped.default()
+    if ensemble and scheduler is not None:  # an unreachable cluster fails before any work, not after the study
+        client, _ = dask_client(scheduler)
+        client.close()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    biped = Biped.from_urdf(urdf) if urdf else Biped.default()
     backend = validate.choice("backend", backend, BACKENDS)
     clock = validate.choice("clock", clock, CLOCKS)
     with worker_pool(workers) or contextlib.nullcontext() as pool:

@@ -152,7 +152,7 @@ def map_tasks(function: Callable[..., Any], calls: list[dict[str, Any]], *, work
         return out
 
     if scheduler is not None:
-        client, dask_completed = _dask_client(scheduler)
+        client, dask_completed = dask_client(scheduler)
         try:
             return collect({client.submit(function, pure=False, **kw): i for i, kw in enumerate(calls)},
                            dask_completed)
@@ -171,7 +171,7 @@ def map_tasks(function: Callable[..., Any], calls: list[dict[str, Any]], *, work
         return collect({own.submit(function, **kw): i for i, kw in enumerate(calls)}, as_completed)
 
 
-def _dask_client(scheduler: str):
+def dask_client(scheduler: str):
     """A Dask client of ``scheduler`` and Dask's ``as_completed``, or a one-line error."""
     try:
         from distributed import Client
@@ -208,7 +208,7 @@ def run_jobs(jobs: Iterable[Job], payload: Payload, *, workers: int | None = Non
     total = len(jobs)
     done = 0
     if scheduler is not None:
-        client, dask_completed = _dask_client(scheduler)
+        client, dask_completed = dask_client(scheduler)
         try:
             remote = client.scatter(payload, broadcast=True)
             futures = {client.submit(run_job, job, remote, pure=False): job for job in jobs}

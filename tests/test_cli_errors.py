@@ -148,6 +148,8 @@ CASES = [
                              "ctm", "--steps", "1", "-o", "{d}/cells"]),
     ("reproduce workers zero", ["reproduce", "--workers", "0", "-o", "{outdir}"]),
     ("reproduce steps zero", ["reproduce", "--steps", "0", "-o", "{outdir}"]),
+    ("reproduce scheduler without ensemble", ["reproduce", "--scheduler", "tcp://127.0.0.1:9", "-o", "{outdir}"]),
+    ("reproduce ensemble scheduler garbage", ["reproduce", "--ensemble", "--scheduler", "garbage", "-o", "{outdir}"]),
     ("info urdf missing", ["info", "--urdf", "{d}/nope.urdf"]),
     ("info urdf nan", ["info", "--urdf", "{d}/nan_origin.urdf"]),
     ("unknown command", ["dance"]),

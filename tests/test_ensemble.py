@@ -81,3 +81,20 @@ def test_ensemble_round_trips_through_its_dictionary():
     again = EnsembleResult.from_dict(result.to_dict())
     assert again.verdict_matrix() == result.verdict_matrix()
     assert again.configurations[0].choices == PAPER_FAITHFUL
+
+
+@pytest.mark.slow
+def test_a_configuration_on_dask_matches_the_same_in_this_process(biped):
+    """The ensemble's configurations distribute to a Dask cluster with the same figures and verdicts."""
+    from distributed import Client, LocalCluster
+
+    from kneewalker.study.ensemble import run_ensemble
+
+    design = [replace(PAPER_FAITHFUL, segments=20)]
+    kwargs = {"steps": 1, "long_steps": 2, "threshold_tolerance": 4.0}
+    local = run_ensemble(str(biped.urdf_path), design, workers=1, **kwargs)
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address=None) as cluster, Client(cluster):
+        remote = run_ensemble(str(biped.urdf_path), design, scheduler=cluster.scheduler_address, **kwargs)
+    assert remote.verdict_matrix() == local.verdict_matrix()
+    assert remote.configurations[0].figures == local.configurations[0].figures
