@@ -24,6 +24,7 @@ import functools
 import math
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -242,10 +243,7 @@ class Simulator:
         run = _Run(self, steps)
         wall0 = time.perf_counter()
         loop = self._closed_loop()
-        if loop is None:
-            self._walk_python(run, q, v)
-        else:
-            self._walk_compiled(run, loop, q, v)
+        self._walk(run, _PythonPeriods(self) if loop is None else _CompiledPeriods(self, loop), q, v)
         wall = time.perf_counter() - wall0
         arrays = run.trace.arrays()
         t_s, q_s, v_s, T_s = arrays[0], arrays[2], arrays[3], arrays[4]
@@ -278,154 +276,73 @@ class Simulator:
         return closed_loop(self.plant, controller.dynamics.biped, controller.symbolic_law(), self.substeps,
                            compile=self.backend != "virtual-machine")
 
-    def _walk_python(self, run: _Run, q: np.ndarray, v: np.ndarray) -> None:
-        """Every control period in Python: the controller object, then RK4 on Pinocchio's dynamics."""
-        controller = self.controller
-        reference = controller.reference
-        ref_q = reference.q if reference is not None else None
-        limits = self.torque_limits
-        limited = bool(np.any(np.isfinite(limits)))
-        dt = 1.0 / self.control_rate
-        kinematics = self._kinematics
-        trace = run.trace
+    def _walk(self, run: _Run, stepper: _PythonPeriods | _CompiledPeriods, q: np.ndarray, v: np.ndarray) -> None:
+        """The one event loop of both paths (relative state ``q``, ``v``).
 
-        def record(T: np.ndarray, contact: np.ndarray) -> None:
-            t = run.t
-            trace.add(t, run.step, run.x_offset, qc, vc, T, ref_q(t - run.t_step) if ref_q is not None else qc,
-                      contact)
-
-        qc, vc = coordinates.to_absolute(q, v)
-        controller.reset(0.0, qc, vc)
-        height = kinematics(q).swing_height
-        while run.failure is None and not trace.full:
-            t = run.t
-            try:
-                T_cmd = np.asarray(controller.torque(t - run.t_step, qc, vc), dtype=float)
-            except NonFiniteError as exc:  # a controller far outside its range: the walk ends, as a result
-                run.failure = Failure(NON_FINITE, t, run.step, str(exc))
-                break
-            if T_cmd.shape != (4,):
-                raise InvalidArgumentError(f"{type(controller).__name__}.torque must return 4 torques (N m), "
-                                           f"got shape {T_cmd.shape}")
-            T = np.minimum(np.maximum(T_cmd, -limits), limits) if limited else T_cmd
-            run.saturated += limited and not np.array_equal(T, T_cmd)
-            if not math.isfinite(float(T @ T)):
-                run.failure = Failure(NON_FINITE, t, run.step, f"controller returned torques {T_cmd.tolist()}")
-                break
-            q_next, v_next, contact = self._advance(q, v, T, dt)
-            record(T, contact)
-            if not math.isfinite(float(q_next @ q_next + v_next @ v_next)):
-                run.failure = Failure(NON_FINITE, t + dt, run.step, "the state became non-finite")
-                break
-            h_next, ahead_next, hip_z = kinematics(q_next)
-            if h_next <= 0.0 < height and ahead_next >= self.min_step_length:
-                q, v = self._touchdown(run, q, v, T, dt, height, h_next, self._advance, kinematics)
-                if run.step >= run.steps:
-                    qc, vc = coordinates.to_absolute(q, v)
-                    self._record_last(run, q, v, T, qc, vc, ref_q)
-                    break
-                if self.clock == "fixed":
-                    q, v = self._hold_to_tick(run, q, v, T, t + dt, self._advance)
-                qc, vc = coordinates.to_absolute(q, v)
-                height = kinematics(q).swing_height
-                controller.reset(0.0, qc, vc)
-                continue
-            q, v, run.t = q_next, v_next, t + dt
-            height = h_next
-            qc, vc = coordinates.to_absolute(q, v)
-            run.failure = self._check(q, run.t, run.t_step, run.step, h_next, ahead_next, hip_z)
-            if run.failure is not None:
-                record(T, contact)
-
-    def _walk_compiled(self, run: _Run, loop, q: np.ndarray, v: np.ndarray) -> None:
-        """Control periods in compiled chunks; events (touchdown, failure) found in each chunk and handled here.
-
-        The same decisions as :meth:`_walk_python`, in the same order, on the chunk's arrays: the periods
-        after the first event are discarded.
+        ``stepper`` computes control periods from a state (one at a time in Python, chunks of them compiled); the
+        events are found here, in one order: the periods are scanned for a non-finite torque or state, a
+        touchdown and a failure; the periods before the first event are recorded and accepted; at a touchdown
+        its instant is located inside the period, the impact map and relabeling applied and the controller
+        reset; a failure is recorded with the state that shows it. The periods after an event are discarded.
         """
-        reference = self.controller.reference
-        coeffs = reference.power_coefficients
-        advance_c, kinematics_c = loop.functions["advance"], loop.functions["kinematics"]
-        big, small = loop.sizes
-        dt = 1.0 / self.control_rate
-        # Short chunks once a long one would reach into the last short chunk's time before the reference's
-        # step end, where the touchdown is expected.
-        tail_from = reference.step_time - (big + small) * dt
-        limits = self.torque_limits
-        constants = (dt, limits, coeffs, reference.step_time, loop.law_values, loop.plant_inertias,
-                     loop.model_inertias)
-        plant_inertias = loop.plant_inertias
-
-        def advance(q0: np.ndarray, v0: np.ndarray, T: np.ndarray, h: float):
-            x = advance_c(np.concatenate((q0, v0)), T, h, plant_inertias)[0].ravel()
-            return x[:4].copy(), x[4:].copy(), None
-
-        def kinematics(q0: np.ndarray) -> StepKinematics:
-            return StepKinematics(*kinematics_c(q0)[0].ravel().tolist())
-
-        x = np.concatenate((q, v))
-        z = np.zeros(loop.state_size)
-        previous: float | None = None  # the last control call's time since the step began (None after a reset)
-        height = kinematics(q).swing_height
         trace = run.trace
+        reference = self.controller.reference
+        ref_q = reference.q if reference is not None else None
+        dt = 1.0 / self.control_rate
+        advance, kinematics = stepper.advance, stepper.kinematics
+        x = np.concatenate((q, v))
+        stepper.reset(x)
+        height = kinematics(q).swing_height
         while run.failure is None and not trace.full:
-            tail = run.t - run.t_step >= tail_from
-            chunk, n = (loop.functions["tail"], small) if tail else (loop.functions["chunk"], big)
-            # Period start times accumulated as the Python path does (t += dt), and the controller's clock.
-            times = np.empty(n + 1)
-            times[0] = run.t
-            for k in range(n):
-                times[k + 1] = times[k] + dt
-            since = times[:-1] - run.t_step
-            elapsed = np.diff(since, prepend=since[0] if previous is None else previous)
-            out = chunk(x, z, since, elapsed, *constants)
-            X, Z, T, contact, qd, kin, clipped = (np.array(o) for o in out)  # copies: the buffers are reused
-            before = np.column_stack((x, X[:, :-1]))
-            h_before = np.concatenate(([height], kin[0, :-1]))
-            torque_ok = np.isfinite(T).all(axis=0)
-            finite = np.isfinite(X).all(axis=0)
-            touchdown = (kin[0] <= 0.0) & (h_before > 0.0) & (kin[1] >= self.min_step_length)
-            t_after = times[1:]
-            knee, scuff, fall, late = self._failure_flags(X[:4], t_after - run.t_step, kin[0], kin[1], kin[2])
-            failing = knee | scuff | fall | late
-            events = np.flatnonzero(~torque_ok | ~finite | touchdown | failing)
+            p = stepper.periods(run, x)
+            n = p.T.shape[1]
+            before = np.column_stack((x, p.X[:, :-1]))
+            h_before = np.concatenate(([height], p.kin[0, :-1]))
+            torque_ok = np.isfinite(p.T).all(axis=0)
+            finite = np.isfinite(p.X).all(axis=0)
+            touchdown = (p.kin[0] <= 0.0) & (h_before > 0.0) & (p.kin[1] >= self.min_step_length)
+            knee, scuff, fall, late = self._failure_flags(p.X[:4], p.times[1:] - run.t_step, p.kin[0], p.kin[1],
+                                                          p.kin[2])
+            events = np.flatnonzero(~torque_ok | ~finite | touchdown | knee | scuff | fall | late)
             last = int(events[0]) if events.size else n - 1
             last = min(last, trace.capacity - trace.n - 1)
             m = last + (1 if torque_ok[last] else 0)  # a non-finite torque is not applied, nor recorded
             q_abs, v_abs = coordinates.to_absolute(before[:4, :m].T, before[4:, :m].T)
-            trace.add_many(times[:m], run.step, run.x_offset, q_abs, v_abs, T[:, :m].T, qd[:, :m].T,
-                           contact[:, :m].T)
-            run.saturated += int(clipped[0, :m].sum())
+            trace.add_many(p.times[:m], run.step, run.x_offset, q_abs, v_abs, p.T[:, :m].T,
+                           q_abs if ref_q is None else p.qd[:, :m].T, p.contact[:, :m].T)
+            run.saturated += int(p.clipped[:m].sum())
             k = last
             if not events.size or k != events[0]:
-                x, z, run.t, previous = X[:, k].copy(), Z[:, k].copy(), float(times[k + 1]), float(since[k])
-                height = float(kin[0, k])
+                x, run.t, height = p.X[:, k].copy(), float(p.times[k + 1]), float(p.kin[0, k])
+                stepper.accept(k)
                 continue
-            run.t = float(times[k])
+            run.t = float(p.times[k])
             if not torque_ok[k]:
-                run.failure = Failure(NON_FINITE, run.t, run.step, f"controller returned torques {T[:, k].tolist()}")
+                run.failure = Failure(NON_FINITE, run.t, run.step,
+                                      p.torque_failure or f"controller returned torques {p.T[:, k].tolist()}")
                 break
             if not finite[k]:
                 run.failure = Failure(NON_FINITE, run.t + dt, run.step, "the state became non-finite")
                 break
             if touchdown[k]:
-                q_new, v_new = self._touchdown(run, before[:4, k], before[4:, k], T[:, k], dt, float(h_before[k]),
-                                               float(kin[0, k]), advance, kinematics)
+                q_new, v_new = self._touchdown(run, before[:4, k], before[4:, k], p.T[:, k], dt, float(h_before[k]),
+                                               float(p.kin[0, k]), advance, kinematics)
                 if run.step >= run.steps:
                     qc, vc = coordinates.to_absolute(q_new, v_new)
-                    self._record_last(run, q_new, v_new, T[:, k], qc, vc, reference.q)
+                    self._record_last(run, q_new, v_new, p.T[:, k], qc, vc, ref_q)
                     break
                 if self.clock == "fixed":
-                    q_new, v_new = self._hold_to_tick(run, q_new, v_new, T[:, k], float(times[k + 1]), advance)
+                    q_new, v_new = self._hold_to_tick(run, q_new, v_new, p.T[:, k], float(p.times[k + 1]), advance)
                 height = kinematics(q_new).swing_height
-                x, z, previous = np.concatenate((q_new, v_new)), np.zeros(loop.state_size), None
+                x = np.concatenate((q_new, v_new))
+                stepper.reset(x)
                 continue
-            run.t = float(times[k + 1])
-            q_after = X[:4, k]
-            run.failure = self._check(q_after, run.t, run.t_step, run.step, *kin[:, k].tolist())
-            qa, va = coordinates.to_absolute(q_after, X[4:, k])
-            trace.add(run.t, run.step, run.x_offset, qa, va, T[:, k], reference.q(run.t - run.t_step),
-                      contact[:, k])
+            run.t = float(p.times[k + 1])
+            q_after = p.X[:4, k]
+            run.failure = self._check(q_after, run.t, run.t_step, run.step, *p.kin[:, k].tolist())
+            qa, va = coordinates.to_absolute(q_after, p.X[4:, k])
+            trace.add(run.t, run.step, run.x_offset, qa, va, p.T[:, k],
+                      qa if ref_q is None else ref_q(run.t - run.t_step), p.contact[:, k])
 
     def _record_last(self, run: _Run, q: np.ndarray, v: np.ndarray, T: np.ndarray, qc: np.ndarray,
                      vc: np.ndarray, ref_q) -> None:
@@ -501,6 +418,126 @@ class Simulator:
         if late:
             return Failure(NO_TOUCHDOWN, t, step, f"no touchdown within {2.0 * self.step_time:.2f} s")
         return None
+
+
+@dataclass
+class _Periods:
+    """Control periods computed from one state, as the event loop scans them (relative coordinates).
+
+    Attributes:
+        times: (n + 1,) s, each period's start time and the last one's end.
+        X: (8, n) state (q, v) after each period.
+        T: (4, n) N m, the torques applied (after the limits).
+        contact: (2, n) N, the stance contact force (tangential, normal) at each period's start.
+        qd: (4, n) rad, the reference's absolute angles at each period's start.
+        kin: (3, n) swing-foot height (m), its lead over the stance foot (m) and the hip height (m) after each.
+        clipped: (n,) whether the limits clipped the commanded torques.
+        torque_failure: why a torque is not finite, when the controller said so.
+    """
+
+    times: np.ndarray
+    X: np.ndarray
+    T: np.ndarray
+    contact: np.ndarray
+    qd: np.ndarray
+    kin: np.ndarray
+    clipped: np.ndarray
+    torque_failure: str | None = None
+
+
+class _PythonPeriods:
+    """One control period at a time: the controller object, then RK4 on Pinocchio's rolling dynamics."""
+
+    def __init__(self, sim: Simulator):
+        self.sim = sim
+        self.controller = sim.controller
+        reference = self.controller.reference
+        self.ref_q = reference.q if reference is not None else None
+        self.limits = sim.torque_limits
+        self.limited = bool(np.any(np.isfinite(self.limits)))
+        self.dt = 1.0 / sim.control_rate
+        self.advance, self.kinematics = sim._advance, sim._kinematics
+
+    def reset(self, x: np.ndarray) -> None:
+        qc, vc = coordinates.to_absolute(x[:4], x[4:])
+        self.controller.reset(0.0, qc, vc)
+
+    def accept(self, k: int) -> None:
+        """The loop kept period ``k``: nothing to carry (the controller holds its own state)."""
+
+    def periods(self, run: _Run, x: np.ndarray) -> _Periods:
+        t, dt = run.t, self.dt
+        q, v = x[:4], x[4:]
+        qc, vc = coordinates.to_absolute(q, v)
+        qd = (self.ref_q(t - run.t_step) if self.ref_q is not None else qc)[:, None]
+        times = np.array([t, t + dt])
+        try:
+            T_cmd = np.asarray(self.controller.torque(t - run.t_step, qc, vc), dtype=float)
+        except NonFiniteError as exc:  # a controller far outside its range: the walk ends, as a result
+            nan = np.full((4, 1), np.nan)
+            return _Periods(times, np.full((8, 1), np.nan), nan, np.zeros((2, 1)), qd, np.full((3, 1), np.nan),
+                            np.zeros(1, bool), str(exc))
+        if T_cmd.shape != (4,):
+            raise InvalidArgumentError(f"{type(self.controller).__name__}.torque must return 4 torques (N m), "
+                                       f"got shape {T_cmd.shape}")
+        T = np.minimum(np.maximum(T_cmd, -self.limits), self.limits) if self.limited else T_cmd
+        clipped = np.array([self.limited and not np.array_equal(T, T_cmd)])
+        if not math.isfinite(float(T @ T)):
+            return _Periods(times, np.full((8, 1), np.nan), T[:, None], np.zeros((2, 1)), qd,
+                            np.full((3, 1), np.nan), clipped, f"controller returned torques {T_cmd.tolist()}")
+        q_next, v_next, contact = self.advance(q, v, T, dt)
+        kin = np.array(self.kinematics(q_next) if np.isfinite(q_next).all() else (np.nan,) * 3)[:, None]
+        return _Periods(times, np.concatenate((q_next, v_next))[:, None], T[:, None], np.asarray(contact)[:2, None],
+                        qd, kin, clipped)
+
+
+class _CompiledPeriods:
+    """Control periods in compiled chunks: the law, the zero-order hold and RK4 of the rolling dynamics in C."""
+
+    def __init__(self, sim: Simulator, loop):
+        reference = sim.controller.reference
+        self.loop = loop
+        self.big, self.small = loop.sizes
+        self.dt = dt = 1.0 / sim.control_rate
+        # Short chunks once a long one would reach into the last short chunk's time before the reference's
+        # step end, where the touchdown is expected.
+        self.tail_from = reference.step_time - (self.big + self.small) * dt
+        self.constants = (dt, sim.torque_limits, reference.power_coefficients, reference.step_time,
+                          loop.law_values, loop.plant_inertias, loop.model_inertias)
+        self._advance, self._kinematics = loop.functions["advance"], loop.functions["kinematics"]
+        self.z = np.zeros(loop.state_size)
+        self.previous: float | None = None  # the last control call's time since the step began (None after a reset)
+        self._chunk: tuple[np.ndarray, np.ndarray] | None = None
+
+    def advance(self, q0: np.ndarray, v0: np.ndarray, T: np.ndarray, h: float):
+        x = self._advance(np.concatenate((q0, v0)), T, h, self.loop.plant_inertias)[0].ravel()
+        return x[:4].copy(), x[4:].copy(), None
+
+    def kinematics(self, q0: np.ndarray) -> StepKinematics:
+        return StepKinematics(*self._kinematics(q0)[0].ravel().tolist())
+
+    def reset(self, x: np.ndarray) -> None:
+        self.z, self.previous = np.zeros(self.loop.state_size), None
+
+    def accept(self, k: int) -> None:
+        """The loop kept the chunk up to period ``k``: the controller's state and clock continue from there."""
+        Z, since = self._chunk
+        self.z, self.previous = Z[:, k].copy(), float(since[k])
+
+    def periods(self, run: _Run, x: np.ndarray) -> _Periods:
+        tail = run.t - run.t_step >= self.tail_from
+        chunk, n = (self.loop.functions["tail"], self.small) if tail else (self.loop.functions["chunk"], self.big)
+        # Period start times accumulated as the Python path does (t += dt), and the controller's clock.
+        times = np.empty(n + 1)
+        times[0] = run.t
+        for k in range(n):
+            times[k + 1] = times[k] + self.dt
+        since = times[:-1] - run.t_step
+        elapsed = np.diff(since, prepend=since[0] if self.previous is None else self.previous)
+        out = chunk(x, self.z, since, elapsed, *self.constants)
+        X, Z, T, contact, qd, kin, clipped = (np.array(o) for o in out)  # copies: the buffers are reused
+        self._chunk = (Z, since)
+        return _Periods(times, X, T, contact, qd, kin, clipped[0])
 
 
 class _Run:
