@@ -136,14 +136,14 @@ def bench_gait() -> None:
         warm_time, warm = _median_seconds(lambda g=gait, p=planner: optimize_gait(
             biped, step_length=g.step_length * 1.05, initial_guess=g, planner=p))
         row(f"warm solve +5% length, {label}", f"{warm_time:.2f} s",
-            f"{warm.solver['refinements'] + 1} pass(es), {warm.solver['iterations_total']} it, cached solver"
+            f"{warm.solver.refinements + 1} pass(es), {warm.solver.iterations_total} it, cached solver"
             f"{' (target <= 0.15 s)' if compiled else ''}")
         t0 = time.perf_counter()
         family = optimize_gaits(biped, lengths, planner=GaitPlanner(biped, compiled=compiled))
         total = time.perf_counter() - t0
-        members = ", ".join(f"{g.solver['total_seconds']:.2f}" for g in family)
+        members = ", ".join(f"{g.solver.total_seconds:.2f}" for g in family)
         row(f"continuation 0.55 -> 0.80 m in 6, {label}", f"{total:.2f} s",
-            f"{sum(g.solver['iterations_total'] for g in family)} it; per member {members} s"
+            f"{sum(g.solver.iterations_total for g in family)} it; per member {members} s"
             f"{' (target <= 1.5 s)' if compiled else ''}")
         if compiled:
             # The same family without the predictors: each member from the last one, on its carried mesh.
@@ -154,16 +154,16 @@ def bench_gait() -> None:
                                            initial_guess=plain[-1] if plain else None))
             slower = time.perf_counter() - t0
             row("continuation 0.55 -> 0.80 m, each member from the last (no predictors)", f"{slower:.2f} s",
-                f"{sum(g.solver['iterations_total'] for g in plain)} it; predictors {slower / total:.2f}x faster")
-            reach = family[-1].solver["touchdown_reach"]
-            short = [g.solver["total_seconds"] for g in family[:-1]]
+                f"{sum(g.solver.iterations_total for g in plain)} it; predictors {slower / total:.2f}x faster")
+            reach = family[-1].solver.touchdown_reach
+            short = [g.solver.total_seconds for g in family[:-1]]
             row("  the same family's first five members (0.55 -> 0.75 m)", f"{sum(short):.2f} s",
                 f"0.80 m is {100 * lengths[-1] / reach:.1f}% of the reach at touchdown ({reach:.3f} m): its "
                 f"touchdown pose is pinned by the joint ranges")
             t0 = time.perf_counter()
             speeds = optimize_gaits(biped, speeds=[0.6, 0.7, 0.8, 0.9, 1.0], planner=GaitPlanner(biped))
             row("continuation over speeds 0.6 -> 1.0 m/s in 5 (step length 0.55 m)",
-                f"{time.perf_counter() - t0:.2f} s", f"{sum(g.solver['iterations_total'] for g in speeds)} it")
+                f"{time.perf_counter() - t0:.2f} s", f"{sum(g.solver.iterations_total for g in speeds)} it")
             t0 = time.perf_counter()
             wide = touchdown_reach(biped, JointRanges().knee_flexion, (-0.8, 0.8), GaitPlanner(biped).symbolic)
             row("reach at touchdown, new joint ranges (thighs +-0.8 rad)", f"{(time.perf_counter() - t0) * 1e3:.0f} ms",
@@ -241,7 +241,7 @@ def bench_hzd() -> None:
     t0 = time.perf_counter()
     gait = optimize_gait(biped, passive_ankle=True, virtual_constraint_degree=DEFAULT_HZD_DEGREE)
     row("HZD gait (passive ankle + Bezier constraints), cold", f"{time.perf_counter() - t0:.2f} s",
-        f"{gait.segments} segments, {gait.solver['iterations_total']} IPOPT iterations over every pass, replay "
+        f"{gait.segments} segments, {gait.solver.iterations_total} IPOPT iterations over every pass, replay "
         f"error {gait.checks.replay_error:.1e} rad (target <= 2 s)")
     vc = gait.virtual_constraints
     controller = HybridZeroDynamics(biped.dynamics_model(), vc, reference=gait)

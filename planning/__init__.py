@@ -2,7 +2,7 @@
 
 from kneewalker.planning.collocation import METHODS, Collocation, transcribe
 from kneewalker.planning.continuation import optimize_gaits
-from kneewalker.planning.gait import Gait, GaitChecks
+from kneewalker.planning.gait import Gait, GaitChecks, SolverReport
 from kneewalker.planning.gait_nlp import (
     COSTS,
     DEFAULT_HZD_DEGREE,
@@ -31,6 +31,7 @@ __all__ = [
     "GaitPlanner",
     "JointRanges",
     "Reach",
+    "SolverReport",
     "SymbolicModel",
     "SymbolicWalker",
     "build_gait_nlp",

@@ -23,6 +23,7 @@ assembled from per-segment pieces (:mod:`kneewalker.planning.separable`; the wal
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Literal, get_args
 
 import casadi as ca
 import numpy as np
@@ -30,7 +31,9 @@ import numpy as np
 from kneewalker.walker import validate
 from kneewalker.walker.errors import InvalidArgumentError
 
-METHODS = ("hermite-simpson", "trapezoid")
+#: Collocation methods.
+Method = Literal["hermite-simpson", "trapezoid"]
+METHODS: tuple[str, ...] = get_args(Method)
 
 
 def hermite_simpson_midpoint(q0, v0, a0, q1, v1, a1, h):
@@ -41,7 +44,7 @@ def hermite_simpson_midpoint(q0, v0, a0, q1, v1, a1, h):
     return 0.5 * (q0 + q1) + h / 8.0 * (v0 - v1), 0.5 * (v0 + v1) + h / 8.0 * (a0 - a1)
 
 
-def segment_defects(method: str, q0, v0, a0, q1, v1, a1, h, vm=None, am=None) -> tuple:
+def segment_defects(method: Method, q0, v0, a0, q1, v1, a1, h, vm=None, am=None) -> tuple:
     """(q defect, v defect) of one segment; Hermite-Simpson needs the midpoint v_m and a_m.
 
     Works on CasADi expressions and numpy arrays alike.
@@ -69,7 +72,7 @@ class Collocation:
         slices: where each variable kind sits in ``x``: name -> (start, stop, stride info).
     """
 
-    method: str
+    method: Method
     segments: int
     duration: float
     nq: int
@@ -135,7 +138,7 @@ class CollocationLayout:
     Nodes are the knots and midpoints in time order.
     """
 
-    method: str
+    method: Method
     segments: int
     nq: int
     nu: int
@@ -217,7 +220,7 @@ class CollocationLayout:
                 "u": interleave(u, M[:, nq:])}
 
 
-def node_times(mesh: np.ndarray, duration: float, method: str) -> np.ndarray:
+def node_times(mesh: np.ndarray, duration: float, method: Method) -> np.ndarray:
     """Node times (s) of a mesh (segment widths as fractions of the duration): knots, and HS midpoints between."""
     knots = duration * np.concatenate(([0.0], np.cumsum(mesh)))
     knots[-1] = duration
@@ -234,7 +237,7 @@ def uniform_mesh(segments: int) -> np.ndarray:
     return np.full(segments, 1.0 / segments)
 
 
-def transcribe(nq: int, nu: int, segments: int, duration: float, method: str,
+def transcribe(nq: int, nu: int, segments: int, duration: float, method: Method,
                residual: ca.Function, duration_symbol: ca.MX | None = None, mesh: np.ndarray | None = None,
                mesh_symbol: ca.MX | None = None) -> Collocation:
     """Build the decision variables and defects of a collocation.

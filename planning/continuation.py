@@ -21,11 +21,10 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from kneewalker.planning.gait import Gait
-from kneewalker.planning.gait_nlp import GaitOptions, JointRanges
+from kneewalker.planning.gait_nlp import REPLAY_TOLERANCE, GaitOptions, JointRanges
 from kneewalker.planning.optimize import (
     CARRY_MARGIN,
     LOCAL_ORDER,
-    REPLAY_TOLERANCE,
     GaitPlanner,
     error_constants,
     optimize_gait,
@@ -102,7 +101,7 @@ def optimize_gaits(biped: Biped, step_lengths: Sequence[float] | None = None, *,
             first member...).
 
     Returns:
-        The gaits, in the order asked; ``solver["predicted"]`` says which started from the predictions.
+        The gaits, in the order asked; ``solver.predicted`` says which started from the predictions.
 
     Raises:
         InvalidArgumentError: not exactly one of ``step_lengths`` and ``speeds``, an empty or bad list, a step
@@ -141,11 +140,11 @@ def optimize_gaits(biped: Biped, step_lengths: Sequence[float] | None = None, *,
             on_member(index, length, step_time)
         mesh, predicted = None, False
         # The secant needs the family on one smooth branch: the last two members each converged as a warm
-        # restart from their guess (``solver["continued"]``). The first member's guess is the caller's or, with
+        # restart from their guess (``solver.continued``). The first member's guess is the caller's or, with
         # virtual constraints, its own unconstrained gait, which counts too (it saved 68 iterations there).
         # After a jump (a failed restart, seen with the Lagrangian cost) the secant extrapolated across it:
         # 615 IPOPT iterations over four members instead of 522.
-        if len(family) >= 2 and family[-1].solver["continued"] and family[-2].solver["continued"]:
+        if len(family) >= 2 and family[-1].solver.continued and family[-2].solver.continued:
             predicted = True
             step = parameters[index - 1] - parameters[index - 2]
             ratio = (parameters[index] - parameters[index - 1]) / step if step else 0.0
@@ -156,5 +155,5 @@ def optimize_gaits(biped: Biped, step_lengths: Sequence[float] | None = None, *,
             guess = family[-1]
         family.append(optimize_gait(biped, step_length=length, step_time=step_time, planner=planner,
                                     initial_guess=guess, mesh=mesh, **options))
-        family[-1].solver["predicted"] = predicted
+        family[-1].solver.predicted = predicted
     return family

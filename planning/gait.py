@@ -16,19 +16,22 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, Literal, get_args
 
 import numpy as np
 from numpy.polynomial import chebyshev as cheb
 
-from kneewalker.planning.collocation import METHODS, hermite_simpson_midpoint, segment_defects
+from kneewalker.planning.collocation import METHODS, Method, hermite_simpson_midpoint, segment_defects
 from kneewalker.walker import Biped, coordinates, validate
 from kneewalker.walker.errors import DataFileError, InvalidArgumentError
 from kneewalker.walker.files import check_format, read_json, write_text_atomic
 from kneewalker.walker.validate import MAX_SEGMENTS, MAX_STEP_LENGTH, MAX_STEP_TIME
 from kneewalker.walker.virtual_constraints import VirtualConstraints
+
+if TYPE_CHECKING:
+    from kneewalker.planning.gait_nlp import Start
 
 FORMAT = "kneewalker-gait"
 VERSION = 1
@@ -36,7 +39,11 @@ POLY_ORDER = 10
 #: Polynomial fits (:func:`fit_coefficients`): "least-squares" (continuous L2, the default), "endpoints"
 #: (continuous L2 held to the periodic states at both ends) and "nodes" (least squares at the grid nodes, the
 #: fit of earlier releases, whose weighting follows the mesh).
-FITS = ("least-squares", "endpoints", "nodes")
+Fit = Literal["least-squares", "endpoints", "nodes"]
+FITS: tuple[str, ...] = get_args(Fit)
+#: Gait costs (see :func:`kneewalker.planning.optimize_gait`).
+Cost = Literal["torque", "lagrangian"]
+COSTS: tuple[str, ...] = get_args(Cost)
 #: Gauss-Legendre points per collocation segment of the continuous fits. On a segment the squared residual of
 #: a cubic interpolant against a 10th-order polynomial has degree 20, which 11 points integrate exactly.
 FIT_QUADRATURE_POINTS = 11
@@ -67,8 +74,8 @@ def collocation_quadrature(knots: np.ndarray, points: int = FIT_QUADRATURE_POINT
     return (0.5 * (a + b) + 0.5 * (b - a) * x).reshape(-1), (0.5 * (b - a) * w).reshape(-1)
 
 
-def fit_coefficients(fit: str, t: np.ndarray, q: np.ndarray, v: np.ndarray, step_time: float,
-                     method: str = "hermite-simpson") -> np.ndarray:
+def fit_coefficients(fit: Fit, t: np.ndarray, q: np.ndarray, v: np.ndarray, step_time: float,
+                     method: Method = "hermite-simpson") -> np.ndarray:
     """(4, 11) Chebyshev coefficients of the 10th-order polynomials in s = 2 t / T - 1 fitted to a gait grid.
 
     Args:
@@ -145,12 +152,80 @@ class GaitChecks:
     segment_replay_errors: tuple[float, ...] = ()
 
 
+@dataclass
+class SolverReport:
+    """How a gait was solved (:attr:`Gait.solver`); None where a stage did not happen (a gait fitted to a grid
+    of its own has only ``fit``).
+
+    Attributes:
+        status: IPOPT's return status of the last pass.
+        iterations: IPOPT iterations of the last pass (a failed warm restart's included).
+        seconds: s, IPOPT's time in the last pass.
+        build_seconds, setup_seconds: s, building the last pass's NLP and its solver.
+        objective: the last pass's cost.
+        start: how the last pass started: "cold", "continuation" or "refinement" (IPOPT's settings).
+        warm_failed: the last pass's warm restart failed and it was solved again cold.
+        variables, constraints: the NLP's size.
+        compiled_pieces, pieces: how many of the NLP's pieces ran compiled, of how many.
+        fit: the polynomial fit (one of :data:`FITS`).
+        refinements: mesh refinement passes after the first solve.
+        replay_tolerance: rad, the replay error refinement aimed at (None without refinement).
+        mesh: the final segment widths, fractions of the step.
+        pass_segments, pass_iterations: the segments and IPOPT iterations of each pass, in order (the mesh
+            history).
+        iterations_total, total_seconds: over every pass (s, the checks included).
+        passive_ankle: the ankle torque was fixed at 0.
+        touchdown_reach: m, the walker's reach at touchdown within the joint ranges.
+        continued: the first pass converged as a warm restart from its guess (a continuation's branch).
+        predicted: a family member started from the predictions of the two before it.
+        extras: anything else a solver or an older file recorded.
+    """
+
+    status: str | None = None
+    iterations: int | None = None
+    seconds: float | None = None
+    build_seconds: float | None = None
+    setup_seconds: float | None = None
+    objective: float | None = None
+    start: Start | None = None
+    warm_failed: bool | None = None
+    variables: int | None = None
+    constraints: int | None = None
+    compiled_pieces: int | None = None
+    pieces: int | None = None
+    fit: Fit = "least-squares"
+    refinements: int | None = None
+    replay_tolerance: float | None = None
+    mesh: list[float] | None = None
+    pass_segments: list[int] | None = None
+    pass_iterations: list[int] | None = None
+    iterations_total: int | None = None
+    total_seconds: float | None = None
+    passive_ankle: bool | None = None
+    touchdown_reach: float | None = None
+    continued: bool | None = None
+    predicted: bool | None = None
+    extras: dict[str, Any] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        """As gait files store it: the fields that are set, then the extras."""
+        out = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "extras"}
+        return {**{k: v for k, v in out.items() if v is not None}, **self.extras}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> SolverReport:
+        """From :meth:`to_dict` output (or an older file's solver dictionary: unknown keys become extras)."""
+        names = {f.name for f in fields(cls)} - {"extras"}
+        known = {k: v for k, v in data.items() if k in names and v is not None}
+        return cls(**known, extras={k: v for k, v in data.items() if k not in names})
+
+
 #: RK4 steps per segment of the replay. Its own error stays orders below the tolerance: on the default
 #: gait 1.3e-9 rad against 96 steps, where the replay error is 8e-6.
 REPLAY_SUBSTEPS = 16
 
 
-def replay_errors(biped: Biped, t: np.ndarray, q: np.ndarray, v: np.ndarray, T: np.ndarray, method: str,
+def replay_errors(biped: Biped, t: np.ndarray, q: np.ndarray, v: np.ndarray, T: np.ndarray, method: Method,
                   substeps: int = REPLAY_SUBSTEPS) -> np.ndarray:
     """How far each collocation segment, replayed with the numeric walker, lands from the next knot (rad).
 
@@ -203,7 +278,7 @@ class Gait:
         grid_T: (n, 4) physical joint torques (N m) at the nodes.
         coefficients: (4, 11) Chebyshev coefficients of q(s), s = 2 t / T - 1.
         method, cost, segments: how it was planned.
-        solver: solver statistics (status, iterations, seconds, objective).
+        solver: how it was solved (:class:`SolverReport`).
         checks: :class:`GaitChecks` (None until :meth:`check` is run).
         urdf: the walker URDF the gait was planned for.
     """
@@ -215,10 +290,10 @@ class Gait:
     grid_v: np.ndarray
     grid_T: np.ndarray
     coefficients: np.ndarray
-    method: str
-    cost: str
+    method: Method
+    cost: Cost
     segments: int
-    solver: dict[str, Any] = field(default_factory=dict)
+    solver: SolverReport = field(default_factory=SolverReport)
     checks: GaitChecks | None = None
     urdf: str = ""
     #: The virtual constraints the gait satisfies at its knots (a hybrid-zero-dynamics gait), else None.
@@ -243,8 +318,8 @@ class Gait:
     # ------------------------------------------------------------------ construction
     @classmethod
     def from_grid(cls, *, step_time: float, step_length: float, t: np.ndarray, q: np.ndarray, v: np.ndarray,
-                  T: np.ndarray, method: str, cost: str, segments: int, solver: dict[str, Any] | None = None,
-                  urdf: str = "", fit: str = "least-squares") -> Gait:
+                  T: np.ndarray, method: Method, cost: Cost, segments: int, solver: SolverReport | None = None,
+                  urdf: str = "", fit: Fit = "least-squares") -> Gait:
         """Fit the 10th-order polynomials to an absolute-coordinate grid.
 
         Args:
@@ -254,11 +329,11 @@ class Gait:
                 squares at the grid nodes, which depends on the mesh); see :func:`fit_coefficients`.
         """
         coefficients = fit_coefficients(fit, t, q, v, step_time, method)
-        solver = {**(solver or {}), "fit": fit}
+        solver = replace(solver or SolverReport(), fit=fit)
         return cls(step_time, step_length, np.asarray(t, float), np.asarray(q, float), np.asarray(v, float),
                    np.asarray(T, float), coefficients, method, cost, segments, solver, None, urdf)
 
-    def refit(self, fit: str, biped: Biped | None = None) -> Gait:
+    def refit(self, fit: Fit, biped: Biped | None = None) -> Gait:
         """The same grid with its polynomials fitted another way (one of :data:`FITS`), checked with ``biped``
         if given (the checks hold the fit's error and impact mismatch); ``self`` is left as it is."""
         gait = Gait.from_grid(step_time=self.step_time, step_length=self.step_length, t=self.grid_t, q=self.grid_q,
@@ -283,7 +358,7 @@ class Gait:
     @property
     def fit(self) -> str:
         """How the polynomials were fitted (one of :data:`FITS`)."""
-        return str(self.solver.get("fit", "least-squares"))
+        return self.solver.fit
 
     # ------------------------------------------------------------------ evaluation
     def desired(self, t: float) -> np.ndarray:
@@ -401,7 +476,7 @@ class Gait:
                            "coordinates": "absolute", "coefficients": self.coefficients.tolist()},
             "grid": {"t": self.grid_t.tolist(), "q": self.grid_q.tolist(), "v": self.grid_v.tolist(),
                      "T": self.grid_T.tolist()},
-            "solver": self.solver,
+            "solver": self.solver.to_dict(),
             "checks": None if self.checks is None else self.checks.__dict__,
             "virtual_constraints": None if self.virtual_constraints is None else self.virtual_constraints.to_dict(),
         }
@@ -464,7 +539,8 @@ class Gait:
                                      f"falls between t = {arrays['t'][k]:.4f} and {arrays['t'][k + 1]:.4f} s)")
             return cls(step_time, step_length, arrays["t"], arrays["q"], arrays["v"],
                        arrays["T"], coefficients, method, str(data["cost"]), segments,
-                       dict(data.get("solver") or {}), checks, str(data.get("urdf", "")), constraints)
+                       SolverReport.from_dict(dict(data.get("solver") or {})), checks, str(data.get("urdf", "")),
+                       constraints)
         except (KeyError, TypeError, ValueError, AttributeError, IndexError) as exc:
             raise DataFileError(f"{source}: malformed gait file ({exc})") from exc
 

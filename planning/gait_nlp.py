@@ -41,22 +41,20 @@ from __future__ import annotations
 
 import math
 import time
-from collections import OrderedDict
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Literal
 
 import casadi as ca
 import numpy as np
 
-from kneewalker.planning.collocation import METHODS, CollocationLayout, node_times, uniform_mesh
-from kneewalker.planning.gait import FITS
+from kneewalker.planning.collocation import METHODS, CollocationLayout, Method, node_times, uniform_mesh
+from kneewalker.planning.gait import COSTS, FITS, Cost, Fit
 from kneewalker.planning.gait_stages import (
     CONTROLLED_LINKS,
     NQ,
     GaitStages,
     clearance_profile,
     hip_phase_weights,
-    walker_fingerprint,
 )
 from kneewalker.planning.native_stages import NATIVE
 from kneewalker.planning.reach import pose_bounds
@@ -66,12 +64,12 @@ from kneewalker.walker import Biped, coordinates, validate
 from kneewalker.walker.coordinates import A_MATRIX, OFFSET
 from kneewalker.walker.defaults import DEFAULT_STEP_LENGTH, DEFAULT_STEP_TIME
 from kneewalker.walker.errors import InvalidArgumentError
+from kneewalker.walker.fingerprint import LRUCache, body_fingerprint
 from kneewalker.walker.virtual_constraints import MAX_DEGREE, VirtualConstraints
 
 if TYPE_CHECKING:
     from kneewalker.planning.gait import Gait
 
-COSTS = ("torque", "lagrangian")
 
 
 @dataclass(frozen=True)
@@ -93,25 +91,60 @@ class JointRanges:
     min_clearance: float = 0.02
 
 
+#: rad, the replay error the refined mesh must reach (a segment's landing error, :func:`replay_errors`).
+REPLAY_TOLERANCE = 1e-5
+
+
 @dataclass(frozen=True)
 class GaitOptions:
-    """Everything that defines one gait problem (SI units)."""
+    """Everything that defines one gait problem and how it is solved (SI units): the one place for the options
+    of :func:`kneewalker.planning.optimize_gait`.
+
+    Attributes:
+        step_time: s, duration of a step (paper: 0.88).
+        step_length: m, foot-centre distance at touchdown (paper's slow walk: 0.55).
+        cost: "torque" (integral of |T|^2, the default) or "lagrangian" (the paper's integral of L^2 plus a
+            torque regularization). With the human joint ranges the torque cost gives a human-looking gait;
+            the regularized Lagrangian keeps the knees bent throughout (lower potential energy) at peak torques
+            near 180 N m.
+        method: "hermite-simpson" (default) or "trapezoid".
+        segments: collocation segments of the first pass.
+        torque_limits: optional (ankle, stance knee, hip, swing knee) bounds, N m.
+        joint_ranges: human ranges (:class:`JointRanges`).
+        torque_weight, smoothness_weight: the torque regularization of the Lagrangian cost and the torque-rate
+            penalty.
+        fit: the polynomial fit (:func:`kneewalker.planning.gait.fit_coefficients`).
+        friction: a Coulomb coefficient the stance foot's force must stay inside, or None.
+        mesh: the first pass's segment widths as fractions of the step time, summing to 1 (their number replaces
+            ``segments``); uniform if None.
+        passive_ankle: the ankle torque fixed at exactly 0 at every node (an underactuated walker).
+        virtual_constraint_degree: with ``passive_ankle``, virtual constraints of this Bézier degree (6 is the
+            usual choice) in the hip-over-foot phase, for :class:`kneewalker.control.HybridZeroDynamics`.
+        max_zero_dynamics_multiplier: with virtual constraints, a bound in (0, 1] on the zero dynamics'
+            restricted Poincaré multiplier (a stability-aware gait).
+        refine: refine the mesh until every segment replays within ``tolerance`` with the numeric walker.
+        tolerance: rad, the replay error to reach.
+        max_iter: IPOPT iterations per pass at most.
+    """
 
     step_time: float = DEFAULT_STEP_TIME
     step_length: float = DEFAULT_STEP_LENGTH
-    cost: str = "torque"
-    method: str = "hermite-simpson"
+    cost: Cost = "torque"
+    method: Method = "hermite-simpson"
     segments: int = 24
     torque_limits: tuple[float, float, float, float] | None = None
     joint_ranges: JointRanges = field(default_factory=JointRanges)
     torque_weight: float = 0.05
     smoothness_weight: float = 0.01
-    fit: str = "least-squares"
+    fit: Fit = "least-squares"
     friction: float | None = None
     mesh: tuple[float, ...] | None = None
     passive_ankle: bool = False
     virtual_constraint_degree: int | None = None
     max_zero_dynamics_multiplier: float | None = None
+    refine: bool = True
+    tolerance: float = REPLAY_TOLERANCE
+    max_iter: int = 500
 
     def structure(self) -> tuple:
         """The fields that fix the NLP's expressions; the others are bounds or parameters (step time, mesh)."""
@@ -142,6 +175,8 @@ class GaitOptions:
             raise InvalidArgumentError(f"joint_ranges.min_clearance must be in [0, max_lift), got {r.min_clearance}")
         validate.positive("torque_weight", self.torque_weight)
         validate.choice("fit", self.fit, FITS)
+        validate.positive("tolerance", self.tolerance)
+        validate.int_in("max_iter", self.max_iter, 1, 100_000)
         if self.friction is not None:
             validate.positive("friction", self.friction)
         if self.mesh is not None:
@@ -378,9 +413,9 @@ class _Assembly:
 #: per body: sweeps over bodies and refinement over segment counts would otherwise grow them without end.
 MAX_BODIES = 8
 MAX_ASSEMBLIES = 24
-#: By body (:func:`walker_fingerprint`): its pieces, and its assembled NLPs by structure. Planners of the same
-#: body share them, so a new planner derives nothing.
-_ASSEMBLIES: OrderedDict[str, tuple[GaitStages, OrderedDict[tuple, _Assembly]]] = OrderedDict()
+#: By body (:func:`~kneewalker.walker.fingerprint.body_fingerprint`): its pieces, and its assembled NLPs by
+#: structure. Planners of the same body share them, so a new planner derives nothing.
+_ASSEMBLIES: LRUCache[str, tuple[GaitStages, LRUCache[tuple, _Assembly]]] = LRUCache(MAX_BODIES)
 
 
 def pieces_of(biped: Biped, symbolic: SymbolicWalker | None = None) -> GaitStages:
@@ -389,16 +424,10 @@ def pieces_of(biped: Biped, symbolic: SymbolicWalker | None = None) -> GaitStage
     return _body(biped, symbolic)[0]
 
 
-def _body(biped: Biped, symbolic: SymbolicWalker | None) -> tuple[GaitStages, OrderedDict[tuple, _Assembly]]:
+def _body(biped: Biped, symbolic: SymbolicWalker | None) -> tuple[GaitStages, LRUCache[tuple, _Assembly]]:
     """The body's cache entry (its pieces and assembled NLPs), made the most recently used."""
-    fingerprint = walker_fingerprint(biped)
-    entry = _ASSEMBLIES.pop(fingerprint, None)
-    if entry is None:
-        entry = (GaitStages(symbolic or SymbolicWalker(biped)), OrderedDict())
-    _ASSEMBLIES[fingerprint] = entry
-    while len(_ASSEMBLIES) > MAX_BODIES:
-        _ASSEMBLIES.popitem(last=False)
-    return entry
+    return _ASSEMBLIES.get_or_make(body_fingerprint(biped), lambda: (GaitStages(symbolic or SymbolicWalker(biped)),
+                                                                     LRUCache(MAX_ASSEMBLIES)))
 
 
 def nlp_pieces(biped: Biped, options: GaitOptions) -> list[StageFunctions]:
@@ -433,11 +462,9 @@ def _assembled(biped: Biped, symbolic: SymbolicWalker | None, options: GaitOptio
     twins = [NATIVE.twin(f) if compiled else None for f in functions]
     native = tuple(twin is not None for twin in twins)
     key = (o.structure(), native)
-    if key in assemblies:
-        assemblies.move_to_end(key)
-        return assemblies[key]
-    while len(assemblies) >= MAX_ASSEMBLIES:
-        assemblies.popitem(last=False)
+    cached = assemblies.get(key)
+    if cached is not None:
+        return cached
     functions = [twin or f for twin, f in zip(twins, functions, strict=True)]
     layout = CollocationLayout(o.method, N, NQ, NQ)
     n_col = layout.n_variables
@@ -463,9 +490,8 @@ def _assembled(biped: Biped, symbolic: SymbolicWalker | None, options: GaitOptio
             whole = np.concatenate([knots[:NQ].T.ravel(), knots[NQ:2 * NQ, 0], knots[NQ:2 * NQ, -1], alpha])
             stages.append(Stage(functions[5], whole[:, None]))
         constraint_index = slice(n_col + 8, n_col + 8 + n_alpha)
-    assemblies[key] = _Assembly(assemble(x, p, stages), stages, layout, slice(n_col, n_col + 8), constraint_index,
-                                native)
-    return assemblies[key]
+    return assemblies.put(key, _Assembly(assemble(x, p, stages), stages, layout, slice(n_col, n_col + 8),
+                                         constraint_index, native))
 
 
 def _stage_bounds(stage: Stage, bounds: dict[str, tuple]) -> tuple[np.ndarray, np.ndarray]:
@@ -525,6 +551,8 @@ class NLPSolution:
 #: "continuation" (the problem's parameters moved, the active set may too: 1e-4 was best at +5% step length;
 #: 1e-6 there takes 90 iterations) and "refinement" (the same problem on a new mesh: 1e-6 takes 17-19
 #: iterations per pass on the default gait, where 1e-4 takes 25).
+#: How a solve starts (IPOPT's settings; see :data:`STARTS`).
+Start = Literal["cold", "continuation", "refinement"]
 STARTS: dict[str, dict] = {
     "cold": {},
     "continuation": {"ipopt.mu_init": 1e-4, "ipopt.warm_start_init_point": "yes",
@@ -534,7 +562,7 @@ STARTS: dict[str, dict] = {
 }
 
 
-def make_solver(nlp: GaitNLP, *, start: str = "cold", max_iter: int = 500, tol: float = 1e-8,
+def make_solver(nlp: GaitNLP, *, start: Start = "cold", max_iter: int = 500, tol: float = 1e-8,
                 print_level: int = 0) -> ca.Function:
     """The IPOPT solver (exact CasADi derivatives, MUMPS) of a built gait NLP.
 
@@ -559,7 +587,7 @@ def make_solver(nlp: GaitNLP, *, start: str = "cold", max_iter: int = 500, tol: 
     return ca.nlpsol("gait", "ipopt", nlp.problem, opts)
 
 
-def solve_gait_nlp(nlp: GaitNLP, solver: ca.Function | None = None, *, start: str = "cold") -> NLPSolution:
+def solve_gait_nlp(nlp: GaitNLP, solver: ca.Function | None = None, *, start: Start = "cold") -> NLPSolution:
     """Solve a built gait NLP.
 
     Args:

@@ -20,11 +20,13 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from kneewalker.planning.collocation import hermite_simpson_midpoint, segment_defects
+from kneewalker.planning.collocation import Method, hermite_simpson_midpoint, segment_defects
+from kneewalker.planning.gait import Cost
 from kneewalker.planning.separable import StageFunctions
 from kneewalker.planning.symbolic_walker import SymbolicWalker
 from kneewalker.walker import Biped
 from kneewalker.walker.coordinates import A_MATRIX, OFFSET
+from kneewalker.walker.fingerprint import body_fingerprint
 from kneewalker.walker.virtual_constraints import bezier
 
 TORQUE_SCALE = 100.0  # N m
@@ -64,12 +66,13 @@ class GaitStages:
 
     Attributes:
         symbolic: the walker's symbolic twin the pieces are built from.
-        fingerprint: the body's :func:`walker_fingerprint` (every walker with it has these pieces).
+        fingerprint: the body's :func:`~kneewalker.walker.fingerprint.body_fingerprint` (every walker with it
+            has these pieces).
     """
 
     def __init__(self, symbolic: SymbolicWalker):
         self.symbolic = symbolic
-        self.fingerprint = walker_fingerprint(symbolic.biped)
+        self.fingerprint = body_fingerprint(symbolic.biped)
         self._built: dict[tuple, StageFunctions] = {}
 
     def _get(self, key: tuple, build) -> StageFunctions:
@@ -85,7 +88,7 @@ class GaitStages:
             rows.append(("friction cone", ca.vertcat(friction * r[5] - r[4], friction * r[5] + r[4])))
         return rows
 
-    def segment(self, method: str, cost: str, torque_weight: float, smoothness_weight: float,
+    def segment(self, method: Method, cost: Cost, torque_weight: float, smoothness_weight: float,
                 friction: float | None) -> StageFunctions:
         """One collocation segment: its defects, and for Hermite-Simpson its midpoint's dynamics,
         contact force, clearance and joint ranges; its share of the cost.
@@ -234,21 +237,6 @@ class GaitStages:
             return StageFunctions.of("zero_dynamics_multiplier", w, ca.SX.sym("p", 0), 0,
                                      [("zero-dynamics multiplier (log)", row)])
         return self._get(("zero-dynamics multiplier", degree, tuple(weights), knots), build)
-
-
-def walker_fingerprint(biped: Biped) -> str:
-    """A hash of everything of ``biped`` the pieces are built from: joint placements, inertias, frames,
-    gravity, foot radius and the rolling embedding (two walkers with one fingerprint have the same pieces)."""
-    model = biped.model
-    parts = [np.array(model.jointPlacements[i].homogeneous) for i in range(model.njoints)]
-    parts += [np.array(inertia.toDynamicParameters()) for inertia in model.inertias]
-    parts += [np.array(frame.placement.homogeneous) for frame in model.frames]
-    parts += [np.array(model.gravity.linear), np.array([biped.foot_radius]), np.asarray(biped.embedding)]
-    text = repr([model.names[i] for i in range(model.njoints)] + [frame.name for frame in model.frames])
-    digest = hashlib.sha256(text.encode())
-    for part in parts:
-        digest.update(np.ascontiguousarray(part, dtype=float).tobytes())
-    return digest.hexdigest()
 
 
 #: The code that builds the pieces: a change to any of these makes new recipes.

@@ -20,7 +20,6 @@ and g stay symbolic, which is what ``nlpsol`` differentiates when it sets up.
 
 from __future__ import annotations
 
-import json
 import subprocess
 from collections import deque
 from dataclasses import dataclass, replace
@@ -33,6 +32,8 @@ from kneewalker.walker import native
 
 #: Bump when the compiled pieces change meaning (part of every recipe).
 FORMAT = 1
+#: The kind of the pieces' recipes in the cache index (:func:`kneewalker.walker.native.index_path`).
+INDEX_KIND = f"stage{FORMAT}"
 #: The compiled functions of a piece (the value function is compiled as ``evaluate``).
 COMPILED = ("gradient", "jacobian", "hessian")
 #: A piece is compiled once it has served this many NLP builds (about one solve each) in one process, unless
@@ -131,8 +132,7 @@ class NativeStages:
                 functions = [getattr(build.functions, name) for name in COMPILED]
                 source = native.generate_source([*functions, _evaluate(build.functions)], f"stage_{build.recipe}")
                 build.library = native.library_path(source, "stage", salt=str(FORMAT))
-                _index_path(build.recipe).parent.mkdir(parents=True, exist_ok=True)
-                _index_path(build.recipe).write_text(json.dumps({"library": build.library.name}))
+                native.write_index(INDEX_KIND, build.recipe, build.library)
                 if build.library.is_file():  # compiled by another process since
                     loaded = _load(build.library, build.functions)
                     if loaded is None:
@@ -158,16 +158,9 @@ def _evaluate(functions: StageFunctions) -> ca.Function:
     return ca.Function(f"{value.name()}_evaluate", value.sx_in(), value.call(value.sx_in()))
 
 
-def _index_path(recipe: str) -> Path:
-    return native.cache_dir() / f"recipe_stage{FORMAT}_{recipe}.json"
-
-
 def _load_cached(recipe: str, functions: StageFunctions) -> StageFunctions | None:
-    try:
-        library = native.cache_dir() / json.loads(_index_path(recipe).read_text())["library"]
-    except (OSError, ValueError, KeyError, TypeError):
-        return None
-    return _load(library, functions) if library.is_file() else None
+    found = native.read_index(INDEX_KIND, recipe)
+    return None if found is None else _load(found[0], functions)
 
 
 def _load(library: Path, functions: StageFunctions) -> StageFunctions | None:

@@ -4,18 +4,19 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Sequence
-from dataclasses import replace
+from dataclasses import fields, replace
+from typing import Any
 
 import casadi as ca
 import numpy as np
 
-from kneewalker.planning.gait import Gait
+from kneewalker.planning.gait import Gait, SolverReport
 from kneewalker.planning.gait_nlp import (
     GaitNLP,
     GaitOptions,
     JointRanges,
     NLPSolution,
+    Start,
     build_gait_nlp,
     make_solver,
     nodes_to_absolute,
@@ -25,11 +26,8 @@ from kneewalker.planning.gait_nlp import (
 from kneewalker.planning.reach import pinned, touchdown_reach
 from kneewalker.planning.symbolic_walker import SymbolicWalker
 from kneewalker.walker import Biped, validate
-from kneewalker.walker.defaults import DEFAULT_STEP_LENGTH, DEFAULT_STEP_TIME
 from kneewalker.walker.errors import InvalidArgumentError, SolverError
 
-#: rad, the replay error the refined mesh must reach (a segment's landing error, :func:`replay_errors`).
-REPLAY_TOLERANCE = 1e-5
 #: Refinement passes at most.
 MAX_REFINEMENTS = 4
 #: The refined mesh aims at this fraction of the tolerance (the error model is only a model). 0.35 planned
@@ -125,7 +123,7 @@ class GaitPlanner:
         """Build (but do not solve) the NLP of ``options``."""
         return build_gait_nlp(self.biped, options, initial_guess, None, self.compiled)
 
-    def solve(self, nlp: GaitNLP, *, start: str = "cold", max_iter: int = 500) -> NLPSolution:
+    def solve(self, nlp: GaitNLP, *, start: Start = "cold", max_iter: int = 500) -> NLPSolution:
         """Solve a built NLP with a cached solver of its structure (``start``: see :func:`make_solver`)."""
         key = (*nlp.structure(), start, max_iter)  # the structure includes which pieces run compiled
         t0 = time.perf_counter()
@@ -136,26 +134,29 @@ class GaitPlanner:
         solution.setup_seconds = setup
         return solution
 
-    def optimize(self, options: GaitOptions, initial_guess: Gait | None = None, max_iter: int = 500,
-                 refine: bool = True, tolerance: float = REPLAY_TOLERANCE) -> Gait:
-        """Build, solve, fit and check, then refine the mesh until the replay error is below ``tolerance``.
+    def optimize(self, options: GaitOptions, initial_guess: Gait | None = None) -> Gait:
+        """Build, solve, fit and check, then refine the mesh until the replay error is below ``options.tolerance``.
 
         See :func:`optimize_gait`. Each refinement pass moves (and, if needed, adds) segments where the
         replay error says the transcription is least accurate, and restarts from the last gait. With an
         ``initial_guess`` (and no ``options.mesh``), the first pass starts on the guess's refined mesh.
         """
         options = options.validated()
-        tolerance = validate.positive("tolerance", tolerance)
+        tolerance, refine, max_iter = options.tolerance, options.refine, options.max_iter
         reach = self.require_reach(options.step_length, options.joint_ranges)
         t_start = time.perf_counter()
         total = passes = 0
+        history: list[int] = []  # segments and IPOPT iterations of every pass
+        iterations: list[int] = []
         if options.virtual_constraint_degree is not None and initial_guess is None:
             # The constrained problem has little freedom and IPOPT does not find it from the generic
             # guess: start from the unconstrained passive-ankle gait, and refine the mesh on that
             # cheaper problem first.
             initial_guess = self._solve_once(replace(options, virtual_constraint_degree=None,
                                                      max_zero_dynamics_multiplier=None), None, max_iter, "cold")
-            total += initial_guess.solver["iterations"]
+            total += initial_guess.solver.iterations
+            history.append(initial_guess.segments)
+            iterations.append(initial_guess.solver.iterations)
             if refine and initial_guess.checks.replay_error > tolerance:
                 mesh = self._refined(initial_guess, tolerance)
                 if len(mesh) <= validate.MAX_SEGMENTS:
@@ -175,13 +176,15 @@ class GaitPlanner:
         near_reach = pinned(options.step_length, reach)
         first = "cold" if initial_guess is None or near_reach else "continuation"
         gait = self._solve_once(options, initial_guess, max_iter, first)
-        total += gait.solver["iterations"]
+        total += gait.solver.iterations
+        history.append(gait.segments)
+        iterations.append(gait.solver.iterations)
         # The first pass converged from the guess as a warm restart: the gait continues its guess's branch (with
         # virtual constraints and no guess, the guess is the unconstrained gait solved first).
-        continued = first == "continuation" and not gait.solver["warm_failed"]
+        continued = first == "continuation" and not gait.solver.warm_failed
         # A failed continuation restart marks a gait whose solution moves a lot with the mesh too: its passes
         # start cold.
-        restart = "cold" if near_reach or gait.solver["warm_failed"] else "refinement"
+        restart = "cold" if near_reach or gait.solver.warm_failed else "refinement"
         moved = False
         while refine and gait.checks.replay_error > tolerance and passes < MAX_REFINEMENTS:
             mesh = self._refined(gait, tolerance)
@@ -195,15 +198,16 @@ class GaitPlanner:
             # The same problem on a new mesh: a restart with a smaller barrier parameter than a continuation's.
             # Once it has failed for this gait, the later passes start with the cold settings.
             gait = self._solve_once(options, gait, max_iter, restart)
-            total += gait.solver["iterations"]
-            if gait.solver["warm_failed"]:
+            total += gait.solver.iterations
+            history.append(gait.segments)
+            iterations.append(gait.solver.iterations)
+            if gait.solver.warm_failed:
                 restart = "cold"
             passes += 1
-        gait.solver.update({"refinements": passes, "replay_tolerance": tolerance if refine else None,
-                            "mesh": gait.mesh.tolist(), "iterations_total": total,
-                            "total_seconds": time.perf_counter() - t_start,
-                            "passive_ankle": options.passive_ankle, "touchdown_reach": reach,
-                            "continued": continued})
+        gait.solver = replace(gait.solver, refinements=passes, replay_tolerance=tolerance if refine else None,
+                              mesh=gait.mesh.tolist(), pass_segments=history, pass_iterations=iterations,
+                              iterations_total=total, total_seconds=time.perf_counter() - t_start,
+                              passive_ankle=options.passive_ankle, touchdown_reach=reach, continued=continued)
         return gait
 
     def require_reach(self, step_length: float, ranges: JointRanges) -> float:
@@ -227,7 +231,7 @@ class GaitPlanner:
         errors = np.asarray(gait.checks.segment_replay_errors)
         return refined_mesh(gait.mesh, errors, tolerance, LOCAL_ORDER[gait.method])
 
-    def _solve_once(self, options: GaitOptions, initial_guess: Gait | None, max_iter: int, start: str) -> Gait:
+    def _solve_once(self, options: GaitOptions, initial_guess: Gait | None, max_iter: int, start: Start) -> Gait:
         """One solve on one mesh; ``start``: IPOPT's settings (:data:`STARTS`; a restart needs a guess)."""
         nlp = self.build(options, initial_guess)
         warm = start != "cold"
@@ -251,75 +255,53 @@ class GaitPlanner:
             step_time=options.step_time, step_length=options.step_length, t=solution.nodes["t"], q=q_abs, v=v_abs,
             T=solution.nodes["u"], method=options.method, cost=options.cost, segments=options.segments,
             urdf=str(self.biped.urdf_path), fit=options.fit,
-            solver={"status": solution.status, "iterations": solution.iterations, "seconds": solution.seconds,
-                    "build_seconds": nlp.build_seconds, "setup_seconds": solution.setup_seconds,
-                    "objective": solution.objective, "start": start, "warm_failed": warm_failed,
-                    "variables": nlp.n_variables, "constraints": nlp.n_constraints,
-                    "compiled_pieces": sum(nlp.native), "pieces": len(nlp.native)})
+            solver=SolverReport(status=solution.status, iterations=solution.iterations, seconds=solution.seconds,
+                                build_seconds=nlp.build_seconds, setup_seconds=solution.setup_seconds,
+                                objective=solution.objective, start=start, warm_failed=warm_failed,
+                                variables=nlp.n_variables, constraints=nlp.n_constraints,
+                                compiled_pieces=sum(nlp.native), pieces=len(nlp.native)))
         gait.solver_state = {"x": solution.x, "lam_x": solution.lam_x, "lam_g": solution.lam_g}
         gait.virtual_constraints = nlp.virtual_constraints(solution.x, solution.nodes)
         gait.check(self.biped)
         return gait
 
 
-def optimize_gait(biped: Biped, *, step_time: float = DEFAULT_STEP_TIME,
-                  step_length: float = DEFAULT_STEP_LENGTH, cost: str = "torque",
-                  method: str = "hermite-simpson", segments: int = 24,
-                  torque_limits: tuple[float, float, float, float] | None = None,
-                  joint_ranges: JointRanges | None = None, initial_guess: Gait | None = None,
-                  planner: GaitPlanner | None = None, max_iter: int = 500, fit: str = "least-squares",
-                  refine: bool = True, tolerance: float = REPLAY_TOLERANCE, passive_ankle: bool = False,
-                  virtual_constraint_degree: int | None = None,
-                  max_zero_dynamics_multiplier: float | None = None, mesh: Sequence[float] | None = None) -> Gait:
+def optimize_gait(biped: Biped, options: GaitOptions | None = None, *, initial_guess: Gait | None = None,
+                  planner: GaitPlanner | None = None, **overrides: Any) -> Gait:
     """Plan one periodic step of the walker by direct collocation and IPOPT.
 
     Args:
         biped: the walker.
-        step_time: s, duration of a step (paper: 0.88).
-        step_length: m, foot-centre distance at touchdown (paper's slow walk: 0.55).
-        cost: "torque" (integral of |T|^2, the default) or "lagrangian" (the
-            paper's integral of L^2 plus a torque regularization). The default
-            is "torque": with the human joint ranges it gives a human-looking
-            gait with peak torques near the paper's (about 105 N m at the
-            stance knee), while the regularized Lagrangian cost keeps the knees
-            bent throughout (lower potential energy) at peak torques near 180 N m.
-        method: "hermite-simpson" (default) or "trapezoid".
-        segments: number of collocation segments.
-        mesh: the first pass's segment widths as fractions of the step time, summing to 1 (their number
-            replaces ``segments``); uniform if None. Refinement moves and adds segments from there.
-        torque_limits: optional (ankle, stance knee, hip, swing knee) bounds, N m.
-        joint_ranges: human ranges (:class:`JointRanges`); None for the defaults.
-        initial_guess: warm start from a previous gait.
+        options: the problem and how to solve it (:class:`GaitOptions`, the one place its fields are documented);
+            the defaults if None.
+        initial_guess: warm start from a previous gait (with refinement, its mesh carries over).
         planner: a :class:`GaitPlanner` of ``biped`` to reuse its solvers (made if None).
-        max_iter: IPOPT iteration limit.
-        fit: polynomial fit, "least-squares" (the paper's, default) or "endpoints"
-            (through the periodic impact states exactly; see :meth:`Gait.from_grid`).
-        refine: refine the mesh (segments moved and added where the transcription errs most) until
-            every segment replays within ``tolerance`` with the numeric walker.
-        tolerance: rad, the replay error to reach (default 1e-5).
-        passive_ankle: the ankle torque fixed at exactly 0 at every node (an underactuated walker).
-        virtual_constraint_degree: with ``passive_ankle``, also make the gait satisfy virtual constraints
-            of this Bézier degree (6 is the usual choice) in the hip-over-foot phase, for
-            :class:`kneewalker.control.HybridZeroDynamics`; the gait's ``virtual_constraints`` holds them.
-        max_zero_dynamics_multiplier: with virtual constraints, a stability-aware gait: the restricted
-            Poincaré multiplier of its zero dynamics at most this (in (0, 1]; the NLP's trapezoid estimate,
-            :func:`kneewalker.control.zero_dynamics_orbit` measures it after).
+        **overrides: fields of :class:`GaitOptions` to change (``step_length=0.6``, ``tolerance=2e-6``...);
+            ``mesh`` sets ``segments`` to its length, and ``joint_ranges=None`` means the defaults.
 
     Returns:
-        The :class:`Gait`, polynomial-fitted and checked with the numeric walker; ``solver["touchdown_reach"]``
+        The :class:`Gait`, polynomial-fitted and checked with the numeric walker; ``solver.touchdown_reach``
         holds the walker's reach (m). Close to it (above about 97%) the touchdown pose is pinned by the joint
         ranges, and torques and solve time grow fast.
 
     Raises:
-        InvalidArgumentError: before any solve, for a bad argument, or a step length beyond the walker's
-            reach at touchdown (:func:`kneewalker.planning.reach.touchdown_reach`).
+        InvalidArgumentError: before any solve, for an unknown option, a bad value, or a step length beyond the
+            walker's reach at touchdown (:func:`kneewalker.planning.reach.touchdown_reach`).
         GaitOptimizationError: IPOPT did not converge (status and iterations attached).
     """
-    widths = None if mesh is None else tuple(validate.vector("mesh", mesh, int(np.size(mesh))).tolist())
-    options = GaitOptions(step_time=step_time, step_length=step_length, cost=cost, method=method,
-                          segments=segments if widths is None else len(widths), torque_limits=torque_limits,
-                          joint_ranges=joint_ranges or JointRanges(), fit=fit, passive_ankle=passive_ankle,
-                          virtual_constraint_degree=virtual_constraint_degree,
-                          max_zero_dynamics_multiplier=max_zero_dynamics_multiplier,
-                          mesh=widths).validated()
-    return (planner or GaitPlanner(biped)).optimize(options, initial_guess, max_iter, refine, tolerance)
+    return (planner or GaitPlanner(biped)).optimize(gait_options(options, **overrides), initial_guess)
+
+
+def gait_options(options: GaitOptions | None = None, **overrides: Any) -> GaitOptions:
+    """``options`` (default :class:`GaitOptions`) with ``overrides`` applied, validated (InvalidArgumentError)."""
+    names = {f.name for f in fields(GaitOptions)}
+    unknown = sorted(set(overrides) - names)
+    if unknown:
+        raise InvalidArgumentError(f"unknown gait option {unknown[0]!r}; the options are {', '.join(sorted(names))}")
+    if overrides.get("joint_ranges", JointRanges()) is None:
+        overrides["joint_ranges"] = JointRanges()
+    if overrides.get("mesh") is not None:
+        mesh = overrides["mesh"]
+        overrides["mesh"] = tuple(validate.vector("mesh", mesh, int(np.size(mesh))).tolist())
+        overrides["segments"] = len(overrides["mesh"])
+    return replace(options or GaitOptions(), **overrides).validated()

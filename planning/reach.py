@@ -12,16 +12,15 @@ angle), which makes its torques grow without bound and its solve slow (the defau
 from __future__ import annotations
 
 import math
-from collections import OrderedDict
 from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 
-from kneewalker.planning.gait_stages import walker_fingerprint
 from kneewalker.planning.symbolic_walker import SymbolicWalker
 from kneewalker.walker import Biped
 from kneewalker.walker.errors import SolverError
+from kneewalker.walker.fingerprint import LRUCache, body_fingerprint
 
 
 @dataclass(frozen=True)
@@ -48,7 +47,7 @@ def pinned(step_length: float, reach: float) -> bool:
 
 #: Reaches kept (walker fingerprint and ranges -> Reach).
 MAX_CACHED = 32
-_REACH: OrderedDict[tuple, Reach] = OrderedDict()
+_REACH: LRUCache[tuple, Reach] = LRUCache(MAX_CACHED)
 #: Starting poses for the reach NLP, as fractions of each relative angle's range (lower to upper). The
 #: longest step has the trailing knee at its flexion limit and the thighs wide apart; the other starts
 #: guard against a local maximum on bodies with other proportions.
@@ -68,15 +67,16 @@ def touchdown_reach(biped: Biped, knee_flexion: tuple[float, float], thigh_angle
                     symbolic: SymbolicWalker | None = None) -> Reach:
     """The longest step with both feet on the ground and every joint inside the ranges (rad).
 
-    Kept per body (:func:`walker_fingerprint`) and ranges. ``symbolic`` (``biped``'s) saves deriving it.
+    Kept per body (:func:`~kneewalker.walker.fingerprint.body_fingerprint`) and ranges. ``symbolic``
+    (``biped``'s) saves deriving it.
 
     Raises:
         SolverError: IPOPT found no touchdown pose inside the ranges from any start.
     """
-    key = (walker_fingerprint(biped), tuple(map(float, knee_flexion)), tuple(map(float, thigh_angle)))
-    if key in _REACH:
-        _REACH.move_to_end(key)
-        return _REACH[key]
+    key = (body_fingerprint(biped), tuple(map(float, knee_flexion)), tuple(map(float, thigh_angle)))
+    cached = _REACH.get(key)
+    if cached is not None:
+        return cached
     sw = symbolic or SymbolicWalker(biped)
     q = ca.SX.sym("q", 4)
     foot = sw.swing_foot(q)
@@ -94,7 +94,5 @@ def touchdown_reach(biped: Biped, knee_flexion: tuple[float, float], thigh_angle
         raise SolverError(f"{biped.urdf_path}: no pose puts both feet on the ground within knee flexion "
                           f"{np.degrees(knee_flexion).round(1).tolist()} deg and thigh angle "
                           f"{np.degrees(thigh_angle).round(1).tolist()} deg")
-    _REACH[key] = best
-    while len(_REACH) > MAX_CACHED:
-        _REACH.popitem(last=False)
+    _REACH.put(key, best)
     return best

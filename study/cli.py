@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any, NoReturn
 
@@ -119,23 +120,23 @@ def cmd_gait(args: argparse.Namespace) -> int:
                          max_zero_dynamics_multiplier=args.hzd_max_multiplier)
     s = gait.solver
     c = gait.checks
-    print(f"solver: {s['status']}, {s['iterations']} iterations, {s['seconds']:.2f} s "
-          f"(+ {s['build_seconds']:.2f} s NLP build, {s['setup_seconds']:.2f} s solver set-up), "
-          f"objective {s['objective']:.6g}")
-    print(f"  all passes: {s['iterations_total']} iterations, {s['total_seconds']:.2f} s with the checks")
-    compiled = f", derivatives of {s['compiled_pieces']} of {s['pieces']} pieces compiled" if "pieces" in s else ""
-    print(f"  NLP: {s['variables']} variables, {s['constraints']} constraints{compiled}")
-    reach = s["touchdown_reach"]
+    print(f"solver: {s.status}, {s.iterations} iterations, {s.seconds:.2f} s "
+          f"(+ {s.build_seconds:.2f} s NLP build, {s.setup_seconds:.2f} s solver set-up), "
+          f"objective {s.objective:.6g}")
+    print(f"  all passes: {s.iterations_total} iterations, {s.total_seconds:.2f} s with the checks")
+    compiled = f", derivatives of {s.compiled_pieces} of {s.pieces} pieces compiled" if s.pieces else ""
+    print(f"  NLP: {s.variables} variables, {s.constraints} constraints{compiled}")
+    reach = s.touchdown_reach
     print(f"  step length {gait.step_length:g} m: {100 * gait.step_length / reach:.1f}% of the reach at touchdown "
           f"({reach:.3f} m within the joint ranges)"
           + ("; the touchdown pose is pinned near it, so torques grow fast" if pinned(gait.step_length, reach) else ""))
     print("checks (numeric walker):")
     print(f"  max collocation defect       {c.max_defect:.2e}")
-    mesh = np.asarray(s.get("mesh") or gait.mesh)
+    mesh = np.asarray(s.mesh or gait.mesh)
     print(f"  segment replay error         max {c.replay_error:.1e} rad (segment {c.replay_worst_segment + 1} of "
           f"{gait.segments}), median {c.replay_error_median:.1e} rad; tolerance "
-          + (f"{s['replay_tolerance']:.0e}" if s.get("replay_tolerance") else "none (not refined)"))
-    print(f"  mesh                         {gait.segments} segments after {s.get('refinements', 0)} refinement(s), "
+          + (f"{s.replay_tolerance:.0e}" if s.replay_tolerance else "none (not refined)"))
+    print(f"  mesh                         {gait.segments} segments after {s.refinements or 0} refinement(s), "
           f"{1000 * mesh.min() * gait.step_time:.1f} to {1000 * mesh.max() * gait.step_time:.1f} ms wide")
     print(f"  periodicity error            {c.periodicity_error:.2e}")
     print(f"  polynomial fit error         {c.fit_error:.2e} rad")
@@ -151,9 +152,9 @@ def cmd_gait(args: argparse.Namespace) -> int:
         orbit = orbit_summary(biped, gait)
         print(f"virtual constraints: Bézier degree {vc.degree} in the hip-over-foot phase, "
               f"theta {vc.theta_start:+.4f} to {vc.theta_end:+.4f} rad; the ankle is passive")
-        print(f"  zero dynamics: restricted Poincaré multiplier {orbit['multiplier']:.3f} "
-              f"({'stable' if orbit['exists'] and orbit['multiplier'] < 1 else 'no stable orbit'}), fixed point "
-              f"{orbit['fixed_point_vs_gait']:.1e} from the gait's phase rate")
+        print(f"  zero dynamics: restricted Poincaré multiplier {orbit.multiplier:.3f} "
+              f"({'stable' if orbit.exists and orbit.multiplier < 1 else 'no stable orbit'}), fixed point "
+              f"{orbit.fixed_point_vs_gait:.1e} from the gait's phase rate")
     h = human_likeness(gait)
     ref = HUMAN_REFERENCE
     print("human-likeness            this gait            typical slow walk")
@@ -206,13 +207,13 @@ def _gait_family(args: argparse.Namespace, biped, guess) -> int:
     for gait in family:
         peak = np.abs(gait.grid_T).max(axis=0)
         print(f"  {gait.step_length:11.3f} {gait.step_time:12.3f} {gait.walking_speed:10.3f} "
-              f"{100 * gait.step_length / gait.solver['touchdown_reach']:8.1f} {gait.solver['iterations_total']:11d}  "
+              f"{100 * gait.step_length / gait.solver.touchdown_reach:8.1f} {gait.solver.iterations_total:11d}  "
               + ", ".join(f"{x:6.1f}" for x in peak)
               + f"{'':14s}{gait.cost_of_transport(biped.total_mass):.3f}")
-    near = [g for g in family if pinned(g.step_length, g.solver["touchdown_reach"])]
+    near = [g for g in family if pinned(g.step_length, g.solver.touchdown_reach)]
     if near:
         print(f"note: {', '.join(f'{g.step_length:g}' for g in near)} m within {100 * (1 - NEAR_REACH):.0f}% of the "
-              f"reach at touchdown ({near[0].solver['touchdown_reach']:.3f} m, set by the knee-flexion and "
+              f"reach at touchdown ({near[0].solver.touchdown_reach:.3f} m, set by the knee-flexion and "
               "thigh-angle ranges): the touchdown pose is pinned there, so torques and solve times grow fast")
     stem, suffix = args.output.stem, args.output.suffix or ".json"
     for gait, value in zip(family, values, strict=True):
@@ -251,7 +252,7 @@ def print_metrics(result) -> None:
     from kneewalker.walker.result import JOINTS
 
     m = result.metrics()
-    print(f"steps completed: {m['steps_completed']} of {m['steps_requested']}")
+    print(f"steps completed: {m.steps_completed} of {m.steps_requested}")
     if result.failure is None:
         print("failure: none")
     else:
@@ -259,14 +260,14 @@ def print_metrics(result) -> None:
         print(f"failure: {f.reason} at t = {f.time:.3f} s in step {f.step + 1} ({f.detail})")
     print(f"  {'joint':<12} {'max |e| rad':>12} {'RMS e rad':>11} {'max |T| N m':>12} {'chatter N m/s':>14}")
     for i, name in enumerate(JOINTS):
-        print(f"  {name:<12} {m['max_abs_error'][i]:12.5f} {m['rms_error'][i]:11.5f} "
-              f"{m['max_abs_torque'][i]:12.2f} {m['chatter'][i]:14.1f}")
-    print(f"energy per step: {m['energy_per_step']:.1f} J of positive actuator work; "
-          f"{m['energy_lost_per_impact']:.2f} J lost per impact")
-    pulled = "yes" if m["stance_foot_pulled"] else "no"
-    print(f"min normal force: {m['min_normal_force']:.1f} N (stance foot pulled: {pulled}); "
-          f"friction ratio needed: {m['max_friction_ratio']:.2f}")
-    print(f"wall time: {m['wall_time']:.3f} s; real-time factor: {m['real_time_factor']:.1f}x")
+        print(f"  {name:<12} {m.max_abs_error[i]:12.5f} {m.rms_error[i]:11.5f} "
+              f"{m.max_abs_torque[i]:12.2f} {m.chatter[i]:14.1f}")
+    print(f"energy per step: {m.energy_per_step:.1f} J of positive actuator work; "
+          f"{m.energy_lost_per_impact:.2f} J lost per impact")
+    pulled = "yes" if m.stance_foot_pulled else "no"
+    print(f"min normal force: {m.min_normal_force:.1f} N (stance foot pulled: {pulled}); "
+          f"friction ratio needed: {m.max_friction_ratio:.2f}")
+    print(f"wall time: {m.wall_time:.3f} s; real-time factor: {m.real_time_factor:.1f}x")
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
@@ -309,16 +310,17 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     """Rerun the paper's whole study and write the report."""
     from kneewalker.study.claims import AGREES, DIFFERS, NOT_TESTED, VERDICTS
     from kneewalker.study.ensemble import StudyChoices, ensemble_design
-    from kneewalker.study.paper import QUICK, reproduce
+    from kneewalker.study.paper import QUICK, StudySettings, reproduce
 
     if args.scheduler and not args.ensemble:
         raise InvalidArgumentError("--scheduler distributes the ensemble's configurations: it needs --ensemble")
     _output_folder(args.output)
-    reduced = QUICK if args.quick else {"steps": args.steps, "long_steps": args.long_steps}
     design = ensemble_design(StudyChoices(fit=args.fit, clock=args.clock)) if args.ensemble else None
-    results = reproduce(args.output, urdf=args.urdf, workers=args.workers, html=not args.no_html, fit=args.fit,
-                        backend=args.backend, clock=args.clock, ensemble=design, scheduler=args.scheduler,
-                        progress=_progress, **reduced)
+    settings = QUICK if args.quick else StudySettings(steps=args.steps, long_steps=args.long_steps)
+    settings = replace(settings, html=not args.no_html, fit=args.fit, backend=args.backend, clock=args.clock,
+                       ensemble=None if design is None else tuple(design))
+    results = reproduce(args.output, settings, urdf=args.urdf, workers=args.workers, scheduler=args.scheduler,
+                        progress=_progress)
     claims = results["claims"]
     counts = {v: sum(c["verdict"] == v for c in claims) for v in VERDICTS}
     print(f"paper claims: {counts[AGREES]} agree, {counts[DIFFERS]} differ, {counts[NOT_TESTED]} not tested "
@@ -466,6 +468,11 @@ SWEEP_MASS_SCALES = "0.8:1.2:0.01"
 SWEEP_STEPS = 20
 
 
+def add_urdf(parser: argparse.ArgumentParser, what: str = "walker URDF") -> None:
+    """The --urdf option of every command."""
+    parser.add_argument("--urdf", type=Path, help=f"{what} (default: the shipped average adult)")
+
+
 def add_backend(parser: argparse.ArgumentParser) -> None:
     """The --backend and --clock options of the commands that walk."""
     parser.add_argument("--backend", choices=BACKENDS, default="auto",
@@ -503,10 +510,10 @@ def build_parser() -> argparse.ArgumentParser:
         return p
 
     info = add("info", cmd_info, "print the walker's masses, lengths, COMs, inertias and foot radius")
-    info.add_argument("--urdf", type=Path, help="walker URDF (default: the shipped average adult)")
+    add_urdf(info)
 
     gait = add("gait", cmd_gait, "optimize a periodic gait (Hermite-Simpson collocation + IPOPT) and save it")
-    gait.add_argument("--urdf", type=Path, help="walker URDF (default: the shipped average adult)")
+    add_urdf(gait)
     defaults = GaitOptions()
     gait.add_argument("--step-time", type=_positive_up_to(validate.MAX_STEP_TIME), default=DEFAULT_STEP_TIME,
                       help=f"step duration, s (default {DEFAULT_STEP_TIME})")
@@ -548,7 +555,7 @@ def build_parser() -> argparse.ArgumentParser:
     sim = add("simulate", cmd_simulate, "track a gait with a controller (CTM, SMC, torque QP, or HZD on a "
                                         "passive-ankle gait) through steps with impacts, torque limits and model "
                                         "mismatch")
-    sim.add_argument("--urdf", type=Path, help="the controller's walker model (default: the shipped one)")
+    add_urdf(sim, "the controller's walker model")
     sim.add_argument("--gait", type=Path, help="gait JSON from `kneewalker gait` (default: plan the default gait; "
                                                "for hzd the default `gait --hzd` gait)")
     sim.add_argument("--controller", choices=ALL_CONTROLLERS, required=True,
@@ -575,7 +582,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="output folder (default ./kneewalker-out)")
     rep.add_argument("--steps", type=STEPS, default=4, help="steps per run, as in the paper (default 4)")
     rep.add_argument("--long-steps", type=STEPS, default=20, help="steps of the stability runs (default 20)")
-    rep.add_argument("--urdf", type=Path, help="walker URDF (default: the shipped average adult)")
+    add_urdf(rep)
     rep.add_argument("--workers", type=WORKERS, help="local worker processes (default: one per core)")
     rep.add_argument("--no-html", action="store_true", help="skip the standalone HTML animation")
     add_backend(rep)
@@ -594,7 +601,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     sw = add("sweep", cmd_sweep, "robustness map: steps walked over controllers x ankle limits x plant mass "
                                  "scales, on local processes or a Dask cluster; resumes an interrupted sweep")
-    sw.add_argument("--urdf", type=Path, help="walker URDF (default: the shipped average adult)")
+    add_urdf(sw)
     sw.add_argument("--gait", type=Path, help="gait JSON (default: plan the default gait)")
     sw.add_argument("--controllers", default=",".join(CONTROLLERS),
                     help=f"comma list of {', '.join(ALL_CONTROLLERS)} (default {','.join(CONTROLLERS)}); hzd needs a "
@@ -616,7 +623,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     view = add("view", cmd_view, "watch a simulated walk or the planned gait in the browser (Meshcat on "
                                  "127.0.0.1), or write it as a standalone HTML animation")
-    view.add_argument("--urdf", type=Path, help="walker URDF (default: the shipped average adult)")
+    add_urdf(view)
     source = view.add_mutually_exclusive_group()
     source.add_argument("--result", type=Path, help="result JSON from `kneewalker simulate -o`")
     source.add_argument("--gait", type=Path, help="gait JSON: animate the planned gait (default: the default gait)")

@@ -25,6 +25,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from kneewalker.planning.gait import Fit
 from kneewalker.study.claims import AGREES, ANKLE_READINGS, CLAIM_KEYS, Claim, evaluate_claims
 from kneewalker.study.parallel import map_tasks
 from kneewalker.study.records import (
@@ -45,9 +46,9 @@ from kneewalker.study.records import (
 from kneewalker.walker import validate
 from kneewalker.walker.defaults import DEFAULT_CONTROL_RATE
 from kneewalker.walker.errors import InvalidArgumentError
+from kneewalker.walker.simulator import Backend, Clock
 
-Fit = Literal["least-squares", "endpoints", "nodes"]
-Clock = Literal["event", "fixed"]
+#: How the paper's "99" and "95" ankle limits are read (:data:`kneewalker.study.claims.ANKLE_READINGS`).
 AnkleReading = Literal["relative", "absolute"]
 
 #: The controllers whose claims the paper makes.
@@ -327,7 +328,7 @@ class EnsembleResult:
 
 
 # ---------------------------------------------------------------------------------------------- the work
-def plan_gaits(urdf: str, segments: int, tolerance: float, backend: str = "auto") -> tuple[dict, dict]:
+def plan_gaits(urdf: str, segments: int, tolerance: float, backend: Backend = "auto") -> tuple[dict, dict]:
     """The paper's gait and the passive-ankle HZD gait from a first mesh of ``segments`` refined to ``tolerance``
     (rad), as gait dictionaries (a picklable task)."""
     from kneewalker.planning import DEFAULT_HZD_DEGREE, optimize_gait
@@ -341,7 +342,7 @@ def plan_gaits(urdf: str, segments: int, tolerance: float, backend: str = "auto"
 
 
 def run_configuration(urdf: str, choices: StudyChoices, gait: dict, hzd_gait: dict, *, steps: int = 4,
-                      long_steps: int = 20, threshold_tolerance: float = 0.25, backend: str = "auto"
+                      long_steps: int = 20, threshold_tolerance: float = 0.25, backend: Backend = "auto"
                       ) -> ConfigurationResult:
     """The study's headline experiments and every claim under one configuration (a picklable task).
 
@@ -420,7 +421,7 @@ def run_configuration(urdf: str, choices: StudyChoices, gait: dict, hzd_gait: di
 
 
 def run_ensemble(urdf: str | Path, design: Sequence[StudyChoices] | None = None, *, steps: int = 4,
-                 long_steps: int = 20, threshold_tolerance: float = 0.25, backend: str = "auto",
+                 long_steps: int = 20, threshold_tolerance: float = 0.25, backend: Backend = "auto",
                  workers: int | None = None, scheduler: str | None = None, pool=None,
                  progress: Callable[[str], None] | None = None,
                  on_configuration: Callable[[int, int], None] | None = None) -> EnsembleResult:

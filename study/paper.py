@@ -27,14 +27,15 @@ import contextlib
 import json
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from concurrent.futures import Executor, Future
-from dataclasses import asdict, replace
+from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from kneewalker.planning.gait import FITS, Fit
 from kneewalker.study.claims import PAPER, RULES, VERDICTS, evaluate_claims
 from kneewalker.study.ensemble import StudyChoices
 from kneewalker.study.parallel import Job, Payload, ProgressBar, dask_client, run_calls, run_jobs, worker_pool
@@ -73,15 +74,59 @@ from kneewalker.study.scenarios import (
 from kneewalker.walker import validate
 from kneewalker.walker.biped import Biped
 from kneewalker.walker.defaults import DEFAULT_CONTROL_RATE
+from kneewalker.walker.errors import InvalidArgumentError
 from kneewalker.walker.files import write_text_atomic
 from kneewalker.walker.result import IMPACT_WINDOW, SimResult
-from kneewalker.walker.simulator import BACKENDS, CLOCKS
+from kneewalker.walker.simulator import BACKENDS, CLOCKS, Backend, Clock
 
 #: Ankle limits of the sweep, as fractions of the unlimited peak ankle torque.
 SWEEP_FRACTIONS = (1.0, 0.99, 0.97, 0.95, 0.9, 0.85, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3, 0.2, 0.1, 0.0)
-#: ``reproduce(**QUICK)``: the whole study through the same code, reduced to a smoke test.
-QUICK = {"steps": 2, "long_steps": 3, "sweep_fractions": (1.0, 0.5, 0.0), "threshold_tolerance": 2.0,
-         "floquet_settle_steps": 3, "basin_speeds": (0.9, 1.1), "basin_offsets": (0.0,)}
+@dataclass(frozen=True)
+class StudySettings:
+    """What :func:`reproduce` runs (the one place for its options; the defaults are the full study).
+
+    Attributes:
+        steps: the paper's number of steps (4).
+        long_steps: the longer runs that show whether a walk is stable (20).
+        sweep_fractions: ankle limits of the sweep, as fractions of the unlimited peak.
+        threshold_tolerance: N m, bisection bracket of the thresholds.
+        floquet_settle_steps: steps walked to reach each controller's periodic walk.
+        fit: the gait's polynomial fit (:data:`kneewalker.planning.gait.FITS`; the paper's least squares).
+        backend: the simulator path of every walk (see :class:`kneewalker.walker.Simulator`).
+        clock: the controllers' clock, "event" or "fixed"; the ankle thresholds are also measured on the other.
+        basin_speeds, basin_offsets: the HZD basin probe's starts (see :mod:`kneewalker.study.passive_ankle`).
+        html: also write the standalone HTML animation of the SMC walk.
+        ensemble: configurations to rerun the headline figures and claims over (the first is compared with the
+            others; :func:`kneewalker.study.ensemble.ensemble_design` makes the standard one); None: none.
+    """
+
+    steps: int = 4
+    long_steps: int = 20
+    sweep_fractions: tuple[float, ...] = SWEEP_FRACTIONS
+    threshold_tolerance: float = 0.25
+    floquet_settle_steps: int = 12
+    fit: Fit = "least-squares"
+    backend: Backend = "auto"
+    clock: Clock = "event"
+    basin_speeds: tuple[float, ...] = BASIN_SPEEDS
+    basin_offsets: tuple[float, ...] = BASIN_OFFSETS
+    html: bool = True
+    ensemble: tuple[StudyChoices, ...] | None = None
+
+    def validated(self) -> StudySettings:
+        """Check the fields (InvalidArgumentError naming the one that is off)."""
+        validate.int_in("steps", self.steps, 1, validate.MAX_STEPS)
+        validate.int_in("long_steps", self.long_steps, 1, validate.MAX_STEPS)
+        validate.positive("threshold_tolerance", self.threshold_tolerance)
+        validate.choice("fit", self.fit, FITS)
+        validate.choice("backend", self.backend, BACKENDS)
+        validate.choice("clock", self.clock, CLOCKS)
+        return self
+
+
+#: ``reproduce(out, QUICK)``: the whole study through the same code, reduced to a smoke test.
+QUICK = StudySettings(steps=2, long_steps=3, sweep_fractions=(1.0, 0.5, 0.0), threshold_tolerance=2.0,
+                      floquet_settle_steps=3, basin_speeds=(0.9, 1.1), basin_offsets=(0.0,))
 
 
 
@@ -311,38 +356,31 @@ def _floquet_task(context, controller: str, settle_steps: int) -> dict[str, Any]
             "fixed_point": f.fixed_point.tolist()}
 
 
-def reproduce(out_dir: str | Path, *, steps: int = 4, long_steps: int = 20, urdf: str | Path | None = None,
-              workers: int | None = None, sweep_fractions: tuple[float, ...] = SWEEP_FRACTIONS,
-              threshold_tolerance: float = 0.25, html: bool = True, floquet_settle_steps: int = 12,
-              fit: str = "least-squares", backend: str = "auto", clock: str = "event",
-              basin_speeds: tuple[float, ...] = BASIN_SPEEDS, basin_offsets: tuple[float, ...] = BASIN_OFFSETS,
-              ensemble: Sequence[StudyChoices] | None = None, scheduler: str | None = None,
-              progress: Callable[[str], None] | None = None) -> dict[str, Any]:
+def reproduce(out_dir: str | Path, settings: StudySettings | None = None, *, urdf: str | Path | None = None,
+              workers: int | None = None, scheduler: str | None = None,
+              progress: Callable[[str], None] | None = None, **overrides: Any) -> dict[str, Any]:
     """Run the whole study and write its files; returns the results dictionary (results.json).
 
     Args:
         out_dir: output folder (created).
-        steps: the paper's number of steps (4).
-        long_steps: the longer runs that show whether a walk is stable (20).
+        settings: what to run (:class:`StudySettings`, the full study if None).
         urdf: the walker (default: the shipped one).
         workers: local worker processes (default: one per core).
-        sweep_fractions: ankle limits of the sweep, as fractions of the unlimited peak.
-        threshold_tolerance: N m, bisection bracket of the thresholds.
-        html: also write the standalone HTML animation of the SMC walk.
-        floquet_settle_steps: steps walked to reach each controller's periodic walk.
-        fit: the gait's polynomial fit, "least-squares" (the paper's) or "endpoints".
-        backend: the simulator path of every walk (see :class:`kneewalker.walker.Simulator`).
-        clock: the controllers' clock, "event" or "fixed" (see :class:`kneewalker.walker.Simulator`); the
-            ankle thresholds are also measured on the other one.
-        basin_speeds, basin_offsets: the HZD basin probe's starts (see :mod:`kneewalker.study.passive_ankle`).
-        ensemble: configurations to rerun the headline figures and claims over (the first is compared with the
-            others; :func:`kneewalker.study.ensemble.ensemble_design` makes the standard one); None: none.
         scheduler: a Dask scheduler's address for the ensemble's configurations (the rest runs locally).
         progress: called with a line of text as each stage starts.
+        **overrides: fields of :class:`StudySettings` to change (``steps=2``, ``ensemble=[...]``...).
     """
     from kneewalker.planning import optimize_gait
     from kneewalker.planning.gait import human_likeness
 
+    unknown = sorted(set(overrides) - {f.name for f in fields(StudySettings)})
+    if unknown:
+        raise InvalidArgumentError(f"unknown study setting {unknown[0]!r}")
+    if overrides.get("ensemble") is not None:
+        overrides["ensemble"] = tuple(overrides["ensemble"])
+    settings = replace(settings or StudySettings(), **overrides).validated()
+    steps, long_steps, sweep_fractions = settings.steps, settings.long_steps, settings.sweep_fractions
+    backend, clock, ensemble = settings.backend, settings.clock, settings.ensemble
     t_start = time.perf_counter()
     biped = Biped.from_urdf(urdf) if urdf else Biped.default()
     if ensemble and scheduler is not None:  # an unreachable cluster fails before any work, not after the study
@@ -350,13 +388,11 @@ def reproduce(out_dir: str | Path, *, steps: int = 4, long_steps: int = 20, urdf
         client.close()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    backend = validate.choice("backend", backend, BACKENDS)
-    clock = validate.choice("clock", clock, CLOCKS)
     with worker_pool(workers) or contextlib.nullcontext() as pool:
         # The passive-ankle gait is planned on a worker while this process plans the paper's gait.
         hzd_gait_future = pool.submit(plan_hzd_gait, str(biped.urdf_path), backend) if pool is not None else None
         _say(progress, "[1/8] planning the gait (Hermite-Simpson collocation, IPOPT) ...")
-        gait = optimize_gait(biped, fit=fit)
+        gait = optimize_gait(biped, fit=settings.fit)
         gait.save(out / "gait.json")
         payload = Payload.of(biped, gait, backend, clock)
         checks = gait.checks
@@ -364,25 +400,25 @@ def reproduce(out_dir: str | Path, *, steps: int = 4, long_steps: int = 20, urdf
         results: dict[str, Any] = {
             "format": "kneewalker-reproduce", "version": 1,
             "settings": {"steps": steps, "long_steps": long_steps, "sweep_fractions": list(sweep_fractions),
-                         "threshold_tolerance": threshold_tolerance, "controllers": list(CONTROLLERS),
-                         "floquet_settle_steps": floquet_settle_steps, "mass_scales": list(MASS_SCALES),
+                         "threshold_tolerance": settings.threshold_tolerance, "controllers": list(CONTROLLERS),
+                         "floquet_settle_steps": settings.floquet_settle_steps, "mass_scales": list(MASS_SCALES),
                          "control_rate": DEFAULT_CONTROL_RATE, "backend": backend, "clock": clock,
-                         "basin_speeds": list(basin_speeds), "basin_offsets": list(basin_offsets),
+                         "basin_speeds": list(settings.basin_speeds), "basin_offsets": list(settings.basin_offsets),
                          "impact_window": IMPACT_WINDOW},
             "walker": {"name": biped.body.name, "urdf": str(biped.urdf_path), "total_mass": biped.total_mass,
                        "leg_length": biped.body.leg_length, "foot_radius": biped.foot_radius},
             "gait": {"cost": gait.cost, "method": gait.method, "fit": gait.fit, "segments": gait.segments,
                      "step_time": gait.step_time,
-                     "step_length": gait.step_length, "speed": gait.walking_speed, "status": gait.solver["status"],
-                     "iterations": gait.solver["iterations"], "solve_seconds": gait.solver["seconds"],
+                     "step_length": gait.step_length, "speed": gait.walking_speed, "status": gait.solver.status,
+                     "iterations": gait.solver.iterations, "solve_seconds": gait.solver.seconds,
                      "periodicity_error": checks.periodicity_error, "fit_error": checks.fit_error,
-                     "replay_error": checks.replay_error, "refinements": gait.solver.get("refinements", 0),
+                     "replay_error": checks.replay_error, "refinements": gait.solver.refinements or 0,
                      "fit_impact_mismatch": checks.fit_impact_mismatch, "min_clearance": checks.min_clearance,
                      "min_knee_flexion": checks.min_knee_flexion, "peak_torque": list(h.peak_torque),
                      "hip_flexion_range": list(h.hip_flexion_range), "peak_swing_knee": h.peak_swing_knee},
             "paper": PAPER, "scenarios": {},
         }
-        _study(out, biped, gait, payload, results, html, pool, progress, hzd_gait_future)
+        _study(out, biped, gait, payload, results, settings.html, pool, progress, hzd_gait_future)
         if ensemble:
             _ensemble(out, biped, list(ensemble), results, pool, scheduler, progress)
     results["wall_time"] = time.perf_counter() - t_start
@@ -479,9 +515,9 @@ def _study(out: Path, biped: Biped, gait, payload: Payload, results: dict[str, A
     hzd_floquet = run_calls(_floquet_task, [{"controller": HZD, "settle_steps": 2 * long_steps}], hzd_payload,
                             workers=workers, pool=pool)[0]
     orbit = orbit_summary(biped, hzd_gait)
-    basin_calls = [{"speed_scale": sp, "offset": off, "steps": long_steps, "s_dot": orbit["s_dot_start"],
+    basin_calls = [{"speed_scale": sp, "offset": off, "steps": long_steps, "s_dot": orbit.s_dot_start,
                     "fixed_point": hzd_floquet["fixed_point"]}
-                   for off in s["basin_offsets"] for sp in s["basin_speeds"]] if orbit["exists"] else []
+                   for off in s["basin_offsets"] for sp in s["basin_speeds"]] if orbit.exists else []
     basin = run_calls(basin_task, basin_calls, hzd_payload, workers=workers, pool=pool)
     vc = hzd_gait.virtual_constraints
     rows = []
@@ -495,12 +531,12 @@ def _study(out: Path, biped: Biped, gait, payload: Payload, results: dict[str, A
                      "energy_per_step": summary["energy_per_step"], "max_ankle_torque": float(np.abs(r.T[:, 0]).max())})
     hs = hzd_gait.solver
     results["hzd"] = {
-        "gait": {"degree": vc.degree, "segments": hzd_gait.segments, "refinements": hs.get("refinements", 0),
-                 "replay_error": hzd_gait.checks.replay_error, "seconds": hs.get("total_seconds"),
-                 "iterations_total": hs.get("iterations_total"),
+        "gait": {"degree": vc.degree, "segments": hzd_gait.segments, "refinements": hs.refinements or 0,
+                 "replay_error": hzd_gait.checks.replay_error, "seconds": hs.total_seconds,
+                 "iterations_total": hs.iterations_total,
                  "peak_torque": np.abs(hzd_gait.grid_T).max(axis=0).tolist(),
                  "virtual_constraints": vc.to_dict()},
-        "omega_n": CONTROLLER_SETTINGS[HZD]["omega_n"], "runs": rows, "orbit": orbit, "floquet": hzd_floquet,
+        "omega_n": CONTROLLER_SETTINGS[HZD]["omega_n"], "runs": rows, "orbit": orbit.to_dict(), "floquet": hzd_floquet,
         "basin": basin, "basin_steps": long_steps}
     weight_distance = biped.total_mass * 9.81 * gait.step_length
     results["cost_of_transport"] = {
@@ -565,4 +601,4 @@ def _finite(obj: Any) -> Any:
     return obj
 
 
-__all__ = ["render_report", "reproduce"]
+__all__ = ["QUICK", "StudySettings", "render_report", "reproduce"]

@@ -15,7 +15,7 @@ import sys
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from tqdm import tqdm
@@ -23,6 +23,9 @@ from tqdm import tqdm
 from kneewalker.study.records import PAPER_SMC_EPSILON, Outcome
 from kneewalker.walker.defaults import DEFAULT_CONTROL_RATE
 from kneewalker.walker.errors import InvalidArgumentError, WalkerError
+
+if TYPE_CHECKING:
+    from kneewalker.walker.simulator import Backend, Clock
 
 
 @dataclass(frozen=True)
@@ -32,14 +35,14 @@ class Payload:
 
     urdf: str
     gait: dict
-    backend: str = "auto"
-    clock: str = "event"
+    backend: Backend = "auto"
+    clock: Clock = "event"
     control_rate: float = DEFAULT_CONTROL_RATE
     smc_epsilon: float = PAPER_SMC_EPSILON
 
     @classmethod
-    def of(cls, biped, gait, backend: str = "auto", clock: str = "event", control_rate: float = DEFAULT_CONTROL_RATE,
-           smc_epsilon: float = PAPER_SMC_EPSILON) -> Payload:
+    def of(cls, biped, gait, backend: Backend = "auto", clock: Clock = "event",
+           control_rate: float = DEFAULT_CONTROL_RATE, smc_epsilon: float = PAPER_SMC_EPSILON) -> Payload:
         """The payload of a walker and a :class:`kneewalker.planning.Gait`."""
         return cls(str(biped.urdf_path), gait.to_dict(), backend, clock, float(control_rate), float(smc_epsilon))
 

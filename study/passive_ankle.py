@@ -20,10 +20,16 @@ virtual constraints (``optimize_gait(passive_ankle=True, virtual_constraint_degr
 
 from __future__ import annotations
 
+from dataclasses import asdict, dataclass
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from kneewalker.study.records import Condition, mass_condition
 from kneewalker.study.scenarios import HZD, run_scenario
+
+if TYPE_CHECKING:
+    from kneewalker.walker.simulator import Backend
 
 #: The basin's starts: ds/dt after the impact relative to the orbit's, and a rotation of the swing leg (rad:
 #: both swing links' absolute angles offset, the swing knee unchanged) off the constraint manifold.
@@ -41,7 +47,7 @@ def zero_ankle_mass(scale: float) -> Condition:
     return Condition(f"{base.name}_ankle_zero", f"{base.title}, no ankle torque", 0.0, scale)
 
 
-def plan_hzd_gait(urdf: str, backend: str = "auto") -> dict:
+def plan_hzd_gait(urdf: str, backend: Backend = "auto") -> dict:
     """The default HZD gait of the walker at ``urdf`` as a gait dictionary (a picklable task for a worker).
 
     A one-step walk on ``backend`` follows, so that a compiled HZD loop is built (and cached) while the
@@ -57,7 +63,37 @@ def plan_hzd_gait(urdf: str, backend: str = "auto") -> dict:
     return gait.to_dict()
 
 
-def orbit_summary(biped, gait) -> dict:
+@dataclass(frozen=True)
+class OrbitSummary:
+    """The zero dynamics' periodic orbit (:class:`kneewalker.control.ZeroDynamicsOrbit`) beside the gait's own.
+
+    Attributes:
+        multiplier, exists, s_dot_start, s_dot_end, impact_ratio, flow, step_time, min_s_dot, invariance_error:
+            the orbit's (see :func:`kneewalker.control.zero_dynamics_orbit`; rates in 1/s, times in s).
+        gait_s_dot_start: 1/s, the gait's phase rate after its impact.
+        gait_step_time: s.
+        fixed_point_vs_gait: the orbit's post-impact phase rate against the gait's, relative.
+    """
+
+    multiplier: float
+    exists: bool
+    s_dot_start: float
+    s_dot_end: float
+    impact_ratio: float
+    flow: tuple[float, ...]
+    step_time: float
+    min_s_dot: float
+    invariance_error: float
+    gait_s_dot_start: float
+    gait_step_time: float
+    fixed_point_vs_gait: float
+
+    def to_dict(self) -> dict:
+        """As results.json stores it."""
+        return {**asdict(self), "flow": list(self.flow)}
+
+
+def orbit_summary(biped, gait) -> OrbitSummary:
     """The zero dynamics' orbit and restricted Poincaré map, beside the gait's own periodic phase rate."""
     from kneewalker.control import zero_dynamics_orbit
 
@@ -69,11 +105,9 @@ def orbit_summary(biped, gait) -> dict:
 
     orbit = zero_dynamics_orbit(biped.dynamics_model("absolute"), vc, impact)
     gait_rate = float(vc.phase_weights @ gait.grid_v[0]) / vc.span
-    return {"multiplier": orbit.multiplier, "exists": orbit.exists, "s_dot_start": orbit.s_dot_start,
-            "s_dot_end": orbit.s_dot_end, "impact_ratio": orbit.impact_ratio, "flow": list(orbit.flow),
-            "step_time": orbit.step_time, "min_s_dot": orbit.min_s_dot, "invariance_error": orbit.invariance_error,
-            "gait_s_dot_start": gait_rate, "gait_step_time": gait.step_time,
-            "fixed_point_vs_gait": abs(orbit.s_dot_start - gait_rate) / gait_rate}
+    return OrbitSummary(orbit.multiplier, orbit.exists, orbit.s_dot_start, orbit.s_dot_end, orbit.impact_ratio,
+                        tuple(orbit.flow), orbit.step_time, orbit.min_s_dot, orbit.invariance_error, gait_rate,
+                        gait.step_time, abs(orbit.s_dot_start - gait_rate) / gait_rate)
 
 
 #: The outputs (stance thigh, swing thigh, swing shank) a swing-leg rotation moves.

@@ -138,12 +138,12 @@ class Outcome:
         norms = [np.linalg.norm(result.error[s], axis=1) for s in steps]
         peaks = result.peak_torques()
         return cls(
-            steps_completed=m["steps_completed"], steps_requested=m["steps_requested"], failure=m["failure"],
-            failure_time=m["failure_time"], failure_detail=None if result.failure is None else result.failure.detail,
-            max_abs_error=m["max_abs_error"], rms_error=m["rms_error"], max_abs_torque=m["max_abs_torque"],
-            chatter=m["chatter"], energy_per_step=m["energy_per_step"], min_normal_force=m["min_normal_force"],
-            max_friction_ratio=m["max_friction_ratio"], stance_foot_pulled=m["stance_foot_pulled"],
-            wall_time=m["wall_time"], simulated_time=result.duration,
+            steps_completed=m.steps_completed, steps_requested=m.steps_requested, failure=m.failure,
+            failure_time=m.failure_time, failure_detail=None if result.failure is None else result.failure.detail,
+            max_abs_error=list(m.max_abs_error), rms_error=list(m.rms_error), max_abs_torque=list(m.max_abs_torque),
+            chatter=list(m.chatter), energy_per_step=m.energy_per_step, min_normal_force=m.min_normal_force,
+            max_friction_ratio=m.max_friction_ratio, stance_foot_pulled=m.stance_foot_pulled,
+            wall_time=m.wall_time, simulated_time=result.duration,
             saturated_samples=int(result.info.get("saturated_samples", 0)),
             per_step_max_error=[float(np.abs(result.error[s]).max()) for s in steps],
             per_step_early_error=[float(n[: max(1, len(n) // 5)].max()) for n in norms],

@@ -26,9 +26,10 @@ from kneewalker.study.parallel import Job, Payload, run_jobs
 from kneewalker.study.records import Outcome
 from kneewalker.study.scenarios import ALL_CONTROLLERS, CONTROLLER_SETTINGS, HZD, passive_ankle_constraints
 from kneewalker.walker import validate
-from kneewalker.walker.defaults import DEFAULT_CONTROL_RATE
+from kneewalker.walker.biped import Biped
 from kneewalker.walker.errors import DataFileError, InvalidArgumentError
 from kneewalker.walker.files import read_capped, write_text_atomic
+from kneewalker.walker.fingerprint import body_fingerprint
 
 CELLS_FILE = "cells.jsonl"
 
@@ -74,20 +75,18 @@ def parse_range(text: str, name: str, limit: int = validate.MAX_CELLS) -> list[f
 def setup_fingerprint(payload: Payload) -> dict[str, str]:
     """Everything a cell's result depends on besides its own controller, limit, mass scale and steps.
 
-    The gait's content, the walker URDF's content, the controllers' settings, the simulator backend,
-    the control rate and the cells' format, each hashed; ``setup`` hashes them all.
+    The gait's content, the walker's body (:func:`kneewalker.walker.fingerprint.body_fingerprint`), the
+    controllers' settings, the simulator backend and clock, the control rate and the cells' format, each hashed;
+    ``setup`` hashes them all.
     """
     def digest(obj: Any) -> str:
         return hashlib.sha256(json.dumps(obj, sort_keys=True).encode()).hexdigest()[:16]
 
     gait = {k: payload.gait.get(k) for k in ("step_time", "step_length", "polynomial", "grid", "method", "cost")}
-    try:
-        urdf = hashlib.sha256(Path(payload.urdf).read_bytes()).hexdigest()[:16]
-    except OSError as exc:
-        raise DataFileError(f"{payload.urdf}: cannot read the walker URDF ({exc.strerror or exc})") from exc
-    parts = {"gait": digest(gait), "urdf": urdf, "controllers": digest(CONTROLLER_SETTINGS),
-             "backend": payload.backend, "clock": payload.clock, "control rate": str(DEFAULT_CONTROL_RATE),
-             "format": str(CELLS_FORMAT)}
+    settings = {**CONTROLLER_SETTINGS, "smc": {**CONTROLLER_SETTINGS["smc"], "epsilon": payload.smc_epsilon}}
+    parts = {"gait": digest(gait), "urdf": body_fingerprint(Biped.from_urdf(payload.urdf))[:16],
+             "controllers": digest(settings), "backend": payload.backend, "clock": payload.clock,
+             "control rate": str(payload.control_rate), "format": str(CELLS_FORMAT)}
     return {**parts, "setup": digest(parts)}
 
 

@@ -15,7 +15,7 @@ from kneewalker.walker.biped import Biped
 from kneewalker.walker.defaults import DEFAULT_CONTROL_RATE
 from kneewalker.walker.errors import InvalidArgumentError
 from kneewalker.walker.result import SimResult
-from kneewalker.walker.simulator import Simulator
+from kneewalker.walker.simulator import Backend, Clock, Simulator
 from kneewalker.walker.variants import urdf_variant
 from kneewalker.walker.virtual_constraints import VirtualConstraints
 
@@ -98,8 +98,8 @@ class StudyContext:
 
     biped: Biped
     gait: Any
-    backend: str = "auto"
-    clock: str = "event"
+    backend: Backend = "auto"
+    clock: Clock = "event"
     control_rate: float = DEFAULT_CONTROL_RATE
     smc_epsilon: float = PAPER_SMC_EPSILON
     _plants: dict[float, Biped] = field(default_factory=dict)

@@ -16,7 +16,7 @@ import pytest
 
 from kneewalker.control import ComputedTorque, SlidingMode, TorqueQP
 from kneewalker.walker import Biped, InvalidArgumentError, Simulator, urdf_variant
-from kneewalker.walker.compiled import cache_dir
+from kneewalker.walker.native import cache_dir
 
 
 @pytest.fixture(scope="module")

@@ -53,8 +53,8 @@ def family(biped):
 
 
 def test_the_predictions_start_once_two_members_continued_one_branch(family):
-    assert [g.solver["continued"] for g in family] == [False, True, True, True]  # the first is a cold solve
-    assert [g.solver["predicted"] for g in family] == [False, False, False, True]
+    assert [g.solver.continued for g in family] == [False, True, True, True]  # the first is a cold solve
+    assert [g.solver.predicted for g in family] == [False, False, False, True]
 
 
 def test_the_secant_prediction_is_closer_to_the_next_gait_than_the_last_gait_is(family):
@@ -73,7 +73,7 @@ def test_the_secant_prediction_is_closer_to_the_next_gait_than_the_last_gait_is(
 
 def test_a_member_started_from_the_predictions_meets_the_tolerance_in_one_warm_pass(biped, family):
     first, predicted = family[0], family[-1]
-    assert predicted.checks.replay_error <= predicted.solver["replay_tolerance"]
-    assert predicted.solver["refinements"] == 0 and predicted.solver["start"] == "continuation"
-    assert predicted.solver["iterations_total"] < first.solver["iterations_total"] / 2
+    assert predicted.checks.replay_error <= predicted.solver.replay_tolerance
+    assert predicted.solver.refinements == 0 and predicted.solver.start == "continuation"
+    assert predicted.solver.iterations_total < first.solver.iterations_total / 2
     assert biped.foot_distance(predicted.grid_q[-1]) == pytest.approx(0.70, abs=1e-6)

@@ -20,7 +20,7 @@ FIT_BOUND = 0.01  # rad: the default gait's fit error is about 0.004 rad
 
 def test_default_gait_converges_and_checks_hold(biped, default_gait):
     g = default_gait
-    assert g.solver["status"] == "Solve_Succeeded"
+    assert g.solver.status == "Solve_Succeeded"
     c = g.checks
     assert c.periodicity_error < 1e-6
     assert c.max_defect < 1e-6
@@ -77,8 +77,8 @@ def test_the_refined_gait_replays_within_tolerance_and_the_checks_say_so(biped, 
     assert by_hand.max() <= 1e-5
     assert g.checks.replay_error == pytest.approx(library.max())
     assert g.checks.replay_worst_segment == int(np.argmax(library))
-    assert g.solver["refinements"] >= 1 and g.segments > 24
-    mesh = np.asarray(g.solver["mesh"])
+    assert g.solver.refinements >= 1 and g.segments > 24
+    mesh = np.asarray(g.solver.mesh)
     assert mesh.sum() == pytest.approx(1.0) and mesh[0] < mesh[len(mesh) // 2] > mesh[-1]  # graded to the ends
 
 
@@ -105,7 +105,7 @@ def test_lagrangian_cost_converges(biped, planner):
 def test_warm_start_takes_fewer_iterations(biped, planner, default_gait):
     g = optimize_gait(biped, step_length=default_gait.step_length * 1.05, initial_guess=default_gait,
                       planner=planner)
-    assert g.solver["iterations_total"] < default_gait.solver["iterations_total"]
+    assert g.solver.iterations_total < default_gait.solver.iterations_total
     assert biped.foot_distance(g.grid_q[-1]) == pytest.approx(default_gait.step_length * 1.05, abs=1e-6)
 
 
@@ -182,7 +182,7 @@ def test_endpoint_fit_passes_through_the_periodic_states(biped, planner, default
     assert np.allclose(g.q(0.0), g.grid_q[0], atol=1e-10) and np.allclose(g.v(g.step_time), g.grid_v[-1], atol=1e-8)
     assert g.checks.fit_impact_mismatch < 1e-8 < default_gait.checks.fit_impact_mismatch
     assert g.checks.fit_error < FIT_BOUND and g.checks.min_knee_flexion >= 0.0
-    tracked = {fit: Simulator(biped, make_controller("ctm", biped, gait)).run(2).metrics()["max_abs_error"]
+    tracked = {fit: Simulator(biped, make_controller("ctm", biped, gait)).run(2).metrics().max_abs_error
                for fit, gait in (("endpoints", g), ("least-squares", default_gait))}
     assert max(tracked["endpoints"]) < max(tracked["least-squares"])
     assert Gait.load(g.save(tmp_path / "g.json")).fit == "endpoints"
@@ -200,7 +200,7 @@ def test_built_nlp_describes_every_constraint_block(planner):
 
 def test_a_passive_ankle_gait_has_exactly_zero_ankle_torque(biped, planner):
     g = optimize_gait(biped, passive_ankle=True, planner=planner)
-    assert g.solver["passive_ankle"] is True
+    assert g.solver.passive_ankle is True
     assert np.all(g.grid_T[:, 0] == 0.0)
     assert g.checks.periodicity_error < 1e-6 and g.checks.replay_error <= 1e-5
     assert np.abs(g.grid_T[:, 1:]).max() > 1.0  # the other joints do the work

@@ -276,7 +276,7 @@ def test_a_stability_aware_gait_bounds_the_zero_dynamics_multiplier(biped, plann
                            planner=planner)
     measured = zero_dynamics_orbit(biped.dynamics_model(), stable.virtual_constraints, impact_map(biped))
     assert measured.exists and measured.multiplier == pytest.approx(bound, rel=0.01)  # the bound is active
-    assert stable.solver["objective"] > hzd_gait.solver["objective"]  # stability costs torque
+    assert stable.solver.objective > hzd_gait.solver.objective  # stability costs torque
     walk = run_scenario(StudyContext(biped, stable), "hzd", steps=20, ankle_limit=0.0)
     assert walk.steps_completed == 20
 

@@ -102,10 +102,10 @@ def test_a_speed_family_sets_each_step_time_and_every_member_meets_the_checks(bi
         assert gait.step_time == pytest.approx(0.55 / speed, rel=1e-12)
         assert step_time == gait.step_time
         assert biped.foot_distance(gait.grid_q[-1]) == pytest.approx(0.55, abs=1e-6)
-        assert gait.checks.replay_error <= gait.solver["replay_tolerance"]
-        assert gait.solver["touchdown_reach"] == pytest.approx(0.80101, abs=1e-4)
+        assert gait.checks.replay_error <= gait.solver.replay_tolerance
+        assert gait.solver.touchdown_reach == pytest.approx(0.80101, abs=1e-4)
     # The second member warm-starts from the first: fewer iterations than the first's cold passes.
-    assert family[1].solver["iterations_total"] < family[0].solver["iterations_total"]
+    assert family[1].solver.iterations_total < family[0].solver.iterations_total
 
 
 def test_the_family_commands_print_a_row_per_member_and_flag_the_reach(tmp_path):

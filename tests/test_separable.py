@@ -132,10 +132,10 @@ def test_planners_of_one_body_share_its_pieces_and_the_cache_is_bounded(biped, t
     first = GaitPlanner(biped).build(options)
     again = GaitPlanner(Biped.from_urdf(biped.urdf_path)).build(options)
     assert again.problem is first.problem and again.derivatives is first.derivatives
-    monkeypatch.setattr(gait_nlp, "MAX_BODIES", 2)
+    monkeypatch.setattr(gait_nlp._ASSEMBLIES, "maxsize", 2)
     bodies = [Biped.from_urdf(urdf_variant(biped.urdf_path, mass_scale=s, output=tmp_path / f"m{s}.urdf"))
               for s in (1.1, 1.2)]
     for body in bodies:
         GaitPlanner(body).build(options)
     fingerprints = list(gait_nlp._ASSEMBLIES)
-    assert len(fingerprints) == 2 and gait_nlp.walker_fingerprint(biped) not in fingerprints
+    assert len(fingerprints) == 2 and gait_nlp.body_fingerprint(biped) not in fingerprints

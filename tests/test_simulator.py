@@ -35,9 +35,9 @@ def test_walks_four_steps(runs, name):
     assert r.failure is None and r.steps_completed == 4 and r.succeeded
     assert len(r.impacts) == 4
     m = r.metrics()
-    assert max(m["max_abs_error"]) < 0.05
-    assert m["wall_time"] > 0 and set(m) >= {"chatter", "rms_error", "max_abs_torque", "real_time_factor"}
-    assert not m["stance_foot_pulled"]
+    assert max(m.max_abs_error) < 0.05
+    assert m.wall_time > 0 and m.real_time_factor > 0 and len(m.chatter) == len(m.rms_error) == 4
+    assert not m.stance_foot_pulled
     # Walking forward: every impact moves the step frame ahead by about a step length.
     assert np.all(np.diff(r.x_offset[[s.start for s in r.step_slices()]]) > 0.4)
 
@@ -80,7 +80,7 @@ def test_tiny_ankle_limit_fails_gracefully(biped, default_gait):
     assert r.failure is not None and r.failure.reason in FAILURE_REASONS
     assert r.steps_completed == 0 and r.failure.step == 0
     assert np.all(np.abs(r.T[:, 0]) <= 2.0)
-    assert r.metrics()["failure"] == r.failure.reason
+    assert r.metrics().failure == r.failure.reason
 
 
 def test_knee_pushed_backwards_is_a_hyperextension_failure(biped, default_gait):
@@ -111,7 +111,7 @@ def test_plant_variant_changes_the_walk_not_the_controller(biped, default_gait, 
     dyn = biped.dynamics_model()
     nominal = Simulator(biped, ComputedTorque(dyn, default_gait)).run(1)
     mismatched = Simulator(biped, ComputedTorque(dyn, default_gait), plant=heavy).run(1)
-    assert mismatched.metrics()["max_abs_error"] != nominal.metrics()["max_abs_error"]
+    assert mismatched.metrics().max_abs_error != nominal.metrics().max_abs_error
     assert mismatched.info["plant_urdf"].endswith("heavy.urdf")
 
 
@@ -122,7 +122,7 @@ def test_result_round_trip_and_corrupt_file(runs, tmp_path):
     for name in ("t", "q", "v", "T", "q_desired", "contact", "x_offset"):
         assert np.array_equal(getattr(back, name), getattr(r, name))
     assert back.impacts == r.impacts and back.steps_completed == r.steps_completed
-    assert back.metrics()["max_abs_error"] == r.metrics()["max_abs_error"]
+    assert back.metrics().max_abs_error == r.metrics().max_abs_error
     bad = tmp_path / "bad.json"
     bad.write_text('{"format": "kneewalker-simulation", "version": 1, "arrays": {"t": [0, 1]}}')
     with pytest.raises(DataFileError, match="malformed"):
@@ -168,7 +168,7 @@ def test_peak_torques_split_at_the_impacts(runs, name):
     after = np.any((since >= -1e-12) & (since < peaks.window), axis=1)
     assert np.allclose(peaks.after_impact, np.abs(r.T[after]).max(axis=0), rtol=0, atol=1e-12)
     assert np.allclose(peaks.mid_step, np.abs(r.T[~after]).max(axis=0), rtol=0, atol=1e-12)
-    assert np.allclose(np.maximum(peaks.after_impact, peaks.mid_step), r.metrics()["max_abs_torque"])
+    assert np.allclose(np.maximum(peaks.after_impact, peaks.mid_step), r.metrics().max_abs_torque)
     # 4 steps of 20 ms at 1 kHz: about 80 samples belong to the impacts.
     assert 4 * 19 <= after.sum() <= 4 * 21 + 1
 

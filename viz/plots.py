@@ -100,7 +100,7 @@ def simulation_figure(result: SimResult, title: str = "", limits: Sequence[float
     _draw_torques(_joint_axes(fig, 1, 2), result, _limits(result, limits))
     m = result.metrics()
     status = "walked" if result.failure is None else f"failed ({result.failure.reason})"
-    fig.suptitle(title or f"{result.info.get('controller', '')}: {status}, {m['steps_completed']} steps")
+    fig.suptitle(title or f"{result.info.get('controller', '')}: {status}, {m.steps_completed} steps")
     _joint_grid_layout(fig)
     return fig
 

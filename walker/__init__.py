@@ -22,7 +22,8 @@ _EXPORTS = {
     "ImpactResult": "impact", "relabel_absolute": "impact", "wrap_branch": "impact",
     "DEFAULT_CONTROL_RATE": "defaults", "DEFAULT_STEP_LENGTH": "defaults", "DEFAULT_STEP_TIME": "defaults",
     "FAILURE_REASONS": "result", "IMPACT_WINDOW": "result", "JOINTS": "result", "Failure": "result",
-    "ImpactEvent": "result", "PeakTorques": "result", "SimResult": "result",
+    "ImpactEvent": "result", "Metrics": "result", "PeakTorques": "result", "SimResult": "result",
+    "LRUCache": "fingerprint", "body_fingerprint": "fingerprint",
     "Simulator": "simulator",
     "SymbolicModel": "symbolic", "inertia_vector": "symbolic",
     "urdf_variant": "variants",
@@ -36,8 +37,9 @@ if TYPE_CHECKING:
     from .coordinates import A_MATRIX, OFFSET, PHI
     from .defaults import DEFAULT_CONTROL_RATE, DEFAULT_STEP_LENGTH, DEFAULT_STEP_TIME
     from .errors import DataFileError, InvalidArgumentError, SolverError, URDFError, WalkerError
+    from .fingerprint import LRUCache, body_fingerprint
     from .impact import ImpactResult, relabel_absolute, wrap_branch
-    from .result import FAILURE_REASONS, IMPACT_WINDOW, JOINTS, Failure, ImpactEvent, PeakTorques, SimResult
+    from .result import FAILURE_REASONS, IMPACT_WINDOW, JOINTS, Failure, ImpactEvent, Metrics, PeakTorques, SimResult
     from .simulator import Simulator
     from .symbolic import SymbolicModel, inertia_vector
     from .variants import urdf_variant

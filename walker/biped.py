@@ -44,6 +44,7 @@ from kneewalker.walker.body import (
 from kneewalker.walker.coordinates import A_INV, A_MATRIX, OFFSET, PHI
 from kneewalker.walker.errors import InvalidArgumentError, NonFiniteError
 from kneewalker.walker.impact import ImpactResult, relabel_absolute, solve_impact
+from kneewalker.walker.validate import Coordinates
 
 #: The shipped walker: ``urdf/`` sits beside ``walker/`` in the source tree and in the installed package.
 DEFAULT_URDF = Path(__file__).resolve().parent.parent / "urdf" / "kneewalker.urdf"
@@ -193,11 +194,11 @@ class Biped:
         """Absolute link angles -> relative (joint) coordinates (rad, rad/s)."""
         return coordinates.to_relative(validate.vector("q", q, 4), validate.vector("v", v, 4))
 
-    def _rel(self, q: np.ndarray, coords: str) -> np.ndarray:
+    def _rel(self, q: np.ndarray, coords: Coordinates) -> np.ndarray:
         q = validate.vector("q", q, 4)
         return A_INV @ (q - OFFSET) if validate.coords(coords) == "absolute" else q
 
-    def _rel_v(self, v: np.ndarray, coords: str) -> np.ndarray:
+    def _rel_v(self, v: np.ndarray, coords: Coordinates) -> np.ndarray:
         v = validate.vector("v", v, 4)
         return A_INV @ v if coords == "absolute" else v
 
@@ -222,7 +223,7 @@ class Biped:
         return qf, vf
 
     # ------------------------------------------------------------------ dynamics
-    def dynamics(self, q: np.ndarray, v: np.ndarray, coords: str = "absolute"
+    def dynamics(self, q: np.ndarray, v: np.ndarray, coords: Coordinates = "absolute"
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Mass matrix, Coriolis matrix and gravity vector on the rolling stance foot.
 
@@ -234,7 +235,7 @@ class Biped:
         return _finite("dynamics", self._dynamics(self._work, validate.vector("q", q, 4), validate.vector("v", v, 4),
                                                   coords))
 
-    def _dynamics(self, data: BipedData, q: np.ndarray, v: np.ndarray, coords: str
+    def _dynamics(self, data: BipedData, q: np.ndarray, v: np.ndarray, coords: Coordinates
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(M, C, G) in ``coords`` without argument checks (hot path)."""
         P, PT = self._P[coords], self._PT[coords]
@@ -246,13 +247,13 @@ class Biped:
         G = pin.computeGeneralizedGravity(model, d, qf)
         return PT @ M @ P, PT @ C @ P, PT @ G
 
-    def forward_dynamics(self, q: np.ndarray, v: np.ndarray, T: np.ndarray, coords: str = "absolute"
+    def forward_dynamics(self, q: np.ndarray, v: np.ndarray, T: np.ndarray, coords: Coordinates = "absolute"
                          ) -> np.ndarray:
         """Accelerations (rad/s^2, in ``coords``) from physical joint torques T (N m)."""
         a = self._stance(q, v, T, coords).acceleration[2:6]
         return _finite("forward_dynamics", A_MATRIX @ a if coords == "absolute" else a)
 
-    def _stance(self, q: np.ndarray, v: np.ndarray, T: np.ndarray, coords: str) -> StanceDynamics:
+    def _stance(self, q: np.ndarray, v: np.ndarray, T: np.ndarray, coords: Coordinates) -> StanceDynamics:
         """Checked arguments in ``coords`` -> :meth:`stance_dynamics` on the private workspace."""
         validate.coords(coords)
         qf, vf = self.to_floating(self._rel(q, coords), self._rel_v(v, coords))
@@ -281,20 +282,20 @@ class Biped:
         tau[2:] = T
         return pin.forwardDynamics(self.model, data.pin, q_float, v_float, tau, self._rolling_jacobian, self._zeros2)
 
-    def _inverse_dynamics(self, data: BipedData, q: np.ndarray, v: np.ndarray, a: np.ndarray, coords: str
+    def _inverse_dynamics(self, data: BipedData, q: np.ndarray, v: np.ndarray, a: np.ndarray, coords: Coordinates
                           ) -> np.ndarray:
         """Generalized force M a + C v + G in ``coords`` by one RNEA (hot path, no checks)."""
         P, PT = self._P[coords], self._PT[coords]
         return PT @ pin.rnea(self.model, data.pin, P @ q + self._c[coords], P @ v, P @ a)
 
-    def contact_force(self, q: np.ndarray, v: np.ndarray, T: np.ndarray, coords: str = "absolute"
+    def contact_force(self, q: np.ndarray, v: np.ndarray, T: np.ndarray, coords: Coordinates = "absolute"
                       ) -> ContactForce:
         """Ground reaction on the stance foot during stance (N), from the constrained dynamics."""
         lam = _finite("contact_force", self._stance(q, v, T, coords).contact_force)
         return ContactForce(float(lam[0]), float(lam[1]))
 
     # ------------------------------------------------------------------ kinematics
-    def points(self, q: np.ndarray, coords: str = "absolute", x0: float = 0.0) -> dict[str, np.ndarray]:
+    def points(self, q: np.ndarray, coords: Coordinates = "absolute", x0: float = 0.0) -> dict[str, np.ndarray]:
         """Positions (x, z) in m, step frame, of the walker's landmarks.
 
         Keys: ``stance_contact``, ``stance_foot_centre``, ``stance_knee``,
@@ -321,7 +322,7 @@ class Biped:
             "swing_foot_lowest": swing - np.array([0.0, R]),
         }
 
-    def swing_foot_height(self, q: np.ndarray, coords: str = "absolute") -> float:
+    def swing_foot_height(self, q: np.ndarray, coords: Coordinates = "absolute") -> float:
         """Height (m) of the swing foot's lowest point above the ground."""
         return self.step_kinematics(self._work, self._rel(q, coords)).swing_height
 
@@ -341,17 +342,17 @@ class Biped:
         hip_z = d.oMi[STANCE_SHANK_JOINT + 2].translation[2]
         return StepKinematics(float(swing[2] - self.foot_radius), float(swing[0] - qf[0]), float(hip_z))
 
-    def swing_foot_velocity(self, q: np.ndarray, v: np.ndarray, coords: str = "absolute") -> np.ndarray:
+    def swing_foot_velocity(self, q: np.ndarray, v: np.ndarray, coords: Coordinates = "absolute") -> np.ndarray:
         """Velocity (x, z) in m/s of the swing foot's material point at its lowest position."""
         qf, vf = self.floating_state(self._rel(q, coords), self._rel_v(v, coords))
         return self.foot_point_jacobian(qf, swing=True) @ vf
 
-    def foot_distance(self, q: np.ndarray, coords: str = "absolute") -> float:
+    def foot_distance(self, q: np.ndarray, coords: Coordinates = "absolute") -> float:
         """Horizontal distance (m) from the stance foot centre to the swing foot centre (+ = swing ahead)."""
         p = self.points(q, coords)
         return float(p["swing_foot_centre"][0] - p["stance_foot_centre"][0])
 
-    def knee_flexion(self, q: np.ndarray, coords: str = "absolute") -> tuple[float, float]:
+    def knee_flexion(self, q: np.ndarray, coords: Coordinates = "absolute") -> tuple[float, float]:
         """(stance, swing) knee flexion in rad: 0 straight, > 0 flexed the human way, < 0 hyperextended."""
         qr = self._rel(q, coords)
         return float(-qr[1]), float(qr[3])
@@ -372,22 +373,22 @@ class Biped:
         return np.vstack([J[0] - self.foot_radius * J[4], J[2]])
 
     # ------------------------------------------------------------------ energy
-    def kinetic_energy(self, q: np.ndarray, v: np.ndarray, coords: str = "absolute") -> float:
+    def kinetic_energy(self, q: np.ndarray, v: np.ndarray, coords: Coordinates = "absolute") -> float:
         """Kinetic energy (J) of the rolling walker."""
         qf, vf = self.floating_state(self._rel(q, coords), self._rel_v(v, coords))
         return float(pin.computeKineticEnergy(self.model, self._work.pin, qf, vf))
 
-    def potential_energy(self, q: np.ndarray, coords: str = "absolute") -> float:
+    def potential_energy(self, q: np.ndarray, coords: Coordinates = "absolute") -> float:
         """Gravitational potential energy (J), datum at the ground (z = 0)."""
         qf, _ = self.floating_state(self._rel(q, coords))
         return float(pin.computePotentialEnergy(self.model, self._work.pin, qf))
 
-    def lagrangian(self, q: np.ndarray, v: np.ndarray, coords: str = "absolute") -> float:
+    def lagrangian(self, q: np.ndarray, v: np.ndarray, coords: Coordinates = "absolute") -> float:
         """Lagrangian L = kinetic - potential energy (J)."""
         return self.kinetic_energy(q, v, coords) - self.potential_energy(q, coords)
 
     # ------------------------------------------------------------------ impact
-    def impact(self, q: np.ndarray, v: np.ndarray, coords: str = "absolute") -> ImpactResult:
+    def impact(self, q: np.ndarray, v: np.ndarray, coords: Coordinates = "absolute") -> ImpactResult:
         """Swing-foot strike (paper eq. 4) followed by the relabeling (eq. 5).
 
         Returns the post-impact relabeled state in ``coords``, the impulse,
@@ -407,7 +408,7 @@ class Biped:
         _finite("impact", q_new, v_new, kkt.impulse, liftoff)
         return ImpactResult(q_new, v_new, kkt.impulse, kkt.energy_lost, liftoff, x_shift)
 
-    def relabel(self, q: np.ndarray, v: np.ndarray, coords: str = "absolute") -> tuple[np.ndarray, np.ndarray]:
+    def relabel(self, q: np.ndarray, v: np.ndarray, coords: Coordinates = "absolute") -> tuple[np.ndarray, np.ndarray]:
         """Swap the legs' roles (paper eq. 5); angles kept on the reference branch."""
         validate.coords(coords)
         q = validate.vector("q", q, 4)
@@ -417,7 +418,7 @@ class Biped:
         return coordinates.to_relative(*relabel_absolute(*coordinates.to_absolute(q, v)))
 
     # ------------------------------------------------------------------ interfaces
-    def dynamics_model(self, coords: str = "absolute") -> BipedDynamics:
+    def dynamics_model(self, coords: Coordinates = "absolute") -> BipedDynamics:
         """The walker as a controller's dynamics interface (M, C, G and the torque map)."""
         return BipedDynamics(self, validate.coords(coords))
 
@@ -445,7 +446,7 @@ class BipedDynamics:
     coordinates, identity for relative).
     """
 
-    def __init__(self, biped: Biped, coords: str):
+    def __init__(self, biped: Biped, coords: Coordinates):
         self.biped = biped
         self.coords = coords
         self.nv = 4

@@ -31,7 +31,6 @@ from __future__ import annotations
 import ctypes
 import hashlib
 import inspect
-import json
 import subprocess
 import sys
 from dataclasses import dataclass
@@ -45,7 +44,7 @@ from kneewalker.walker import native
 from kneewalker.walker.biped import Biped
 from kneewalker.walker.body import STANCE_SHANK_JOINT, SWING_FOOT_FRAME
 from kneewalker.walker.coordinates import A_INV, A_MATRIX, OFFSET
-from kneewalker.walker.native import cache_dir
+from kneewalker.walker.fingerprint import LRUCache, body_fingerprint
 from kneewalker.walker.symbolic import SymbolicModel, inertia_vector
 
 #: Control periods per ``chunk`` call, long enough to amortize the call; and per ``tail`` call, used near
@@ -235,8 +234,7 @@ def _compile(functions: dict[str, ca.Function], tag: str, recipe: str) -> dict[s
         native.build_library(source, library)
         names = {key: f.name() for key, f in functions.items()}
         loaded = _load(library, names)
-        index = json.dumps({"library": library.name, "functions": names})
-        _index_path(recipe).write_text(index)
+        native.write_index(INDEX_KIND, recipe, library, names)
         return loaded
     except (OSError, subprocess.SubprocessError, RuntimeError) as exc:
         native.warn_once(f"compile-failed-{tag}", f"kneewalker: compiling the closed loop failed ({exc}); running "
@@ -318,7 +316,10 @@ class CompiledLoop:
     sizes: tuple[int, int] = (CHUNK, TAIL)
 
 
-_LOOPS: dict[tuple, tuple[dict[str, Any], bool]] = {}
+#: The closed loops built in this process, by geometry, law and options (the most recent 32).
+_LOOPS: LRUCache[tuple, tuple[dict[str, Any], bool]] = LRUCache(32)
+#: The kind of the compiled loops' recipes in the cache index (:func:`kneewalker.walker.native.index_path`).
+INDEX_KIND = f"loop{FORMAT}"
 
 
 def closed_loop(plant: Biped, model: Biped, law, substeps: int, compile: bool = True) -> CompiledLoop:
@@ -327,36 +328,35 @@ def closed_loop(plant: Biped, model: Biped, law, substeps: int, compile: bool = 
     Args:
         compile: False forces CasADi's virtual machine (no C compiler used).
     """
-    key = (_geometry_key(plant), _geometry_key(model), law.name, law.state_size,
-           tuple((k, np.shape(v)) for k, v in sorted(law.parameters.items())), substeps, compile)
-    if key not in _LOOPS:
+    # The generated code depends on the geometry, not on the inertias (parameters of the functions).
+    key = (body_fingerprint(plant, inertias=False), body_fingerprint(model, inertias=False), law.name,
+           law.state_size, tuple((k, np.shape(v)) for k, v in sorted(law.parameters.items())), substeps, compile)
+
+    def make() -> tuple[dict[str, Any], bool]:
         law_source = Path(inspect.getfile(law.function)).read_bytes()  # the law's own module
         recipe = hashlib.sha256(repr((FORMAT, key, _SOURCES, law_source)).encode()).hexdigest()[:20]
         cached = _cached(recipe) if compile else None
         if cached is not None:
-            _LOOPS[key] = (cached, True)
-        else:
-            functions = build_functions(plant, model, law, substeps)
-            compiled = _compile(functions, f"{law.name}_{substeps}", recipe) if compile else None
-            machine = {k: MachineFunction(f) for k, f in functions.items()}
-            _LOOPS[key] = (compiled or machine, compiled is not None)
-    functions, is_compiled = _LOOPS[key]
+            return cached, True
+        functions = build_functions(plant, model, law, substeps)
+        compiled = _compile(functions, f"{law.name}_{substeps}", recipe) if compile else None
+        machine = {k: MachineFunction(f) for k, f in functions.items()}
+        return compiled or machine, compiled is not None
+
+    functions, is_compiled = _LOOPS.get_or_make(key, make)
     _, _, values = _flat_parameters(law)
     return CompiledLoop(functions, is_compiled, values, inertia_vector(plant.model), inertia_vector(model.model),
                         law.state_size)
 
 
-def _index_path(recipe: str) -> Path:
-    return cache_dir() / f"recipe_{recipe}.json"
-
-
 def _cached(recipe: str) -> dict[str, NativeFunction] | None:
     """The library a recipe was compiled into before, loaded; None if there is none (or it cannot be read)."""
+    found = native.read_index(INDEX_KIND, recipe)
+    if found is None:
+        return None
     try:
-        index = json.loads(_index_path(recipe).read_text())
-        library = cache_dir() / index["library"]
-        return _load(library, index["functions"]) if library.is_file() else None
-    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        return _load(*found)
+    except (OSError, AttributeError):
         return None
 
 
@@ -365,25 +365,3 @@ _SOURCES = hashlib.sha256(b"".join(Path(m.__file__).read_bytes() for m in (
     sys.modules[__name__], sys.modules[SymbolicModel.__module__]))).hexdigest()
 
 
-_GEOMETRY: dict[int, tuple[Any, tuple]] = {}
-
-
-def _geometry_key(biped: Biped) -> tuple:
-    """What the generated code depends on in a walker: joint placements, frames and foot radius (not inertias).
-
-    Cached per Pinocchio model (copies of a Biped share theirs): a sweep builds a simulator per cell.
-    """
-    cached = _GEOMETRY.get(id(biped.model))
-    if cached is not None and cached[0] is biped.model:
-        return cached[1]
-    key = _compute_geometry_key(biped)
-    _GEOMETRY[id(biped.model)] = (biped.model, key)
-    return key
-
-
-def _compute_geometry_key(biped: Biped) -> tuple:
-    model = biped.model
-    placements = tuple(np.round(np.array(model.jointPlacements[i].homogeneous), 15).tobytes()
-                       for i in range(model.njoints))
-    frames = tuple(np.round(np.array(f.placement.homogeneous), 15).tobytes() for f in model.frames)
-    return placements, frames, round(biped.foot_radius, 15), tuple(inertia_vector(model) != 0.0)

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import fcntl
 import hashlib
+import json
 import os
 import shlex
 import shutil
@@ -62,6 +63,39 @@ def library_path(source: str, tag: str, salt: str = "") -> Path:
     """Where the library of ``source`` lives in the cache (named by the hash of ``salt`` and the source)."""
     digest = hashlib.sha256(f"{salt}\n{source}".encode()).hexdigest()[:20]
     return cache_dir() / f"kw_{tag}_{digest}.so"
+
+
+#: The format of the cache's recipe index files.
+INDEX_FORMAT = 1
+
+
+def index_path(kind: str, recipe: str) -> Path:
+    """The index file of a recipe (a hash of what a library is generated from) of one ``kind`` of code."""
+    return cache_dir() / f"recipe_{kind}_{recipe}.json"
+
+
+def write_index(kind: str, recipe: str, library: Path, functions: dict[str, str] | None = None) -> None:
+    """Record that ``recipe`` compiles into ``library`` (with ``functions``: key -> symbol), atomically, so that a
+    later process loads the library without generating its code again."""
+    path = index_path(kind, recipe)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.NamedTemporaryFile("w", dir=path.parent, prefix=f".{path.stem}_", suffix=".json",
+                                     delete=False) as tmp:
+        json.dump({"format": INDEX_FORMAT, "library": library.name, "functions": functions or {}}, tmp)
+    os.replace(tmp.name, path)
+
+
+def read_index(kind: str, recipe: str) -> tuple[Path, dict[str, str]] | None:
+    """The library a recipe was compiled into and its functions, if its index exists and the library too."""
+    try:
+        index = json.loads(index_path(kind, recipe).read_text())
+        if index.get("format") != INDEX_FORMAT:
+            return None
+        library = cache_dir() / str(index["library"])
+        functions = {str(k): str(v) for k, v in dict(index.get("functions") or {}).items()}
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        return None
+    return (library, functions) if library.is_file() else None
 
 
 def _command(cc: str, c_file: Path, out: Path) -> list[str]:

@@ -88,6 +88,45 @@ class ImpactEvent:
     pre_v: tuple[float, ...]
 
 
+@dataclass(frozen=True)
+class Metrics:
+    """A walk's summary figures; per-joint tuples are in :data:`JOINTS` order.
+
+    Attributes:
+        steps_completed, steps_requested: steps walked and asked for.
+        failure, failure_time: the failure's reason and time (s), or None.
+        max_abs_error, rms_error: rad, the tracking error's largest magnitude and RMS per joint.
+        max_abs_torque: N m, the largest |T| per joint.
+        chatter: N m/s, the torque's total variation per second per joint.
+        energy_per_step: J of positive actuator work per completed step (or per step begun).
+        energy_lost_per_impact: J, the mean kinetic energy an impact takes.
+        min_normal_force: N, the smallest stance normal force.
+        max_friction_ratio: the largest |F_t| / F_n needed.
+        stance_foot_pulled: whether the normal force ever went below 0.
+        wall_time: s. real_time_factor: simulated s per wall s.
+    """
+
+    steps_completed: int
+    steps_requested: int
+    failure: str | None
+    failure_time: float | None
+    max_abs_error: tuple[float, ...]
+    rms_error: tuple[float, ...]
+    max_abs_torque: tuple[float, ...]
+    chatter: tuple[float, ...]
+    energy_per_step: float
+    energy_lost_per_impact: float
+    min_normal_force: float
+    max_friction_ratio: float
+    stance_foot_pulled: bool
+    wall_time: float
+    real_time_factor: float
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready (tuples as lists)."""
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
+
+
 @dataclass
 class SimResult:
     """A simulated walk, sampled at the control rate.
@@ -129,16 +168,8 @@ class SimResult:
         """True if every requested step was completed."""
         return self.failure is None and self.steps_completed >= self.steps_requested
 
-    def metrics(self) -> dict[str, Any]:
-        """Summary figures: per-joint lists are in :data:`JOINTS` order.
-
-        Keys: ``steps_completed``, ``failure`` (reason or None), ``max_abs_error``
-        and ``rms_error`` (rad), ``max_abs_torque`` (N m), ``chatter`` (torque
-        total variation per second, N m/s), ``energy_per_step`` (J of positive
-        actuator work per completed step, or per step begun), ``min_normal_force``
-        (N), ``max_friction_ratio``, ``stance_foot_pulled``, ``wall_time`` (s),
-        ``real_time_factor`` (simulated s per wall s).
-        """
+    def metrics(self) -> Metrics:
+        """The walk's summary figures (:class:`Metrics`)."""
         err = self.error
         n = len(self.t)
         duration = self.duration
@@ -149,23 +180,22 @@ class SimResult:
         with np.errstate(divide="ignore", invalid="ignore"):
             ratio = np.where(normal > 0, np.abs(tangential) / normal, np.inf)
         steps_for_energy = max(self.steps_completed, 1)
-        return {
-            "steps_completed": self.steps_completed,
-            "steps_requested": self.steps_requested,
-            "failure": None if self.failure is None else self.failure.reason,
-            "failure_time": None if self.failure is None else self.failure.time,
-            "max_abs_error": np.abs(err).max(axis=0).tolist() if n else [0.0] * 4,
-            "rms_error": np.sqrt((err**2).mean(axis=0)).tolist() if n else [0.0] * 4,
-            "max_abs_torque": np.abs(self.T).max(axis=0).tolist() if n else [0.0] * 4,
-            "chatter": chatter.tolist(),
-            "energy_per_step": float(self.info.get("positive_work", 0.0)) / steps_for_energy,
-            "energy_lost_per_impact": float(np.mean([e.energy_lost for e in self.impacts])) if self.impacts else 0.0,
-            "min_normal_force": float(normal.min()) if n else 0.0,
-            "max_friction_ratio": float(ratio.max()) if n else 0.0,
-            "stance_foot_pulled": bool(np.any(normal < 0)) if n else False,
-            "wall_time": self.wall_time,
-            "real_time_factor": duration / self.wall_time if self.wall_time > 0 else float("inf"),
-        }
+        zeros = (0.0,) * 4
+        return Metrics(
+            steps_completed=self.steps_completed, steps_requested=self.steps_requested,
+            failure=None if self.failure is None else self.failure.reason,
+            failure_time=None if self.failure is None else self.failure.time,
+            max_abs_error=tuple(np.abs(err).max(axis=0).tolist()) if n else zeros,
+            rms_error=tuple(np.sqrt((err**2).mean(axis=0)).tolist()) if n else zeros,
+            max_abs_torque=tuple(np.abs(self.T).max(axis=0).tolist()) if n else zeros,
+            chatter=tuple(chatter.tolist()),
+            energy_per_step=float(self.info.get("positive_work", 0.0)) / steps_for_energy,
+            energy_lost_per_impact=float(np.mean([e.energy_lost for e in self.impacts])) if self.impacts else 0.0,
+            min_normal_force=float(normal.min()) if n else 0.0,
+            max_friction_ratio=float(ratio.max()) if n else 0.0,
+            stance_foot_pulled=bool(np.any(normal < 0)) if n else False,
+            wall_time=self.wall_time,
+            real_time_factor=duration / self.wall_time if self.wall_time > 0 else float("inf"))
 
     def peak_torques(self, window: float = IMPACT_WINDOW) -> PeakTorques:
         """The largest |T| per joint split into the first ``window`` s (default 20 ms) of each step and the rest.
@@ -203,7 +233,7 @@ class SimResult:
             "format": FORMAT, "version": VERSION,
             "steps_requested": self.steps_requested, "steps_completed": self.steps_completed,
             "failure": None if self.failure is None else asdict(self.failure),
-            "wall_time": self.wall_time, "info": self.info, "metrics": self.metrics(),
+            "wall_time": self.wall_time, "info": self.info, "metrics": self.metrics().to_dict(),
             "impacts": [asdict(e) for e in self.impacts],
             "arrays": {k: getattr(self, k).tolist() for k in ("t", "step", "q", "v", "T", "q_desired", "contact",
                                                              "x_offset")},

@@ -25,7 +25,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Protocol, runtime_checkable
+from typing import Any, Literal, Protocol, get_args, runtime_checkable
 
 import numpy as np
 
@@ -132,8 +132,12 @@ def _illinois(f: Callable[[float], float], a: float, b: float, fa: float, fb: fl
     return c
 
 
-BACKENDS = ("auto", "compiled", "python", "virtual-machine")
-CLOCKS = ("event", "fixed")
+#: Simulator paths (see :class:`Simulator`).
+Backend = Literal["auto", "compiled", "python", "virtual-machine"]
+BACKENDS: tuple[str, ...] = get_args(Backend)
+#: Control clocks (see :class:`Simulator`).
+Clock = Literal["event", "fixed"]
+CLOCKS: tuple[str, ...] = get_args(Clock)
 
 
 class Simulator:
@@ -161,8 +165,8 @@ class Simulator:
     def __init__(self, biped: Biped, controller: StepController, *, plant: Biped | None = None,
                  torque_limits: np.ndarray | tuple[float, ...] | None = None,
                  control_rate: float = DEFAULT_CONTROL_RATE, step_time: float = DEFAULT_STEP_TIME,
-                 min_step_length: float | None = None, substeps: int = 1, backend: str = "auto",
-                 clock: str = "event"):
+                 min_step_length: float | None = None, substeps: int = 1, backend: Backend = "auto",
+                 clock: Clock = "event"):
         self.biped = biped
         self.controller = controller
         self.plant = (plant or biped).copy()  # own workspaces: simulators never share Pinocchio data

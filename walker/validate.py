@@ -9,12 +9,15 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable
+from typing import Literal, get_args
 
 import numpy as np
 
 from kneewalker.walker.errors import InvalidArgumentError
 
-COORDS = ("absolute", "relative")
+#: Coordinate sets: "absolute" (link angles from the upward vertical) or "relative" (Pinocchio's joints).
+Coordinates = Literal["absolute", "relative"]
+COORDS: tuple[str, ...] = get_args(Coordinates)
 
 #: Steps of one simulated walk.
 MAX_STEPS = 10_000
