@@ -41,7 +41,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Literal
 
 import casadi as ca
@@ -52,8 +52,9 @@ from kneewalker.planning.gait import COSTS, FITS, Cost, Fit
 from kneewalker.planning.gait_stages import (
     CONTROLLED_LINKS,
     NQ,
+    BoundsContext,
+    GaitStage,
     GaitStages,
-    clearance_profile,
     hip_phase_weights,
 )
 from kneewalker.planning.native_stages import NATIVE
@@ -338,24 +339,8 @@ def build_gait_nlp(biped: Biped, options: GaitOptions, initial_guess: Gait | Non
     ranges = options.joint_ranges
     knee_lo, knee_hi = ranges.knee_flexion
     hip_lo, hip_hi = ranges.thigh_angle
-    knot_fractions = times[layout.knot_nodes] / Tf
-    clearance = {"swing foot clearance": (clearance_profile(ranges.min_clearance, knot_fractions[1:-1])[:, None],
-                                          ranges.max_lift)}
-    pushed = {"collocation + dynamics": (0.0, 0.0), "stance foot pushed": (0.0, np.inf), "friction cone": (0.0, np.inf)}
-    bounds = {"segment": {**pushed, "swing foot clearance": (
-                  clearance_profile(ranges.min_clearance, 0.5 * (knot_fractions[:-1] + knot_fractions[1:]))[:, None],
-                  ranges.max_lift),
-                  "joint ranges (midpoints)": ([knee_lo, knee_lo, hip_lo], [knee_hi, knee_hi, hip_hi])},
-              "knot": pushed, "clearance": clearance,
-              "boundary": {"impact KKT": (0.0, 0.0), "periodicity": (0.0, 0.0), "impulse pushes": (0.0, np.inf),
-                           "touchdown on ground": (0.0, 0.0),
-                           "step length": (options.step_length, options.step_length),
-                           "swing foot leaves upward": (0.0, np.inf), "swing foot arrives downward": (-np.inf, 0.0)},
-              "virtual_constraints": {"virtual constraints y = 0, dy/dt = 0": (0.0, 0.0),
-                                      "monotonic phase": (0.0, np.inf)},
-              "zero_dynamics_multiplier": {"zero-dynamics multiplier (log)": (
-                  -np.inf, math.log(options.max_zero_dynamics_multiplier or 1.0))}}
-    lbg, ubg = zip(*(_stage_bounds(stage, bounds[stage.functions.value.name()]) for stage in built.stages), strict=True)
+    context = BoundsContext(options, times[layout.knot_nodes] / Tf)
+    lbg, ubg = zip(*(kind.row_bounds(context, stage.count) for kind, stage in built.stages), strict=True)
     n_x = built.nlp.problem["x"].shape[0]
 
     lbx = np.full(n_x, -np.inf)
@@ -402,7 +387,8 @@ class _Assembly:
     """An assembled gait NLP of one structure (no bounds, no guess): see :func:`_assembled`."""
 
     nlp: SeparableNLP
-    stages: list[Stage]
+    #: Each stage with its kind (whose bounds its rows take), in assembly order.
+    stages: list[tuple[GaitStage, Stage]]
     layout: CollocationLayout
     impact_index: slice
     constraint_index: slice | None
@@ -433,22 +419,24 @@ def _body(biped: Biped, symbolic: SymbolicWalker | None) -> tuple[GaitStages, LR
 def nlp_pieces(biped: Biped, options: GaitOptions) -> list[StageFunctions]:
     """The pieces the gait NLP of ``options`` is assembled from, in its stage order: segment, knot, clearance,
     boundary, then with virtual constraints theirs (and the zero-dynamics multiplier row if bounded)."""
-    return _pieces(pieces_of(biped), options.validated(), _phase_weights(biped, options))
+    return [stage.functions for stage in _pieces(pieces_of(biped), options.validated(),
+                                                 _phase_weights(biped, options)).values()]
 
 
 def _phase_weights(biped: Biped, options: GaitOptions) -> np.ndarray | None:
     return hip_phase_weights(biped) if options.virtual_constraint_degree is not None else None
 
 
-def _pieces(pieces: GaitStages, o: GaitOptions, weights: np.ndarray | None) -> list[StageFunctions]:
-    functions = [pieces.segment(o.method, o.cost, o.torque_weight, o.smoothness_weight, o.friction),
-                 pieces.knot(o.friction), pieces.clearance(), pieces.boundary()]
+def _pieces(pieces: GaitStages, o: GaitOptions, weights: np.ndarray | None) -> dict[str, GaitStage]:
+    """The stages of ``o``'s NLP by name, in assembly order."""
+    kinds = [pieces.segment(o.method, o.cost, o.torque_weight, o.smoothness_weight, o.friction),
+             pieces.knot(o.friction), pieces.clearance(), pieces.boundary()]
     degree = o.virtual_constraint_degree
     if degree is not None:
-        functions.append(pieces.virtual_constraints(degree, weights))
+        kinds.append(pieces.virtual_constraints(degree, weights))
         if o.max_zero_dynamics_multiplier is not None:
-            functions.append(pieces.zero_dynamics_multiplier(degree, weights, o.segments + 1))
-    return functions
+            kinds.append(pieces.zero_dynamics_multiplier(degree, weights, o.segments + 1))
+    return {kind.name: kind for kind in kinds}
 
 
 def _assembled(biped: Biped, symbolic: SymbolicWalker | None, options: GaitOptions, weights: np.ndarray | None,
@@ -458,14 +446,14 @@ def _assembled(biped: Biped, symbolic: SymbolicWalker | None, options: GaitOptio
     pieces, assemblies = _body(biped, symbolic)
     o = options
     N, degree = o.segments, o.virtual_constraint_degree
-    functions = _pieces(pieces, o, weights)
-    twins = [NATIVE.twin(f) if compiled else None for f in functions]
-    native = tuple(twin is not None for twin in twins)
+    kinds = _pieces(pieces, o, weights)
+    twins = {name: NATIVE.twin(kind.functions) if compiled else None for name, kind in kinds.items()}
+    native = tuple(twin is not None for twin in twins.values())
     key = (o.structure(), native)
     cached = assemblies.get(key)
     if cached is not None:
         return cached
-    functions = [twin or f for twin, f in zip(twins, functions, strict=True)]
+    kinds = {name: replace(kind, functions=twins[name] or kind.functions) for name, kind in kinds.items()}
     layout = CollocationLayout(o.method, N, NQ, NQ)
     n_col = layout.n_variables
     n_alpha = 0 if degree is None else 3 * (degree + 1)
@@ -475,39 +463,26 @@ def _assembled(biped: Biped, symbolic: SymbolicWalker | None, options: GaitOptio
     knots = layout.knots()
     impact = n_col + np.arange(8)
     segment_parameters = ca.vertcat(mesh.T, ca.repmat(step_time, 1, N), ca.MX(ca.DM.ones(1, N) / N))
-    stages = [Stage(functions[0], layout.segment_variables(), segment_parameters),
-              Stage(functions[1], knots),
-              Stage(functions[2], knots[:NQ, 1:-1]),
-              Stage(functions[3], np.concatenate([knots[:2 * NQ, 0], knots[:2 * NQ, -1], impact])[:, None])]
+    placed = [(kinds["segment"], Stage(kinds["segment"].functions, layout.segment_variables(), segment_parameters)),
+              (kinds["knot"], Stage(kinds["knot"].functions, knots)),
+              (kinds["clearance"], Stage(kinds["clearance"].functions, knots[:NQ, 1:-1])),
+              (kinds["boundary"], Stage(kinds["boundary"].functions,
+                                        np.concatenate([knots[:2 * NQ, 0], knots[:2 * NQ, -1], impact])[:, None]))]
     constraint_index = None
     if degree is not None:
         alpha = n_col + 8 + np.arange(n_alpha)
         count = N + 1
         per_knot = np.vstack([knots[:2 * NQ], np.repeat(alpha[:, None], count, axis=1),
                               np.repeat(knots[:NQ, :1], count, axis=1), np.repeat(knots[:NQ, -1:], count, axis=1)])
-        stages.append(Stage(functions[4], per_knot, ca.repmat(step_time, 1, count)))
-        if o.max_zero_dynamics_multiplier is not None:
+        vc = kinds["virtual_constraints"]
+        placed.append((vc, Stage(vc.functions, per_knot, ca.repmat(step_time, 1, count))))
+        if "zero_dynamics_multiplier" in kinds:
             whole = np.concatenate([knots[:NQ].T.ravel(), knots[NQ:2 * NQ, 0], knots[NQ:2 * NQ, -1], alpha])
-            stages.append(Stage(functions[5], whole[:, None]))
+            zd = kinds["zero_dynamics_multiplier"]
+            placed.append((zd, Stage(zd.functions, whole[:, None])))
         constraint_index = slice(n_col + 8, n_col + 8 + n_alpha)
-    return assemblies.put(key, _Assembly(assemble(x, p, stages), stages, layout, slice(n_col, n_col + 8),
-                                         constraint_index, native))
-
-
-def _stage_bounds(stage: Stage, bounds: dict[str, tuple]) -> tuple[np.ndarray, np.ndarray]:
-    """lbg, ubg of a stage's rows, instance after instance (as :func:`assemble` orders them).
-
-    ``bounds``: block name -> (lower, upper), each broadcastable to (instances, rows of the block).
-    """
-    names = stage.functions.rows
-    lower = np.empty((stage.count, len(names)))
-    upper = np.empty((stage.count, len(names)))
-    for name in dict.fromkeys(names):
-        columns = [i for i, n in enumerate(names) if n == name]
-        lo, hi = bounds[name]
-        lower[:, columns] = np.broadcast_to(np.asarray(lo, float), (stage.count, len(columns)))
-        upper[:, columns] = np.broadcast_to(np.asarray(hi, float), (stage.count, len(columns)))
-    return lower.ravel(), upper.ravel()
+    nlp = assemble(x, p, [stage for _, stage in placed])
+    return assemblies.put(key, _Assembly(nlp, placed, layout, slice(n_col, n_col + 8), constraint_index, native))
 
 
 def _alpha_guess(q_rel: np.ndarray, v_rel: np.ndarray, weights: np.ndarray, degree: int) -> np.ndarray:

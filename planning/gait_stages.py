@@ -14,8 +14,10 @@ from __future__ import annotations
 import hashlib
 import math
 import sys
-from dataclasses import replace
+from collections.abc import Callable
+from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import casadi as ca
 import numpy as np
@@ -28,6 +30,9 @@ from kneewalker.walker import Biped
 from kneewalker.walker.coordinates import A_MATRIX, OFFSET
 from kneewalker.walker.fingerprint import body_fingerprint
 from kneewalker.walker.virtual_constraints import bezier
+
+if TYPE_CHECKING:
+    from kneewalker.planning.gait_nlp import GaitOptions
 
 TORQUE_SCALE = 100.0  # N m
 LAGRANGIAN_SCALE = 500.0  # J
@@ -55,6 +60,91 @@ def hip_phase_weights(biped: Biped) -> np.ndarray:
     shank = biped.foot_radius + body.foot_centre_below_knee
     thigh = body.thigh.length
     return np.array([shank, thigh, 0.0, 0.0]) / (shank + thigh)
+
+
+#: A stage's bounds: block name -> (lower, upper), each broadcastable to (instances, rows of the block).
+Bounds = dict[str, tuple[Any, Any]]
+
+
+@dataclass(frozen=True)
+class BoundsContext:
+    """What the bounds of a stage's rows depend on: the problem and its knots' times.
+
+    Attributes:
+        options: the problem (:class:`kneewalker.planning.GaitOptions`).
+        knot_fractions: (segments + 1,) the knots' times as fractions of the step.
+    """
+
+    options: GaitOptions
+    knot_fractions: np.ndarray
+
+
+@dataclass(frozen=True)
+class GaitStage:
+    """One kind of stage of the gait NLP: its rows (in ``functions``, named by block), the bounds of each block,
+    and a name. Like crocoddyl's ``ConstraintModelResidual(state, residual, lower, upper)``, the rows and their
+    bounds come together: nothing matches them up elsewhere.
+
+    Attributes:
+        name: "segment", "knot", "clearance", "boundary", "virtual_constraints" or "zero_dynamics_multiplier".
+        functions: the piece: its cost, rows and exact derivatives (shared by every NLP of the body).
+        bounds: the bounds of its blocks for a problem.
+    """
+
+    name: str
+    functions: StageFunctions
+    bounds: Callable[[BoundsContext], Bounds]
+
+    def row_bounds(self, context: BoundsContext, instances: int) -> tuple[np.ndarray, np.ndarray]:
+        """lbg, ubg of ``instances`` instances of the rows, instance after instance (as the assembly orders them)."""
+        names = self.functions.rows
+        blocks = self.bounds(context)
+        lower = np.empty((instances, len(names)))
+        upper = np.empty((instances, len(names)))
+        for name in dict.fromkeys(names):
+            columns = [i for i, n in enumerate(names) if n == name]
+            lo, hi = blocks[name]
+            lower[:, columns] = np.broadcast_to(np.asarray(lo, float), (instances, len(columns)))
+            upper[:, columns] = np.broadcast_to(np.asarray(hi, float), (instances, len(columns)))
+        return lower.ravel(), upper.ravel()
+
+
+#: The contact rows' bounds: the dynamics hold, the stance foot is pushed, the force inside the friction cone.
+_CONTACT_BOUNDS: Bounds = {"collocation + dynamics": (0.0, 0.0), "stance foot pushed": (0.0, np.inf),
+                           "friction cone": (0.0, np.inf)}
+
+
+def _segment_bounds(c: BoundsContext) -> Bounds:
+    r = c.options.joint_ranges
+    (knee_lo, knee_hi), (hip_lo, hip_hi), f = r.knee_flexion, r.thigh_angle, c.knot_fractions
+    return {**_CONTACT_BOUNDS,
+            "swing foot clearance": (clearance_profile(r.min_clearance, 0.5 * (f[:-1] + f[1:]))[:, None], r.max_lift),
+            "joint ranges (midpoints)": ([knee_lo, knee_lo, hip_lo], [knee_hi, knee_hi, hip_hi])}
+
+
+def _knot_bounds(c: BoundsContext) -> Bounds:
+    return dict(_CONTACT_BOUNDS)
+
+
+def _clearance_bounds(c: BoundsContext) -> Bounds:
+    r = c.options.joint_ranges
+    return {"swing foot clearance": (clearance_profile(r.min_clearance, c.knot_fractions[1:-1])[:, None],
+                                     r.max_lift)}
+
+
+def _boundary_bounds(c: BoundsContext) -> Bounds:
+    length = c.options.step_length
+    return {"impact KKT": (0.0, 0.0), "periodicity": (0.0, 0.0), "impulse pushes": (0.0, np.inf),
+            "touchdown on ground": (0.0, 0.0), "step length": (length, length),
+            "swing foot leaves upward": (0.0, np.inf), "swing foot arrives downward": (-np.inf, 0.0)}
+
+
+def _virtual_constraint_bounds(c: BoundsContext) -> Bounds:
+    return {"virtual constraints y = 0, dy/dt = 0": (0.0, 0.0), "monotonic phase": (0.0, np.inf)}
+
+
+def _multiplier_bounds(c: BoundsContext) -> Bounds:
+    return {"zero-dynamics multiplier (log)": (-np.inf, math.log(c.options.max_zero_dynamics_multiplier or 1.0))}
 
 
 def _split(z):
@@ -89,15 +179,16 @@ class GaitStages:
         return rows
 
     def segment(self, method: Method, cost: Cost, torque_weight: float, smoothness_weight: float,
-                friction: float | None) -> StageFunctions:
+                friction: float | None) -> GaitStage:
         """One collocation segment: its defects, and for Hermite-Simpson its midpoint's dynamics,
         contact force, clearance and joint ranges; its share of the cost.
 
         Variables: first knot, last knot (and the midpoint's a, T). Parameters: the segment's width as a
         fraction of the step, the step time (s), 1 / (number of segments).
         """
-        return self._get(("segment", method, cost, torque_weight, smoothness_weight, friction),
-                         lambda: self._segment(method, cost, torque_weight, smoothness_weight, friction))
+        functions = self._get(("segment", method, cost, torque_weight, smoothness_weight, friction),
+                              lambda: self._segment(method, cost, torque_weight, smoothness_weight, friction))
+        return GaitStage("segment", functions, _segment_bounds)
 
     def _segment(self, method, cost, torque_weight, smoothness_weight, friction) -> StageFunctions:
         sw = self.symbolic
@@ -139,23 +230,23 @@ class GaitStages:
         objective = lagrangian + torque_weight * torque if cost == "lagrangian" else torque
         return StageFunctions.of("segment", w, p, objective + rate_weight * rates, rows)
 
-    def knot(self, friction: float | None) -> StageFunctions:
+    def knot(self, friction: float | None) -> GaitStage:
         """A knot's rolling dynamics residual and contact force. Variables: the knot."""
         def build():
             w = ca.SX.sym("w", KNOT_SIZE)
             r = self.symbolic.stance_node(*_split(w))
             return StageFunctions.of("knot", w, ca.SX.sym("p", 0), 0, self._contact_rows(r, friction))
-        return self._get(("knot", friction), build)
+        return GaitStage("knot", self._get(("knot", friction), build), _knot_bounds)
 
-    def clearance(self) -> StageFunctions:
+    def clearance(self) -> GaitStage:
         """The swing foot's lowest point above ground. Variables: a knot's q."""
         def build():
             q = ca.SX.sym("q", NQ)
             return StageFunctions.of("clearance", q, ca.SX.sym("p", 0), 0,
                                      [("swing foot clearance", self.symbolic.swing_foot(q)[1])])
-        return self._get(("clearance",), build)
+        return GaitStage("clearance", self._get(("clearance",), build), _clearance_bounds)
 
-    def boundary(self) -> StageFunctions:
+    def boundary(self) -> GaitStage:
         """Periodicity through the impact and relabeling, and the touchdown conditions.
 
         Variables: q, v at the first knot, q, v at the last, the post-impact floating velocity (6) and the
@@ -176,9 +267,9 @@ class GaitStages:
                     ("swing foot leaves upward", sw.swing_foot_velocity(q0, v0)[1]),
                     ("swing foot arrives downward", sw.swing_foot_velocity(qN, vN)[1])]
             return StageFunctions.of("boundary", w, ca.SX.sym("p", 0), 0, rows)
-        return self._get(("boundary",), build)
+        return GaitStage("boundary", self._get(("boundary",), build), _boundary_bounds)
 
-    def virtual_constraints(self, degree: int, weights: np.ndarray) -> StageFunctions:
+    def virtual_constraints(self, degree: int, weights: np.ndarray) -> GaitStage:
         """y = 0, dy/dt = 0 and a monotonic phase at one knot.
 
         Variables: the knot's q, v, the Bézier coefficients (3 (degree + 1), column-major), q at the first
@@ -196,9 +287,10 @@ class GaitStages:
             rows = [("virtual constraints y = 0, dy/dt = 0", outputs),
                     ("monotonic phase", s_dot * step_time - MIN_PHASE_RATE)]
             return StageFunctions.of("virtual_constraints", w, step_time, 0, rows)
-        return self._get(("virtual constraints", degree, tuple(weights)), build)
+        return GaitStage("virtual_constraints", self._get(("virtual constraints", degree, tuple(weights)), build),
+                         _virtual_constraint_bounds)
 
-    def zero_dynamics_multiplier(self, degree: int, weights: np.ndarray, knots: int) -> StageFunctions:
+    def zero_dynamics_multiplier(self, degree: int, weights: np.ndarray, knots: int) -> GaitStage:
         """The log of the zero dynamics' restricted Poincaré multiplier, estimated over the knots.
 
         ``2 log(s_dot_0 / s_dot_N) - integral of 2 k / m ds`` (:mod:`kneewalker.control.zero_dynamics`):
@@ -236,13 +328,15 @@ class GaitStages:
             row = 2.0 * ca.log(rates[0] / rates[-1]) - integral
             return StageFunctions.of("zero_dynamics_multiplier", w, ca.SX.sym("p", 0), 0,
                                      [("zero-dynamics multiplier (log)", row)])
-        return self._get(("zero-dynamics multiplier", degree, tuple(weights), knots), build)
+        functions = self._get(("zero-dynamics multiplier", degree, tuple(weights), knots), build)
+        return GaitStage("zero_dynamics_multiplier", functions, _multiplier_bounds)
 
 
 #: The code that builds the pieces: a change to any of these makes new recipes.
 _SOURCES = hashlib.sha256(b"".join(Path(sys.modules[name].__file__).read_bytes() for name in (
     __name__, "kneewalker.planning.separable", "kneewalker.planning.symbolic_walker",
-    "kneewalker.planning.collocation", "kneewalker.walker.symbolic", "kneewalker.walker.coordinates",
+    "kneewalker.planning.collocation", "kneewalker.walker.symbolic", "kneewalker.walker.rolling",
+    "kneewalker.walker.coordinates",
     "kneewalker.walker.virtual_constraints"))).hexdigest()
 
 

@@ -1,6 +1,8 @@
 """Symbolic twins of the walker's rolling dynamics, contact geometry, impact and relabeling.
 
-Built from the same floating Pinocchio model as :class:`kneewalker.walker.Biped`, so
+Built on the walker layer's rolling stance (:class:`kneewalker.walker.rolling.RollingSymbolic`, the
+same one the compiled closed loop uses), from the same floating Pinocchio model as
+:class:`kneewalker.walker.Biped`, so
 the numeric and symbolic walkers cannot drift apart (the tests compare them
 at random states). Coordinates are the relative ones of ``kneewalker.walker.biped``;
 positions are in the step frame with ``x0 = 0``.
@@ -14,7 +16,7 @@ import numpy as np
 from kneewalker.walker import Biped
 from kneewalker.walker.body import STANCE_FOOT_FRAME, SWING_FOOT_FRAME
 from kneewalker.walker.coordinates import A_INV, A_MATRIX, OFFSET
-from kneewalker.walker.symbolic import SymbolicModel
+from kneewalker.walker.rolling import RollingSymbolic
 
 #: Absolute-angle branch after relabeling: swing links near +pi, as in the reference gait.
 BRANCH = np.array([0.0, 0.0, 2.0 * np.pi, 2.0 * np.pi])
@@ -40,14 +42,14 @@ class SymbolicWalker:
     def __init__(self, biped: Biped):
         self.biped = biped
         model = biped.model
-        self.sym = SymbolicModel(model)
-        E = ca.DM(biped.embedding)
-        R = biped.foot_radius
+        #: The rolling stance this walker's functions are built on (the one shared with the compiled loop).
+        self.rolling = RollingSymbolic(biped)
+        self.sym = self.rolling.sym
+        E, R = self.rolling.E, self.rolling.R
         q = ca.SX.sym("q", 4)
         v = ca.SX.sym("v", 4)
         a = ca.SX.sym("a", 4)
-        qf = E @ q + ca.DM([0.0, R, 0.0, 0.0, 0.0, 0.0])
-        vf = E @ v
+        qf, vf = self.rolling.floating(q, v)
         tau_f = self.sym.rnea(qf, vf, E @ a)
         self.inverse_dynamics = ca.Function("inverse_dynamics", [q, v, a], [E.T @ tau_f], ["q", "v", "a"], ["T"])
         u = ca.SX.sym("u", 4)

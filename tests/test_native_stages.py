@@ -18,7 +18,7 @@ def segment(biped):
     """The default Hermite-Simpson torque-cost segment piece (a strong reference keeps its walker)."""
     sw = SymbolicWalker(biped)
     pieces = GaitStages(sw)
-    return pieces.segment("hermite-simpson", "torque", 0.05, 0.01, None), sw
+    return pieces.segment("hermite-simpson", "torque", 0.05, 0.01, None).functions, sw
 
 
 @pytest.fixture
@@ -99,7 +99,7 @@ def test_recipes_follow_the_body_not_the_object(biped, tmp_path):
     """A copy of the same URDF has the same recipe (one library serves both); heavier links do not."""
     def recipe(b: Biped) -> str:
         sw = SymbolicWalker(b)  # held here: the pieces hold their walker weakly
-        return GaitStages(sw).knot(None).recipe
+        return GaitStages(sw).knot(None).functions.recipe
 
     same = Biped.from_urdf(urdf_variant(biped.urdf_path, output=tmp_path / "same.urdf"))
     heavy = Biped.from_urdf(urdf_variant(biped.urdf_path, mass_scale=1.1, output=tmp_path / "heavy.urdf"))

@@ -42,9 +42,9 @@ import numpy as np
 
 from kneewalker.walker import native
 from kneewalker.walker.biped import Biped
-from kneewalker.walker.body import STANCE_SHANK_JOINT, SWING_FOOT_FRAME
 from kneewalker.walker.coordinates import A_INV, A_MATRIX, OFFSET
 from kneewalker.walker.fingerprint import LRUCache, body_fingerprint
+from kneewalker.walker.rolling import RollingSymbolic
 from kneewalker.walker.symbolic import SymbolicModel, inertia_vector
 
 #: Control periods per ``chunk`` call, long enough to amortize the call; and per ``tail`` call, used near
@@ -53,49 +53,6 @@ CHUNK = 256
 TAIL = 32
 #: Bump when the generated functions change meaning (part of the cache key with the code's hash).
 FORMAT = 1
-class _RollingSymbolic:
-    """Symbolic rolling stance dynamics and kinematics of a walker geometry (inertias as parameters)."""
-
-    def __init__(self, biped: Biped):
-        self.sym = SymbolicModel(biped.model)
-        self.n_inertia = self.sym.n_inertia_parameters
-        #: Which inertial parameters are non-zero: the others are the constant 0 in the generated code, so
-        #: that the planar walker's many zero products vanish (a mass-scaled body has the same pattern).
-        self.pattern = inertia_vector(biped.model) != 0.0
-        self.E = ca.DM(biped.embedding)
-        self.c = ca.DM([0.0, biped.foot_radius, 0.0, 0.0, 0.0, 0.0])
-        self.R = biped.foot_radius
-        self.swing_frame = biped.model.getFrameId(SWING_FOOT_FRAME)
-
-    def structural(self, inertias):
-        """The parameter vector with the pattern's zeros as constants."""
-        return ca.vertcat(*[inertias[i] if nonzero else 0.0 for i, nonzero in enumerate(self.pattern)])
-
-    def inverse_dynamics(self, q, v, a, inertias):
-        """Relative-coordinate generalized force (= joint torques T) and the floating rows (contact force)."""
-        inertias = self.structural(inertias)
-        tau_f = self.sym.inverse_dynamics(self.E @ q + self.c, self.E @ v, self.E @ a, inertias)
-        return self.E.T @ tau_f, tau_f[0:2]
-
-    def forward_dynamics(self, q, v, T, inertias):
-        """a = M_r^-1 (T - h_r), M_r = E' M E (columns by RNEA without gravity and velocity)."""
-        qf = self.E @ q + self.c
-        inertias = self.structural(inertias)
-        zero = ca.SX.zeros(6)
-        h = self.E.T @ self.sym.inverse_dynamics(qf, self.E @ v, zero, inertias)
-        columns = [self.E.T @ self.sym.inverse_dynamics(qf, zero, self.E[:, k], inertias, gravity=False)
-                   for k in range(4)]
-        return ca.solve(ca.horzcat(*columns), T - h)
-
-    def kinematics(self, q):
-        """(swing-foot height, swing-foot lead over the stance-foot centre, hip height), m."""
-        qf = self.E @ q + self.c
-        placements = self.sym.placements(qf)
-        _, p_swing = self.sym.frame_placement(qf, self.swing_frame)
-        hip_z = placements[STANCE_SHANK_JOINT + 2][1][2]
-        return ca.vertcat(p_swing[2] - self.R, p_swing[0] - qf[0], hip_z)
-
-
 def _flat_parameters(law) -> tuple[list[str], list[tuple[int, ...]], np.ndarray]:
     names = sorted(law.parameters)
     shapes = [np.shape(law.parameters[k]) for k in names]
@@ -116,8 +73,8 @@ def build_functions(plant: Biped, model: Biped, law, substeps: int) -> dict[str,
             ``state_size`` and ``symbolic(...)`` returning the physical torques).
         substeps: RK4 steps per control period.
     """
-    rolling = _RollingSymbolic(plant)
-    ctrl = _RollingSymbolic(model)
+    rolling = RollingSymbolic(plant)
+    ctrl = RollingSymbolic(model)
     names, shapes, values = _flat_parameters(law)
     n_law = values.size
     nz = law.state_size
@@ -362,6 +319,6 @@ def _cached(recipe: str) -> dict[str, NativeFunction] | None:
 
 #: What generates the code: a change to any of these sources makes new recipes (and new libraries).
 _SOURCES = hashlib.sha256(b"".join(Path(m.__file__).read_bytes() for m in (
-    sys.modules[__name__], sys.modules[SymbolicModel.__module__]))).hexdigest()
+    sys.modules[__name__], sys.modules[SymbolicModel.__module__], sys.modules[RollingSymbolic.__module__]))).hexdigest()
 
 

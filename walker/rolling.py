@@ -1,0 +1,72 @@
+"""The rolling stance of the walker as CasADi expressions: embedding, dynamics, step kinematics.
+
+One symbolic model of the rolling foot, in the walker layer: the compiled closed loop
+(:mod:`kneewalker.walker.compiled`) and the planner's symbolic walker (:mod:`kneewalker.planning.symbolic_walker`)
+are both built on :class:`RollingSymbolic`.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+
+from kneewalker.walker.biped import Biped
+from kneewalker.walker.body import STANCE_SHANK_JOINT, SWING_FOOT_FRAME
+from kneewalker.walker.symbolic import SymbolicModel, inertia_vector
+
+
+class RollingSymbolic:
+    """The walker's rolling stance in CasADi (SX): the one symbolic model of the rolling foot.
+
+    The stance coordinates (relative, as :class:`kneewalker.walker.Biped`'s) embed into the floating planar model
+    as ``q_f = E q + c`` and ``v_f = E v`` (``E`` the constant embedding Jacobian, ``c`` the foot-arc centre's
+    height R); the stance dynamics are the floating model's projected by ``E``. The inertias can be symbolic
+    parameters (the compiled closed loop's plant and model) or the model's own numbers (the planner's walker,
+    :class:`kneewalker.planning.SymbolicWalker`, which builds its functions on this one).
+
+    Attributes:
+        sym: the Pinocchio model's transcription (:class:`kneewalker.walker.symbolic.SymbolicModel`).
+        E, c: the embedding (6 x 4) and offset (6,); R: m, the foot radius.
+    """
+
+    def __init__(self, biped: Biped):
+        self.sym = SymbolicModel(biped.model)
+        self.n_inertia = self.sym.n_inertia_parameters
+        #: Which inertial parameters are non-zero: the others are the constant 0 in the generated code, so
+        #: that the planar walker's many zero products vanish (a mass-scaled body has the same pattern).
+        self.pattern = inertia_vector(biped.model) != 0.0
+        self.E = ca.DM(biped.embedding)
+        self.c = ca.DM([0.0, biped.foot_radius, 0.0, 0.0, 0.0, 0.0])
+        self.R = biped.foot_radius
+        self.swing_frame = biped.model.getFrameId(SWING_FOOT_FRAME)
+
+    def floating(self, q, v):
+        """The floating model's (q_f, v_f) of the stance state (relative q, v)."""
+        return self.E @ q + self.c, self.E @ v
+
+    def structural(self, inertias):
+        """The parameter vector with the pattern's zeros as constants."""
+        return ca.vertcat(*[inertias[i] if nonzero else 0.0 for i, nonzero in enumerate(self.pattern)])
+
+    def inverse_dynamics(self, q, v, a, inertias):
+        """Relative-coordinate generalized force (= joint torques T) and the floating rows (contact force)."""
+        inertias = self.structural(inertias)
+        tau_f = self.sym.inverse_dynamics(self.E @ q + self.c, self.E @ v, self.E @ a, inertias)
+        return self.E.T @ tau_f, tau_f[0:2]
+
+    def forward_dynamics(self, q, v, T, inertias):
+        """a = M_r^-1 (T - h_r), M_r = E' M E (columns by RNEA without gravity and velocity)."""
+        qf = self.E @ q + self.c
+        inertias = self.structural(inertias)
+        zero = ca.SX.zeros(6)
+        h = self.E.T @ self.sym.inverse_dynamics(qf, self.E @ v, zero, inertias)
+        columns = [self.E.T @ self.sym.inverse_dynamics(qf, zero, self.E[:, k], inertias, gravity=False)
+                   for k in range(4)]
+        return ca.solve(ca.horzcat(*columns), T - h)
+
+    def kinematics(self, q):
+        """(swing-foot height, swing-foot lead over the stance-foot centre, hip height), m."""
+        qf = self.E @ q + self.c
+        placements = self.sym.placements(qf)
+        _, p_swing = self.sym.frame_placement(qf, self.swing_frame)
+        hip_z = placements[STANCE_SHANK_JOINT + 2][1][2]
+        return ca.vertcat(p_swing[2] - self.R, p_swing[0] - qf[0], hip_z)
