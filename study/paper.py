@@ -42,6 +42,7 @@ from kneewalker.study.parallel import Job, Payload, ProgressBar, dask_client, ru
 from kneewalker.study.passive_ankle import (
     BASIN_OFFSETS,
     BASIN_SPEEDS,
+    HZDSection,
     basin_task,
     orbit_summary,
     plan_hzd_gait,
@@ -58,8 +59,17 @@ from kneewalker.study.records import (
     PAPER_NO_STEP_FRACTION,
     UNLIMITED,
     ZERO_ANKLE,
+    AnkleSection,
+    ClockThresholds,
+    Condition,
+    FloquetRecord,
+    HZDRun,
+    Outcome,
     Scenario,
     StudyResults,
+    SweepCell,
+    SweepRow,
+    ThresholdRecord,
     ankle_condition,
     mass_condition,
 )
@@ -68,6 +78,7 @@ from kneewalker.study.scenarios import (
     CONTROLLER_SETTINGS,
     CONTROLLERS,
     HZD,
+    Threshold,
     torque_threshold,
     walker_floquet,
 )
@@ -279,7 +290,7 @@ def _peak_split_section(results: dict[str, Any]) -> list[str]:
 FigureTask = tuple[Callable[..., Path], tuple, dict[str, Any]]
 
 
-def _paper_figures(out: Path, series: dict[Scenario, SimResult], results: dict[str, Any]) -> list[FigureTask]:
+def _paper_figures(out: Path, series: dict[Scenario, SimResult], n: int) -> list[FigureTask]:
     """The figures of the paper's experiments (stages 2-3): one per kept walk and the comparisons."""
     from kneewalker.viz.plots import plot_comparison, plot_simulation
 
@@ -288,7 +299,6 @@ def _paper_figures(out: Path, series: dict[Scenario, SimResult], results: dict[s
         cond = scenario.condition.name
         tasks.append((plot_simulation, (result, out / f"fig_{cond}_{scenario.controller}.png"),
                       {"title": f"{CONTROLLER_NAMES[scenario.controller]}, {cond.replace('_', ' ')}"}))
-    n = results["settings"]["steps"]
     for condition in (UNLIMITED, MASS_LOW, MASS_HIGH, ANKLE_LIMITED):
         runs = {c.upper(): series[Scenario(c, condition, n)] for c in CONTROLLERS
                 if Scenario(c, condition, n) in series}
@@ -299,13 +309,12 @@ def _paper_figures(out: Path, series: dict[Scenario, SimResult], results: dict[s
     return tasks
 
 
-def _passive_ankle_figures(out: Path, series: dict[Scenario, SimResult], results: dict[str, Any],
+def _passive_ankle_figures(out: Path, series: dict[Scenario, SimResult], a: dict[str, Any], settings: StudySettings,
                            hzd_constraints) -> list[FigureTask]:
     """The ankle sweep with HZD beside the others, and the HZD walk with its phase portrait."""
     from kneewalker.viz.plots import plot_simulation, plot_steps_vs_limit, plot_zero_dynamics_walk
 
-    n, long_n = results["settings"]["steps"], results["settings"]["long_steps"]
-    a = results["ankle"]
+    n, long_n = settings.steps, settings.long_steps
     curves = {c: ([r["fraction"] for r in a["sweep"]], [r[c]["steps_completed"] for r in a["sweep"]])
               for c in CONTROLLERS}
     tasks: list[FigureTask] = []
@@ -331,29 +340,136 @@ def _draw(tasks: list[FigureTask], pool: Executor | None) -> list[Future | Path]
     return [pool.submit(function, *args, **kwargs) for function, args, kwargs in tasks]
 
 
-def _threshold_task(context, controller: str, steps: int, high: float, tolerance: float) -> dict[str, Any]:
-    t = torque_threshold(context, controller, steps=steps, high=high, tolerance=tolerance)
-    return {"walks_at": t.walks_at, "fails_at": t.fails_at, "tolerance": t.tolerance, "evaluations": t.evaluations}
+def _threshold_task(context, controller: str, steps: int, high: float, tolerance: float) -> Threshold:
+    return torque_threshold(context, controller, steps=steps, high=high, tolerance=tolerance)
 
 
-def _thresholds(payload: Payload, peak: dict[str, float], steps: int, tolerance: float, workers: int | None,
-                pool: Executor | None) -> dict[str, dict[str, Any]]:
-    """Each controller's ankle thresholds for one step and for ``steps``, bracketed from 1.5 x its ``peak`` (N m)."""
-    calls = [{"controller": c, "steps": k, "high": 1.5 * peak[c], "tolerance": tolerance}
-             for c in CONTROLLERS for k in (1, steps)]
-    found = run_calls(_threshold_task, calls, payload, workers=workers, pool=pool)
-    thresholds: dict[str, dict[str, Any]] = {c: {} for c in CONTROLLERS}
-    for call, value in zip(calls, found, strict=True):
-        value["fraction_of_peak"] = value["walks_at"] / peak[call["controller"]]
-        thresholds[call["controller"]]["one_step" if call["steps"] == 1 else "all_steps"] = value
-    return thresholds
-
-
-def _floquet_task(context, controller: str, settle_steps: int) -> dict[str, Any]:
+def _floquet_task(context, controller: str, settle_steps: int) -> FloquetRecord:
     f = walker_floquet(context, controller, settle_steps=settle_steps)
-    return {"max_modulus": f.max_modulus, "fixed_point_residual": f.fixed_point_residual, "epsilon": f.epsilon,
-            "multipliers_abs": sorted((float(abs(m)) for m in f.multipliers), reverse=True),
-            "fixed_point": f.fixed_point.tolist()}
+    return FloquetRecord(f.max_modulus, f.fixed_point_residual, f.epsilon,
+                         tuple(sorted((float(abs(m)) for m in f.multipliers), reverse=True)),
+                         tuple(f.fixed_point.tolist()))
+
+
+class _StudyRun:
+    """The walks of one study (stages 2-7 of :func:`reproduce`): jobs on the pool, their outcomes and the series
+    kept for figures; each stage returns its section of the results as a record."""
+
+    def __init__(self, payload: Payload, settings: StudySettings, pool: Executor | None,
+                 progress: Callable[[str], None] | None):
+        self.payload, self.settings, self.pool, self.progress = payload, settings, pool, progress
+        self.workers = 1 if pool is None else None
+        self.outcomes: dict[Scenario, Outcome] = {}
+        self.series: dict[Scenario, SimResult] = {}
+        self.peak: dict[str, float] = {}  # N m, each controller's unlimited peak ankle torque (after stage 2)
+
+    def run(self, scenarios: list[Scenario], label: str, with_series: set[Scenario] = frozenset(),
+            on: Payload | None = None) -> None:
+        """Walk ``scenarios`` (one run serves every scenario that is the same job), keeping their outcomes."""
+        bar = ProgressBar(label) if self.progress is not None else None
+        jobs: dict[Job, list[Scenario]] = {}
+        for scenario in scenarios:
+            cond = scenario.condition
+            job = Job(scenario.controller, cond.limit_for(self.peak.get(scenario.controller, math.nan)),
+                      cond.mass_scale, scenario.steps, keep_series=scenario in with_series)
+            jobs.setdefault(job, []).append(scenario)
+        for done, outcome in run_jobs(list(jobs), on or self.payload, workers=self.workers, progress=bar,
+                                      pool=self.pool):
+            for scenario in jobs[done]:
+                self.outcomes[scenario] = outcome["summary"]
+                if "result" in outcome:
+                    self.series[scenario] = SimResult.from_dict(outcome["result"])
+
+    def outcome(self, controller: str, condition: Condition, steps: int | None = None) -> Outcome:
+        return self.outcomes[Scenario(controller, condition, self.settings.steps if steps is None else steps)]
+
+    def paper_runs(self) -> None:
+        """Stage 2: no limit and the 90% / 110% plants, each controller over the paper's and the long steps."""
+        steps, long_steps = self.settings.steps, self.settings.long_steps
+        _say(self.progress, f"[2/8] no torque limit and plant at {100 * MASS_LOW.mass_scale:.0f}% / "
+                            f"{100 * MASS_HIGH.mass_scale:.0f}%: 3 controllers x {steps} and {long_steps} steps")
+        paper = [Scenario(c, cond, steps) for c in CONTROLLERS for cond in (UNLIMITED, MASS_LOW, MASS_HIGH)]
+        self.run(paper + [Scenario(x.controller, x.condition, long_steps) for x in paper], "      scenarios",
+                 set(paper))
+        # Each controller's limits are fractions of its own unlimited peak ankle torque.
+        self.peak.update({c: self.outcome(c, UNLIMITED).max_abs_torque[0] for c in CONTROLLERS})
+
+    def ankle_runs(self) -> tuple[SweepRow, ...]:
+        """Stage 3: the paper's limits over both step counts and the sweep of limits."""
+        steps, long_steps, peak = self.settings.steps, self.settings.long_steps, self.peak
+        fractions = self.settings.sweep_fractions
+        _say(self.progress, "[3/8] ankle limits: unlimited peaks " + ", ".join(f"{c.upper()} {peak[c]:.2f}"
+                                                                                for c in peak)
+             + f" N m; sweep of {len(fractions)} limits; {100 * PAPER_LIMIT_FRACTION:.0f}% over {long_steps} steps")
+        conditions = [ankle_condition(f) for f in fractions]
+        limited = [Scenario(c, ANKLE_LIMITED, steps) for c in CONTROLLERS]
+        self.run(limited + [Scenario(c, ANKLE_LIMITED, long_steps) for c in CONTROLLERS]
+                 + [Scenario(c, cond, steps) for c in CONTROLLERS for cond in (ANKLE_NO_STEP, *conditions)],
+                 "      ankle runs", set(limited))
+        return tuple(SweepRow(cond.ankle_fraction, {
+            c: SweepCell(cond.ankle_fraction * peak[c], self.outcome(c, cond).steps_completed,
+                         self.outcome(c, cond).failure, self.outcome(c, cond).max_error) for c in CONTROLLERS})
+            for cond in conditions)
+
+    def thresholds(self, payload: Payload, peak: dict[str, float]) -> dict[str, dict[str, ThresholdRecord]]:
+        """Each controller's ankle thresholds for one step and for all the steps, from 1.5 x its ``peak`` (N m)."""
+        steps = self.settings.steps
+        calls = [{"controller": c, "steps": k, "high": 1.5 * peak[c], "tolerance": self.settings.threshold_tolerance}
+                 for c in CONTROLLERS for k in (1, steps)]
+        found = run_calls(_threshold_task, calls, payload, workers=self.workers, pool=self.pool)
+        out: dict[str, dict[str, ThresholdRecord]] = {c: {} for c in CONTROLLERS}
+        for call, t in zip(calls, found, strict=True):
+            c = call["controller"]
+            out[c]["one_step" if call["steps"] == 1 else "all_steps"] = ThresholdRecord(
+                t.walks_at, t.fails_at, t.tolerance, t.evaluations, t.walks_at / peak[c])
+        return out
+
+    def floquet(self) -> dict[str, FloquetRecord]:
+        """Stage 5: each controller's Floquet multipliers."""
+        _say(self.progress, "[5/8] Floquet multipliers of each controller's step-to-step map")
+        calls = [{"controller": c, "settle_steps": self.settings.floquet_settle_steps} for c in CONTROLLERS]
+        found = run_calls(_floquet_task, calls, self.payload, workers=self.workers, pool=self.pool)
+        return dict(zip(CONTROLLERS, found, strict=True))
+
+    def passive_ankle(self, biped: Biped, hzd_gait) -> HZDSection:
+        """Stage 6: HZD on its passive-ankle gait, its Floquet multipliers, its orbit and the basin probe."""
+        steps, long_steps, s = self.settings.steps, self.settings.long_steps, self.settings
+        payload = Payload.of(biped, hzd_gait, self.payload.backend, self.payload.clock)
+        runs = [Scenario(HZD, ZERO_ANKLE, steps), Scenario(HZD, ZERO_ANKLE, long_steps),
+                *(Scenario(HZD, zero_ankle_mass(x), long_steps) for x in MASS_SCALES)]
+        self.run(runs, "      HZD runs", set(runs), on=payload)
+        floquet = run_calls(_floquet_task, [{"controller": HZD, "settle_steps": 2 * long_steps}], payload,
+                            workers=self.workers, pool=self.pool)[0]
+        orbit = orbit_summary(biped, hzd_gait)
+        calls = [{"speed_scale": sp, "offset": off, "steps": long_steps, "s_dot": orbit.s_dot_start,
+                  "fixed_point": list(floquet.fixed_point)}
+                 for off in s.basin_offsets for sp in s.basin_speeds] if orbit.exists else []
+        basin = run_calls(basin_task, calls, payload, workers=self.workers, pool=self.pool)
+        vc = hzd_gait.virtual_constraints
+        rows = []
+        for scenario in runs:
+            r, o = self.series[scenario], self.outcomes[scenario]
+            rows.append(HZDRun(scenario.condition.title, scenario.steps, o.steps_completed, o.failure,
+                               float(np.abs(vc.output(r.q, r.v)[0]).max()), o.max_abs_torque, o.energy_per_step,
+                               float(np.abs(r.T[:, 0]).max())))
+        hs = hzd_gait.solver
+        gait = {"degree": vc.degree, "segments": hzd_gait.segments, "refinements": hs.refinements or 0,
+                "replay_error": hzd_gait.checks.replay_error, "seconds": hs.total_seconds,
+                "iterations_total": hs.iterations_total, "peak_torque": np.abs(hzd_gait.grid_T).max(axis=0).tolist(),
+                "virtual_constraints": vc.to_dict()}
+        return HZDSection(gait, CONTROLLER_SETTINGS[HZD]["omega_n"], tuple(rows), orbit, floquet, tuple(basin),
+                          long_steps)
+
+    def other_clock(self) -> ClockThresholds:
+        """Stage 7: the unlimited peaks and the ankle thresholds on the other control clock."""
+        other = "fixed" if self.payload.clock == "event" else "event"
+        _say(self.progress, f"[7/8] ankle thresholds on the {other} clock")
+        payload = replace(self.payload, clock=other)
+        peaks = {}
+        for done, outcome in run_jobs([Job(c, None, 1.0, self.settings.steps) for c in CONTROLLERS], payload,
+                                      workers=self.workers, pool=self.pool):
+            peaks[done.controller] = outcome["summary"].max_abs_torque[0]
+        return ClockThresholds(other, peaks, self.thresholds(payload, peaks))
 
 
 def reproduce(out_dir: str | Path, settings: StudySettings | None = None, *, urdf: str | Path | None = None,
@@ -416,9 +532,9 @@ def reproduce(out_dir: str | Path, settings: StudySettings | None = None, *, urd
                      "fit_impact_mismatch": checks.fit_impact_mismatch, "min_clearance": checks.min_clearance,
                      "min_knee_flexion": checks.min_knee_flexion, "peak_torque": list(h.peak_torque),
                      "hip_flexion_range": list(h.hip_flexion_range), "peak_swing_knee": h.peak_swing_knee},
-            "paper": PAPER, "scenarios": {},
+            "paper": PAPER,
         }
-        _study(out, biped, gait, payload, results, settings.html, pool, progress, hzd_gait_future)
+        results.update(_study(out, biped, gait, payload, settings, pool, progress, hzd_gait_future))
         if ensemble:
             _ensemble(out, biped, list(ensemble), results, pool, scheduler, progress)
     results["wall_time"] = time.perf_counter() - t_start
@@ -427,140 +543,55 @@ def reproduce(out_dir: str | Path, settings: StudySettings | None = None, *, urd
     return results
 
 
-def _study(out: Path, biped: Biped, gait, payload: Payload, results: dict[str, Any], html: bool,
-           pool: Executor | None, progress: Callable[[str], None] | None, hzd_gait_future: Future | None = None
-           ) -> None:
-    """Stages 2-8 of :func:`reproduce`, filling ``results`` by its ``settings`` (walks on ``pool`` if given)."""
+def _study(out: Path, biped: Biped, gait, payload: Payload, settings: StudySettings, pool: Executor | None,
+           progress: Callable[[str], None] | None, hzd_gait_future: Future | None = None) -> dict[str, Any]:
+    """Stages 2-8 of :func:`reproduce`: the results' sections from the study's records (walks on ``pool``)."""
     from kneewalker.planning import Gait
 
-    s = results["settings"]
-    steps, long_steps, sweep_fractions = s["steps"], s["long_steps"], s["sweep_fractions"]
-    threshold_tolerance, floquet_settle_steps = s["threshold_tolerance"], s["floquet_settle_steps"]
-    workers = 1 if pool is None else None
-    series: dict[Scenario, SimResult] = {}
-    peak: dict[str, float] = {}  # N m, each controller's unlimited peak ankle torque (set after stage 2)
-
-    def job(scenario: Scenario, keep_series: bool = False) -> Job:
-        cond = scenario.condition
-        limit = cond.limit_for(peak.get(scenario.controller, math.nan))
-        return Job(scenario.controller, limit, cond.mass_scale, scenario.steps, keep_series=keep_series)
-
-    def run(scenarios: list[Scenario], label: str, with_series: set[Scenario] = frozenset(),
-            on: Payload = payload) -> None:
-        bar = ProgressBar(label) if progress is not None else None
-        jobs: dict[Job, list[Scenario]] = {}
-        for scenario in scenarios:  # one run serves every scenario that is the same job
-            jobs.setdefault(job(scenario, scenario in with_series), []).append(scenario)
-        for done, outcome in run_jobs(list(jobs), on, workers=workers, progress=bar, pool=pool):
-            for scenario in jobs[done]:
-                results["scenarios"][scenario.key] = outcome["summary"].to_dict()
-                if "result" in outcome:
-                    series[scenario] = SimResult.from_dict(outcome["result"])
-
-    _say(progress, f"[2/8] no torque limit and plant at {100 * MASS_LOW.mass_scale:.0f}% / "
-                   f"{100 * MASS_HIGH.mass_scale:.0f}%: 3 controllers x {steps} and {long_steps} steps")
-    paper_runs = [Scenario(c, cond, steps) for c in CONTROLLERS for cond in (UNLIMITED, MASS_LOW, MASS_HIGH)]
-    run(paper_runs + [Scenario(s.controller, s.condition, long_steps) for s in paper_runs], "      scenarios",
-        set(paper_runs))
-
-    # Each controller's limits are fractions of its own unlimited peak ankle torque.
-    study = StudyResults(results)
-    peak.update({c: study.outcome(c, UNLIMITED).max_abs_torque[0] for c in CONTROLLERS})
-    limited = {c: PAPER_LIMIT_FRACTION * peak[c] for c in CONTROLLERS}
-    no_step = {c: PAPER_NO_STEP_FRACTION * peak[c] for c in CONTROLLERS}
-    _say(progress, "[3/8] ankle limits: unlimited peaks " + ", ".join(f"{c.upper()} {peak[c]:.2f}" for c in peak)
-         + f" N m; sweep of {len(sweep_fractions)} limits; {100 * PAPER_LIMIT_FRACTION:.0f}% over {long_steps} steps")
-    sweep_conditions = [ankle_condition(f) for f in sweep_fractions]
-    limited_runs = [Scenario(c, ANKLE_LIMITED, steps) for c in CONTROLLERS]
-    run(limited_runs + [Scenario(c, ANKLE_LIMITED, long_steps) for c in CONTROLLERS]
-        + [Scenario(c, cond, steps) for c in CONTROLLERS for cond in (ANKLE_NO_STEP, *sweep_conditions)],
-        "      ankle runs", set(limited_runs))
-    sweep_rows = []
-    for cond in sweep_conditions:
-        row: dict[str, Any] = {"fraction": cond.ankle_fraction}
-        for c in CONTROLLERS:
-            r = study.outcome(c, cond)
-            row[c] = {"limit": cond.ankle_fraction * peak[c], "steps_completed": r.steps_completed,
-                      "failure": r.failure, "max_error": r.max_error}
-        sweep_rows.append(row)
-
-    _say(progress, f"[4/8] ankle thresholds by bisection (tolerance {threshold_tolerance} N m)")
-    thresholds = _thresholds(payload, peak, steps, threshold_tolerance, workers, pool)
-    results["ankle"] = {"peak": peak, "limited_fraction": PAPER_LIMIT_FRACTION, "limited_limit": limited,
-                        "no_step_fraction": PAPER_NO_STEP_FRACTION, "no_step_limit": no_step, "sweep": sweep_rows,
-                        "thresholds": thresholds}
-
-    _say(progress, "[5/8] Floquet multipliers of each controller's step-to-step map")
-    floquet = run_calls(_floquet_task, [{"controller": c, "settle_steps": floquet_settle_steps} for c in CONTROLLERS],
-                        payload, workers=workers, pool=pool)
-    results["floquet"] = dict(zip(CONTROLLERS, floquet, strict=True))
+    study = _StudyRun(payload, settings, pool, progress)
+    study.paper_runs()
+    sweep = study.ankle_runs()
+    _say(progress, f"[4/8] ankle thresholds by bisection (tolerance {settings.threshold_tolerance} N m)")
+    thresholds = study.thresholds(payload, study.peak)
+    floquet = study.floquet()
 
     _say(progress, "[6/8] walking with a passive ankle: hybrid zero dynamics on its own gait")
     # While the passive-ankle gait may still be planning: the paper's figures on the pool, the rest here.
-    drawing = _draw(_paper_figures(out, dict(series), results), pool)
+    drawing = _draw(_paper_figures(out, dict(study.series), settings.steps), pool)
     from kneewalker.viz.plots import plot_gait_tile
 
     drawing.append(plot_gait_tile(biped, gait, out / "fig_gait_tile.png"))
-    if html:
+    if settings.html:
         from kneewalker.viz.meshcat_viewer import write_animation_html
 
-        drawing.append(write_animation_html(biped, series[Scenario("smc", UNLIMITED, steps)], out / "walk_smc.html"))
+        drawing.append(write_animation_html(biped, study.series[Scenario("smc", UNLIMITED, settings.steps)],
+                                            out / "walk_smc.html"))
     hzd_gait = Gait.from_dict(hzd_gait_future.result() if hzd_gait_future is not None
                               else plan_hzd_gait(str(biped.urdf_path), payload.backend))
     hzd_gait.save(out / "gait_hzd.json")
-    hzd_payload = Payload.of(biped, hzd_gait, payload.backend, payload.clock)
-    hzd_runs = [Scenario(HZD, ZERO_ANKLE, steps), Scenario(HZD, ZERO_ANKLE, long_steps),
-                *(Scenario(HZD, zero_ankle_mass(x), long_steps) for x in s["mass_scales"])]
-    run(hzd_runs, "      HZD runs", set(hzd_runs), on=hzd_payload)
-    hzd_floquet = run_calls(_floquet_task, [{"controller": HZD, "settle_steps": 2 * long_steps}], hzd_payload,
-                            workers=workers, pool=pool)[0]
-    orbit = orbit_summary(biped, hzd_gait)
-    basin_calls = [{"speed_scale": sp, "offset": off, "steps": long_steps, "s_dot": orbit.s_dot_start,
-                    "fixed_point": hzd_floquet["fixed_point"]}
-                   for off in s["basin_offsets"] for sp in s["basin_speeds"]] if orbit.exists else []
-    basin = run_calls(basin_task, basin_calls, hzd_payload, workers=workers, pool=pool)
-    vc = hzd_gait.virtual_constraints
-    rows = []
-    for scenario in hzd_runs:
-        r = series[scenario]
-        summary = results["scenarios"][scenario.key]
-        y = float(np.abs(vc.output(r.q, r.v)[0]).max())
-        rows.append({"title": scenario.condition.title, "steps_requested": scenario.steps,
-                     "steps_completed": summary["steps_completed"], "failure": summary["failure"],
-                     "max_output": y, "max_abs_torque": summary["max_abs_torque"],
-                     "energy_per_step": summary["energy_per_step"], "max_ankle_torque": float(np.abs(r.T[:, 0]).max())})
-    hs = hzd_gait.solver
-    results["hzd"] = {
-        "gait": {"degree": vc.degree, "segments": hzd_gait.segments, "refinements": hs.refinements or 0,
-                 "replay_error": hzd_gait.checks.replay_error, "seconds": hs.total_seconds,
-                 "iterations_total": hs.iterations_total,
-                 "peak_torque": np.abs(hzd_gait.grid_T).max(axis=0).tolist(),
-                 "virtual_constraints": vc.to_dict()},
-        "omega_n": CONTROLLER_SETTINGS[HZD]["omega_n"], "runs": rows, "orbit": orbit.to_dict(), "floquet": hzd_floquet,
-        "basin": basin, "basin_steps": long_steps}
-    weight_distance = biped.total_mass * 9.81 * gait.step_length
-    results["cost_of_transport"] = {
-        **{c: study.outcome(c, UNLIMITED).energy_per_step / weight_distance for c in CONTROLLERS},
-        HZD: study.outcome(HZD, ZERO_ANKLE, long_steps).energy_per_step / (biped.total_mass * 9.81
-                                                                          * hzd_gait.step_length)}
-
-    other = "fixed" if payload.clock == "event" else "event"
-    _say(progress, f"[7/8] ankle thresholds on the {other} clock")
-    other_payload = replace(payload, clock=other)
-    other_peaks = {}
-    for done, outcome in run_jobs([Job(c, None, 1.0, steps) for c in CONTROLLERS], other_payload, workers=workers,
-                                  pool=pool):
-        other_peaks[done.controller] = outcome["summary"].max_abs_torque[0]
-    results["ankle"]["other_clock"] = {
-        "clock": other, "peak": other_peaks,
-        "thresholds": _thresholds(other_payload, other_peaks, steps, threshold_tolerance, workers, pool)}
+    hzd = study.passive_ankle(biped, hzd_gait)
+    weight = biped.total_mass * 9.81
+    cost_of_transport = {
+        **{c: study.outcome(c, UNLIMITED).energy_per_step / (weight * gait.step_length) for c in CONTROLLERS},
+        HZD: study.outcome(HZD, ZERO_ANKLE, settings.long_steps).energy_per_step / (weight * hzd_gait.step_length)}
+    ankle = AnkleSection(dict(study.peak), PAPER_LIMIT_FRACTION,
+                         {c: PAPER_LIMIT_FRACTION * study.peak[c] for c in CONTROLLERS}, PAPER_NO_STEP_FRACTION,
+                         {c: PAPER_NO_STEP_FRACTION * study.peak[c] for c in CONTROLLERS}, sweep, thresholds,
+                         study.other_clock())
 
     _say(progress, "[8/8] figures and report")
-    results["verdict_rules"] = RULES
-    results["claims"] = [asdict(claim) for claim in evaluate_claims(results, ANKLE_LIMITED, ANKLE_NO_STEP)]
-    drawing += _draw(_passive_ankle_figures(out, series, results, vc), pool)
+    sections: dict[str, Any] = {
+        "scenarios": {scenario.key: o.to_dict() for scenario, o in study.outcomes.items()},
+        "ankle": ankle.to_dict(), "floquet": {c: f.to_dict() for c, f in floquet.items()}, "hzd": hzd.to_dict(),
+        "cost_of_transport": cost_of_transport, "verdict_rules": RULES}
+    judged = {**sections, "settings": {"steps": settings.steps, "long_steps": settings.long_steps,
+                                       "mass_scales": list(MASS_SCALES)}}
+    sections["claims"] = [asdict(claim) for claim in evaluate_claims(judged, ANKLE_LIMITED, ANKLE_NO_STEP)]
+    drawing += _draw(_passive_ankle_figures(out, study.series, sections["ankle"], settings,
+                                            hzd_gait.virtual_constraints), pool)
     files = [item.result() if isinstance(item, Future) else item for item in drawing]
-    results["files"] = sorted(Path(f).name for f in files)
+    sections["files"] = sorted(Path(f).name for f in files)
+    return sections
 
 
 def _ensemble(out: Path, biped: Biped, design: list[StudyChoices], results: dict[str, Any], pool: Executor | None,

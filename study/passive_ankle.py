@@ -123,8 +123,43 @@ def basin_start(constraints, s_dot: float, speed_scale: float, offset: float) ->
     return q + constraints.configuration(0.0, offset * SWING_LEG), v
 
 
+@dataclass(frozen=True)
+class BasinStart:
+    """One start of the basin probe: how far it began from the periodic walk and how far it ended (8-vector norms
+    of the absolute post-impact state), after how many steps, and whether it converged."""
+
+    speed_scale: float
+    offset: float
+    steps_completed: int
+    failure: str | None
+    start_distance: float
+    end_distance: float
+    converged: bool
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class HZDSection:
+    """The passive-ankle section of the study: the HZD gait, its walks, its orbit and stability, the basin."""
+
+    gait: dict
+    omega_n: float
+    runs: tuple
+    orbit: OrbitSummary
+    floquet: object
+    basin: tuple[BasinStart, ...]
+    basin_steps: int
+
+    def to_dict(self) -> dict:
+        return {"gait": self.gait, "omega_n": self.omega_n, "runs": [r.to_dict() for r in self.runs],
+                "orbit": self.orbit.to_dict(), "floquet": self.floquet.to_dict(),
+                "basin": [b.to_dict() for b in self.basin], "basin_steps": self.basin_steps}
+
+
 def basin_task(context, speed_scale: float, offset: float, steps: int, s_dot: float,
-               fixed_point: list[float]) -> dict:
+               fixed_point: list[float]) -> BasinStart:
     """One start of the basin probe (a worker task): walk ``steps`` steps, compare with the periodic walk."""
     q0, v0 = basin_start(context.gait.virtual_constraints, s_dot, speed_scale, offset)
     r = run_scenario(context, HZD, steps=steps, ankle_limit=0.0, q0=q0, v0=v0)
@@ -133,9 +168,8 @@ def basin_task(context, speed_scale: float, offset: float, steps: int, s_dot: fl
     walked = r.steps_completed >= steps
     end = float(np.linalg.norm(np.concatenate((r.q[-1], r.v[-1])) - x_star)) if walked else float("nan")
     converged = bool(walked and (end <= CONTRACTION * start or end < SETTLED))
-    return {"speed_scale": speed_scale, "offset": offset, "steps_completed": r.steps_completed,
-            "failure": None if r.failure is None else r.failure.reason, "start_distance": start,
-            "end_distance": end, "converged": converged}
+    return BasinStart(speed_scale, offset, r.steps_completed, None if r.failure is None else r.failure.reason, start,
+                      end, converged)
 
 
 def render_section(results: dict) -> list[str]:

@@ -180,3 +180,116 @@ class StudyResults:
         """The outcome of ``controller`` under ``condition`` for ``steps`` (default: the paper's number)."""
         scenario = Scenario(controller, condition, self.steps if steps is None else steps)
         return Outcome.from_dict(self.raw["scenarios"][scenario.key])
+
+
+# ---------------------------------------------------------------------------------------------- study sections
+def _plain(obj: Any) -> Any:
+    """A record's JSON-ready form: dataclasses and tuples unfolded (what results.json stores)."""
+    if hasattr(obj, "to_dict"):
+        return obj.to_dict()
+    if isinstance(obj, dict):
+        return {k: _plain(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_plain(v) for v in obj]
+    return obj
+
+
+@dataclass(frozen=True)
+class ThresholdRecord:
+    """An ankle threshold (:class:`kneewalker.study.Threshold`) in N m, with the walking limit over the peak."""
+
+    walks_at: float
+    fails_at: float
+    tolerance: float
+    evaluations: int
+    fraction_of_peak: float
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class ClockThresholds:
+    """Each controller's unlimited peak ankle torque (N m) and its thresholds for one step and all the steps."""
+
+    clock: str
+    peak: dict[str, float]
+    thresholds: dict[str, dict[str, ThresholdRecord]]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"clock": self.clock, "peak": dict(self.peak), "thresholds": _plain(self.thresholds)}
+
+
+@dataclass(frozen=True)
+class SweepCell:
+    """One controller at one ankle limit (N m) of the sweep."""
+
+    limit: float
+    steps_completed: int
+    failure: str | None
+    max_error: float
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class SweepRow:
+    """The sweep at one ankle limit, a fraction of each controller's own unlimited peak."""
+
+    fraction: float
+    cells: dict[str, SweepCell]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"fraction": self.fraction, **_plain(self.cells)}
+
+
+@dataclass(frozen=True)
+class AnkleSection:
+    """The ankle-limit experiments: peaks and limits (N m), the sweep, the thresholds on both clocks."""
+
+    peak: dict[str, float]
+    limited_fraction: float
+    limited_limit: dict[str, float]
+    no_step_fraction: float
+    no_step_limit: dict[str, float]
+    sweep: tuple[SweepRow, ...]
+    thresholds: dict[str, dict[str, ThresholdRecord]]
+    other_clock: ClockThresholds
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"peak": dict(self.peak), "limited_fraction": self.limited_fraction,
+                "limited_limit": dict(self.limited_limit), "no_step_fraction": self.no_step_fraction,
+                "no_step_limit": dict(self.no_step_limit), "sweep": _plain(self.sweep),
+                "thresholds": _plain(self.thresholds), "other_clock": self.other_clock.to_dict()}
+
+
+@dataclass(frozen=True)
+class FloquetRecord:
+    """A closed loop's Floquet multipliers (:class:`kneewalker.study.Floquet`), as results.json keeps them."""
+
+    max_modulus: float
+    fixed_point_residual: float
+    epsilon: float
+    multipliers_abs: tuple[float, ...]
+    fixed_point: tuple[float, ...]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {**asdict(self), "multipliers_abs": list(self.multipliers_abs), "fixed_point": list(self.fixed_point)}
+
+
+@dataclass(frozen=True)
+class HZDRun:
+    """One HZD walk: its condition, steps, the largest virtual-constraint output (rad), torques (N m), energy (J)."""
+
+    title: str
+    steps_requested: int
+    steps_completed: int
+    failure: str | None
+    max_output: float
+    max_abs_torque: list[float]
+    energy_per_step: float
+    max_ankle_torque: float
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
