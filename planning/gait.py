@@ -281,6 +281,7 @@ class Gait:
         solver: how it was solved (:class:`SolverReport`).
         checks: :class:`GaitChecks` (None until :meth:`check` is run).
         urdf: the walker URDF the gait was planned for.
+        body: the fingerprint of that walker's body.
     """
 
     step_time: float
@@ -300,6 +301,8 @@ class Gait:
     virtual_constraints: VirtualConstraints | None = None
     #: In-memory primal-dual point of the solve (not saved): lets a warm start resume exactly.
     solver_state: dict[str, np.ndarray] | None = field(default=None, repr=False, compare=False)
+    #: The body it was planned for (:func:`kneewalker.walker.fingerprint.body_fingerprint`; "" if unknown).
+    body: str = ""
 
     def __post_init__(self) -> None:
         T = self.step_time
@@ -339,7 +342,7 @@ class Gait:
         gait = Gait.from_grid(step_time=self.step_time, step_length=self.step_length, t=self.grid_t, q=self.grid_q,
                               v=self.grid_v, T=self.grid_T, method=self.method, cost=self.cost,
                               segments=self.segments, solver=self.solver, urdf=self.urdf, fit=fit)
-        gait.virtual_constraints = self.virtual_constraints
+        gait.virtual_constraints, gait.body = self.virtual_constraints, self.body
         if biped is not None:
             gait.check(biped)
         return gait
@@ -470,7 +473,7 @@ class Gait:
         return {
             "format": FORMAT, "version": VERSION,
             "step_time": self.step_time, "step_length": self.step_length,
-            "method": self.method, "cost": self.cost, "segments": self.segments, "urdf": self.urdf,
+            "method": self.method, "cost": self.cost, "segments": self.segments, "urdf": self.urdf, "body": self.body,
             "polynomial": {"order": POLY_ORDER, "basis": "chebyshev", "domain": "s = 2 t / step_time - 1",
                            "fit": self.fit,
                            "coordinates": "absolute", "coefficients": self.coefficients.tolist()},
@@ -540,7 +543,7 @@ class Gait:
             return cls(step_time, step_length, arrays["t"], arrays["q"], arrays["v"],
                        arrays["T"], coefficients, method, str(data["cost"]), segments,
                        SolverReport.from_dict(dict(data.get("solver") or {})), checks, str(data.get("urdf", "")),
-                       constraints)
+                       constraints, body=str(data.get("body", "")))
         except (KeyError, TypeError, ValueError, AttributeError, IndexError) as exc:
             raise DataFileError(f"{source}: malformed gait file ({exc})") from exc
 

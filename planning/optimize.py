@@ -27,6 +27,7 @@ from kneewalker.planning.reach import pinned, touchdown_reach
 from kneewalker.planning.symbolic_walker import SymbolicWalker
 from kneewalker.walker import Biped, validate
 from kneewalker.walker.errors import InvalidArgumentError, SolverError
+from kneewalker.walker.fingerprint import body_fingerprint
 
 #: Refinement passes at most.
 MAX_REFINEMENTS = 4
@@ -261,6 +262,7 @@ class GaitPlanner:
                                 variables=nlp.n_variables, constraints=nlp.n_constraints,
                                 compiled_pieces=sum(nlp.native), pieces=len(nlp.native)))
         gait.solver_state = {"x": solution.x, "lam_x": solution.lam_x, "lam_g": solution.lam_g}
+        gait.body = body_fingerprint(self.biped)
         gait.virtual_constraints = nlp.virtual_constraints(solution.x, solution.nodes)
         gait.check(self.biped)
         return gait

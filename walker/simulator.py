@@ -33,6 +33,7 @@ from kneewalker.walker import coordinates, validate
 from kneewalker.walker.biped import Biped, BipedDynamics, StepKinematics
 from kneewalker.walker.defaults import DEFAULT_CONTROL_RATE, DEFAULT_STEP_TIME
 from kneewalker.walker.errors import InvalidArgumentError, NonFiniteError
+from kneewalker.walker.fingerprint import body_fingerprint
 from kneewalker.walker.result import (
     FALL,
     KNEE_HYPEREXTENSION,
@@ -259,6 +260,7 @@ class Simulator:
         info: dict[str, Any] = {"control_rate": self.control_rate,
                                 "torque_limits": [float(x) if np.isfinite(x) else None for x in self.torque_limits],
                                 "plant_urdf": str(self.plant.urdf_path), "model_urdf": str(self.biped.urdf_path),
+                                "plant_body": body_fingerprint(self.plant), "model_body": body_fingerprint(self.biped),
                                 "controller": type(controller).__name__, "positive_work": positive_work,
                                 "saturated_samples": run.saturated, "step_time": self.step_time, "backend": backend,
                                 "clock": self.clock}
@@ -300,15 +302,16 @@ class Simulator:
         while run.failure is None and not trace.full:
             p = stepper.periods(run, x)
             n = p.T.shape[1]
-            before = np.column_stack((x, p.X[:, :-1]))
-            h_before = np.concatenate(([height], p.kin[0, :-1]))
-            torque_ok = np.isfinite(p.T).all(axis=0)
-            finite = np.isfinite(p.X).all(axis=0)
+            before = np.concatenate((x[:, None], p.X[:, :-1]), axis=1)
+            h_before = np.concatenate(((height,), p.kin[0, :-1]))
+            torque_ok, finite = p.torque_ok, p.finite
             touchdown = (p.kin[0] <= 0.0) & (h_before > 0.0) & (p.kin[1] >= self.min_step_length)
             knee, scuff, fall, late = self._failure_flags(p.X[:4], p.times[1:] - run.t_step, p.kin[0], p.kin[1],
                                                           p.kin[2])
-            events = np.flatnonzero(~torque_ok | ~finite | touchdown | knee | scuff | fall | late)
-            last = int(events[0]) if events.size else n - 1
+            event = ~torque_ok | ~finite | touchdown | knee | scuff | fall | late
+            first = int(event.argmax())
+            events = (first,) if event[first] else ()
+            last = first if events else n - 1
             last = min(last, trace.capacity - trace.n - 1)
             m = last + (1 if torque_ok[last] else 0)  # a non-finite torque is not applied, nor recorded
             q_abs, v_abs = coordinates.to_absolute(before[:4, :m].T, before[4:, :m].T)
@@ -316,7 +319,7 @@ class Simulator:
                            q_abs if ref_q is None else p.qd[:, :m].T, p.contact[:, :m].T)
             run.saturated += int(p.clipped[:m].sum())
             k = last
-            if not events.size or k != events[0]:
+            if not events or k != events[0]:
                 x, run.t, height = p.X[:, k].copy(), float(p.times[k + 1]), float(p.kin[0, k])
                 stepper.accept(k)
                 continue
@@ -436,6 +439,7 @@ class _Periods:
         qd: (4, n) rad, the reference's absolute angles at each period's start.
         kin: (3, n) swing-foot height (m), its lead over the stance foot (m) and the hip height (m) after each.
         clipped: (n,) whether the limits clipped the commanded torques.
+        torque_ok, finite: (n,) whether each period's torques, and the state after it, are finite.
         torque_failure: why a torque is not finite, when the controller said so.
     """
 
@@ -446,7 +450,12 @@ class _Periods:
     qd: np.ndarray
     kin: np.ndarray
     clipped: np.ndarray
+    torque_ok: np.ndarray
+    finite: np.ndarray
     torque_failure: str | None = None
+
+
+_YES, _NO = np.ones(1, bool), np.zeros(1, bool)  # one period's flags (never written to)
 
 
 class _PythonPeriods:
@@ -478,21 +487,21 @@ class _PythonPeriods:
         try:
             T_cmd = np.asarray(self.controller.torque(t - run.t_step, qc, vc), dtype=float)
         except NonFiniteError as exc:  # a controller far outside its range: the walk ends, as a result
-            nan = np.full((4, 1), np.nan)
-            return _Periods(times, np.full((8, 1), np.nan), nan, np.zeros((2, 1)), qd, np.full((3, 1), np.nan),
-                            np.zeros(1, bool), str(exc))
+            return _Periods(times, np.full((8, 1), np.nan), np.full((4, 1), np.nan), np.zeros((2, 1)), qd,
+                            np.full((3, 1), np.nan), _NO, _NO, _NO, str(exc))
         if T_cmd.shape != (4,):
             raise InvalidArgumentError(f"{type(self.controller).__name__}.torque must return 4 torques (N m), "
                                        f"got shape {T_cmd.shape}")
         T = np.minimum(np.maximum(T_cmd, -self.limits), self.limits) if self.limited else T_cmd
-        clipped = np.array([self.limited and not np.array_equal(T, T_cmd)])
+        clipped = _YES if self.limited and not np.array_equal(T, T_cmd) else _NO
         if not math.isfinite(float(T @ T)):
             return _Periods(times, np.full((8, 1), np.nan), T[:, None], np.zeros((2, 1)), qd,
-                            np.full((3, 1), np.nan), clipped, f"controller returned torques {T_cmd.tolist()}")
+                            np.full((3, 1), np.nan), clipped, _NO, _NO, f"controller returned torques {T_cmd.tolist()}")
         q_next, v_next, contact = self.advance(q, v, T, dt)
-        kin = np.array(self.kinematics(q_next) if np.isfinite(q_next).all() else (np.nan,) * 3)[:, None]
+        finite = math.isfinite(float(q_next @ q_next + v_next @ v_next))
+        kin = np.array(self.kinematics(q_next) if finite else (np.nan,) * 3)[:, None]
         return _Periods(times, np.concatenate((q_next, v_next))[:, None], T[:, None], np.asarray(contact)[:2, None],
-                        qd, kin, clipped)
+                        qd, kin, clipped, _YES, _YES if finite else _NO)
 
 
 class _CompiledPeriods:
@@ -541,7 +550,8 @@ class _CompiledPeriods:
         out = chunk(x, self.z, since, elapsed, *self.constants)
         X, Z, T, contact, qd, kin, clipped = (np.array(o) for o in out)  # copies: the buffers are reused
         self._chunk = (Z, since)
-        return _Periods(times, X, T, contact, qd, kin, clipped[0])
+        return _Periods(times, X, T, contact, qd, kin, clipped[0], np.isfinite(T).all(axis=0),
+                        np.isfinite(X).all(axis=0))
 
 
 class _Run:
