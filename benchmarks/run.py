@@ -130,7 +130,7 @@ def bench_gait() -> None:
         cold, gait = _median_seconds(lambda c=compiled: optimize_gait(biped, planner=GaitPlanner(biped, compiled=c)))
         s, c = gait.solver, gait.checks
         row(f"cold solve, refined to 1e-5 rad, {label}", f"{cold:.2f} s",
-            f"{gait.segments} segments, {s['refinements'] + 1} passes, {s['iterations_total']} it, replay error "
+            f"{gait.segments} segments, {s.refinements + 1} passes, {s.iterations_total} it, replay error "
             f"{c.replay_error:.1e} rad{' (target <= 0.5 s)' if compiled else ''}")
         planner = GaitPlanner(biped, compiled=compiled)
         warm_time, warm = _median_seconds(lambda g=gait, p=planner: optimize_gait(
