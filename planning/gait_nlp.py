@@ -39,6 +39,7 @@ Costs (divided by the step time and a nominal scale so IPOPT sees O(1)):
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from dataclasses import dataclass, field, replace
@@ -90,6 +91,17 @@ class JointRanges:
     thigh_angle: tuple[float, float] = (-math.radians(45.0), math.radians(45.0))
     max_lift: float = 0.12
     min_clearance: float = 0.02
+
+
+@functools.cache
+def _default_leg_length() -> float:
+    return Biped.default().body.leg_length
+
+
+def similar_step(biped: Biped) -> tuple[float, float]:
+    """(step length m, step time s) of the default gait scaled to ``biped``'s leg by dynamic similarity."""
+    ratio = biped.body.leg_length / _default_leg_length()
+    return DEFAULT_STEP_LENGTH * ratio, DEFAULT_STEP_TIME * math.sqrt(ratio)
 
 
 #: rad, the replay error the refined mesh must reach (a segment's landing error, :func:`replay_errors`).
@@ -146,6 +158,15 @@ class GaitOptions:
     refine: bool = True
     tolerance: float = REPLAY_TOLERANCE
     max_iter: int = 500
+
+    @classmethod
+    def similar(cls, biped: Biped, **overrides) -> GaitOptions:
+        """The default gait's options scaled to ``biped`` by dynamic similarity: the step length with the leg
+        length, the step time with sqrt(leg / g), against the default walker's (0.55 m and 0.88 s at its
+        0.928 m leg: the same Froude number); ``overrides`` as fields. The default walker gets the defaults
+        exactly."""
+        length, time_ = similar_step(biped)
+        return replace(cls(step_length=length, step_time=time_), **overrides)
 
     def structure(self) -> tuple:
         """The fields that fix the NLP's expressions; the others are bounds or parameters (step time, mesh)."""

@@ -87,6 +87,38 @@ def bisected(mesh: np.ndarray, split: np.ndarray) -> np.ndarray:
     return out / out.sum()
 
 
+#: Bounds of :func:`gait_warnings`: how far (rad) the polynomials' knee flexion may dip below the joint range (the
+#: fit, not the grid, is what is tracked), the fit's impact mismatch (rad, rad/s) and the share of the reach.
+KNEE_DIP, MAX_FIT_MISMATCH, NEAR_REACH_SHARE = math.radians(0.5), 1.0, 0.95
+
+
+def gait_warnings(gait: Gait, joint_ranges: JointRanges | None = None, friction: float | None = None) -> list[str]:
+    """The after-solve checks of ``gait`` that fail their bounds, in words (empty when none does).
+
+    Checked: the polynomials' knee flexion against the joint range (less :data:`KNEE_DIP`), the friction ratio
+    needed against 1 (or ``friction``), the fit's impact mismatch against :data:`MAX_FIT_MISMATCH`, and the
+    step length against :data:`NEAR_REACH_SHARE` of the walker's reach.
+    """
+    c, ranges, out = gait.checks, joint_ranges or JointRanges(), []
+    if c is None:
+        return out
+    knee_lo = ranges.knee_flexion[0]
+    if c.min_knee_flexion < knee_lo - KNEE_DIP:
+        out.append(f"knee flexion {math.degrees(c.min_knee_flexion):.2f} deg is below the joint range's "
+                   f"{math.degrees(knee_lo):.1f} deg" + (" (hyperextension)" if c.min_knee_flexion < 0 else ""))
+    mu = 1.0 if friction is None else friction
+    if c.max_friction_ratio > mu:
+        out.append(f"the stance foot needs a friction ratio of {c.max_friction_ratio:.2f}, above {mu:g}")
+    if c.fit_impact_mismatch > MAX_FIT_MISMATCH:
+        out.append(f"the fit's impact mismatch {c.fit_impact_mismatch:.2f} is above {MAX_FIT_MISMATCH:g}: tracked "
+                   "steps start far from the reference (--fit endpoints removes it)")
+    reach = gait.solver.touchdown_reach
+    if reach and gait.step_length > NEAR_REACH_SHARE * reach:
+        out.append(f"the step is {100 * gait.step_length / reach:.0f}% of the reach at touchdown ({reach:.3f} m): "
+                   "its pose is pinned by the joint ranges")
+    return out
+
+
 class GaitOptimizationError(SolverError):
     """IPOPT did not find the gait. Carries the solver's ``status`` and ``iterations``."""
 

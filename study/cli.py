@@ -7,6 +7,7 @@ file, bad argument, failed solve) into one line on stderr and exit code 2.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Callable, Sequence
 from dataclasses import replace
@@ -85,32 +86,53 @@ def load_or_plan_gait(gait_path: Path | None, biped, quiet: bool = False, hzd: b
 
     With ``hzd`` the default is the passive-ankle gait with virtual constraints (``kneewalker gait --hzd``).
     """
-    from kneewalker.planning import DEFAULT_HZD_DEGREE, Gait, optimize_gait
+    from kneewalker.planning import DEFAULT_HZD_DEGREE, Gait, GaitOptions, optimize_gait
+    from kneewalker.walker.simulator import require_same_body
 
     if gait_path is not None:
-        return Gait.load(gait_path)
+        gait = Gait.load(gait_path)
+        require_same_body(gait.body, biped, f"{gait_path} (planned for {Path(gait.urdf).name or 'an unnamed walker'})")
+        return gait
     if not quiet:
         _progress(f"planning the default {'passive-ankle HZD ' if hzd else ''}gait (no --gait given) ...")
+    options = GaitOptions.similar(biped)
     if hzd:
-        return optimize_gait(biped, passive_ankle=True, virtual_constraint_degree=DEFAULT_HZD_DEGREE)
-    return optimize_gait(biped)
+        return optimize_gait(biped, options, passive_ankle=True, virtual_constraint_degree=DEFAULT_HZD_DEGREE)
+    return optimize_gait(biped, options)
+
+
+def _similar_defaults(args: argparse.Namespace, biped) -> None:
+    """Fill a missing --step-length / --step-time from the default gait scaled to this body (and say so)."""
+    from kneewalker.planning.gait_nlp import similar_step
+
+    length, step_time = similar_step(biped)
+    scaled = [f"{name} {value:.3g} {unit}" for name, value, unit, given in (
+        ("step length", length, "m", args.step_length), ("step time", step_time, "s", args.step_time))
+        if given is None]
+    args.step_length = length if args.step_length is None else args.step_length
+    args.step_time = step_time if args.step_time is None else args.step_time
+    if scaled and (length, step_time) != (DEFAULT_STEP_LENGTH, DEFAULT_STEP_TIME):
+        _progress(f"{' and '.join(scaled)} scaled from the default walker's by dynamic similarity (leg "
+                  f"{biped.body.leg_length:.3f} m)")
 
 
 def cmd_gait(args: argparse.Namespace) -> int:
     """Optimize a periodic gait and save it."""
     from kneewalker.planning import DEFAULT_HZD_DEGREE, Gait, optimize_gait
     from kneewalker.planning.gait import HUMAN_REFERENCE, human_likeness
+    from kneewalker.planning.optimize import gait_warnings
 
     if args.hzd_max_multiplier is not None and not args.hzd:
         raise InvalidArgumentError("--hzd-max-multiplier needs --hzd (it bounds the zero dynamics of the virtual "
                                    "constraints)")
     biped = _biped(args)
     guess = Gait.load(args.warm_start) if args.warm_start else None
+    _similar_defaults(args, biped)
     _output_file(args.output)
     _output_file(args.plot)
     if args.step_lengths is not None or args.speeds is not None:
         return _gait_family(args, biped, guess)
-    _progress(f"optimizing: step time {args.step_time} s, step length {args.step_length} m, cost {args.cost}, "
+    _progress(f"optimizing: step time {args.step_time:.4g} s, step length {args.step_length:.4g} m, cost {args.cost}, "
               f"{args.method} with {args.segments} segments ...")
     gait = optimize_gait(biped, step_time=args.step_time, step_length=args.step_length, cost=args.cost,
                          method=args.method, segments=args.segments, initial_guess=guess, fit=args.fit,
@@ -145,6 +167,8 @@ def cmd_gait(args: argparse.Namespace) -> int:
     print(f"  min knee flexion             {np.degrees(c.min_knee_flexion):.2f} deg")
     print(f"  min normal force             {c.min_normal_force:.1f} N; friction ratio needed "
           f"{c.max_friction_ratio:.2f}")
+    for warning in gait_warnings(gait, friction=None):
+        print(f"  warning: {warning}")
     vc = gait.virtual_constraints
     if vc is not None:
         from kneewalker.study.passive_ankle import orbit_summary
@@ -273,6 +297,7 @@ def print_metrics(result) -> None:
 def cmd_simulate(args: argparse.Namespace) -> int:
     """Track a gait with a controller through several steps."""
     from kneewalker.study import StudyContext, run_scenario
+    from kneewalker.study.scenarios import torque_warnings
     from kneewalker.walker.biped import Biped
 
     biped = _biped(args)
@@ -290,6 +315,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
                           mass_scale=1.0 if args.mass_scale is None else args.mass_scale, plant=plant,
                           omega_n=args.omega_n)
     print_metrics(result)
+    for warning in torque_warnings(result, np.abs(gait.grid_T).max(axis=0)):
+        print(f"warning: {warning}")
     if hzd:
         vc = gait.virtual_constraints
         y = np.abs(vc.output(result.q, result.v)[0]).max(axis=1)
@@ -399,6 +426,9 @@ def cmd_view(args: argparse.Namespace) -> int:
     biped = _biped(args)
     if args.result is not None:
         result = SimResult.load(args.result)
+        from kneewalker.walker.simulator import require_same_body
+
+        require_same_body(str(result.info.get("plant_body", "")), biped, f"{args.result} (its plant)")
     else:
         result = gait_result(biped, load_or_plan_gait(args.gait, biped), steps=args.steps)
     with MeshcatViewer(biped, port=args.port) as viewer:
@@ -515,10 +545,12 @@ def build_parser() -> argparse.ArgumentParser:
     gait = add("gait", cmd_gait, "optimize a periodic gait (Hermite-Simpson collocation + IPOPT) and save it")
     add_urdf(gait)
     defaults = GaitOptions()
-    gait.add_argument("--step-time", type=_positive_up_to(validate.MAX_STEP_TIME), default=DEFAULT_STEP_TIME,
-                      help=f"step duration, s (default {DEFAULT_STEP_TIME})")
-    gait.add_argument("--step-length", type=_positive_up_to(validate.MAX_STEP_LENGTH), default=DEFAULT_STEP_LENGTH,
-                      help=f"foot-to-foot distance, m (default {DEFAULT_STEP_LENGTH})")
+    gait.add_argument("--step-time", type=_positive_up_to(validate.MAX_STEP_TIME),
+                      help=f"step duration, s (default {DEFAULT_STEP_TIME} on the default walker, scaled with "
+                           "sqrt(leg length) on another)")
+    gait.add_argument("--step-length", type=_positive_up_to(validate.MAX_STEP_LENGTH),
+                      help=f"foot-to-foot distance, m (default {DEFAULT_STEP_LENGTH} on the default walker, scaled "
+                           "with the leg length on another)")
     gait.add_argument("--cost", choices=COSTS, default=defaults.cost,
                       help="integral of |T|^2 (default) or the paper's integral of L^2 + torque regularization")
     gait.add_argument("--method", choices=METHODS, default=defaults.method,
@@ -635,10 +667,48 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class _ClosedPipeSafe:
+    """Standard output that stops writing once its reader has gone (``kneewalker info | head -1``): the command
+    still finishes, its files are written, and it exits as it would have; nothing is printed about the pipe."""
+
+    def __init__(self, stream):
+        self._stream = stream
+        self.closed_by_reader = False
+
+    def write(self, text: str) -> int:
+        if not self.closed_by_reader:
+            try:
+                self._stream.write(text)
+            except BrokenPipeError:
+                self._gone()
+        return len(text)
+
+    def flush(self) -> None:
+        if not self.closed_by_reader:
+            try:
+                self._stream.flush()
+            except BrokenPipeError:
+                self._gone()
+
+    def _gone(self) -> None:
+        self.closed_by_reader = True
+        # Later flushes (at exit too) go nowhere instead of raising again.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), self._stream.fileno())
+
+    def __getattr__(self, name: str):
+        return getattr(self._stream, name)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``kneewalker`` console script."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    if not isinstance(sys.stdout, _ClosedPipeSafe) and hasattr(sys.stdout, "fileno"):
+        try:
+            sys.stdout.fileno()
+            sys.stdout = _ClosedPipeSafe(sys.stdout)
+        except (OSError, ValueError):  # captured output (tests): nothing to guard
+            pass
     try:
         return int(args.func(args))
     except WalkerError as exc:

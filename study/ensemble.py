@@ -331,13 +331,13 @@ class EnsembleResult:
 def plan_gaits(urdf: str, segments: int, tolerance: float, backend: Backend = "auto") -> tuple[dict, dict]:
     """The paper's gait and the passive-ankle HZD gait from a first mesh of ``segments`` refined to ``tolerance``
     (rad), as gait dictionaries (a picklable task)."""
-    from kneewalker.planning import DEFAULT_HZD_DEGREE, optimize_gait
+    from kneewalker.planning import DEFAULT_HZD_DEGREE, GaitOptions, optimize_gait
     from kneewalker.walker.biped import Biped
 
     biped = Biped.from_urdf(urdf)
-    gait = optimize_gait(biped, segments=segments, tolerance=tolerance)
-    hzd = optimize_gait(biped, passive_ankle=True, virtual_constraint_degree=DEFAULT_HZD_DEGREE, segments=segments,
-                        tolerance=tolerance)
+    options = GaitOptions.similar(biped, segments=segments, tolerance=tolerance)
+    gait = optimize_gait(biped, options)
+    hzd = optimize_gait(biped, options, passive_ankle=True, virtual_constraint_degree=DEFAULT_HZD_DEGREE)
     return gait.to_dict(), hzd.to_dict()
 
 

@@ -486,7 +486,7 @@ def reproduce(out_dir: str | Path, settings: StudySettings | None = None, *, urd
         progress: called with a line of text as each stage starts.
         **overrides: fields of :class:`StudySettings` to change (``steps=2``, ``ensemble=[...]``...).
     """
-    from kneewalker.planning import optimize_gait
+    from kneewalker.planning import GaitOptions, optimize_gait
     from kneewalker.planning.gait import human_likeness
 
     unknown = sorted(set(overrides) - {f.name for f in fields(StudySettings)})
@@ -508,7 +508,7 @@ def reproduce(out_dir: str | Path, settings: StudySettings | None = None, *, urd
         # The passive-ankle gait is planned on a worker while this process plans the paper's gait.
         hzd_gait_future = pool.submit(plan_hzd_gait, str(biped.urdf_path), backend) if pool is not None else None
         _say(progress, "[1/8] planning the gait (Hermite-Simpson collocation, IPOPT) ...")
-        gait = optimize_gait(biped, fit=settings.fit)
+        gait = optimize_gait(biped, GaitOptions.similar(biped), fit=settings.fit)
         gait.save(out / "gait.json")
         payload = Payload.of(biped, gait, backend, clock)
         checks = gait.checks

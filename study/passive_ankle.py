@@ -53,12 +53,13 @@ def plan_hzd_gait(urdf: str, backend: Backend = "auto") -> dict:
     A one-step walk on ``backend`` follows, so that a compiled HZD loop is built (and cached) while the
     rest of the study runs, not when the HZD runs need it.
     """
-    from kneewalker.planning import DEFAULT_HZD_DEGREE, optimize_gait
+    from kneewalker.planning import DEFAULT_HZD_DEGREE, GaitOptions, optimize_gait
     from kneewalker.study.scenarios import StudyContext
     from kneewalker.walker.biped import Biped
 
     biped = Biped.from_urdf(urdf)
-    gait = optimize_gait(biped, passive_ankle=True, virtual_constraint_degree=DEFAULT_HZD_DEGREE)
+    gait = optimize_gait(biped, GaitOptions.similar(biped), passive_ankle=True,
+                         virtual_constraint_degree=DEFAULT_HZD_DEGREE)
     run_scenario(StudyContext(biped, gait, backend), HZD, steps=1, ankle_limit=0.0)
     return gait.to_dict()
 

@@ -277,3 +277,24 @@ def walker_floquet(context: StudyContext, controller: str, *, settle_steps: int 
     residual = float(np.abs(step_map(x_star) - x_star).max())
     multipliers, J = floquet_multipliers(step_map, x_star, epsilon)
     return Floquet(multipliers, x_star, residual, epsilon, J)
+
+
+#: A tracked peak torque this many times the plan's is reported (:func:`torque_warnings`).
+TORQUE_OVER_PLAN = 2.0
+
+
+def torque_warnings(result: SimResult, planned: np.ndarray, factor: float = TORQUE_OVER_PLAN) -> list[str]:
+    """The joints whose tracked peak torque exceeds ``factor`` times the plan's (``planned``: (4,) N m, e.g. the
+    gait grid's peak |T| per joint), each with where the peak occurs: in the 20 ms after an impact, or mid-step."""
+    from kneewalker.walker.result import JOINTS
+
+    peaks = result.peak_torques()
+    out = []
+    for j, name in enumerate(JOINTS):
+        after, mid = peaks.after_impact[j], peaks.mid_step[j]
+        tracked = max(after, mid)
+        if tracked > factor * planned[j] and tracked > 1e-9:
+            where = "just after an impact" if after >= mid else "mid-step"
+            out.append(f"the {name} reaches {tracked:.1f} N m, {tracked / max(planned[j], 1e-12):.1f}x the plan's "
+                       f"{planned[j]:.1f} N m, {where}")
+    return out

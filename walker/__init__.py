@@ -17,7 +17,8 @@ _EXPORTS = {
     "DEFAULT_URDF": "biped", "StanceDynamics": "biped", "StepKinematics": "biped",
     "BodyDescription": "body", "Segment": "body",
     "A_MATRIX": "coordinates", "OFFSET": "coordinates", "PHI": "coordinates",
-    "DataFileError": "errors", "InvalidArgumentError": "errors", "SolverError": "errors", "URDFError": "errors",
+    "BodyMismatchError": "errors", "DataFileError": "errors", "InvalidArgumentError": "errors",
+    "SolverError": "errors", "URDFError": "errors",
     "WalkerError": "errors",
     "ImpactResult": "impact", "relabel_absolute": "impact", "wrap_branch": "impact",
     "DEFAULT_CONTROL_RATE": "defaults", "DEFAULT_STEP_LENGTH": "defaults", "DEFAULT_STEP_TIME": "defaults",
@@ -36,7 +37,7 @@ if TYPE_CHECKING:
     from .body import BodyDescription, Segment
     from .coordinates import A_MATRIX, OFFSET, PHI
     from .defaults import DEFAULT_CONTROL_RATE, DEFAULT_STEP_LENGTH, DEFAULT_STEP_TIME
-    from .errors import DataFileError, InvalidArgumentError, SolverError, URDFError, WalkerError
+    from .errors import BodyMismatchError, DataFileError, InvalidArgumentError, SolverError, URDFError, WalkerError
     from .fingerprint import LRUCache, body_fingerprint
     from .impact import ImpactResult, relabel_absolute, wrap_branch
     from .result import FAILURE_REASONS, IMPACT_WINDOW, JOINTS, Failure, ImpactEvent, Metrics, PeakTorques, SimResult

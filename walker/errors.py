@@ -31,3 +31,7 @@ class SolverError(WalkerError, RuntimeError):
 
 class NonFiniteError(WalkerError, ArithmeticError):
     """A computation from finite inputs came out NaN or infinite (a controller far outside its range)."""
+
+
+class BodyMismatchError(InvalidArgumentError):
+    """A gait or result file belongs to another walker body than the one it is used with (both are named)."""

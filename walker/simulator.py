@@ -25,6 +25,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Literal, Protocol, get_args, runtime_checkable
 
 import numpy as np
@@ -32,7 +33,7 @@ import numpy as np
 from kneewalker.walker import coordinates, validate
 from kneewalker.walker.biped import Biped, BipedDynamics, StepKinematics
 from kneewalker.walker.defaults import DEFAULT_CONTROL_RATE, DEFAULT_STEP_TIME
-from kneewalker.walker.errors import InvalidArgumentError, NonFiniteError
+from kneewalker.walker.errors import BodyMismatchError, InvalidArgumentError, NonFiniteError
 from kneewalker.walker.fingerprint import body_fingerprint
 from kneewalker.walker.result import (
     FALL,
@@ -111,6 +112,15 @@ def compiled_path_refusal(controller: StepController) -> str | None:
     return None
 
 
+def require_same_body(fingerprint: str, biped: Biped, what: str) -> None:
+    """Raise :class:`BodyMismatchError` if ``fingerprint`` (a file's body; "" = unknown, accepted) is not
+    ``biped``'s, naming the file ``what`` and both bodies."""
+    if fingerprint and fingerprint != body_fingerprint(biped):
+        raise BodyMismatchError(f"{what} belongs to another body ({fingerprint[:12]}) than {biped.urdf_path.name} "
+                                f"({body_fingerprint(biped)[:12]}): plan or simulate for this walker, or allow "
+                                "another body explicitly")
+
+
 def _illinois(f: Callable[[float], float], a: float, b: float, fa: float, fb: float, tol: float) -> float:
     """Root of f in [a, b] (fa > 0 >= fb) by the Illinois variant of regula falsi."""
     side = 0
@@ -151,7 +161,8 @@ class Simulator:
         torque_limits: (4,) bounds on |T| (N m) applied to the commanded torques (inf: unlimited, 0: an
             unpowered joint); None = unlimited.
         control_rate: Hz, controller update rate (torque held in between).
-        step_time: s, nominal step time: no touchdown within ``2 * step_time`` is a failure.
+        step_time: s, nominal step time: no touchdown within ``2 * step_time`` is a failure (default: the
+            reference's ``step_time`` if it has one, else the default gait's).
         min_step_length: m, the swing foot must land at least this far ahead of the
             stance foot, else the contact is a scuff (default: 25% of the leg length).
         substeps: RK4 steps per control period.
@@ -161,15 +172,24 @@ class Simulator:
         backend: "auto" (compiled when the controller offers a symbolic law, else Python),
             "compiled" (an error if it cannot), "python" (Pinocchio in the loop, the reference path) or
             "virtual-machine" (the compiled path's functions in CasADi's virtual machine, no C compiler).
+        allow_other_body: track a reference planned for another body than ``biped`` (one whose ``body``
+            fingerprint differs); by default that is a :class:`BodyMismatchError`.
     """
 
     def __init__(self, biped: Biped, controller: StepController, *, plant: Biped | None = None,
                  torque_limits: np.ndarray | tuple[float, ...] | None = None,
-                 control_rate: float = DEFAULT_CONTROL_RATE, step_time: float = DEFAULT_STEP_TIME,
+                 control_rate: float = DEFAULT_CONTROL_RATE, step_time: float | None = None,
                  min_step_length: float | None = None, substeps: int = 1, backend: Backend = "auto",
-                 clock: Clock = "event"):
+                 clock: Clock = "event", allow_other_body: bool = False):
         self.biped = biped
         self.controller = controller
+        reference = getattr(controller, "reference", None)
+        if not allow_other_body:
+            urdf = getattr(reference, "urdf", "")
+            require_same_body(getattr(reference, "body", ""), biped,
+                              f"the gait planned for {Path(urdf).name}" if urdf else "the gait")
+        if step_time is None:
+            step_time = getattr(reference, "step_time", DEFAULT_STEP_TIME)
         self.plant = (plant or biped).copy()  # own workspaces: simulators never share Pinocchio data
         self._data = self.plant.create_data()  # the hot path's workspace
         self._kinematics = functools.partial(self.plant.step_kinematics, self._data)
