@@ -33,6 +33,9 @@ from kneewalker.walker.virtual_constraints import VirtualConstraints
 if TYPE_CHECKING:
     from kneewalker.planning.gait_nlp import Start
 
+#: Bounds on a gait file's numbers: rad (angles and the angle polynomials' coefficients), rad/s, N m.
+MAX_ANGLE, MAX_RATE, MAX_TORQUE = 1.0e3, 1.0e4, 1.0e6
+
 FORMAT = "kneewalker-gait"
 VERSION = 1
 POLY_ORDER = 10
@@ -512,6 +515,11 @@ class Gait:
                 raise ValueError("array shapes do not match")
             if not all(np.all(np.isfinite(x)) for x in (*arrays.values(), coefficients)):
                 raise ValueError("non-finite numbers")
+            for what, values, bound in (("polynomial coefficients", coefficients, MAX_ANGLE), ("grid q", arrays["q"],
+                                        MAX_ANGLE), ("grid v", arrays["v"], MAX_RATE), ("grid T", arrays["T"],
+                                        MAX_TORQUE)):
+                if np.abs(values).max() > bound:
+                    raise ValueError(f"{what} reach {np.abs(values).max():.3g}, beyond the {bound:g} a gait can hold")
             step_time = _bounded_field(data, "step_time", MAX_STEP_TIME, "s")
             step_length = _bounded_field(data, "step_length", MAX_STEP_LENGTH, "m")
             method, segments = data["method"], data["segments"]

@@ -180,6 +180,9 @@ class GaitOptions:
     def validated(self) -> GaitOptions:
         """Check every field; raise InvalidArgumentError before any solve."""
         validate.positive("step_time", self.step_time)
+        if not validate.MIN_STEP_TIME <= self.step_time <= validate.MAX_STEP_TIME:
+            raise InvalidArgumentError(f"step_time must be from {validate.MIN_STEP_TIME:g} to "
+                                       f"{validate.MAX_STEP_TIME:g} s, got {self.step_time!r}")
         validate.positive("step_length", self.step_length)
         validate.choice("cost", self.cost, COSTS)
         validate.choice("method", self.method, METHODS)

@@ -44,10 +44,12 @@ def _biped(args: argparse.Namespace):
     return Biped.from_urdf(args.urdf) if args.urdf else Biped.default()
 
 
-def _output_file(path: Path | None) -> None:
-    """Refuse, before any work, an output file that names an existing folder."""
+def _output_file(path: Path | None, suffix: str | None = None) -> None:
+    """Refuse, before any work, an output file that names an existing folder (or lacks ``suffix``)."""
     if path is not None and path.is_dir():
         raise InvalidArgumentError(f"{path}: is a folder, not an output file")
+    if path is not None and suffix is not None and path.suffix.lower() != suffix:
+        raise InvalidArgumentError(f"{path}: the figure is written as PNG; name it ...{suffix}")
 
 
 def _output_folder(path: Path) -> None:
@@ -129,7 +131,7 @@ def cmd_gait(args: argparse.Namespace) -> int:
     guess = Gait.load(args.warm_start) if args.warm_start else None
     _similar_defaults(args, biped)
     _output_file(args.output)
-    _output_file(args.plot)
+    _output_file(args.plot, ".png")
     if args.step_lengths is not None or args.speeds is not None:
         return _gait_family(args, biped, guess)
     _progress(f"optimizing: step time {args.step_time:.4g} s, step length {args.step_length:.4g} m, cost {args.cost}, "
@@ -291,7 +293,10 @@ def print_metrics(result) -> None:
     pulled = "yes" if m.stance_foot_pulled else "no"
     print(f"min normal force: {m.min_normal_force:.1f} N (stance foot pulled: {pulled}); "
           f"friction ratio needed: {m.max_friction_ratio:.2f}")
-    print(f"wall time: {m.wall_time:.3f} s; real-time factor: {m.real_time_factor:.1f}x")
+    setup = float(result.info.get("setup_seconds", 0.0))
+    built = f" (before it, {setup:.1f} s to build the compiled closed loop for this walker, once per machine)" \
+        if setup > 0.5 else ""
+    print(f"wall time: {m.wall_time:.3f} s; real-time factor: {m.real_time_factor:.1f}x{built}")
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
@@ -304,7 +309,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     limits = _torque_limits(args)
     plant = Biped.from_urdf(args.plant_urdf) if args.plant_urdf else None
     _output_file(args.output)
-    _output_file(args.plot)
+    _output_file(args.plot, ".png")
     hzd = args.controller == HZD
     gait = load_or_plan_gait(args.gait, biped, hzd=hzd)
     if hzd:
@@ -485,6 +490,14 @@ def _positive_up_to(upper: float) -> Callable[[str], float]:
     return _number(float, lambda name, x: validate.bounded(name, x, upper))
 
 
+def _in_range(low: float, high: float) -> Callable[[str], float]:
+    def check(name: str, x: float) -> float:
+        if not low <= x <= high:  # NaN fails too
+            raise InvalidArgumentError(f"{name} must be from {low:g} to {high:g}, got {x!r}")
+        return float(x)
+    return _number(float, check)
+
+
 STEPS = _int_in(1, validate.MAX_STEPS)
 WORKERS = _int_in(1, validate.MAX_WORKERS)
 PORT = _int_in(1, 65535)
@@ -545,7 +558,7 @@ def build_parser() -> argparse.ArgumentParser:
     gait = add("gait", cmd_gait, "optimize a periodic gait (Hermite-Simpson collocation + IPOPT) and save it")
     add_urdf(gait)
     defaults = GaitOptions()
-    gait.add_argument("--step-time", type=_positive_up_to(validate.MAX_STEP_TIME),
+    gait.add_argument("--step-time", type=_in_range(validate.MIN_STEP_TIME, validate.MAX_STEP_TIME),
                       help=f"step duration, s (default {DEFAULT_STEP_TIME} on the default walker, scaled with "
                            "sqrt(leg length) on another)")
     gait.add_argument("--step-length", type=_positive_up_to(validate.MAX_STEP_LENGTH),

@@ -60,7 +60,7 @@ def parse_range(text: str, name: str, limit: int = validate.MAX_CELLS) -> list[f
                 raise InvalidArgumentError(f"{name} {text!r} holds {count:.3g} values, more than the {limit} allowed")
             values = [round(start + k * step, 10) for k in range(int(count))]
         else:
-            values = [float(p) for p in text.split(",") if p.strip()]
+            values = [float(p) for p in text.split(",")]  # an empty element is an error, not skipped
             if len(values) > limit:
                 raise InvalidArgumentError(f"{name} holds {len(values)} values, more than the {limit} allowed")
     except InvalidArgumentError:

@@ -111,3 +111,43 @@ def test_a_closed_pipe_is_not_an_error(tmp_path):
     proc = subprocess.run(["bash", "-c", f"'{KNEEWALKER}' info | head -1; exit ${{PIPESTATUS[0]}}"],
                           capture_output=True, text=True, cwd=tmp_path, timeout=120)
     assert proc.returncode == 0 and proc.stdout.startswith("walker") and proc.stderr == ""
+
+
+@pytest.mark.parametrize(("change", "words"), [
+    (('<origin xyz="0 0 0.429" rpy="0 0 0"/>\n  </joint>', '<origin xyz="0 0 0.729" rpy="0 0 0"/>\n  </joint>'),
+     "its centre of mass is 0.3000 m from the hip"),
+    (('<inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/>',
+      '<inertia ixx="2" ixy="0" ixz="0" iyy="2" iyz="0" izz="2"/>'), "it has rotational inertia"),
+])
+def test_a_hat_off_the_hip_is_refused_naming_the_link(biped, tmp_path, change, words):
+    from kneewalker.walker import URDFError
+
+    text = biped.urdf_path.read_text()
+    assert change[0] in text
+    path = tmp_path / "hat.urdf"
+    path.write_text(text.replace(change[0], change[1], 1))
+    with pytest.raises(URDFError, match="link 'hat'") as error:
+        Biped.from_urdf(path)
+    assert words in str(error.value) and "no torso joint" in str(error.value)
+
+
+@pytest.mark.parametrize("radius", [0.02, 0.30])
+def test_the_visuals_follow_the_foot_radius(biped, tmp_path, radius):
+    """The foot disc's visual stays on its collision cylinder, and the shank's box reaches down to the arc centre."""
+    import yourdfpy
+
+    path = urdf_variant(biped.urdf_path, foot_radius=radius, output=tmp_path / "feet.urdf")
+    variant = Biped.from_urdf(path)
+    assert variant.foot_radius == pytest.approx(radius)
+    assert variant.body.shank.length == pytest.approx(biped.body.shank.length)  # the sole stays put
+    robot = yourdfpy.URDF.load(str(path), build_scene_graph=False, load_meshes=False).robot
+    for name in (variant.body.link_names[0], variant.body.link_names[3]):
+        link = next(link for link in robot.links if link.name == name)
+        (collision,) = link.collisions
+        centre = collision.origin[2, 3]
+        assert centre == pytest.approx(-variant.body.foot_centre_below_knee)
+        discs = [v for v in link.visuals if v.geometry.cylinder is not None]
+        boxes = [v for v in link.visuals if v.geometry.box is not None]
+        assert discs and all(v.origin[2, 3] == pytest.approx(centre) and v.geometry.cylinder.radius == radius
+                             for v in discs)
+        assert all(v.origin[2, 3] - v.geometry.box.size[2] / 2 == pytest.approx(centre) for v in boxes)

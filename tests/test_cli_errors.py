@@ -40,6 +40,14 @@ def files(tmp_path_factory, default_gait, biped):
     (d / "step_length_negative.json").write_text(gait_with(step_length=-0.5))
     (d / "segments_negative.json").write_text(gait_with(segments=-3))
     (d / "grid_short.json").write_text(gait_with(grid_t=True))
+    huge = json.loads(json.dumps(good))
+    huge["polynomial"]["coefficients"][0][3] = 1e150
+    (d / "huge_coefficients.json").write_text(json.dumps(huge))
+    huge = json.loads(json.dumps(good))
+    huge["grid"]["T"][5][1] = 1e300
+    (d / "huge_torque.json").write_text(json.dumps(huge))
+    urdf = biped.urdf_path.read_text()
+    (d / "entity.urdf").write_text(urdf.replace("<robot", '<!DOCTYPE robot [<!ENTITY m "7.5">]>\n<robot', 1))
     (d / "deep.json").write_text("[" * 100_000 + "]" * 100_000)
     (d / "binary.json").write_bytes(bytes(range(256)) * 8)
     result = run_scenario(StudyContext(biped, default_gait), "ctm", steps=1).to_dict()
@@ -148,6 +156,13 @@ CASES = [
                              "ctm", "--steps", "1", "-o", "{d}/cells"]),
     ("reproduce workers zero", ["reproduce", "--workers", "0", "-o", "{outdir}"]),
     ("reproduce steps zero", ["reproduce", "--steps", "0", "-o", "{outdir}"]),
+    ("gait step time tiny", ["gait", "--step-time", "1e-9", "-o", "{out}"]),
+    ("simulate gait huge coefficients", ["simulate", "--controller", "ctm", "--gait", "{d}/huge_coefficients.json"]),
+    ("simulate gait huge torque", ["simulate", "--controller", "ctm", "--gait", "{d}/huge_torque.json"]),
+    ("simulate plot unknown format", ["simulate", "--controller", "ctm", "--gait", G, "--steps", "1", "--plot",
+                                      "{d}/p.xyz"]),
+    ("sweep ankle empty element", ["sweep", "--gait", G, "--ankle-limits", "1,,2", "-o", "{outdir}"]),
+    ("info urdf entity", ["info", "--urdf", "{d}/entity.urdf"]),
     ("reproduce scheduler without ensemble", ["reproduce", "--scheduler", "tcp://127.0.0.1:9", "-o", "{outdir}"]),
     ("reproduce ensemble scheduler garbage", ["reproduce", "--ensemble", "--scheduler", "garbage", "-o", "{outdir}"]),
     ("info urdf missing", ["info", "--urdf", "{d}/nope.urdf"]),

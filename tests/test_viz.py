@@ -91,6 +91,21 @@ def test_live_viewer_renders_and_listens_on_localhost_only(biped, default_gait, 
         assert blue > 100 and orange > 100, (blue, orange)
 
 
+def test_the_viewer_from_python_and_a_notebook(biped, walk):
+    """``kneewalker.viz`` exports the viewer; a notebook shows it as a cell (an iframe of the 127.0.0.1 page) or
+    as the static page, which plays the walk with no server."""
+    import kneewalker.viz as viz
+
+    assert viz.MeshcatViewer is MeshcatViewer and "MeshcatViewer" in viz.__all__
+    with viz.MeshcatViewer(biped) as viewer:
+        cell = viewer.jupyter_cell(height=300)
+        html = cell._repr_html_()
+        assert f'src="{viewer.url}' in html and 'height="300"' in html
+        page = viewer.static_html(walk)
+    assert page.lstrip().lower().startswith("<!doctype html") or "<html" in page[:500].lower()
+    assert "animation" in page.lower() and len(page) > 100_000
+
+
 def listening_addresses(pid: int) -> list[tuple[str, int]]:
     """(address, port) of every listening TCP socket of a process, from /proc."""
     inodes = set()

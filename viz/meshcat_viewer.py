@@ -219,9 +219,25 @@ class MeshcatViewer:
 
     def save_html(self, path: str | Path, result: SimResult | None = None) -> Path:
         """Write a self-contained HTML page of the scene (and of ``result``'s walk, played on open)."""
+        return write_text_atomic(path, self.static_html(result))
+
+    def jupyter_cell(self, height: int = 400):
+        """The live viewer as a notebook cell's output (an IPython ``IFrame`` of :attr:`url`, ``height`` px).
+
+        In Jupyter: ``viewer = MeshcatViewer(biped); viewer.set_animation(result); viewer.jupyter_cell()``.
+        The page is served from 127.0.0.1, so it shows where the notebook's browser runs on this machine; use
+        :meth:`static_html` for a page that works anywhere.
+        """
+        from IPython.display import IFrame
+
+        return IFrame(self.url, width="100%", height=int(height))
+
+    def static_html(self, result: SimResult | None = None) -> str:
+        """The scene (and ``result``'s walk, played on open) as one self-contained HTML page: a notebook can show
+        it with ``IPython.display.HTML`` or write it anywhere; :meth:`save_html` writes it to a file."""
         if result is not None:
             self.set_animation(result)
-        return write_text_atomic(path, self.viewer.static_html())
+        return self.viewer.static_html()
 
     def close(self) -> None:
         """Stop the server started by this viewer."""

@@ -1,8 +1,10 @@
 """Reading a walker URDF: validation, the body description and the Pinocchio models.
 
 A walker URDF is a serial chain foot A -> knee A -> hip -> knee B -> foot B
-with three revolute joints about +y (fixed joints may hang extra links, such
-as the HAT, anywhere on it). Each shank carries one collision cylinder whose
+with three revolute joints about +y; fixed joints may hang extra links on it, but
+the model has no torso joint, so a link fixed to a thigh (the HAT) must be a point
+mass at the hip (no offset, no rotational inertia), and links fixed to the shanks
+must be the same on both legs. Each shank carries one collision cylinder whose
 origin is its foot-arc centre, whose axis is along y and whose radius is the
 rolling radius R. At all joint angles zero the walker must stand straight
 with both legs together (knees over feet, hip over knees), and both legs must
@@ -18,6 +20,7 @@ from __future__ import annotations
 import contextlib
 import math
 import os
+import re
 import sys
 import xml.etree.ElementTree as ET
 from collections.abc import Iterator
@@ -211,6 +214,8 @@ def _parse(path: Path, package_dirs: tuple[str, ...] = ()) -> yourdfpy.URDF:
     except UnicodeDecodeError as exc:
         raise URDFError(f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start}); save the URDF as UTF-8") \
             from exc
+    if re.search(rb"<!(DOCTYPE|ENTITY)", raw):  # yourdfpy's parser refuses them with chatter; a URDF needs none
+        raise URDFError(f"{path}: has a DOCTYPE or entity declaration; a URDF needs none (write the values out)")
     try:
         root = ET.fromstring(raw)
     except ET.ParseError as exc:
@@ -409,6 +414,35 @@ def _check_identical_legs(path: Path, floating: pin.Model, data: pin.Data, segme
     return bodies
 
 
+def _check_hip_masses(path: Path, robot: yourdfpy.Robot, floating: pin.Model, data: pin.Data, segments: list[str],
+                      hip: np.ndarray) -> None:
+    """Links fixed to a thigh (the HAT) must be point masses at the hip: the model has no torso joint, and a
+    mass anywhere else on one thigh would make the legs differ. The message names the offending link."""
+    children: dict[str, list[yourdfpy.Joint]] = {}
+    for joint in robot.joints:
+        children.setdefault(joint.parent, []).append(joint)
+    links = {link.name: link for link in robot.links}
+    pin.updateFramePlacements(floating, data)
+    for thigh in segments[1:3]:
+        for name in sorted(_segment_links(children, thigh) - {thigh}):
+            inertial = links[name].inertial
+            if inertial is None or inertial.mass is None or inertial.mass <= 0.0:
+                continue
+            origin = np.eye(4) if inertial.origin is None else np.asarray(inertial.origin, float)
+            frame = data.oMf[floating.getFrameId(name)]
+            com = frame.rotation @ origin[:3, 3] + frame.translation
+            offset = float(np.linalg.norm(com[[0, 2]] - hip))
+            rule = (f"the model has no torso joint, so a link fixed to thigh '{thigh}' (a HAT) must be a point "
+                    "mass at the hip")
+            if offset > 1e-6:
+                raise _fail(path, f"link '{name}' <inertial>", f"{rule}; its centre of mass is {offset:.4f} m from "
+                                                               "the hip")
+            inertia = np.asarray(inertial.inertia, float)
+            if np.abs(inertia).max() > 1e-9:
+                raise _fail(path, f"link '{name}' <inertial><inertia>",
+                            f"{rule}; it has rotational inertia (largest entry {np.abs(inertia).max():.4g} kg m^2)")
+
+
 def load_walker(path: str | Path, package_dirs: tuple[str, ...] = ()) -> LoadedWalker:
     """Read, validate and model a walker URDF.
 
@@ -453,6 +487,7 @@ def load_walker(path: str | Path, package_dirs: tuple[str, ...] = ()) -> LoadedW
     data = floating.createData()
     pin.forwardKinematics(floating, data, pin.neutral(floating))
     knee_a, hip = _check_standing(path, floating, data, joints, swing_foot)
+    _check_hip_masses(path, robot, floating, data, segments, hip)
     (m_sa, c_sa, i_sa), (m_ta, c_ta, i_ta), (m_tb, c_tb, i_tb), (m_sb, c_sb, i_sb) = _check_identical_legs(
         path, floating, data, segments, knee_a, hip)
     # A point mass at the hip (the HAT) may sit on either thigh: the lighter one is the bare thigh.

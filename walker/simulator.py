@@ -253,7 +253,9 @@ class Simulator:
 
         Returns:
             The :class:`SimResult` (check ``failure`` and ``steps_completed``); its
-            ``info["backend"]`` says which path ran ("compiled", "virtual machine" or "python").
+            ``info["backend"]`` says which path ran ("compiled", "virtual machine" or "python"), and
+            ``info["setup_seconds"]`` how long getting the closed loop took (s: generating and compiling it
+            the first time for a walker, ~4 s; loading it after), which ``wall_time`` leaves out.
         """
         steps = validate.int_in("steps", steps, 1, validate.MAX_STEPS)
         controller = self.controller
@@ -266,8 +268,9 @@ class Simulator:
             v0 = v_start if v0 is None else v0
         q, v = coordinates.to_relative(validate.vector("q0", q0, 4), validate.vector("v0", v0, 4))
         run = _Run(self, steps)
+        built = time.perf_counter()
+        loop = self._closed_loop()  # generated and compiled on a walker's first compiled run (cached after)
         wall0 = time.perf_counter()
-        loop = self._closed_loop()
         self._walk(run, _PythonPeriods(self) if loop is None else _CompiledPeriods(self, loop), q, v)
         wall = time.perf_counter() - wall0
         arrays = run.trace.arrays()
@@ -283,6 +286,7 @@ class Simulator:
                                 "plant_body": body_fingerprint(self.plant), "model_body": body_fingerprint(self.biped),
                                 "controller": type(controller).__name__, "positive_work": positive_work,
                                 "saturated_samples": run.saturated, "step_time": self.step_time, "backend": backend,
+                                "setup_seconds": wall0 - built,
                                 "clock": self.clock}
         return SimResult(*arrays, run.impacts, steps, min(run.step, steps), run.failure, wall, info)
 

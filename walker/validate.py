@@ -35,8 +35,9 @@ MAX_OMEGA_N = 1.0e4
 MAX_INPUT_BYTES = 64 * 2**20
 #: Bytes of a URDF file.
 MAX_URDF_BYTES = 8 * 2**20
-#: s, step time of a gait.
-MAX_STEP_TIME = 60.0
+#: s, step time of a gait: at least 0.05 s (nothing walks faster; a shorter step leaves IPOPT searching for
+#: minutes) and at most 60 s.
+MIN_STEP_TIME, MAX_STEP_TIME = 0.05, 60.0
 #: m, step length of a gait.
 MAX_STEP_LENGTH = 10.0
 

@@ -44,6 +44,27 @@ def _scale_geometry(geometry, length_scale: float) -> None:
         geometry.mesh.scale = np.asarray(scale, dtype=float) * length_scale
 
 
+def _move_foot(link, centre_z: float, old_radius: float, radius: float) -> None:
+    """Give a shank's foot the rolling ``radius`` (m), the sole kept where it was: every cylinder of the foot
+    (collision and visual) takes the radius and its centre moves along the shank (link z) by the change, and a
+    box reaching down to the old arc centre (``centre_z``, m in the link frame) is stretched to the new one."""
+    new_z = centre_z + (radius - old_radius)  # the sole, centre - radius, stays put
+    for element in (*link.collisions, *link.visuals):
+        geometry, origin = element.geometry, element.origin
+        if geometry is None or origin is None:
+            continue
+        if geometry.cylinder is not None and abs(origin[2, 3] - centre_z) < 1e-6:
+            geometry.cylinder.radius = radius
+            origin[2, 3] = new_z
+        elif geometry.box is not None:
+            size = np.asarray(geometry.box.size, dtype=float)
+            top, bottom = origin[2, 3] + size[2] / 2, origin[2, 3] - size[2] / 2
+            if abs(bottom - centre_z) < 1e-6 and top > new_z:
+                size[2] = top - new_z
+                geometry.box.size = size
+                origin[2, 3] = (top + new_z) / 2
+
+
 def urdf_variant(path: str | Path, *, mass_scale: float = 1.0, length_scale: float = 1.0,
                  foot_radius: float | None = None, output: str | Path | None = None) -> Path:
     """Write a variant of a walker URDF and return its path.
@@ -86,15 +107,8 @@ def urdf_variant(path: str | Path, *, mass_scale: float = 1.0, length_scale: flo
                             f"length {knee_to_sole:.3f} m")
         for name in (body.link_names[0], body.link_names[3]):
             link = next(link for link in robot.links if link.name == name)
-            for element in (*link.collisions, *link.visuals):
-                cyl = element.geometry.cylinder if element.geometry is not None else None
-                if cyl is None or element.origin is None:
-                    continue
-                old = cyl.radius
-                cyl.radius = foot_radius
-                # Keep the sole where it was: the centre moves by the change of radius.
-                direction = element.origin[:3, 3] / max(np.linalg.norm(element.origin[:3, 3]), 1e-12)
-                element.origin[:3, 3] = element.origin[:3, 3] + direction * (old - foot_radius)
+            _move_foot(link, -body.foot_centre_below_knee * length_scale, body.foot_radius * length_scale,
+                       foot_radius)
     if output is None:
         tag = f"m{mass_scale:g}-l{length_scale:g}" + (f"-r{foot_radius:g}" if foot_radius is not None else "")
         folder = Path(tempfile.gettempdir()) / "kneewalker-variants"
