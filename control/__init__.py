@@ -4,28 +4,36 @@
 :class:`DynamicsModel` and a :class:`Reference` (the walker's
 ``Biped.dynamics_model()`` and a ``kneewalker.planning.Gait`` are one of
 each; :class:`PinocchioDynamics` serves any fixed-base Pinocchio model and is
-the only part that loads Pinocchio, on first use).
+the only part that loads Pinocchio, on first use, with :class:`FixedBaseSimulator`, a closed loop for
+such a model). :class:`SampledTrajectory` makes a reference of sampled data, and :func:`switching_gains`
+the sliding mode's gains by the paper's rule.
 """
 
 from typing import TYPE_CHECKING, Any
 
 from kneewalker.control.base import Controller, DynamicsModel, Reference, Trajectory, desired_state, pd_gains
 from kneewalker.control.computed_torque import ComputedTorque
+from kneewalker.control.gains import switching_gains
 from kneewalker.control.hybrid_zero_dynamics import HybridZeroDynamics
+from kneewalker.control.sampled import SampledTrajectory
 from kneewalker.control.sliding_mode import SlidingMode, regulated_eta, saturation
 from kneewalker.control.torque_qp import TorqueQP
 from kneewalker.control.zero_dynamics import ZeroDynamicsOrbit, zero_dynamics_orbit
 
 if TYPE_CHECKING:
+    from kneewalker.control.fixed_base import FixedBaseResult, FixedBaseSimulator
     from kneewalker.control.pinocchio_dynamics import PinocchioDynamics
 
 __all__ = [
     "ComputedTorque",
     "Controller",
     "DynamicsModel",
+    "FixedBaseResult",
+    "FixedBaseSimulator",
     "HybridZeroDynamics",
     "PinocchioDynamics",
     "Reference",
+    "SampledTrajectory",
     "SlidingMode",
     "TorqueQP",
     "Trajectory",
@@ -34,6 +42,7 @@ __all__ = [
     "pd_gains",
     "regulated_eta",
     "saturation",
+    "switching_gains",
     "zero_dynamics_orbit",
 ]
 
@@ -43,4 +52,8 @@ def __getattr__(name: str) -> Any:
         from kneewalker.control.pinocchio_dynamics import PinocchioDynamics
 
         return PinocchioDynamics
+    if name in ("FixedBaseSimulator", "FixedBaseResult"):
+        from kneewalker.control import fixed_base
+
+        return getattr(fixed_base, name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

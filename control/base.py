@@ -142,3 +142,54 @@ def finite_torques(T: np.ndarray, t: float) -> np.ndarray:
         raise NonFiniteError(f"the control law gave non-finite torques {T.tolist()} at t = {t} s from a finite "
                              "state: the state is far outside the controller's range")
     return T
+
+
+def reference_span(reference: object) -> float | None:
+    """s, how long a reference lasts (its ``duration``, or a gait's ``step_time``), or None if it does not say."""
+    for name in ("duration", "step_time"):
+        value = getattr(reference, name, None)
+        if isinstance(value, int | float) and np.isfinite(value) and value > 0:
+            return float(value)
+    return None
+
+
+def check_model_and_reference(dynamics: object, reference: object, controller: str,
+                              square_actuation: bool = True) -> None:
+    """Every argument a model-based controller is built from, checked at construction (InvalidArgumentError).
+
+    The model must offer ``nv``, ``actuation`` (nv x nu), ``terms`` and ``inverse_dynamics``; the reference
+    ``q``, ``v``, ``a``, ``desired`` of nv entries each. With ``square_actuation``, B must be square and
+    invertible: every coordinate actuated (an underactuated robot needs :class:`kneewalker.control.TorqueQP` or
+    :class:`kneewalker.control.HybridZeroDynamics`).
+    """
+    missing = [name for name in ("nv", "actuation", "terms", "inverse_dynamics") if not hasattr(dynamics, name)]
+    if missing:
+        raise InvalidArgumentError(f"{controller}: the dynamics model has no {', '.join(missing)} (see "
+                                   "kneewalker.control.DynamicsModel; PinocchioDynamics wraps a Pinocchio model)")
+    nv = dynamics.nv
+    if isinstance(nv, bool) or not isinstance(nv, int | np.integer) or nv < 1:
+        raise InvalidArgumentError(f"{controller}: the dynamics model's nv must be a positive whole number, "
+                                   f"got {nv!r}")
+    B = np.asarray(dynamics.actuation, dtype=float)
+    if B.ndim != 2 or B.shape[0] != nv or not np.isfinite(B).all():
+        raise InvalidArgumentError(f"{controller}: the actuation matrix B must be {nv} x nu and finite, got shape "
+                                   f"{B.shape}")
+    if square_actuation and (B.shape[0] != B.shape[1] or np.linalg.matrix_rank(B) < nv):
+        raise InvalidArgumentError(
+            f"{controller}: the actuation matrix B is {B.shape[0]} x {B.shape[1]} of rank "
+            f"{np.linalg.matrix_rank(B)}: computed torque and sliding mode need every coordinate actuated (B square "
+            "and invertible); for an underactuated robot use TorqueQP (the torques closest to the computed-torque "
+            "acceleration) or HybridZeroDynamics")
+    missing = [name for name in ("q", "v", "a", "desired", "start_state") if not hasattr(reference, name)]
+    if missing:
+        raise InvalidArgumentError(f"{controller}: the reference has no {', '.join(missing)} (see "
+                                   "kneewalker.control.Reference, or SampledTrajectory for sampled data)")
+    try:
+        sizes = {name: np.asarray(getattr(reference, name)(0.0), dtype=float).shape for name in ("q", "v", "a")}
+    except (TypeError, ValueError) as exc:
+        raise InvalidArgumentError(f"{controller}: the reference cannot be evaluated at t = 0 ({exc})") from exc
+    wrong = {name: shape for name, shape in sizes.items() if shape != (nv,)}
+    if wrong:
+        shapes = ", ".join(f"{k} of shape {v}" for k, v in wrong.items())
+        raise InvalidArgumentError(f"{controller}: the reference gives {shapes} at t = 0, the model has {nv} "
+                                   "coordinates")

@@ -17,6 +17,7 @@ from kneewalker.control.base import (
     Controller,
     DynamicsModel,
     Reference,
+    check_model_and_reference,
     checked_state,
     desired_state,
     finite_torques,
@@ -33,12 +34,17 @@ class ComputedTorque(Controller):
         omega_n: rad/s, natural frequency of the designed error dynamics (paper: 40).
     """
 
+    #: Whether the controller needs every coordinate actuated (B square and invertible).
+    square_actuation = True
+
     def __init__(self, dynamics: DynamicsModel, reference: Reference, omega_n: float = 40.0):
+        check_model_and_reference(dynamics, reference, type(self).__name__, self.square_actuation)
         self.dynamics = dynamics
         self.reference = reference
         self.Kd, self.Kp = pd_gains(omega_n, dynamics.nv)
         self.omega_n = float(omega_n)
-        self._B_inv = np.linalg.inv(dynamics.actuation)
+        B = np.asarray(dynamics.actuation, dtype=float)
+        self._B_inv = np.linalg.inv(B) if B.shape[0] == B.shape[1] else np.linalg.pinv(B)
         self._params = {"Kp": self.Kp, "Kd": self.Kd, "B_inv": self._B_inv}
         self._no_state = np.zeros(0)
 

@@ -7,6 +7,24 @@ import pinocchio as pin
 
 from kneewalker.walker.errors import InvalidArgumentError
 
+#: Pinocchio joints that make a floating base.
+_FLOATING = ("JointModelFreeFlyer", "JointModelPlanar", "JointModelSpherical", "JointModelSphericalZYX")
+
+
+def require_fixed_base(model: pin.Model) -> None:
+    """InvalidArgumentError unless ``model`` is a fixed-base model with one coordinate per joint."""
+    for joint_id in range(1, model.njoints):
+        joint = model.joints[joint_id]
+        if joint.shortname() in _FLOATING or (joint_id == 1 and joint.nv >= 3):
+            raise InvalidArgumentError(
+                f"model '{model.name}' has a floating base (joint '{model.names[joint_id]}' is a "
+                f"{joint.shortname()}): kneewalker.control serves fixed-base models; a floating robot needs its "
+                "contacts in a DynamicsModel of its own (as the walker's rolling foot is)")
+    if model.nq != model.nv:
+        bad = next(model.names[j] for j in range(1, model.njoints) if model.joints[j].nq != model.joints[j].nv)
+        raise InvalidArgumentError(f"model '{model.name}' has nq={model.nq} != nv={model.nv} (joint '{bad}'): use "
+                                   "joints with one coordinate each (no continuous or spherical joints)")
+
 
 class PinocchioDynamics:
     """M, C, G of a fixed-base ``pin.Model`` (CRBA, Coriolis matrix, generalized gravity).
@@ -16,9 +34,7 @@ class PinocchioDynamics:
     """
 
     def __init__(self, model: pin.Model):
-        if model.nq != model.nv:
-            raise InvalidArgumentError(f"model '{model.name}' has nq={model.nq} != nv={model.nv}: "
-                                       "use joints with one coordinate each (no continuous/spherical joints)")
+        require_fixed_base(model)
         self.model = model
         self.data = model.createData()
         self.nv = model.nv

@@ -24,6 +24,7 @@ from kneewalker.control.base import (
     Controller,
     DynamicsModel,
     Reference,
+    check_model_and_reference,
     checked_state,
     desired_state,
     finite_torques,
@@ -55,15 +56,22 @@ class SlidingMode(Controller):
         omega_n: rad/s (paper: 15); Kd = 2 omega_n, Kp = omega_n^2.
         epsilon: boundary-layer thickness of sat(s / eps) (paper: 0.5, rad/s).
         eta_c: regulated-eta ceiling (paper: 1), in units of tau.
-        K: switching gains per coordinate (paper: 21, 16, 5, 5), units of tau.
+        K: switching gains per coordinate, units of tau; default: by the paper's rule (eq. 15, 10% model
+            error along the reference, :func:`kneewalker.control.gains.switching_gains`), for any number of
+            joints. The paper's walker used (21, 16, 5, 5), which the study passes.
     """
 
     def __init__(self, dynamics: DynamicsModel, reference: Reference, omega_n: float = 15.0, epsilon: float = 0.5,
-                 eta_c: float = 1.0, K: tuple[float, ...] | np.ndarray = (21.0, 16.0, 5.0, 5.0)):
+                 eta_c: float = 1.0, K: tuple[float, ...] | np.ndarray | None = None):
+        check_model_and_reference(dynamics, reference, "SlidingMode")
         self.dynamics = dynamics
         self.reference = reference
         self.Kd, self.Kp = pd_gains(omega_n, dynamics.nv)
         self.omega_n = float(omega_n)
+        if K is None:
+            from kneewalker.control.gains import switching_gains
+
+            K = switching_gains(dynamics, reference, eta_c=eta_c if np.isfinite(eta_c) and eta_c >= 0 else 1.0)
         self.K = np.asarray(K, dtype=float).reshape(-1)
         if self.K.shape != (dynamics.nv,) or np.any(self.K < 0):
             raise InvalidArgumentError(f"K must be {dynamics.nv} non-negative gains, got {np.asarray(K).tolist()}")

@@ -33,9 +33,15 @@ class TorqueQP(ComputedTorque):
         torque_limits: (nu,) bounds on |T| (N m); ``inf`` for an unlimited joint, 0 for an unpowered one.
     """
 
+    #: An underactuated robot (B with fewer columns than coordinates) is fine: the QP finds the torques whose
+    #: acceleration is closest, in the mass-matrix metric, to the computed-torque one.
+    square_actuation = False
+
     def __init__(self, dynamics: DynamicsModel, reference: Reference, omega_n: float = 40.0,
                  torque_limits: tuple[float, ...] | np.ndarray | None = None):
         super().__init__(dynamics, reference, omega_n)
+        B = np.asarray(dynamics.actuation, dtype=float)
+        self._square = B.shape[0] == B.shape[1] and np.linalg.matrix_rank(B) == B.shape[0]
         nu = dynamics.actuation.shape[1]
         limits = np.full(nu, np.inf) if torque_limits is None else np.asarray(torque_limits, float).reshape(-1)
         if limits.shape != (nu,) or np.any(~(limits >= 0)):
@@ -53,6 +59,8 @@ class TorqueQP(ComputedTorque):
         """The law in closed form for a compiled closed loop: computed torque's when no limit is finite (the QP
         then returns it exactly), :func:`~kneewalker.control.laws.single_limit_qp_law` when one is; None
         (the Python path) for more."""
+        if not self._square:
+            return None
         finite = np.flatnonzero(np.isfinite(self.torque_limits))
         if finite.size == 0:
             return super().symbolic_law()
@@ -71,11 +79,14 @@ class TorqueQP(ComputedTorque):
         """
         t, q, v = checked_state(t, q, v, self.dynamics.nv)
         tau_star = self.generalized_force(t, q, v)
-        T_ctm = self._B_inv @ tau_star
-        if not np.isfinite(T_ctm).all():
-            finite_torques(T_ctm, t)
-        if np.all(np.abs(T_ctm) <= self.torque_limits):
-            return T_ctm
+        if self._square:  # fully actuated: computed torque itself whenever no limit binds
+            T_ctm = self._B_inv @ tau_star
+            if not np.isfinite(T_ctm).all():
+                finite_torques(T_ctm, t)
+            if np.all(np.abs(T_ctm) <= self.torque_limits):
+                return T_ctm
+        elif not np.isfinite(tau_star).all():
+            finite_torques(tau_star, t)
         M = self.dynamics.terms(q, v)[0]
         B = self.dynamics.actuation
         Minv_B = np.linalg.solve(M, B)

@@ -1,0 +1,88 @@
+"""A :class:`kneewalker.control.Reference` from sampled data: smooth splines through (t, q) and, if given, v, a.
+
+With q, v and a at every sample the reference is the piecewise quintic Hermite spline through all three (C2,
+exact at the samples: a planner's output, such as a collocation grid, is tracked as planned); with q and v the
+cubic Hermite spline; with q alone a quintic interpolating B-spline (C4). The desired rate and acceleration are
+the spline's derivatives, so they are consistent with the desired position (a computed-torque loop on an exact
+model then keeps a zero error at zero). Scipy's splines do the work.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.interpolate import BPoly, make_interp_spline
+
+from kneewalker.control.base import Trajectory
+from kneewalker.walker.errors import InvalidArgumentError
+
+
+class SampledTrajectory(Trajectory):
+    """A smooth reference through samples (SI units; t in s since the first sample).
+
+    Args:
+        t: (n,) s, strictly increasing sample times (n >= 2); the reference's time 0 is ``t[0]``.
+        q: (n, nv) positions at the samples.
+        v: optional (n, nv) rates; a: optional (n, nv) accelerations (needs ``v``).
+
+    Beyond the last sample the reference holds its last position at rest (rate and acceleration 0), and before
+    the first its first.
+
+    Raises:
+        InvalidArgumentError: shapes that do not match, non-finite values, or times that do not increase.
+    """
+
+    def __init__(self, t: np.ndarray, q: np.ndarray, v: np.ndarray | None = None, a: np.ndarray | None = None):
+        t = np.asarray(t, dtype=float).reshape(-1)
+        q = np.asarray(q, dtype=float)
+        if q.ndim == 1:
+            q = q[:, None]
+        if t.size < 2 or q.shape[0] != t.size:
+            raise InvalidArgumentError(f"SampledTrajectory needs at least 2 samples of t and q with as many rows as "
+                                       f"t, got t of {t.size} and q of shape {q.shape}")
+        arrays = {"t": t, "q": q}
+        for name, value in (("v", v), ("a", a)):
+            if value is not None:
+                arr = np.asarray(value, dtype=float).reshape(q.shape) if np.size(value) == q.size else None
+                if arr is None:
+                    raise InvalidArgumentError(f"SampledTrajectory: {name} must have the shape of q {q.shape}, got "
+                                               f"{np.shape(value)}")
+                arrays[name] = arr
+        for name, arr in arrays.items():
+            if not np.isfinite(arr).all():
+                raise InvalidArgumentError(f"SampledTrajectory: {name} has non-finite values")
+        if np.any(np.diff(t) <= 0):
+            raise InvalidArgumentError("SampledTrajectory: the times t must increase strictly")
+        if a is not None and v is None:
+            raise InvalidArgumentError("SampledTrajectory: accelerations a need the rates v too")
+        self.t0, self.duration = float(t[0]), float(t[-1] - t[0])
+        self.nv = q.shape[1]
+        times = t - t[0]
+        if v is None:
+            spline = make_interp_spline(times, q, k=min(5, t.size - 1))
+            zero = np.zeros(self.nv)
+            self._q, self._v = spline, spline.derivative(1)
+            # Two samples make a straight line: its acceleration is 0.
+            self._a = spline.derivative(2) if spline.k >= 2 else (lambda _t: zero)
+        else:
+            derivatives = [arrays["q"], arrays["v"]] + ([arrays["a"]] if a is not None else [])
+            stacked = np.stack(derivatives, axis=1)  # (n, orders, nv)
+            spline = BPoly.from_derivatives(times, stacked)
+            self._q, self._v, self._a = spline, spline.derivative(1), spline.derivative(2)
+        self._end = self.duration
+
+    def _clamp(self, t: float) -> float:
+        return min(max(float(t), 0.0), self._end)
+
+    def q(self, t: float) -> np.ndarray:
+        """Desired position (nv,) at t s since the first sample."""
+        return np.asarray(self._q(self._clamp(t)), dtype=float).reshape(self.nv)
+
+    def v(self, t: float) -> np.ndarray:
+        """Desired rate (nv,) at t s (0 outside the samples' span)."""
+        inside = 0.0 <= t <= self._end
+        return np.asarray(self._v(self._clamp(t)), dtype=float).reshape(self.nv) if inside else np.zeros(self.nv)
+
+    def a(self, t: float) -> np.ndarray:
+        """Desired acceleration (nv,) at t s (0 outside the samples' span)."""
+        inside = 0.0 <= t <= self._end
+        return np.asarray(self._a(self._clamp(t)), dtype=float).reshape(self.nv) if inside else np.zeros(self.nv)
