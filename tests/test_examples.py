@@ -41,13 +41,14 @@ def test_the_readme_python_examples_run_and_print_what_they_say(capsys):
 
     readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
     blocks = re.findall(r"```python\n(.*?)```", readme, re.S)
-    assert len(blocks) >= 4
+    assert len(blocks) >= 5
     namespace: dict = {}
-    exec(compile("\n".join(blocks[:4]), "README.md", "exec"), namespace)
+    exec(compile("\n".join(blocks[:5]), "README.md", "exec"), namespace)
     printed = capsys.readouterr().out.splitlines()
-    assert printed[-5] == "20 0.0"  # HZD walks 20 steps with the ankle torque exactly 0
-    assert 0.0 < float(printed[-4]) < 1.0  # and its zero dynamics contract
-    assert printed[-3] == "[0.6, 0.8, 1.0]"  # the speed family's members walk at the speeds asked
-    assert printed[-2] == "0.801"  # the reach at touchdown (tests/test_reach.py checks it with Pinocchio)
-    assert printed[-1] == "fragile robust"  # 95 N m never binds a 31 N m ankle; SMC walks on the 110% plant anyway
+    assert printed[-6] == "20 0.0"  # HZD walks 20 steps with the ankle torque exactly 0
+    assert 0.0 < float(printed[-5]) < 1.0  # and its zero dynamics contract
+    assert printed[-4] == "[0.6, 0.8, 1.0]"  # the speed family's members walk at the speeds asked
+    assert printed[-3] == "0.801"  # the reach at touchdown (tests/test_reach.py checks it with Pinocchio)
+    assert printed[-2] == "fragile robust"  # 95 N m never binds a 31 N m ankle; SMC walks on the 110% plant anyway
+    assert printed[-1] == "True True"  # SMC on a 6-joint arm: one gain per joint, tracking within 1e-2 rad
     assert namespace["result"].steps_completed == 20

@@ -189,3 +189,30 @@ def test_view_html_writes_a_standalone_file(tmp_path, walk):
     assert proc.returncode == 0, proc.stderr
     text = out.read_text()
     assert "<html" in text.lower() and len(text) > 500_000
+
+
+@pytest.mark.slow
+def test_a_notebook_shows_the_walk_inline_and_as_static_html(tmp_path):
+    """A real notebook, executed by a Jupyter kernel: the live viewer as a cell, the walk as a static page."""
+    import nbclient
+    import nbformat
+
+    cells = [
+        "from kneewalker.walker import Biped\n"
+        "from kneewalker.viz import MeshcatViewer, gait_result\n"
+        "from kneewalker.planning import optimize_gait\n"
+        "biped = Biped.default()\n"
+        "walk = gait_result(biped, optimize_gait(biped), steps=1)\n"
+        "viewer = MeshcatViewer(biped)\n"
+        "viewer.jupyter_cell(height=300)",
+        "from IPython.display import HTML\n"
+        "page = viewer.static_html(walk)\n"
+        "viewer.close()\n"
+        "HTML(page)",
+    ]
+    notebook = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell(c) for c in cells])
+    nbclient.NotebookClient(notebook, timeout=300, kernel_name="python3",
+                            resources={"metadata": {"path": str(tmp_path)}}).execute()
+    live, static = (cell.outputs[-1]["data"]["text/html"] for cell in notebook.cells)
+    assert "<iframe" in live and "http://127.0.0.1:" in live
+    assert len(static) > 100_000 and "animation" in static.lower()
