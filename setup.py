@@ -21,4 +21,7 @@ for layer in LAYERS:
     subpackages = find_packages(where=str(ROOT / layer))
     packages += [f"{NAMESPACE}.{layer}"] + [f"{NAMESPACE}.{layer}.{sub}" for sub in subpackages]
 
-setup(packages=packages, package_dir=package_dir, package_data={NAMESPACE + ".urdf": ["*.urdf"]})
+#: Data files shipped inside the layers (normative human gait curves, with their README: attribution and license).
+DATA = {NAMESPACE + ".urdf": ["*.urdf"], NAMESPACE + ".planning": ["data/*/*.csv", "data/*/*.md"]}
+
+setup(packages=packages, package_dir=package_dir, package_data=DATA)

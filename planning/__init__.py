@@ -13,6 +13,7 @@ from kneewalker.planning.gait_nlp import (
     hip_phase_weights,
     solve_gait_nlp,
 )
+from kneewalker.planning.human import GaitProfile, gait_profile
 from kneewalker.planning.optimize import GaitOptimizationError, GaitPlanner, optimize_gait
 from kneewalker.planning.reach import Reach, touchdown_reach
 from kneewalker.planning.symbolic_walker import SymbolicWalker
@@ -29,12 +30,14 @@ __all__ = [
     "GaitOptimizationError",
     "GaitOptions",
     "GaitPlanner",
+    "GaitProfile",
     "JointRanges",
     "Reach",
     "SolverReport",
     "SymbolicModel",
     "SymbolicWalker",
     "build_gait_nlp",
+    "gait_profile",
     "hip_phase_weights",
     "optimize_gait",
     "optimize_gaits",

@@ -103,6 +103,27 @@ def load_or_plan_gait(gait_path: Path | None, biped, quiet: bool = False, hzd: b
     return optimize_gait(biped, options)
 
 
+def print_human_profile(gait, biped) -> None:
+    """The gait's stride against the normative human curves of its speed class, both stride mappings."""
+    from kneewalker.planning.human import gait_profile, normative_class
+
+    profiles = {m: gait_profile(gait, biped, m) for m in ("time", "phase")}
+    phase = profiles["phase"]
+    norm = normative_class(phase.speed_class)
+    print(f"human-likeness against Schwartz et al. 2008, class '{phase.speed_class.replace('_', ' ')}' "
+          f"(dimensionless speed {phase.speed:.2f}; the class {norm.speed[0]:.2f} +- {norm.speed[1]:.2f}; foot-off at "
+          f"{100 * norm.foot_off:.0f}% of the cycle)")
+    print("  curve            RMS, time-normalised   RMS, phase-normalised   inside mean +- 1 sd (phase)")
+    for k, name in enumerate(("thigh angle", "knee flexion", "hip moment", "knee moment")):
+        unit = "deg" if k < 2 else "N m/kg"
+        pair = [(p.angles + p.moments)[k] for p in profiles.values()]
+        print(f"  {name:<16} {pair[0].rms:8.3g} {unit:<12} {pair[1].rms:10.3g} {unit:<12} "
+              f"{100 * pair[1].within_sd:8.0f}%")
+    print(f"  gait profile score (thigh, knee): {profiles['time'].gps:.1f} deg time-normalised, {phase.gps:.1f} deg "
+          "phase-normalised")
+    print("  the model cannot match: " + "; ".join(phase.limits))
+
+
 def _similar_defaults(args: argparse.Namespace, biped) -> None:
     """Fill a missing --step-length / --step-time from the default gait scaled to this body (and say so)."""
     from kneewalker.planning.gait_nlp import similar_step
@@ -121,7 +142,6 @@ def _similar_defaults(args: argparse.Namespace, biped) -> None:
 def cmd_gait(args: argparse.Namespace) -> int:
     """Optimize a periodic gait and save it."""
     from kneewalker.planning import DEFAULT_HZD_DEGREE, Gait, optimize_gait
-    from kneewalker.planning.gait import HUMAN_REFERENCE, human_likeness
     from kneewalker.planning.optimize import gait_warnings
 
     if args.hzd_max_multiplier is not None and not args.hzd:
@@ -181,17 +201,10 @@ def cmd_gait(args: argparse.Namespace) -> int:
         print(f"  zero dynamics: restricted Poincaré multiplier {orbit.multiplier:.3f} "
               f"({'stable' if orbit.exists and orbit.multiplier < 1 else 'no stable orbit'}), fixed point "
               f"{orbit.fixed_point_vs_gait:.1e} from the gait's phase rate")
-    h = human_likeness(gait)
-    ref = HUMAN_REFERENCE
-    print("human-likeness            this gait            typical slow walk")
-    print(f"  hip flexion range       {h.hip_flexion_range[0]:+6.1f} to {h.hip_flexion_range[1]:+6.1f} deg   "
-          f"{ref['hip_flexion_range'][0]:+.0f} to {ref['hip_flexion_range'][1]:+.0f} deg")
-    print(f"  peak swing-knee flexion {h.peak_swing_knee:6.1f} deg            "
-          f"{ref['peak_swing_knee'][0]:.0f}-{ref['peak_swing_knee'][1]:.0f} deg")
-    print(f"  walking speed           {h.speed:6.2f} m/s            "
-          f"{ref['speed'][0]:.2f}-{ref['speed'][1]:.2f} m/s")
-    print("  peak torque (ankle, stance knee, hip, swing knee): "
-          + ", ".join(f"{x:.1f}" for x in h.peak_torque) + " N m")
+    print_human_profile(gait, biped)
+    peak = np.abs(gait.grid_T).max(axis=0)
+    print("  peak torque (ankle, stance knee, hip, swing knee): " + ", ".join(f"{x:.1f}" for x in peak) + " N m ("
+          + ", ".join(f"{x / biped.total_mass:.2f}" for x in peak) + " N m/kg)")
     out = gait.save(args.output)
     print(f"wrote {out}")
     if args.plot:

@@ -169,6 +169,16 @@ def render_report(results: dict[str, Any]) -> str:
               f"after {g['refinements']} mesh refinements, polynomial fit error {g['fit_error']:.4f} rad, "
               f"impact mismatch of the fit {g['fit_impact_mismatch']:.3f}; peak torques "
               f"{_fmt_list(g['peak_torque'], 1)} N m.", ""]
+    human = g.get("human_profile")
+    if human:
+        p = human["phase"]
+        lines += [f"Against normative human curves (Schwartz, Rozumalski and Trost 2008, class "
+                  f"'{p['speed_class'].replace('_', ' ')}', dimensionless speed {p['speed']:.2f}): gait profile score "
+                  f"{human['time']['gps']:.1f} deg time-normalised and {p['gps']:.1f} deg phase-normalised (thigh and "
+                  f"knee; RMS per curve, phase-normalised: thigh {p['rms']['thigh']:.1f} deg, knee "
+                  f"{p['rms']['knee']:.1f} deg, hip moment {p['rms']['hip moment']:.2f} N m/kg, knee moment "
+                  f"{p['rms']['knee moment']:.2f} N m/kg; `fig_human_profile.png`). The model cannot match: "
+                  + "; ".join(p["limits"]) + ".", ""]
     lines += [f"Control clock: {s.get('clock', 'event')} (event: each controller restarts at the located "
               "touchdown; fixed: on its own 1 kHz clock, the last torques held until the next tick). Simulator "
               f"path: {s.get('backend', 'auto')}.", ""]
@@ -488,6 +498,7 @@ def reproduce(out_dir: str | Path, settings: StudySettings | None = None, *, urd
     """
     from kneewalker.planning import GaitOptions, optimize_gait
     from kneewalker.planning.gait import human_likeness
+    from kneewalker.planning.human import MAPPINGS, gait_profile
 
     unknown = sorted(set(overrides) - {f.name for f in fields(StudySettings)})
     if unknown:
@@ -513,6 +524,7 @@ def reproduce(out_dir: str | Path, settings: StudySettings | None = None, *, urd
         payload = Payload.of(biped, gait, backend, clock)
         checks = gait.checks
         h = human_likeness(gait)
+        profiles = {m: gait_profile(gait, biped, m) for m in MAPPINGS}
         results: dict[str, Any] = {
             "format": "kneewalker-reproduce", "version": 1,
             "settings": {"steps": steps, "long_steps": long_steps, "sweep_fractions": list(sweep_fractions),
@@ -531,7 +543,11 @@ def reproduce(out_dir: str | Path, settings: StudySettings | None = None, *, urd
                      "replay_error": checks.replay_error, "refinements": gait.solver.refinements or 0,
                      "fit_impact_mismatch": checks.fit_impact_mismatch, "min_clearance": checks.min_clearance,
                      "min_knee_flexion": checks.min_knee_flexion, "peak_torque": list(h.peak_torque),
-                     "hip_flexion_range": list(h.hip_flexion_range), "peak_swing_knee": h.peak_swing_knee},
+                     "hip_flexion_range": list(h.hip_flexion_range), "peak_swing_knee": h.peak_swing_knee,
+                     "human_profile": {m: {"speed_class": p.speed_class, "speed": p.speed, "gps": p.gps,
+                                           "within_sd": p.within_sd, "limits": list(p.limits),
+                                           "rms": {c.name: c.rms for c in (*p.angles, *p.moments)}}
+                                       for m, p in profiles.items()}},
             "paper": PAPER,
         }
         results.update(_study(out, biped, gait, payload, settings, pool, progress, hzd_gait_future))
@@ -561,6 +577,11 @@ def _study(out: Path, biped: Biped, gait, payload: Payload, settings: StudySetti
     from kneewalker.viz.plots import plot_gait_tile
 
     drawing.append(plot_gait_tile(biped, gait, out / "fig_gait_tile.png"))
+    from kneewalker.planning.human import MAPPINGS, gait_profile
+    from kneewalker.viz.plots import plot_gait_profile
+
+    drawing.append(plot_gait_profile({m: gait_profile(gait, biped, m) for m in MAPPINGS},
+                                     out / "fig_human_profile.png"))
     if settings.html:
         from kneewalker.viz.meshcat_viewer import write_animation_html
 

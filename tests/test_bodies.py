@@ -47,7 +47,7 @@ def test_the_child_plans_at_its_own_scale_and_walks(child):
     assert "scaled from the default walker's by dynamic similarity" in proc.stderr
     gait = Gait.load(folder / "child.json")
     assert gait.step_length == pytest.approx(0.385, abs=1e-3) and gait.step_time == pytest.approx(0.736, abs=1e-3)
-    assert "warning" not in proc.stdout
+    assert "warning" not in proc.stdout and "gait profile score (thigh, knee)" in proc.stdout
     for controller in ("ctm", "smc"):
         walk = _cli(["simulate", "--urdf", str(urdf), "--gait", "child.json", "--controller", controller], folder)
         assert walk.returncode == 0 and "steps completed: 4 of 4" in walk.stdout, walk.stdout + walk.stderr

@@ -52,6 +52,7 @@ def test_every_product_source_file_is_installed():
     installed = {f for f in _installed_files() if f.startswith("kneewalker/")}
     sources = [p.relative_to(REPO).as_posix() for layer in PRODUCT for p in (REPO / layer).rglob("*.py")]
     sources += [p.relative_to(REPO).as_posix() for p in (REPO / "urdf").glob("*.urdf")]
+    sources += [p.relative_to(REPO).as_posix() for p in (REPO / "planning" / "data").rglob("*") if p.is_file()]
     assert len(sources) > 30
     missing = [s for s in sources if f"kneewalker/{s}" not in installed]
     assert not missing, f"not in the installed distribution: {missing}"

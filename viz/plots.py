@@ -315,3 +315,34 @@ def _colours(n: int) -> list:
 
     cmap = colormaps["tab20"]
     return [cmap(i % 20) for i in range(n)]
+
+
+def plot_gait_profile(profiles: dict, path: str | Path, title: str = "") -> Path:
+    """A gait's stride over the normative band: thigh angle, knee flexion (deg), hip and knee extensor moments
+    (N m/kg) against % of the gait cycle, the class's mean +- 1 sd shaded, the walker in each mapping.
+
+    Args:
+        profiles: mapping name ("time", "phase") -> :class:`kneewalker.planning.human.GaitProfile`.
+    """
+    from kneewalker.planning.human import PERCENT
+
+    fig = Figure(figsize=(11, 7))
+    first = next(iter(profiles.values()))
+    names = [c.name for c in (*first.angles, *first.moments)]
+    styles = {"time": dict(color="tab:orange", ls="--", lw=1.3), "phase": dict(color="tab:blue", lw=1.8)}
+    for k, name in enumerate(names):
+        ax = fig.add_subplot(2, 2, k + 1)
+        norm = (*first.angles, *first.moments)[k]
+        ax.fill_between(PERCENT, norm.mean - norm.sd, norm.mean + norm.sd, color="0.85", label="human mean +- 1 sd")
+        ax.plot(PERCENT, norm.mean, color="0.45", lw=1.0)
+        for mapping, profile in profiles.items():
+            curve = (*profile.angles, *profile.moments)[k]
+            ax.plot(PERCENT, curve.walker, label=f"walker, {mapping}-normalised (RMS {curve.rms:.3g})",
+                    **styles.get(mapping, {}))
+        ax.set_title(name + (" (deg)" if k < 2 else " (N m/kg, + extensor)"), fontsize=9)
+        ax.set_xlabel("% of the gait cycle (leg A touches down at 0)", fontsize=8)
+        ax.legend(fontsize=7)
+    fig.suptitle(title or f"the stride against the '{first.speed_class.replace('_', ' ')}' class: GPS "
+                 + ", ".join(f"{p.gps:.1f} deg ({m})" for m, p in profiles.items()), fontsize=10)
+    fig.tight_layout(rect=(0, 0, 1, 0.96))
+    return _save(fig, path)
