@@ -350,8 +350,32 @@ def bench_ensemble() -> None:
                 "2 workers")
 
 
+def bench_human() -> None:
+    from kneewalker.planning import GaitPlanner, optimize_gait
+    from kneewalker.planning.human import gait_profile, human_tradeoff, torque_effort
+    from kneewalker.walker import Biped
+
+    biped = Biped.default()
+    planner = GaitPlanner(biped)
+    torque = optimize_gait(biped, planner=planner)
+    scores = {m: gait_profile(torque, biped, m).gps for m in ("time", "phase")}
+    row("GPS of the default gait (thigh, knee; very slow class)", f"{scores['phase']:.1f} deg",
+        f"phase-normalised; time-normalised {scores['time']:.1f} deg (outside figures: 9.3 and 12.0)")
+    for label, fresh in (("cold", GaitPlanner(biped)), ("planner reused", planner)):
+        seconds, human = _median_seconds(lambda p=fresh: optimize_gait(biped, cost="human", planner=p))
+        phase = gait_profile(human, biped, "phase").gps
+        row(f"human-like gait (weight 0.03), {label}", f"{seconds:.2f} s",
+            f"GPS {phase:.1f} deg phase-normalised (target <= 8), replay {human.checks.replay_error:.1e} rad, torque "
+            f"effort {torque_effort(human) / torque_effort(torque):.2f}x the torque cost's (target < 2 s)")
+    t0 = time.perf_counter()
+    points = human_tradeoff(biped, [0.0, 0.01, 0.03, 0.1, 0.3, 1.0], planner=GaitPlanner(biped))
+    row("trade-off, 6 weights 0 -> 1, each from the last", f"{time.perf_counter() - t0:.2f} s",
+        "GPS " + " -> ".join(f"{p.gps_phase:.1f}" for p in points) + " deg")
+
+
 SECTIONS: dict[str, Callable[[], None]] = {"model": bench_model, "gait": bench_gait, "sim": bench_sim,
-                                           "hzd": bench_hzd, "study": bench_study, "ensemble": bench_ensemble}
+                                           "hzd": bench_hzd, "study": bench_study, "ensemble": bench_ensemble,
+                                           "human": bench_human}
 
 
 def main() -> None:

@@ -45,7 +45,7 @@ POLY_ORDER = 10
 Fit = Literal["least-squares", "endpoints", "nodes"]
 FITS: tuple[str, ...] = get_args(Fit)
 #: Gait costs (see :func:`kneewalker.planning.optimize_gait`).
-Cost = Literal["torque", "lagrangian"]
+Cost = Literal["torque", "lagrangian", "human"]
 COSTS: tuple[str, ...] = get_args(Cost)
 #: Gauss-Legendre points per collocation segment of the continuous fits. On a segment the squared residual of
 #: a cubic interpolant against a 10th-order polynomial has degree 20, which 11 points integrate exactly.

@@ -58,6 +58,7 @@ from kneewalker.planning.gait_stages import (
     GaitStages,
     hip_phase_weights,
 )
+from kneewalker.planning.human import SPEED_CLASSES, human_targets, speed_class_of
 from kneewalker.planning.native_stages import NATIVE
 from kneewalker.planning.reach import pose_bounds
 from kneewalker.planning.separable import SeparableNLP, Stage, StageFunctions, assemble
@@ -135,6 +136,13 @@ class GaitOptions:
             usual choice) in the hip-over-foot phase, for :class:`kneewalker.control.HybridZeroDynamics`.
         max_zero_dynamics_multiplier: with virtual constraints, a bound in (0, 1] on the zero dynamics'
             restricted Poincaré multiplier (a stability-aware gait).
+        human_weight: with ``cost="human"``, the weight of the deviation from the normative human curves (the
+            mean squared deviation of both legs' thigh angles and knee flexions, phase-normalised, in units of
+            0.1 rad) added to the torque cost. The default 0.03 brings the default gait's phase-normalised gait
+            profile score from 9.3 to 5.1 deg at 1.12x the torque effort; much more asks for motions the 10th-order
+            polynomials cannot follow (at 1, a fit impact mismatch of 6.4 and tracked peaks of 935 N m).
+        human_class: the normative speed class of that cost (:data:`kneewalker.planning.human.SPEED_CLASSES`);
+            None: the class of the gait's dimensionless speed.
         refine: refine the mesh until every segment replays within ``tolerance`` with the numeric walker.
         tolerance: rad, the replay error to reach.
         max_iter: IPOPT iterations per pass at most.
@@ -158,6 +166,8 @@ class GaitOptions:
     refine: bool = True
     tolerance: float = REPLAY_TOLERANCE
     max_iter: int = 500
+    human_weight: float = 0.03
+    human_class: str | None = None
 
     @classmethod
     def similar(cls, biped: Biped, **overrides) -> GaitOptions:
@@ -170,8 +180,9 @@ class GaitOptions:
 
     def structure(self) -> tuple:
         """The fields that fix the NLP's expressions; the others are bounds or parameters (step time, mesh)."""
+        human = (self.human_weight, self.human_class) if self.cost == "human" else None
         return (self.method, self.segments, self.cost, self.torque_weight, self.smoothness_weight, self.friction,
-                self.virtual_constraint_degree, self.max_zero_dynamics_multiplier is not None)
+                self.virtual_constraint_degree, self.max_zero_dynamics_multiplier is not None, human)
 
     def mesh_fractions(self) -> np.ndarray:
         """Segment widths as fractions of the step time (uniform unless ``mesh`` is given)."""
@@ -201,6 +212,9 @@ class GaitOptions:
         validate.positive("torque_weight", self.torque_weight)
         validate.choice("fit", self.fit, FITS)
         validate.positive("tolerance", self.tolerance)
+        validate.non_negative("human_weight", self.human_weight)
+        if self.human_class is not None:
+            validate.choice("human_class", self.human_class, SPEED_CLASSES)
         validate.int_in("max_iter", self.max_iter, 1, 100_000)
         if self.friction is not None:
             validate.positive("friction", self.friction)
@@ -352,7 +366,7 @@ def build_gait_nlp(biped: Biped, options: GaitOptions, initial_guess: Gait | Non
             uses start their compile).
     """
     t_start = time.perf_counter()
-    options = options.validated()
+    options = with_human_class(options.validated(), biped)
     degree = options.virtual_constraint_degree
     weights = _phase_weights(biped, options)
     built = _assembled(biped, symbolic, options, weights, compiled)
@@ -440,10 +454,19 @@ def _body(biped: Biped, symbolic: SymbolicWalker | None) -> tuple[GaitStages, LR
                                                                      LRUCache(MAX_ASSEMBLIES)))
 
 
+def with_human_class(options: GaitOptions, biped: Biped) -> GaitOptions:
+    """``options`` with the human cost's speed class picked, if it is the cost and none is given: the class of the
+    gait's dimensionless speed on ``biped`` (:func:`kneewalker.planning.human.speed_class_of`)."""
+    if options.cost != "human" or options.human_class is not None:
+        return options
+    speed = options.step_length / options.step_time / math.sqrt(9.81 * biped.body.leg_length)
+    return replace(options, human_class=speed_class_of(speed))
+
+
 def nlp_pieces(biped: Biped, options: GaitOptions) -> list[StageFunctions]:
     """The pieces the gait NLP of ``options`` is assembled from, in its stage order: segment, knot, clearance,
     boundary, then with virtual constraints theirs (and the zero-dynamics multiplier row if bounded)."""
-    return [stage.functions for stage in _pieces(pieces_of(biped), options.validated(),
+    return [stage.functions for stage in _pieces(pieces_of(biped), with_human_class(options.validated(), biped),
                                                  _phase_weights(biped, options)).values()]
 
 
@@ -453,7 +476,8 @@ def _phase_weights(biped: Biped, options: GaitOptions) -> np.ndarray | None:
 
 def _pieces(pieces: GaitStages, o: GaitOptions, weights: np.ndarray | None) -> dict[str, GaitStage]:
     """The stages of ``o``'s NLP by name, in assembly order."""
-    kinds = [pieces.segment(o.method, o.cost, o.torque_weight, o.smoothness_weight, o.friction),
+    human = (human_targets(o.human_class), o.human_weight) if o.cost == "human" else None
+    kinds = [pieces.segment(o.method, o.cost, o.torque_weight, o.smoothness_weight, o.friction, human),
              pieces.knot(o.friction), pieces.clearance(), pieces.boundary()]
     degree = o.virtual_constraint_degree
     if degree is not None:
@@ -487,6 +511,8 @@ def _assembled(biped: Biped, symbolic: SymbolicWalker | None, options: GaitOptio
     knots = layout.knots()
     impact = n_col + np.arange(8)
     segment_parameters = ca.vertcat(mesh.T, ca.repmat(step_time, 1, N), ca.MX(ca.DM.ones(1, N) / N))
+    if o.cost == "human":  # each segment's start, a fraction of the step: where the human curves are read
+        segment_parameters = ca.vertcat(segment_parameters, ca.horzcat(0, ca.cumsum(mesh)[:-1].T))
     placed = [(kinds["segment"], Stage(kinds["segment"].functions, layout.segment_variables(), segment_parameters)),
               (kinds["knot"], Stage(kinds["knot"].functions, knots)),
               (kinds["clearance"], Stage(kinds["clearance"].functions, knots[:NQ, 1:-1])),

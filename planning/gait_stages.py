@@ -24,6 +24,7 @@ import numpy as np
 
 from kneewalker.planning.collocation import Method, hermite_simpson_midpoint, segment_defects
 from kneewalker.planning.gait import Cost
+from kneewalker.planning.human import HumanTargets
 from kneewalker.planning.separable import StageFunctions
 from kneewalker.planning.symbolic_walker import SymbolicWalker
 from kneewalker.walker import Biped
@@ -147,6 +148,22 @@ def _multiplier_bounds(c: BoundsContext) -> Bounds:
     return {"zero-dynamics multiplier (log)": (-np.inf, math.log(c.options.max_zero_dynamics_multiplier or 1.0))}
 
 
+#: rad, the deviation from the human curves that costs as much as the torque scale does (the human cost's unit).
+HUMAN_SCALE = 0.1
+
+
+def _human_deviation(q, s, targets: HumanTargets):
+    """Mean squared deviation (in HUMAN_SCALE units) of the stance and swing legs' thigh angles and knee flexions
+    (relative q) from the class's mean curves, at step fraction ``s``: the stance leg follows the class's stance
+    (cycle 0 to foot-off), the swing leg its swing (foot-off to 1), phase-normalised."""
+    q_abs = ca.DM(A_MATRIX) @ q + ca.DM(OFFSET)
+    stance_c, swing_c = targets.foot_off * s, targets.foot_off + (1.0 - targets.foot_off) * s
+    walker = (-q_abs[1], q_abs[0] - q_abs[1], math.pi - q_abs[2], q_abs[3] - q_abs[2])
+    wanted = tuple(HumanTargets.value(curve, c, ca.cos, ca.sin)
+                   for c in (stance_c, swing_c) for curve in (targets.thigh, targets.knee))
+    return sum((a - b) ** 2 for a, b in zip(walker, wanted, strict=True)) / (4 * HUMAN_SCALE**2)
+
+
 def _split(z):
     return z[0:NQ], z[NQ:2 * NQ], z[2 * NQ:3 * NQ], z[3 * NQ:4 * NQ]
 
@@ -179,22 +196,25 @@ class GaitStages:
         return rows
 
     def segment(self, method: Method, cost: Cost, torque_weight: float, smoothness_weight: float,
-                friction: float | None) -> GaitStage:
+                friction: float | None, human: tuple[HumanTargets, float] | None = None) -> GaitStage:
         """One collocation segment: its defects, and for Hermite-Simpson its midpoint's dynamics,
         contact force, clearance and joint ranges; its share of the cost.
 
         Variables: first knot, last knot (and the midpoint's a, T). Parameters: the segment's width as a
-        fraction of the step, the step time (s), 1 / (number of segments).
+        fraction of the step, the step time (s), 1 / (number of segments), and with the human cost the segment's
+        start as a fraction of the step. ``human``: the class's targets and the weight of the human cost.
         """
-        functions = self._get(("segment", method, cost, torque_weight, smoothness_weight, friction),
-                              lambda: self._segment(method, cost, torque_weight, smoothness_weight, friction))
+        key = ("segment", method, cost, torque_weight, smoothness_weight, friction,
+               None if human is None else (human[0], float(human[1])))
+        functions = self._get(key, lambda: self._segment(method, cost, torque_weight, smoothness_weight, friction,
+                                                         human))
         return GaitStage("segment", functions, _segment_bounds)
 
-    def _segment(self, method, cost, torque_weight, smoothness_weight, friction) -> StageFunctions:
+    def _segment(self, method, cost, torque_weight, smoothness_weight, friction, human=None) -> StageFunctions:
         sw = self.symbolic
         hs = method == "hermite-simpson"
         w = ca.SX.sym("w", 2 * KNOT_SIZE + (MID_SIZE if hs else 0))
-        p = ca.SX.sym("p", 3)
+        p = ca.SX.sym("p", 3 if human is None else 4)
         fraction, step_time, per_segment = p[0], p[1], p[2]
         q0, v0, a0, u0 = _split(w[:KNOT_SIZE])
         q1, v1, a1, u1 = _split(w[KNOT_SIZE:2 * KNOT_SIZE])
@@ -228,6 +248,19 @@ class GaitStages:
         # Torque-rate penalty: without it the optimum hides impulsive motions in the last segments,
         # which no 10th-order polynomial can follow.
         objective = lagrangian + torque_weight * torque if cost == "lagrangian" else torque
+        if human is not None:
+            targets, weight = human
+            start = p[3]
+
+            def deviation(q, s):
+                return _human_deviation(q, s, targets)
+
+            end = start + fraction
+            if hs:  # Simpson's rule, as the torque cost
+                objective = objective + weight * fraction / 6.0 * (
+                    deviation(q0, start) + 4 * deviation(qm, start + fraction / 2) + deviation(q1, end))
+            else:
+                objective = objective + weight * fraction / 2.0 * (deviation(q0, start) + deviation(q1, end))
         return StageFunctions.of("segment", w, p, objective + rate_weight * rates, rows)
 
     def knot(self, friction: float | None) -> GaitStage:

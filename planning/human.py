@@ -216,6 +216,98 @@ def gait_profile(gait, biped: Biped, mapping: Mapping = "phase", speed_class: st
     return GaitProfile(norm.name, speed, mapping, angles, moments, gait_profile_score(angles), within)
 
 
-__all__ = ["GaitProfile", "JointComparison", "MAPPINGS", "MODEL_LIMITS", "NormativeClass", "PERCENT",
-           "SPEED_CLASSES", "compare_curves", "dimensionless_speed", "gait_profile", "gait_profile_score",
-           "normative_class", "speed_class_of", "stride_curves", "stride_times"]
+#: Harmonics of the Fourier series that stand for a class's mean curves in the planner's cost.
+HARMONICS = 10
+
+
+@dataclass(frozen=True)
+class HumanTargets:
+    """A class's mean thigh angle and knee flexion (rad) over the cycle as Fourier series in the cycle fraction c,
+    and its foot-off (fraction), for the planner's human-likeness cost (:meth:`value` works on numbers and on
+    CasADi expressions alike).
+
+    Attributes:
+        speed_class: the class.
+        thigh, knee: (1 + 2 HARMONICS,) coefficients: a0, then a_k, b_k of cos and sin(2 pi k c).
+        foot_off: the ipsilateral foot-off, fraction of the cycle.
+    """
+
+    speed_class: str
+    thigh: tuple[float, ...]
+    knee: tuple[float, ...]
+    foot_off: float
+
+    @staticmethod
+    def value(coefficients: tuple[float, ...], c, cos, sin):
+        """The series at cycle fraction ``c`` (``cos`` and ``sin`` numpy's or CasADi's)."""
+        total = coefficients[0]
+        for k in range(1, (len(coefficients) - 1) // 2 + 1):
+            angle = 2.0 * math.pi * k * c
+            total = total + coefficients[2 * k - 1] * cos(angle) + coefficients[2 * k] * sin(angle)
+        return total
+
+
+@functools.cache
+def human_targets(speed_class: str) -> HumanTargets:
+    """:class:`HumanTargets` of a class: least-squares Fourier fits of its mean curves (the cycle is periodic: its
+    100% point is its 0%)."""
+    norm = normative_class(speed_class)
+    c = PERCENT[:-1] / 100.0
+    columns = [np.ones_like(c)]
+    for k in range(1, HARMONICS + 1):
+        columns += [np.cos(2 * math.pi * k * c), np.sin(2 * math.pi * k * c)]
+    basis = np.column_stack(columns)
+    hip, pelvis = norm.angles["hip_flexion"][0], norm.angles["pelvic_anterior_tilt"][0]
+    fits = [np.linalg.lstsq(basis, np.radians(curve[:-1]), rcond=None)[0]
+            for curve in (hip - pelvis, norm.angles["knee_flexion"][0])]
+    return HumanTargets(speed_class, tuple(fits[0].tolist()), tuple(fits[1].tolist()), norm.foot_off)
+
+
+def torque_effort(gait) -> float:
+    """(N m)^2, the mean squared joint torque over the step: the integral of |T|^2 dt (trapezoid on the grid) over
+    the step time, the torque cost without its scaling."""
+    power = (np.asarray(gait.grid_T) ** 2).sum(axis=1)
+    return float(np.sum(0.5 * (power[1:] + power[:-1]) * np.diff(gait.grid_t)) / gait.step_time)
+
+
+@dataclass(frozen=True)
+class TradeoffPoint:
+    """One gait of :func:`human_tradeoff`: its weight, the gait, its gait profile scores (deg), its torque effort
+    ((N m)^2, :func:`torque_effort`) and its peak stance-knee torque per kg of body mass (N m/kg)."""
+
+    weight: float
+    gait: object
+    gps_phase: float
+    gps_time: float
+    torque_effort: float
+    peak_knee_per_kg: float
+
+
+def human_tradeoff(biped: Biped, weights, **options) -> list[TradeoffPoint]:
+    """What human-likeness costs: the gait planned at each ``weights`` of the human cost (0: the torque cost
+    alone), each warm-started from the one before, with ``options`` as :func:`kneewalker.planning.optimize_gait`'s.
+
+    Raises:
+        InvalidArgumentError: an empty or negative weight list (before any solve).
+    """
+    from kneewalker.planning.optimize import GaitPlanner, optimize_gait
+
+    weights = [float(w) for w in weights]
+    if not weights or any(not math.isfinite(w) or w < 0 for w in weights):
+        raise InvalidArgumentError(f"weights must be finite numbers >= 0, got {weights}")
+    planner = options.pop("planner", None) or GaitPlanner(biped)
+    out, guess = [], options.pop("initial_guess", None)
+    for weight in weights:
+        cost = {"cost": "human", "human_weight": weight} if weight > 0 else {"cost": "torque"}
+        gait = optimize_gait(biped, planner=planner, initial_guess=guess, **cost, **options)
+        guess = gait
+        phase, time_ = (gait_profile(gait, biped, m) for m in ("phase", "time"))
+        out.append(TradeoffPoint(weight, gait, phase.gps, time_.gps, torque_effort(gait),
+                                 float(np.abs(gait.grid_T[:, 1]).max() / biped.total_mass)))
+    return out
+
+
+__all__ = ["GaitProfile", "HumanTargets", "JointComparison", "MAPPINGS", "MODEL_LIMITS", "NormativeClass", "PERCENT",
+           "SPEED_CLASSES", "TradeoffPoint", "compare_curves", "dimensionless_speed", "gait_profile",
+           "gait_profile_score", "human_targets", "human_tradeoff", "normative_class", "speed_class_of",
+           "stride_curves", "stride_times", "torque_effort"]

@@ -124,6 +124,29 @@ def print_human_profile(gait, biped) -> None:
     print("  the model cannot match: " + "; ".join(phase.limits))
 
 
+def _human_tradeoff(args: argparse.Namespace, biped, guess) -> int:
+    """``gait --human-weights``: the gaits at each weight, a table and a figure of what human-likeness costs."""
+    from kneewalker.planning.human import human_tradeoff
+    from kneewalker.study.robustness import parse_range
+    from kneewalker.viz.plots import plot_human_tradeoff
+
+    weights = parse_range(args.human_weights.replace(" ", ""), "--human-weights", limit=50, allow_zero=True)
+    _output_file(args.output)
+    _progress(f"planning {len(weights)} gaits at human-cost weights {', '.join(f'{w:g}' for w in weights)} ...")
+    points = human_tradeoff(biped, weights, step_time=args.step_time, step_length=args.step_length,
+                            method=args.method, segments=args.segments, initial_guess=guess, fit=args.fit,
+                            refine=not args.no_refine, tolerance=args.tolerance)
+    print("weight   GPS phase   GPS time   torque effort    peak knee   replay error")
+    print("              deg         deg      (N m)^2       N m/kg        rad")
+    for p in points:
+        print(f"{p.weight:6g} {p.gps_phase:10.2f} {p.gps_time:10.2f} {p.torque_effort:12.1f} "
+              f"{p.peak_knee_per_kg:11.2f} {p.gait.checks.replay_error:12.1e}")
+        print(f"  wrote {p.gait.save(args.output.with_name(f'{args.output.stem}_w{p.weight:g}.json'))}")
+    figure = args.output.with_name(f"{args.output.stem}_human_tradeoff.png")
+    print(f"wrote {plot_human_tradeoff(points, figure)}")
+    return 0
+
+
 def _similar_defaults(args: argparse.Namespace, biped) -> None:
     """Fill a missing --step-length / --step-time from the default gait scaled to this body (and say so)."""
     from kneewalker.planning.gait_nlp import similar_step
@@ -154,9 +177,12 @@ def cmd_gait(args: argparse.Namespace) -> int:
     _output_file(args.plot, ".png")
     if args.step_lengths is not None or args.speeds is not None:
         return _gait_family(args, biped, guess)
+    if args.human_weights is not None:
+        return _human_tradeoff(args, biped, guess)
     _progress(f"optimizing: step time {args.step_time:.4g} s, step length {args.step_length:.4g} m, cost {args.cost}, "
               f"{args.method} with {args.segments} segments ...")
     gait = optimize_gait(biped, step_time=args.step_time, step_length=args.step_length, cost=args.cost,
+                         human_weight=args.human_weight,
                          method=args.method, segments=args.segments, initial_guess=guess, fit=args.fit,
                          refine=not args.no_refine, tolerance=args.tolerance,
                          passive_ankle=args.passive_ankle or args.hzd,
@@ -578,7 +604,15 @@ def build_parser() -> argparse.ArgumentParser:
                       help=f"foot-to-foot distance, m (default {DEFAULT_STEP_LENGTH} on the default walker, scaled "
                            "with the leg length on another)")
     gait.add_argument("--cost", choices=COSTS, default=defaults.cost,
-                      help="integral of |T|^2 (default) or the paper's integral of L^2 + torque regularization")
+                      help="integral of |T|^2 (default), the paper's integral of L^2 + torque regularization, or "
+                           "human: the torque cost plus the deviation from normative human curves (--human-weight)")
+    gait.add_argument("--human-weight", type=_number(float, validate.non_negative), default=defaults.human_weight,
+                      metavar="W", help=f"with --cost human, the weight of the deviation from the normative human "
+                                        f"curves added to the torque cost (default {defaults.human_weight:g})")
+    gait.add_argument("--human-weights", metavar="W,W,...",
+                      help="plan the gait at each weight of the human cost (0: the torque cost alone), print what "
+                           "human-likeness costs (gait profile score against torque effort and peak knee torque) and "
+                           "draw it beside -o; writes GAIT_w<weight>.json")
     gait.add_argument("--method", choices=METHODS, default=defaults.method,
                       help=f"collocation method (default {defaults.method})")
     gait.add_argument("--segments", type=_int_in(4, validate.MAX_SEGMENTS), default=defaults.segments,

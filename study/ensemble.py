@@ -25,7 +25,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from kneewalker.planning.gait import Fit
+from kneewalker.planning.gait import Cost, Fit
 from kneewalker.study.claims import AGREES, ANKLE_READINGS, CLAIM_KEYS, Claim, evaluate_claims
 from kneewalker.study.parallel import map_tasks
 from kneewalker.study.records import (
@@ -69,6 +69,8 @@ class StudyChoices:
         ankle_reading: the paper's "99" and "95" ankle limits as fractions of each controller's own unlimited peak
             ankle torque ("relative", the study's reading) or as N m ("absolute", as the paper wrote them).
         smc_epsilon: rad/s, SMC's boundary layer (the paper's 0.5).
+        cost: the gait's cost: "torque" (the study's) or "human" (the torque cost plus the deviation from normative
+            human curves, :mod:`kneewalker.planning.human`): whether the paper's claims hold on a human-like gait.
     """
 
     fit: Fit = "least-squares"
@@ -78,6 +80,7 @@ class StudyChoices:
     clock: Clock = "event"
     ankle_reading: AnkleReading = "relative"
     smc_epsilon: float = PAPER_SMC_EPSILON
+    cost: Cost = "torque"
 
     def validated(self) -> StudyChoices:
         """Check every field (InvalidArgumentError naming it)."""
@@ -91,6 +94,7 @@ class StudyChoices:
         validate.choice("clock", self.clock, CLOCKS)
         validate.choice("ankle_reading", self.ankle_reading, ANKLE_READINGS)
         validate.positive("smc_epsilon", self.smc_epsilon)
+        validate.choice("cost", self.cost, ("torque", "human"))
         return self
 
     def changes(self, base: StudyChoices | None = None) -> tuple[str, ...]:
@@ -102,6 +106,7 @@ class StudyChoices:
             "clock": lambda x: f"{x} clock",
             "ankle_reading": lambda x: "99 and 95 read as N m" if x == "absolute" else "99 and 95 read as % of peak",
             "smc_epsilon": lambda x: f"SMC boundary layer {x:g}",
+            "cost": lambda x: "human-like gait" if x == "human" else f"{x} cost",
         }
         return tuple(words[f.name](getattr(self, f.name)) for f in fields(self)
                      if getattr(self, f.name) != getattr(base, f.name))
@@ -112,9 +117,9 @@ class StudyChoices:
         return ", ".join(self.changes()) or "paper-faithful"
 
     @property
-    def gait_key(self) -> tuple[int, float]:
+    def gait_key(self) -> tuple[int, float, str]:
         """The choices the planned gait depends on (the fit is applied after the solve)."""
-        return self.segments, self.tolerance
+        return self.segments, self.tolerance, self.cost
 
 
 PAPER_FAITHFUL = StudyChoices()
@@ -122,7 +127,7 @@ PAPER_FAITHFUL = StudyChoices()
 #: two clocks, two readings of the ankle limits, two boundary layers.
 ALTERNATIVES: dict[str, tuple[Any, ...]] = {
     "fit": ("endpoints",), "segments": (16, 40), "tolerance": (2e-6,), "control_rate": (2000.0,),
-    "clock": ("fixed",), "ankle_reading": ("absolute",), "smc_epsilon": (0.1,),
+    "clock": ("fixed",), "ankle_reading": ("absolute",), "smc_epsilon": (0.1,), "cost": ("human",),
 }
 #: Choices whose alternatives are also combined with each other (full product).
 PRODUCT = ("fit", "segments")
@@ -328,15 +333,16 @@ class EnsembleResult:
 
 
 # ---------------------------------------------------------------------------------------------- the work
-def plan_gaits(urdf: str, segments: int, tolerance: float, backend: Backend = "auto") -> tuple[dict, dict]:
-    """The paper's gait and the passive-ankle HZD gait from a first mesh of ``segments`` refined to ``tolerance``
-    (rad), as gait dictionaries (a picklable task)."""
+def plan_gaits(urdf: str, segments: int, tolerance: float, cost: Cost = "torque", backend: Backend = "auto"
+               ) -> tuple[dict, dict]:
+    """The paper's gait (of ``cost``) and the passive-ankle HZD gait (the torque cost) from a first mesh of
+    ``segments`` refined to ``tolerance`` (rad), as gait dictionaries (a picklable task)."""
     from kneewalker.planning import DEFAULT_HZD_DEGREE, GaitOptions, optimize_gait
     from kneewalker.walker.biped import Biped
 
     biped = Biped.from_urdf(urdf)
     options = GaitOptions.similar(biped, segments=segments, tolerance=tolerance)
-    gait = optimize_gait(biped, options)
+    gait = optimize_gait(biped, options, cost=cost)
     hzd = optimize_gait(biped, options, passive_ankle=True, virtual_constraint_degree=DEFAULT_HZD_DEGREE)
     return gait.to_dict(), hzd.to_dict()
 
@@ -446,10 +452,11 @@ def run_ensemble(urdf: str | Path, design: Sequence[StudyChoices] | None = None,
     design = [c.validated() for c in design]
     keys = list(dict.fromkeys(c.gait_key for c in design))
     if progress:
-        progress(f"ensemble: planning {2 * len(keys)} gaits ({len(keys)} first meshes and tolerances, each with its "
-                 "passive-ankle gait)")
-    planned = map_tasks(plan_gaits, [{"urdf": str(urdf), "segments": s, "tolerance": tol, "backend": backend}
-                                     for s, tol in keys], workers=workers, scheduler=scheduler, pool=pool)
+        progress(f"ensemble: planning {2 * len(keys)} gaits ({len(keys)} first meshes, tolerances and costs, each "
+                 "with its passive-ankle gait)")
+    planned = map_tasks(plan_gaits, [{"urdf": str(urdf), "segments": s, "tolerance": tol, "cost": cost,
+                                      "backend": backend} for s, tol, cost in keys],
+                        workers=workers, scheduler=scheduler, pool=pool)
     gaits = dict(zip(keys, planned, strict=True))
     if progress:
         progress(f"ensemble: {len(design)} configurations x {4 * len(PAPER_CONTROLLERS) + 1} experiments")

@@ -39,14 +39,16 @@ CELLS_FORMAT = 2
 SETUP_FILE = "sweep-setup.json"
 
 
-def parse_range(text: str, name: str, limit: int = validate.MAX_CELLS) -> list[float]:
-    """``START:STOP:STEP`` (STOP included) or a comma list or one number -> finite positive values.
+def parse_range(text: str, name: str, limit: int = validate.MAX_CELLS, allow_zero: bool = False) -> list[float]:
+    """``START:STOP:STEP`` (STOP included) or a comma list or one number -> finite positive values (or
+    non-negative ones with ``allow_zero``).
 
     Raises:
         InvalidArgumentError: naming the option ``name`` and the text given; also when the range would
             hold more than ``limit`` values (checked before any list is built).
     """
-    usage = f"{name} must be START:STOP:STEP or a comma list of positive numbers, got {text!r}"
+    usage = (f"{name} must be START:STOP:STEP or a comma list of {'non-negative' if allow_zero else 'positive'} "
+             f"numbers, got {text!r}")
     try:
         if ":" in text:
             parts = [float(p) for p in text.split(":")]
@@ -67,7 +69,7 @@ def parse_range(text: str, name: str, limit: int = validate.MAX_CELLS) -> list[f
         raise
     except ValueError as exc:
         raise InvalidArgumentError(usage) from exc
-    if not values or not all(math.isfinite(x) and x > 0 for x in values):
+    if not values or not all(math.isfinite(x) and (x >= 0 if allow_zero else x > 0) for x in values):
         raise InvalidArgumentError(usage)
     return values
 

@@ -58,3 +58,25 @@ def test_the_default_gait_scores_as_measured_from_outside(biped, default_gait):
     # The stance knee carries about twice a person's: its moment peaks above 0.75 N m/kg, the class's below 0.1.
     knee = phase.moments[1]
     assert knee.walker.max() > 0.75 and knee.mean.max() < 0.1
+
+
+@pytest.mark.slow
+def test_the_human_cost_lowers_the_score_with_its_weight_and_keeps_the_walk(biped, planner):
+    """On the default body the score falls with the weight; at the default weight the gait is within the 8 deg
+    target, meets the replay tolerance, and CTM and SMC walk it."""
+    from kneewalker.planning import optimize_gait
+    from kneewalker.planning.human import human_tradeoff
+    from kneewalker.study.scenarios import make_controller
+    from kneewalker.walker import Simulator
+
+    points = human_tradeoff(biped, [0.0, 0.01, 0.03, 0.1], planner=planner)
+    scores = [p.gps_phase for p in points]
+    assert all(a > b for a, b in zip(scores, scores[1:], strict=False)), scores
+    efforts = [p.torque_effort for p in points]
+    assert all(a < b for a, b in zip(efforts, efforts[1:], strict=False)), efforts  # it costs torque
+    human = optimize_gait(biped, cost="human", planner=planner)
+    profile = gait_profile(human, biped, "phase")
+    assert profile.gps <= 8.0 and human.checks.replay_error <= 1e-5 and human.cost == "human"
+    for controller in ("ctm", "smc"):
+        walk = Simulator(biped, make_controller(controller, biped, human)).run(4)
+        assert walk.steps_completed == 4, (controller, walk.failure)

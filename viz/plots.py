@@ -346,3 +346,27 @@ def plot_gait_profile(profiles: dict, path: str | Path, title: str = "") -> Path
                  + ", ".join(f"{p.gps:.1f} deg ({m})" for m, p in profiles.items()), fontsize=10)
     fig.tight_layout(rect=(0, 0, 1, 0.96))
     return _save(fig, path)
+
+
+def plot_human_tradeoff(points, path: str | Path, title: str = "what human-likeness costs") -> Path:
+    """The gait profile score (deg, phase- and time-normalised) against the torque effort ((N m)^2) of gaits planned
+    at rising weights of the human cost, and the peak stance-knee torque per kg; ``points``:
+    :class:`kneewalker.planning.human.TradeoffPoint` s."""
+    fig = Figure(figsize=(10, 4))
+    effort = [p.torque_effort for p in points]
+    ax = fig.add_subplot(1, 2, 1)
+    ax.plot(effort, [p.gps_phase for p in points], "o-", label="phase-normalised")
+    ax.plot(effort, [p.gps_time for p in points], "s--", label="time-normalised")
+    for p in points:
+        ax.annotate(f"w={p.weight:g}", (p.torque_effort, p.gps_phase), fontsize=7, textcoords="offset points",
+                    xytext=(4, 4))
+    ax.set_xlabel("torque effort: mean |T|^2 over the step, (N m)^2")
+    ax.set_ylabel("gait profile score, deg (thigh, knee)")
+    ax.legend(fontsize=8)
+    ax = fig.add_subplot(1, 2, 2)
+    ax.plot([p.gps_phase for p in points], [p.peak_knee_per_kg for p in points], "o-")
+    ax.set_xlabel("gait profile score, phase-normalised, deg")
+    ax.set_ylabel("peak stance-knee torque, N m/kg")
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout(rect=(0, 0, 1, 0.94))
+    return _save(fig, path)
