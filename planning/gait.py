@@ -564,8 +564,9 @@ def _bounded_field(data: dict[str, Any], key: str, upper: float, unit: str) -> f
 
 
 @dataclass(frozen=True)
-class HumanLikeness:
-    """Gait figures to compare with human walking at the same cadence.
+class GaitExtremes:
+    """A gait's extreme angles and torques (for results.json; :mod:`kneewalker.planning.human` compares the whole
+    stride with human data).
 
     Attributes:
         hip_flexion_range: (max, min) thigh angle from the downward vertical over a
@@ -583,16 +584,8 @@ class HumanLikeness:
     peak_torque: tuple[float, float, float, float]
 
 
-#: Typical human figures for a slow walk (about 68 steps per minute), for the table.
-HUMAN_REFERENCE = {
-    "hip_flexion_range": (25.0, -12.0),
-    "peak_swing_knee": (55.0, 60.0),
-    "speed": (0.55, 0.75),
-}
-
-
-def human_likeness(gait: Gait) -> HumanLikeness:
-    """Compute :class:`HumanLikeness` of a gait from its polynomials."""
+def gait_extremes(gait: Gait) -> GaitExtremes:
+    """:class:`GaitExtremes` of a gait, from its polynomials (angles) and grid (torques)."""
     q, _, _ = gait.sample(np.linspace(0.0, gait.step_time, 201))
     stance_thigh = -q[:, 1]
     swing_thigh = np.pi - q[:, 2]
@@ -600,5 +593,5 @@ def human_likeness(gait: Gait) -> HumanLikeness:
     swing_knee = np.degrees(q[:, 3] - q[:, 2])
     stance_knee = np.degrees(q[:, 0] - q[:, 1])
     peak = np.abs(gait.grid_T).max(axis=0)
-    return HumanLikeness((float(hip.max()), float(hip.min())), float(swing_knee.max()), float(stance_knee.max()),
-                         gait.walking_speed, tuple(float(x) for x in peak))  # type: ignore[arg-type]
+    return GaitExtremes((float(hip.max()), float(hip.min())), float(swing_knee.max()), float(stance_knee.max()),
+                        gait.walking_speed, tuple(float(x) for x in peak))  # type: ignore[arg-type]

@@ -172,7 +172,7 @@ def render_report(results: dict[str, Any]) -> str:
     human = g.get("human_profile")
     if human:
         p = human["phase"]
-        lines += [f"Against normative human curves (Schwartz, Rozumalski and Trost 2008, class "
+        lines += [f"Against normative human curves (Schwartz, Rozumalski and Trost, J. Biomech., class "
                   f"'{p['speed_class'].replace('_', ' ')}', dimensionless speed {p['speed']:.2f}): gait profile score "
                   f"{human['time']['gps']:.1f} deg time-normalised and {p['gps']:.1f} deg phase-normalised (thigh and "
                   f"knee; RMS per curve, phase-normalised: thigh {p['rms']['thigh']:.1f} deg, knee "
@@ -497,7 +497,7 @@ def reproduce(out_dir: str | Path, settings: StudySettings | None = None, *, urd
         **overrides: fields of :class:`StudySettings` to change (``steps=2``, ``ensemble=[...]``...).
     """
     from kneewalker.planning import GaitOptions, optimize_gait
-    from kneewalker.planning.gait import human_likeness
+    from kneewalker.planning.gait import gait_extremes
     from kneewalker.planning.human import MAPPINGS, gait_profile
 
     unknown = sorted(set(overrides) - {f.name for f in fields(StudySettings)})
@@ -523,7 +523,7 @@ def reproduce(out_dir: str | Path, settings: StudySettings | None = None, *, urd
         gait.save(out / "gait.json")
         payload = Payload.of(biped, gait, backend, clock)
         checks = gait.checks
-        h = human_likeness(gait)
+        h = gait_extremes(gait)
         profiles = {m: gait_profile(gait, biped, m) for m in MAPPINGS}
         results: dict[str, Any] = {
             "format": "kneewalker-reproduce", "version": 1,
