@@ -17,6 +17,7 @@ from kneewalker.control.gains import switching_gains
 from kneewalker.control.hybrid_zero_dynamics import HybridZeroDynamics
 from kneewalker.control.sampled import SampledTrajectory
 from kneewalker.control.sliding_mode import SlidingMode, regulated_eta, saturation
+from kneewalker.control.super_twisting import SuperTwistingHZD, levant_gains
 from kneewalker.control.torque_qp import TorqueQP
 from kneewalker.control.zero_dynamics import ZeroDynamicsOrbit, zero_dynamics_orbit
 
@@ -35,10 +36,12 @@ __all__ = [
     "Reference",
     "SampledTrajectory",
     "SlidingMode",
+    "SuperTwistingHZD",
     "TorqueQP",
     "Trajectory",
     "ZeroDynamicsOrbit",
     "desired_state",
+    "levant_gains",
     "pd_gains",
     "regulated_eta",
     "saturation",

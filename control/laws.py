@@ -22,7 +22,8 @@ from kneewalker.walker.virtual_constraints import bezier
 #: The operations the laws need, for numpy arrays.
 NUMPY = SimpleNamespace(abs=np.abs, minimum=np.minimum, maximum=np.maximum, where=np.where, expm1=np.expm1,
                         solve=np.linalg.solve, stack=lambda columns: np.column_stack(columns),
-                        vector=lambda entries: np.array(entries, dtype=float), dot=np.dot, outer=np.outer)
+                        vector=lambda entries: np.array(entries, dtype=float), dot=np.dot, outer=np.outer,
+                        sign=np.sign, sqrt=np.sqrt)
 
 
 def casadi_ops() -> SimpleNamespace:
@@ -31,7 +32,8 @@ def casadi_ops() -> SimpleNamespace:
 
     return SimpleNamespace(abs=ca.fabs, minimum=ca.fmin, maximum=ca.fmax, where=ca.if_else, expm1=ca.expm1,
                            solve=ca.solve, stack=lambda columns: ca.horzcat(*columns),
-                           vector=lambda entries: ca.vertcat(*entries), dot=ca.dot, outer=lambda a, b: a @ b.T)
+                           vector=lambda entries: ca.vertcat(*entries), dot=ca.dot, outer=lambda a, b: a @ b.T,
+                           sign=ca.sign, sqrt=ca.sqrt)
 
 
 def pd_reference_acceleration(q, v, qd, vd, ad, Kp, Kd):
@@ -147,11 +149,8 @@ def mass_matrix(ops, inverse_dynamics, q):
     return ops.stack([inverse_dynamics(q, zero, unit[:, k]) - gravity for k in range(q.shape[0])])
 
 
-def hybrid_zero_dynamics_law(ops, inverse_dynamics, q, v, qd, vd, ad, state, elapsed, params):
-    """Input-output linearization of the virtual constraints (see :mod:`kneewalker.control.hybrid_zero_dynamics`).
-
-    The reference (qd, vd, ad) is not used: the law depends on the state alone. Memoryless.
-    """
+def _virtual_constraint_terms(ops, inverse_dynamics, q, v, params):
+    """y, dy/dt, h''(s) s_dot^2 and the decoupling (J M^-1 B_a, J M^-1 (C v + G)) of the virtual constraints."""
     c, H, alpha, span = params["c"], params["H"], params["alpha"], params["span"]
     s = (ops.dot(c, q) - params["theta_start"]) / span
     s_dot = ops.dot(c, v) / span
@@ -159,11 +158,33 @@ def hybrid_zero_dynamics_law(ops, inverse_dynamics, q, v, qd, vd, ad, state, ela
     y = H @ q - h
     dy = H @ v - dh * s_dot
     J = H - ops.outer(dh, c) / span  # dy/dq: y'' = J a - h''(s) s_dot^2
-    wanted = ddh * s_dot**2 - params["Kp"] * y - params["Kd"] * dy
     M = mass_matrix(ops, inverse_dynamics, q)
     bias = inverse_dynamics(q, v, 0 * q)  # C v + G
-    B_a = params["B_a"]
-    M_inv_B = ops.solve(M, B_a)
-    M_inv_bias = ops.solve(M, bias)
-    u = ops.solve(J @ M_inv_B, wanted + J @ M_inv_bias)
+    return y, dy, ddh * s_dot**2, J @ ops.solve(M, params["B_a"]), J @ ops.solve(M, bias)
+
+
+def super_twisting_law(ops, inverse_dynamics, q, v, qd, vd, ad, state, elapsed, params):
+    """Second-order sliding mode on the virtual constraints (super-twisting, Levant 1993).
+
+    ``sigma = y' + lam y``; the outputs' acceleration is asked to be ``y'' = -lam y' + w`` with the continuous
+    ``w = -k1 |sigma|^(1/2) sign(sigma) + z`` and ``z' = -k2 sign(sigma)`` (``state`` is z, integrated by the
+    rectangle rule over ``elapsed``): sigma and sigma' reach 0 in finite time against a model error whose effect
+    on sigma' has a bounded rate, and then y decays at the rate lam. The same decoupling as
+    :func:`hybrid_zero_dynamics_law`; the passive joints' torque is exactly 0.
+    """
+    y, dy, drift, decoupling, bias = _virtual_constraint_terms(ops, inverse_dynamics, q, v, params)
+    sigma = dy + params["lam"] * y
+    z = state - params["k2"] * ops.sign(sigma) * elapsed
+    w = -params["k1"] * ops.sqrt(ops.abs(sigma)) * ops.sign(sigma) + z
+    u = ops.solve(decoupling, drift - params["lam"] * dy + w + bias)
+    return params["S"] @ u, z
+
+
+def hybrid_zero_dynamics_law(ops, inverse_dynamics, q, v, qd, vd, ad, state, elapsed, params):
+    """Input-output linearization of the virtual constraints (see :mod:`kneewalker.control.hybrid_zero_dynamics`).
+
+    The reference (qd, vd, ad) is not used: the law depends on the state alone. Memoryless.
+    """
+    y, dy, drift, decoupling, bias = _virtual_constraint_terms(ops, inverse_dynamics, q, v, params)
+    u = ops.solve(decoupling, drift - params["Kp"] * y - params["Kd"] * dy + bias)
     return params["S"] @ u, state

@@ -20,7 +20,13 @@ from kneewalker.planning.collocation import METHODS
 from kneewalker.planning.gait import FITS
 from kneewalker.planning.gait_nlp import COSTS, GaitOptions
 from kneewalker.planning.reach import NEAR_REACH, pinned
-from kneewalker.study.scenarios import ALL_CONTROLLERS, CONTROLLER_NAMES, CONTROLLERS, HZD, passive_ankle_constraints
+from kneewalker.study.scenarios import (
+    ALL_CONTROLLERS,
+    CONTROLLER_NAMES,
+    CONTROLLERS,
+    PASSIVE_CONTROLLERS,
+    passive_ankle_constraints,
+)
 from kneewalker.walker import validate
 from kneewalker.walker.defaults import DEFAULT_STEP_LENGTH, DEFAULT_STEP_TIME
 from kneewalker.walker.errors import InvalidArgumentError, WalkerError
@@ -349,7 +355,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     plant = Biped.from_urdf(args.plant_urdf) if args.plant_urdf else None
     _output_file(args.output)
     _output_file(args.plot, ".png")
-    hzd = args.controller == HZD
+    hzd = args.controller in PASSIVE_CONTROLLERS
     gait = load_or_plan_gait(args.gait, biped, hzd=hzd)
     if hzd:
         passive_ankle_constraints(gait)  # before any walking: a gait HZD cannot use is an argument error
@@ -434,7 +440,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if cells > validate.MAX_CELLS:
         raise InvalidArgumentError(f"the map would have {cells} cells, more than the {validate.MAX_CELLS} allowed")
     biped = _biped(args)
-    gait = load_or_plan_gait(args.gait, biped, hzd=HZD in controllers)
+    gait = load_or_plan_gait(args.gait, biped, hzd=any(c in PASSIVE_CONTROLLERS for c in controllers))
     where = f"Dask scheduler {args.scheduler}" if args.scheduler else f"{args.workers or 'all'} local worker(s)"
     result = sweep(Payload.of(biped, gait, args.backend, args.clock), controllers=controllers, ankle_limits=limits,
                    mass_scales=scales, steps=args.steps, out_dir=args.output, workers=args.workers,
@@ -652,7 +658,8 @@ def build_parser() -> argparse.ArgumentParser:
                                                "for hzd the default `gait --hzd` gait)")
     sim.add_argument("--controller", choices=ALL_CONTROLLERS, required=True,
                      help="ctm: computed torque; smc: integral sliding mode; qp: torque-limited QP; hzd: hybrid zero "
-                          "dynamics, the ankle passive (needs a gait from `kneewalker gait --hzd`)")
+                          "dynamics, the ankle passive (needs a gait from `kneewalker gait --hzd`); hzd-smc: a "
+                          "second-order (super-twisting) sliding mode on the same virtual constraints")
     sim.add_argument("--steps", type=STEPS, default=4, help=f"steps to walk, 1 to {validate.MAX_STEPS} (default 4)")
     sim.add_argument("--ankle-limit", type=LIMIT, metavar="X", help="ankle torque limit, N m")
     sim.add_argument("--torque-limits", metavar="a,b,c,d",

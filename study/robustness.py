@@ -24,7 +24,12 @@ import numpy as np
 
 from kneewalker.study.parallel import Job, Payload, run_jobs
 from kneewalker.study.records import Outcome
-from kneewalker.study.scenarios import ALL_CONTROLLERS, CONTROLLER_SETTINGS, HZD, passive_ankle_constraints
+from kneewalker.study.scenarios import (
+    ALL_CONTROLLERS,
+    CONTROLLER_SETTINGS,
+    PASSIVE_CONTROLLERS,
+    passive_ankle_constraints,
+)
 from kneewalker.walker import validate
 from kneewalker.walker.biped import Biped
 from kneewalker.walker.errors import DataFileError, InvalidArgumentError
@@ -193,7 +198,7 @@ def sweep(payload: Payload, *, controllers: Sequence[str], ankle_limits: Sequenc
     for c in controllers:
         if c not in ALL_CONTROLLERS:
             raise InvalidArgumentError(f"controllers must be among {', '.join(ALL_CONTROLLERS)}; got {c!r}")
-    if HZD in controllers:
+    if any(c in PASSIVE_CONTROLLERS for c in controllers):
         from kneewalker.planning import Gait
 
         passive_ankle_constraints(Gait.from_dict(payload.gait))

@@ -10,6 +10,7 @@ import numpy as np
 
 from kneewalker.control import ComputedTorque, SlidingMode, TorqueQP
 from kneewalker.control.hybrid_zero_dynamics import HybridZeroDynamics
+from kneewalker.control.super_twisting import SuperTwistingHZD
 from kneewalker.study.records import PAPER_SMC_EPSILON
 from kneewalker.walker.biped import Biped
 from kneewalker.walker.defaults import DEFAULT_CONTROL_RATE
@@ -23,8 +24,13 @@ from kneewalker.walker.virtual_constraints import VirtualConstraints
 CONTROLLERS = ("ctm", "smc", "qp")
 #: Hybrid zero dynamics: the passive-ankle controller (it needs a gait with virtual constraints).
 HZD = "hzd"
-ALL_CONTROLLERS = (*CONTROLLERS, HZD)
-CONTROLLER_NAMES = {"ctm": "computed torque", "smc": "sliding mode", "qp": "torque QP", HZD: "hybrid zero dynamics"}
+#: The second-order (super-twisting) sliding mode on the same virtual constraints.
+HZD_SMC = "hzd-smc"
+#: The controllers of a passive-ankle gait with virtual constraints.
+PASSIVE_CONTROLLERS = (HZD, HZD_SMC)
+ALL_CONTROLLERS = (*CONTROLLERS, *PASSIVE_CONTROLLERS)
+CONTROLLER_NAMES = {"ctm": "computed torque", "smc": "sliding mode", "qp": "torque QP", HZD: "hybrid zero dynamics",
+                    HZD_SMC: "second-order sliding mode on the virtual constraints"}
 #: The paper's gains of each controller (section III), as :func:`make_controller` sets them; HZD's output
 #: dynamics as fast as CTM's error dynamics.
 CONTROLLER_SETTINGS = {
@@ -32,6 +38,9 @@ CONTROLLER_SETTINGS = {
     "smc": {"omega_n": 15.0, "epsilon": PAPER_SMC_EPSILON, "eta_c": 1.0, "K": [21.0, 16.0, 5.0, 5.0]},
     "qp": {"omega_n": 40.0},
     HZD: {"omega_n": 40.0},
+    # Levant's rule for a perturbation rate of 2000 1/s^3: k1 = 1.5 sqrt(L), k2 = 1.1 L; chosen by hand like the
+    # paper's SMC gains, as the smallest decade that keeps the constraints within 1.2e-3 rad on plants at 80-120%.
+    HZD_SMC: {"lam": 40.0, "L": 2000.0},
 }
 #: N m: the largest ankle torque a gait's grid may hold and still count as a passive-ankle gait.
 PASSIVE_ANKLE_TOLERANCE = 1e-9
@@ -56,7 +65,8 @@ def make_controller(kind: str, biped: Biped, gait, *, omega_n: float | None = No
 
     Args:
         kind: "ctm" (omega_n 40 rad/s), "smc" (omega_n 15, eps 0.5, eta_c 1, K 21/16/5/5), "qp"
-            (computed torque with a box QP on the torques, omega_n 40) or "hzd" (hybrid zero dynamics on
+            (computed torque with a box QP on the torques, omega_n 40), "hzd-smc" (super-twisting on the virtual
+            constraints, lam 40, L 2000) or "hzd" (hybrid zero dynamics on
             the gait's virtual constraints, output omega_n 40, the ankle passive).
         biped: the controller's model (not necessarily the plant).
         gait: the reference (a :class:`kneewalker.planning.Gait`).
@@ -78,6 +88,8 @@ def make_controller(kind: str, biped: Biped, gait, *, omega_n: float | None = No
         return TorqueQP(dynamics, gait, torque_limits=torque_limits, **settings)
     if kind == HZD:
         return HybridZeroDynamics(dynamics, passive_ankle_constraints(gait), reference=gait, **settings)
+    if kind == HZD_SMC:
+        return SuperTwistingHZD(dynamics, passive_ankle_constraints(gait), reference=gait, **settings)
     raise InvalidArgumentError(f"controller must be one of {', '.join(ALL_CONTROLLERS)}; got {kind!r}")
 
 
