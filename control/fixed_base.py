@@ -17,6 +17,7 @@ import pinocchio as pin
 
 from kneewalker.control.pinocchio_dynamics import require_fixed_base
 from kneewalker.walker.errors import InvalidArgumentError, NonFiniteError
+from kneewalker.walker.validate import start_state
 
 
 @dataclass(frozen=True)
@@ -113,12 +114,7 @@ class FixedBaseSimulator:
         if not (isinstance(duration, int | float) and math.isfinite(duration) and duration > 0):
             raise InvalidArgumentError(f"duration must be a positive number of s, got {duration!r}")
         reference = getattr(self.controller, "reference", None)
-        if q0 is None or v0 is None:
-            if reference is None:
-                raise InvalidArgumentError("q0 and v0 are needed when the controller has no reference")
-            start_q, start_v = reference.start_state()
-            q0 = start_q if q0 is None else q0
-            v0 = start_v if v0 is None else v0
+        q0, v0 = start_state(reference, q0, v0)
         nv = self.plant.nv
         q, v = (np.asarray(x, dtype=float).reshape(-1).copy() for x in (q0, v0))
         if q.shape != (nv,) or v.shape != (nv,) or not (np.isfinite(q).all() and np.isfinite(v).all()):

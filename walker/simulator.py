@@ -259,13 +259,7 @@ class Simulator:
         """
         steps = validate.int_in("steps", steps, 1, validate.MAX_STEPS)
         controller = self.controller
-        reference = controller.reference
-        if q0 is None or v0 is None:
-            if reference is None:
-                raise InvalidArgumentError("q0 and v0 are required when the controller has no reference")
-            q_start, v_start = reference.start_state()
-            q0 = q_start if q0 is None else q0
-            v0 = v_start if v0 is None else v0
+        q0, v0 = validate.start_state(controller.reference, q0, v0)
         q, v = coordinates.to_relative(validate.vector("q0", q0, 4), validate.vector("v0", v0, 4))
         run = _Run(self, steps)
         built = time.perf_counter()

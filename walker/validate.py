@@ -130,3 +130,18 @@ def positive_int(name: str, value: object) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or int(value) < 1:
         raise InvalidArgumentError(f"{name} must be a whole number >= 1, got {value!r}")
     return int(value)
+
+
+def start_state(reference: object, q0: object, v0: object) -> tuple[object, object]:
+    """(q0, v0), each defaulting to the ``reference``'s ``start_state()`` where None (a run's start).
+
+    Raises:
+        InvalidArgumentError: a default is needed and there is no reference.
+    """
+    if q0 is None or v0 is None:
+        if reference is None:
+            raise InvalidArgumentError("q0 and v0 are required when the controller has no reference")
+        q_start, v_start = reference.start_state()
+        q0 = q_start if q0 is None else q0
+        v0 = v_start if v0 is None else v0
+    return q0, v0
