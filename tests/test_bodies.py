@@ -151,3 +151,15 @@ def test_the_visuals_follow_the_foot_radius(biped, tmp_path, radius):
         assert discs and all(v.origin[2, 3] == pytest.approx(centre) and v.geometry.cylinder.radius == radius
                              for v in discs)
         assert all(v.origin[2, 3] - v.geometry.box.size[2] / 2 == pytest.approx(centre) for v in boxes)
+
+
+def test_a_first_compile_is_reported_and_left_out_of_the_real_time_factor(biped, default_gait, capsys):
+    from kneewalker.study.cli import print_metrics
+
+    result = Simulator(biped, ComputedTorque(biped.dynamics_model(), default_gait)).run(1)
+    assert result.info["setup_seconds"] >= 0.0
+    slow = SimResult(**{**result.__dict__, "info": {**result.info, "setup_seconds": 4.2}})
+    print_metrics(slow)
+    line = capsys.readouterr().out.strip().splitlines()[-1]
+    assert "4.2 s to build the compiled closed loop" in line
+    assert f"real-time factor: {slow.metrics().real_time_factor:.1f}x" in line
