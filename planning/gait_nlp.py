@@ -95,8 +95,21 @@ class JointRanges:
 
 
 @functools.cache
+def _default_body() -> tuple[float, float]:
+    """(leg length m, total mass kg) of the default walker."""
+    body = Biped.default()
+    return body.body.leg_length, body.total_mass
+
+
 def _default_leg_length() -> float:
-    return Biped.default().body.leg_length
+    return _default_body()[0]
+
+
+def human_weight_scale(biped: Biped) -> float:
+    """How the human cost's weight is scaled on ``biped`` so that the trade-off does not depend on its size: torques
+    scale with m g L under dynamic similarity, so the torque cost with (m L)^2; 1 on the default walker."""
+    leg, mass = _default_body()
+    return (biped.total_mass * biped.body.leg_length / (mass * leg)) ** 2
 
 
 def similar_step(biped: Biped) -> tuple[float, float]:
@@ -140,7 +153,9 @@ class GaitOptions:
             mean squared deviation of both legs' thigh angles and knee flexions, phase-normalised, in units of
             0.1 rad) added to the torque cost. The default 0.03 brings the default gait's phase-normalised gait
             profile score from 9.3 to 5.1 deg at 1.12x the torque effort; much more asks for motions the 10th-order
-            polynomials cannot follow (at 1, a fit impact mismatch of 6.4 and tracked peaks of 935 N m).
+            polynomials cannot follow (at 1, a fit impact mismatch of 6.4 and tracked peaks of 935 N m). On another
+            body the weight is scaled by (m L)^2 against the default walker's (:func:`human_weight_scale`), as the
+            torque cost scales under dynamic similarity.
         human_class: the normative speed class of that cost (:data:`kneewalker.planning.human.SPEED_CLASSES`);
             None: the class of the gait's dimensionless speed.
         refine: refine the mesh until every segment replays within ``tolerance`` with the numeric walker.
@@ -476,7 +491,8 @@ def _phase_weights(biped: Biped, options: GaitOptions) -> np.ndarray | None:
 
 def _pieces(pieces: GaitStages, o: GaitOptions, weights: np.ndarray | None) -> dict[str, GaitStage]:
     """The stages of ``o``'s NLP by name, in assembly order."""
-    human = (human_targets(o.human_class), o.human_weight) if o.cost == "human" else None
+    human = (human_targets(o.human_class), o.human_weight * human_weight_scale(pieces.symbolic.biped)) \
+        if o.cost == "human" else None
     kinds = [pieces.segment(o.method, o.cost, o.torque_weight, o.smoothness_weight, o.friction, human),
              pieces.knot(o.friction), pieces.clearance(), pieces.boundary()]
     degree = o.virtual_constraint_degree
