@@ -328,16 +328,16 @@ class Simulator:
                                                           p.kin[2])
             event = ~torque_ok | ~finite | touchdown | knee | scuff | fall | late
             first = int(event.argmax())
-            events = (first,) if event[first] else ()
-            last = first if events else n - 1
+            hit = bool(event[first])
+            last = first if hit else n - 1
             last = min(last, trace.capacity - trace.n - 1)
             m = last + (1 if torque_ok[last] else 0)  # a non-finite torque is not applied, nor recorded
             q_abs, v_abs = coordinates.to_absolute(before[:4, :m].T, before[4:, :m].T)
-            trace.add_many(p.times[:m], run.step, run.x_offset, q_abs, v_abs, p.T[:, :m].T,
-                           q_abs if ref_q is None else p.qd[:, :m].T, p.contact[:, :m].T)
+            trace.add_many(p.times[:m], run.step, run.x_offset, q_abs, v_abs, p.T[:, :m].T, p.qd[:, :m].T,
+                           p.contact[:, :m].T)
             run.saturated += int(p.clipped[:m].sum())
             k = last
-            if not events or k != events[0]:
+            if not hit or k != first:
                 x, run.t, height = p.X[:, k].copy(), float(p.times[k + 1]), float(p.kin[0, k])
                 stepper.accept(k)
                 continue
@@ -454,7 +454,7 @@ class _Periods:
         X: (8, n) state (q, v) after each period.
         T: (4, n) N m, the torques applied (after the limits).
         contact: (2, n) N, the stance contact force (tangential, normal) at each period's start.
-        qd: (4, n) rad, the reference's absolute angles at each period's start.
+        qd: (4, n) rad, the reference's absolute angles at each period's start (the state's own without a reference).
         kin: (3, n) swing-foot height (m), its lead over the stance foot (m) and the hip height (m) after each.
         clipped: (n,) whether the limits clipped the commanded torques.
         torque_ok, finite: (n,) whether each period's torques, and the state after it, are finite.
@@ -480,7 +480,6 @@ class _PythonPeriods:
     """One control period at a time: the controller object, then RK4 on Pinocchio's rolling dynamics."""
 
     def __init__(self, sim: Simulator):
-        self.sim = sim
         self.controller = sim.controller
         reference = self.controller.reference
         self.ref_q = reference.q if reference is not None else None
