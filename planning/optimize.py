@@ -178,18 +178,15 @@ class GaitPlanner:
         tolerance, refine, max_iter = options.tolerance, options.refine, options.max_iter
         reach = self.require_reach(options.step_length, options.joint_ranges)
         t_start = time.perf_counter()
-        total = passes = 0
-        history: list[int] = []  # segments and IPOPT iterations of every pass
-        iterations: list[int] = []
+        passes = 0
+        solved: list[Gait] = []  # every pass's gait, for the report's segments and IPOPT iterations
         if options.virtual_constraint_degree is not None and initial_guess is None:
             # The constrained problem has little freedom and IPOPT does not find it from the generic
             # guess: start from the unconstrained passive-ankle gait, and refine the mesh on that
             # cheaper problem first.
             initial_guess = self._solve_once(replace(options, virtual_constraint_degree=None,
                                                      max_zero_dynamics_multiplier=None), None, max_iter, "cold")
-            total += initial_guess.solver.iterations
-            history.append(initial_guess.segments)
-            iterations.append(initial_guess.solver.iterations)
+            solved.append(initial_guess)
             if refine and initial_guess.checks.replay_error > tolerance:
                 mesh = self._refined(initial_guess, tolerance)
                 if len(mesh) <= validate.MAX_SEGMENTS:
@@ -209,9 +206,7 @@ class GaitPlanner:
         near_reach = pinned(options.step_length, reach)
         first = "cold" if initial_guess is None or near_reach else "continuation"
         gait = self._solve_once(options, initial_guess, max_iter, first)
-        total += gait.solver.iterations
-        history.append(gait.segments)
-        iterations.append(gait.solver.iterations)
+        solved.append(gait)
         # The first pass converged from the guess as a warm restart: the gait continues its guess's branch (with
         # virtual constraints and no guess, the guess is the unconstrained gait solved first).
         continued = first == "continuation" and not gait.solver.warm_failed
@@ -231,15 +226,15 @@ class GaitPlanner:
             # The same problem on a new mesh: a restart with a smaller barrier parameter than a continuation's.
             # Once it has failed for this gait, the later passes start with the cold settings.
             gait = self._solve_once(options, gait, max_iter, restart)
-            total += gait.solver.iterations
-            history.append(gait.segments)
-            iterations.append(gait.solver.iterations)
+            solved.append(gait)
             if gait.solver.warm_failed:
                 restart = "cold"
             passes += 1
+        iterations = [g.solver.iterations for g in solved]
         gait.solver = replace(gait.solver, refinements=passes, replay_tolerance=tolerance if refine else None,
-                              mesh=gait.mesh.tolist(), pass_segments=history, pass_iterations=iterations,
-                              iterations_total=total, total_seconds=time.perf_counter() - t_start,
+                              mesh=gait.mesh.tolist(), pass_segments=[g.segments for g in solved],
+                              pass_iterations=iterations, iterations_total=sum(iterations),
+                              total_seconds=time.perf_counter() - t_start,
                               passive_ankle=options.passive_ankle, touchdown_reach=reach, continued=continued)
         return gait
 
