@@ -587,11 +587,8 @@ class GaitExtremes:
 def gait_extremes(gait: Gait) -> GaitExtremes:
     """:class:`GaitExtremes` of a gait, from its polynomials (angles) and grid (torques)."""
     q, _, _ = gait.sample(np.linspace(0.0, gait.step_time, 201))
-    stance_thigh = -q[:, 1]
-    swing_thigh = np.pi - q[:, 2]
-    hip = np.degrees(np.concatenate([stance_thigh, swing_thigh]))
-    swing_knee = np.degrees(q[:, 3] - q[:, 2])
-    stance_knee = np.degrees(q[:, 0] - q[:, 1])
+    stance_thigh, stance_knee, swing_thigh, swing_knee = (np.degrees(a) for a in coordinates.leg_angles(q.T))
+    hip = np.concatenate([stance_thigh, swing_thigh])
     peak = np.abs(gait.grid_T).max(axis=0)
     return GaitExtremes((float(hip.max()), float(hip.min())), float(swing_knee.max()), float(stance_knee.max()),
                         gait.walking_speed, tuple(float(x) for x in peak))  # type: ignore[arg-type]

@@ -58,7 +58,7 @@ from kneewalker.planning.gait_stages import (
     GaitStages,
     hip_phase_weights,
 )
-from kneewalker.planning.human import SPEED_CLASSES, human_targets, speed_class_of
+from kneewalker.planning.human import SPEED_CLASSES, froude_speed, human_targets, speed_class_of
 from kneewalker.planning.native_stages import NATIVE
 from kneewalker.planning.reach import pose_bounds
 from kneewalker.planning.separable import SeparableNLP, Stage, StageFunctions, assemble
@@ -101,10 +101,6 @@ def _default_body() -> tuple[float, float]:
     return body.body.leg_length, body.total_mass
 
 
-def _default_leg_length() -> float:
-    return _default_body()[0]
-
-
 def human_weight_scale(biped: Biped) -> float:
     """How the human cost's weight is scaled on ``biped`` so that the trade-off does not depend on its size: torques
     scale with m g L under dynamic similarity, so the torque cost with (m L)^2; 1 on the default walker."""
@@ -114,7 +110,7 @@ def human_weight_scale(biped: Biped) -> float:
 
 def similar_step(biped: Biped) -> tuple[float, float]:
     """(step length m, step time s) of the default gait scaled to ``biped``'s leg by dynamic similarity."""
-    ratio = biped.body.leg_length / _default_leg_length()
+    ratio = biped.body.leg_length / _default_body()[0]
     return DEFAULT_STEP_LENGTH * ratio, DEFAULT_STEP_TIME * math.sqrt(ratio)
 
 
@@ -474,7 +470,7 @@ def with_human_class(options: GaitOptions, biped: Biped) -> GaitOptions:
     gait's dimensionless speed on ``biped`` (:func:`kneewalker.planning.human.speed_class_of`)."""
     if options.cost != "human" or options.human_class is not None:
         return options
-    speed = options.step_length / options.step_time / math.sqrt(9.81 * biped.body.leg_length)
+    speed = froude_speed(options.step_length / options.step_time, biped)
     return replace(options, human_class=speed_class_of(speed))
 
 

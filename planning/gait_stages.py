@@ -27,7 +27,7 @@ from kneewalker.planning.gait import Cost
 from kneewalker.planning.human import HumanTargets
 from kneewalker.planning.separable import StageFunctions
 from kneewalker.planning.symbolic_walker import SymbolicWalker
-from kneewalker.walker import Biped
+from kneewalker.walker import Biped, coordinates
 from kneewalker.walker.coordinates import A_MATRIX, OFFSET
 from kneewalker.walker.fingerprint import body_fingerprint
 from kneewalker.walker.virtual_constraints import bezier
@@ -158,7 +158,7 @@ def _human_deviation(q, s, targets: HumanTargets):
     (cycle 0 to foot-off), the swing leg its swing (foot-off to 1), phase-normalised."""
     q_abs = ca.DM(A_MATRIX) @ q + ca.DM(OFFSET)
     stance_c, swing_c = targets.foot_off * s, targets.foot_off + (1.0 - targets.foot_off) * s
-    walker = (-q_abs[1], q_abs[0] - q_abs[1], math.pi - q_abs[2], q_abs[3] - q_abs[2])
+    walker = coordinates.leg_angles(q_abs)
     wanted = tuple(HumanTargets.value(curve, c, ca.cos, ca.sin)
                    for c in (stance_c, swing_c) for curve in (targets.thigh, targets.knee))
     return sum((a - b) ** 2 for a, b in zip(walker, wanted, strict=True)) / (4 * HUMAN_SCALE**2)

@@ -37,7 +37,7 @@ from typing import Literal
 
 import numpy as np
 
-from kneewalker.walker import Biped
+from kneewalker.walker import Biped, coordinates
 from kneewalker.walker.errors import InvalidArgumentError
 
 #: The data's speed classes, slowest first.
@@ -50,7 +50,6 @@ MAPPINGS: tuple[str, ...] = ("time", "phase")
 MODEL_LIMITS = ("no double support (one foot on the ground at a time, steps instantaneous)",
                 "no push-off (the rolling foot has no ankle to plantarflex)",
                 "a rolling disc instead of an ankle and foot (the ankle is not compared)")
-GRAVITY = 9.81
 
 
 def _rows(name: str) -> list[dict[str, str]]:
@@ -105,7 +104,12 @@ def normative_class(name: str) -> NormativeClass:
 
 def dimensionless_speed(gait, biped: Biped) -> float:
     """The gait's speed over sqrt(g L), L the leg length (hip to sole)."""
-    return gait.walking_speed / math.sqrt(GRAVITY * biped.body.leg_length)
+    return froude_speed(gait.walking_speed, biped)
+
+
+def froude_speed(speed: float, biped: Biped) -> float:
+    """``speed`` (m/s) over sqrt(g L) on ``biped``: g its model's gravity, L its leg length (hip to sole)."""
+    return speed / math.sqrt(biped.gravity * biped.body.leg_length)
 
 
 def speed_class_of(speed: float) -> str:
@@ -193,9 +197,10 @@ def stride_curves(gait, biped: Biped, percent: np.ndarray, mapping: Mapping, foo
     q, _, _ = gait.sample(t)
     _, _, torque = gait.interpolate(t)
     per_kg = torque / biped.total_mass
+    stance_thigh, stance_knee, swing_thigh, swing_knee = coordinates.leg_angles(q.T)
     return {
-        "thigh": np.degrees(np.where(stance, -q[:, 1], math.pi - q[:, 2])),
-        "knee": np.degrees(np.where(stance, q[:, 0] - q[:, 1], q[:, 3] - q[:, 2])),
+        "thigh": np.degrees(np.where(stance, stance_thigh, swing_thigh)),
+        "knee": np.degrees(np.where(stance, stance_knee, swing_knee)),
         "hip moment": np.where(stance, -per_kg[:, 2], per_kg[:, 2]),
         "knee moment": np.where(stance, per_kg[:, 1], -per_kg[:, 3]),
     }

@@ -591,7 +591,7 @@ def _study(out: Path, biped: Biped, gait, payload: Payload, settings: StudySetti
                               else plan_hzd_gait(str(biped.urdf_path), payload.backend))
     hzd_gait.save(out / "gait_hzd.json")
     hzd = study.passive_ankle(biped, hzd_gait)
-    weight = biped.total_mass * 9.81
+    weight = biped.total_mass * biped.gravity
     cost_of_transport = {
         **{c: study.outcome(c, UNLIMITED).energy_per_step / (weight * gait.step_length) for c in CONTROLLERS},
         HZD: study.outcome(HZD, ZERO_ANKLE, settings.long_steps).energy_per_step / (weight * hzd_gait.step_length)}

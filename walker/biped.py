@@ -181,6 +181,11 @@ class Biped:
         return Biped(self._loaded, self.package_dirs)
 
     @property
+    def gravity(self) -> float:
+        """m/s^2, the magnitude of the Pinocchio model's gravity (acting along -z)."""
+        return float(np.linalg.norm(self.model.gravity.linear))
+
+    @property
     def urdf_path(self) -> Path:
         """The URDF this walker was loaded from."""
         return self.body.path

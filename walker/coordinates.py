@@ -32,3 +32,13 @@ def to_absolute(q_rel: np.ndarray, v_rel: np.ndarray) -> tuple[np.ndarray, np.nd
 def to_relative(q_abs: np.ndarray, v_abs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Absolute angles and rates (rad, rad/s) -> relative ones, along the last axis."""
     return (q_abs - OFFSET) @ _A_INV_T, v_abs @ _A_INV_T
+
+
+def leg_angles(q_abs):
+    """Gait analysis's angles of the two legs from the absolute angles (rad).
+
+    ``q_abs`` is indexed along its first axis: one state (4,), a trajectory transposed (4, n), or a CasADi
+    vector. Returns (stance thigh, stance knee, swing thigh, swing knee): a thigh's angle from the downward
+    vertical, forward positive (hip flexion against an upright trunk), a knee's flexion, positive bent.
+    """
+    return -q_abs[1], q_abs[0] - q_abs[1], np.pi - q_abs[2], q_abs[3] - q_abs[2]
