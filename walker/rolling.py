@@ -39,9 +39,13 @@ class RollingSymbolic:
         self.R = biped.foot_radius
         self.swing_frame = biped.model.getFrameId(SWING_FOOT_FRAME)
 
+    def position(self, q):
+        """The floating model's q_f of the stance configuration (relative q)."""
+        return self.E @ q + self.c
+
     def floating(self, q, v):
         """The floating model's (q_f, v_f) of the stance state (relative q, v)."""
-        return self.E @ q + self.c, self.E @ v
+        return self.position(q), self.E @ v
 
     def structural(self, inertias):
         """The parameter vector with the pattern's zeros as constants."""
@@ -50,22 +54,23 @@ class RollingSymbolic:
     def inverse_dynamics(self, q, v, a, inertias):
         """Relative-coordinate generalized force (= joint torques T) and the floating rows (contact force)."""
         inertias = self.structural(inertias)
-        tau_f = self.sym.inverse_dynamics(self.E @ q + self.c, self.E @ v, self.E @ a, inertias)
+        qf, vf = self.floating(q, v)
+        tau_f = self.sym.inverse_dynamics(qf, vf, self.E @ a, inertias)
         return self.E.T @ tau_f, tau_f[0:2]
 
     def forward_dynamics(self, q, v, T, inertias):
         """a = M_r^-1 (T - h_r), M_r = E' M E (columns by RNEA without gravity and velocity)."""
-        qf = self.E @ q + self.c
+        qf, vf = self.floating(q, v)
         inertias = self.structural(inertias)
         zero = ca.SX.zeros(6)
-        h = self.E.T @ self.sym.inverse_dynamics(qf, self.E @ v, zero, inertias)
+        h = self.E.T @ self.sym.inverse_dynamics(qf, vf, zero, inertias)
         columns = [self.E.T @ self.sym.inverse_dynamics(qf, zero, self.E[:, k], inertias, gravity=False)
                    for k in range(4)]
         return ca.solve(ca.horzcat(*columns), T - h)
 
     def kinematics(self, q):
         """(swing-foot height, swing-foot lead over the stance-foot centre, hip height), m."""
-        qf = self.E @ q + self.c
+        qf = self.position(q)
         placements = self.sym.placements(qf)
         _, p_swing = self.sym.frame_placement(qf, self.swing_frame)
         hip_z = placements[STANCE_SHANK_JOINT + 2][1][2]
