@@ -75,6 +75,13 @@ class NormativeClass:
     angles: dict[str, tuple[np.ndarray, np.ndarray]]
     moments: dict[str, tuple[np.ndarray, np.ndarray]]
 
+    @property
+    def thigh(self) -> tuple[np.ndarray, np.ndarray]:
+        """(mean, sd) deg of the thigh's angle from the vertical: hip flexion less the pelvis's anterior tilt (the
+        walker has no pelvis), the sds combined as independent."""
+        hip, pelvis = self.angles["hip_flexion"], self.angles["pelvic_anterior_tilt"]
+        return hip[0] - pelvis[0], np.sqrt(hip[1] ** 2 + pelvis[1] ** 2)
+
 
 @functools.cache
 def normative_class(name: str) -> NormativeClass:
@@ -211,9 +218,7 @@ def gait_profile(gait, biped: Biped, mapping: Mapping = "phase", speed_class: st
     speed = dimensionless_speed(gait, biped)
     norm = normative_class(speed_class or speed_class_of(speed))
     curves = stride_curves(gait, biped, PERCENT, mapping, norm.foot_off)
-    hip, pelvis = norm.angles["hip_flexion"], norm.angles["pelvic_anterior_tilt"]
-    thigh_mean, thigh_sd = hip[0] - pelvis[0], np.sqrt(hip[1] ** 2 + pelvis[1] ** 2)
-    angles = (compare_curves("thigh", curves["thigh"], thigh_mean, thigh_sd),
+    angles = (compare_curves("thigh", curves["thigh"], *norm.thigh),
               compare_curves("knee", curves["knee"], *norm.angles["knee_flexion"]))
     moments = (compare_curves("hip moment", curves["hip moment"], *norm.moments["hip_extensor_moment"]),
                compare_curves("knee moment", curves["knee moment"], *norm.moments["knee_extensor_moment"]))
@@ -262,9 +267,8 @@ def human_targets(speed_class: str) -> HumanTargets:
     for k in range(1, HARMONICS + 1):
         columns += [np.cos(2 * math.pi * k * c), np.sin(2 * math.pi * k * c)]
     basis = np.column_stack(columns)
-    hip, pelvis = norm.angles["hip_flexion"][0], norm.angles["pelvic_anterior_tilt"][0]
     fits = [np.linalg.lstsq(basis, np.radians(curve[:-1]), rcond=None)[0]
-            for curve in (hip - pelvis, norm.angles["knee_flexion"][0])]
+            for curve in (norm.thigh[0], norm.angles["knee_flexion"][0])]
     return HumanTargets(speed_class, tuple(fits[0].tolist()), tuple(fits[1].tolist()), norm.foot_off)
 
 
@@ -313,6 +317,6 @@ def human_tradeoff(biped: Biped, weights, **options) -> list[TradeoffPoint]:
 
 
 __all__ = ["GaitProfile", "HumanTargets", "JointComparison", "MAPPINGS", "MODEL_LIMITS", "NormativeClass", "PERCENT",
-           "SPEED_CLASSES", "TradeoffPoint", "compare_curves", "dimensionless_speed", "gait_profile",
+           "SPEED_CLASSES", "TradeoffPoint", "compare_curves", "dimensionless_speed", "froude_speed", "gait_profile",
            "gait_profile_score", "human_targets", "human_tradeoff", "normative_class", "speed_class_of",
            "stride_curves", "stride_times", "torque_effort"]
