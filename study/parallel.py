@@ -144,34 +144,58 @@ def map_tasks(function: Callable[..., Any], calls: list[dict[str, Any]], *, work
         pool: an executor to use (left running) instead of new local processes.
         progress: called with (done, total) as calls finish.
     """
+    out: list[Any] = [None] * len(calls)
+    for i, result in _completions(function, calls, {}, workers, scheduler, pool, progress):
+        out[i] = result
+    return out
+
+
+def _completions(function: Callable[..., Any], calls: list[dict[str, Any]], shared: dict[str, Any],
+                 workers: int | None, scheduler: str | None, pool: Executor | None,
+                 progress: Callable[[int, int], None] | None) -> Iterator[tuple[int, Any]]:
+    """(index, ``function(**calls[index], **shared)``) as each call finishes: the one dispatch of the module, on
+    a Dask cluster (``shared`` sent to every worker once), a given pool, this process (one worker or one call),
+    or new local processes. ``progress(done, total)`` after each."""
     total = len(calls)
-    out: list[Any] = [None] * total
-
-    def collect(futures: dict[Any, int], completed: Callable[[Any], Iterable[Any]]) -> list[Any]:
-        for done, future in enumerate(completed(futures), 1):
-            out[futures[future]] = future.result()
-            if progress:
-                progress(done, total)
-        return out
-
+    workers = workers or os.cpu_count() or 1
     if scheduler is not None:
         client, dask_completed = dask_client(scheduler)
         try:
-            return collect({client.submit(function, pure=False, **kw): i for i, kw in enumerate(calls)},
-                           dask_completed)
+            remote = {name: client.scatter(value, broadcast=True) for name, value in shared.items()}
+            futures = {client.submit(function, pure=False, **kw, **remote): i for i, kw in enumerate(calls)}
+            for done, future in enumerate(dask_completed(futures), 1):
+                result = future.result()
+                if progress:
+                    progress(done, total)
+                yield futures[future], result
         finally:
             client.close()
-    if pool is None and ((workers or os.cpu_count() or 1) <= 1 or total <= 1):
+    elif pool is not None:
+        yield from _pooled(pool, function, calls, shared, progress)
+    elif workers <= 1 or total <= 1:
         for i, kw in enumerate(calls):
-            out[i] = function(**kw)
+            result = function(**kw, **shared)
             if progress:
                 progress(i + 1, total)
-        return out
-    if pool is not None:
-        return collect({pool.submit(function, **kw): i for i, kw in enumerate(calls)}, as_completed)
-    size = min(workers or os.cpu_count() or 1, total)
-    with ProcessPoolExecutor(max_workers=size, initializer=_single_threaded_worker) as own:
-        return collect({own.submit(function, **kw): i for i, kw in enumerate(calls)}, as_completed)
+            yield i, result
+    else:
+        with ProcessPoolExecutor(max_workers=min(workers, total), initializer=_single_threaded_worker) as own:
+            yield from _pooled(own, function, calls, shared, progress)
+
+
+def _pooled(pool: Executor, function: Callable[..., Any], calls: list[dict[str, Any]], shared: dict[str, Any],
+            progress: Callable[[int, int], None] | None) -> Iterator[tuple[int, Any]]:
+    futures = {pool.submit(function, **kw, **shared): i for i, kw in enumerate(calls)}
+    try:
+        for done, future in enumerate(as_completed(futures), 1):
+            result = future.result()
+            if progress:
+                progress(done, len(calls))
+            yield futures[future], result
+    except BaseException:  # a failed call, or the consumer stopped: the queued calls are not run
+        for future in futures:
+            future.cancel()
+        raise
 
 
 def dask_client(scheduler: str):
@@ -208,49 +232,9 @@ def run_jobs(jobs: Iterable[Job], payload: Payload, *, workers: int | None = Non
         pool: an executor to use (left running) instead of new local processes.
     """
     jobs = list(jobs)
-    total = len(jobs)
-    done = 0
-    if scheduler is not None:
-        client, dask_completed = dask_client(scheduler)
-        try:
-            remote = client.scatter(payload, broadcast=True)
-            futures = {client.submit(run_job, job, remote, pure=False): job for job in jobs}
-            for future in dask_completed(futures):
-                done += 1
-                if progress:
-                    progress(done, total)
-                yield futures[future], future.result()
-        finally:
-            client.close()
-        return
-    if pool is not None:
-        yield from _completed(pool, jobs, payload, progress)
-        return
-    workers = workers or os.cpu_count() or 1
-    if workers <= 1 or total <= 1:
-        for job in jobs:
-            outcome = run_job(job, payload)
-            done += 1
-            if progress:
-                progress(done, total)
-            yield job, outcome
-        return
-    with ProcessPoolExecutor(max_workers=workers, initializer=_single_threaded_worker) as own:
-        yield from _completed(own, jobs, payload, progress)
-
-
-def _completed(pool: Executor, jobs: list[Job], payload: Payload, progress: Callable[[int, int], None] | None
-               ) -> Iterator[tuple[Job, dict[str, Any]]]:
-    futures = {pool.submit(run_job, job, payload): job for job in jobs}
-    try:
-        for done, future in enumerate(as_completed(futures), 1):
-            if progress:
-                progress(done, len(jobs))
-            yield futures[future], future.result()
-    except BaseException:
-        for future in futures:
-            future.cancel()
-        raise
+    for i, outcome in _completions(run_job, [{"job": job} for job in jobs], {"payload": payload}, workers, scheduler,
+                                   pool, progress):
+        yield jobs[i], outcome
 
 
 class ProgressBar:
