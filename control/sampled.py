@@ -68,10 +68,9 @@ class SampledTrajectory(Trajectory):
             stacked = np.stack(derivatives, axis=1)  # (n, orders, nv)
             spline = BPoly.from_derivatives(times, stacked)
             self._q, self._v, self._a = spline, spline.derivative(1), spline.derivative(2)
-        self._end = self.duration
 
     def _clamp(self, t: float) -> float:
-        return min(max(float(t), 0.0), self._end)
+        return min(max(float(t), 0.0), self.duration)
 
     def q(self, t: float) -> np.ndarray:
         """Desired position (nv,) at t s since the first sample."""
@@ -79,10 +78,10 @@ class SampledTrajectory(Trajectory):
 
     def v(self, t: float) -> np.ndarray:
         """Desired rate (nv,) at t s (0 outside the samples' span)."""
-        inside = 0.0 <= t <= self._end
+        inside = 0.0 <= t <= self.duration
         return np.asarray(self._v(self._clamp(t)), dtype=float).reshape(self.nv) if inside else np.zeros(self.nv)
 
     def a(self, t: float) -> np.ndarray:
         """Desired acceleration (nv,) at t s (0 outside the samples' span)."""
-        inside = 0.0 <= t <= self._end
+        inside = 0.0 <= t <= self.duration
         return np.asarray(self._a(self._clamp(t)), dtype=float).reshape(self.nv) if inside else np.zeros(self.nv)
