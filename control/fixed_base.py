@@ -16,8 +16,8 @@ import numpy as np
 import pinocchio as pin
 
 from kneewalker.control.pinocchio_dynamics import require_fixed_base
-from kneewalker.walker import validate
 from kneewalker.walker.errors import InvalidArgumentError, NonFiniteError
+from kneewalker.walker.validate import positive, positive_int, start_state
 
 
 @dataclass(frozen=True)
@@ -91,8 +91,8 @@ class FixedBaseSimulator:
         if limits.shape != (nu,) or np.any(~(limits >= 0)):
             raise InvalidArgumentError(f"torque_limits must be {nu} numbers >= 0, got {torque_limits!r}")
         self.torque_limits = limits
-        self.control_rate = validate.positive("control_rate (Hz)", control_rate)
-        self.substeps = validate.positive_int("substeps", substeps)
+        self.control_rate = positive("control_rate (Hz)", control_rate)
+        self.substeps = positive_int("substeps", substeps)
 
     def _rk4(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
         model, data = self.plant, self.data
@@ -108,9 +108,9 @@ class FixedBaseSimulator:
 
     def run(self, duration: float, q0: np.ndarray | None = None, v0: np.ndarray | None = None) -> FixedBaseResult:
         """Simulate ``duration`` s from (q0, v0) (default: the controller's reference's start state)."""
-        duration = validate.positive("duration (s)", duration)
+        duration = positive("duration (s)", duration)
         reference = getattr(self.controller, "reference", None)
-        q0, v0 = validate.start_state(reference, q0, v0)
+        q0, v0 = start_state(reference, q0, v0)
         nv = self.plant.nv
         q, v = (np.asarray(x, dtype=float).reshape(-1).copy() for x in (q0, v0))
         if q.shape != (nv,) or v.shape != (nv,) or not (np.isfinite(q).all() and np.isfinite(v).all()):

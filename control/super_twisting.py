@@ -23,7 +23,7 @@ import numpy as np
 from kneewalker.control import laws
 from kneewalker.control.base import DynamicsModel, Reference, checked_state, finite_torques
 from kneewalker.control.hybrid_zero_dynamics import HybridZeroDynamics
-from kneewalker.walker import validate
+from kneewalker.walker.validate import positive
 from kneewalker.walker.virtual_constraints import VirtualConstraints
 
 #: 1/s, the sliding surface's rate (as fast as HZD's output dynamics, omega_n = 40 rad/s).
@@ -34,7 +34,7 @@ DEFAULT_L = 2000.0
 
 def levant_gains(L: float) -> tuple[float, float]:
     """(k1, k2) = (1.5 sqrt(L), 1.1 L): super-twisting gains for a perturbation rate bounded by ``L``."""
-    L = validate.positive("L", L)
+    L = positive("L", L)
     return 1.5 * float(np.sqrt(L)), 1.1 * L
 
 
@@ -56,7 +56,7 @@ class SuperTwistingHZD(HybridZeroDynamics):
         default_k1, default_k2 = levant_gains(L)
         k1 = default_k1 if k1 is None else k1
         k2 = default_k2 if k2 is None else k2
-        self.lam, self.k1, self.k2 = (validate.positive(name, value)
+        self.lam, self.k1, self.k2 = (positive(name, value)
                                       for name, value in (("lam", lam), ("k1", k1), ("k2", k2)))
         self._params = {**self._params, "lam": np.float64(self.lam), "k1": np.float64(self.k1),
                         "k2": np.float64(self.k2)}
