@@ -24,6 +24,7 @@ _EXPORTS = {
     "DEFAULT_CONTROL_RATE": "defaults", "DEFAULT_STEP_LENGTH": "defaults", "DEFAULT_STEP_TIME": "defaults",
     "FAILURE_REASONS": "result", "IMPACT_WINDOW": "result", "JOINTS": "result", "Failure": "result",
     "ImpactEvent": "result", "Metrics": "result", "PeakTorques": "result", "SimResult": "result",
+    "SlideEvent": "result", "FrictionCone": "friction",
     "LRUCache": "fingerprint", "body_fingerprint": "fingerprint",
     "Simulator": "simulator",
     "SymbolicModel": "symbolic", "inertia_vector": "symbolic",
@@ -39,8 +40,19 @@ if TYPE_CHECKING:
     from .defaults import DEFAULT_CONTROL_RATE, DEFAULT_STEP_LENGTH, DEFAULT_STEP_TIME
     from .errors import BodyMismatchError, DataFileError, InvalidArgumentError, SolverError, URDFError, WalkerError
     from .fingerprint import LRUCache, body_fingerprint
+    from .friction import FrictionCone
     from .impact import ImpactResult, relabel_absolute, wrap_branch
-    from .result import FAILURE_REASONS, IMPACT_WINDOW, JOINTS, Failure, ImpactEvent, Metrics, PeakTorques, SimResult
+    from .result import (
+        FAILURE_REASONS,
+        IMPACT_WINDOW,
+        JOINTS,
+        Failure,
+        ImpactEvent,
+        Metrics,
+        PeakTorques,
+        SimResult,
+        SlideEvent,
+    )
     from .simulator import Simulator
     from .symbolic import SymbolicModel, inertia_vector
     from .variants import urdf_variant

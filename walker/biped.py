@@ -43,7 +43,8 @@ from kneewalker.walker.body import (
 )
 from kneewalker.walker.coordinates import A_INV, A_MATRIX, OFFSET, PHI
 from kneewalker.walker.errors import InvalidArgumentError, NonFiniteError
-from kneewalker.walker.impact import ImpactResult, relabel_absolute, solve_impact
+from kneewalker.walker.friction import FrictionCone
+from kneewalker.walker.impact import ImpactResult, relabel_absolute, solve_impact, solve_impact_in_cone
 from kneewalker.walker.validate import Coordinates
 
 #: The shipped walker: ``urdf/`` sits beside ``walker/`` in the source tree and in the installed package.
@@ -151,6 +152,8 @@ class Biped:
         # Disc-centre rolling constraint on the floating model (x_c - R theta, z_c): constant.
         self._rolling_jacobian = np.array([[1.0, 0.0, -R, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0, 0.0, 0.0]])
         self._zeros2 = np.zeros(2)
+        #: Sliding embedding d q_float / d (s, q_rel) (6 x 5): the slip s moves the disc centre along x.
+        self.sliding_embedding = np.hstack((np.eye(6)[:, :1], E))
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -287,6 +290,39 @@ class Biped:
         tau[2:] = T
         return pin.forwardDynamics(self.model, data.pin, q_float, v_float, tau, self._rolling_jacobian, self._zeros2)
 
+    def sliding_dynamics(self, data: BipedData, q_rel: np.ndarray, v_rel: np.ndarray, slip_rate: float,
+                         T: np.ndarray, sigma: float) -> tuple[np.ndarray, float, np.ndarray]:
+        """The stance dynamics while the foot slides: only the contact height is held (hot path, no checks).
+
+        The disc centre sits at ``x = R theta + s`` (s the slip, m), height R. The ground pushes at the contact
+        point with ``(F_t, F_n) = (sigma F_n, F_n)``; with the rows of Pinocchio's CRBA mass matrix and its
+        nonlinear effects h, ``M E_s a_s + h = (0, 0, T) + (J_z + sigma J_x)' F_n`` (6 equations) gives the
+        accelerations ``a_s = (s'', q_rel'')`` and F_n at once.
+
+        Args:
+            q_rel, v_rel: relative coordinates (rad, rad/s); slip_rate: s', m/s.
+            T: joint torques (N m); sigma: the signed kinetic coefficient (see :class:`FrictionCone`).
+
+        Returns:
+            (q_rel'' (4,) rad/s^2, s'' m/s^2, contact force (F_t, F_n) N).
+        """
+        qf = self.embedding @ q_rel + self._c["relative"]
+        vf = self.embedding @ v_rel
+        vf[0] += slip_rate
+        model, d = self.model, data.pin
+        M = pin.crba(model, d, qf)
+        M = np.triu(M) + np.triu(M, 1).T  # the upper triangle is filled
+        h = pin.nle(model, d, qf, vf)
+        R = self.foot_radius
+        system = np.empty((6, 6))
+        system[:, :5] = M @ self.sliding_embedding
+        system[:, 5] = (-sigma, -1.0, R * sigma, 0.0, 0.0, 0.0)  # -(J_z + sigma J_x)'
+        rhs = -h
+        rhs[2:] += T
+        solution = np.linalg.solve(system, rhs)
+        normal = float(solution[5])
+        return solution[1:5], float(solution[0]), np.array([sigma * normal, normal])
+
     def _inverse_dynamics(self, data: BipedData, q: np.ndarray, v: np.ndarray, a: np.ndarray, coords: Coordinates
                           ) -> np.ndarray:
         """Generalized force M a + C v + G in ``coords`` by one RNEA (hot path, no checks)."""
@@ -393,16 +429,29 @@ class Biped:
         return self.kinetic_energy(q, v, coords) - self.potential_energy(q, coords)
 
     # ------------------------------------------------------------------ impact
-    def impact(self, q: np.ndarray, v: np.ndarray, coords: Coordinates = "absolute") -> ImpactResult:
+    def impact(self, q: np.ndarray, v: np.ndarray, coords: Coordinates = "absolute", *,
+               friction: FrictionCone | None = None, slip_rate: float = 0.0) -> ImpactResult:
         """Swing-foot strike (paper eq. 4) followed by the relabeling (eq. 5).
 
+        Args:
+            friction: the floor's cone: the strike sticks if its impulse fits, else the new stance foot slides
+                through it (:func:`kneewalker.walker.impact.solve_impact_in_cone`); None: it always sticks.
+            slip_rate: m/s, the stance foot's slip rate before the strike (0 while it rolls).
+
         Returns the post-impact relabeled state in ``coords``, the impulse,
-        the kinetic energy lost and the old stance foot's lift-off velocity.
+        the kinetic energy lost and the old stance foot's lift-off velocity; after a sliding strike, the new
+        stance foot's slip rate.
         """
         validate.coords(coords)
         q_rel, v_rel = self._rel(q, coords), self._rel_v(v, coords)
         qf, vf = self.to_floating(q_rel, v_rel)
-        kkt = solve_impact(self.model, self._work.pin, qf, vf, self.foot_point_jacobian(qf, swing=True))
+        vf[0] += validate.finite("slip_rate", slip_rate)
+        J_swing = self.foot_point_jacobian(qf, swing=True)
+        if friction is None:
+            kkt = solve_impact(self.model, self._work.pin, qf, vf, J_swing)
+        else:
+            kkt = solve_impact_in_cone(self.model, self._work.pin, qf, vf, J_swing, friction.static, friction.kinetic)
+        slip_after = float(J_swing[0] @ kkt.v_after) if kkt.sliding else 0.0
         liftoff = self.foot_point_jacobian(qf, swing=False) @ kkt.v_after
         # Absolute link angular rates are cumulative sums of the pitch and joint rates.
         q_new, v_new = relabel_absolute(*coordinates.to_absolute(q_rel, kkt.v_after[2:6]))
@@ -411,7 +460,7 @@ class Biped:
         if coords == "relative":
             q_new, v_new = coordinates.to_relative(q_new, v_new)
         _finite("impact", q_new, v_new, kkt.impulse, liftoff)
-        return ImpactResult(q_new, v_new, kkt.impulse, kkt.energy_lost, liftoff, x_shift)
+        return ImpactResult(q_new, v_new, kkt.impulse, kkt.energy_lost, liftoff, x_shift, kkt.sliding, slip_after)
 
     def relabel(self, q: np.ndarray, v: np.ndarray, coords: Coordinates = "absolute") -> tuple[np.ndarray, np.ndarray]:
         """Swap the legs' roles (paper eq. 5); angles kept on the reference branch."""

@@ -20,6 +20,13 @@ Functions (relative state ``x = (q, v)`` of :mod:`kneewalker.walker.biped`):
   touchdowns inside a period);
 * ``kinematics``: swing-foot height and lead, hip height.
 
+On a floor with friction (``friction=True``) the rolling periods also give the contact force at each period's
+end, and the sliding stance has its own functions on the state ``(q, v, s, s', w)`` (slip, its rate, the energy
+friction took; :meth:`kneewalker.walker.rolling.RollingSymbolic.sliding_dynamics`), the signed kinetic
+coefficient ``sigma`` a last input: ``slide_tail`` and ``slide_short`` (slides are short: no long chunk),
+``short`` (a rolling chunk of :data:`SHORT` periods, for just after a switch), ``slide_advance``, and ``contact`` /
+``slide_contact`` (the reaction at a state; the sliding one also gives s'').
+
 Compiling: the generated C is compiled once with the system C compiler and
 cached on disk under a hash of the code (:func:`cache_dir`); without a
 compiler, or when compiling fails, CasADi's virtual machine runs the same
@@ -51,6 +58,8 @@ from kneewalker.walker.symbolic import SymbolicModel, inertia_vector
 #: the expected touchdown so that little is computed past it (periods after an event are discarded).
 CHUNK = 256
 TAIL = 32
+#: Control periods per call just after a stick-slip switch and while a slide is young (friction loops only).
+SHORT = 8
 #: Bump when the generated functions change meaning (part of the cache key with the code's hash).
 FORMAT = 1
 def _flat_parameters(law) -> tuple[list[str], list[tuple[int, ...]], np.ndarray]:
@@ -62,7 +71,8 @@ def _flat_parameters(law) -> tuple[list[str], list[tuple[int, ...]], np.ndarray]
     return names, shapes, values
 
 
-def build_functions(plant: Biped, model: Biped, law, substeps: int) -> dict[str, ca.Function]:
+def build_functions(plant: Biped, model: Biped, law, substeps: int, friction: bool = False
+                    ) -> dict[str, ca.Function]:
     """The CasADi (SX inside) functions of the compiled closed loop; see the module docstring.
 
     Args:
@@ -72,6 +82,7 @@ def build_functions(plant: Biped, model: Biped, law, substeps: int) -> dict[str,
             :class:`kneewalker.control.laws.ControlLaw` (anything with its ``name``, ``parameters``,
             ``state_size`` and ``symbolic(...)`` returning the physical torques).
         substeps: RK4 steps per control period.
+        friction: also the functions of a foot that can slide (see the module docstring).
     """
     rolling = RollingSymbolic(plant)
     ctrl = RollingSymbolic(model)
@@ -143,11 +154,61 @@ def build_functions(plant: Biped, model: Biped, law, substeps: int) -> dict[str,
     period_sx = ca.Function("period_sx", [x, z, t, elapsed, dt, limits, coeffs, step_time, p_law, p_plant,
                                           p_model], outputs)
     xs = ca.SX.sym("x", 8)
+    if not friction:
+        return {
+            "chunk": _chunk(period_sx, CHUNK, f"chunk_{law.name}"),
+            "tail": _chunk(period_sx, TAIL, f"tail_{law.name}"),
+            "advance": ca.Function("advance", [xs, T_in, h, p_plant], [rk4(xs, T_in, h)]),
+            "kinematics": kin,
+        }
+
+    contact_f = ca.Function("contact", [xs, T_in, p_plant], [
+        rolling.inverse_dynamics(xs[:4], xs[4:], accel(xs[:4], xs[4:], T_in, p_plant), p_plant)[1]])
+    outputs = ca.cse([x_next, z_next, T, contact, qd, kin(x_next[:4]), clipped, contact_f(x_next, T, p_plant)])
+    period_sx = ca.Function("period_sx", [x, z, t, elapsed, dt, limits, coeffs, step_time, p_law, p_plant,
+                                          p_model], outputs)
+    # The sliding stance: state (q, v, s, s', w), friction F_t = sigma F_n.
+    sigma = ca.SX.sym("sigma")
+    sd_in = ca.SX.sym("sd")
+    a_s, sdd_s, fn_s = rolling.sliding_dynamics(qs, vs, sd_in, T_in, sigma, p_plant)
+    slide = ca.Function("slide", [qs, vs, sd_in, T_in, sigma, p_plant], [a_s, sdd_s, fn_s])
+
+    def slide_rk4(state, torque, step, sg):
+        def rate(y):
+            a, sdd, fn = slide(y[:4], y[4:8], y[9], torque, sg, p_plant)
+            return ca.vertcat(y[4:8], a, y[9], sdd, -sg * fn * y[9])
+
+        for _ in range(substeps):
+            hh = step / substeps
+            k1 = rate(state)
+            k2 = rate(state + 0.5 * hh * k1)
+            k3 = rate(state + 0.5 * hh * k2)
+            k4 = rate(state + hh * k3)
+            state = state + hh / 6.0 * (k1 + 2.0 * (k2 + k3) + k4)
+        return state
+
+    law_f = ca.Function("law", [x, z, t, elapsed, limits, coeffs, step_time, p_law, p_model], [T, z_next, qd, clipped])
+    y = ca.SX.sym("y", 11)
+    T_y, z_y, qd_y, clipped_y = law_f(y[:8], z, t, elapsed, limits, coeffs, step_time, p_law, p_model)
+    _, sdd_y, fn_y = slide(y[:4], y[4:8], y[9], T_y, sigma, p_plant)
+    y_next = slide_rk4(y, T_y, dt, sigma)
+    slide_outputs = ca.cse([y_next, z_y, T_y, ca.vertcat(sigma * fn_y, fn_y), qd_y, kin(y_next[:4]), clipped_y])
+    slide_sx = ca.Function("slide_sx", [y, z, t, elapsed, dt, limits, coeffs, step_time, p_law, p_plant, p_model,
+                                        sigma], slide_outputs)
+    ys = ca.SX.sym("y", 11)
+    _, sdd_c, fn_c = slide(ys[:4], ys[4:8], ys[9], T_in, sigma, p_plant)
     return {
         "chunk": _chunk(period_sx, CHUNK, f"chunk_{law.name}"),
         "tail": _chunk(period_sx, TAIL, f"tail_{law.name}"),
+        "short": _chunk(period_sx, SHORT, f"short_{law.name}"),
         "advance": ca.Function("advance", [xs, T_in, h, p_plant], [rk4(xs, T_in, h)]),
         "kinematics": kin,
+        "contact": contact_f,
+        "slide_tail": _chunk(slide_sx, TAIL, f"slide_tail_{law.name}"),
+        "slide_short": _chunk(slide_sx, SHORT, f"slide_short_{law.name}"),
+        "slide_advance": ca.Function("slide_advance", [ys, T_in, h, sigma, p_plant], [slide_rk4(ys, T_in, h, sigma)]),
+        "slide_contact": ca.Function("slide_contact", [ys, T_in, sigma, p_plant],
+                                     [ca.vertcat(sigma * fn_c, fn_c, sdd_c)]),
     }
 
 
@@ -221,11 +282,24 @@ class NativeFunction:
         self._iw = (ctypes.c_longlong * max(sz_iw, 1))()
         self._w = (ctypes.c_double * max(sz_w, 1))()
         self._f.restype = ctypes.c_int
+        # Column inputs take flat vectors as they are; the last object given per input, to skip copying the
+        # same (never mutated) constants again: the loop passes its gains, limits and inertias every call.
+        self._columns = [b.ndim == 2 and b.shape[1] == 1 for b in self._in]
+        self._last: list[Any] = [None] * len(self._in)
 
     def __call__(self, *args) -> list[np.ndarray]:
-        for buffer, value in zip(self._in, args, strict=True):
-            buffer[...] = value if np.ndim(value) != 1 or buffer.ndim != 2 or buffer.shape[1] != 1 \
-                else np.reshape(value, buffer.shape)
+        if len(args) != len(self._in):
+            raise TypeError(f"expected {len(self._in)} inputs, got {len(args)}")
+        last = self._last
+        for i, value in enumerate(args):
+            if value is last[i] and isinstance(value, np.ndarray):
+                continue
+            buffer = self._in[i]
+            if self._columns[i] and np.ndim(value) == 1:
+                buffer[:, 0] = value
+            else:
+                buffer[...] = value
+            last[i] = value
         if self._f(self._arg, self._res, self._iw, self._w, 0) != 0:
             raise RuntimeError("a compiled closed-loop function failed")
         return self._out
@@ -261,7 +335,7 @@ class CompiledLoop:
         compiled: True if they are compiled C.
         law_values, plant_inertias, model_inertias: the numeric parameter vectors.
         state_size: the law's internal state size.
-        sizes: control periods per ``chunk`` and per ``tail`` call.
+        sizes: control periods per ``chunk``, ``tail`` and ``short`` call.
     """
 
     functions: dict[str, Any]
@@ -270,7 +344,7 @@ class CompiledLoop:
     plant_inertias: np.ndarray
     model_inertias: np.ndarray
     state_size: int
-    sizes: tuple[int, int] = (CHUNK, TAIL)
+    sizes: tuple[int, int, int] = (CHUNK, TAIL, SHORT)
 
 
 #: The closed loops built in this process, by geometry, law and options (the most recent 32).
@@ -279,15 +353,19 @@ _LOOPS: LRUCache[tuple, tuple[dict[str, Any], bool]] = LRUCache(32)
 INDEX_KIND = f"loop{FORMAT}"
 
 
-def closed_loop(plant: Biped, model: Biped, law, substeps: int, compile: bool = True) -> CompiledLoop:
+def closed_loop(plant: Biped, model: Biped, law, substeps: int, compile: bool = True, friction: bool = False
+                ) -> CompiledLoop:
     """The :class:`CompiledLoop` of a plant, a controller model and a law (functions cached per process).
 
     Args:
         compile: False forces CasADi's virtual machine (no C compiler used).
+        friction: with the functions of a foot that can slide (a library of its own).
     """
     # The generated code depends on the geometry, not on the inertias (parameters of the functions).
     key = (body_fingerprint(plant, inertias=False), body_fingerprint(model, inertias=False), law.name,
            law.state_size, tuple((k, np.shape(v)) for k, v in sorted(law.parameters.items())), substeps, compile)
+    if friction:  # the frictionless key (and recipe) stays as it was
+        key += ("friction",)
 
     def make() -> tuple[dict[str, Any], bool]:
         law_source = Path(inspect.getfile(law.function)).read_bytes()  # the law's own module
@@ -295,8 +373,9 @@ def closed_loop(plant: Biped, model: Biped, law, substeps: int, compile: bool = 
         cached = _cached(recipe) if compile else None
         if cached is not None:
             return cached, True
-        functions = build_functions(plant, model, law, substeps)
-        compiled = _compile(functions, f"{law.name}_{substeps}", recipe) if compile else None
+        functions = build_functions(plant, model, law, substeps, friction)
+        tag = f"{law.name}_{substeps}" + ("_friction" if friction else "")
+        compiled = _compile(functions, tag, recipe) if compile else None
         machine = {k: MachineFunction(f) for k, f in functions.items()}
         return compiled or machine, compiled is not None
 

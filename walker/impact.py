@@ -14,6 +14,7 @@ after which the swing leg becomes the stance leg (:func:`relabel_absolute`).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -42,6 +43,8 @@ class ImpactResult:
     energy_lost: float
     liftoff_velocity: np.ndarray
     x_shift: float
+    sliding: bool = False
+    slip_rate: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -52,11 +55,13 @@ class KKTImpact:
         v_after: (nv,) floating velocity just after the impact.
         impulse: (2,) (x, z) impulse at the new contact point, N s.
         energy_lost: J, kinetic energy before minus after (>= 0 for an inelastic impact).
+        sliding: whether the striking point slides (the sticking impulse was outside the friction cone).
     """
 
     v_after: np.ndarray
     impulse: np.ndarray
     energy_lost: float
+    sliding: bool = False
 
 
 def solve_impact(model: pin.Model, data: pin.Data, q_float: np.ndarray, v_float: np.ndarray,
@@ -73,6 +78,36 @@ def solve_impact(model: pin.Model, data: pin.Data, q_float: np.ndarray, v_float:
     M = np.triu(data.M) + np.triu(data.M, 1).T  # impulseDynamics fills the upper triangle only
     energy_lost = 0.5 * float(v_float @ M @ v_float) - 0.5 * float(v_after @ M @ v_after)
     return KKTImpact(v_after, impulse, energy_lost)
+
+
+def solve_impact_in_cone(model: pin.Model, data: pin.Data, q_float: np.ndarray, v_float: np.ndarray,
+                         contact_jacobian: np.ndarray, static: float, kinetic: float) -> KKTImpact:
+    """The inelastic impact of eq. (4) on a floor with Coulomb friction (coefficients ``static`` and ``kinetic``).
+
+    The sticking impulse (:func:`solve_impact`) stands when its ratio fits the cone, ``|P_t| <= static P_n``.
+    Otherwise the point slides through the impact: the normal impulse stops its descent (``J_z v+ = 0``)
+    while the tangential one is ``kinetic P_n`` on the side the sticking impulse pushed,
+    ``M (v+ - v-) = (J_z + sigma J_x)' P_n``, solved with Pinocchio's ``M^-1``. The point leaves the impact
+    with the horizontal velocity ``J_x v+`` (m/s).
+
+    Args:
+        contact_jacobian: (2, nv) x and z rows of the striking point's velocity Jacobian.
+    """
+    stick = solve_impact(model, data, q_float, v_float, contact_jacobian)
+    tangential, normal = float(stick.impulse[0]), float(stick.impulse[1])
+    if abs(tangential) <= static * normal:
+        return stick
+    sigma = math.copysign(kinetic, tangential)
+    M_inv = pin.computeMinverse(model, data, q_float)
+    M_inv = np.triu(M_inv) + np.triu(M_inv, 1).T  # the upper triangle is filled
+    J_x, J_z = contact_jacobian[0], contact_jacobian[1]
+    direction = M_inv @ (J_z + sigma * J_x)
+    p_normal = -float(J_z @ v_float) / float(J_z @ direction)
+    v_after = v_float + p_normal * direction
+    M = pin.crba(model, data, q_float)
+    M = np.triu(M) + np.triu(M, 1).T
+    energy_lost = 0.5 * float(v_float @ M @ v_float) - 0.5 * float(v_after @ M @ v_after)
+    return KKTImpact(v_after, np.array([sigma * p_normal, p_normal]), energy_lost, sliding=True)
 
 
 def wrap_branch(q_abs: np.ndarray) -> np.ndarray:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import MISSING, asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -24,7 +24,10 @@ SCUFF = "scuff"
 FALL = "fall"
 NO_TOUCHDOWN = "no touchdown"
 NON_FINITE = "non-finite state"
-FAILURE_REASONS = (KNEE_HYPEREXTENSION, SCUFF, FALL, NO_TOUCHDOWN, NON_FINITE)
+#: On a floor with friction: the stance foot's normal force reached 0; the foot could neither roll nor slide.
+LIFTOFF = "lift-off"
+SLIP = "friction paradox"
+FAILURE_REASONS = (KNEE_HYPEREXTENSION, SCUFF, FALL, NO_TOUCHDOWN, NON_FINITE, LIFTOFF, SLIP)
 #: s, the part of each step counted as its impact's: the first 20 ms after the touchdown it starts with.
 IMPACT_WINDOW = 0.02
 
@@ -75,6 +78,7 @@ class ImpactEvent:
         touchdown_height: m, swing-foot height at the located touchdown (should be ~0).
         touchdown_speed: m/s, swing-foot descent speed just before impact.
         pre_q, pre_v: absolute pre-impact state (rad, rad/s).
+        sliding: whether the strike slid (its sticking impulse fell outside the floor's friction cone).
     """
 
     time: float
@@ -86,6 +90,26 @@ class ImpactEvent:
     touchdown_speed: float
     pre_q: tuple[float, ...]
     pre_v: tuple[float, ...]
+    sliding: bool = False
+
+
+@dataclass(frozen=True)
+class SlideEvent:
+    """One slide of the stance foot (on a floor with friction).
+
+    Attributes:
+        start, end: s, when the foot left the cone (or a strike slid) and when its slip rate came back to zero
+            (or the step or the walk ended).
+        step: index of the step it belongs to.
+        distance: m, the foot's slip (+ forward).
+        energy_lost: J, the work friction took from the walker (>= 0).
+    """
+
+    start: float
+    end: float
+    step: int
+    distance: float
+    energy_lost: float
 
 
 @dataclass(frozen=True)
@@ -104,6 +128,7 @@ class Metrics:
         max_friction_ratio: the largest |F_t| / F_n needed.
         stance_foot_pulled: whether the normal force ever went below 0.
         wall_time: s. real_time_factor: simulated s per wall s.
+        slip_distance: m, the stance feet's total slip |s|; sliding_energy: J friction took; slides: how many.
     """
 
     steps_completed: int
@@ -121,6 +146,9 @@ class Metrics:
     stance_foot_pulled: bool
     wall_time: float
     real_time_factor: float
+    slip_distance: float = 0.0
+    sliding_energy: float = 0.0
+    slides: int = 0
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready (tuples as lists)."""
@@ -135,7 +163,8 @@ class SimResult:
     angles and rates (rad, rad/s), ``T`` applied torques (N m; ankle, stance
     knee, hip, swing knee), ``q_desired`` (rad), ``error = q - q_desired``
     (rad), ``contact`` (tangential, normal) ground force (N), ``x_offset``
-    (m, world x of the step frame's origin, for drawing the walk).
+    (m, world x of the step frame's origin, for drawing the walk; it carries a sliding foot's slip).
+    ``slides`` lists the stance foot's slides on a floor with friction.
     """
 
     t: np.ndarray
@@ -152,6 +181,7 @@ class SimResult:
     failure: Failure | None
     wall_time: float
     info: dict[str, Any] = field(default_factory=dict)
+    slides: list[SlideEvent] = field(default_factory=list)
 
     @property
     def error(self) -> np.ndarray:
@@ -195,7 +225,9 @@ class SimResult:
             max_friction_ratio=float(ratio.max()) if n else 0.0,
             stance_foot_pulled=bool(np.any(normal < 0)) if n else False,
             wall_time=self.wall_time,
-            real_time_factor=duration / self.wall_time if self.wall_time > 0 else float("inf"))
+            real_time_factor=duration / self.wall_time if self.wall_time > 0 else float("inf"),
+            slip_distance=float(sum(abs(e.distance) for e in self.slides)),
+            sliding_energy=float(sum(e.energy_lost for e in self.slides)), slides=len(self.slides))
 
     def peak_torques(self, window: float = IMPACT_WINDOW) -> PeakTorques:
         """The largest |T| per joint split into the first ``window`` s (default 20 ms) of each step and the rest.
@@ -234,7 +266,7 @@ class SimResult:
             "steps_requested": self.steps_requested, "steps_completed": self.steps_completed,
             "failure": None if self.failure is None else asdict(self.failure),
             "wall_time": self.wall_time, "info": self.info, "metrics": self.metrics().to_dict(),
-            "impacts": [asdict(e) for e in self.impacts],
+            "impacts": [asdict(e) for e in self.impacts], "slides": [asdict(e) for e in self.slides],
             "arrays": {k: getattr(self, k).tolist() for k in ("t", "step", "q", "v", "T", "q_desired", "contact",
                                                              "x_offset")},
         }
@@ -281,12 +313,13 @@ class SimResult:
             failure = Failure(**_record(data["failure"], Failure)) if data.get("failure") else None
             impacts = [ImpactEvent(**{k: tuple(float(x) for x in v) if isinstance(v, list) else v
                                       for k, v in _record(e, ImpactEvent).items()}) for e in data["impacts"]]
+            slides = [SlideEvent(**_record(e, SlideEvent)) for e in data.get("slides", [])]
             counts = [data["steps_requested"], data["steps_completed"]]
             if any(isinstance(c, bool) or not isinstance(c, int) or not 0 <= c <= MAX_STEPS for c in counts):
                 raise ValueError(f"step counts must be whole numbers from 0 to {MAX_STEPS}, got {counts}")
             return cls(arrays["t"], step, arrays["q"], arrays["v"], arrays["T"],
                        arrays["q_desired"], arrays["contact"], arrays["x_offset"], impacts,
-                       counts[0], counts[1], failure, float(data["wall_time"]), dict(data.get("info") or {}))
+                       counts[0], counts[1], failure, float(data["wall_time"]), dict(data.get("info") or {}), slides)
         except (KeyError, TypeError, ValueError, AttributeError, IndexError) as exc:
             raise DataFileError(f"{path}: malformed result file ({exc})") from exc
 
@@ -294,7 +327,8 @@ class SimResult:
 def _record(entry: Any, kind: type) -> dict[str, Any]:
     """A stored event as a dict with exactly ``kind``'s fields, numbers finite (ValueError/TypeError otherwise)."""
     names = [f.name for f in fields(kind)]
-    if not isinstance(entry, dict) or sorted(entry) != sorted(names):
+    required = [f.name for f in fields(kind) if f.default is MISSING]  # files from before a field was added
+    if not isinstance(entry, dict) or not set(required) <= set(entry) <= set(names):
         raise TypeError(f"a {kind.__name__} entry must have the fields {', '.join(names)}, got {entry!r:.80}")
     for key, value in entry.items():
         values = value if isinstance(value, list) else [value]

@@ -68,6 +68,21 @@ class RollingSymbolic:
                    for k in range(4)]
         return ca.solve(ca.horzcat(*columns), T - h)
 
+    def sliding_dynamics(self, q, v, slip_rate, T, sigma, inertias):
+        """The stance foot sliding (:meth:`kneewalker.walker.Biped.sliding_dynamics` in CasADi):
+        ``(q_rel'', s'', F_n)``, the mass matrix's columns along the sliding embedding by RNEA."""
+        inertias = self.structural(inertias)
+        E_s = ca.horzcat(ca.DM([1.0, 0.0, 0.0, 0.0, 0.0, 0.0]), self.E)
+        qf = self.position(q)
+        vf = self.E @ v + ca.vertcat(slip_rate, ca.SX.zeros(5))
+        zero = ca.SX.zeros(6)
+        h = self.sym.inverse_dynamics(qf, vf, zero, inertias)
+        columns = [self.sym.inverse_dynamics(qf, zero, E_s[:, k], inertias, gravity=False) for k in range(5)]
+        force = -ca.vertcat(sigma, 1.0, -self.R * sigma, 0.0, 0.0, 0.0)
+        rhs = ca.vertcat(0.0, 0.0, T) - h
+        solution = ca.solve(ca.horzcat(*columns, force), rhs)
+        return solution[1:5], solution[0], solution[5]
+
     def kinematics(self, q):
         """(swing-foot height, swing-foot lead over the stance-foot centre, hip height), m."""
         qf = self.position(q)

@@ -35,15 +35,19 @@ from kneewalker.walker.biped import Biped, BipedDynamics, StepKinematics
 from kneewalker.walker.defaults import DEFAULT_CONTROL_RATE, DEFAULT_STEP_TIME
 from kneewalker.walker.errors import BodyMismatchError, InvalidArgumentError, NonFiniteError
 from kneewalker.walker.fingerprint import body_fingerprint
+from kneewalker.walker.friction import FrictionCone, slide_direction
 from kneewalker.walker.result import (
     FALL,
     KNEE_HYPEREXTENSION,
+    LIFTOFF,
     NO_TOUCHDOWN,
     NON_FINITE,
     SCUFF,
+    SLIP,
     Failure,
     ImpactEvent,
     SimResult,
+    SlideEvent,
 )
 
 
@@ -174,13 +178,27 @@ class Simulator:
             "virtual-machine" (the compiled path's functions in CasADi's virtual machine, no C compiler).
         allow_other_body: track a reference planned for another body than ``biped`` (one whose ``body``
             fingerprint differs); by default that is a :class:`BodyMismatchError`.
+        friction: mu, the floor's static Coulomb coefficient: the stance foot rolls while the reaction it
+            needs stays inside the cone ``|F_t| <= mu F_n`` and slides otherwise (see below); None (default):
+            it always rolls, as the paper's model.
+        kinetic_friction: mu_k (<= mu, default mu), the coefficient a sliding foot feels.
+
+    With ``friction``, the stance foot's horizontal slip s becomes a coordinate while it slides and only the
+    contact height is held (:meth:`kneewalker.walker.Biped.sliding_dynamics`). A slide starts when the cone
+    is left, at a control tick or located inside a period like a touchdown; it ends, located the same way,
+    when the slip rate crosses zero, and the foot rolls again if the reaction is back inside the cone (else
+    it slides the other way). The torque is held across either switch until the next tick. A heel strike
+    sticks if its impulse fits the cone and slides through otherwise. A normal force that reaches 0 is a
+    lift-off failure. The result's ``slides`` record each slide (distance, energy lost to friction), and
+    its ``x_offset`` carries the slip, so that a replay shows the foot sliding.
     """
 
     def __init__(self, biped: Biped, controller: StepController, *, plant: Biped | None = None,
                  torque_limits: np.ndarray | tuple[float, ...] | None = None,
                  control_rate: float = DEFAULT_CONTROL_RATE, step_time: float | None = None,
                  min_step_length: float | None = None, substeps: int = 1, backend: Backend = "auto",
-                 clock: Clock = "event", allow_other_body: bool = False):
+                 clock: Clock = "event", allow_other_body: bool = False, friction: float | None = None,
+                 kinetic_friction: float | None = None):
         self.biped = biped
         self.controller = controller
         reference = getattr(controller, "reference", None)
@@ -205,6 +223,9 @@ class Simulator:
         self.substeps = validate.positive_int("substeps", substeps)
         self.backend = validate.choice("backend", backend, BACKENDS)
         self.clock = validate.choice("clock", clock, CLOCKS)
+        if friction is None and kinetic_friction is not None:
+            raise InvalidArgumentError("kinetic_friction needs friction (the static coefficient) as well")
+        self.friction: FrictionCone | None = None if friction is None else FrictionCone.of(friction, kinetic_friction)
         self.scuff_tolerance = 1e-4  # m of swing-foot penetration tolerated behind the stance foot
         self.fall_height = 0.6 * leg  # m: hip below 60% of its standing height is a fall
 
@@ -242,14 +263,47 @@ class Simulator:
             q, v, _ = self._rk4(q, v, T, h / n)
         return q, v, contact
 
+    def _slide_rk4(self, x: np.ndarray, T: np.ndarray, h: float, sigma: float) -> np.ndarray:
+        """One RK4 step of the sliding stance: x = (q_rel, v_rel, s, s', w) in, out (w: J lost to friction)."""
+        slide, data = self.plant.sliding_dynamics, self._data
+
+        def rate(y: np.ndarray) -> np.ndarray:
+            a, slip_accel, contact = slide(data, y[:4], y[4:8], float(y[9]), T, sigma)
+            return np.concatenate((y[4:8], a, (y[9], slip_accel, -contact[0] * y[9])))
+
+        k1 = rate(x)
+        k2 = rate(x + (0.5 * h) * k1)
+        k3 = rate(x + (0.5 * h) * k2)
+        k4 = rate(x + h * k3)
+        return x + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+
+    def _step_state(self, x: np.ndarray, T: np.ndarray, h: float, sigma: float | None) -> np.ndarray:
+        """The state (8 rolling, 11 sliding) after h seconds with T held, in the stance mode ``sigma``."""
+        n = self.substeps
+        if sigma is None:
+            q, v, _ = self._advance(x[:4], x[4:8], T, h)
+            return np.concatenate((q, v))
+        for _ in range(n):
+            x = self._slide_rk4(x, T, h / n, sigma)
+        return x
+
+    def _contact(self, x: np.ndarray, T: np.ndarray, sigma: float | None) -> np.ndarray:
+        """The ground reaction (F_t, F_n) in N at state x under T, rolling (sigma None) or sliding."""
+        if sigma is None:
+            qf, vf = self.plant.to_floating(x[:4], x[4:8])
+            return self.plant.stance_dynamics(self._data, qf, vf, T).contact_force[:2]
+        return self.plant.sliding_dynamics(self._data, x[:4], x[4:8], float(x[9]), T, sigma)[2]
+
     # ------------------------------------------------------------------ run
-    def run(self, steps: int = 4, q0: np.ndarray | None = None, v0: np.ndarray | None = None) -> SimResult:
+    def run(self, steps: int = 4, q0: np.ndarray | None = None, v0: np.ndarray | None = None, *,
+            slip_rate: float = 0.0) -> SimResult:
         """Simulate up to ``steps`` steps.
 
         Args:
             steps: number of steps to walk.
             q0, v0: initial absolute state (rad, rad/s); default: the controller
                 reference's ``start_state()`` (a Gait's periodic state).
+            slip_rate: m/s, the stance foot's initial slip rate (needs ``friction``; 0: it starts rolling).
 
         Returns:
             The :class:`SimResult` (check ``failure`` and ``steps_completed``); its
@@ -261,11 +315,14 @@ class Simulator:
         controller = self.controller
         q0, v0 = validate.start_state(controller.reference, q0, v0)
         q, v = coordinates.to_relative(validate.vector("q0", q0, 4), validate.vector("v0", v0, 4))
+        slip_rate = validate.finite("slip_rate", slip_rate)
+        if slip_rate != 0.0 and self.friction is None:
+            raise InvalidArgumentError("slip_rate needs a floor with friction (Simulator(friction=...))")
         run = _Run(self, steps)
         built = time.perf_counter()
         loop = self._closed_loop()  # generated and compiled on a walker's first compiled run (cached after)
         wall0 = time.perf_counter()
-        self._walk(run, _PythonPeriods(self) if loop is None else _CompiledPeriods(self, loop), q, v)
+        self._walk(run, _PythonPeriods(self) if loop is None else _CompiledPeriods(self, loop), q, v, slip_rate)
         wall = time.perf_counter() - wall0
         arrays = run.trace.arrays()
         t_s, q_s, v_s, T_s = arrays[0], arrays[2], arrays[3], arrays[4]
@@ -282,7 +339,9 @@ class Simulator:
                                 "saturated_samples": run.saturated, "step_time": self.step_time, "backend": backend,
                                 "setup_seconds": wall0 - built,
                                 "clock": self.clock}
-        return SimResult(*arrays, run.impacts, steps, min(run.step, steps), run.failure, wall, info)
+        if self.friction is not None:
+            info["friction"] = {"static": self.friction.static, "kinetic": self.friction.kinetic}
+        return SimResult(*arrays, run.impacts, steps, min(run.step, steps), run.failure, wall, info, run.slides)
 
     # ------------------------------------------------------------------ backends
     def _closed_loop(self):
@@ -298,27 +357,36 @@ class Simulator:
         from kneewalker.walker.compiled import closed_loop  # CasADi only when it is used
 
         return closed_loop(self.plant, controller.dynamics.biped, controller.symbolic_law(), self.substeps,
-                           compile=self.backend != "virtual-machine")
+                           compile=self.backend != "virtual-machine", friction=self.friction is not None)
 
-    def _walk(self, run: _Run, stepper: _PythonPeriods | _CompiledPeriods, q: np.ndarray, v: np.ndarray) -> None:
-        """The one event loop of both paths (relative state ``q``, ``v``).
+    def _walk(self, run: _Run, stepper: _PythonPeriods | _CompiledPeriods, q: np.ndarray, v: np.ndarray,
+              slip_rate: float = 0.0) -> None:
+        """The one event loop of both paths (relative state ``q``, ``v``; the stance foot's ``slip_rate``, m/s).
 
         ``stepper`` computes control periods from a state (one at a time in Python, chunks of them compiled); the
         events are found here, in one order: the periods are scanned for a non-finite torque or state, a
-        touchdown and a failure; the periods before the first event are recorded and accepted; at a touchdown
-        its instant is located inside the period, the impact map and relabeling applied and the controller
-        reset; a failure is recorded with the state that shows it. The periods after an event are discarded.
+        lift-off or a slide at a tick, a touchdown or a stick-slip switch inside a period, and a failure; the
+        periods before the first event are recorded and accepted; at a touchdown its instant is located inside
+        the period, the impact map and relabeling applied and the controller reset; at a switch its instant is
+        located the same way and the rest of the period, the torque held, is scanned as a period of its own; a
+        failure is recorded with the state that shows it. The periods after an event are discarded.
         """
         trace = run.trace
         reference = self.controller.reference
         ref_q = reference.q if reference is not None else None
         dt = 1.0 / self.control_rate
-        advance, kinematics = stepper.advance, stepper.kinematics
+        cone = self.friction
+        kinematics = stepper.kinematics
         x = np.concatenate((q, v))
         stepper.reset(x)
+        if slip_rate != 0.0:
+            x = self._begin_slide(run, stepper, x, math.copysign(1.0, slip_rate), slip_rate)
         height = kinematics(q).swing_height
         while run.failure is None and not trace.full:
-            p = stepper.periods(run, x)
+            held = run.hold is not None
+            p = self._held_period(run, stepper, x, ref_q) if held else stepper.periods(run, x)
+            run.hold = None
+            sigma = stepper.mode
             n = p.T.shape[1]
             before = np.concatenate((x[:, None], p.X[:, :-1]), axis=1)
             h_before = np.concatenate(((height,), p.kin[0, :-1]))
@@ -327,94 +395,239 @@ class Simulator:
             knee, scuff, fall, late = self._failure_flags(p.X[:4], p.times[1:] - run.t_step, p.kin[0], p.kin[1],
                                                           p.kin[2])
             event = ~torque_ok | ~finite | touchdown | knee | scuff | fall | late
+            if cone is not None:
+                jammed = held and run.jammed  # no switch before the tick: neither slide was consistent
+                run.jammed = False
+                liftoff = ~(p.contact[1] > 0.0)
+                if sigma is None:  # rolling: the cone left at a tick, or inside the period
+                    leaves = ~(np.abs(p.contact[0]) <= cone.static * p.contact[1])
+                    switch = ~(np.abs(p.end_contact[0]) <= cone.static * p.end_contact[1])
+                else:  # sliding: the slip rate crosses zero
+                    leaves = np.zeros(n, bool)
+                    switch = run.direction * p.X[9] <= 0.0
+                if jammed:
+                    leaves, switch = np.zeros(n, bool), np.zeros(n, bool)
+                event |= liftoff | leaves | switch
             first = int(event.argmax())
             hit = bool(event[first])
             last = first if hit else n - 1
             last = min(last, trace.capacity - trace.n - 1)
-            m = last + (1 if torque_ok[last] else 0)  # a non-finite torque is not applied, nor recorded
-            q_abs, v_abs = coordinates.to_absolute(before[:4, :m].T, before[4:, :m].T)
-            trace.add_many(p.times[:m], run.step, run.x_offset, q_abs, v_abs, p.T[:, :m].T, p.qd[:, :m].T,
+            # A non-finite torque is not applied, nor recorded; a slide that starts at a tick is recorded by the
+            # held period that follows, from the same instant.
+            tick_slide = hit and last == first and cone is not None and bool(leaves[first] and not liftoff[first])
+            m = last + (1 if torque_ok[last] and not tick_slide else 0)
+            q_abs, v_abs = coordinates.to_absolute(before[:4, :m].T, before[4:8, :m].T)
+            offsets = run.x_offset if sigma is None else run.x_offset + before[8, :m]
+            trace.add_many(p.times[:m], run.step, offsets, q_abs, v_abs, p.T[:, :m].T, p.qd[:, :m].T,
                            p.contact[:, :m].T)
             run.saturated += int(p.clipped[:m].sum())
             k = last
             if not hit or k != first:
                 x, run.t, height = p.X[:, k].copy(), float(p.times[k + 1]), float(p.kin[0, k])
-                stepper.accept(k)
+                if not held:
+                    stepper.accept(k)
                 continue
             run.t = float(p.times[k])
+            T_k = p.T[:, k]
+            x = before[:, k].copy()  # the state the event is met in
             if not torque_ok[k]:
                 run.failure = Failure(NON_FINITE, run.t, run.step,
                                       p.torque_failure or f"controller returned torques {p.T[:, k].tolist()}")
                 break
+            if cone is not None and liftoff[k]:
+                run.failure = Failure(LIFTOFF, run.t, run.step, f"the stance foot's normal force fell to "
+                                                                f"{p.contact[1, k]:.1f} N")
+                break
+            if cone is not None and leaves[k]:
+                if not held:
+                    stepper.accept(k)
+                x = self._settle(run, stepper, before[:, k], T_k)
+                run.hold = (T_k.copy(), float(p.times[k + 1]))
+                continue
             if not finite[k]:
                 run.failure = Failure(NON_FINITE, run.t + dt, run.step, "the state became non-finite")
                 break
-            if touchdown[k]:
-                q_new, v_new = self._touchdown(run, before[:4, k], before[4:, k], p.T[:, k], dt, float(h_before[k]),
-                                               float(p.kin[0, k]), advance, kinematics)
+            x_k = before[:, k]
+            length = float(p.times[1] - p.times[0]) if held else dt  # of the period the event is in, s
+            s_touch = self._locate_touchdown(stepper, x_k, T_k, length, float(h_before[k]),
+                                             float(p.kin[0, k])) if touchdown[k] else math.inf
+            s_switch = self._locate_switch(run, stepper, x_k, T_k, length, p, k) \
+                if cone is not None and switch[k] else math.inf
+            if touchdown[k] and s_touch <= s_switch:
+                x_new = self._touchdown(run, stepper, x_k, T_k, s_touch)
                 if run.step >= run.steps:
-                    qc, vc = coordinates.to_absolute(q_new, v_new)
-                    self._record_last(run, q_new, v_new, p.T[:, k], qc, vc, ref_q)
+                    self._record_last(run, stepper, x_new, T_k, ref_q)
                     break
                 if self.clock == "fixed":
-                    q_new, v_new = self._hold_to_tick(run, q_new, v_new, p.T[:, k], float(p.times[k + 1]), advance)
-                height = kinematics(q_new).swing_height
-                x = np.concatenate((q_new, v_new))
+                    x_new = self._hold_to_tick(run, stepper, x_new, T_k, float(p.times[k + 1]))
+                height = kinematics(x_new[:4]).swing_height
+                x = x_new
                 stepper.reset(x)
                 continue
+            if s_switch < math.inf:
+                if not held:
+                    stepper.accept(k)
+                x_at = stepper.advance(x_k, T_k, s_switch)
+                run.t = float(p.times[k]) + s_switch
+                run.instant_switches = run.instant_switches + 1 if run.t == run.last_switch else 0
+                if run.instant_switches > 4:  # switching without time passing: neither rolling nor sliding holds
+                    run.failure = Failure(SLIP, run.t, run.step, "the stance foot can neither roll nor slide "
+                                                                 "consistently here (a friction paradox)")
+                    break
+                run.last_switch = run.t
+                x = self._switch(run, stepper, x_at, T_k)
+                run.hold = (T_k.copy(), float(p.times[k + 1]))
+                height = kinematics(x[:4]).swing_height
+                continue
             run.t = float(p.times[k + 1])
+            x = p.X[:, k].copy()
             q_after = p.X[:4, k]
             run.failure = self._check(q_after, run.t, run.t_step, run.step, *p.kin[:, k].tolist())
-            qa, va = coordinates.to_absolute(q_after, p.X[4:, k])
-            trace.add(run.t, run.step, run.x_offset, qa, va, p.T[:, k],
+            qa, va = coordinates.to_absolute(q_after, p.X[4:8, k])
+            offset = run.x_offset if sigma is None else run.x_offset + float(p.X[8, k])
+            trace.add(run.t, run.step, offset, qa, va, p.T[:, k],
                       qa if ref_q is None else ref_q(run.t - run.t_step), p.contact[:, k])
+        if stepper.mode is not None and x.size > 8:  # a slide still going on when the walk ended
+            self._end_slide(run, stepper, x, run.t)
 
-    def _record_last(self, run: _Run, q: np.ndarray, v: np.ndarray, T: np.ndarray, qc: np.ndarray,
-                     vc: np.ndarray, ref_q) -> None:
+    # ------------------------------------------------------------------ friction events
+    def _begin_slide(self, run: _Run, stepper, x: np.ndarray, direction: float, slip_rate: float = 0.0
+                     ) -> np.ndarray:
+        """The stance foot starts sliding now, along ``direction`` (+1 forward, -1 back), kinetic friction against
+        it: the sliding state (q, v, s, s', w)."""
+        stepper.mode = -self.friction.kinetic * direction  # sigma: F_t = sigma F_n
+        run.direction = direction
+        run.slide_start = run.t
+        return np.concatenate((x[:8], (0.0, slip_rate, 0.0)))
+
+    def _end_slide(self, run: _Run, stepper, x: np.ndarray, t: float) -> np.ndarray:
+        """The slide ends at ``t``: record it, carry its slip into the step frame's offset; the rolling state."""
+        run.slides.append(SlideEvent(run.slide_start, t, run.step, float(x[8]), float(x[10])))
+        run.x_offset += float(x[8])
+        stepper.mode = None
+        return x[:8].copy()
+
+    def _switch(self, run: _Run, stepper, x: np.ndarray, T: np.ndarray) -> np.ndarray:
+        """At a located stick-slip switch: the state in the new stance mode."""
+        if stepper.mode is not None:  # the slip rate is back to zero (located to ~1e-13 m/s)
+            x = x.copy()
+            x[9] = 0.0
+            x = self._end_slide(run, stepper, x, run.t)
+        return self._settle(run, stepper, x, T)
+
+    def _settle(self, run: _Run, stepper, x: np.ndarray, T: np.ndarray) -> np.ndarray:
+        """The stance mode of a foot at rest on the ground (rolling state x, torque T held).
+
+        It rolls if the reaction it needs fits the cone; else it slides the way it needed the force against,
+        if that slide accelerates that way (else the other way, if that one does). When neither slide is
+        consistent (Painlevé's case), it rolls, jammed, until the next tick.
+        """
+        contact = stepper.contact(x, T, None)
+        cone = self.friction
+        if cone.holds(float(contact[0]), float(contact[1])):
+            return x
+        first = slide_direction(float(contact[0]))
+        for direction in (first, -first):
+            sliding = np.concatenate((x[:8], (0.0, 0.0, 0.0)))
+            if direction * stepper.slip_acceleration(sliding, T, -cone.kinetic * direction) > 0.0:
+                return self._begin_slide(run, stepper, x, direction)
+        run.jammed = True
+        return x
+
+    def _locate_switch(self, run: _Run, stepper, x: np.ndarray, T: np.ndarray, dt: float, p: _Periods, k: int) -> float:
+        """s into the period at which the stance mode switches (the torque T held from state x)."""
+        sigma, cone = stepper.mode, self.friction
+        if sigma is None:
+            def inside(s: float) -> float:
+                contact = stepper.contact(stepper.advance(x, T, s), T, None) if s > 0.0 else p.contact[:, k]
+                return cone.static * float(contact[1]) - abs(float(contact[0]))
+
+            end = p.end_contact[:, k]
+            return _illinois(inside, 0.0, dt, inside(0.0), cone.static * float(end[1]) - abs(float(end[0])), 1e-13)
+
+        direction = run.direction
+        if x[9] != 0.0:
+            def slipping(s: float) -> float:
+                return direction * float(stepper.advance(x, T, s)[9])
+
+            return _illinois(slipping, 0.0, dt, direction * float(x[9]), direction * float(p.X[9, k]), 1e-13)
+
+        # A slide that starts here, from rest: its slip rate's root at 0 is not the stick. The mean slip
+        # acceleration since the start, s'(s) / s, is positive until the foot stops (its limit at 0 is s'').
+        def mean_acceleration(s: float) -> float:
+            return direction * float(stepper.advance(x, T, s)[9]) / s
+
+        start = direction * stepper.slip_acceleration(x, T, sigma)
+        return _illinois(mean_acceleration, 0.0, dt, start, direction * float(p.X[9, k]) / dt, 1e-13)
+
+    def _held_period(self, run: _Run, stepper, x: np.ndarray, ref_q) -> _Periods:
+        """The rest of a control period after a switch: the torque held to the tick, scanned as a period."""
+        T, until = run.hold
+        sigma = stepper.mode
+        x_next = stepper.advance(x, T, until - run.t)
+        finite = math.isfinite(float(x_next @ x_next))
+        kin = np.array(stepper.kinematics(x_next[:4]) if finite else (np.nan,) * 3)[:, None]
+        contact = stepper.contact(x, T, sigma)[:, None]
+        end = stepper.contact(x_next, T, None)[:, None] if sigma is None and finite else np.full((2, 1), np.nan)
+        qd = ref_q(run.t - run.t_step) if ref_q is not None else coordinates.to_absolute(x[:4], x[4:8])[0]
+        return _Periods(np.array([run.t, until]), x_next[:, None], T[:, None], contact, np.asarray(qd)[:, None], kin,
+                        _NO, _YES, _YES if finite else _NO, end_contact=end)
+
+    def _record_last(self, run: _Run, stepper, x: np.ndarray, T: np.ndarray, ref_q) -> None:
         """The sample at the last touchdown: post-impact state, the held torque, Pinocchio's contact force."""
-        qf, vf = self.plant.to_floating(q, v)
-        contact = self.plant.stance_dynamics(self._data, qf, vf, T).contact_force
+        contact = self._contact(x, T, stepper.mode)
+        qc, vc = coordinates.to_absolute(x[:4], x[4:8])
         run.trace.add(run.t, run.step, run.x_offset, qc, vc, T, ref_q(0.0) if ref_q is not None else qc, contact)
 
-    def _hold_to_tick(self, run: _Run, q: np.ndarray, v: np.ndarray, T: np.ndarray, tick: float, advance
-                      ) -> tuple[np.ndarray, np.ndarray]:
+    def _hold_to_tick(self, run: _Run, stepper, x: np.ndarray, T: np.ndarray, tick: float) -> np.ndarray:
         """Fixed clock: the motors hold their last command from the impact to the next tick (relative state).
 
         The legs have swapped roles, so the held torques are relabeled with them: the old stance knee's
         motor drives the new swing knee, the hip motor's torque changes sign, and the new stance ankle,
-        the old swing foot's, had no command.
+        the old swing foot's, had no command. (A stick-slip switch in this part of a period is not looked for.)
         """
         held = np.array([0.0, T[3], -T[2], T[1]])
-        q, v, _ = advance(q, v, held, tick - run.t)
+        x = stepper.advance(x, held, tick - run.t)
         run.t = tick
-        return q, v
+        return x
 
-    def _touchdown(self, run: _Run, q: np.ndarray, v: np.ndarray, T: np.ndarray, dt: float, height: float,
-                   h_next: float, advance, kinematics) -> tuple[np.ndarray, np.ndarray]:
-        """Locate the touchdown inside the period on the same RK4 map, apply the impact map, start the next step.
-
-        Returns the post-impact relative state; ``run`` gains the impact event, the step, the x offset and
-        the new step's start time.
-        """
+    def _locate_touchdown(self, stepper, x: np.ndarray, T: np.ndarray, dt: float, height: float, h_next: float
+                          ) -> float:
+        """s into the period at which the swing foot reaches the ground, on the same RK4 map."""
         def height_at(s: float) -> float:
-            return kinematics(advance(q, v, T, s)[0]).swing_height
+            return stepper.kinematics(stepper.advance(x, T, s)[:4]).swing_height
 
-        s_hit = _illinois(height_at, 0.0, dt, height, h_next, 1e-13)
-        q_pre, v_pre, _ = advance(q, v, T, s_hit)
+        return _illinois(height_at, 0.0, dt, height, h_next, 1e-13)
+
+    def _touchdown(self, run: _Run, stepper, x: np.ndarray, T: np.ndarray, s_hit: float) -> np.ndarray:
+        """Apply the impact map at the located touchdown ``s_hit`` into the period and start the next step.
+
+        Returns the post-impact relative state (sliding, with the slip coordinates, if the strike slides);
+        ``run`` gains the impact event, the step, the x offset and the new step's start time.
+        """
+        x_pre = stepper.advance(x, T, s_hit)
+        q_pre, v_pre = x_pre[:4], x_pre[4:8]
+        slip_rate = 0.0
+        if stepper.mode is not None:  # the stance foot slides into the strike
+            slip_rate = float(x_pre[9])
+            self._end_slide(run, stepper, x_pre, run.t + s_hit)
         plant = self.plant
         descent = float(plant.swing_foot_velocity(q_pre, v_pre, "relative")[1])
-        after = plant.impact(q_pre, v_pre, "relative")
+        after = plant.impact(q_pre, v_pre, "relative", friction=self.friction, slip_rate=slip_rate)
         q_abs, v_abs = coordinates.to_absolute(q_pre, v_pre)
         event = ImpactEvent(
             run.t + s_hit, run.step, (float(after.impulse[0]), float(after.impulse[1])), float(after.energy_lost),
             (float(after.liftoff_velocity[0]), float(after.liftoff_velocity[1])),
-            kinematics(q_pre).swing_height, -descent, tuple(float(x) for x in q_abs),
-            tuple(float(x) for x in v_abs))
+            stepper.kinematics(q_pre).swing_height, -descent, tuple(float(x) for x in q_abs),
+            tuple(float(x) for x in v_abs), after.sliding)
         run.impacts.append(event)
         run.step += 1
         run.x_offset += after.x_shift
         run.t = run.t_step = event.time
-        return after.q, after.v
+        x_new = np.concatenate((after.q, after.v))
+        if after.sliding and after.slip_rate != 0.0:
+            return self._begin_slide(run, stepper, x_new, math.copysign(1.0, after.slip_rate), after.slip_rate)
+        return x_new
 
     def _failure_flags(self, q, elapsed, height, ahead, hip_z):
         """(knee hyperextension, scuff, fall, no touchdown) of relative q (4,) or (4, n) states.
@@ -459,6 +672,11 @@ class _Periods:
         clipped: (n,) whether the limits clipped the commanded torques.
         torque_ok, finite: (n,) whether each period's torques, and the state after it, are finite.
         torque_failure: why a torque is not finite, when the controller said so.
+        end_contact: (2, n) N, the rolling contact force at each period's end under its torque (only on a floor
+            with friction, while the foot rolls).
+
+    While the stance foot slides, ``X`` has 11 rows: (q, v, s, s', w), the slip s (m) and its rate (m/s) since the
+    slide began and the energy w (J) friction took.
     """
 
     times: np.ndarray
@@ -471,6 +689,7 @@ class _Periods:
     torque_ok: np.ndarray
     finite: np.ndarray
     torque_failure: str | None = None
+    end_contact: np.ndarray | None = None
 
 
 _YES, _NO = np.ones(1, bool), np.zeros(1, bool)  # one period's flags (never written to)
@@ -486,10 +705,25 @@ class _PythonPeriods:
         self.limits = sim.torque_limits
         self.limited = bool(np.any(np.isfinite(self.limits)))
         self.dt = 1.0 / sim.control_rate
-        self.advance, self.kinematics = sim._advance, sim._kinematics
+        self.sim = sim
+        self.kinematics = sim._kinematics
+        self.contact = sim._contact
+        self.cone = sim.friction is not None
+        self._data = sim._data
+        self._plant = sim.plant
+        #: The stance mode: None while the foot rolls, else the signed kinetic coefficient of its slide.
+        self.mode: float | None = None
+
+    def advance(self, x: np.ndarray, T: np.ndarray, h: float) -> np.ndarray:
+        """The state after h seconds with T held, in the current stance mode."""
+        return self.sim._step_state(x, T, h, self.mode)
+
+    def slip_acceleration(self, x: np.ndarray, T: np.ndarray, sigma: float) -> float:
+        """s'' (m/s^2) of a sliding state x under T with friction ``sigma F_n``."""
+        return self._plant.sliding_dynamics(self._data, x[:4], x[4:8], float(x[9]), T, sigma)[1]
 
     def reset(self, x: np.ndarray) -> None:
-        qc, vc = coordinates.to_absolute(x[:4], x[4:])
+        qc, vc = coordinates.to_absolute(x[:4], x[4:8])
         self.controller.reset(0.0, qc, vc)
 
     def accept(self, k: int) -> None:
@@ -497,7 +731,7 @@ class _PythonPeriods:
 
     def periods(self, run: _Run, x: np.ndarray) -> _Periods:
         t, dt = run.t, self.dt
-        q, v = x[:4], x[4:]
+        q, v = x[:4], x[4:8]
         qc, vc = coordinates.to_absolute(q, v)
         qd = (self.ref_q(t - run.t_step) if self.ref_q is not None else qc)[:, None]
         times = np.array([t, t + dt])
@@ -514,11 +748,19 @@ class _PythonPeriods:
         if not math.isfinite(float(T @ T)):
             return _Periods(times, np.full((8, 1), np.nan), T[:, None], np.zeros((2, 1)), qd,
                             np.full((3, 1), np.nan), clipped, _NO, _NO, f"controller returned torques {T_cmd.tolist()}")
-        q_next, v_next, contact = self.advance(q, v, T, dt)
-        finite = math.isfinite(float(q_next @ q_next + v_next @ v_next))
-        kin = np.array(self.kinematics(q_next) if finite else (np.nan,) * 3)[:, None]
-        return _Periods(times, np.concatenate((q_next, v_next))[:, None], T[:, None], np.asarray(contact)[:2, None],
-                        qd, kin, clipped, _YES, _YES if finite else _NO)
+        if self.mode is not None:
+            contact = self.contact(x, T, self.mode)
+            x_next = self.advance(x, T, dt)
+        else:
+            q_next, v_next, contact = self.sim._advance(q, v, T, dt)
+            x_next = np.concatenate((q_next, v_next))
+        finite = math.isfinite(float(x_next @ x_next))
+        kin = np.array(self.kinematics(x_next[:4]) if finite else (np.nan,) * 3)[:, None]
+        end = None
+        if self.cone and self.mode is None:
+            end = (self.contact(x_next, T, None) if finite else np.full(2, np.nan))[:, None]
+        return _Periods(times, x_next[:, None], T[:, None], np.asarray(contact)[:2, None],
+                        qd, kin, clipped, _YES, _YES if finite else _NO, end_contact=end)
 
 
 class _CompiledPeriods:
@@ -527,21 +769,37 @@ class _CompiledPeriods:
     def __init__(self, sim: Simulator, loop):
         reference = sim.controller.reference
         self.loop = loop
-        self.big, self.small = loop.sizes
+        self.big, self.small, self.short = loop.sizes
         self.dt = dt = 1.0 / sim.control_rate
         # Short chunks once a long one would reach into the last short chunk's time before the reference's
         # step end, where the touchdown is expected.
         self.tail_from = reference.step_time - (self.big + self.small) * dt
         self.constants = (dt, sim.torque_limits, reference.power_coefficients, reference.step_time,
                           loop.law_values, loop.plant_inertias, loop.model_inertias)
-        self._advance, self._kinematics = loop.functions["advance"], loop.functions["kinematics"]
+        functions = loop.functions
+        self._advance, self._kinematics = functions["advance"], functions["kinematics"]
+        self.mode: float | None = None  # as _PythonPeriods.mode
         self.z = np.zeros(loop.state_size)
         self.previous: float | None = None  # the last control call's time since the step began (None after a reset)
         self._chunk: tuple[np.ndarray, np.ndarray] | None = None
 
-    def advance(self, q0: np.ndarray, v0: np.ndarray, T: np.ndarray, h: float):
-        x = self._advance(np.concatenate((q0, v0)), T, h, self.loop.plant_inertias)[0].ravel()
-        return x[:4].copy(), x[4:].copy(), None
+    def advance(self, x: np.ndarray, T: np.ndarray, h: float) -> np.ndarray:
+        """The state after h seconds with T held, in the current stance mode."""
+        inertias = self.loop.plant_inertias
+        if self.mode is None:
+            return self._advance(x, T, h, inertias)[0].ravel().copy()
+        return self.loop.functions["slide_advance"](x, T, h, self.mode, inertias)[0].ravel().copy()
+
+    def contact(self, x: np.ndarray, T: np.ndarray, sigma: float | None) -> np.ndarray:
+        """The ground reaction (F_t, F_n) in N at state x under T, rolling (sigma None) or sliding."""
+        functions, inertias = self.loop.functions, self.loop.plant_inertias
+        if sigma is None:
+            return functions["contact"](x[:8], T, inertias)[0].ravel().copy()
+        return functions["slide_contact"](x, T, sigma, inertias)[0].ravel()[:2].copy()
+
+    def slip_acceleration(self, x: np.ndarray, T: np.ndarray, sigma: float) -> float:
+        """s'' (m/s^2) of a sliding state x under T with friction ``sigma F_n``."""
+        return float(self.loop.functions["slide_contact"](x, T, sigma, self.loop.plant_inertias)[0].ravel()[2])
 
     def kinematics(self, q0: np.ndarray) -> StepKinematics:
         return StepKinematics(*self._kinematics(q0)[0].ravel().tolist())
@@ -555,8 +813,18 @@ class _CompiledPeriods:
         self.z, self.previous = Z[:, k].copy(), float(since[k])
 
     def periods(self, run: _Run, x: np.ndarray) -> _Periods:
-        tail = run.t - run.t_step >= self.tail_from
-        chunk, n = (self.loop.functions["tail"], self.small) if tail else (self.loop.functions["chunk"], self.big)
+        # Short chunks near the expected touchdown, while the foot slides, and for a while after a stick-slip
+        # switch (where the next one tends to come soon): the periods after an event are computed for nothing.
+        functions, dt = self.loop.functions, self.dt
+        if self.mode is not None:
+            young = run.t - run.slide_start < self.short * dt
+            chunk, n = (functions["slide_short"], self.short) if young else (functions["slide_tail"], self.small)
+        elif run.t - run.last_switch < 2.0 * self.short * dt:
+            chunk, n = functions["short"], self.short
+        elif run.t - run.t_step >= self.tail_from or run.t - run.last_switch < 2.0 * self.small * dt:
+            chunk, n = functions["tail"], self.small
+        else:
+            chunk, n = functions["chunk"], self.big
         # Period start times accumulated as the Python path does (t += dt), and the controller's clock.
         times = np.empty(n + 1)
         times[0] = run.t
@@ -564,11 +832,12 @@ class _CompiledPeriods:
             times[k + 1] = times[k] + self.dt
         since = times[:-1] - run.t_step
         elapsed = np.diff(since, prepend=since[0] if self.previous is None else self.previous)
-        out = chunk(x, self.z, since, elapsed, *self.constants)
-        X, Z, T, contact, qd, kin, clipped = (np.array(o) for o in out)  # copies: the buffers are reused
+        extra = () if self.mode is None else (self.mode,)
+        out = chunk(x, self.z, since, elapsed, *self.constants, *extra)
+        X, Z, T, contact, qd, kin, clipped, *end = (np.array(o) for o in out)  # copies: the buffers are reused
         self._chunk = (Z, since)
         return _Periods(times, X, T, contact, qd, kin, clipped[0], np.isfinite(T).all(axis=0),
-                        np.isfinite(X).all(axis=0))
+                        np.isfinite(X).all(axis=0), end_contact=end[0] if end else None)
 
 
 class _Run:
@@ -576,9 +845,18 @@ class _Run:
 
     def __init__(self, sim: Simulator, steps: int):
         self.steps = steps
-        self.trace = _Trace(int(math.ceil(steps * 2.0 * sim.step_time * sim.control_rate)) + steps + 8)
+        periods = int(math.ceil(steps * 2.0 * sim.step_time * sim.control_rate)) + steps + 8
+        # On a floor with friction, each stick-slip switch adds one sample (its held rest of a period).
+        self.trace = _Trace(periods if sim.friction is None else 2 * periods + 64)
         self.impacts: list[ImpactEvent] = []
+        self.slides: list[SlideEvent] = []
         self.failure: Failure | None = None
+        self.hold: tuple[np.ndarray, float] | None = None  # the torque held to the next tick after a switch
+        self.slide_start = 0.0
+        self.direction = 0.0  # of the slide going on: +1 forward, -1 back
+        self.jammed = False  # the held rest of a period rolls without a switch (see Simulator._settle)
+        self.last_switch = -math.inf
+        self.instant_switches = 0
         self.t = self.t_step = self.x_offset = 0.0
         self.step = self.saturated = 0
 
@@ -607,7 +885,7 @@ class _Trace:
         self.contact[n] = contact[0], contact[1]
         self.n = n + 1
 
-    def add_many(self, t: np.ndarray, step: int, x: float, q: np.ndarray, v: np.ndarray, T: np.ndarray,
+    def add_many(self, t: np.ndarray, step: int, x: float | np.ndarray, q: np.ndarray, v: np.ndarray, T: np.ndarray,
                  qd: np.ndarray, contact: np.ndarray) -> None:
         n, m = self.n, len(t)
         rows = slice(n, n + m)
