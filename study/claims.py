@@ -249,3 +249,53 @@ def passive_ankle_claim(results: dict[str, Any]) -> Claim:
     return Claim(experiment, claim, ours, verdict, rule,
                  {"hzd_steps": hzd_steps, "ctm_steps": ctm, "smc_steps": smc}, CLAIM_KEYS[12])
 
+
+#: The two rows of ``reproduce --future-work`` (beyond the paper), in the order :func:`future_work_claims` gives.
+FUTURE_WORK_KEYS = ("slip.ranking", "slip.second_order")
+
+
+def future_work_claims(results: dict[str, Any]) -> list[Claim]:
+    """The future-work section's two rows, judged on ``results["future_work"]``.
+
+    * Slip and the paper's controllers: does the paper's robustness ranking (SMC over CTM) carry over to a
+      floor that lets the foot slide? Agrees if SMC needs less friction to walk the long runs' steps than CTM
+      on the paper's gait, by more than the bisection's bracket; differs otherwise.
+    * The higher-order controller: agrees if the second-order sliding mode walks every step on every plant with
+      a mass error, the ankle at 0 N m, with its virtual constraints' largest output below HZD's on each.
+    """
+    from kneewalker.study.future_work import PAPER_GAIT, walks_from
+
+    section = results["future_work"]
+    n = section["steps"]
+    claims = []
+    experiment = "feet that slip (beyond the paper)"
+    claim = "SMC's robustness over CTM carries over to a slipping foot: it walks on less friction"
+    rule = (f"agrees if the smallest scanned mu from which SMC walks {n} steps on every scanned floor is below "
+            "CTM's (the paper's gait); differs otherwise (the bisections, which assume a monotonic answer, are in "
+            "the report)")
+    ctm, smc = (walks_from(section, c, PAPER_GAIT) for c in ("ctm", "smc"))
+    if ctm is None or smc is None:
+        claims.append(Claim(experiment, claim, "not measured (a controller does not walk even at mu 1)", NOT_TESTED,
+                            rule, key=FUTURE_WORK_KEYS[0]))
+    else:
+        ours = f"every floor walks from mu {smc:g} for SMC, from {ctm:g} for CTM"
+        claims.append(Claim(experiment, claim, ours, _judge(smc < ctm), rule, {"smc_mu": smc, "ctm_mu": ctm},
+                            FUTURE_WORK_KEYS[0]))
+    runs = [r for r in section["second_order"] if r["mass_scale"] != 1.0]
+    by = {(r["controller"], r["mass_scale"]): r for r in runs}
+    scales = sorted({r["mass_scale"] for r in runs})
+    walked = sum(by[("hzd-smc", s)]["steps_completed"] >= n for s in scales)
+    closer = sum(by[("hzd-smc", s)]["max_output"] < by[("hzd", s)]["max_output"] for s in scales)
+    hzd_walked = sum(by[("hzd", s)]["steps_completed"] >= n for s in scales)
+    span = f"{100 * scales[0]:.0f}-{100 * scales[-1]:.0f}%"
+    claims.append(Claim(
+        "passive ankle under mass error (beyond the paper)",
+        "a higher-order sliding mode keeps the passive-ankle walk under model uncertainty",
+        f"second-order SMC walks {n} steps on {walked} of {len(scales)} plants ({span}), HZD on {hzd_walked}; its "
+        f"constraints are closer than HZD's on {closer} of {len(scales)}",
+        _judge(walked == len(scales) and closer == len(scales)),
+        f"agrees if the second-order sliding mode walks all {n} steps on every plant of {span}, ankle at 0 N m, "
+        "with a smaller largest virtual-constraint output than HZD's on each",
+        {"walked": walked, "closer": closer, "hzd_walked": hzd_walked, "plants": len(scales)}, FUTURE_WORK_KEYS[1]))
+    return claims
+

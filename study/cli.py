@@ -193,7 +193,7 @@ def cmd_gait(args: argparse.Namespace) -> int:
                          refine=not args.no_refine, tolerance=args.tolerance,
                          passive_ankle=args.passive_ankle or args.hzd,
                          virtual_constraint_degree=DEFAULT_HZD_DEGREE if args.hzd else None,
-                         max_zero_dynamics_multiplier=args.hzd_max_multiplier)
+                         max_zero_dynamics_multiplier=args.hzd_max_multiplier, friction=args.friction)
     s = gait.solver
     c = gait.checks
     print(f"solver: {s.status}, {s.iterations} iterations, {s.seconds:.2f} s "
@@ -221,7 +221,7 @@ def cmd_gait(args: argparse.Namespace) -> int:
     print(f"  min knee flexion             {np.degrees(c.min_knee_flexion):.2f} deg")
     print(f"  min normal force             {c.min_normal_force:.1f} N; friction ratio needed "
           f"{c.max_friction_ratio:.2f}")
-    for warning in gait_warnings(gait, friction=None):
+    for warning in gait_warnings(gait, friction=args.friction):
         print(f"  warning: {warning}")
     vc = gait.virtual_constraints
     if vc is not None:
@@ -336,8 +336,15 @@ def print_metrics(result) -> None:
     print(f"energy per step: {m.energy_per_step:.1f} J of positive actuator work; "
           f"{m.energy_lost_per_impact:.2f} J lost per impact")
     pulled = "yes" if m.stance_foot_pulled else "no"
-    print(f"min normal force: {m.min_normal_force:.1f} N (stance foot pulled: {pulled}); "
-          f"friction ratio needed: {m.max_friction_ratio:.2f}")
+    cone = result.info.get("friction")
+    if cone is None:
+        print(f"min normal force: {m.min_normal_force:.1f} N (stance foot pulled: {pulled}); "
+              f"friction ratio needed: {m.max_friction_ratio:.2f}")
+    else:
+        sliding = sum(e.sliding for e in result.impacts)
+        print(f"floor: mu {cone['static']:g}, mu_k {cone['kinetic']:g}; min normal force {m.min_normal_force:.1f} N")
+        print(f"  slides: {m.slides} ({sliding} of {len(result.impacts)} heel strikes slid); slip "
+              f"{1000 * m.slip_distance:.2f} mm in all, {m.sliding_energy:.2f} J taken by friction")
     setup = float(result.info.get("setup_seconds", 0.0))
     built = f" (before it, {setup:.1f} s to build the compiled closed loop for this walker, once per machine)" \
         if setup > 0.5 else ""
@@ -350,6 +357,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from kneewalker.study.scenarios import torque_warnings
     from kneewalker.walker.biped import Biped
 
+    floor = _floor(args)
     biped = _biped(args)
     limits = _torque_limits(args)
     plant = Biped.from_urdf(args.plant_urdf) if args.plant_urdf else None
@@ -359,7 +367,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     gait = load_or_plan_gait(args.gait, biped, hzd=hzd)
     if hzd:
         passive_ankle_constraints(gait)  # before any walking: a gait HZD cannot use is an argument error
-    context = StudyContext(biped, gait, args.backend, args.clock)
+    context = StudyContext(biped, gait, args.backend, args.clock, **floor)
     _progress(f"simulating {CONTROLLER_NAMES[args.controller]} for {args.steps} steps ...")
     result = run_scenario(context, args.controller, steps=args.steps, torque_limits=limits,
                           mass_scale=1.0 if args.mass_scale is None else args.mass_scale, plant=plant,
@@ -391,11 +399,15 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
     if args.scheduler and not args.ensemble:
         raise InvalidArgumentError("--scheduler distributes the ensemble's configurations: it needs --ensemble")
+    floor = _floor(args)
+    if args.friction is not None and (args.ensemble or args.future_work):
+        raise InvalidArgumentError("--friction sets the floor of the paper's study; --ensemble and --future-work "
+                                   "run on their own floors: give them without --friction")
     _output_folder(args.output)
     design = ensemble_design(StudyChoices(fit=args.fit, clock=args.clock)) if args.ensemble else None
     settings = QUICK if args.quick else StudySettings(steps=args.steps, long_steps=args.long_steps)
     settings = replace(settings, html=not args.no_html, fit=args.fit, backend=args.backend, clock=args.clock,
-                       ensemble=None if design is None else tuple(design))
+                       ensemble=None if design is None else tuple(design), future_work=args.future_work, **floor)
     results = reproduce(args.output, settings, urdf=args.urdf, workers=args.workers, scheduler=args.scheduler,
                         progress=_progress)
     claims = results["claims"]
@@ -433,6 +445,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if not controllers or unknown:
         raise InvalidArgumentError(f"--controllers must be a comma list of {', '.join(ALL_CONTROLLERS)}, "
                                    f"got {args.controllers!r}")
+    floor = _floor(args)
     _output_folder(args.output)
     limits = parse_range(args.ankle_limits, "--ankle-limits")
     scales = parse_range(args.mass_scales, "--mass-scales")
@@ -442,7 +455,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     biped = _biped(args)
     gait = load_or_plan_gait(args.gait, biped, hzd=any(c in PASSIVE_CONTROLLERS for c in controllers))
     where = f"Dask scheduler {args.scheduler}" if args.scheduler else f"{args.workers or 'all'} local worker(s)"
-    result = sweep(Payload.of(biped, gait, args.backend, args.clock), controllers=controllers, ankle_limits=limits,
+    result = sweep(Payload.of(biped, gait, args.backend, args.clock, **floor), controllers=controllers,
+                   ankle_limits=limits,
                    mass_scales=scales, steps=args.steps, out_dir=args.output, workers=args.workers,
                    scheduler=args.scheduler, progress=ProgressBar("cells"), fresh=args.fresh)
     reused = len(result.rows) - result.computed
@@ -473,12 +487,19 @@ def cmd_view(args: argparse.Namespace) -> int:
     from kneewalker.walker.result import SimResult
 
     _output_file(args.html)
+    floor = _floor(args)
+    if args.friction is not None and args.controller is None:
+        raise InvalidArgumentError("--friction needs --controller: the planned gait's replay does not slip")
+    if args.controller is not None and args.result is not None:
+        raise InvalidArgumentError("--controller walks a gait: give --gait (or nothing), not --result")
     biped = _biped(args)
     if args.result is not None:
         result = SimResult.load(args.result)
         from kneewalker.walker.simulator import require_same_body
 
         require_same_body(str(result.info.get("plant_body", "")), biped, f"{args.result} (its plant)")
+    elif args.controller is not None:
+        result = _view_walk(args, biped, floor)
     else:
         result = gait_result(biped, load_or_plan_gait(args.gait, biped), steps=args.steps)
     with MeshcatViewer(biped, port=args.port) as viewer:
@@ -499,6 +520,23 @@ def cmd_view(args: argparse.Namespace) -> int:
         except KeyboardInterrupt:
             pass
     return 0
+
+
+def _view_walk(args: argparse.Namespace, biped, floor: dict[str, float | None]) -> Any:
+    """The walk ``view --controller`` shows: the gait tracked for ``--steps`` on the floor asked for."""
+    from kneewalker.study import StudyContext, run_scenario
+
+    hzd = args.controller in PASSIVE_CONTROLLERS
+    gait = load_or_plan_gait(args.gait, biped, hzd=hzd)
+    if hzd:
+        passive_ankle_constraints(gait)
+    _progress(f"simulating {CONTROLLER_NAMES[args.controller]} for {args.steps} steps ...")
+    result = run_scenario(StudyContext(biped, gait, **floor), args.controller, steps=args.steps)
+    m = result.metrics()
+    print(f"walked {m.steps_completed} of {m.steps_requested} steps"
+          + ("" if result.failure is None else f" ({result.failure.reason} at {result.failure.time:.3f} s)")
+          + (f"; {m.slides} slides, {1000 * m.slip_distance:.2f} mm of slip" if args.friction is not None else ""))
+    return result
 
 
 def _interrupt(signum: int, frame: object) -> None:
@@ -549,6 +587,7 @@ PORT = _int_in(1, 65535)
 LIMIT = _number(float, lambda name, x: x if x == float("inf") else validate.non_negative(name, x))
 MASS_SCALE = _positive_up_to(10.0)
 OMEGA_N = _positive_up_to(validate.MAX_OMEGA_N)
+FRICTION = _number(float, validate.non_negative)
 
 #: The default robustness map: 41 ankle limits x 41 mass scales of 20-step walks.
 SWEEP_ANKLE_LIMITS = "1:41:1"
@@ -570,6 +609,25 @@ def add_backend(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--clock", choices=CLOCKS, default="event",
                         help="event: the controller restarts at the located touchdown (default); fixed: a digital "
                              "controller on its 1 kHz clock, the last torques held from the touchdown to the next tick")
+
+
+def add_floor(parser: argparse.ArgumentParser) -> None:
+    """The --friction and --kinetic-friction options of the commands that walk."""
+    parser.add_argument("--friction", type=FRICTION, metavar="MU",
+                        help="a floor with Coulomb friction MU: the stance foot slides when the reaction it needs "
+                             "leaves the cone |F_t| <= MU F_n (default: it always rolls, as in the paper)")
+    parser.add_argument("--kinetic-friction", type=FRICTION, metavar="MU_K",
+                        help="the coefficient of a sliding foot, at most MU (default MU)")
+
+
+def _floor(args: argparse.Namespace) -> dict[str, float | None]:
+    """The floor options as keyword arguments, checked together (one line naming the option)."""
+    if args.kinetic_friction is not None and args.friction is None:
+        raise InvalidArgumentError("--kinetic-friction needs --friction (the static coefficient)")
+    if args.friction is not None and args.kinetic_friction is not None and args.kinetic_friction > args.friction:
+        raise InvalidArgumentError(f"--kinetic-friction must not exceed --friction ({args.friction:g}), got "
+                                   f"{args.kinetic_friction:g}")
+    return {"friction": args.friction, "kinetic_friction": args.kinetic_friction}
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -642,6 +700,9 @@ def build_parser() -> argparse.ArgumentParser:
     gait.add_argument("--speeds", metavar="START:STOP:STEP",
                       help="plan a family by continuation over walking speeds (m/s; STOP included) at --step-length,"
                            " each with step time = step length / speed; writes GAIT_<speed>mps.json beside -o")
+    gait.add_argument("--friction", type=FRICTION, metavar="MU",
+                      help="keep the stance foot's reaction inside the Coulomb cone |F_t| <= MU F_n at every "
+                           "knot (default: no bound), so that the gait can be walked on a floor of MU")
     gait.add_argument("--fit", choices=FITS, default=defaults.fit,
                       help="polynomial fit: the paper's least squares over the whole step (default), the same held "
                            "to the periodic start/end states so steps start without the fit's impact mismatch "
@@ -671,6 +732,7 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--omega-n", type=OMEGA_N, metavar="W",
                      help=f"controller natural frequency, rad/s (at most {validate.MAX_OMEGA_N:g})")
     add_backend(sim)
+    add_floor(sim)
     sim.add_argument("-o", "--output", type=Path, metavar="RESULT", help="save the run as JSON")
     sim.add_argument("--plot", type=Path, metavar="PNG", help="plot errors and torques per joint")
 
@@ -685,6 +747,7 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--workers", type=WORKERS, help="local worker processes (default: one per core)")
     rep.add_argument("--no-html", action="store_true", help="skip the standalone HTML animation")
     add_backend(rep)
+    add_floor(rep)
     rep.add_argument("--quick", action="store_true",
                      help="a reduced study through the same code (2 and 3 steps, 2 sweep limits, coarse thresholds): "
                           "a smoke test in about 15 s")
@@ -695,6 +758,10 @@ def build_parser() -> argparse.ArgumentParser:
                      help="also rerun the headline figures and every claim over an ensemble of admissible choices "
                           "(fit, first mesh, tolerance, control rate, clock, reading of the 99/95 ankle limits, SMC "
                           "boundary layer: one at a time, plus fit x mesh) and mark each claim robust or fragile")
+    rep.add_argument("--future-work", action="store_true",
+                     help="also the paper's future work (about a minute more): the smallest floor friction each "
+                          "controller needs, walks on floors of mu 1.0 to 0.2 (also on a gait planned inside the cone "
+                          "at 0.3), the second-order sliding mode beside HZD under mass error, and two claim rows")
     rep.add_argument("--scheduler", metavar="ADDRESS",
                      help="with --ensemble, run its configurations on a Dask cluster, e.g. tcp://127.0.0.1:8786")
 
@@ -712,6 +779,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help=f"plant mass scales (STOP included), or a comma list (default {SWEEP_MASS_SCALES}: 41 scales)")
     sw.add_argument("--steps", type=STEPS, default=SWEEP_STEPS, help=f"steps per cell (default {SWEEP_STEPS})")
     add_backend(sw)
+    add_floor(sw)
     where = sw.add_mutually_exclusive_group()
     where.add_argument("--workers", type=WORKERS, help="local worker processes (default: one per core)")
     where.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler, e.g. tcp://127.0.0.1:8786")
@@ -731,6 +799,9 @@ def build_parser() -> argparse.ArgumentParser:
     view.add_argument("--html", type=Path, metavar="OUT", help="write a self-contained HTML animation and exit")
     view.add_argument("--no-browser", action="store_true", help="print the viewer URL without opening a browser")
     view.add_argument("--port", type=PORT, help="viewer web port, 1 to 65535 (default: first free from 7000)")
+    view.add_argument("--controller", choices=ALL_CONTROLLERS,
+                      help="walk the gait with this controller and show the walk (default: replay the plan)")
+    add_floor(view)
     return parser
 
 

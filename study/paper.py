@@ -87,6 +87,7 @@ from kneewalker.walker.biped import Biped
 from kneewalker.walker.defaults import DEFAULT_CONTROL_RATE
 from kneewalker.walker.errors import InvalidArgumentError
 from kneewalker.walker.files import write_text_atomic
+from kneewalker.walker.friction import FrictionCone
 from kneewalker.walker.result import IMPACT_WINDOW, SimResult
 from kneewalker.walker.simulator import BACKENDS, CLOCKS, Backend, Clock
 
@@ -107,8 +108,11 @@ class StudySettings:
         clock: the controllers' clock, "event" or "fixed"; the ankle thresholds are also measured on the other.
         basin_speeds, basin_offsets: the HZD basin probe's starts (see :mod:`kneewalker.study.passive_ankle`).
         html: also write the standalone HTML animation of the SMC walk.
+        friction, kinetic_friction: the floor of every walk (None: the paper's rolling foot; see
+            :class:`kneewalker.walker.Simulator`).
         ensemble: configurations to rerun the headline figures and claims over (the first is compared with the
             others; :func:`kneewalker.study.ensemble.ensemble_design` makes the standard one); None: none.
+        future_work: also run the section on the paper's future work (:mod:`kneewalker.study.future_work`).
     """
 
     steps: int = 4
@@ -123,6 +127,9 @@ class StudySettings:
     basin_offsets: tuple[float, ...] = BASIN_OFFSETS
     html: bool = True
     ensemble: tuple[StudyChoices, ...] | None = None
+    friction: float | None = None
+    kinetic_friction: float | None = None
+    future_work: bool = False
 
     def validated(self) -> StudySettings:
         """Check the fields (InvalidArgumentError naming the one that is off)."""
@@ -132,6 +139,15 @@ class StudySettings:
         validate.choice("fit", self.fit, FITS)
         validate.choice("backend", self.backend, BACKENDS)
         validate.choice("clock", self.clock, CLOCKS)
+        if self.friction is not None:
+            FrictionCone.of(self.friction, self.kinetic_friction)
+        elif self.kinetic_friction is not None:
+            raise InvalidArgumentError("kinetic_friction needs friction (the static coefficient) as well")
+        if self.friction is not None and self.future_work:
+            raise InvalidArgumentError("the future-work section sets its own floors: run it without friction")
+        if self.friction is not None and self.ensemble:
+            raise InvalidArgumentError("the ensemble reruns the study's numerical choices on the paper's rolling "
+                                       "foot: run it without friction")
         return self
 
 
@@ -247,6 +263,15 @@ def render_report(results: dict[str, Any]) -> str:
         lines.append(f"| HZD (passive ankle, own gait) | {f['max_modulus']:.3e} | {f['fixed_point_residual']:.1e} | "
                      f"{'yes' if f['max_modulus'] < 1 else 'no'} |")
     lines += ["", *render_section(results)]
+    if results.get("future_work"):
+        from kneewalker.study.future_work import report_lines
+
+        lines += [*report_lines(results["future_work"]), "See `fig_friction_floors.png`."]
+    else:
+        lines += ["", "## Beyond the paper: feet that slip", "",
+                  "Not run: `kneewalker reproduce --future-work` adds the friction each controller needs, walks on "
+                  "floors from mu 1.0 to 0.2 (also with a gait planned inside the cone), the second-order sliding "
+                  "mode beside HZD under mass error, and two claim rows."]
     claims = results["claims"]
     plural = {"agrees": "agree", "differs": "differ"}
     counts = ", ".join(f"{sum(c['verdict'] == v for c in claims)} {plural.get(v, v)}" for v in VERDICTS)
@@ -444,7 +469,7 @@ class _StudyRun:
     def passive_ankle(self, biped: Biped, hzd_gait) -> HZDSection:
         """Stage 6: HZD on its passive-ankle gait, its Floquet multipliers, its orbit and the basin probe."""
         steps, long_steps, s = self.settings.steps, self.settings.long_steps, self.settings
-        payload = Payload.of(biped, hzd_gait, self.payload.backend, self.payload.clock)
+        payload = replace(self.payload, gait=hzd_gait.to_dict())
         runs = [Scenario(HZD, ZERO_ANKLE, steps), Scenario(HZD, ZERO_ANKLE, long_steps),
                 *(Scenario(HZD, zero_ankle_mass(x), long_steps) for x in MASS_SCALES)]
         self.run(runs, "      HZD runs", set(runs), on=payload)
@@ -521,7 +546,8 @@ def reproduce(out_dir: str | Path, settings: StudySettings | None = None, *, urd
         _say(progress, "[1/8] planning the gait (Hermite-Simpson collocation, IPOPT) ...")
         gait = optimize_gait(biped, GaitOptions.similar(biped), fit=settings.fit)
         gait.save(out / "gait.json")
-        payload = Payload.of(biped, gait, backend, clock)
+        payload = Payload.of(biped, gait, backend, clock, friction=settings.friction,
+                             kinetic_friction=settings.kinetic_friction)
         checks = gait.checks
         h = gait_extremes(gait)
         profiles = {m: gait_profile(gait, biped, m) for m in MAPPINGS}
@@ -532,7 +558,8 @@ def reproduce(out_dir: str | Path, settings: StudySettings | None = None, *, urd
                          "floquet_settle_steps": settings.floquet_settle_steps, "mass_scales": list(MASS_SCALES),
                          "control_rate": DEFAULT_CONTROL_RATE, "backend": backend, "clock": clock,
                          "basin_speeds": list(settings.basin_speeds), "basin_offsets": list(settings.basin_offsets),
-                         "impact_window": IMPACT_WINDOW},
+                         "impact_window": IMPACT_WINDOW, "friction": settings.friction,
+                         "kinetic_friction": settings.kinetic_friction},
             "walker": {"name": biped.body.name, "urdf": str(biped.urdf_path), "total_mass": biped.total_mass,
                        "leg_length": biped.body.leg_length, "foot_radius": biped.foot_radius},
             "gait": {"cost": gait.cost, "method": gait.method, "fit": gait.fit, "segments": gait.segments,
@@ -600,14 +627,30 @@ def _study(out: Path, biped: Biped, gait, payload: Payload, settings: StudySetti
                          {c: PAPER_NO_STEP_FRACTION * study.peak[c] for c in CONTROLLERS}, sweep, thresholds,
                          study.other_clock())
 
+    later = None
+    if settings.future_work:
+        from kneewalker.study.future_work import future_work
+
+        later = future_work(biped, payload, replace(payload, gait=hzd_gait.to_dict()), settings, pool, progress)
     _say(progress, "[8/8] figures and report")
     sections: dict[str, Any] = {
         "scenarios": {scenario.key: o.to_dict() for scenario, o in study.outcomes.items()},
         "ankle": ankle.to_dict(), "floquet": {c: f.to_dict() for c, f in floquet.items()}, "hzd": hzd.to_dict(),
         "cost_of_transport": cost_of_transport, "verdict_rules": RULES}
+    if later is not None:
+        sections["future_work"] = later.to_dict()
     judged = {**sections, "settings": {"steps": settings.steps, "long_steps": settings.long_steps,
                                        "mass_scales": list(MASS_SCALES)}}
-    sections["claims"] = [asdict(claim) for claim in evaluate_claims(judged, ANKLE_LIMITED, ANKLE_NO_STEP)]
+    claims = evaluate_claims(judged, ANKLE_LIMITED, ANKLE_NO_STEP)
+    if later is not None:
+        from kneewalker.study.claims import future_work_claims
+
+        claims += future_work_claims(judged)
+    sections["claims"] = [asdict(claim) for claim in claims]
+    if later is not None:
+        from kneewalker.viz.plots import plot_friction_floors
+
+        drawing.append(plot_friction_floors(sections["future_work"], out / "fig_friction_floors.png"))
     drawing += _draw(_passive_ankle_figures(out, study.series, sections["ankle"], settings,
                                             hzd_gait.virtual_constraints), pool)
     files = [item.result() if isinstance(item, Future) else item for item in drawing]

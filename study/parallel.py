@@ -39,18 +39,23 @@ class Payload:
     clock: Clock = "event"
     control_rate: float = DEFAULT_CONTROL_RATE
     smc_epsilon: float = PAPER_SMC_EPSILON
+    friction: float | None = None
+    kinetic_friction: float | None = None
 
     @classmethod
     def of(cls, biped, gait, backend: Backend = "auto", clock: Clock = "event",
-           control_rate: float = DEFAULT_CONTROL_RATE, smc_epsilon: float = PAPER_SMC_EPSILON) -> Payload:
+           control_rate: float = DEFAULT_CONTROL_RATE, smc_epsilon: float = PAPER_SMC_EPSILON,
+           friction: float | None = None, kinetic_friction: float | None = None) -> Payload:
         """The payload of a walker and a :class:`kneewalker.planning.Gait`."""
-        return cls(str(biped.urdf_path), gait.to_dict(), backend, clock, float(control_rate), float(smc_epsilon))
+        return cls(str(biped.urdf_path), gait.to_dict(), backend, clock, float(control_rate), float(smc_epsilon),
+                   friction, kinetic_friction)
 
     @property
     def key(self) -> str:
         """Fingerprint of the payload (URDF path + gait content + how runs are simulated and controlled)."""
         blob = (json.dumps(self.gait["polynomial"]["coefficients"]) + self.urdf + self.backend + self.clock
-                + repr(self.control_rate) + repr(self.smc_epsilon))
+                + repr(self.control_rate) + repr(self.smc_epsilon)
+                + ("" if self.friction is None else f"/{self.friction!r}/{self.kinetic_friction!r}"))
         return hashlib.sha1(blob.encode()).hexdigest()[:16]
 
 
@@ -85,7 +90,8 @@ def context_for(payload: Payload):
     key = payload.key
     if key not in _CONTEXTS:
         _CONTEXTS[key] = StudyContext(Biped.from_urdf(payload.urdf), Gait.from_dict(payload.gait), payload.backend,
-                                      payload.clock, payload.control_rate, payload.smc_epsilon)
+                                      payload.clock, payload.control_rate, payload.smc_epsilon, payload.friction,
+                                      payload.kinetic_friction)
     return _CONTEXTS[key]
 
 

@@ -94,6 +94,8 @@ def setup_fingerprint(payload: Payload) -> dict[str, str]:
     parts = {"gait": digest(gait), "urdf": body_fingerprint(Biped.from_urdf(payload.urdf))[:16],
              "controllers": digest(settings), "backend": payload.backend, "clock": payload.clock,
              "control rate": str(payload.control_rate), "format": str(CELLS_FORMAT)}
+    if payload.friction is not None:  # the floor (absent: the rolling foot, as the cells of older maps)
+        parts["friction"] = f"{payload.friction!r}/{payload.kinetic_friction!r}"
     return {**parts, "setup": digest(parts)}
 
 

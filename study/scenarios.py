@@ -106,6 +106,8 @@ class StudyContext:
         backend, clock: the simulator path and control clock (see :class:`kneewalker.walker.Simulator`).
         control_rate: Hz, the controllers' update rate.
         smc_epsilon: rad/s, SMC's boundary layer (the paper's 0.5).
+        friction, kinetic_friction: the floor's Coulomb coefficients (None: the foot always rolls; see
+            :class:`kneewalker.walker.Simulator`).
     """
 
     biped: Biped
@@ -114,6 +116,8 @@ class StudyContext:
     clock: Clock = "event"
     control_rate: float = DEFAULT_CONTROL_RATE
     smc_epsilon: float = PAPER_SMC_EPSILON
+    friction: float | None = None
+    kinetic_friction: float | None = None
     _plants: dict[float, Biped] = field(default_factory=dict)
 
     def plant(self, mass_scale: float) -> Biped:
@@ -147,7 +151,8 @@ def run_scenario(context: StudyContext, controller: str, *, steps: int = 4, ankl
                            smc_epsilon=context.smc_epsilon)
     sim = Simulator(context.biped, ctrl, plant=plant or context.plant(mass_scale), torque_limits=limits,
                     step_time=context.gait.step_time, backend=context.backend, clock=context.clock,
-                    control_rate=context.control_rate)
+                    control_rate=context.control_rate, friction=context.friction,
+                    kinetic_friction=context.kinetic_friction)
     result = sim.run(steps, q0, v0)
     result.info.update({"controller_kind": controller, "mass_scale": mass_scale,
                         "ankle_limit": None if limits is None else float(limits[0])})

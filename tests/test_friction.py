@@ -218,3 +218,21 @@ def test_slides_survive_the_result_file(biped, default_gait, tmp_path):
     back = SimResult.load(result.save(tmp_path / "r.json"))
     assert back.slides == result.slides
     assert back.metrics().slip_distance == pytest.approx(result.metrics().slip_distance)
+
+
+def test_cli_simulates_on_a_floor_and_plans_inside_a_cone(default_gait, tmp_path):
+    import json
+    import subprocess
+
+    from conftest import KNEEWALKER
+
+    default_gait.save(tmp_path / "gait.json")
+    proc = subprocess.run([KNEEWALKER, "simulate", "--controller", "smc", "--gait", str(tmp_path / "gait.json"),
+                           "--friction", "0.35", "--steps", "2", "-o", str(tmp_path / "r.json")],
+                          capture_output=True, text=True, timeout=300, check=True)
+    assert "floor: mu 0.35, mu_k 0.35" in proc.stdout and "slides:" in proc.stdout
+    saved = json.loads((tmp_path / "r.json").read_text())
+    assert saved["slides"] and saved["info"]["friction"] == {"static": 0.35, "kinetic": 0.35}
+    proc = subprocess.run([KNEEWALKER, "gait", "--friction", "0.3", "--segments", "16", "--no-refine", "-o",
+                           str(tmp_path / "g.json")], capture_output=True, text=True, timeout=300, check=True)
+    assert "friction ratio needed 0.30" in proc.stdout

@@ -198,11 +198,23 @@ class MeshcatViewer:
                 time.sleep(delay)
 
     def set_animation(self, result: SimResult) -> None:
-        """Load the walk as a Meshcat animation (played by the page, and by saved HTML)."""
+        """Load the walk as a Meshcat animation (played by the page, and by saved HTML).
+
+        On a floor with friction, a red strip on the ground marks the stance foot while it slides (the walker
+        itself moves with the slip, which ``x_offset`` carries).
+        """
         frames = self._frames(result)
         anim = meshcat.animation.Animation(default_framerate=FPS)
+        slides = [(s.start, s.end) for s in result.slides]
+        if slides:
+            self.viewer["scene/slip"].set_object(mg.Box([0.14, 0.64, 0.022]), mg.MeshLambertMaterial(color=0xD03020))
         for k, i in enumerate(frames):
             with anim.at_frame(self.viewer, k) as frame:
+                if slides:
+                    t = float(result.t[i])
+                    sliding = any(start <= t <= end for start, end in slides)
+                    contact = self.biped.points(result.q[i], x0=float(result.x_offset[i]))["stance_contact"][0]
+                    frame["scene/slip"].set_transform(_translation([contact, 0.0, -0.008 if sliding else -1.0]))
                 for node, pose in zip(self._nodes, self._poses(result.q[i], int(result.step[i]),
                                                                float(result.x_offset[i])), strict=True):
                     frame[node].set_transform(pose)

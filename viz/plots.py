@@ -370,3 +370,43 @@ def plot_human_tradeoff(points, path: str | Path, title: str = "what human-liken
     fig.suptitle(title, fontsize=10)
     fig.tight_layout(rect=(0, 0, 1, 0.94))
     return _save(fig, path)
+
+
+def plot_friction_floors(section: dict, path: str | Path) -> Path:
+    """Steps walked and slip against the floor's friction, per controller and gait (``results["future_work"]``).
+
+    Left: steps walked of the section's steps on each floor, the bisection's smallest walking mu marked; right:
+    the stance feet's total slip (mm, log scale) on the floors where it slid.
+    """
+    fig = Figure(figsize=(11, 4.2))
+    steps_ax, slip_ax = fig.subplots(1, 2)
+    curves: dict[tuple[str, str], list[dict]] = {}
+    for run in section["floor_runs"]:
+        curves.setdefault((run["controller"], run["gait"]), []).append(run)
+    thresholds = {(t["controller"], t["gait"]): t for t in section["thresholds"]}
+    palette = {"ctm": "tab:blue", "smc": "tab:red", "qp": "tab:orange", "hzd": "tab:green", "hzd-smc": "tab:purple"}
+    for (controller, gait), runs in curves.items():
+        colour = palette.get(controller, "0.3")
+        runs = sorted(runs, key=lambda r: r["friction"])
+        mu = [r["friction"] for r in runs]
+        style = "--" if "planned" in gait else "-"
+        label = f"{controller.upper()} ({gait})"
+        steps_ax.plot(mu, [r["steps_completed"] for r in runs], style, marker="o", color=colour, label=label)
+        t = thresholds.get((controller, gait))
+        if t is not None and t["walks_at"] is not None:
+            steps_ax.axvline(t["walks_at"], color=colour, linestyle=":", linewidth=1.0)
+        slid = [(r["friction"], 1000.0 * r["slip_distance"]) for r in runs if r["slip_distance"] > 0]
+        if slid:
+            slip_ax.semilogy(*zip(*slid, strict=True), style, marker="o", color=colour, label=label)
+    steps_ax.set_xlabel("floor friction mu (= mu_k)")
+    steps_ax.set_ylabel(f"steps walked (of {section['steps']})")
+    steps_ax.set_title("steps walked (QP = CTM: no limit binds); dotted: the bisection's smallest walking mu",
+                       fontsize=9)
+    slip_ax.set_xlabel("floor friction mu (= mu_k)")
+    slip_ax.set_ylabel("total slip of the stance feet, mm")
+    slip_ax.set_title("slip", fontsize=9)
+    steps_ax.legend(fontsize=7, loc="lower right")
+    fig.suptitle("feet that slip: the paper's controllers, the passive-ankle ones (solid), and a gait planned inside "
+                 "the cone (dashed)")
+    fig.tight_layout()
+    return _save(fig, path)
