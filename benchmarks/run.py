@@ -1,6 +1,6 @@
 """kneewalker benchmarks: one script, one table of figures.
 
-Usage: ``python benchmarks/run.py [--only model,gait,sim,hzd,study]``.
+Usage: ``python benchmarks/run.py [--only model,gait,sim,hzd,study,ensemble,human,friction]``.
 Times are medians of repeated runs on this machine; nothing here is a test.
 """
 
@@ -373,9 +373,48 @@ def bench_human() -> None:
         "GPS " + " -> ".join(f"{p.gps_phase:.1f}" for p in points) + " deg")
 
 
+def bench_friction() -> None:
+    import os
+    import subprocess
+    import sys
+    import tempfile
+
+    from kneewalker.planning import optimize_gait
+    from kneewalker.study import make_controller
+    from kneewalker.walker import Biped, Simulator
+
+    biped = Biped.default()
+    gait = optimize_gait(biped)
+    # 20-step walks on floors that make the foot slide: now and then (CTM at 0.35), often (SMC at 0.35), and a
+    # stick-slip chatter of ~11 slides a step (SMC at 0.3).
+    for kind, mu in (("ctm", None), ("ctm", 0.35), ("smc", 0.35), ("smc", 0.3)):
+        factors = {}
+        for backend in ("python", "compiled"):
+            sim = Simulator(biped, make_controller(kind, biped, gait), backend=backend, friction=mu)
+            sim.run(1)
+            walls, result = [], None
+            for _ in range(3 if backend == "compiled" else 1):
+                result = sim.run(20)
+                walls.append(result.wall_time)
+            factors[backend] = result.duration / statistics.median(walls)
+        floor = "rolling foot" if mu is None else f"mu {mu:g}"
+        target = "" if mu is None else " (target >= 300x)"
+        row(f"20-step {kind.upper()} walk, {floor}, compiled", f"{factors['compiled']:.0f}x",
+            f"real time{target}; {len(result.slides)} slides; Python path {factors['python']:.1f}x, "
+            f"{factors['compiled'] / factors['python']:.0f}x slower, same run")
+    with tempfile.TemporaryDirectory() as tmp:
+        script = shutil.which("kneewalker", path=os.path.dirname(sys.executable)) or "kneewalker"
+        for flags in ([], ["--future-work"]):
+            t0 = time.perf_counter()
+            subprocess.run([script, "reproduce", "-o", f"{tmp}/out", "--no-html", *flags], check=True,
+                           capture_output=True)
+            row(f"`kneewalker reproduce {' '.join(flags)}` (no HTML), warm cache", f"{time.perf_counter() - t0:.1f} s",
+                "2 workers")
+
+
 SECTIONS: dict[str, Callable[[], None]] = {"model": bench_model, "gait": bench_gait, "sim": bench_sim,
                                            "hzd": bench_hzd, "study": bench_study, "ensemble": bench_ensemble,
-                                           "human": bench_human}
+                                           "human": bench_human, "friction": bench_friction}
 
 
 def main() -> None:
