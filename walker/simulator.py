@@ -819,9 +819,9 @@ class _CompiledPeriods:
         if self.mode is not None:
             young = run.t - run.slide_start < self.short * dt
             chunk, n = (functions["slide_short"], self.short) if young else (functions["slide_tail"], self.small)
-        elif run.t - run.last_switch < 2.0 * self.short * dt:
+        elif run.t - run.last_switch < self.short * dt:
             chunk, n = functions["short"], self.short
-        elif run.t - run.t_step >= self.tail_from or run.t - run.last_switch < 2.0 * self.small * dt:
+        elif run.t - run.t_step >= self.tail_from or run.t - run.last_switch < self.small * dt:
             chunk, n = functions["tail"], self.small
         else:
             chunk, n = functions["chunk"], self.big
