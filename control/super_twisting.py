@@ -5,7 +5,7 @@ The paper's future work: "a higher order sliding mode controller that can contro
 decoupling through the actuated joints, the passive joints' torque exactly 0) and replaces the outputs' linear
 feedback by the super-twisting algorithm (Levant 1993) on the sliding variable ``sigma = y' + lam y``:
 
-    y'' = -lam y' + w,   w = -k1 |sigma|^(1/2) sign(sigma) + z,   z' = -k2 sign(sigma).
+    ``y'' = -lam y' + w``,   ``w = -k1 |sigma|^(1/2) sign(sigma) + z``,   ``z' = -k2 sign(sigma)``.
 
 The control is continuous (the sign function acts inside the integral), with no boundary layer. If the model
 error's effect on sigma' changes no faster than L, then ``k2 = 1.1 L`` and ``k1 = 1.5 sqrt(L)`` (Levant's

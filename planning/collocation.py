@@ -33,6 +33,7 @@ from kneewalker.walker.errors import InvalidArgumentError
 
 #: Collocation methods.
 Method = Literal["hermite-simpson", "trapezoid"]
+#: The transcription methods, as a tuple (see :data:`Method`).
 METHODS: tuple[str, ...] = get_args(Method)
 
 

@@ -43,6 +43,7 @@ POLY_ORDER = 10
 #: (continuous L2 held to the periodic states at both ends) and "nodes" (least squares at the grid nodes, the
 #: fit of earlier releases, whose weighting follows the mesh).
 Fit = Literal["least-squares", "endpoints", "nodes"]
+#: The polynomial fits, as a tuple (see :data:`Fit`).
 FITS: tuple[str, ...] = get_args(Fit)
 #: Gait costs (see :func:`kneewalker.planning.optimize_gait`).
 Cost = Literal["torque", "lagrangian", "human"]
@@ -84,7 +85,7 @@ def fit_coefficients(fit: Fit, t: np.ndarray, q: np.ndarray, v: np.ndarray, step
     Args:
         fit: one of :data:`FITS`.
 
-            * "least-squares" minimises the integral over the step of |p(t) - q(t)|^2, where q(t) is the
+            * "least-squares" minimises the integral over the step of ``|p(t) - q(t)|^2``, where q(t) is the
               collocation's own interpolant: the cubic Hermite through the segment knots with q and dq/dt = v
               there. At a Hermite-Simpson solution its slope at each midpoint is the midpoint's v (Simpson's
               rule is the defect), and at a trapezoid solution it is the method's quadratic; the integral is
@@ -134,7 +135,7 @@ class GaitChecks:
         min_clearance: m, lowest swing-foot height of the polynomial gait in the middle 80% of the step.
         min_knee_flexion: rad, smallest knee flexion of the polynomial gait (< 0 = hyperextension).
         min_normal_force: N, smallest stance normal force on the grid.
-        max_friction_ratio: largest |F_t| / F_n on the grid.
+        max_friction_ratio: largest ``|F_t| / F_n`` on the grid.
         replay_error: rad, the largest replay error of a segment (see :func:`replay_errors`).
         replay_error_median: rad, the median over the segments.
         replay_worst_segment: index of the segment with the largest replay error (0 = first).

@@ -31,7 +31,7 @@ Constraints:
 
 Costs (divided by the step time and a nominal scale so IPOPT sees O(1)):
 
-* ``"torque"``: integral of |T|^2 (OptimTraj's default);
+* ``"torque"``: integral of ``|T|^2`` (OptimTraj's default);
 * ``"lagrangian"``: the paper's integral of L^2 (L = kinetic - potential
   energy) plus ``torque_weight`` times the torque cost, which it needs: on
   its own it is degenerate (L = 0 is reached by moving fast).
@@ -114,7 +114,8 @@ def similar_step(biped: Biped) -> tuple[float, float]:
     return DEFAULT_STEP_LENGTH * ratio, DEFAULT_STEP_TIME * math.sqrt(ratio)
 
 
-#: rad, the replay error the refined mesh must reach (a segment's landing error, :func:`replay_errors`).
+#: rad, the replay error the refined mesh must reach (a segment's landing error,
+#: :func:`kneewalker.planning.gait.replay_errors`).
 REPLAY_TOLERANCE = 1e-5
 
 
@@ -126,7 +127,7 @@ class GaitOptions:
     Attributes:
         step_time: s, duration of a step (paper: 0.88).
         step_length: m, foot-centre distance at touchdown (paper's slow walk: 0.55).
-        cost: "torque" (integral of |T|^2, the default) or "lagrangian" (the paper's integral of L^2 plus a
+        cost: "torque" (integral of ``|T|^2``, the default) or "lagrangian" (the paper's integral of L^2 plus a
             torque regularization). With the human joint ranges the torque cost gives a human-looking gait;
             the regularized Lagrangian keeps the knees bent throughout (lower potential energy) at peak torques
             near 180 N m.
@@ -590,6 +591,7 @@ class NLPSolution:
 #: iterations per pass on the default gait, where 1e-4 takes 25).
 #: How a solve starts (IPOPT's settings; see :data:`STARTS`).
 Start = Literal["cold", "continuation", "refinement"]
+#: IPOPT's options for each kind of start (see :data:`Start`).
 STARTS: dict[str, dict] = {
     "cold": {},
     "continuation": {"ipopt.mu_init": 1e-4, "ipopt.warm_start_init_point": "yes",

@@ -273,7 +273,7 @@ def human_targets(speed_class: str) -> HumanTargets:
 
 
 def torque_effort(gait) -> float:
-    """(N m)^2, the mean squared joint torque over the step: the integral of |T|^2 dt (trapezoid on the grid) over
+    """(N m)^2, the mean squared joint torque over the step: the integral of ``|T|^2 dt`` (trapezoid on the grid) over
     the step time, the torque cost without its scaling."""
     power = (np.asarray(gait.grid_T) ** 2).sum(axis=1)
     return float(np.sum(0.5 * (power[1:] + power[:-1]) * np.diff(gait.grid_t)) / gait.step_time)

@@ -21,6 +21,7 @@ from typing import Any
 from kneewalker.study.records import UNLIMITED, ZERO_ANKLE, Condition, Outcome, StudyResults, mass_condition
 
 AGREES, DIFFERS, NOT_TESTED = "agrees", "differs", "not tested"
+#: The three verdicts a claim can get.
 VERDICTS = (AGREES, DIFFERS, NOT_TESTED)
 
 #: A magnitude agrees when ours is within this factor of the paper's (either way).

@@ -583,9 +583,11 @@ def _in_range(low: float, high: float) -> Callable[[str], float]:
 
 STEPS = _int_in(1, validate.MAX_STEPS)
 WORKERS = _int_in(1, validate.MAX_WORKERS)
-PORT = _int_in(1, 65535)
+MAX_PORT = 65535
+PORT = _int_in(1, MAX_PORT)
 LIMIT = _number(float, lambda name, x: x if x == float("inf") else validate.non_negative(name, x))
-MASS_SCALE = _positive_up_to(10.0)
+MAX_MASS_SCALE = 10.0
+MASS_SCALE = _positive_up_to(MAX_MASS_SCALE)
 OMEGA_N = _positive_up_to(validate.MAX_OMEGA_N)
 FRICTION = _number(float, validate.non_negative)
 
@@ -593,6 +595,28 @@ FRICTION = _number(float, validate.non_negative)
 SWEEP_ANKLE_LIMITS = "1:41:1"
 SWEEP_MASS_SCALES = "0.8:1.2:0.01"
 SWEEP_STEPS = 20
+
+
+def limits_table() -> str:
+    """The argument bounds every command and function checks before any work (markdown), from the one place that
+    holds them, :mod:`kneewalker.walker.validate`."""
+    v = validate
+    rows = [
+        ("steps of a walk (`simulate --steps`, `Simulator.run`, sweep cells)", f"1 to {v.MAX_STEPS:,}"),
+        ("steps of a gait replay (`view --steps`)", f"1 to {v.MAX_VIEW_STEPS:,}"),
+        ("collocation segments (`gait --segments`)", f"4 to {v.MAX_SEGMENTS:,}"),
+        ("cells of a robustness map (controllers x limits x scales)", f"{v.MAX_CELLS:,}"),
+        ("local workers (`--workers`)", f"1 to {v.MAX_WORKERS:,}"),
+        ("controller natural frequency (`--omega-n`, `omega_n=`)", f"(0, {v.MAX_OMEGA_N:,.0f}] rad/s"),
+        ("gait step time / step length", f"[{v.MIN_STEP_TIME:g}, {v.MAX_STEP_TIME:g}] s as options, "
+                                         f"(0, {v.MAX_STEP_TIME:g}] s in files / (0, {v.MAX_STEP_LENGTH:g}] m"),
+        ("mass scale (`--mass-scale`)", f"(0, {MAX_MASS_SCALE:g}]"),
+        ("floor friction (`--friction`, `--kinetic-friction`, `friction=`)", "finite, >= 0; kinetic <= static"),
+        ("viewer port (`--port`)", f"1 to {MAX_PORT}"),
+        ("input file (gait, result, sweep cells)", f"{v.MAX_INPUT_BYTES // 2**20} MiB, UTF-8 JSON"),
+        ("URDF file", f"{v.MAX_URDF_BYTES // 2**20} MiB, UTF-8; numbers finite; names unique; meshes local files"),
+    ]
+    return "\n".join(["| what | bound |", "|---|---|", *(f"| {what} | {bound} |" for what, bound in rows)])
 
 
 def add_urdf(parser: argparse.ArgumentParser, what: str = "walker URDF") -> None:
@@ -615,7 +639,7 @@ def add_floor(parser: argparse.ArgumentParser) -> None:
     """The --friction and --kinetic-friction options of the commands that walk."""
     parser.add_argument("--friction", type=FRICTION, metavar="MU",
                         help="a floor with Coulomb friction MU: the stance foot slides when the reaction it needs "
-                             "leaves the cone |F_t| <= MU F_n (default: it always rolls, as in the paper)")
+                             "leaves the cone abs(F_t) <= MU F_n (default: it always rolls, as in the paper)")
     parser.add_argument("--kinetic-friction", type=FRICTION, metavar="MU_K",
                         help="the coefficient of a sliding foot, at most MU (default MU)")
 
@@ -637,7 +661,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Planar biped with knees and rolling feet: model, gait optimization, "
                     "CTM/SMC/QP tracking control, the paper's study and a browser viewer.",
         epilog="examples:\n"
-               "  kneewalker reproduce -o out          the paper's whole study (about 10 s once compiled)\n"
+               "  kneewalker reproduce -o out          the paper's whole study (its time: the benchmarks)\n"
                "  kneewalker reproduce --ensemble      ... and every claim over the admissible numerical choices\n"
                "  kneewalker gait -o gait.json         plan the default gait\n"
                "  kneewalker simulate --controller smc --mass-scale 1.1 --plot smc.png\n"
@@ -668,8 +692,9 @@ def build_parser() -> argparse.ArgumentParser:
                       help=f"foot-to-foot distance, m (default {DEFAULT_STEP_LENGTH} on the default walker, scaled "
                            "with the leg length on another)")
     gait.add_argument("--cost", choices=COSTS, default=defaults.cost,
-                      help="integral of |T|^2 (default), the paper's integral of L^2 + torque regularization, or "
-                           "human: the torque cost plus the deviation from normative human curves (--human-weight)")
+                      help="torque: the integral of T^2 (default); lagrangian: the paper's integral of L^2 + "
+                           "torque regularization; human: the torque cost plus the deviation from normative human "
+                           "curves (--human-weight)")
     gait.add_argument("--human-weight", type=_number(float, validate.non_negative), default=defaults.human_weight,
                       metavar="W", help=f"with --cost human, the weight of the deviation from the normative human "
                                         f"curves added to the torque cost (default {defaults.human_weight:g})")
@@ -701,7 +726,7 @@ def build_parser() -> argparse.ArgumentParser:
                       help="plan a family by continuation over walking speeds (m/s; STOP included) at --step-length,"
                            " each with step time = step length / speed; writes GAIT_<speed>mps.json beside -o")
     gait.add_argument("--friction", type=FRICTION, metavar="MU",
-                      help="keep the stance foot's reaction inside the Coulomb cone |F_t| <= MU F_n at every "
+                      help="keep the stance foot's reaction inside the Coulomb cone abs(F_t) <= MU F_n at every "
                            "knot (default: no bound), so that the gait can be walked on a floor of MU")
     gait.add_argument("--fit", choices=FITS, default=defaults.fit,
                       help="polynomial fit: the paper's least squares over the whole step (default), the same held "
@@ -750,7 +775,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_floor(rep)
     rep.add_argument("--quick", action="store_true",
                      help="a reduced study through the same code (2 and 3 steps, 2 sweep limits, coarse thresholds): "
-                          "a smoke test in about 15 s")
+                          "a smoke test")
     rep.add_argument("--fit", choices=FITS, default="least-squares",
                      help="gait polynomial fit: the paper's least squares over the step (default), held to the "
                           "periodic states (endpoints), or least squares at the grid nodes (nodes, earlier releases)")

@@ -53,7 +53,10 @@ AnkleReading = Literal["relative", "absolute"]
 
 #: The controllers whose claims the paper makes.
 PAPER_CONTROLLERS = ("ctm", "smc")
-ROBUST, FRAGILE = "robust", "fragile"
+#: A claim with one verdict in every configuration.
+ROBUST = "robust"
+#: A claim whose verdict depends on a numerical choice.
+FRAGILE = "fragile"
 
 
 @dataclass(frozen=True)
@@ -283,7 +286,7 @@ class EnsembleResult:
     long_steps: int
 
     def verdict_matrix(self) -> list[list[str]]:
-        """Verdicts, claims (rows, :data:`CLAIM_KEYS` order) x configurations (columns)."""
+        """Verdicts, claims (rows, :data:`kneewalker.study.claims.CLAIM_KEYS` order) x configurations (columns)."""
         return [[c.verdict(key) for c in self.configurations] for key in CLAIM_KEYS]
 
     def robustness(self) -> list[ClaimRobustness]:

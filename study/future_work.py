@@ -48,7 +48,9 @@ class FloorRun:
     Attributes:
         controller, gait: who walked which gait (:data:`PAPER_GAIT`, :data:`PASSIVE_GAIT`, :data:`PLANNED_GAIT`).
         friction: mu (= mu_k).
-        slides, slip_distance (m), sliding_energy (J): see :class:`kneewalker.walker.Metrics`.
+        slides: the stance foot's slides (see :class:`kneewalker.walker.Metrics`).
+        slip_distance: m, their total slip.
+        sliding_energy: J, the work friction took.
         sliding_impacts: heel strikes that slid.
         max_error: rad, the largest tracking error of any joint.
     """

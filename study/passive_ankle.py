@@ -38,6 +38,7 @@ BASIN_OFFSETS = (0.0, 0.025, 0.05, 0.075, 0.1)
 #: A start has converged when its distance to the periodic walk's state shrank by this factor (or below
 #: :data:`SETTLED`) over the walk.
 CONTRACTION = 0.1
+#: rad (and rad/s), a start whose distance to the periodic walk falls below this has settled.
 SETTLED = 1e-4
 
 

@@ -137,7 +137,7 @@ def run_scenario(context: StudyContext, controller: str, *, steps: int = 4, ankl
 
     Args:
         context: walker, gait and plant cache.
-        controller: "ctm", "smc" or "qp".
+        controller: one of :data:`ALL_CONTROLLERS` ("ctm", "smc", "qp", "hzd", "hzd-smc").
         steps: steps to walk.
         ankle_limit: N m bound on the ankle (others unlimited); ignored if ``torque_limits`` is given.
         torque_limits: (4,) N m bounds on all joints.
@@ -164,7 +164,7 @@ class Threshold:
     """Smallest ankle torque limit that still walks the requested steps.
 
     Attributes:
-        controller: "ctm", "smc" or "qp".
+        controller: one of :data:`ALL_CONTROLLERS` ("ctm", "smc", "qp", "hzd", "hzd-smc").
         steps: steps required.
         walks_at: N m, a limit at which all ``steps`` were walked.
         fails_at: N m, a limit below it (by at most ``tolerance``) at which they were not.

@@ -35,15 +35,30 @@ def test_pendulum_swing_up_with_the_collocation_core():
         assert np.abs(result.u).max() <= 5.0 + 1e-9
 
 
-def test_the_readme_python_examples_run_and_print_what_they_say(capsys):
-    """The README's Python blocks, run in order on the installed package; the printed figures match its comments."""
+def _python_blocks(*pages: str) -> list[str]:
     import re
 
-    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
-    blocks = re.findall(r"```python\n(.*?)```", readme, re.S)
-    assert len(blocks) >= 5
+    root = Path(__file__).resolve().parent.parent
+    return [b for page in pages for b in re.findall(r"```python\n(.*?)```", (root / page).read_text(), re.S)]
+
+
+def test_the_readme_python_example_runs_and_prints_what_it_says(capsys):
+    """The README's Python block, run on the installed package; it prints what its comment says."""
+    blocks = _python_blocks("README.md")
+    assert len(blocks) == 1
     namespace: dict = {}
-    exec(compile("\n".join(blocks[:5]), "README.md", "exec"), namespace)
+    exec(compile(blocks[0], "README.md", "exec"), namespace)
+    assert capsys.readouterr().out.splitlines()[-1] == "4 None"
+    assert namespace["after"].q.shape == (4,) and namespace["M"].shape == (4, 4)
+
+
+def test_the_docs_python_examples_run_and_print_what_they_say(capsys):
+    """The Python blocks of the getting-started and own-robot pages, run in order on the installed package; the
+    printed figures match their comments."""
+    blocks = _python_blocks("docs/getting-started.md", "docs/robots.md")
+    assert len(blocks) == 5
+    namespace: dict = {}
+    exec(compile("\n".join(blocks), "docs", "exec"), namespace)
     printed = capsys.readouterr().out.splitlines()
     assert printed[-6] == "20 0.0"  # HZD walks 20 steps with the ankle torque exactly 0
     assert 0.0 < float(printed[-5]) < 1.0  # and its zero dynamics contract

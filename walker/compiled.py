@@ -28,7 +28,7 @@ coefficient ``sigma`` a last input: ``slide_tail`` and ``slide_short`` (slides a
 ``slide_contact`` (the reaction at a state; the sliding one also gives s'').
 
 Compiling: the generated C is compiled once with the system C compiler and
-cached on disk under a hash of the code (:func:`cache_dir`); without a
+cached on disk under a hash of the code (:func:`kneewalker.walker.native.cache_dir`); without a
 compiler, or when compiling fails, CasADi's virtual machine runs the same
 functions (one warning says so).
 """

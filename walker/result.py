@@ -16,6 +16,7 @@ from kneewalker.walker.validate import MAX_STEPS
 
 FORMAT = "kneewalker-simulation"
 VERSION = 1
+#: The joints, in the order of every per-joint tuple and column: the torques T and the relative coordinates.
 JOINTS = ("ankle", "stance knee", "hip", "swing knee")
 
 #: Failure reasons the simulator reports.
@@ -27,6 +28,7 @@ NON_FINITE = "non-finite state"
 #: On a floor with friction: the stance foot's normal force reached 0; the foot could neither roll nor slide.
 LIFTOFF = "lift-off"
 SLIP = "friction paradox"
+#: Every reason a walk can stop early (:attr:`Failure.reason`).
 FAILURE_REASONS = (KNEE_HYPEREXTENSION, SCUFF, FALL, NO_TOUCHDOWN, NON_FINITE, LIFTOFF, SLIP)
 #: s, the part of each step counted as its impact's: the first 20 ms after the touchdown it starts with.
 IMPACT_WINDOW = 0.02
@@ -125,7 +127,7 @@ class Metrics:
         energy_per_step: J of positive actuator work per completed step (or per step begun).
         energy_lost_per_impact: J, the mean kinetic energy an impact takes.
         min_normal_force: N, the smallest stance normal force.
-        max_friction_ratio: the largest |F_t| / F_n needed.
+        max_friction_ratio: the largest ``|F_t| / F_n`` needed.
         stance_foot_pulled: whether the normal force ever went below 0.
         wall_time: s. real_time_factor: simulated s per wall s.
         slip_distance: m, the stance feet's total slip |s|; sliding_energy: J friction took; slides: how many.
