@@ -6,7 +6,7 @@ Usage (from anywhere, with the package and its ``docs`` extra installed)::
 
 Generated under ``docs/_generated`` (never edited by hand):
 
-* ``study/``: ``kneewalker reproduce`` run now (about 10 s once the closed loops are compiled), or the
+* ``study/``: ``kneewalker reproduce --future-work`` run now, or the
   ``results.json`` given with ``--results``; the study page renders its report, so every number on it comes
   from that file;
 * ``limits.md``: the argument bounds, from :mod:`kneewalker.walker.validate`;
@@ -80,7 +80,7 @@ def write_study(results: Path | None) -> None:
         if out.exists():
             shutil.rmtree(out)
         script = shutil.which("kneewalker", path=str(Path(sys.executable).parent)) or "kneewalker"
-        subprocess.run([script, "reproduce", "-o", str(out), "--no-html"], check=True)
+        subprocess.run([script, "reproduce", "-o", str(out), "--no-html", "--future-work"], check=True)
     else:
         out.mkdir(parents=True, exist_ok=True)
         data = json.loads(Path(results).read_text())

@@ -47,7 +47,33 @@ napoleon_use_rtype = False
 napoleon_use_ivar = True  # an Attributes: section documents the fields autodoc does not list twice
 napoleon_attr_annotations = True
 
-myst_enable_extensions = ["dollarmath", "colon_fence"]
+myst_enable_extensions = ["dollarmath", "colon_fence", "substitution"]
+
+
+def _study_figures() -> dict[str, str]:
+    """The figures the method page quotes, from the study run these pages were built with (``{{ name }}``)."""
+    import json
+    from pathlib import Path
+
+    path = Path(__file__).parent / "_generated" / "study" / "results.json"
+    r = json.loads(path.read_text())
+    g, h = r["gait"], r["hzd"]
+    n = r["settings"]["steps"]
+    tracked = max(max(r["scenarios"][f"{c}/unlimited/{n}"]["max_abs_torque"]) for c in ("ctm", "smc"))
+    grid_peak = max(g["peak_torque"])
+    return {
+        "gait_segments": str(g["segments"]), "gait_refinements": str(g["refinements"]),
+        "gait_replay_error": f"{g['replay_error']:.1e}", "gait_fit_mismatch": f"{g['fit_impact_mismatch']:.2f}",
+        "gait_fit_error": f"{g['fit_error']:.3f}", "gait_grid_peak": f"{grid_peak:.0f}",
+        "gait_grid_peak_joint": ("ankle", "stance knee", "hip", "swing knee")[g["peak_torque"].index(grid_peak)],
+        "tracked_peak": f"{tracked:.1f}", "hzd_segments": str(h["gait"]["segments"]),
+        "hzd_replay_error": f"{h['gait']['replay_error']:.1e}", "hzd_multiplier": f"{h['orbit']['multiplier']:.3f}",
+        "hzd_floquet": f"{h['floquet']['max_modulus']:.3f}",
+        "hzd_fixed_point_vs_gait": f"{h['orbit']['fixed_point_vs_gait']:.0e}",
+    }
+
+
+myst_substitutions = _study_figures()
 myst_heading_anchors = 3
 # The tutorials are jupytext percent scripts, executed at every build: a failing cell fails the build.
 nb_custom_formats = {".py": ["jupytext.reads", {"fmt": "py:percent"}]}

@@ -28,6 +28,7 @@ HZD = "hzd"
 HZD_SMC = "hzd-smc"
 #: The controllers of a passive-ankle gait with virtual constraints.
 PASSIVE_CONTROLLERS = (HZD, HZD_SMC)
+#: Every controller the study and the CLI know (``--controller``).
 ALL_CONTROLLERS = (*CONTROLLERS, *PASSIVE_CONTROLLERS)
 CONTROLLER_NAMES = {"ctm": "computed torque", "smc": "sliding mode", "qp": "torque QP", HZD: "hybrid zero dynamics",
                     HZD_SMC: "second-order sliding mode on the virtual constraints"}
