@@ -37,6 +37,23 @@ def row(name: str, value: str, note: str = "") -> None:
     print(f"  {name:<48} {value:>14}  {note}", flush=True)
 
 
+def time_reproduce(*flag_sets: list[str]) -> None:
+    """One row per flag set: ``kneewalker reproduce --no-html [flags]`` with a warm cache, in the same run."""
+    import os
+    import subprocess
+    import sys
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        script = shutil.which("kneewalker", path=os.path.dirname(sys.executable)) or "kneewalker"
+        for flags in flag_sets:
+            t0 = time.perf_counter()
+            subprocess.run([script, "reproduce", "-o", f"{tmp}/out", "--no-html", *flags], check=True,
+                           capture_output=True)
+            row(f"`kneewalker reproduce {' '.join(flags)}` (no HTML), warm cache", f"{time.perf_counter() - t0:.1f} s",
+                "2 workers")
+
+
 def bench_model() -> None:
     import pinocchio as pin
 
@@ -318,10 +335,6 @@ def bench_study() -> None:
 
 def bench_ensemble() -> None:
     import contextlib
-    import os
-    import subprocess
-    import sys
-    import tempfile
 
     from kneewalker.study.ensemble import ensemble_design, run_ensemble
     from kneewalker.study.parallel import worker_pool
@@ -340,14 +353,7 @@ def bench_ensemble() -> None:
             f"{busy:.1f} s in configurations, the rest planning {2 * len({c.gait_key for c in design})} gaits"
             + (" (target <= 90 s, warm compile cache)" if workers == 2 else ""))
     row("ensemble 1 worker / 2 workers, same run", f"{seconds[1] / seconds[2]:.2f}x")
-    with tempfile.TemporaryDirectory() as tmp:
-        script = shutil.which("kneewalker", path=os.path.dirname(sys.executable)) or "kneewalker"
-        for flags in ([], ["--ensemble"]):
-            t0 = time.perf_counter()
-            subprocess.run([script, "reproduce", "-o", f"{tmp}/out", "--no-html", *flags], check=True,
-                           capture_output=True)
-            row(f"`kneewalker reproduce {' '.join(flags)}` (no HTML), warm cache", f"{time.perf_counter() - t0:.1f} s",
-                "2 workers")
+    time_reproduce([], ["--ensemble"])
 
 
 def bench_human() -> None:
@@ -374,10 +380,6 @@ def bench_human() -> None:
 
 
 def bench_friction() -> None:
-    import os
-    import subprocess
-    import sys
-    import tempfile
 
     from kneewalker.planning import optimize_gait
     from kneewalker.study import make_controller
@@ -402,14 +404,7 @@ def bench_friction() -> None:
         row(f"20-step {kind.upper()} walk, {floor}, compiled", f"{factors['compiled']:.0f}x",
             f"real time{target}; {len(result.slides)} slides; Python path {factors['python']:.1f}x, "
             f"{factors['compiled'] / factors['python']:.0f}x slower, same run")
-    with tempfile.TemporaryDirectory() as tmp:
-        script = shutil.which("kneewalker", path=os.path.dirname(sys.executable)) or "kneewalker"
-        for flags in ([], ["--future-work"]):
-            t0 = time.perf_counter()
-            subprocess.run([script, "reproduce", "-o", f"{tmp}/out", "--no-html", *flags], check=True,
-                           capture_output=True)
-            row(f"`kneewalker reproduce {' '.join(flags)}` (no HTML), warm cache", f"{time.perf_counter() - t0:.1f} s",
-                "2 workers")
+    time_reproduce([], ["--future-work"])
 
 
 SECTIONS: dict[str, Callable[[], None]] = {"model": bench_model, "gait": bench_gait, "sim": bench_sim,

@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from kneewalker.study.parallel import Payload, call_with_context, map_tasks
-from kneewalker.study.scenarios import CONTROLLERS, HZD, HZD_SMC, run_scenario
+from kneewalker.study.scenarios import CONTROLLERS, HZD, HZD_SMC, bisect_walking, run_scenario
 
 #: The floors every controller walks on (mu = mu_k), in the report's table.
 FLOORS = (1.0, 0.6, 0.4, 0.3, 0.2)
@@ -155,13 +155,7 @@ def friction_threshold_task(context, controller: str, gait: str, steps: int, hig
     on_ice = walks(0.0)
     if not walks(high):
         return FrictionThreshold(controller, gait, steps, None, high, tolerance, on_ice, evaluations)
-    lo, hi = 0.0, high
-    while hi - lo > tolerance:
-        mid = 0.5 * (lo + hi)
-        if walks(mid):
-            hi = mid
-        else:
-            lo = mid
+    lo, hi = bisect_walking(walks, 0.0, high, tolerance)
     if lo == 0.0 and on_ice:  # every floor tried walked
         return FrictionThreshold(controller, gait, steps, 0.0, None, tolerance, on_ice, evaluations)
     return FrictionThreshold(controller, gait, steps, hi, lo, tolerance, on_ice, evaluations)

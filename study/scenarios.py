@@ -216,14 +216,22 @@ def torque_threshold(context: StudyContext, controller: str, *, steps: int = 4, 
     lo = max(low, 1e-6)
     if walks(lo):
         return Threshold(controller, steps, lo, 0.0, tolerance, evaluations)
-    hi = high
+    lo, hi = bisect_walking(walks, lo, high, tolerance)
+    return Threshold(controller, steps, hi, lo, tolerance, evaluations)
+
+
+def bisect_walking(walks: Callable[[float], bool], fails: float, walking: float, tolerance: float
+                   ) -> tuple[float, float]:
+    """Bisection of a bracket (``fails``, ``walking``) of a parameter on ``walks`` until it is at most
+    ``tolerance`` wide: the bracket (a value that fails, one that walks)."""
+    lo, hi = fails, walking
     while hi - lo > tolerance:
         mid = 0.5 * (lo + hi)
         if walks(mid):
             hi = mid
         else:
             lo = mid
-    return Threshold(controller, steps, hi, lo, tolerance, evaluations)
+    return lo, hi
 
 
 @dataclass(frozen=True)
