@@ -129,8 +129,8 @@ class GaitOptions:
         step_length: m, foot-centre distance at touchdown (paper's slow walk: 0.55).
         cost: "torque" (integral of ``|T|^2``, the default) or "lagrangian" (the paper's integral of L^2 plus a
             torque regularization). With the human joint ranges the torque cost gives a human-looking gait;
-            the regularized Lagrangian keeps the knees bent throughout (lower potential energy) at peak torques
-            near 180 N m.
+            the regularized Lagrangian keeps the knees bent throughout (lower potential energy) at about twice
+            the peak torques.
         method: "hermite-simpson" (default) or "trapezoid".
         segments: collocation segments of the first pass.
         torque_limits: optional (ankle, stance knee, hip, swing knee) bounds, N m.
@@ -149,8 +149,8 @@ class GaitOptions:
         human_weight: with ``cost="human"``, the weight of the deviation from the normative human curves (the
             mean squared deviation of both legs' thigh angles and knee flexions, phase-normalised, in units of
             0.1 rad) added to the torque cost. The default 0.03 brings the default gait's phase-normalised gait
-            profile score from 9.3 to 5.1 deg at 1.12x the torque effort; much more asks for motions the 10th-order
-            polynomials cannot follow (at 1, a fit impact mismatch of 6.4 and tracked peaks of 935 N m). On another
+            profile score under 8 deg for little more torque effort (the benchmarks measure both); much more
+            asks for motions the 10th-order polynomials cannot follow. On another
             body the weight is scaled by (m L)^2 against the default walker's (:func:`human_weight_scale`), as the
             torque cost scales under dynamic similarity.
         human_class: the normative speed class of that cost (:data:`kneewalker.planning.human.SPEED_CLASSES`);
@@ -584,14 +584,12 @@ class NLPSolution:
     setup_seconds: float = 0.0
 
 
-#: IPOPT settings by how a solve starts. A restart from a previous solution starts with a small barrier
-#: parameter (its complementarity is already small) and keeps the point off the bounds by little:
-#: "continuation" (the problem's parameters moved, the active set may too: 1e-4 was best at +5% step length;
-#: 1e-6 there takes 90 iterations) and "refinement" (the same problem on a new mesh: 1e-6 takes 17-19
-#: iterations per pass on the default gait, where 1e-4 takes 25).
 #: How a solve starts (IPOPT's settings; see :data:`STARTS`).
 Start = Literal["cold", "continuation", "refinement"]
-#: IPOPT's options for each kind of start (see :data:`Start`).
+#: IPOPT settings by how a solve starts. A restart from a previous solution starts with a small barrier
+#: parameter (its complementarity is already small) and keeps the point off the bounds by little:
+#: "continuation" (the problem's parameters moved, the active set may too, so a moderate barrier) and
+#: "refinement" (the same problem on a new mesh keeps its active set: a smaller one).
 STARTS: dict[str, dict] = {
     "cold": {},
     "continuation": {"ipopt.mu_init": 1e-4, "ipopt.warm_start_init_point": "yes",

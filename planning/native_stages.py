@@ -1,8 +1,8 @@
 """The gait NLP's pieces as native code: compiled to C in the background, cached on disk, used once ready.
 
 A piece's derivatives (gradient, constraint Jacobian, Lagrangian Hessian) evaluated in CasADi's
-virtual machine take about 40% of a gait solve; compiled, a quarter of that (the Hessian at 35
-segments: 2.5 ms -> 0.3 ms a call). Compiling the pieces of one walker takes a few seconds
+virtual machine take a large share of a gait solve; compiled, a fraction of that (the benchmarks compare the
+two). Compiling the pieces of one walker takes a few seconds
 of C compiler, so it never delays a solve:
 
 * once a piece has served :data:`COMPILE_AFTER` NLP builds in a process (a one-off solve does not

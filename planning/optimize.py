@@ -31,10 +31,8 @@ from kneewalker.walker.fingerprint import body_fingerprint
 
 #: Refinement passes at most.
 MAX_REFINEMENTS = 4
-#: The refined mesh aims at this fraction of the tolerance (the error model is only a model). 0.35 planned
-#: eight configurations 4-9% faster, but with the node fit of earlier releases moved transient figures of the
-#: study a lot (CTM's unlimited peak ankle torque 28.6 -> 50.1 N m, a spike just before touchdown) for a gait no
-#: more accurate: kept at 0.5.
+#: The refined mesh aims at this fraction of the tolerance (the error model is only a model; a smaller one
+#: planned a little faster but moved transient figures of the study, see the changelog).
 SAFETY = 0.5
 
 

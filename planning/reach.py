@@ -5,8 +5,8 @@ A periodic gait ends with both feet on the ground ``step_length`` apart, in a po
 maximise the foot-centre distance with the swing foot's lowest point on the ground and every relative angle
 within its range. No dynamics enter, so it is an upper bound: a gait longer than the reach is infeasible,
 and one close to it is pinned at touchdown (trailing knee at its flexion limit, thighs at their largest
-angle), which makes its torques grow without bound and its solve slow (the default walker reaches
-0.801 m; its 0.80 m gait needs about 830 N m at the ankle, the 0.75 m one 84 N m).
+angle), which makes its torques grow without bound and its solve slow (the default walker reaches 0.801 m, a
+figure a test checks by enumerating poses with Pinocchio).
 """
 
 from __future__ import annotations
