@@ -460,8 +460,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                    mass_scales=scales, steps=args.steps, out_dir=args.output, workers=args.workers,
                    scheduler=args.scheduler, progress=ProgressBar("cells"), fresh=args.fresh)
     reused = len(result.rows) - result.computed
+    floor_text = "" if floor["friction"] is None else f", on a floor of mu {floor['friction']:g}"
     print(f"sweep: {len(controllers)} controllers x {len(limits)} ankle limits x {len(scales)} mass scales, "
-          f"{args.steps} steps each, on {where}")
+          f"{args.steps} steps each{floor_text}, on {where}")
     print(f"{len(result.rows)} cells ({result.computed} computed now, {reused} from an earlier run)")
     for c in controllers:
         grid = result.grid(c)
