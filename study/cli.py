@@ -523,6 +523,21 @@ def cmd_view(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_docs(args: argparse.Namespace) -> int:
+    """Build the documentation site from the installed package."""
+    from kneewalker.study.docs import DocsBuildError, build
+
+    if args.output is not None:
+        _output_folder(args.output)
+    try:
+        out = build(args.source, args.output, args.results, progress=_progress)
+    except DocsBuildError as exc:
+        print(f"kneewalker: {exc}", file=sys.stderr)
+        return 1
+    print(f"wrote {out / 'index.html'}")
+    return 0
+
+
 def _view_walk(args: argparse.Namespace, biped, floor: dict[str, float | None]) -> Any:
     """The walk ``view --controller`` shows: the gait tracked for ``--steps`` on the floor asked for."""
     from kneewalker.study import StudyContext, run_scenario
@@ -813,6 +828,14 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--fresh", action="store_true",
                     help="discard the cells an earlier run left in the output folder (needed when its gait, walker, "
                          "controllers or backend differ: a sweep never mixes cells of two setups)")
+
+    docs = add("docs", cmd_docs, "build the documentation site (HTML) from the installed package: the pages in "
+                                 "the repository's docs/, the study run now, the API from the docstrings, the "
+                                 "tutorials executed; any warning fails the build (needs the docs extra)")
+    docs.add_argument("--source", type=Path, default=Path("docs"), help="the pages' folder (default ./docs)")
+    docs.add_argument("-o", "--output", type=Path, help="HTML folder (default SOURCE/_build/html)")
+    docs.add_argument("--results", type=Path, metavar="RESULTS_JSON",
+                      help="render this `kneewalker reproduce` results.json instead of running the study")
 
     view = add("view", cmd_view, "watch a simulated walk or the planned gait in the browser (Meshcat on "
                                  "127.0.0.1), or write it as a standalone HTML animation")

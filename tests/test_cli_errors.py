@@ -108,6 +108,7 @@ CASES = [
     ("view friction no controller", ["view", "--gait", G, "--friction", "0.3", "--html", "{out}"]),
     ("reproduce friction ensemble", ["reproduce", "--friction", "0.3", "--ensemble", "-o", "{outdir}"]),
     ("gait friction negative", ["gait", "--friction", "-1", "-o", "{out}"]),
+    ("docs no sources", ["docs", "--source", "{d}/no-such-folder", "-o", "{outdir}"]),
     ("simulate gait missing", ["simulate", "--controller", "ctm", "--gait", "{d}/nope.json", "-o", "{out}"]),
     ("simulate gait device", ["simulate", "--controller", "ctm", "--gait", "/dev/zero", "-o", "{out}"]),
     ("simulate gait deep", ["simulate", "--controller", "ctm", "--gait", "{d}/deep.json", "-o", "{out}"]),

@@ -1,4 +1,4 @@
-"""The tutorials (docs/tutorials, jupytext percent scripts) run as notebooks, cell by cell, in a real kernel."""
+"""The tutorials (docs/tutorials, MyST Markdown notebooks) run cell by cell in a real kernel."""
 
 from __future__ import annotations
 
@@ -8,7 +8,8 @@ import jupytext
 import nbclient
 import pytest
 
-TUTORIALS = sorted((Path(__file__).resolve().parent.parent / "docs" / "tutorials").glob("*.py"))
+TUTORIALS = sorted(p for p in (Path(__file__).resolve().parent.parent / "docs" / "tutorials").glob("*.md")
+                   if p.stem != "index")
 
 
 def test_there_are_six_tutorials():
@@ -19,7 +20,7 @@ def test_there_are_six_tutorials():
 @pytest.mark.slow
 @pytest.mark.parametrize("path", TUTORIALS, ids=[p.stem for p in TUTORIALS])
 def test_tutorial_runs(path, tmp_path):
-    notebook = jupytext.read(path, fmt="py:percent")
+    notebook = jupytext.read(path, fmt="md:myst")
     assert sum(cell.cell_type == "code" for cell in notebook.cells) >= 2
     client = nbclient.NotebookClient(notebook, timeout=600, kernel_name="python3",
                                      resources={"metadata": {"path": str(tmp_path)}})
