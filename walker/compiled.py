@@ -150,23 +150,23 @@ def build_functions(plant: Biped, model: Biped, law, substeps: int, friction: bo
     _, contact = rolling.inverse_dynamics(q, v, a_start, p_plant)
     x_next = rk4(x, T, dt)
     kin = ca.Function("kin", [qs], [rolling.kinematics(qs)])
-    outputs = ca.cse([x_next, z_next, T, contact, qd, kin(x_next[:4]), clipped])  # merge repeated kinematics
-    period_sx = ca.Function("period_sx", [x, z, t, elapsed, dt, limits, coeffs, step_time, p_law, p_plant,
-                                          p_model], outputs)
+    outputs = [x_next, z_next, T, contact, qd, kin(x_next[:4]), clipped]
     xs = ca.SX.sym("x", 8)
-    if not friction:
-        return {
-            "chunk": _chunk(period_sx, CHUNK, f"chunk_{law.name}"),
-            "tail": _chunk(period_sx, TAIL, f"tail_{law.name}"),
-            "advance": ca.Function("advance", [xs, T_in, h, p_plant], [rk4(xs, T_in, h)]),
-            "kinematics": kin,
-        }
-
-    contact_f = ca.Function("contact", [xs, T_in, p_plant], [
-        rolling.inverse_dynamics(xs[:4], xs[4:], accel(xs[:4], xs[4:], T_in, p_plant), p_plant)[1]])
-    outputs = ca.cse([x_next, z_next, T, contact, qd, kin(x_next[:4]), clipped, contact_f(x_next, T, p_plant)])
+    if friction:  # the contact force at each period's end under its torque, where the cone may be left
+        contact_f = ca.Function("contact", [xs, T_in, p_plant], [
+            rolling.inverse_dynamics(xs[:4], xs[4:], accel(xs[:4], xs[4:], T_in, p_plant), p_plant)[1]])
+        outputs.append(contact_f(x_next, T, p_plant))
     period_sx = ca.Function("period_sx", [x, z, t, elapsed, dt, limits, coeffs, step_time, p_law, p_plant,
-                                          p_model], outputs)
+                                          p_model], ca.cse(outputs))  # cse: merge repeated kinematics
+    functions = {
+        "chunk": _chunk(period_sx, CHUNK, f"chunk_{law.name}"),
+        "tail": _chunk(period_sx, TAIL, f"tail_{law.name}"),
+        "advance": ca.Function("advance", [xs, T_in, h, p_plant], [rk4(xs, T_in, h)]),
+        "kinematics": kin,
+    }
+    if not friction:
+        return functions
+
     # The sliding stance: state (q, v, s, s', w), friction F_t = sigma F_n.
     sigma = ca.SX.sym("sigma")
     sd_in = ca.SX.sym("sd")
@@ -197,12 +197,8 @@ def build_functions(plant: Biped, model: Biped, law, substeps: int, friction: bo
                                         sigma], slide_outputs)
     ys = ca.SX.sym("y", 11)
     _, sdd_c, fn_c = slide(ys[:4], ys[4:8], ys[9], T_in, sigma, p_plant)
-    return {
-        "chunk": _chunk(period_sx, CHUNK, f"chunk_{law.name}"),
-        "tail": _chunk(period_sx, TAIL, f"tail_{law.name}"),
+    return functions | {
         "short": _chunk(period_sx, SHORT, f"short_{law.name}"),
-        "advance": ca.Function("advance", [xs, T_in, h, p_plant], [rk4(xs, T_in, h)]),
-        "kinematics": kin,
         "contact": contact_f,
         "slide_tail": _chunk(slide_sx, TAIL, f"slide_tail_{law.name}"),
         "slide_short": _chunk(slide_sx, SHORT, f"slide_short_{law.name}"),
