@@ -3,6 +3,7 @@
 from kneewalker.planning.collocation import METHODS, Collocation, transcribe
 from kneewalker.planning.continuation import optimize_gaits
 from kneewalker.planning.gait import Gait, GaitChecks, SolverReport
+from kneewalker.planning.gait_audit import audit_gait
 from kneewalker.planning.gait_nlp import (
     COSTS,
     DEFAULT_HZD_DEGREE,
@@ -36,6 +37,7 @@ __all__ = [
     "SolverReport",
     "SymbolicModel",
     "SymbolicWalker",
+    "audit_gait",
     "build_gait_nlp",
     "gait_profile",
     "hip_phase_weights",

@@ -33,6 +33,8 @@ from kneewalker.walker.errors import InvalidArgumentError, WalkerError
 from kneewalker.walker.simulator import BACKENDS, CLOCKS
 
 EXIT_USAGE = 2
+#: ``kneewalker audit``: a check failed (the file is read and every check ran).
+EXIT_AUDIT_FAILED = 1
 
 
 def _version() -> str:
@@ -389,6 +391,36 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
         print(f"wrote {plot_simulation(result, args.plot)}")
     return 0
+
+
+def cmd_audit(args: argparse.Namespace) -> int:
+    """Audit a result or gait file: every recorded figure recomputed; exit 1 when a check fails."""
+    from kneewalker.planning.gait import FORMAT as GAIT_FORMAT
+    from kneewalker.planning.gait import Gait
+    from kneewalker.planning.gait_audit import audit_gait
+    from kneewalker.walker.biped import Biped
+    from kneewalker.walker.files import read_json
+    from kneewalker.walker.result import FORMAT as RESULT_FORMAT
+    from kneewalker.walker.result import SimResult
+
+    data = read_json(args.file, "result or gait")
+    kind = data.get("format") if isinstance(data, dict) else None
+    if kind == RESULT_FORMAT:
+        if args.friction is not None:
+            raise InvalidArgumentError("--friction is for a gait file; a result records its floor")
+        result = SimResult.from_dict(data, source=str(args.file))
+        plant = Biped.from_urdf(args.plant_urdf) if args.plant_urdf else None
+        _progress(f"replaying {len(result.t)} samples ...")
+        report = result.audit(plant, replay=args.replay)
+    elif kind == GAIT_FORMAT:
+        if args.plant_urdf is not None:
+            raise InvalidArgumentError("--plant-urdf is for a result file; a gait is audited with --urdf")
+        gait = Gait.from_dict(data, source=str(args.file))
+        report = audit_gait(gait, _biped(args) if args.urdf else None, friction=args.friction)
+    else:
+        raise InvalidArgumentError(f"{args.file}: neither a kneewalker result nor a gait (format {kind!r})")
+    print(report.table())
+    return 0 if report.passed else EXIT_AUDIT_FAILED
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
@@ -836,6 +868,20 @@ def build_parser() -> argparse.ArgumentParser:
     docs.add_argument("-o", "--output", type=Path, help="HTML folder (default SOURCE/_build/html)")
     docs.add_argument("--results", type=Path, metavar="RESULTS_JSON",
                       help="render this `kneewalker reproduce` results.json instead of running the study")
+
+    audit = add("audit", cmd_audit, "check a result or gait file: a walk's control periods replayed by the other "
+                                    "simulator path, its energy balance per step, contact forces, impact maps and "
+                                    "slides; a gait's replay, periodicity and fit. Prints a table of the checks "
+                                    "with the worst figure of each; exit 0 when all pass, 1 when one fails, 2 on "
+                                    "bad input")
+    audit.add_argument("file", type=Path, metavar="FILE", help="from `kneewalker simulate -o` or `kneewalker gait -o`")
+    audit.add_argument("--replay", choices=("auto", "python", "symbolic"), default="auto",
+                       help="the path that replays a walk: auto (the other one than the walk ran on, the default), "
+                            "python (Pinocchio) or symbolic (the CasADi transcription)")
+    audit.add_argument("--plant-urdf", type=Path, help="the walk's plant, when the URDF its file names is gone")
+    add_urdf(audit, "the gait's walker (default: the URDF the gait names)")
+    audit.add_argument("--friction", type=FRICTION, metavar="MU",
+                       help="a gait must fit this floor's cone (default 1)")
 
     view = add("view", cmd_view, "watch a simulated walk or the planned gait in the browser (Meshcat on "
                                  "127.0.0.1), or write it as a standalone HTML animation")

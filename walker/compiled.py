@@ -133,18 +133,7 @@ def build_functions(plant: Biped, model: Biped, law, substeps: int, friction: bo
     accel = ca.Function("accel", [qs, vs, T_in, p_plant], [rolling.forward_dynamics(qs, vs, T_in, p_plant)])
 
     def rk4(state, torque, step):
-        for _ in range(substeps):
-            hh = step / substeps
-            qq, vv = state[:4], state[4:]
-            a1 = accel(qq, vv, torque, p_plant)
-            a2 = accel(qq + 0.5 * hh * vv, vv + 0.5 * hh * a1, torque, p_plant)
-            v2 = vv + 0.5 * hh * a1
-            a3 = accel(qq + 0.5 * hh * v2, vv + 0.5 * hh * a2, torque, p_plant)
-            v3 = vv + 0.5 * hh * a2
-            a4 = accel(qq + hh * v3, vv + hh * a3, torque, p_plant)
-            v4 = vv + hh * a3
-            state = ca.vertcat(qq + hh / 6.0 * (vv + 2.0 * (v2 + v3) + v4), vv + hh / 6.0 * (a1 + 2.0 * (a2 + a3) + a4))
-        return state
+        return rolling_rk4(accel, state, torque, step, substeps, p_plant)
 
     a_start = accel(q, v, T, p_plant)
     _, contact = rolling.inverse_dynamics(q, v, a_start, p_plant)
@@ -174,18 +163,7 @@ def build_functions(plant: Biped, model: Biped, law, substeps: int, friction: bo
     slide = ca.Function("slide", [qs, vs, sd_in, T_in, sigma, p_plant], [a_s, sdd_s, fn_s])
 
     def slide_rk4(state, torque, step, sg):
-        def rate(y):
-            a, sdd, fn = slide(y[:4], y[4:8], y[9], torque, sg, p_plant)
-            return ca.vertcat(y[4:8], a, y[9], sdd, -sg * fn * y[9])
-
-        for _ in range(substeps):
-            hh = step / substeps
-            k1 = rate(state)
-            k2 = rate(state + 0.5 * hh * k1)
-            k3 = rate(state + 0.5 * hh * k2)
-            k4 = rate(state + hh * k3)
-            state = state + hh / 6.0 * (k1 + 2.0 * (k2 + k3) + k4)
-        return state
+        return sliding_rk4(slide, state, torque, step, sg, substeps, p_plant)
 
     law_f = ca.Function("law", [x, z, t, elapsed, limits, coeffs, step_time, p_law, p_model], [T, z_next, qd, clipped])
     y = ca.SX.sym("y", 11)
@@ -205,6 +183,69 @@ def build_functions(plant: Biped, model: Biped, law, substeps: int, friction: bo
         "slide_advance": ca.Function("slide_advance", [ys, T_in, h, sigma, p_plant], [slide_rk4(ys, T_in, h, sigma)]),
         "slide_contact": ca.Function("slide_contact", [ys, T_in, sigma, p_plant],
                                      [ca.vertcat(sigma * fn_c, fn_c, sdd_c)]),
+    }
+
+
+def rolling_rk4(accel: ca.Function, state, torque, step, substeps: int, p_plant):
+    """``substeps`` classical RK4 steps of the rolling stance over ``step`` s, torque held (CasADi expressions).
+
+    ``accel(q, v, T, p_plant)`` gives the relative accelerations; ``state`` is the relative ``(q, v)`` (8,).
+    """
+    for _ in range(substeps):
+        hh = step / substeps
+        qq, vv = state[:4], state[4:]
+        a1 = accel(qq, vv, torque, p_plant)
+        a2 = accel(qq + 0.5 * hh * vv, vv + 0.5 * hh * a1, torque, p_plant)
+        v2 = vv + 0.5 * hh * a1
+        a3 = accel(qq + 0.5 * hh * v2, vv + 0.5 * hh * a2, torque, p_plant)
+        v3 = vv + 0.5 * hh * a2
+        a4 = accel(qq + hh * v3, vv + hh * a3, torque, p_plant)
+        v4 = vv + hh * a3
+        state = ca.vertcat(qq + hh / 6.0 * (vv + 2.0 * (v2 + v3) + v4), vv + hh / 6.0 * (a1 + 2.0 * (a2 + a3) + a4))
+    return state
+
+
+def sliding_rk4(slide: ca.Function, state, torque, step, sigma, substeps: int, p_plant):
+    """``substeps`` RK4 steps of the sliding stance on ``(q, v, s, s', w)`` (11,), friction ``F_t = sigma F_n``.
+
+    ``slide(q, v, s', T, sigma, p_plant)`` gives ``(q'', s'', F_n)``; w integrates the power friction takes.
+    """
+    def rate(y):
+        a, sdd, fn = slide(y[:4], y[4:8], y[9], torque, sigma, p_plant)
+        return ca.vertcat(y[4:8], a, y[9], sdd, -sigma * fn * y[9])
+
+    for _ in range(substeps):
+        hh = step / substeps
+        k1 = rate(state)
+        k2 = rate(state + 0.5 * hh * k1)
+        k3 = rate(state + 0.5 * hh * k2)
+        k4 = rate(state + hh * k3)
+        state = state + hh / 6.0 * (k1 + 2.0 * (k2 + k3) + k4)
+    return state
+
+
+def plant_functions(plant: Biped, substeps: int) -> dict[str, ca.Function]:
+    """The plant alone in CasADi, from the RNEA transcription (no controller): the replay of a walk.
+
+    ``advance(x, T, h, p)`` and ``slide_advance(y, T, h, sigma, p)`` (``substeps`` RK4 steps over h s),
+    ``contact(x, T, p)`` (N, rolling) and ``slide_contact(y, T, sigma, p)`` ((F_t, F_n, s'')), ``p`` the plant's
+    inertia vector (:func:`kneewalker.walker.symbolic.inertia_vector`); states as in the module docstring.
+    """
+    rolling = RollingSymbolic(plant)
+    p = ca.SX.sym("p_plant", rolling.n_inertia)
+    qs, vs, T, h, sigma, sd = (ca.SX.sym(n, k) for n, k in (("q", 4), ("v", 4), ("T", 4), ("h", 1), ("sigma", 1),
+                                                             ("sd", 1)))
+    accel = ca.Function("accel", [qs, vs, T, p], [rolling.forward_dynamics(qs, vs, T, p)])
+    slide = ca.Function("slide", [qs, vs, sd, T, sigma, p], list(rolling.sliding_dynamics(qs, vs, sd, T, sigma, p)))
+    x, y = ca.SX.sym("x", 8), ca.SX.sym("y", 11)
+    contact = rolling.inverse_dynamics(x[:4], x[4:], accel(x[:4], x[4:], T, p), p)[1]
+    _, sdd, fn = slide(y[:4], y[4:8], y[9], T, sigma, p)
+    return {
+        "advance": ca.Function("advance", [x, T, h, p], [rolling_rk4(accel, x, T, h, substeps, p)]),
+        "slide_advance": ca.Function("slide_advance", [y, T, h, sigma, p],
+                                     [sliding_rk4(slide, y, T, h, sigma, substeps, p)]),
+        "contact": ca.Function("contact", [x, T, p], [contact]),
+        "slide_contact": ca.Function("slide_contact", [y, T, sigma, p], [ca.vertcat(sigma * fn, fn, sdd)]),
     }
 
 

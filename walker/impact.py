@@ -121,3 +121,13 @@ def wrap_branch(q_abs: np.ndarray) -> np.ndarray:
 def relabel_absolute(q_abs: np.ndarray, v_abs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Paper eq. (5): reverse the link order and subtract pi (then choose the branch)."""
     return wrap_branch(q_abs[::-1] - np.pi), np.asarray(v_abs, dtype=float)[::-1].copy()
+
+
+def relabel_torques(T: np.ndarray) -> np.ndarray:
+    """The motors' held torques (N m; ankle, stance knee, hip, swing knee) in the legs' labels after an impact.
+
+    The old stance knee's motor drives the new swing knee and the reverse, the hip motor's torque changes sign
+    (it acts between the thighs, whose roles swap), and the new stance ankle, the old swing foot's, had no
+    command (an ankle torque is the ground's on the stance shank): ``(0, T[3], -T[2], T[1])``.
+    """
+    return np.array([0.0, T[3], -T[2], T[1]])

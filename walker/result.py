@@ -6,32 +6,37 @@ import json
 import math
 from dataclasses import MISSING, asdict, dataclass, field, fields
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from kneewalker.walker.audit import AuditReport, ReplayPath, audit_walk
 from kneewalker.walker.errors import DataFileError
+from kneewalker.walker.failures import (  # noqa: F401 (the reasons, re-exported where they were defined before)
+    FAILURE_REASONS,
+    FALL,
+    KNEE_HYPEREXTENSION,
+    LIFTOFF,
+    NO_TOUCHDOWN,
+    NON_FINITE,
+    SCUFF,
+    SLIP,
+)
 from kneewalker.walker.files import check_format, read_json, write_text_atomic
 from kneewalker.walker.validate import MAX_STEPS
+
+if TYPE_CHECKING:
+    from kneewalker.walker.biped import Biped
 
 FORMAT = "kneewalker-simulation"
 VERSION = 1
 #: The joints, in the order of every per-joint tuple and column: the torques T and the relative coordinates.
 JOINTS = ("ankle", "stance knee", "hip", "swing knee")
 
-#: Failure reasons the simulator reports.
-KNEE_HYPEREXTENSION = "knee hyperextension"
-SCUFF = "scuff"
-FALL = "fall"
-NO_TOUCHDOWN = "no touchdown"
-NON_FINITE = "non-finite state"
-#: On a floor with friction: the stance foot's normal force reached 0; the foot could neither roll nor slide.
-LIFTOFF = "lift-off"
-SLIP = "friction paradox"
-#: Every reason a walk can stop early (:attr:`Failure.reason`).
-FAILURE_REASONS = (KNEE_HYPEREXTENSION, SCUFF, FALL, NO_TOUCHDOWN, NON_FINITE, LIFTOFF, SLIP)
 #: s, the part of each step counted as its impact's: the first 20 ms after the touchdown it starts with.
 IMPACT_WINDOW = 0.02
+#: The per-sample arrays a result file holds, by name.
+ARRAYS = ("t", "step", "q", "v", "T", "q_desired", "contact", "x_offset", "sliding", "slip_rate")
 
 
 @dataclass(frozen=True)
@@ -81,6 +86,7 @@ class ImpactEvent:
         touchdown_speed: m/s, swing-foot descent speed just before impact.
         pre_q, pre_v: absolute pre-impact state (rad, rad/s).
         sliding: whether the strike slid (its sticking impulse fell outside the floor's friction cone).
+        pre_slip_rate: m/s, the old stance foot's slip rate just before the strike (0 if it rolled).
     """
 
     time: float
@@ -93,6 +99,7 @@ class ImpactEvent:
     pre_q: tuple[float, ...]
     pre_v: tuple[float, ...]
     sliding: bool = False
+    pre_slip_rate: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -165,7 +172,9 @@ class SimResult:
     angles and rates (rad, rad/s), ``T`` applied torques (N m; ankle, stance
     knee, hip, swing knee), ``q_desired`` (rad), ``error = q - q_desired``
     (rad), ``contact`` (tangential, normal) ground force (N), ``x_offset``
-    (m, world x of the step frame's origin, for drawing the walk; it carries a sliding foot's slip).
+    (m, world x of the step frame's origin, for drawing the walk; it carries a sliding foot's slip),
+    ``sliding`` (the stance foot's mode over the period a sample starts: 0 rolling, +1 sliding forward, -1
+    back) and ``slip_rate`` (m/s, the sliding foot's slip rate; 0 while it rolls).
     ``slides`` lists the stance foot's slides on a floor with friction.
     """
 
@@ -184,6 +193,17 @@ class SimResult:
     wall_time: float
     info: dict[str, Any] = field(default_factory=dict)
     slides: list[SlideEvent] = field(default_factory=list)
+    sliding: np.ndarray | None = None
+    slip_rate: np.ndarray | None = None
+    #: The metrics a result file recorded (None for a walk just simulated): what :meth:`audit` compares.
+    recorded_metrics: dict[str, Any] | None = None
+
+    def __post_init__(self) -> None:
+        n = len(self.t)
+        if self.sliding is None:  # a walk on a floor without friction: the foot always rolls
+            self.sliding = np.zeros(n, dtype=int)
+        if self.slip_rate is None:
+            self.slip_rate = np.zeros(n)
 
     @property
     def error(self) -> np.ndarray:
@@ -231,6 +251,22 @@ class SimResult:
             slip_distance=float(sum(abs(e.distance) for e in self.slides)),
             sliding_energy=float(sum(e.energy_lost for e in self.slides)), slides=len(self.slides))
 
+    def audit(self, plant: Biped | None = None, *, replay: ReplayPath = "auto") -> AuditReport:
+        """Check every record of this walk against the plant, replayed by the other simulator path.
+
+        See :mod:`kneewalker.walker.audit` for the checks, what they prove and what they do not.
+
+        Args:
+            plant: the walker simulated (default: the URDF ``info["plant_urdf"]`` names, checked by its body).
+            replay: "auto" (the other path than the walk's), "python" (Pinocchio) or "symbolic" (CasADi).
+
+        Example:
+            >>> report = result.audit()  # doctest: +SKIP
+            >>> report.passed, report.check("energy").worst < 1e-6  # doctest: +SKIP
+            (True, True)
+        """
+        return audit_walk(self, plant, replay=replay, recorded_metrics=self.recorded_metrics)
+
     def peak_torques(self, window: float = IMPACT_WINDOW) -> PeakTorques:
         """The largest |T| per joint split into the first ``window`` s (default 20 ms) of each step and the rest.
 
@@ -269,8 +305,7 @@ class SimResult:
             "failure": None if self.failure is None else asdict(self.failure),
             "wall_time": self.wall_time, "info": self.info, "metrics": self.metrics().to_dict(),
             "impacts": [asdict(e) for e in self.impacts], "slides": [asdict(e) for e in self.slides],
-            "arrays": {k: getattr(self, k).tolist() for k in ("t", "step", "q", "v", "T", "q_desired", "contact",
-                                                             "x_offset")},
+            "arrays": {k: getattr(self, k).tolist() for k in ARRAYS},
         }
 
     def save(self, path: str | Path) -> Path:
@@ -294,12 +329,13 @@ class SimResult:
         try:
             arr = data["arrays"]
             n = len(arr["t"])
-            arrays = {k: np.asarray(arr[k], dtype=float) for k in ("t", "q", "v", "T", "q_desired", "contact",
-                                                                 "x_offset", "step")}
+            # Files from before the stance mode was recorded: the foot rolled throughout (no friction).
+            arrays = {k: np.asarray(arr[k] if k in arr or k not in ("sliding", "slip_rate") else np.zeros(n),
+                                    dtype=float) for k in ARRAYS}
             for k, width in (("q", 4), ("v", 4), ("T", 4), ("q_desired", 4), ("contact", 2)):
                 if arrays[k].shape != (n, width):
                     raise ValueError(f"array '{k}' has shape {arrays[k].shape}, expected ({n}, {width})")
-            for k in ("x_offset", "step"):
+            for k in ("x_offset", "step", "sliding", "slip_rate"):
                 if arrays[k].shape != (n,):
                     raise ValueError(f"array '{k}' has shape {arrays[k].shape}, expected ({n},)")
             for k, a in arrays.items():
@@ -312,6 +348,8 @@ class SimResult:
             step = arrays["step"].astype(int)
             if np.any(step != arrays["step"]) or np.any(step < 0):
                 raise ValueError("array 'step' must hold step indices (whole numbers >= 0)")
+            if not np.isin(arrays["sliding"], (-1.0, 0.0, 1.0)).all():
+                raise ValueError("array 'sliding' must hold -1, 0 or 1 (back, rolling, forward)")
             failure = Failure(**_record(data["failure"], Failure)) if data.get("failure") else None
             impacts = [ImpactEvent(**{k: tuple(float(x) for x in v) if isinstance(v, list) else v
                                       for k, v in _record(e, ImpactEvent).items()}) for e in data["impacts"]]
@@ -321,7 +359,8 @@ class SimResult:
                 raise ValueError(f"step counts must be whole numbers from 0 to {MAX_STEPS}, got {counts}")
             return cls(arrays["t"], step, arrays["q"], arrays["v"], arrays["T"],
                        arrays["q_desired"], arrays["contact"], arrays["x_offset"], impacts,
-                       counts[0], counts[1], failure, float(data["wall_time"]), dict(data.get("info") or {}), slides)
+                       counts[0], counts[1], failure, float(data["wall_time"]), dict(data.get("info") or {}), slides,
+                       arrays["sliding"].astype(int), arrays["slip_rate"], data.get("metrics"))
         except (KeyError, TypeError, ValueError, AttributeError, IndexError) as exc:
             raise DataFileError(f"{path}: malformed result file ({exc})") from exc
 

@@ -31,11 +31,14 @@ from typing import Any, Literal, Protocol, get_args, runtime_checkable
 import numpy as np
 
 from kneewalker.walker import coordinates, validate
+from kneewalker.walker.audit import positive_work
 from kneewalker.walker.biped import Biped, BipedDynamics, StepKinematics
 from kneewalker.walker.defaults import DEFAULT_CONTROL_RATE, DEFAULT_STEP_TIME
 from kneewalker.walker.errors import BodyMismatchError, InvalidArgumentError, NonFiniteError
 from kneewalker.walker.fingerprint import body_fingerprint
 from kneewalker.walker.friction import FrictionCone, slide_direction
+from kneewalker.walker.impact import relabel_torques
+from kneewalker.walker.integrator import PlantIntegrator
 from kneewalker.walker.result import (
     FALL,
     KNEE_HYPEREXTENSION,
@@ -147,6 +150,11 @@ def _illinois(f: Callable[[float], float], a: float, b: float, fa: float, fb: fl
     return c
 
 
+#: s, how far into a slide its consistency is judged (:meth:`Simulator._settle`): the sign of the slip rate after it
+#: is the sign of the first non-zero derivative of the slip (its acceleration, or at the cone's edge, where that
+#: starts at zero, its jerk), far above the rounding of an acceleration that is zero.
+SLIDE_PROBE = 1e-6
+
 #: Simulator paths (see :class:`Simulator`).
 Backend = Literal["auto", "compiled", "python", "virtual-machine"]
 BACKENDS: tuple[str, ...] = get_args(Backend)
@@ -209,8 +217,7 @@ class Simulator:
         if step_time is None:
             step_time = getattr(reference, "step_time", DEFAULT_STEP_TIME)
         self.plant = (plant or biped).copy()  # own workspaces: simulators never share Pinocchio data
-        self._data = self.plant.create_data()  # the hot path's workspace
-        self._kinematics = functools.partial(self.plant.step_kinematics, self._data)
+        self._kinematics = functools.partial(self.plant.step_kinematics, self.plant.create_data())
         limits = np.full(4, np.inf) if torque_limits is None else np.asarray(torque_limits, float).reshape(-1)
         if limits.shape != (4,) or np.any(~(limits >= 0)):  # inf: unlimited, 0: unpowered; NaN refused
             raise InvalidArgumentError(f"torque_limits must be 4 numbers >= 0 (N m), got {torque_limits!r}")
@@ -221,6 +228,7 @@ class Simulator:
         self.min_step_length = 0.25 * leg if min_step_length is None else \
             validate.non_negative("min_step_length", min_step_length)
         self.substeps = validate.positive_int("substeps", substeps)
+        self._integrator = PlantIntegrator(self.plant, self.substeps)  # the hot path's Pinocchio workspace
         self.backend = validate.choice("backend", backend, BACKENDS)
         self.clock = validate.choice("clock", clock, CLOCKS)
         if friction is None and kinetic_friction is not None:
@@ -228,71 +236,6 @@ class Simulator:
         self.friction: FrictionCone | None = None if friction is None else FrictionCone.of(friction, kinetic_friction)
         self.scuff_tolerance = 1e-4  # m of swing-foot penetration tolerated behind the stance foot
         self.fall_height = 0.6 * leg  # m: hip below 60% of its standing height is a fall
-
-    # ------------------------------------------------------------------ plant helpers
-    def _rk4(self, q: np.ndarray, v: np.ndarray, T: np.ndarray, h: float
-             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """One classical RK4 step of the stance dynamics: relative state in, (q, v, contact force at the start) out.
-
-        Integrated on the floating state (q_f, v_f) = (E q + c, E v): the rolling
-        constraint is linear with a constant Jacobian, so RK4's linear combinations
-        of constrained accelerations keep it exactly, and each stage is one
-        Pinocchio call without conversions.
-        """
-        plant, data = self.plant, self._data
-        qf, vf = plant.to_floating(q, v)
-        x = np.concatenate((qf, vf))
-        a1, contact = plant.stance_dynamics(data, qf, vf, T)
-        k1 = np.concatenate((vf, a1))
-        x2 = x + (0.5 * h) * k1
-        accel = plant.stance_acceleration
-        k2 = np.concatenate((x2[6:], accel(data, x2[:6], x2[6:], T)))
-        x3 = x + (0.5 * h) * k2
-        k3 = np.concatenate((x3[6:], accel(data, x3[:6], x3[6:], T)))
-        x4 = x + h * k3
-        k4 = np.concatenate((x4[6:], accel(data, x4[:6], x4[6:], T)))
-        x = x + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
-        return x[2:6], x[8:12], contact
-
-    def _advance(self, q: np.ndarray, v: np.ndarray, T: np.ndarray, h: float
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """State after h seconds with T held, and the contact force at its start."""
-        n = self.substeps
-        q, v, contact = self._rk4(q, v, T, h / n)
-        for _ in range(n - 1):
-            q, v, _ = self._rk4(q, v, T, h / n)
-        return q, v, contact
-
-    def _slide_rk4(self, x: np.ndarray, T: np.ndarray, h: float, sigma: float) -> np.ndarray:
-        """One RK4 step of the sliding stance: x = (q_rel, v_rel, s, s', w) in, out (w: J lost to friction)."""
-        slide, data = self.plant.sliding_dynamics, self._data
-
-        def rate(y: np.ndarray) -> np.ndarray:
-            a, slip_accel, contact = slide(data, y[:4], y[4:8], float(y[9]), T, sigma)
-            return np.concatenate((y[4:8], a, (y[9], slip_accel, -contact[0] * y[9])))
-
-        k1 = rate(x)
-        k2 = rate(x + (0.5 * h) * k1)
-        k3 = rate(x + (0.5 * h) * k2)
-        k4 = rate(x + h * k3)
-        return x + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
-
-    def _step_state(self, x: np.ndarray, T: np.ndarray, h: float, sigma: float | None) -> np.ndarray:
-        """The state (8 rolling, 11 sliding) after h seconds with T held, in the stance mode ``sigma``."""
-        n = self.substeps
-        if sigma is None:
-            q, v, _ = self._advance(x[:4], x[4:8], T, h)
-            return np.concatenate((q, v))
-        for _ in range(n):
-            x = self._slide_rk4(x, T, h / n, sigma)
-        return x
-
-    def _contact(self, x: np.ndarray, T: np.ndarray, sigma: float | None) -> np.ndarray:
-        """The ground reaction (F_t, F_n) in N at state x under T, rolling (sigma None) or sliding."""
-        if sigma is None:
-            qf, vf = self.plant.to_floating(x[:4], x[4:8])
-            return self.plant.stance_dynamics(self._data, qf, vf, T).contact_force[:2]
-        return self.plant.sliding_dynamics(self._data, x[:4], x[4:8], float(x[9]), T, sigma)[2]
 
     # ------------------------------------------------------------------ run
     def run(self, steps: int = 4, q0: np.ndarray | None = None, v0: np.ndarray | None = None, *,
@@ -325,23 +268,19 @@ class Simulator:
         self._walk(run, _PythonPeriods(self) if loop is None else _CompiledPeriods(self, loop), q, v, slip_rate)
         wall = time.perf_counter() - wall0
         arrays = run.trace.arrays()
-        t_s, q_s, v_s, T_s = arrays[0], arrays[2], arrays[3], arrays[4]
-        v_rel = coordinates.to_relative(q_s, v_s)[1]
-        # Positive actuator work: joint power |T_i qd_rel,i| held over each (possibly cut) period.
-        positive_work = float((np.abs(T_s[:-1] * v_rel[:-1]).sum(axis=1) * np.diff(t_s)).sum()) if len(t_s) > 1 \
-            else 0.0
+        work = positive_work(arrays[0], arrays[2], arrays[3], arrays[4])
         backend = "python" if loop is None else ("compiled" if loop.compiled else "virtual machine")
         info: dict[str, Any] = {"control_rate": self.control_rate,
                                 "torque_limits": [float(x) if np.isfinite(x) else None for x in self.torque_limits],
                                 "plant_urdf": str(self.plant.urdf_path), "model_urdf": str(self.biped.urdf_path),
                                 "plant_body": body_fingerprint(self.plant), "model_body": body_fingerprint(self.biped),
-                                "controller": type(controller).__name__, "positive_work": positive_work,
+                                "controller": type(controller).__name__, "positive_work": work,
                                 "saturated_samples": run.saturated, "step_time": self.step_time, "backend": backend,
-                                "setup_seconds": wall0 - built,
-                                "clock": self.clock}
+                                "setup_seconds": wall0 - built, "clock": self.clock, "substeps": self.substeps}
         if self.friction is not None:
             info["friction"] = {"static": self.friction.static, "kinetic": self.friction.kinetic}
-        return SimResult(*arrays, run.impacts, steps, min(run.step, steps), run.failure, wall, info, run.slides)
+        return SimResult(*arrays, run.impacts, steps, min(run.step, steps), run.failure, wall, info, run.slides,
+                         *run.trace.stance())
 
     # ------------------------------------------------------------------ backends
     def _closed_loop(self):
@@ -417,9 +356,12 @@ class Simulator:
             tick_slide = hit and last == first and cone is not None and bool(leaves[first] and not liftoff[first])
             m = last + (1 if torque_ok[last] and not tick_slide else 0)
             q_abs, v_abs = coordinates.to_absolute(before[:4, :m].T, before[4:8, :m].T)
-            offsets = run.x_offset if sigma is None else run.x_offset + before[8, :m]
-            trace.add_many(p.times[:m], run.step, offsets, q_abs, v_abs, p.T[:, :m].T, p.qd[:, :m].T,
-                           p.contact[:, :m].T)
+            if sigma is None:
+                trace.add_many(p.times[:m], run.step, run.x_offset, q_abs, v_abs, p.T[:, :m].T, p.qd[:, :m].T,
+                               p.contact[:, :m].T)
+            else:
+                trace.add_many(p.times[:m], run.step, run.x_offset + before[8, :m], q_abs, v_abs, p.T[:, :m].T,
+                               p.qd[:, :m].T, p.contact[:, :m].T, run.direction, before[9, :m])
             run.saturated += int(p.clipped[:m].sum())
             k = last
             if not hit or k != first:
@@ -457,6 +399,7 @@ class Simulator:
                 x_new = self._touchdown(run, stepper, x_k, T_k, s_touch)
                 if run.step >= run.steps:
                     self._record_last(run, stepper, x_new, T_k, ref_q)
+                    x = x_new
                     break
                 if self.clock == "fixed":
                     x_new = self._hold_to_tick(run, stepper, x_new, T_k, float(p.times[k + 1]))
@@ -484,9 +427,11 @@ class Simulator:
             q_after = p.X[:4, k]
             run.failure = self._check(q_after, run.t, run.t_step, run.step, *p.kin[:, k].tolist())
             qa, va = coordinates.to_absolute(q_after, p.X[4:8, k])
-            offset = run.x_offset if sigma is None else run.x_offset + float(p.X[8, k])
-            trace.add(run.t, run.step, offset, qa, va, p.T[:, k],
-                      qa if ref_q is None else ref_q(run.t - run.t_step), p.contact[:, k])
+            offset, slide, slip = (run.x_offset, 0.0, 0.0) if sigma is None else \
+                (run.x_offset + float(p.X[8, k]), run.direction, float(p.X[9, k]))
+            # The state that shows the failure, with the torque held into it and the contact force there.
+            trace.add(run.t, run.step, offset, qa, va, p.T[:, k], qa if ref_q is None else ref_q(run.t - run.t_step),
+                      self._integrator.contact(x, p.T[:, k], sigma), slide, slip)
         if stepper.mode is not None and x.size > 8:  # a slide still going on when the walk ended
             self._end_slide(run, stepper, x, run.t)
 
@@ -501,8 +446,12 @@ class Simulator:
         return np.concatenate((x[:8], (0.0, slip_rate, 0.0)))
 
     def _end_slide(self, run: _Run, stepper, x: np.ndarray, t: float) -> np.ndarray:
-        """The slide ends at ``t``: record it, carry its slip into the step frame's offset; the rolling state."""
-        run.slides.append(SlideEvent(run.slide_start, t, run.step, float(x[8]), float(x[10])))
+        """The slide ends at ``t``: record it, carry its slip into the step frame's offset; the rolling state.
+
+        A slide that took no time (one a walk's last strike began) is not recorded: it moved nothing.
+        """
+        if t > run.slide_start:
+            run.slides.append(SlideEvent(run.slide_start, t, run.step, float(x[8]), float(x[10])))
         run.x_offset += float(x[8])
         stepper.mode = None
         return x[:8].copy()
@@ -513,23 +462,25 @@ class Simulator:
             x = x.copy()
             x[9] = 0.0
             x = self._end_slide(run, stepper, x, run.t)
-        return self._settle(run, stepper, x, T)
+            return self._settle(run, stepper, x, T)
+        return self._settle(run, stepper, x, T, leaving=True)
 
-    def _settle(self, run: _Run, stepper, x: np.ndarray, T: np.ndarray) -> np.ndarray:
+    def _settle(self, run: _Run, stepper, x: np.ndarray, T: np.ndarray, leaving: bool = False) -> np.ndarray:
         """The stance mode of a foot at rest on the ground (rolling state x, torque T held).
 
         It rolls if the reaction it needs fits the cone; else it slides the way it needed the force against,
-        if that slide accelerates that way (else the other way, if that one does). When neither slide is
-        consistent (Painlevé's case), it rolls, jammed, until the next tick.
+        if that slide is consistent (else the other way, if that one is). When neither slide is consistent
+        (Painleve's case), it rolls, jammed, until the next tick. ``leaving``: the reaction was located on the
+        cone's edge as the foot rolled out of it, so it slides (to rounding, the edge is inside).
         """
         contact = stepper.contact(x, T, None)
         cone = self.friction
-        if cone.holds(float(contact[0]), float(contact[1])):
+        if not leaving and cone.holds(float(contact[0]), float(contact[1])):
             return x
         first = slide_direction(float(contact[0]))
+        sliding = np.concatenate((x[:8], (0.0, 0.0, 0.0)))
         for direction in (first, -first):
-            sliding = np.concatenate((x[:8], (0.0, 0.0, 0.0)))
-            if direction * stepper.slip_acceleration(sliding, T, -cone.kinetic * direction) > 0.0:
+            if direction * stepper.slip_after(sliding, T, -cone.kinetic * direction, SLIDE_PROBE) > 0.0:
                 return self._begin_slide(run, stepper, x, direction)
         run.jammed = True
         return x
@@ -553,12 +504,17 @@ class Simulator:
             return _illinois(slipping, 0.0, dt, direction * float(x[9]), direction * float(p.X[9, k]), 1e-13)
 
         # A slide that starts here, from rest: its slip rate's root at 0 is not the stick. The mean slip
-        # acceleration since the start, s'(s) / s, is positive until the foot stops (its limit at 0 is s'').
+        # acceleration since the start, s'(s) / s, is positive until the foot stops. Its limit at 0, s'', is 0 to
+        # rounding for a slide that began on the cone's edge, so the bracket opens where the slide was judged
+        # consistent (Simulator._settle), SLIDE_PROBE into it.
         def mean_acceleration(s: float) -> float:
             return direction * float(stepper.advance(x, T, s)[9]) / s
 
-        start = direction * stepper.slip_acceleration(x, T, sigma)
-        return _illinois(mean_acceleration, 0.0, dt, start, direction * float(p.X[9, k]) / dt, 1e-13)
+        opening = min(SLIDE_PROBE, 0.5 * dt)
+        start = mean_acceleration(opening)
+        if not start > 0.0:
+            return opening
+        return _illinois(mean_acceleration, opening, dt, start, direction * float(p.X[9, k]) / dt, 1e-13)
 
     def _held_period(self, run: _Run, stepper, x: np.ndarray, ref_q) -> _Periods:
         """The rest of a control period after a switch: the torque held to the tick, scanned as a period."""
@@ -574,10 +530,28 @@ class Simulator:
                         _NO, _YES, _YES if finite else _NO, end_contact=end)
 
     def _record_last(self, run: _Run, stepper, x: np.ndarray, T: np.ndarray, ref_q) -> None:
-        """The sample at the last touchdown: post-impact state, the held torque, Pinocchio's contact force."""
-        contact = self._contact(x, T, stepper.mode)
+        """The sample at the last touchdown: the post-impact state, the torque applied from that instant and the
+        contact force under it.
+
+        That torque is the one the step that would follow starts with, as every step's first sample records it: on
+        the event clock, the controller's first command of that step (limits applied); on the fixed clock, the
+        motors' held torques in the legs' new labels (:func:`~kneewalker.walker.impact.relabel_torques`).
+        """
         qc, vc = coordinates.to_absolute(x[:4], x[4:8])
-        run.trace.add(run.t, run.step, run.x_offset, qc, vc, T, ref_q(0.0) if ref_q is not None else qc, contact)
+        applied = relabel_torques(T)
+        if self.clock == "event":
+            try:
+                self.controller.reset(0.0, qc, vc)
+                command = np.asarray(self.controller.torque(0.0, qc, vc), dtype=float)
+                applied = np.minimum(np.maximum(command, -self.torque_limits), self.torque_limits)
+            except NonFiniteError:
+                pass
+            if not np.isfinite(applied).all():
+                applied = relabel_torques(T)
+        contact = self._integrator.contact(x, applied, stepper.mode)
+        slide, slip = (0.0, 0.0) if stepper.mode is None else (run.direction, float(x[9]))
+        run.trace.add(run.t, run.step, run.x_offset, qc, vc, applied, ref_q(0.0) if ref_q is not None else qc, contact,
+                      slide, slip)
 
     def _hold_to_tick(self, run: _Run, stepper, x: np.ndarray, T: np.ndarray, tick: float) -> np.ndarray:
         """Fixed clock: the motors hold their last command from the impact to the next tick (relative state).
@@ -586,8 +560,7 @@ class Simulator:
         motor drives the new swing knee, the hip motor's torque changes sign, and the new stance ankle,
         the old swing foot's, had no command. (A stick-slip switch in this part of a period is not looked for.)
         """
-        held = np.array([0.0, T[3], -T[2], T[1]])
-        x = stepper.advance(x, held, tick - run.t)
+        x = stepper.advance(x, relabel_torques(T), tick - run.t)
         run.t = tick
         return x
 
@@ -619,7 +592,7 @@ class Simulator:
             run.t + s_hit, run.step, (float(after.impulse[0]), float(after.impulse[1])), float(after.energy_lost),
             (float(after.liftoff_velocity[0]), float(after.liftoff_velocity[1])),
             stepper.kinematics(q_pre).swing_height, -descent, tuple(float(x) for x in q_abs),
-            tuple(float(x) for x in v_abs), after.sliding)
+            tuple(float(x) for x in v_abs), after.sliding, slip_rate)
         run.impacts.append(event)
         run.step += 1
         run.x_offset += after.x_shift
@@ -705,22 +678,20 @@ class _PythonPeriods:
         self.limits = sim.torque_limits
         self.limited = bool(np.any(np.isfinite(self.limits)))
         self.dt = 1.0 / sim.control_rate
-        self.sim = sim
         self.kinematics = sim._kinematics
-        self.contact = sim._contact
+        self.integrator = sim._integrator
+        self.contact = self.integrator.contact
         self.cone = sim.friction is not None
-        self._data = sim._data
-        self._plant = sim.plant
         #: The stance mode: None while the foot rolls, else the signed kinetic coefficient of its slide.
         self.mode: float | None = None
 
     def advance(self, x: np.ndarray, T: np.ndarray, h: float) -> np.ndarray:
         """The state after h seconds with T held, in the current stance mode."""
-        return self.sim._step_state(x, T, h, self.mode)
+        return self.integrator.advance(x, T, h, self.mode)
 
-    def slip_acceleration(self, x: np.ndarray, T: np.ndarray, sigma: float) -> float:
-        """s'' (m/s^2) of a sliding state x under T with friction ``sigma F_n``."""
-        return self._plant.sliding_dynamics(self._data, x[:4], x[4:8], float(x[9]), T, sigma)[1]
+    def slip_after(self, x: np.ndarray, T: np.ndarray, sigma: float, h: float) -> float:
+        """The slip rate s' (m/s) h seconds into a slide from x under T with friction ``sigma F_n``."""
+        return float(self.integrator.advance(x, T, h, sigma)[9])
 
     def reset(self, x: np.ndarray) -> None:
         qc, vc = coordinates.to_absolute(x[:4], x[4:8])
@@ -752,7 +723,7 @@ class _PythonPeriods:
             contact = self.contact(x, T, self.mode)
             x_next = self.advance(x, T, dt)
         else:
-            q_next, v_next, contact = self.sim._advance(q, v, T, dt)
+            q_next, v_next, contact = self.integrator.roll(q, v, T, dt)
             x_next = np.concatenate((q_next, v_next))
         finite = math.isfinite(float(x_next @ x_next))
         kin = np.array(self.kinematics(x_next[:4]) if finite else (np.nan,) * 3)[:, None]
@@ -797,9 +768,9 @@ class _CompiledPeriods:
             return functions["contact"](x[:8], T, inertias)[0].ravel().copy()
         return functions["slide_contact"](x, T, sigma, inertias)[0].ravel()[:2].copy()
 
-    def slip_acceleration(self, x: np.ndarray, T: np.ndarray, sigma: float) -> float:
-        """s'' (m/s^2) of a sliding state x under T with friction ``sigma F_n``."""
-        return float(self.loop.functions["slide_contact"](x, T, sigma, self.loop.plant_inertias)[0].ravel()[2])
+    def slip_after(self, x: np.ndarray, T: np.ndarray, sigma: float, h: float) -> float:
+        """The slip rate s' (m/s) h seconds into a slide from x under T with friction ``sigma F_n``."""
+        return float(self.loop.functions["slide_advance"](x, T, h, sigma, self.loop.plant_inertias)[0].ravel()[9])
 
     def kinematics(self, q0: np.ndarray) -> StepKinematics:
         return StepKinematics(*self._kinematics(q0)[0].ravel().tolist())
@@ -872,25 +843,30 @@ class _Trace:
         self.x = np.zeros(capacity)
         self.q, self.v, self.T, self.qd = (np.zeros((capacity, 4)) for _ in range(4))
         self.contact = np.zeros((capacity, 2))
+        self.sliding = np.zeros(capacity)
+        self.slip_rate = np.zeros(capacity)
 
     @property
     def full(self) -> bool:
         return self.n >= self.capacity
 
     def add(self, t: float, step: int, x: float, q: np.ndarray, v: np.ndarray, T: np.ndarray, qd: np.ndarray,
-            contact: np.ndarray) -> None:
+            contact: np.ndarray, sliding: float = 0.0, slip_rate: float = 0.0) -> None:
         n = self.n
         self.t[n], self.step[n], self.x[n] = t, step, x
         self.q[n], self.v[n], self.T[n], self.qd[n] = q, v, T, qd
         self.contact[n] = contact[0], contact[1]
+        self.sliding[n], self.slip_rate[n] = sliding, slip_rate
         self.n = n + 1
 
     def add_many(self, t: np.ndarray, step: int, x: float | np.ndarray, q: np.ndarray, v: np.ndarray, T: np.ndarray,
-                 qd: np.ndarray, contact: np.ndarray) -> None:
+                 qd: np.ndarray, contact: np.ndarray, sliding: float = 0.0, slip_rate: float | np.ndarray = 0.0
+                 ) -> None:
         n, m = self.n, len(t)
         rows = slice(n, n + m)
         self.t[rows], self.step[rows], self.x[rows] = t, step, x
         self.q[rows], self.v[rows], self.T[rows], self.qd[rows], self.contact[rows] = q, v, T, qd, contact
+        self.sliding[rows], self.slip_rate[rows] = sliding, slip_rate
         self.n = n + m
 
     def arrays(self) -> tuple[np.ndarray, ...]:
@@ -898,3 +874,8 @@ class _Trace:
         n = self.n
         return (self.t[:n].copy(), self.step[:n].copy(), self.q[:n].copy(), self.v[:n].copy(), self.T[:n].copy(),
                 self.qd[:n].copy(), self.contact[:n].copy(), self.x[:n].copy())
+
+    def stance(self) -> tuple[np.ndarray, np.ndarray]:
+        """The stance foot's mode (0 rolling, +1/-1 sliding forward/back) and slip rate (m/s) at each sample."""
+        n = self.n
+        return self.sliding[:n].astype(int), self.slip_rate[:n].copy()
