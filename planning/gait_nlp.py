@@ -224,7 +224,7 @@ class GaitOptions:
         validate.positive("torque_weight", self.torque_weight)
         validate.choice("fit", self.fit, FITS)
         validate.positive("tolerance", self.tolerance)
-        validate.non_negative("human_weight", self.human_weight)
+        validate.weight("human_weight", self.human_weight, validate.MAX_HUMAN_WEIGHT)
         if self.human_class is not None:
             validate.choice("human_class", self.human_class, SPEED_CLASSES)
         validate.int_in("max_iter", self.max_iter, 1, 100_000)

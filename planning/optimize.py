@@ -28,6 +28,7 @@ from kneewalker.planning.symbolic_walker import SymbolicWalker
 from kneewalker.walker import Biped, validate
 from kneewalker.walker.errors import InvalidArgumentError, SolverError
 from kneewalker.walker.fingerprint import body_fingerprint
+from kneewalker.walker.result import JOINTS
 
 #: Refinement passes at most.
 MAX_REFINEMENTS = 4
@@ -88,18 +89,28 @@ def bisected(mesh: np.ndarray, split: np.ndarray) -> np.ndarray:
 #: Bounds of :func:`gait_warnings`: how far (rad) the polynomials' knee flexion may dip below the joint range (the
 #: fit, not the grid, is what is tracked), the fit's impact mismatch (rad, rad/s) and the share of the reach.
 KNEE_DIP, MAX_FIT_MISMATCH, NEAR_REACH_SHARE = math.radians(0.5), 1.0, 0.95
+#: N m per kg of body mass: a gait's joint torque above this is far beyond a body's range (a person's joint
+#: moments in walking stay below about 2 N m/kg; the default gait peaks at 1.2).
+MAX_TORQUE_PER_KG = 5.0
 
 
-def gait_warnings(gait: Gait, joint_ranges: JointRanges | None = None, friction: float | None = None) -> list[str]:
+def gait_warnings(gait: Gait, joint_ranges: JointRanges | None = None, friction: float | None = None,
+                  total_mass: float | None = None) -> list[str]:
     """The after-solve checks of ``gait`` that fail their bounds, in words (empty when none does).
 
     Checked: the polynomials' knee flexion against the joint range (less :data:`KNEE_DIP`), the friction ratio
-    needed against 1 (or ``friction``), the fit's impact mismatch against :data:`MAX_FIT_MISMATCH`, and the
-    step length against :data:`NEAR_REACH_SHARE` of the walker's reach.
+    needed against 1 (or ``friction``), the fit's impact mismatch against :data:`MAX_FIT_MISMATCH`, the
+    step length against :data:`NEAR_REACH_SHARE` of the walker's reach, and (with ``total_mass``, kg) the peak
+    joint torque against :data:`MAX_TORQUE_PER_KG`.
     """
     c, ranges, out = gait.checks, joint_ranges or JointRanges(), []
     if c is None:
         return out
+    peak = np.abs(gait.grid_T).max(axis=0)
+    if total_mass is not None and peak.max() > MAX_TORQUE_PER_KG * total_mass:
+        joint = JOINTS[int(np.argmax(peak))]
+        out.append(f"the {joint} torque peaks at {peak.max():.0f} N m ({peak.max() / total_mass:.1f} N m/kg), far "
+                   f"above a body's range ({MAX_TORQUE_PER_KG:g} N m/kg)")
     knee_lo = ranges.knee_flexion[0]
     if c.min_knee_flexion < knee_lo - KNEE_DIP:
         out.append(f"knee flexion {math.degrees(c.min_knee_flexion):.2f} deg is below the joint range's "

@@ -33,8 +33,9 @@ from kneewalker.walker.errors import InvalidArgumentError, WalkerError
 from kneewalker.walker.simulator import BACKENDS, CLOCKS
 
 EXIT_USAGE = 2
-#: ``kneewalker audit``: a check failed (the file is read and every check ran).
-EXIT_AUDIT_FAILED = 1
+#: A check failed: ``kneewalker audit`` read the file and ran every check; ``kneewalker gait`` wrote the gait and
+#: printed the checks it fails (torques far above the body's range, the fit's impact mismatch, ...) as warnings.
+EXIT_CHECKS_FAILED = 1
 
 
 def _version() -> str:
@@ -139,6 +140,8 @@ def _human_tradeoff(args: argparse.Namespace, biped, guess) -> int:
     from kneewalker.viz.plots import plot_human_tradeoff
 
     weights = parse_range(args.human_weights.replace(" ", ""), "--human-weights", limit=50, allow_zero=True)
+    for w in weights:
+        validate.weight("--human-weights", w, validate.MAX_HUMAN_WEIGHT)
     _output_file(args.output)
     _progress(f"planning {len(weights)} gaits at human-cost weights {', '.join(f'{w:g}' for w in weights)} ...")
     points = human_tradeoff(biped, weights, step_time=args.step_time, step_length=args.step_length,
@@ -223,7 +226,8 @@ def cmd_gait(args: argparse.Namespace) -> int:
     print(f"  min knee flexion             {np.degrees(c.min_knee_flexion):.2f} deg")
     print(f"  min normal force             {c.min_normal_force:.1f} N; friction ratio needed "
           f"{c.max_friction_ratio:.2f}")
-    for warning in gait_warnings(gait, friction=args.friction):
+    warnings = gait_warnings(gait, friction=args.friction, total_mass=biped.total_mass)
+    for warning in warnings:
         print(f"  warning: {warning}")
     vc = gait.virtual_constraints
     if vc is not None:
@@ -245,6 +249,10 @@ def cmd_gait(args: argparse.Namespace) -> int:
         from kneewalker.viz.plots import plot_gait_tile
 
         print(f"wrote {plot_gait_tile(biped, gait, args.plot)}")
+    if warnings:
+        print(f"kneewalker: the gait is written, but {len(warnings)} of its checks failed (see the warnings above)",
+              file=sys.stderr)
+        return EXIT_CHECKS_FAILED
     return 0
 
 
@@ -420,7 +428,7 @@ def cmd_audit(args: argparse.Namespace) -> int:
     else:
         raise InvalidArgumentError(f"{args.file}: neither a kneewalker result nor a gait (format {kind!r})")
     print(report.table())
-    return 0 if report.passed else EXIT_AUDIT_FAILED
+    return 0 if report.passed else EXIT_CHECKS_FAILED
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
@@ -638,6 +646,7 @@ MAX_MASS_SCALE = 10.0
 MASS_SCALE = _positive_up_to(MAX_MASS_SCALE)
 OMEGA_N = _positive_up_to(validate.MAX_OMEGA_N)
 FRICTION = _number(float, validate.non_negative)
+HUMAN_WEIGHT = _number(float, lambda name, x: validate.weight(name, x, validate.MAX_HUMAN_WEIGHT))
 
 #: The default robustness map: 41 ankle limits x 41 mass scales of 20-step walks.
 SWEEP_ANKLE_LIMITS = "1:41:1"
@@ -660,6 +669,7 @@ def limits_table() -> str:
                                          f"(0, {v.MAX_STEP_TIME:g}] s in files / (0, {v.MAX_STEP_LENGTH:g}] m"),
         ("mass scale (`--mass-scale`)", f"(0, {MAX_MASS_SCALE:g}]"),
         ("floor friction (`--friction`, `--kinetic-friction`, `friction=`)", "finite, >= 0; kinetic <= static"),
+        ("human cost weight (`gait --human-weight(s)`, `human_weight=`)", f"0 to {v.MAX_HUMAN_WEIGHT:g}"),
         ("viewer port (`--port`)", f"1 to {MAX_PORT}"),
         ("input file (gait, result, sweep cells)", f"{v.MAX_INPUT_BYTES // 2**20} MiB, UTF-8 JSON"),
         ("URDF file", f"{v.MAX_URDF_BYTES // 2**20} MiB, UTF-8; numbers finite; names unique; meshes local files"),
@@ -730,7 +740,10 @@ def build_parser() -> argparse.ArgumentParser:
     info = add("info", cmd_info, "print the walker's masses, lengths, COMs, inertias and foot radius")
     add_urdf(info)
 
-    gait = add("gait", cmd_gait, "optimize a periodic gait (Hermite-Simpson collocation + IPOPT) and save it")
+    gait = add("gait", cmd_gait, "optimize a periodic gait (Hermite-Simpson collocation + IPOPT) and save it; exit "
+                                 "0 when its checks pass, 1 when it is written with warnings (a check failed: "
+                                 "torques far above the body's range, the fit's impact mismatch, the knee range, "
+                                 "the friction needed), 2 on bad input")
     add_urdf(gait)
     defaults = GaitOptions()
     gait.add_argument("--step-time", type=_in_range(validate.MIN_STEP_TIME, validate.MAX_STEP_TIME),
@@ -743,9 +756,10 @@ def build_parser() -> argparse.ArgumentParser:
                       help="torque: the integral of T^2 (default); lagrangian: the paper's integral of L^2 + "
                            "torque regularization; human: the torque cost plus the deviation from normative human "
                            "curves (--human-weight)")
-    gait.add_argument("--human-weight", type=_number(float, validate.non_negative), default=defaults.human_weight,
+    gait.add_argument("--human-weight", type=HUMAN_WEIGHT, default=defaults.human_weight,
                       metavar="W", help=f"with --cost human, the weight of the deviation from the normative human "
-                                        f"curves added to the torque cost (default {defaults.human_weight:g})")
+                                        f"curves added to the torque cost, 0 to {validate.MAX_HUMAN_WEIGHT:g} "
+                                        f"(default {defaults.human_weight:g})")
     gait.add_argument("--human-weights", metavar="W,W,...",
                       help="plan the gait at each weight of the human cost (0: the torque cost alone), print what "
                            "human-likeness costs (gait profile score against torque effort and peak knee torque) and "

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from conftest import KNEEWALKER
 
-from kneewalker.planning import audit_gait
+from kneewalker.planning import Gait, audit_gait
 from kneewalker.study import StudyContext, run_scenario
 from kneewalker.walker import SimResult, coordinates
 from kneewalker.walker.impact import relabel_torques
@@ -217,3 +217,25 @@ def test_gait_audit_fails_on_a_tampered_gait(biped, default_gait):
     assert {"replay", "recorded checks"} <= failed
     checks = replace(default_gait.checks, max_friction_ratio=0.1)
     assert "recorded checks" in {c.name for c in audit_gait(replace(default_gait, checks=checks), biped).failed}
+
+
+# ---------------------------------------------------------------------------------------------------- bad input
+def test_a_gait_whose_checks_fail_is_written_with_its_warning_and_exit_1(tmp_path):
+    """The human cost at 10x its default weight plans a gait whose fit misses the impact map: written, warned,
+    exit 1 (documented in --help); the weight's bound is in --help and a weight above it is exit 2."""
+    proc = subprocess.run([KNEEWALKER, "gait", "--cost", "human", "--human-weight", "0.3", "-o", "g.json"],
+                          capture_output=True, text=True, cwd=tmp_path, timeout=300)
+    assert proc.returncode == 1, proc.stdout + proc.stderr
+    assert "warning: the fit's impact mismatch" in proc.stdout and (tmp_path / "g.json").is_file()
+    assert len(proc.stderr.strip().splitlines()[-1:]) == 1 and "checks failed" in proc.stderr
+    assert audit_gait(Gait.load(tmp_path / "g.json")).check("fit").passed is False
+    helped = subprocess.run([KNEEWALKER, "gait", "--help"], capture_output=True, text=True).stdout
+    assert "0 to 10" in " ".join(helped.split()) and "1 when it is written with warnings" in " ".join(helped.split())
+
+
+def test_torques_far_above_the_body_are_a_warning(default_gait, biped):
+    from kneewalker.planning.optimize import gait_warnings
+
+    assert gait_warnings(default_gait, total_mass=biped.total_mass) == []
+    warned = gait_warnings(default_gait, total_mass=biped.total_mass / 20.0)
+    assert len(warned) == 1 and "stance knee torque peaks" in warned[0]

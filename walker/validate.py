@@ -40,6 +40,10 @@ MAX_URDF_BYTES = 8 * 2**20
 MIN_STEP_TIME, MAX_STEP_TIME = 0.05, 60.0
 #: m, step length of a gait.
 MAX_STEP_LENGTH = 10.0
+#: The human cost's weight (``GaitOptions.human_weight``, ``gait --human-weight``): about 330 times the default
+#: 0.03; at 3 the gait already trades half its torque budget for human-likeness, and far above the bound the
+#: torque cost is lost to rounding and IPOPT searches for minutes for gaits of thousands of N m.
+MAX_HUMAN_WEIGHT = 10.0
 
 
 def vector(name: str, value: object, size: int) -> np.ndarray:
@@ -81,6 +85,14 @@ def non_negative(name: str, value: object) -> float:
     x = finite(name, value)
     if x < 0.0:
         raise InvalidArgumentError(f"{name} must be >= 0, got {value!r}")
+    return x
+
+
+def weight(name: str, value: object, upper: float) -> float:
+    """Return ``value`` as a finite float in [0, upper] (a cost weight: 0 turns its term off)."""
+    x = non_negative(name, value)
+    if x > upper:
+        raise InvalidArgumentError(f"{name} must be at most {upper:g}, got {value!r}")
     return x
 
 
