@@ -14,8 +14,8 @@ NLP's own claims) and holds each to its bound:
 * **constraints**: the polynomial gait's knee flexion against the joint range, and the friction ratio it needs.
 
 What it proves: the grid is a periodic step of this walker under its torques, to the stated tolerances, and the
-file's figures are those of that grid. What it does not: that the gait is the optimum of its cost (see the
-multi-start, :func:`kneewalker.planning.optimize_gait`'s ``starts``), or that a controller tracks it.
+file's figures are those of that grid. What it does not: that the gait is the optimum of its cost (IPOPT finds a
+local optimum, and which one can hang on its start), or that a controller tracks it.
 """
 
 from __future__ import annotations

@@ -22,7 +22,7 @@ _EXPORTS = {
     "WalkerError": "errors",
     "ImpactResult": "impact", "relabel_absolute": "impact", "wrap_branch": "impact",
     "DEFAULT_CONTROL_RATE": "defaults", "DEFAULT_STEP_LENGTH": "defaults", "DEFAULT_STEP_TIME": "defaults",
-    "FAILURE_REASONS": "result", "IMPACT_WINDOW": "result", "JOINTS": "result", "Failure": "result",
+    "FAILURE_REASONS": "failures", "IMPACT_WINDOW": "result", "JOINTS": "result", "Failure": "result",
     "ImpactEvent": "result", "Metrics": "result", "PeakTorques": "result", "SimResult": "result",
     "SlideEvent": "result", "FrictionCone": "friction",
     "LRUCache": "fingerprint", "body_fingerprint": "fingerprint",
@@ -39,11 +39,11 @@ if TYPE_CHECKING:
     from .coordinates import A_MATRIX, OFFSET, PHI
     from .defaults import DEFAULT_CONTROL_RATE, DEFAULT_STEP_LENGTH, DEFAULT_STEP_TIME
     from .errors import BodyMismatchError, DataFileError, InvalidArgumentError, SolverError, URDFError, WalkerError
+    from .failures import FAILURE_REASONS
     from .fingerprint import LRUCache, body_fingerprint
     from .friction import FrictionCone
     from .impact import ImpactResult, relabel_absolute, wrap_branch
     from .result import (
-        FAILURE_REASONS,
         IMPACT_WINDOW,
         JOINTS,
         Failure,

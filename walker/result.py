@@ -12,16 +12,6 @@ import numpy as np
 
 from kneewalker.walker.audit import AuditReport, ReplayPath, audit_walk
 from kneewalker.walker.errors import DataFileError
-from kneewalker.walker.failures import (  # noqa: F401 (the reasons, re-exported where they were defined before)
-    FAILURE_REASONS,
-    FALL,
-    KNEE_HYPEREXTENSION,
-    LIFTOFF,
-    NO_TOUCHDOWN,
-    NON_FINITE,
-    SCUFF,
-    SLIP,
-)
 from kneewalker.walker.files import check_format, read_json, write_text_atomic
 from kneewalker.walker.validate import MAX_STEPS
 
@@ -60,7 +50,7 @@ class Failure:
     """Why a walk stopped early.
 
     Attributes:
-        reason: one of :data:`FAILURE_REASONS`.
+        reason: one of :data:`kneewalker.walker.failures.FAILURE_REASONS`.
         time: s since the start of the run.
         step: index of the step in progress (0 = first).
         detail: a human-readable sentence with the offending value.

@@ -35,23 +35,12 @@ from kneewalker.walker.audit import positive_work
 from kneewalker.walker.biped import Biped, BipedDynamics, StepKinematics
 from kneewalker.walker.defaults import DEFAULT_CONTROL_RATE, DEFAULT_STEP_TIME
 from kneewalker.walker.errors import BodyMismatchError, InvalidArgumentError, NonFiniteError
+from kneewalker.walker.failures import FALL, KNEE_HYPEREXTENSION, LIFTOFF, NO_TOUCHDOWN, NON_FINITE, SCUFF, SLIP
 from kneewalker.walker.fingerprint import body_fingerprint
 from kneewalker.walker.friction import FrictionCone, slide_direction
 from kneewalker.walker.impact import relabel_torques
 from kneewalker.walker.integrator import PlantIntegrator
-from kneewalker.walker.result import (
-    FALL,
-    KNEE_HYPEREXTENSION,
-    LIFTOFF,
-    NO_TOUCHDOWN,
-    NON_FINITE,
-    SCUFF,
-    SLIP,
-    Failure,
-    ImpactEvent,
-    SimResult,
-    SlideEvent,
-)
+from kneewalker.walker.result import Failure, ImpactEvent, SimResult, SlideEvent
 
 
 @runtime_checkable
@@ -150,7 +139,7 @@ def _illinois(f: Callable[[float], float], a: float, b: float, fa: float, fb: fl
     return c
 
 
-#: s, how far into a slide its consistency is judged (:meth:`Simulator._settle`): the sign of the slip rate after it
+#: s, how far into a slide its consistency is judged (when a slide begins): the sign of the slip rate after it
 #: is the sign of the first non-zero derivative of the slip (its acceleration, or at the cone's edge, where that
 #: starts at zero, its jerk), far above the rounding of an acceleration that is zero.
 SLIDE_PROBE = 1e-6
