@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import shutil
 import statistics
 import sys
@@ -191,10 +192,15 @@ def bench_gait() -> None:
     uniform, _ = _median_seconds(lambda: optimize_gait(biped, planner=GaitPlanner(biped, compiled=False),
                                                        refine=False))
     row("cold solve, uniform 24 segments (the old configuration)", f"{uniform:.2f} s", "virtual machine, not refined")
-    t0 = time.perf_counter()
-    subprocess.run([shutil.which("kneewalker") or "kneewalker", "gait", "-o", "/tmp/kneewalker-bench-gait.json"],
-                   check=True, capture_output=True)
-    row("whole `kneewalker gait` command", f"{time.perf_counter() - t0:.2f} s", "(target < 4 s)")
+    commands = {}
+    for starts in (1, 4, 1, 4):  # interleaved, the faster of two runs each
+        t0 = time.perf_counter()
+        subprocess.run([shutil.which("kneewalker") or "kneewalker", "gait", "--starts", str(starts), "-o",
+                        "/tmp/kneewalker-bench-gait.json"], check=True, capture_output=True)
+        commands[starts] = min(commands.get(starts, math.inf), time.perf_counter() - t0)
+    row("whole `kneewalker gait --starts 1` command", f"{commands[1]:.2f} s", "one start, on the canonical mesh")
+    row("whole `kneewalker gait` command (4 starts)", f"{commands[4]:.2f} s",
+        f"the multi-start adds {commands[4] - commands[1]:.2f} s in this process (target <= 2 s; < 4 s in all)")
 
 
 def bench_sim() -> None:
@@ -232,6 +238,13 @@ def bench_sim() -> None:
                        torque_limits=np.array([25.0, 200.0, np.inf, np.inf])).run(4)
     row("QP with two limited joints", f"{result.wall_time * 1e3:.0f} ms",
         f"path {result.info['backend']} (the closed form covers one limited joint)")
+    for path, walk in (("compiled", result), ("python", Simulator(biped, make_controller("smc", biped, gait),
+                                                                   backend="python", friction=0.3).run(4))):
+        t0 = time.perf_counter()
+        report = walk.audit()
+        row(f"audit of a 4-step walk ({path} path, {'SMC on mu 0.3' if path == 'python' else 'QP'})",
+            f"{time.perf_counter() - t0:.2f} s", f"{len(walk.t)} samples replayed by the other path; "
+            f"{'all checks passed' if report.passed else 'FAILED'}; the walk took {walk.wall_time * 1e3:.0f} ms")
     # The ceiling: Pinocchio's own calls per control period (4 RK4 stages + the controller's RNEA).
     qf, vf = biped.floating_state(*biped.to_relative(*gait.start_state()))
     tau = np.zeros(6)

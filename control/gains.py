@@ -6,7 +6,7 @@ the maximum of the expression in (15)", ``K_i >= |M~ qdd_r + C~ qd_r + G~|_i + e
 M, C and G each off by ``variation`` is ``variation (|M qdd_d|_i + |C qd_d|_i + |G|_i)``; :func:`switching_gains`
 takes its maximum over the reference and adds eta_c.
 
-On the default walker's gait this gives K = (31.8, 26.3, 7.8, 3.8) in the paper's absolute coordinates against
+On the default walker's gait this gives K = (31.3, 26.4, 8.3, 4.0) in the paper's absolute coordinates against
 the paper's (21, 16, 5, 5): its body and gait differ (its peak torque was at the ankle, ours is at the stance
 knee), and the study keeps the paper's numbers (:data:`kneewalker.study.scenarios.CONTROLLER_SETTINGS`), a test
 holds the rule to these figures.

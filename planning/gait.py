@@ -182,6 +182,9 @@ class SolverReport:
         touchdown_reach: m, the walker's reach at touchdown within the joint ranges.
         continued: the first pass converged as a warm restart from its guess (a continuation's branch).
         predicted: a family member started from the predictions of the two before it.
+        starts: the multi-start's starts (None: the gait was not planned on the canonical mesh).
+        optima: the distinct optima the starts reached on the canonical mesh within 1% of the best cost, best
+            first: each ``{"objective", "distance" (rad, largest |q| from the best over the step), "starts"}``.
         extras: anything else a solver or an older file recorded.
     """
 
@@ -209,6 +212,8 @@ class SolverReport:
     touchdown_reach: float | None = None
     continued: bool | None = None
     predicted: bool | None = None
+    starts: int | None = None
+    optima: list[dict[str, float]] | None = None
     extras: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:

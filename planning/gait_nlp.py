@@ -117,6 +117,8 @@ def similar_step(biped: Biped) -> tuple[float, float]:
 #: rad, the replay error the refined mesh must reach (a segment's landing error,
 #: :func:`kneewalker.planning.gait.replay_errors`).
 REPLAY_TOLERANCE = 1e-5
+#: Starts of a multi-start at most.
+MAX_STARTS = 64
 
 
 @dataclass(frozen=True)
@@ -158,6 +160,15 @@ class GaitOptions:
         refine: refine the mesh until every segment replays within ``tolerance`` with the numeric walker.
         tolerance: rad, the replay error to reach.
         max_iter: IPOPT iterations per pass at most.
+        canonical: with ``refine``, no ``mesh`` and no initial guess, solve the first pass's gait again on the
+            canonical mesh (uniform, :data:`kneewalker.planning.optimize.CANONICAL_SEGMENTS`) and refine from
+            there to ``tolerance`` or :data:`kneewalker.planning.optimize.CANONICAL_TOLERANCE`, whichever is
+            smaller: the gait then hangs neither on ``segments`` nor on the start, nor on a looser tolerance.
+        starts: with ``canonical``, plan from this many starts (the default guess on ``segments``, then perturbed
+            guesses on other first meshes), compare them on the canonical mesh and keep the best (the solver
+            report lists the distinct optima within 1% of its cost).
+        guess_scale: the default initial guess's stride, stance-knee flexion and swing-knee bend, scaled (the
+            multi-start's perturbations).
     """
 
     step_time: float = DEFAULT_STEP_TIME
@@ -180,6 +191,9 @@ class GaitOptions:
     max_iter: int = 500
     human_weight: float = 0.03
     human_class: str | None = None
+    canonical: bool = True
+    starts: int = 1
+    guess_scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
 
     @classmethod
     def similar(cls, biped: Biped, **overrides) -> GaitOptions:
@@ -228,6 +242,10 @@ class GaitOptions:
         if self.human_class is not None:
             validate.choice("human_class", self.human_class, SPEED_CLASSES)
         validate.int_in("max_iter", self.max_iter, 1, 100_000)
+        validate.int_in("starts", self.starts, 1, MAX_STARTS)
+        scale = validate.vector("guess_scale", self.guess_scale, 3)
+        if np.any(scale <= 0.0):
+            raise InvalidArgumentError(f"guess_scale must be 3 positive factors, got {scale.tolist()}")
         if self.friction is not None:
             validate.positive("friction", self.friction)
         if self.mesh is not None:
@@ -330,13 +348,14 @@ def initial_guess_arrays(biped: Biped, options: GaitOptions, times: np.ndarray
     """
     body = biped.body
     leg = body.thigh.length + body.foot_centre_below_knee
-    alpha = math.asin(min(0.95, options.step_length / (2.0 * leg)))
+    stride, flexion, bend = options.guess_scale
+    alpha = math.asin(min(0.95, stride * options.step_length / (2.0 * leg)))
     T_f = options.step_time
     s = times / T_f
     w = math.pi / T_f
     knee_lo, knee_hi = options.joint_ranges.knee_flexion
-    stance_flex = min(max(0.3, knee_lo), knee_hi)  # rad
-    swing_bump = 0.35 * (knee_lo + knee_hi)  # rad above the lower bound at mid-step
+    stance_flex = min(max(0.3 * flexion, knee_lo), knee_hi)  # rad
+    swing_bump = 0.35 * bend * (knee_lo + knee_hi)  # rad above the lower bound at mid-step
     bump, dbump, ddbump = np.sin(math.pi * s), w * np.cos(math.pi * s), -(w**2) * np.sin(math.pi * s)
     zero = np.zeros_like(s)
     q_rel = np.column_stack([-alpha + 2 * alpha * s, np.full_like(s, -stance_flex), 2 * alpha - 4 * alpha * s,

@@ -10,6 +10,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from kneewalker.planning.collocation import uniform_mesh
 from kneewalker.planning.gait import Gait, SolverReport
 from kneewalker.planning.gait_nlp import (
     GaitNLP,
@@ -89,6 +90,21 @@ def bisected(mesh: np.ndarray, split: np.ndarray) -> np.ndarray:
 #: Bounds of :func:`gait_warnings`: how far (rad) the polynomials' knee flexion may dip below the joint range (the
 #: fit, not the grid, is what is tracked), the fit's impact mismatch (rad, rad/s) and the share of the reach.
 KNEE_DIP, MAX_FIT_MISMATCH, NEAR_REACH_SHARE = math.radians(0.5), 1.0, 0.95
+#: The canonical mesh: uniform, this many segments. On one mesh every start tried reaches the same optimum (to
+#: 1e-11 rad); what moved the default gait by up to 1.5e-2 rad was the first mesh and the tolerance, whose
+#: refinements end on different meshes, each with its own discrete optimum.
+CANONICAL_SEGMENTS = 48
+#: rad: the replay tolerance the canonical refinement aims at when a looser one is asked, so that every
+#: tolerance from it up gives one gait.
+CANONICAL_TOLERANCE = 2e-6
+#: rad: two gaits of the canonical mesh farther apart than this (largest |q| over the step) are distinct optima.
+DISTINCT_OPTIMA = 1e-6
+#: Optima within this share of the best cost are reported (``SolverReport.optima``).
+NEAR_OPTIMAL = 0.01
+#: The first meshes (segments) of the starts after the first, which uses ``GaitOptions.segments``.
+START_MESHES = (16, 40, 20, 32, 24)
+#: The multi-start's perturbations of the default guess: factors drawn uniformly within 1 +- this.
+START_SPREAD = 0.15
 #: N m per kg of body mass: a gait's joint torque above this is far beyond a body's range (a person's joint
 #: moments in walking stay below about 2 N m/kg; the default gait peaks at 1.2).
 MAX_TORQUE_PER_KG = 5.0
@@ -213,12 +229,21 @@ class GaitPlanner:
         # length and the mesh: warm restarts stall (0.75 -> 0.80 m: 50 iterations lost, then the cold retry), so
         # every pass starts cold from the guess.
         near_reach = pinned(options.step_length, reach)
-        first = "cold" if initial_guess is None or near_reach else "continuation"
-        gait = self._solve_once(options, initial_guess, max_iter, first)
-        solved.append(gait)
-        # The first pass converged from the guess as a warm restart: the gait continues its guess's branch (with
-        # virtual constraints and no guess, the guess is the unconstrained gait solved first).
-        continued = first == "continuation" and not gait.solver.warm_failed
+        multi = None
+        if refine and options.canonical and initial_guess is None and options.mesh is None \
+                and options.virtual_constraint_degree is None:
+            gait, multi, tried = self._multi_start(options, max_iter)
+            solved += tried
+            options = replace(options, segments=gait.segments, mesh=tuple(gait.mesh.tolist()))
+            tolerance = min(tolerance, CANONICAL_TOLERANCE)
+            continued = False
+        else:
+            first = "cold" if initial_guess is None or near_reach else "continuation"
+            gait = self._solve_once(options, initial_guess, max_iter, first)
+            solved.append(gait)
+            # The first pass converged from the guess as a warm restart: the gait continues its guess's branch
+            # (with virtual constraints and no guess, the guess is the unconstrained gait solved first).
+            continued = first == "continuation" and not gait.solver.warm_failed
         # A failed continuation restart marks a gait whose solution moves a lot with the mesh too: its passes
         # start cold.
         restart = "cold" if near_reach or gait.solver.warm_failed else "refinement"
@@ -244,8 +269,46 @@ class GaitPlanner:
                               mesh=gait.mesh.tolist(), pass_segments=[g.segments for g in solved],
                               pass_iterations=iterations, iterations_total=sum(iterations),
                               total_seconds=time.perf_counter() - t_start,
-                              passive_ankle=options.passive_ankle, touchdown_reach=reach, continued=continued)
+                              passive_ankle=options.passive_ankle, touchdown_reach=reach, continued=continued,
+                              starts=None if multi is None else options.starts, optima=multi)
         return gait
+
+    def _multi_start(self, options: GaitOptions, max_iter: int) -> tuple[Gait, list[dict[str, float]], list[Gait]]:
+        """The best of ``options.starts`` starts on the canonical mesh, the distinct optima near it, every pass.
+
+        Start 0 is the default guess on ``options.segments``; the others perturb the guess (:data:`START_SPREAD`,
+        seeded by the start's index) on the first meshes of :data:`START_MESHES`. Each start is solved cold on
+        its first mesh, then on the canonical one from there.
+        """
+        canonical = replace(options, segments=CANONICAL_SEGMENTS, mesh=tuple(uniform_mesh(CANONICAL_SEGMENTS)))
+        reached: list[Gait] = []
+        tried: list[Gait] = []
+        failure: GaitOptimizationError | None = None
+        for k in range(options.starts):
+            segments, scale = options.segments, options.guess_scale
+            if k > 0:
+                segments = START_MESHES[(k - 1) % len(START_MESHES)]
+                scale = tuple((np.asarray(scale) * np.random.default_rng(k).uniform(
+                    1.0 - START_SPREAD, 1.0 + START_SPREAD, 3)).tolist())
+            try:
+                first = self._solve_once(replace(options, segments=segments, guess_scale=scale), None, max_iter,
+                                         "cold")
+                tried.append(first)
+                gait = self._solve_once(canonical, first, max_iter, "refinement")
+            except GaitOptimizationError as exc:  # a perturbed start that does not converge is one start fewer
+                failure = exc
+                continue
+            tried.append(gait)
+            reached.append(gait)
+        if not reached:
+            raise failure
+        reached.sort(key=lambda g: g.solver.objective)
+        best = reached[0]
+        near = [g for g in reached if g.solver.objective <= (1.0 + NEAR_OPTIMAL) * best.solver.objective]
+        optima = [{"objective": float(near[group[0]].solver.objective),
+                   "distance": gait_distance(near[group[0]], best), "starts": len(group)}
+                  for group in distinct_optima(near)]
+        return best, optima, tried
 
     def require_reach(self, step_length: float, ranges: JointRanges) -> float:
         """The walker's reach at touchdown within ``ranges`` (m, :func:`touchdown_reach`), once checked that
@@ -302,6 +365,26 @@ class GaitPlanner:
         gait.virtual_constraints = nlp.virtual_constraints(solution.x, solution.nodes)
         gait.check(self.biped)
         return gait
+
+
+def gait_distance(a: Gait, b: Gait, samples: int = 401) -> float:
+    """rad: the largest difference of two gaits' absolute angles over the step (their collocation interpolants at
+    ``samples`` times; the shorter step's times)."""
+    times = np.linspace(0.0, min(a.step_time, b.step_time), samples)
+    return float(np.abs(a.interpolate(times)[0] - b.interpolate(times)[0]).max())
+
+
+def distinct_optima(gaits: list[Gait], within: float = DISTINCT_OPTIMA) -> list[list[int]]:
+    """The gaits grouped by optimum: indices whose gaits lie within ``within`` rad (:func:`gait_distance`) of
+    their group's first, the groups in the order of their first gait."""
+    groups: list[list[int]] = []
+    for i, g in enumerate(gaits):
+        home = next((group for group in groups if gait_distance(gaits[group[0]], g) <= within), None)
+        if home is None:
+            groups.append([i])
+        else:
+            home.append(i)
+    return groups
 
 
 def optimize_gait(biped: Biped, options: GaitOptions | None = None, *, initial_guess: Gait | None = None,

@@ -18,7 +18,8 @@ import numpy as np
 
 from kneewalker.planning.collocation import METHODS
 from kneewalker.planning.gait import FITS
-from kneewalker.planning.gait_nlp import COSTS, GaitOptions
+from kneewalker.planning.gait_nlp import COSTS, MAX_STARTS, GaitOptions
+from kneewalker.planning.optimize import CANONICAL_SEGMENTS, CANONICAL_TOLERANCE
 from kneewalker.planning.reach import NEAR_REACH, pinned
 from kneewalker.study.scenarios import (
     ALL_CONTROLLERS,
@@ -33,6 +34,8 @@ from kneewalker.walker.errors import InvalidArgumentError, WalkerError
 from kneewalker.walker.simulator import BACKENDS, CLOCKS
 
 EXIT_USAGE = 2
+#: ``kneewalker gait``'s multi-start: starts of the default plan.
+CLI_STARTS = 4
 #: A check failed: ``kneewalker audit`` read the file and ran every check; ``kneewalker gait`` wrote the gait and
 #: printed the checks it fails (torques far above the body's range, the fit's impact mismatch, ...) as warnings.
 EXIT_CHECKS_FAILED = 1
@@ -198,7 +201,8 @@ def cmd_gait(args: argparse.Namespace) -> int:
                          refine=not args.no_refine, tolerance=args.tolerance,
                          passive_ankle=args.passive_ankle or args.hzd,
                          virtual_constraint_degree=DEFAULT_HZD_DEGREE if args.hzd else None,
-                         max_zero_dynamics_multiplier=args.hzd_max_multiplier, friction=args.friction)
+                         max_zero_dynamics_multiplier=args.hzd_max_multiplier, friction=args.friction,
+                         starts=args.starts)
     s = gait.solver
     c = gait.checks
     print(f"solver: {s.status}, {s.iterations} iterations, {s.seconds:.2f} s "
@@ -207,6 +211,13 @@ def cmd_gait(args: argparse.Namespace) -> int:
     print(f"  all passes: {s.iterations_total} iterations, {s.total_seconds:.2f} s with the checks")
     compiled = f", derivatives of {s.compiled_pieces} of {s.pieces} pieces compiled" if s.pieces else ""
     print(f"  NLP: {s.variables} variables, {s.constraints} constraints{compiled}")
+    if s.optima:
+        far = max(o["distance"] for o in s.optima)
+        count = "1 distinct optimum" if len(s.optima) == 1 else f"{len(s.optima)} distinct optima"
+        print(f"  multi-start: {s.starts} starts, {count} within 1% of the best cost on the canonical mesh "
+              f"({CANONICAL_SEGMENTS} segments)"
+              + (f", up to {far:.1e} rad apart: " + ", ".join(f"{o['objective']:.6g} ({o['starts']} starts)"
+                                                          for o in s.optima) if len(s.optima) > 1 else ""))
     reach = s.touchdown_reach
     print(f"  step length {gait.step_length:g} m: {100 * gait.step_length / reach:.1f}% of the reach at touchdown "
           f"({reach:.3f} m within the joint ranges)"
@@ -767,7 +778,14 @@ def build_parser() -> argparse.ArgumentParser:
     gait.add_argument("--method", choices=METHODS, default=defaults.method,
                       help=f"collocation method (default {defaults.method})")
     gait.add_argument("--segments", type=_int_in(4, validate.MAX_SEGMENTS), default=defaults.segments,
-                      help=f"collocation segments, 4 to {validate.MAX_SEGMENTS} (default {defaults.segments})")
+                      help=f"collocation segments of the first mesh, 4 to {validate.MAX_SEGMENTS} (default "
+                           f"{defaults.segments}); the gait is solved again on the canonical mesh "
+                           f"({CANONICAL_SEGMENTS} uniform segments) and refined from there, so it does not hang "
+                           "on this choice")
+    gait.add_argument("--starts", type=_int_in(1, MAX_STARTS), default=CLI_STARTS,
+                      help=f"the multi-start: plan from this many starts (perturbed initial guesses on other first "
+                           f"meshes), 1 to {MAX_STARTS}, and keep the best; the report lists the distinct optima "
+                           f"within 1%% of its cost (default {CLI_STARTS})")
     gait.add_argument("--warm-start", type=Path, metavar="GAIT", help="start from a saved gait")
     gait.add_argument("--passive-ankle", action="store_true",
                       help="fix the ankle torque at exactly 0 (an underactuated walker's gait)")
@@ -780,7 +798,8 @@ def build_parser() -> argparse.ArgumentParser:
     gait.add_argument("--no-refine", action="store_true",
                       help="keep the uniform mesh (no refinement to the replay-error tolerance)")
     gait.add_argument("--tolerance", type=_positive_up_to(1.0), default=1e-5, metavar="RAD",
-                      help="replay error every segment must reach, rad (default 1e-5)")
+                      help=f"replay error every segment must reach, rad (default 1e-5; the canonical refinement "
+                           f"reaches at least {CANONICAL_TOLERANCE:g}, so every tolerance from it up gives one gait)")
     gait.add_argument("--step-lengths", metavar="START:STOP:STEP",
                       help="plan a family by continuation over these step lengths (m; STOP included) and print "
                            "their peak torques and costs of transport; writes GAIT_<length>.json beside -o")

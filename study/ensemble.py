@@ -284,6 +284,11 @@ class EnsembleResult:
     wall_time: float
     steps: int
     long_steps: int
+    #: The distinct optima among the paper gaits the design's first meshes and tolerances planned (one per cost
+    #: when the gait hangs on neither), and the largest distance between those gaits (rad).
+    gait_optima: int = 1
+    gait_spread: float = 0.0
+    gait_costs: int = 1
 
     def verdict_matrix(self) -> list[list[str]]:
         """Verdicts, claims (rows, :data:`kneewalker.study.claims.CLAIM_KEYS` order) x configurations (columns)."""
@@ -326,13 +331,15 @@ class EnsembleResult:
         """JSON-ready (non-finite numbers are left to the writer)."""
         return {"format": "kneewalker-ensemble", "version": 1, "steps": self.steps, "long_steps": self.long_steps,
                 "wall_time": self.wall_time, "configurations": [c.to_dict() for c in self.configurations],
+                "gait_optima": self.gait_optima, "gait_spread": self.gait_spread, "gait_costs": self.gait_costs,
                 "robustness": [{**asdict(r), "remedy": r.remedy} for r in self.robustness()],
                 "spreads": [asdict(s) for s in self.spreads()]}
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> EnsembleResult:
         return cls(tuple(ConfigurationResult.from_dict(c) for c in data["configurations"]), data["wall_time"],
-                   data["steps"], data["long_steps"])
+                   data["steps"], data["long_steps"], int(data.get("gait_optima", 1)),
+                   float(data.get("gait_spread", 0.0)), int(data.get("gait_costs", 1)))
 
 
 # ---------------------------------------------------------------------------------------------- the work
@@ -461,6 +468,8 @@ def run_ensemble(urdf: str | Path, design: Sequence[StudyChoices] | None = None,
                                       "backend": backend} for s, tol, cost in keys],
                         workers=workers, scheduler=scheduler, pool=pool)
     gaits = dict(zip(keys, planned, strict=True))
+    optima, spread = _gait_optima(keys, planned)
+    costs = len({k[2] for k in keys})
     if progress:
         progress(f"ensemble: {len(design)} configurations x {4 * len(PAPER_CONTROLLERS) + 1} experiments")
     calls = [{"urdf": str(urdf), "choices": c, "gait": gaits[c.gait_key][0], "hzd_gait": gaits[c.gait_key][1],
@@ -468,7 +477,21 @@ def run_ensemble(urdf: str | Path, design: Sequence[StudyChoices] | None = None,
               "backend": backend} for c in design]
     done = map_tasks(run_configuration, calls, workers=workers, scheduler=scheduler, pool=pool,
                      progress=on_configuration)
-    return EnsembleResult(tuple(done), time.perf_counter() - t0, steps, long_steps)
+    return EnsembleResult(tuple(done), time.perf_counter() - t0, steps, long_steps, optima, spread, costs)
+
+
+def _gait_optima(keys: list[tuple[int, float, str]], planned: list[tuple[dict, dict]]) -> tuple[int, float]:
+    """The distinct optima among the planned paper gaits, counted per cost and summed, and the largest distance (rad)
+    between two gaits of one cost."""
+    from kneewalker.planning import Gait
+    from kneewalker.planning.optimize import distinct_optima, gait_distance
+
+    count, spread = 0, 0.0
+    for cost in dict.fromkeys(k[2] for k in keys):
+        gaits = [Gait.from_dict(pair[0]) for k, pair in zip(keys, planned, strict=True) if k[2] == cost]
+        count += len(distinct_optima(gaits))
+        spread = max([spread] + [gait_distance(a, b) for a in gaits for b in gaits])
+    return count, spread
 
 
 # ---------------------------------------------------------------------------------------------- the report
@@ -491,6 +514,9 @@ def render_ensemble(result: EnsembleResult) -> list[str]:
              f"ankle) and judging every claim by the rules above, in {result.wall_time:.1f} s. The design varies "
              "one choice at a time around the paper-faithful configuration (first row) and adds the full product "
              "of the fit and the first mesh. *Robust*: one verdict in every configuration.", "",
+             f"Its first meshes and tolerances planned {result.gait_optima} distinct gait optima for "
+             f"{result.gait_costs} cost(s) (gaits within 1e-6 rad of each other are one); two gaits of one cost are "
+             f"at most {result.gait_spread:.1e} rad apart.", "",
              "| # | configuration | gait segments | fit mismatch | wall s |", "|---|---|---|---|---|"]
     for i, c in enumerate(configs):
         lines.append(f"| {i} | {c.choices.label} | {c.figures.gait_segments:.0f} | "

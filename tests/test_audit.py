@@ -70,10 +70,14 @@ def test_fixed_clock_last_sample_holds_the_relabeled_torques(contexts):
     assert result.audit().passed
 
 
-def test_friction_ratio_needed_is_the_walks(contexts, default_gait):
-    """CTM's walk needs about the friction ratio its gait needs, not the 0.48 a mislabeled last sample gave."""
-    ratio = walk(contexts, "ctm", 4).metrics().max_friction_ratio
-    assert ratio < 1.1 * default_gait.checks.max_friction_ratio
+def test_the_last_sample_needs_the_friction_every_step_start_needs(contexts):
+    """The walk's last sample starts a step as every other step does: the friction ratio it needs is within 1% of
+    what the earlier steps' first samples need (a mislabeled one needed 0.48 against 0.35 before)."""
+    result = walk(contexts, "ctm", 4)
+    ratio = np.abs(result.contact[:, 0]) / result.contact[:, 1]
+    starts = [int(np.flatnonzero(result.step == k)[0]) for k in (1, 2, 3)]
+    assert ratio[-1] == pytest.approx(ratio[starts].mean(), rel=1e-2)
+    assert result.metrics().max_friction_ratio == pytest.approx(max(ratio[:-1].max(), ratio[-1]))
 
 
 # ---------------------------------------------------------------------------------------------------- fault 2

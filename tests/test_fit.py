@@ -13,6 +13,7 @@ from kneewalker.planning.gait import (
     fit_coefficients,
     hermite_interpolate,
 )
+from kneewalker.planning.optimize import gait_distance
 
 STEP = 0.88
 
@@ -77,11 +78,11 @@ def test_least_squares_is_the_l2_projection_and_endpoints_hold_the_ends(rng):
 
 @pytest.mark.slow
 def test_two_planned_meshes_fit_as_closely_as_their_gaits_agree(biped, planner, default_gait):
-    """Gaits planned from first meshes of 16 and 24 segments both meet the replay tolerance but are not the same
-    trajectory. The continuous fit is an orthogonal projection, so their polynomials differ, in L2 over the
-    step, by no more than their interpolants do, joint by joint."""
-    other = optimize_gait(biped, segments=16, planner=planner)
-    assert other.checks.replay_error <= 1e-5 and other.segments != default_gait.segments
+    """A gait refined from a first mesh of 16 segments without the canonical mesh meets the replay tolerance but is
+    not the default trajectory. The continuous fit is an orthogonal projection, so their polynomials differ, in L2
+    over the step, by no more than their interpolants do, joint by joint."""
+    other = optimize_gait(biped, segments=16, planner=planner, canonical=False)
+    assert other.checks.replay_error <= 1e-5 and gait_distance(other, default_gait) > 1e-4
     knots = np.union1d(default_gait.grid_t[::2], other.grid_t[::2])
     x, w = collocation_quadrature(knots)
     s = 2 * x / STEP - 1

@@ -101,7 +101,7 @@ def test_the_switching_gain_rule_bounds_a_ten_percent_model_error(ur5_example, b
         worst = np.maximum(worst, np.abs(heavy.inverse_dynamics(q, v, a) - nominal.inverse_dynamics(q, v, a)))
     assert np.all(worst <= K - 1.0 + 1e-9) and np.all(worst > 0.3 * (K - 1.0))
     walker = switching_gains(biped.dynamics_model("absolute"), default_gait)
-    assert np.allclose(walker, [31.8, 26.3, 7.8, 3.8], atol=0.1)
+    assert np.allclose(walker, [31.3, 26.4, 8.3, 4.0], atol=0.1)
 
 
 def test_a_sampled_trajectory_passes_through_its_samples_smoothly(pendulum):
