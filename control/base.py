@@ -80,11 +80,33 @@ class Trajectory(ABC):
         return self.q(0.0), self.v(0.0)
 
 
-def desired_state(reference: Reference, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """q_d, v_d, a_d at t s, from one ``desired(t)`` evaluation."""
+def desired_state(reference: Reference, t: float, nv: int | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """q_d, v_d, a_d at t s, from one ``desired(t)`` evaluation; ``nv``: the rates' size, when the configuration has
+    more entries (continuous joints: q_d has nq, v_d and a_d nv); default a third each."""
     x = reference.desired(t)
-    n = x.shape[0] // 3
-    return x[:n], x[n:2 * n], x[2 * n:]
+    n = x.shape[0] // 3 if nv is None else nv
+    k = x.shape[0] - 2 * n
+    return x[:k], x[k:k + n], x[k + n:]
+
+
+def configuration_size(dynamics: object) -> int:
+    """nq of a dynamics model: its ``nq`` if it has one (a model with continuous joints), else its ``nv``."""
+    return int(getattr(dynamics, "nq", dynamics.nv))
+
+
+def chart(dynamics, q: np.ndarray, qd: np.ndarray):
+    """A law's arguments in the chart of a model whose configurations are not vectors (continuous joints).
+
+    Returns ``(e, 0, inverse_dynamics)``: the error ``e = difference(q_d, q)`` (nv,) as the chart's position, the
+    desired position at the chart's origin, and the model's inverse dynamics of a chart position
+    (``integrate(q_d, e)``), so that a law written with ``q - q_d`` works unchanged.
+    """
+    error = dynamics.difference(qd, q)
+
+    def inverse_dynamics(position, v, a):
+        return dynamics.inverse_dynamics(dynamics.integrate(qd, position), v, a)
+
+    return error, np.zeros_like(error), inverse_dynamics
 
 
 class Controller(ABC):
@@ -117,21 +139,23 @@ def pd_gains(omega_n: float, nv: int) -> tuple[np.ndarray, np.ndarray]:
     return np.full(nv, 2.0 * omega_n), np.full(nv, float(omega_n) ** 2)
 
 
-def checked_state(t: object, q: object, v: object, nv: int) -> tuple[float, np.ndarray, np.ndarray]:
-    """A controller call's arguments as (finite t in s, finite q and v of nv entries), or InvalidArgumentError."""
+def checked_state(t: object, q: object, v: object, nv: int, nq: int | None = None
+                  ) -> tuple[float, np.ndarray, np.ndarray]:
+    """A controller call's arguments as (finite t in s, finite q of nq entries (default nv) and v of nv), or
+    InvalidArgumentError."""
     if isinstance(t, bool) or not isinstance(t, int | float | np.floating | np.integer) or not np.isfinite(t):
         raise InvalidArgumentError(f"t must be a finite time in s, got {t!r}")
     out = []
-    for name, value in (("q", q), ("v", v)):
-        if type(value) is np.ndarray and value.dtype == np.float64 and value.shape == (nv,):
+    for name, value, size in (("q", q, nv if nq is None else nq), ("v", v, nv)):
+        if type(value) is np.ndarray and value.dtype == np.float64 and value.shape == (size,):
             arr = value  # the hot path: already a float vector
         else:
             try:
                 arr = np.asarray(value, dtype=float).reshape(-1)
             except (TypeError, ValueError) as exc:
-                raise InvalidArgumentError(f"{name} must be a vector of {nv} numbers, got {value!r}") from exc
-        if arr.shape != (nv,) or not np.isfinite(arr).all():
-            raise InvalidArgumentError(f"{name} must be {nv} finite numbers, got {np.asarray(value).tolist()}")
+                raise InvalidArgumentError(f"{name} must be a vector of {size} numbers, got {value!r}") from exc
+        if arr.shape != (size,) or not np.isfinite(arr).all():
+            raise InvalidArgumentError(f"{name} must be {size} finite numbers, got {np.asarray(value).tolist()}")
         out.append(arr)
     return float(t), out[0], out[1]
 
@@ -188,8 +212,13 @@ def check_model_and_reference(dynamics: object, reference: object, controller: s
         sizes = {name: np.asarray(getattr(reference, name)(0.0), dtype=float).shape for name in ("q", "v", "a")}
     except (TypeError, ValueError) as exc:
         raise InvalidArgumentError(f"{controller}: the reference cannot be evaluated at t = 0 ({exc})") from exc
-    wrong = {name: shape for name, shape in sizes.items() if shape != (nv,)}
+    nq = configuration_size(dynamics)
+    expected = {"q": (nq,), "v": (nv,), "a": (nv,)}
+    wrong = {name: shape for name, shape in sizes.items() if shape != expected[name]}
     if wrong:
         shapes = ", ".join(f"{k} of shape {v}" for k, v in wrong.items())
-        raise InvalidArgumentError(f"{controller}: the reference gives {shapes} at t = 0, the model has {nv} "
-                                   "coordinates")
+        sizes_text = f"{nv} coordinates" if nq == nv else f"{nq} configuration entries and {nv} rates"
+        hint = " (a model with continuous joints takes a reference in its configuration space: SampledTrajectory's " \
+            "model=)" if nq != nv else ""
+        raise InvalidArgumentError(f"{controller}: the reference gives {shapes} at t = 0, the model has "
+                                   f"{sizes_text}{hint}")

@@ -17,8 +17,10 @@ from kneewalker.control.base import (
     Controller,
     DynamicsModel,
     Reference,
+    chart,
     check_model_and_reference,
     checked_state,
+    configuration_size,
     desired_state,
     finite_torques,
     pd_gains,
@@ -47,14 +49,24 @@ class ComputedTorque(Controller):
         self._B_inv = np.linalg.inv(B) if B.shape[0] == B.shape[1] else np.linalg.pinv(B)
         self._params = {"Kp": self.Kp, "Kd": self.Kd, "B_inv": self._B_inv}
         self._no_state = np.zeros(0)
+        self.nq = configuration_size(dynamics)
 
     def reset(self, t: float, q: np.ndarray, v: np.ndarray) -> None:
         """Stateless: nothing to clear (the arguments are still checked)."""
-        checked_state(t, q, v, self.dynamics.nv)
+        checked_state(t, q, v, self.dynamics.nv, self.nq)
+
+    def law_arguments(self, t: float, q: np.ndarray, v: np.ndarray):
+        """``(inverse_dynamics, q, v, q_d, v_d, a_d)`` for a law at t s: the model's own, or, with continuous joints
+        (nq != nv), those of the chart around q_d (:func:`kneewalker.control.base.chart`)."""
+        qd, vd, ad = desired_state(self.reference, t, self.dynamics.nv)
+        if self.nq == self.dynamics.nv:
+            return self.dynamics.inverse_dynamics, q, v, qd, vd, ad
+        error, origin, inverse_dynamics = chart(self.dynamics, q, qd)
+        return inverse_dynamics, error, v, origin, vd, ad
 
     def reference_acceleration(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """qdd_r of eq. (10), rad/s^2."""
-        qd, vd, ad = desired_state(self.reference, t)
+        _, q, v, qd, vd, ad = self.law_arguments(t, q, v)
         return laws.pd_reference_acceleration(q, v, qd, vd, ad, self.Kp, self.Kd)
 
     def generalized_force(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -62,8 +74,8 @@ class ComputedTorque(Controller):
 
         ``M a + C v + G`` is evaluated as the model's inverse dynamics at a = qdd_r (one RNEA).
         """
-        qd, vd, ad = desired_state(self.reference, t)
-        return laws.computed_torque_force(self.dynamics.inverse_dynamics, q, v, qd, vd, ad, self.Kp, self.Kd)
+        inverse_dynamics, *state = self.law_arguments(t, q, v)
+        return laws.computed_torque_force(inverse_dynamics, *state, self.Kp, self.Kd)
 
     def torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Physical torques T = B^-1 tau (N m).
@@ -72,10 +84,10 @@ class ComputedTorque(Controller):
             InvalidArgumentError: t, q or v not finite or of the wrong size.
             NonFiniteError: the law gave non-finite torques (a state far outside its range).
         """
-        t, q, v = checked_state(t, q, v, self.dynamics.nv)
-        qd, vd, ad = desired_state(self.reference, t)
-        return finite_torques(laws.computed_torque_law(laws.NUMPY, self.dynamics.inverse_dynamics, q, v, qd, vd, ad,
-                                                       self._no_state, 0.0, self._params)[0], t)
+        t, q, v = checked_state(t, q, v, self.dynamics.nv, self.nq)
+        inverse_dynamics, *state = self.law_arguments(t, q, v)
+        return finite_torques(laws.computed_torque_law(laws.NUMPY, inverse_dynamics, *state, self._no_state, 0.0,
+                                                       self._params)[0], t)
 
     def symbolic_law(self) -> laws.ControlLaw | None:
         """This controller's law for a compiled closed loop (its gains as parameters)."""

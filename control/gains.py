@@ -10,9 +10,25 @@ On the default walker's gait this gives K = (31.3, 26.4, 8.3, 4.0) in the paper'
 the paper's (21, 16, 5, 5): its body and gait differ (its peak torque was at the ankle, ours is at the stance
 knee), and the study keeps the paper's numbers (:data:`kneewalker.study.scenarios.CONTROLLER_SETTINGS`), a test
 holds the rule to these figures.
+
+The boundary layer's defaults come from the robot and the control rate (:func:`boundary_layer`). Inside the
+layer the switching term ``(K + eta) s / eps`` acts on s like a gain, and s answers through the joint's inertia
+m_i: ``m_i s' = -(K_i / eps_i) s``. A zero-order hold at period dt keeps that loop smooth only while its gain per
+period, ``K_i dt / (eps_i m_i)``, stays well below 1; at 2 it oscillates from period to period (chatter). The
+paper's eta_c = 1 N m and eps = 0.5 rad/s suit the walker (m_i of 0.5 to 12 kg m^2), not a wrist of 3e-4 kg m^2
+at 1 kHz (a gain per period of 13). So by default
+
+    eta_c_i = min(1, rho eps m_i / dt),  K_i = 0.1 w_i + eta_c_i (eq. 15),  eps_i = max(0.5, K_i dt / (rho m_i))
+
+with rho = 1/2 and m_i the smallest effective inertia ``1 / (M^-1)_ii`` along the reference (the joint's inertia
+when the others move freely: on a coupled chain it is smaller than M_ii, and it is what the loop sees): eta_c
+shrinks with the joint's inertia and the period until the loop gain is rho, and the layer widens only where the
+model-error term alone is stiffer. On the walker both stay the paper's.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -25,21 +41,11 @@ PAPER_VARIATION, PAPER_ETA_C = 0.1, 1.0
 SAMPLES = 201
 
 
-def switching_gains(dynamics: DynamicsModel, reference: Reference, times: np.ndarray | None = None, *,
-                    variation: float = PAPER_VARIATION, eta_c: float = PAPER_ETA_C) -> np.ndarray:
-    """(nv,) switching gains K of paper eq. 15 in the model's units of generalized force.
+#: The paper's boundary layer, rad/s; and the layer's loop gain per control period the defaults keep.
+PAPER_EPSILON, LAYER_GAIN = 0.5, 0.5
 
-    Args:
-        dynamics: the controller's model (``terms(q, v) -> M, C, G``).
-        reference: the trajectory to be tracked.
-        times: s, where the maximum is taken; default :data:`SAMPLES` points over the reference's duration
-            (its ``duration`` or a gait's ``step_time``).
-        variation: the model error as a fraction of M, C and G (the paper: 0.1).
-        eta_c: the regulated eta's ceiling added (the paper: 1).
 
-    Raises:
-        InvalidArgumentError: no times and a reference that does not say how long it lasts, or bad numbers.
-    """
+def _reference_times(reference: Reference, times: np.ndarray | None) -> np.ndarray:
     if times is None:
         span = reference_span(reference)
         if span is None:
@@ -49,11 +55,81 @@ def switching_gains(dynamics: DynamicsModel, reference: Reference, times: np.nda
     times = np.asarray(times, dtype=float).reshape(-1)
     if times.size == 0 or not np.isfinite(times).all():
         raise InvalidArgumentError("switching_gains: times must be finite and not empty")
-    if not (np.isfinite(variation) and variation >= 0 and np.isfinite(eta_c) and eta_c >= 0):
-        raise InvalidArgumentError(f"variation and eta_c must be finite and >= 0, got {variation!r}, {eta_c!r}")
-    worst = np.zeros(dynamics.nv)
+    return times
+
+
+def _along(dynamics: DynamicsModel, reference: Reference, times: np.ndarray, inertia: bool = False
+           ) -> tuple[np.ndarray, np.ndarray]:
+    """The largest ``|M a| + |C v| + |G|`` per coordinate along the reference, and (with ``inertia``) the smallest
+    effective inertia ``1 / (M^-1)_ii``: the coordinate's inertia when the others move freely."""
+    worst, lightest = np.zeros(dynamics.nv), np.full(dynamics.nv, np.inf)
     for t in times:
-        q, v, a = desired_state(reference, float(t))
+        q, v, a = desired_state(reference, float(t), dynamics.nv)
         M, C, G = dynamics.terms(q, v)
         worst = np.maximum(worst, np.abs(M @ a) + np.abs(C @ v) + np.abs(G))
-    return variation * worst + eta_c
+        if inertia:
+            lightest = np.minimum(lightest, 1.0 / np.diag(np.linalg.inv(M)))
+    return worst, lightest
+
+
+def switching_gains(dynamics: DynamicsModel, reference: Reference, times: np.ndarray | None = None, *,
+                    variation: float = PAPER_VARIATION, eta_c: float | np.ndarray = PAPER_ETA_C) -> np.ndarray:
+    """(nv,) switching gains K of paper eq. 15 in the model's units of generalized force.
+
+    Args:
+        dynamics: the controller's model (``terms(q, v) -> M, C, G``).
+        reference: the trajectory to be tracked.
+        times: s, where the maximum is taken; default :data:`SAMPLES` points over the reference's duration
+            (its ``duration`` or a gait's ``step_time``).
+        variation: the model error as a fraction of M, C and G (the paper: 0.1).
+        eta_c: the regulated eta's ceiling added (the paper: 1), one for all coordinates or one each.
+
+    Raises:
+        InvalidArgumentError: no times and a reference that does not say how long it lasts, or bad numbers.
+    """
+    times = _reference_times(reference, times)
+    ceiling = np.asarray(eta_c, dtype=float)
+    if not (np.isfinite(variation) and variation >= 0 and np.isfinite(ceiling).all() and np.all(ceiling >= 0)):
+        raise InvalidArgumentError(f"variation and eta_c must be finite and >= 0, got {variation!r}, {eta_c!r}")
+    return variation * _along(dynamics, reference, times)[0] + eta_c
+
+
+@dataclass(frozen=True)
+class BoundaryLayer:
+    """The sliding mode's switching gains and boundary layer for one robot, reference and control rate.
+
+    Attributes:
+        K: (nv,) switching gains (eq. 15), units of generalized force.
+        epsilon: (nv,) boundary-layer thickness per coordinate, rad/s (or m/s).
+        eta_c: (nv,) the regulated eta's ceiling, units of generalized force.
+        inertia: (nv,) the smallest effective inertia ``1 / (M^-1)_ii`` along the reference (kg m^2 or kg), which
+            scaled them.
+    """
+
+    K: np.ndarray
+    epsilon: np.ndarray
+    eta_c: np.ndarray
+    inertia: np.ndarray
+
+
+def boundary_layer(dynamics: DynamicsModel, reference: Reference, control_rate: float, *,
+                   epsilon: float | None = None, eta_c: float | None = None, times: np.ndarray | None = None,
+                   variation: float = PAPER_VARIATION) -> BoundaryLayer:
+    """The defaults of the module docstring's rule; a given ``epsilon`` or ``eta_c`` is kept as given.
+
+    Args:
+        control_rate: Hz, the rate the controller runs at (its period dt = 1 / rate).
+        epsilon, eta_c: the paper's 0.5 rad/s and 1 N m are the rule's ceilings; given, they are used as they are.
+        times, variation: as :func:`switching_gains`.
+    """
+    if isinstance(control_rate, bool) or not isinstance(control_rate, int | float | np.floating | np.integer) \
+            or not (np.isfinite(control_rate) and control_rate > 0):
+        raise InvalidArgumentError(f"control_rate must be a positive number of Hz, got {control_rate!r}")
+    dt = 1.0 / float(control_rate)
+    worst, inertia = _along(dynamics, reference, _reference_times(reference, times), inertia=True)
+    layer = PAPER_EPSILON if epsilon is None else float(epsilon)
+    ceiling = np.minimum(PAPER_ETA_C, LAYER_GAIN * layer * inertia / dt) if eta_c is None \
+        else np.full(dynamics.nv, float(eta_c))
+    K = variation * worst + ceiling
+    widths = np.maximum(layer, K * dt / (LAYER_GAIN * inertia)) if epsilon is None else np.full(dynamics.nv, layer)
+    return BoundaryLayer(K, widths, ceiling, inertia)

@@ -9,6 +9,9 @@ model then keeps a zero error at zero). Scipy's splines do the work.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import Any
+
 import numpy as np
 from scipy.interpolate import BPoly, make_interp_spline
 
@@ -21,8 +24,13 @@ class SampledTrajectory(Trajectory):
 
     Args:
         t: (n,) s, strictly increasing sample times (n >= 2); the reference's time 0 is ``t[0]``.
-        q: (n, nv) positions at the samples.
+        q: (n, nv) positions at the samples; with ``model``, (n, nq) configurations of it.
         v: optional (n, nv) rates; a: optional (n, nv) accelerations (needs ``v``).
+        model: the robot's ``pin.Model`` (or anything with ``difference`` and ``integrate``, such as
+            :class:`kneewalker.control.PinocchioDynamics`), for a robot whose configurations are not vectors
+            (continuous joints, nq != nv): the splines then run through the samples' coordinates in the tangent
+            space of the first one (``difference`` from sample to sample, unwrapped), ``q(t)`` is that first
+            configuration integrated by them (nq entries) and ``v``, ``a`` have nv.
 
     Beyond the last sample the reference holds its last position at rest (rate and acceleration 0), and before
     the first its first.
@@ -31,11 +39,21 @@ class SampledTrajectory(Trajectory):
         InvalidArgumentError: shapes that do not match, non-finite values, or times that do not increase.
     """
 
-    def __init__(self, t: np.ndarray, q: np.ndarray, v: np.ndarray | None = None, a: np.ndarray | None = None):
+    def __init__(self, t: np.ndarray, q: np.ndarray, v: np.ndarray | None = None, a: np.ndarray | None = None, *,
+                 model: Any = None):
         t = np.asarray(t, dtype=float).reshape(-1)
         q = np.asarray(q, dtype=float)
         if q.ndim == 1:
             q = q[:, None]
+        self._space = None if model is None else _Space.of(model)
+        self._origin = None
+        if self._space is not None:
+            if q.shape[1:] != (self._space.nq,) or not np.isfinite(q).all():
+                raise InvalidArgumentError(f"SampledTrajectory: q must hold finite configurations of the model's "
+                                           f"{self._space.nq} entries, got shape {q.shape}")
+            self._origin = q[0].copy()
+            steps = [self._space.difference(q[k - 1], q[k]) for k in range(1, len(q))]
+            q = np.vstack([np.zeros(self._space.nv), np.cumsum(steps, axis=0)]) if steps else q[:, :0]
         if t.size < 2 or q.shape[0] != t.size:
             raise InvalidArgumentError(f"SampledTrajectory needs at least 2 samples of t and q with as many rows as "
                                        f"t, got t of {t.size} and q of shape {q.shape}")
@@ -72,9 +90,15 @@ class SampledTrajectory(Trajectory):
     def _clamp(self, t: float) -> float:
         return min(max(float(t), 0.0), self.duration)
 
+    @property
+    def nq(self) -> int:
+        """Entries of a configuration (nv unless the reference runs on a model with continuous joints)."""
+        return self.nv if self._space is None else self._space.nq
+
     def q(self, t: float) -> np.ndarray:
-        """Desired position (nv,) at t s since the first sample."""
-        return np.asarray(self._q(self._clamp(t)), dtype=float).reshape(self.nv)
+        """Desired position (nv,; nq on a model's configurations) at t s since the first sample."""
+        x = np.asarray(self._q(self._clamp(t)), dtype=float).reshape(self.nv)
+        return x if self._space is None else self._space.integrate(self._origin, x)
 
     def v(self, t: float) -> np.ndarray:
         """Desired rate (nv,) at t s (0 outside the samples' span)."""
@@ -85,3 +109,25 @@ class SampledTrajectory(Trajectory):
         """Desired acceleration (nv,) at t s (0 outside the samples' span)."""
         inside = 0.0 <= t <= self.duration
         return np.asarray(self._a(self._clamp(t)), dtype=float).reshape(self.nv) if inside else np.zeros(self.nv)
+
+
+@dataclass(frozen=True)
+class _Space:
+    """A model's configuration space: its sizes and the moves between configurations and tangent vectors."""
+
+    nq: int
+    nv: int
+    difference: Any
+    integrate: Any
+
+    @classmethod
+    def of(cls, model: Any) -> _Space:
+        if hasattr(model, "difference") and hasattr(model, "integrate") and hasattr(model, "nq"):
+            return cls(int(model.nq), int(model.nv), model.difference, model.integrate)
+        import pinocchio as pin
+
+        if isinstance(model, pin.Model):
+            return cls(model.nq, model.nv, lambda a, b: pin.difference(model, a, b),
+                       lambda q, dv: pin.integrate(model, q, dv))
+        raise InvalidArgumentError(f"SampledTrajectory: model must be a pinocchio.Model or have nq, difference and "
+                                   f"integrate, got {type(model).__name__}")

@@ -24,8 +24,10 @@ from kneewalker.control.base import (
     Controller,
     DynamicsModel,
     Reference,
+    chart,
     check_model_and_reference,
     checked_state,
+    configuration_size,
     desired_state,
     finite_torques,
     pd_gains,
@@ -42,6 +44,12 @@ def regulated_eta(s: np.ndarray, epsilon: float, eta_c: float) -> np.ndarray:
     return laws.regulated_eta(laws.NUMPY, s, epsilon, eta_c)
 
 
+def _one_or_each(value: float | np.ndarray) -> float | np.ndarray:
+    """A float when every entry of ``value`` is the same (the compiled law keeps a scalar parameter), else the array."""
+    arr = np.asarray(value, dtype=float)
+    return float(arr.reshape(-1)[0]) if arr.size == 1 or np.all(arr == arr.reshape(-1)[0]) else arr.copy()
+
+
 def saturation(x: np.ndarray) -> np.ndarray:
     """Eq. (14): x clipped to [-1, 1]."""
     return laws.saturation(laws.NUMPY, x)
@@ -54,45 +62,62 @@ class SlidingMode(Controller):
         dynamics: the controller's own model (estimate).
         reference: the trajectory to track.
         omega_n: rad/s (paper: 15); Kd = 2 omega_n, Kp = omega_n^2.
-        epsilon: boundary-layer thickness of sat(s / eps) (paper: 0.5, rad/s).
-        eta_c: regulated-eta ceiling (paper: 1), in units of tau.
+        epsilon: boundary-layer thickness of sat(s / eps), rad/s; default: the paper's 0.5, widened per
+            coordinate where the robot's inertia and the control rate ask for it
+            (:func:`kneewalker.control.gains.boundary_layer`).
+        eta_c: regulated-eta ceiling, units of tau; default: the paper's 1, shrunk per coordinate with the
+            joint's inertia and the control period (the same rule).
         K: switching gains per coordinate, units of tau; default: by the paper's rule (eq. 15, 10% model
             error along the reference, :func:`kneewalker.control.gains.switching_gains`), for any number of
             joints. The paper's walker used (21, 16, 5, 5), which the study passes.
+        control_rate: Hz, the rate the controller will run at: the defaults of ``epsilon`` and ``eta_c`` keep the
+            boundary layer's loop smooth at this rate (a given ``epsilon``, ``eta_c`` and ``K`` ignore it).
+
+    On the walker the defaults are the paper's eta_c and epsilon; on a light arm (a wrist of 3e-4 kg m^2 at
+    1 kHz) the paper's would chatter, and the defaults scale them down.
     """
 
-    def __init__(self, dynamics: DynamicsModel, reference: Reference, omega_n: float = 15.0, epsilon: float = 0.5,
-                 eta_c: float = 1.0, K: tuple[float, ...] | np.ndarray | None = None):
+    def __init__(self, dynamics: DynamicsModel, reference: Reference, omega_n: float = 15.0,
+                 epsilon: float | None = None, eta_c: float | None = None,
+                 K: tuple[float, ...] | np.ndarray | None = None, control_rate: float = 1000.0):
         check_model_and_reference(dynamics, reference, "SlidingMode")
         self.dynamics = dynamics
         self.reference = reference
         self.Kd, self.Kp = pd_gains(omega_n, dynamics.nv)
         self.omega_n = float(omega_n)
-        if K is None:
-            from kneewalker.control.gains import switching_gains
+        for name, value, low in (("epsilon", epsilon, 0.0), ("eta_c", eta_c, None)):
+            if value is not None and not (isinstance(value, int | float) and not isinstance(value, bool)
+                                          and np.isfinite(value) and (value > low if low is not None else value >= 0)):
+                raise InvalidArgumentError(f"{name} must be a finite number {'> 0' if low is not None else '>= 0'}, "
+                                           f"got {value!r}")
+        if K is None or epsilon is None or eta_c is None:
+            from kneewalker.control.gains import LAYER_GAIN, PAPER_EPSILON, boundary_layer
 
-            K = switching_gains(dynamics, reference, eta_c=eta_c if np.isfinite(eta_c) and eta_c >= 0 else 1.0)
+            layer = boundary_layer(dynamics, reference, control_rate, epsilon=epsilon, eta_c=eta_c)
+            gains = layer.K if K is None else np.asarray(K, dtype=float).reshape(-1)
+            widths = layer.epsilon
+            if epsilon is None and K is not None and gains.shape == layer.inertia.shape:  # the layer for these K
+                widths = np.maximum(PAPER_EPSILON, gains / (control_rate * LAYER_GAIN * layer.inertia))
+            K, epsilon, eta_c = gains, widths, layer.eta_c
         self.K = np.asarray(K, dtype=float).reshape(-1)
         if self.K.shape != (dynamics.nv,) or np.any(self.K < 0):
             raise InvalidArgumentError(f"K must be {dynamics.nv} non-negative gains, got {np.asarray(K).tolist()}")
         if not np.isfinite(self.K).all():
             raise InvalidArgumentError(f"K must be finite, got {self.K.tolist()}")
-        if not (isinstance(epsilon, int | float) and isinstance(eta_c, int | float) and np.isfinite(epsilon)
-                and np.isfinite(eta_c) and epsilon > 0 and eta_c >= 0):
-            raise InvalidArgumentError(f"epsilon must be > 0 and eta_c >= 0 (finite numbers), got {epsilon!r}, "
-                                       f"{eta_c!r}")
-        self.epsilon = float(epsilon)
-        self.eta_c = float(eta_c)
+        #: rad/s and units of tau: one number when every coordinate has the same, else one per coordinate.
+        self.epsilon = _one_or_each(epsilon)
+        self.eta_c = _one_or_each(eta_c)
         self._B_inv = np.linalg.inv(dynamics.actuation)
         self._params = {"Kp": self.Kp, "Kd": self.Kd, "K": self.K, "epsilon": np.array(self.epsilon),
                         "eta_c": np.array(self.eta_c), "B_inv": self._B_inv}
         self.integral = np.zeros(dynamics.nv)
         self._t_last: float | None = None
         self.last_s = np.zeros(dynamics.nv)
+        self.nq = configuration_size(dynamics)
 
     def reset(self, t: float, q: np.ndarray, v: np.ndarray) -> None:
         """Clear the error integral (each step starts afresh)."""
-        checked_state(t, q, v, self.dynamics.nv)
+        checked_state(t, q, v, self.dynamics.nv, self.nq)
         self.integral = np.zeros(self.dynamics.nv)
         self._t_last = None
 
@@ -103,11 +128,14 @@ class SlidingMode(Controller):
             InvalidArgumentError: t, q or v not finite or of the wrong size.
             NonFiniteError: the law gave non-finite torques (a state far outside its range).
         """
-        t, q, v = checked_state(t, q, v, self.dynamics.nv)
-        qd, vd, ad = desired_state(self.reference, t)
+        t, q, v = checked_state(t, q, v, self.dynamics.nv, self.nq)
+        qd, vd, ad = desired_state(self.reference, t, self.dynamics.nv)
+        inverse_dynamics = self.dynamics.inverse_dynamics
+        if self.nq != self.dynamics.nv:  # continuous joints: the law in the chart around q_d
+            q, qd, inverse_dynamics = chart(self.dynamics, q, qd)
         elapsed = 0.0 if self._t_last is None else t - self._t_last
         self._t_last = t
-        T, self.integral = laws.sliding_mode_law(laws.NUMPY, self.dynamics.inverse_dynamics, q, v, qd, vd, ad,
+        T, self.integral = laws.sliding_mode_law(laws.NUMPY, inverse_dynamics, q, v, qd, vd, ad,
                                                    self.integral, elapsed, self._params)
         self.last_s = laws.sliding_surface(q, v, qd, vd, self.integral, self.Kp, self.Kd)
         return finite_torques(T, t)

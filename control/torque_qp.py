@@ -30,7 +30,9 @@ class TorqueQP(ComputedTorque):
 
     Args:
         dynamics, reference, omega_n: as :class:`ComputedTorque` (omega_n = 40 rad/s).
-        torque_limits: (nu,) bounds on |T| (N m); ``inf`` for an unlimited joint, 0 for an unpowered one.
+        torque_limits: (nu,) bounds on |T| (N m); ``inf`` for an unlimited joint, 0 for an unpowered one. Default:
+            the model's ``effort_limits`` when it has them (a URDF's, :class:`kneewalker.control.PinocchioDynamics`),
+            else none.
     """
 
     #: An underactuated robot (B with fewer columns than coordinates) is fine: the QP finds the torques whose
@@ -43,6 +45,10 @@ class TorqueQP(ComputedTorque):
         B = np.asarray(dynamics.actuation, dtype=float)
         self._square = B.shape[0] == B.shape[1] and np.linalg.matrix_rank(B) == B.shape[0]
         nu = dynamics.actuation.shape[1]
+        if torque_limits is None:
+            torque_limits = getattr(dynamics, "effort_limits", None)
+            if torque_limits is not None and np.shape(torque_limits) != (nu,):
+                torque_limits = None  # the model's limits are per coordinate; an actuation of its own needs its own
         limits = np.full(nu, np.inf) if torque_limits is None else np.asarray(torque_limits, float).reshape(-1)
         if limits.shape != (nu,) or np.any(~(limits >= 0)):
             raise InvalidArgumentError(f"torque_limits must be {nu} numbers >= 0 (N m), "
@@ -77,7 +83,7 @@ class TorqueQP(ComputedTorque):
             InvalidArgumentError: t, q or v not finite or of the wrong size (before any QP is solved).
             NonFiniteError: non-finite torques from a finite state.
         """
-        t, q, v = checked_state(t, q, v, self.dynamics.nv)
+        t, q, v = checked_state(t, q, v, self.dynamics.nv, self.nq)
         tau_star = self.generalized_force(t, q, v)
         if self._square:  # fully actuated: computed torque itself whenever no limit binds
             T_ctm = self._B_inv @ tau_star

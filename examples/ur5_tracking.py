@@ -13,8 +13,6 @@ Run: ``python examples/ur5_tracking.py [--duration 2.0] [--mass-scale 1.1]``.
 from __future__ import annotations
 
 import argparse
-import importlib.metadata as md
-from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -27,22 +25,18 @@ from kneewalker.control import (
     SampledTrajectory,
     SlidingMode,
     TorqueQP,
+    load_robot,
+    scaled_inertias,
 )
 
 
 def ur5() -> pin.Model:
     """example-robot-data's UR5 (six revolute joints)."""
-    robots = Path(md.distribution("example-robot-data").locate_file("cmeel.prefix/share/example-robot-data/robots"))
-    return pin.buildModelFromUrdf(str(robots / "ur_description/urdf/ur5_robot.urdf"))
+    return load_robot("ur5")
 
 
-def heavier(model: pin.Model, scale: float) -> pin.Model:
-    """A copy of ``model`` with every link's mass and rotational inertia times ``scale``."""
-    out = model.copy()
-    for i in range(1, out.njoints):
-        inertia = out.inertias[i]
-        out.inertias[i] = pin.Inertia(inertia.mass * scale, inertia.lever, inertia.inertia * scale)
-    return out
+#: A copy of a model with every link's mass and rotational inertia scaled: the perturbed plant.
+heavier = scaled_inertias
 
 
 def waypoints(model: pin.Model, duration: float, count: int = 41) -> SampledTrajectory:

@@ -14,7 +14,7 @@ makes them a site, so that the reference always documents the installed package:
   are left unlinked rather than linked to nothing;
 * a Sphinx extension (this module's :func:`setup`) with three adjustments to the docstrings' conventions.
 
-Needs the ``docs`` extra (``pip install "kneewalker[docs]"``).
+Needs the ``docs`` extra (``pip install ".[docs]"`` from the clone, as the README gives it).
 """
 
 from __future__ import annotations
@@ -77,6 +77,20 @@ def write_limits(generated: Path) -> None:
 
     (generated / "limits.md").write_text(limits_table() + "\n")
 
+
+
+def write_humanoids(generated: Path, progress: Callable[[str], None] | None = None) -> None:
+    """The table of example-robot-data's humanoids reduced to the walker, planned and walked
+    (:func:`kneewalker.study.humanoids.humanoid_walk`), as ``humanoids.md``."""
+    from kneewalker.control.robots import robot_urdf
+    from kneewalker.study.humanoids import HUMANOIDS, humanoid_table, humanoid_walk
+
+    if progress:
+        progress(f"reducing, planning and walking {', '.join(HUMANOIDS)} ...")
+    folder = generated / "humanoids"
+    folder.mkdir(exist_ok=True)
+    walks = [humanoid_walk(robot_urdf(name), folder / f"{name}_walker.urdf", name=name) for name in HUMANOIDS]
+    (generated / "humanoids.md").write_text(humanoid_table(walks) + "\n")
 
 
 def write_study(generated: Path, results: Path | None, progress: Callable[[str], None] | None = None) -> dict:
@@ -168,11 +182,12 @@ def build(source: Path, out: Path | None = None, results: Path | None = None,
     try:
         from sphinx.application import Sphinx
     except ImportError as exc:
-        raise InvalidArgumentError('the docs need the docs extra: pip install "kneewalker[docs]"') from exc
+        raise InvalidArgumentError('the docs need the docs extra: pip install ".[docs]" (from the clone)') from exc
     generated = source / "_generated"
     generated.mkdir(exist_ok=True)
     write_api(generated)
     write_limits(generated)
+    write_humanoids(generated, progress)
     data = write_study(generated, results, progress)
     out = Path(out) if out is not None else source / "_build" / "html"
     shutil.rmtree(source / "_build", ignore_errors=True)  # a page removed from the sources leaves no stale copy

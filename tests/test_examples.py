@@ -65,5 +65,6 @@ def test_the_docs_python_examples_run_and_print_what_they_say(capsys):
     assert printed[-4] == "[0.6, 0.8, 1.0]"  # the speed family's members walk at the speeds asked
     assert printed[-3] == "0.801"  # the reach at touchdown (tests/test_reach.py checks it with Pinocchio)
     assert printed[-2] == "fragile robust"  # 95 N m never binds a 31 N m ankle; SMC walks on the 110% plant anyway
-    assert printed[-1] == "True True"  # SMC on a 6-joint arm: one gain per joint, tracking within 1e-2 rad
+    assert printed[-1] == "True True True"  # SMC on the z1 arm, 10% heavier: one gain per joint, within 5e-3 rad,
+    # its torque rate under 100 N m/s
     assert namespace["result"].steps_completed == 20

@@ -178,4 +178,6 @@ def test_the_ur5_example_compares_three_controllers(ur5_example):
         assert r.failure is None and r.max_abs_error.max() < 1e-2, name
     limit = 0.97 * results["CTM"].max_abs_torque[1]
     assert results["QP"].max_abs_torque[1] <= limit + 1e-9  # the QP keeps its own limit, the plant clips nothing
-    assert results["QP"].saturated_samples == 0
+    # The samples where the QP held its bound count as saturated, though the simulator clipped none of them.
+    held = np.abs(results["QP"].T[:, 1]) >= limit * (1.0 - 1e-9)
+    assert held.sum() > 0 and results["QP"].saturated_samples == held.sum()

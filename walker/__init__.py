@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Any
 #: Public name -> submodule that defines it.
 _EXPORTS = {
     "Biped": "biped", "BipedData": "biped", "BipedDynamics": "biped", "ContactForce": "biped",
-    "DEFAULT_URDF": "biped", "StanceDynamics": "biped", "StepKinematics": "biped",
+    "DEFAULT_URDF": "defaults", "StanceDynamics": "biped", "StepKinematics": "biped",
     "BodyDescription": "body", "Segment": "body",
     "A_MATRIX": "coordinates", "OFFSET": "coordinates", "PHI": "coordinates",
     "BodyMismatchError": "errors", "DataFileError": "errors", "InvalidArgumentError": "errors",
@@ -24,6 +24,7 @@ _EXPORTS = {
     "DEFAULT_CONTROL_RATE": "defaults", "DEFAULT_STEP_LENGTH": "defaults", "DEFAULT_STEP_TIME": "defaults",
     "FAILURE_REASONS": "failures", "IMPACT_WINDOW": "result", "JOINTS": "result", "Failure": "result",
     "ImpactEvent": "result", "Metrics": "result", "PeakTorques": "result", "SimResult": "result",
+    "TrackingMetrics": "result",
     "SlideEvent": "result", "FrictionCone": "friction",
     "LRUCache": "fingerprint", "body_fingerprint": "fingerprint",
     "Simulator": "simulator",
@@ -34,10 +35,10 @@ _EXPORTS = {
 __all__ = sorted(_EXPORTS)
 
 if TYPE_CHECKING:
-    from .biped import DEFAULT_URDF, Biped, BipedData, BipedDynamics, ContactForce, StanceDynamics, StepKinematics
+    from .biped import Biped, BipedData, BipedDynamics, ContactForce, StanceDynamics, StepKinematics
     from .body import BodyDescription, Segment
     from .coordinates import A_MATRIX, OFFSET, PHI
-    from .defaults import DEFAULT_CONTROL_RATE, DEFAULT_STEP_LENGTH, DEFAULT_STEP_TIME
+    from .defaults import DEFAULT_CONTROL_RATE, DEFAULT_STEP_LENGTH, DEFAULT_STEP_TIME, DEFAULT_URDF
     from .errors import BodyMismatchError, DataFileError, InvalidArgumentError, SolverError, URDFError, WalkerError
     from .failures import FAILURE_REASONS
     from .fingerprint import LRUCache, body_fingerprint
@@ -52,6 +53,7 @@ if TYPE_CHECKING:
         PeakTorques,
         SimResult,
         SlideEvent,
+        TrackingMetrics,
     )
     from .simulator import Simulator
     from .symbolic import SymbolicModel, inertia_vector

@@ -35,3 +35,15 @@ class NonFiniteError(WalkerError, ArithmeticError):
 
 class BodyMismatchError(InvalidArgumentError):
     """A gait or result file belongs to another walker body than the one it is used with (both are named)."""
+
+
+class WalkerWarning(UserWarning):
+    """Base class of every warning kneewalker gives (a result that holds, but that a user should look at)."""
+
+
+class ChatterWarning(WalkerWarning):
+    """A controller's torque chatters: its increments alternate in sign period after period."""
+
+
+class LimitWarning(WalkerWarning):
+    """A robot's limits say something a user should know: a limit of 0, or a position or rate outside its range."""

@@ -112,21 +112,39 @@ class SlideEvent:
 
 
 @dataclass(frozen=True)
-class Metrics:
-    """A walk's summary figures; per-joint tuples are in :data:`JOINTS` order.
+class TrackingMetrics:
+    """How a controller tracked its reference: the figures every closed loop reports, the walker's
+    (:class:`Metrics`, which adds its own) and a fixed-base robot's
+    (:meth:`kneewalker.control.FixedBaseResult.metrics`). Per-joint tuples are in the robot's joint order.
+
+    Attributes:
+        max_abs_error, rms_error: rad (m for a prismatic joint), the tracking error's largest magnitude and RMS.
+        max_abs_torque: N m (N), the largest |T| per joint.
+        chatter: N m/s, the torque's total variation per second per joint.
+        wall_time: s. real_time_factor: simulated s per wall s.
+    """
+
+    max_abs_error: tuple[float, ...]
+    rms_error: tuple[float, ...]
+    max_abs_torque: tuple[float, ...]
+    chatter: tuple[float, ...]
+    wall_time: float
+    real_time_factor: float
+
+
+@dataclass(frozen=True)
+class Metrics(TrackingMetrics):
+    """A walk's summary figures: the tracking ones (:class:`TrackingMetrics`) and the walker's; per-joint tuples
+    are in :data:`JOINTS` order.
 
     Attributes:
         steps_completed, steps_requested: steps walked and asked for.
         failure, failure_time: the failure's reason and time (s), or None.
-        max_abs_error, rms_error: rad, the tracking error's largest magnitude and RMS per joint.
-        max_abs_torque: N m, the largest |T| per joint.
-        chatter: N m/s, the torque's total variation per second per joint.
         energy_per_step: J of positive actuator work per completed step (or per step begun).
         energy_lost_per_impact: J, the mean kinetic energy an impact takes.
         min_normal_force: N, the smallest stance normal force.
         max_friction_ratio: the largest ``|F_t| / F_n`` needed.
         stance_foot_pulled: whether the normal force ever went below 0.
-        wall_time: s. real_time_factor: simulated s per wall s.
         slip_distance: m, the stance feet's total slip |s|; sliding_energy: J friction took; slides: how many.
     """
 
@@ -134,24 +152,26 @@ class Metrics:
     steps_requested: int
     failure: str | None
     failure_time: float | None
-    max_abs_error: tuple[float, ...]
-    rms_error: tuple[float, ...]
-    max_abs_torque: tuple[float, ...]
-    chatter: tuple[float, ...]
     energy_per_step: float
     energy_lost_per_impact: float
     min_normal_force: float
     max_friction_ratio: float
     stance_foot_pulled: bool
-    wall_time: float
-    real_time_factor: float
     slip_distance: float = 0.0
     sliding_energy: float = 0.0
     slides: int = 0
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready (tuples as lists)."""
-        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
+        """JSON-ready (tuples as lists), in the order the walker's files have always held them."""
+        data = asdict(self)
+        return {k: list(data[k]) if isinstance(data[k], tuple) else data[k] for k in _METRICS_ORDER}
+
+
+#: The order of a walk's metrics in its files (the tracking figures sit among the walker's, as before the split).
+_METRICS_ORDER = ("steps_completed", "steps_requested", "failure", "failure_time", "max_abs_error", "rms_error",
+                  "max_abs_torque", "chatter", "energy_per_step", "energy_lost_per_impact", "min_normal_force",
+                  "max_friction_ratio", "stance_foot_pulled", "wall_time", "real_time_factor", "slip_distance",
+                  "sliding_energy", "slides")
 
 
 @dataclass

@@ -108,13 +108,32 @@ def compiled_path_refusal(controller: StepController) -> str | None:
     return None
 
 
+def _require_walker_controller(controller: object, reference: object) -> None:
+    """InvalidArgumentError unless ``controller`` drives the walker's 4 coordinates (its model's and reference's)."""
+    nv = getattr(getattr(controller, "dynamics", None), "nv", 4)
+    size = None
+    if reference is not None and hasattr(reference, "q"):
+        try:
+            size = int(np.size(reference.q(0.0)))
+        except Exception:  # a reference that cannot say at t = 0 is the controller's to refuse
+            size = None
+    if nv != 4 or size not in (None, 4):
+        model = getattr(getattr(getattr(controller, "dynamics", None), "model", None), "name", "")
+        raise InvalidArgumentError(
+            f"{type(controller).__name__} drives {nv if nv != 4 else size} coordinates"
+            + (f" (its model '{model}')" if model else "") + "; the walker has 4 (ankle, stance knee, hip, swing "
+            "knee): build the controller on Biped.dynamics_model(); another robot runs in "
+            "kneewalker.control.FixedBaseSimulator")
+
+
 def require_same_body(fingerprint: str, biped: Biped, what: str) -> None:
     """Raise :class:`BodyMismatchError` if ``fingerprint`` (a file's body; "" = unknown, accepted) is not
     ``biped``'s, naming the file ``what`` and both bodies."""
     if fingerprint and fingerprint != body_fingerprint(biped):
         raise BodyMismatchError(f"{what} belongs to another body ({fingerprint[:12]}) than {biped.urdf_path.name} "
-                                f"({body_fingerprint(biped)[:12]}): plan or simulate for this walker, or allow "
-                                "another body explicitly")
+                                f"({body_fingerprint(biped)[:12]}): plan a gait for this walker (kneewalker gait "
+                                f"--urdf {biped.urdf_path.name}), or, from Python, track it anyway with "
+                                "Simulator(..., allow_other_body=True)")
 
 
 def _illinois(f: Callable[[float], float], a: float, b: float, fa: float, fb: float, tol: float) -> float:
@@ -199,6 +218,7 @@ class Simulator:
         self.biped = biped
         self.controller = controller
         reference = getattr(controller, "reference", None)
+        _require_walker_controller(controller, reference)
         if not allow_other_body:
             urdf = getattr(reference, "urdf", "")
             require_same_body(getattr(reference, "body", ""), biped,
