@@ -412,6 +412,43 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_reduce(args: argparse.Namespace) -> int:
+    """Reduce a humanoid's URDF to the walker; with --walk, plan its gait and walk it."""
+    from kneewalker.control.robots import ROBOTS, robot_urdf
+    from kneewalker.walker.humanoid import reduce_humanoid
+
+    source = robot_urdf(args.robot) if args.robot in ROBOTS and not Path(args.robot).exists() else Path(args.robot)
+    joints = None
+    if args.joints is not None:
+        joints = tuple(n.strip() for n in args.joints.split(","))
+        if len(joints) != 3 or not all(joints):
+            raise InvalidArgumentError(f"--joints must name three joints, hip,knee,ankle; got {args.joints!r}")
+    _output_file(args.output, ".urdf")
+    if args.walk:
+        from kneewalker.study.humanoids import humanoid_table, humanoid_walk
+
+        _progress(f"reducing {source.name}, planning its gait and walking it 4 steps with CTM, SMC and the QP ...")
+        walk = humanoid_walk(source, args.output, name=args.robot, joints=joints, foot_radius=args.foot_radius)
+        body = walk.body
+    else:
+        body = reduce_humanoid(source, joints=joints, foot_radius=args.foot_radius)
+        body.write_urdf(args.output)
+    t, sh = body.thigh, body.shank
+    print(f"{body.name} ({source.name}), {body.total_mass:.2f} kg: leg joints {', '.join(body.joints)}")
+    print(f"  thigh           {t.mass:7.3f} kg  {t.length:.4f} m  COM {t.com:.4f} m from the hip   I "
+          f"{t.inertia:.4f} kg m^2")
+    print(f"  shank with foot {sh.mass:7.3f} kg  {sh.length:.4f} m  COM {sh.com:.4f} m from the knee  I "
+          f"{sh.inertia:.4f} kg m^2")
+    print(f"  HAT             {body.hip_mass:7.3f} kg at the hip; foot radius {body.foot_radius:.4f} m "
+          f"({body.foot_radius_from})")
+    limits = ", ".join("none" if not np.isfinite(x) else f"{x:g}" for x in body.torque_limits)
+    print(f"  torque limits (ankle, stance knee, hip, swing knee): {limits} N m")
+    if args.walk:
+        print(humanoid_table([walk]))
+    print(f"wrote {args.output}")
+    return 0
+
+
 def cmd_audit(args: argparse.Namespace) -> int:
     """Audit a result or gait file: every recorded figure recomputed; exit 1 when a check fails."""
     from kneewalker.planning.gait import FORMAT as GAIT_FORMAT
@@ -901,6 +938,21 @@ def build_parser() -> argparse.ArgumentParser:
     docs.add_argument("-o", "--output", type=Path, help="HTML folder (default SOURCE/_build/html)")
     docs.add_argument("--results", type=Path, metavar="RESULTS_JSON",
                       help="render this `kneewalker reproduce` results.json instead of running the study")
+
+    reduce = add("reduce", cmd_reduce, "reduce a 3-D humanoid's or human's URDF to the planar walker: the thigh, "
+                                       "the shank with its foot and the HAT (mass, COM, pitch inertia), the leg "
+                                       "lengths, the foot radius and the hip, knee and ankle effort limits; --walk "
+                                       "plans its gait and walks it 4 steps with CTM, SMC and the QP within the "
+                                       "limits")
+    reduce.add_argument("robot", metavar="URDF", help="the humanoid's URDF, or an example-robot-data name (human, "
+                                                      "talos, g1)")
+    reduce.add_argument("-o", "--output", type=Path, required=True, help="the walker URDF to write")
+    reduce.add_argument("--joints", metavar="HIP,KNEE,ANKLE",
+                        help="one leg's pitch joints by URDF name, when their axes do not find them")
+    reduce.add_argument("--foot-radius", type=_positive_up_to(validate.MAX_STEP_LENGTH), metavar="R",
+                        help="the rolling radius, m (default: half the foot's length, from its geometry)")
+    reduce.add_argument("--walk", action="store_true",
+                        help="plan the reduced body's gait (the defaults scaled to its legs) and walk it")
 
     audit = add("audit", cmd_audit, "check a result or gait file: a walk's control periods replayed by the other "
                                     "simulator path, its energy balance per step, contact forces, impact maps and "

@@ -25,6 +25,7 @@ touched the ground at ``theta = 0`` (``x0 = 0`` unless given), z from the ground
 from __future__ import annotations
 
 import math
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import NamedTuple
@@ -42,13 +43,12 @@ from kneewalker.walker.body import (
     load_walker,
 )
 from kneewalker.walker.coordinates import A_INV, A_MATRIX, OFFSET, PHI
+from kneewalker.walker.defaults import DEFAULT_URDF
 from kneewalker.walker.errors import InvalidArgumentError, NonFiniteError
 from kneewalker.walker.friction import FrictionCone
+from kneewalker.walker.humanoid import reduce_humanoid
 from kneewalker.walker.impact import ImpactResult, relabel_absolute, solve_impact, solve_impact_in_cone
 from kneewalker.walker.validate import Coordinates
-
-#: The shipped walker: ``urdf/`` sits beside ``walker/`` in the source tree and in the installed package.
-DEFAULT_URDF = Path(__file__).resolve().parent.parent / "urdf" / "kneewalker.urdf"
 
 
 class BipedData:
@@ -174,6 +174,29 @@ class Biped:
     def default(cls) -> Biped:
         """The shipped average-adult walker (``urdf/kneewalker.urdf``)."""
         return cls.from_urdf(DEFAULT_URDF)
+
+    @classmethod
+    def from_humanoid(cls, urdf: str | Path, *, output: str | Path | None = None,
+                      joints: tuple[str, str, str] | None = None, foot_radius: float | None = None) -> Biped:
+        """The planar walker of a 3-D humanoid's or human's URDF (:func:`kneewalker.walker.humanoid.reduce_humanoid`:
+        its thigh, shank with foot and HAT, the foot's radius; its hip, knee and ankle effort limits are that
+        function's ``torque_limits``).
+
+        Args:
+            urdf: the humanoid (example-robot-data's ``talos``, ``g1``, ``human``, ...).
+            output: where the walker URDF is written (default: a file named after the humanoid in the temporary
+                folder's ``kneewalker-reduced``).
+            joints, foot_radius: as :func:`~kneewalker.walker.humanoid.reduce_humanoid`.
+
+        Raises:
+            URDFError: a model without two recognisable legs (one line naming what is missing).
+        """
+        reduced = reduce_humanoid(urdf, joints=joints, foot_radius=foot_radius)
+        if output is None:
+            folder = Path(tempfile.gettempdir()) / "kneewalker-reduced"
+            folder.mkdir(parents=True, exist_ok=True)
+            output = folder / f"{Path(urdf).stem}-walker.urdf"
+        return cls.from_urdf(reduced.write_urdf(output))
 
     def create_data(self) -> BipedData:
         """A fresh workspace for this walker's computations (see :class:`BipedData`)."""

@@ -1,4 +1,9 @@
-"""The walking defaults of the paper, written once: a slow human walk tracked at 1 kHz (SI units)."""
+"""The walking defaults of the paper, written once: a slow human walk tracked at 1 kHz (SI units), and the walker."""
+
+from pathlib import Path
+
+#: The shipped walker: an average adult from Winter's tables (``kneewalker/urdf`` installed, ``urdf/`` in a clone).
+DEFAULT_URDF = Path(__file__).resolve().parent.parent / "urdf" / "kneewalker.urdf"
 
 #: s, duration of one step (paper section IV: "The step time is 0.88 s").
 DEFAULT_STEP_TIME = 0.88
