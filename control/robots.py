@@ -24,6 +24,8 @@ ROBOTS: dict[str, str] = {
     "talos": "talos_data/robots/talos_reduced.urdf",
     "human": "human_description/robots/human.urdf",
     "g1": "g1_description/urdf/g1_29dof_rev_1_0.urdf",
+    "romeo": "romeo_description/urdf/romeo.urdf",
+    "icub": "icub_description/robots/icub.urdf",
 }
 
 

@@ -428,7 +428,8 @@ def cmd_reduce(args: argparse.Namespace) -> int:
         from kneewalker.study.humanoids import humanoid_table, humanoid_walk
 
         _progress(f"reducing {source.name}, planning its gait and walking it 4 steps with CTM, SMC and the QP ...")
-        walk = humanoid_walk(source, args.output, name=args.robot, joints=joints, foot_radius=args.foot_radius)
+        walk = humanoid_walk(source, args.output, name=args.robot if args.robot in ROBOTS else source.stem,
+                             joints=joints, foot_radius=args.foot_radius)
         body = walk.body
     else:
         body = reduce_humanoid(source, joints=joints, foot_radius=args.foot_radius)

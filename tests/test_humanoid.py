@@ -20,6 +20,8 @@ EXPECTED = {
     "talos": ("leg_left_3_joint", "leg_left_4_joint", "leg_left_5_joint"),
     "g1": ("left_hip_pitch_joint", "left_knee_joint", "left_ankle_pitch_joint"),
     "human": ("left_hip_Z", "left_knee_Z", "left_ankle_Z"),
+    "romeo": ("LHipPitch", "LKneePitch", "LAnklePitch"),
+    "icub": ("l_hip_pitch", "l_knee", "l_ankle_pitch"),
 }
 
 
@@ -31,13 +33,21 @@ def test_the_reduction_keeps_the_legs_inertia_about_their_joints(name):
     body = reduce_humanoid(urdf)
     assert body.joints == EXPECTED[name]
     model = pin.buildModelFromUrdf(str(urdf))
-    M = pin.crba(model, model.createData(), pin.neutral(model))
+    data = model.createData()
+    q = pin.neutral(model)
+    M = pin.crba(model, data, q)
+    pin.computeJointJacobians(model, data, q)
     hip, knee = (model.idx_vs[model.getJointId(n)] for n in body.joints[:2])
+    axes = [pin.getJointJacobian(model, data, model.getJointId(n), pin.WORLD)[3:6, v]
+            for n, v in zip(body.joints[:2], (hip, knee), strict=True)]
+    tilt = float(np.arccos(min(1.0, abs(axes[0] @ axes[1]) / np.linalg.norm(axes[0]) / np.linalg.norm(axes[1]))))
     t, s = body.thigh, body.shank
     about_hip = t.inertia + t.mass * t.com**2 + s.inertia + s.mass * (t.length + s.com) ** 2
     about_knee = s.inertia + s.mass * s.com**2
     assert about_hip == pytest.approx(M[hip, hip], rel=1e-9)
-    assert about_knee == pytest.approx(M[knee, knee], rel=1e-9)
+    # The walker's knee turns about the hip's axis; a URDF whose knee axis is tilted from it (iCub's, by 6e-6 rad)
+    # puts M's knee entry about its own: the two agree to that tilt.
+    assert about_knee == pytest.approx(M[knee, knee], rel=1e-9 + 2.0 * tilt)
     assert 2 * (t.mass + s.mass) + body.hip_mass == pytest.approx(sum(i.mass for i in model.inertias), rel=1e-12)
     assert 0 < t.com < t.length and 0 < s.com < s.length and 0 < body.foot_radius < s.length
     efforts = model.effortLimit

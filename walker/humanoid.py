@@ -177,10 +177,10 @@ def reduce_humanoid(urdf: str | Path, *, joints: tuple[str, str, str] | None = N
     pin.computeJointJacobians(model, data, q)
     if model.njoints < 7:
         raise URDFError(f"{path}: '{model.name}' has {model.njoints - 1} joints: no two legs of hip, knee and ankle")
-    root = data.oMi[1].translation
+    root = np.zeros(3)  # the root link: the world origin of a fixed-base model
     leaves = [j for j in range(1, model.njoints) if len(model.subtrees[j]) == 1]
     leaves.sort(key=lambda j: -np.linalg.norm(data.oMi[j].translation - root))
-    feet = _distinct_legs(model, leaves)
+    feet = _distinct_legs(model, data, leaves)
     if feet is None:
         raise URDFError(f"{path}: '{model.name}' has no two legs (no two limbs branch off below its root)")
     chains = [_chain(model, f) for f in feet]
@@ -266,14 +266,27 @@ def reduce_humanoid(urdf: str | Path, *, joints: tuple[str, str, str] | None = N
                        limits)
 
 
-def _distinct_legs(model: pin.Model, leaves: list[int]) -> list[int] | None:
-    """The two farthest leaves whose chains part below the root (two limbs, not two toes of one foot)."""
-    for i, a in enumerate(leaves):
-        for b in leaves[i + 1:i + 8]:
-            shared = set(_chain(model, a)) & set(_chain(model, b))
-            if len(shared) <= 2:  # they part at the root or just below it (a floating root, a waist joint)
-                return [a, b]
-    return None
+def _distinct_legs(model: pin.Model, data: pin.Data, leaves: list[int]) -> list[int] | None:
+    """The two legs' last joints: among the leaves farthest from the root, the pair that mirrors best (about as far,
+    apart across the root-to-midpoint direction), whose chains part at or just below the root."""
+    root = np.zeros(3)  # the root link: the world origin of a fixed-base model
+    best, score = None, -math.inf
+    candidates = leaves[:12]
+    for i, a in enumerate(candidates):
+        for b in candidates[i + 1:]:
+            if len(set(_chain(model, a)) & set(_chain(model, b))) > 2:
+                continue  # two ends of one limb
+            pa, pb = data.oMi[a].translation - root, data.oMi[b].translation - root
+            da, db = np.linalg.norm(pa), np.linalg.norm(pb)
+            if min(da, db) < 0.9 * max(da, db):
+                continue  # not a pair of legs: one limb is much shorter
+            middle, across = 0.5 * (pa + pb), pa - pb
+            if np.linalg.norm(middle) < 1e-9 or abs(across @ middle) > 0.5 * np.linalg.norm(across) * \
+                    np.linalg.norm(middle):
+                continue  # they do not sit side by side below the root
+            if da + db > score:
+                best, score = [a, b], da + db
+    return best
 
 
 def _is_left(model: pin.Model, chain: list[int]) -> bool:
