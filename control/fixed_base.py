@@ -18,7 +18,7 @@ import pinocchio as pin
 
 from kneewalker.control.pinocchio_dynamics import joint_of, load_model, require_fixed_base
 from kneewalker.walker.errors import ChatterWarning, InvalidArgumentError, LimitWarning, NonFiniteError
-from kneewalker.walker.result import TrackingMetrics
+from kneewalker.walker.tracking import TrackingMetrics
 from kneewalker.walker.validate import positive, positive_int, start_state
 
 

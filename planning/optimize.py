@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import time
+from concurrent.futures import Executor
 from dataclasses import fields, replace
 from typing import Any
 
@@ -192,7 +193,8 @@ class GaitPlanner:
         solution.setup_seconds = setup
         return solution
 
-    def optimize(self, options: GaitOptions, initial_guess: Gait | None = None) -> Gait:
+    def optimize(self, options: GaitOptions, initial_guess: Gait | None = None, pool: Executor | None = None
+                 ) -> Gait:
         """Build, solve, fit and check, then refine the mesh until the replay error is below ``options.tolerance``.
 
         See :func:`optimize_gait`. Each refinement pass moves (and, if needed, adds) segments where the
@@ -232,7 +234,7 @@ class GaitPlanner:
         multi = None
         if refine and options.canonical and initial_guess is None and options.mesh is None \
                 and options.virtual_constraint_degree is None:
-            gait, multi, tried = self._multi_start(options, max_iter)
+            gait, multi, tried = self._multi_start(options, max_iter, pool)
             solved += tried
             options = replace(options, segments=gait.segments, mesh=tuple(gait.mesh.tolist()))
             tolerance = min(tolerance, CANONICAL_TOLERANCE)
@@ -273,32 +275,34 @@ class GaitPlanner:
                               starts=None if multi is None else options.starts, optima=multi)
         return gait
 
-    def _multi_start(self, options: GaitOptions, max_iter: int) -> tuple[Gait, list[dict[str, float]], list[Gait]]:
+    def _multi_start(self, options: GaitOptions, max_iter: int, pool: Executor | None = None
+                     ) -> tuple[Gait, list[dict[str, float]], list[Gait]]:
         """The best of ``options.starts`` starts on the canonical mesh, the distinct optima near it, every pass.
 
         Start 0 is the default guess on ``options.segments``; the others perturb the guess (:data:`START_SPREAD`,
         seeded by the start's index) on the first meshes of :data:`START_MESHES`. Each start is solved cold on
-        its first mesh, then on the canonical one from there.
+        its first mesh, then on the canonical one from there. With a ``pool``, starts 1 and on run on it
+        (:func:`start_gait` in each worker) while start 0 runs here.
         """
-        canonical = replace(options, segments=CANONICAL_SEGMENTS, mesh=tuple(uniform_mesh(CANONICAL_SEGMENTS)))
         reached: list[Gait] = []
         tried: list[Gait] = []
         failure: GaitOptimizationError | None = None
-        for k in range(options.starts):
-            segments, scale = options.segments, options.guess_scale
-            if k > 0:
-                segments = START_MESHES[(k - 1) % len(START_MESHES)]
-                scale = tuple((np.asarray(scale) * np.random.default_rng(k).uniform(
-                    1.0 - START_SPREAD, 1.0 + START_SPREAD, 3)).tolist())
+        remote = [pool.submit(start_gait, str(self.biped.urdf_path), options, k) for k in range(1, options.starts)] \
+            if pool is not None else []
+        for k in range(1 if pool is not None else options.starts):
             try:
-                first = self._solve_once(replace(options, segments=segments, guess_scale=scale), None, max_iter,
-                                         "cold")
-                tried.append(first)
-                gait = self._solve_once(canonical, first, max_iter, "refinement")
+                first, gait = self._start(options, k, max_iter)
             except GaitOptimizationError as exc:  # a perturbed start that does not converge is one start fewer
                 failure = exc
                 continue
-            tried.append(gait)
+            tried += [first, gait]
+            reached.append(gait)
+        for future in remote:
+            found = future.result()
+            if found is None:
+                continue
+            first, gait = (Gait.from_dict(d) for d in found)
+            tried += [first, gait]
             reached.append(gait)
         if not reached:
             raise failure
@@ -309,6 +313,17 @@ class GaitPlanner:
                    "distance": gait_distance(near[group[0]], best), "starts": len(group)}
                   for group in distinct_optima(near)]
         return best, optima, tried
+
+    def _start(self, options: GaitOptions, k: int, max_iter: int) -> tuple[Gait, Gait]:
+        """Start ``k`` of the multi-start: (its gait on its first mesh, that gait solved on the canonical mesh)."""
+        segments, scale = options.segments, options.guess_scale
+        if k > 0:
+            segments = START_MESHES[(k - 1) % len(START_MESHES)]
+            scale = tuple((np.asarray(scale) * np.random.default_rng(k).uniform(
+                1.0 - START_SPREAD, 1.0 + START_SPREAD, 3)).tolist())
+        first = self._solve_once(replace(options, segments=segments, guess_scale=scale), None, max_iter, "cold")
+        canonical = replace(options, segments=CANONICAL_SEGMENTS, mesh=tuple(uniform_mesh(CANONICAL_SEGMENTS)))
+        return first, self._solve_once(canonical, first, max_iter, "refinement")
 
     def require_reach(self, step_length: float, ranges: JointRanges) -> float:
         """The walker's reach at touchdown within ``ranges`` (m, :func:`touchdown_reach`), once checked that
@@ -387,8 +402,25 @@ def distinct_optima(gaits: list[Gait], within: float = DISTINCT_OPTIMA) -> list[
     return groups
 
 
+#: The planners of the workers that run a multi-start's starts, by URDF (one per process, kept between starts).
+_WORKER_PLANNERS: dict[str, GaitPlanner] = {}
+
+
+def start_gait(urdf: str, options: GaitOptions, k: int) -> tuple[dict, dict] | None:
+    """Start ``k`` of a multi-start in a worker process (a picklable task): its first and canonical gaits as
+    dictionaries, or None if IPOPT did not converge from it."""
+    planner = _WORKER_PLANNERS.get(urdf)
+    if planner is None:
+        planner = _WORKER_PLANNERS.setdefault(urdf, GaitPlanner(Biped.from_urdf(urdf)))
+    try:
+        first, gait = planner._start(options, k, options.max_iter)
+    except GaitOptimizationError:
+        return None
+    return first.to_dict(), gait.to_dict()
+
+
 def optimize_gait(biped: Biped, options: GaitOptions | None = None, *, initial_guess: Gait | None = None,
-                  planner: GaitPlanner | None = None, **overrides: Any) -> Gait:
+                  planner: GaitPlanner | None = None, pool: Executor | None = None, **overrides: Any) -> Gait:
     """Plan one periodic step of the walker by direct collocation and IPOPT.
 
     Args:
@@ -397,6 +429,8 @@ def optimize_gait(biped: Biped, options: GaitOptions | None = None, *, initial_g
             the defaults if None.
         initial_guess: warm start from a previous gait (with refinement, its mesh carries over).
         planner: a :class:`GaitPlanner` of ``biped`` to reuse its solvers (made if None).
+        pool: an executor (``concurrent.futures``) that runs the multi-start's starts after the first
+            (``options.starts``); None: all in this process.
         **overrides: fields of :class:`GaitOptions` to change (``step_length=0.6``, ``tolerance=2e-6``...);
             ``mesh`` sets ``segments`` to its length, and ``joint_ranges=None`` means the defaults.
 
@@ -410,7 +444,7 @@ def optimize_gait(biped: Biped, options: GaitOptions | None = None, *, initial_g
             walker's reach at touchdown (:func:`kneewalker.planning.reach.touchdown_reach`).
         GaitOptimizationError: IPOPT did not converge (status and iterations attached).
     """
-    return (planner or GaitPlanner(biped)).optimize(gait_options(options, **overrides), initial_guess)
+    return (planner or GaitPlanner(biped)).optimize(gait_options(options, **overrides), initial_guess, pool)
 
 
 def gait_options(options: GaitOptions | None = None, **overrides: Any) -> GaitOptions:

@@ -7,6 +7,7 @@ file, bad argument, failed solve) into one line on stderr and exit code 2.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import sys
 from collections.abc import Callable, Sequence
@@ -195,14 +196,17 @@ def cmd_gait(args: argparse.Namespace) -> int:
         return _human_tradeoff(args, biped, guess)
     _progress(f"optimizing: step time {args.step_time:.4g} s, step length {args.step_length:.4g} m, cost {args.cost}, "
               f"{args.method} with {args.segments} segments ...")
-    gait = optimize_gait(biped, step_time=args.step_time, step_length=args.step_length, cost=args.cost,
-                         human_weight=args.human_weight,
-                         method=args.method, segments=args.segments, initial_guess=guess, fit=args.fit,
-                         refine=not args.no_refine, tolerance=args.tolerance,
-                         passive_ankle=args.passive_ankle or args.hzd,
-                         virtual_constraint_degree=DEFAULT_HZD_DEGREE if args.hzd else None,
-                         max_zero_dynamics_multiplier=args.hzd_max_multiplier, friction=args.friction,
-                         starts=args.starts)
+    from kneewalker.study.parallel import worker_pool
+
+    with worker_pool(args.workers if args.starts > 1 else 1) or contextlib.nullcontext() as pool:
+        gait = optimize_gait(biped, step_time=args.step_time, step_length=args.step_length, cost=args.cost,
+                             human_weight=args.human_weight,
+                             method=args.method, segments=args.segments, initial_guess=guess, fit=args.fit,
+                             refine=not args.no_refine, tolerance=args.tolerance,
+                             passive_ankle=args.passive_ankle or args.hzd,
+                             virtual_constraint_degree=DEFAULT_HZD_DEGREE if args.hzd else None,
+                             max_zero_dynamics_multiplier=args.hzd_max_multiplier, friction=args.friction,
+                             starts=args.starts, pool=pool)
     s = gait.solver
     c = gait.checks
     print(f"solver: {s.status}, {s.iterations} iterations, {s.seconds:.2f} s "
@@ -820,6 +824,9 @@ def build_parser() -> argparse.ArgumentParser:
                            f"{defaults.segments}); the gait is solved again on the canonical mesh "
                            f"({CANONICAL_SEGMENTS} uniform segments) and refined from there, so it does not hang "
                            "on this choice")
+    gait.add_argument("--workers", type=WORKERS, default=1,
+                      help="processes for the multi-start's starts (default 1: all in this one, which on 2 cores "
+                           "is the faster: a worker first builds the NLP's pieces of its own)")
     gait.add_argument("--starts", type=_int_in(1, MAX_STARTS), default=CLI_STARTS,
                       help=f"the multi-start: plan from this many starts (perturbed initial guesses on other first "
                            f"meshes), 1 to {MAX_STARTS}, and keep the best; the report lists the distinct optima "

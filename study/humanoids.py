@@ -1,10 +1,10 @@
 """Real bodies walking the paper's gait: humanoids and a human reduced to the walker, planned and tracked.
 
-For each robot (example-robot-data's ``human``, ``talos``, ``g1``, ``romeo``, ``icub``, or any humanoid URDF), :func:`humanoid_walk`
-reduces it to the planar walker (:func:`kneewalker.walker.humanoid.reduce_humanoid`), plans its gait with the
-default gait's options scaled to its legs (:meth:`kneewalker.planning.GaitOptions.similar`), walks 4 steps with
-CTM and SMC (no limits), then with the torque QP held to the robot's own hip, knee and ankle effort limits, and
-sets each controller's peak torques against those limits.
+For each robot (example-robot-data's ``human``, ``talos``, ``g1``, ``romeo``, ``icub``, or any humanoid URDF),
+:func:`humanoid_walk` reduces it to the planar walker (:func:`kneewalker.walker.humanoid.reduce_humanoid`), plans
+its gait with the default gait's options scaled to its legs (:meth:`kneewalker.planning.GaitOptions.similar`),
+walks 4 steps with CTM and SMC (no limits), then with the torque QP held to the robot's own hip, knee and ankle
+effort limits, and sets each controller's peak torques against those limits.
 """
 
 from __future__ import annotations

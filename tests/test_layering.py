@@ -65,7 +65,8 @@ def test_every_layer_is_checked():
 
 #: What ``control`` may take from the bottom layer: the error hierarchy and the virtual constraints, the data
 #: type the gait planner hands the HZD controller. Neither knows the walker model (checked below).
-CONTROL_USES = {"kneewalker.walker.errors", "kneewalker.walker.validate", "kneewalker.walker.virtual_constraints"}
+CONTROL_USES = {"kneewalker.walker.errors", "kneewalker.walker.validate", "kneewalker.walker.virtual_constraints",
+                "kneewalker.walker.tracking"}
 
 
 def test_control_uses_only_the_model_free_modules_of_the_walker():

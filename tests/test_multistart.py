@@ -55,3 +55,13 @@ def test_distinct_optima_groups_by_distance(default_gait, plans):
     groups = distinct_optima([default_gait, far, moved])
     assert groups == [[0, 1], [2]]
     assert gait_distance(default_gait, moved) == pytest.approx(1e-3, rel=1e-6)
+
+
+def test_the_starts_run_on_a_pool_alike(biped, planner, default_gait):
+    """Starts 1 and on in worker processes: the same optima, the same gait."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(max_workers=2) as pool:
+        gait = optimize_gait(biped, planner=planner, starts=3, pool=pool)
+    assert gait.solver.starts == 3 and gait.solver.optima[0]["starts"] == 3
+    assert gait_distance(gait, default_gait) < 1e-9

@@ -24,7 +24,7 @@ _EXPORTS = {
     "DEFAULT_CONTROL_RATE": "defaults", "DEFAULT_STEP_LENGTH": "defaults", "DEFAULT_STEP_TIME": "defaults",
     "FAILURE_REASONS": "failures", "IMPACT_WINDOW": "result", "JOINTS": "result", "Failure": "result",
     "ImpactEvent": "result", "Metrics": "result", "PeakTorques": "result", "SimResult": "result",
-    "TrackingMetrics": "result",
+    "TrackingMetrics": "tracking",
     "SlideEvent": "result", "FrictionCone": "friction",
     "LRUCache": "fingerprint", "body_fingerprint": "fingerprint",
     "Simulator": "simulator",
@@ -53,10 +53,10 @@ if TYPE_CHECKING:
         PeakTorques,
         SimResult,
         SlideEvent,
-        TrackingMetrics,
     )
     from .simulator import Simulator
     from .symbolic import SymbolicModel, inertia_vector
+    from .tracking import TrackingMetrics
     from .variants import urdf_variant
 
 

@@ -13,6 +13,7 @@ import numpy as np
 from kneewalker.walker.audit import AuditReport, ReplayPath, audit_walk
 from kneewalker.walker.errors import DataFileError
 from kneewalker.walker.files import check_format, read_json, write_text_atomic
+from kneewalker.walker.tracking import TrackingMetrics
 from kneewalker.walker.validate import MAX_STEPS
 
 if TYPE_CHECKING:
@@ -109,27 +110,6 @@ class SlideEvent:
     step: int
     distance: float
     energy_lost: float
-
-
-@dataclass(frozen=True)
-class TrackingMetrics:
-    """How a controller tracked its reference: the figures every closed loop reports, the walker's
-    (:class:`Metrics`, which adds its own) and a fixed-base robot's
-    (:meth:`kneewalker.control.FixedBaseResult.metrics`). Per-joint tuples are in the robot's joint order.
-
-    Attributes:
-        max_abs_error, rms_error: rad (m for a prismatic joint), the tracking error's largest magnitude and RMS.
-        max_abs_torque: N m (N), the largest |T| per joint.
-        chatter: N m/s, the torque's total variation per second per joint.
-        wall_time: s. real_time_factor: simulated s per wall s.
-    """
-
-    max_abs_error: tuple[float, ...]
-    rms_error: tuple[float, ...]
-    max_abs_torque: tuple[float, ...]
-    chatter: tuple[float, ...]
-    wall_time: float
-    real_time_factor: float
 
 
 @dataclass(frozen=True)
