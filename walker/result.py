@@ -10,13 +10,13 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from kneewalker.walker.audit import AuditReport, ReplayPath, audit_walk
 from kneewalker.walker.errors import DataFileError
 from kneewalker.walker.files import check_format, read_json, write_text_atomic
 from kneewalker.walker.tracking import TrackingMetrics
 from kneewalker.walker.validate import MAX_STEPS
 
 if TYPE_CHECKING:
+    from kneewalker.walker.audit import AuditReport, ReplayPath
     from kneewalker.walker.biped import Biped
 
 FORMAT = "kneewalker-simulation"
@@ -255,6 +255,8 @@ class SimResult:
             >>> report.passed, report.check("energy").worst < 1e-6  # doctest: +SKIP
             (True, True)
         """
+        from kneewalker.walker.audit import audit_walk  # Pinocchio's: a result file is read without it
+
         return audit_walk(self, plant, replay=replay, recorded_metrics=self.recorded_metrics)
 
     def peak_torques(self, window: float = IMPACT_WINDOW) -> PeakTorques:
