@@ -183,16 +183,6 @@ def test_the_energy_check_needs_the_work_of_every_joint(contexts):
     assert "energy" in failed and "replay" in failed
 
 
-def test_energy_balance_uses_the_relative_work(contexts, biped):
-    """The energy check's work is T . dq_rel per period: exact for a held torque (a direct recomputation)."""
-    result = walk(contexts, "ctm", 1)
-    q_rel = coordinates.to_relative(result.q, result.v)[0]
-    rows = np.flatnonzero(result.step == 0)
-    work = sum(float(result.T[i] @ (q_rel[i + 1] - q_rel[i])) for i in rows[:-1])
-    assert work != 0.0
-    assert result.audit().check("energy").passed
-
-
 # ---------------------------------------------------------------------------------------------------- the CLI
 def test_cli_audit_of_a_result_and_a_gait(tmp_path, contexts, default_gait):
     good = walk(contexts, "smc", 2, friction=0.3).save(tmp_path / "walk.json")

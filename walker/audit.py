@@ -508,6 +508,3 @@ def positive_work(t: np.ndarray, q: np.ndarray, v: np.ndarray, T: np.ndarray) ->
     v_rel = coordinates.to_relative(q, v)[1]
     return float((np.abs(T[:-1] * v_rel[:-1]).sum(axis=1) * np.diff(t)).sum())
 
-
-#: A walk's figures that a recorded file may hold and the audit recomputes (for the docs).
-AUDITED: tuple[str, ...] = ("replay", "touchdown", "impact map", "energy", "contact", "slides", "metrics")
