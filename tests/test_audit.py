@@ -17,7 +17,7 @@ from conftest import KNEEWALKER
 
 from kneewalker.planning import Gait, audit_gait
 from kneewalker.study import StudyContext, run_scenario
-from kneewalker.walker import SimResult, coordinates
+from kneewalker.walker import SimResult
 from kneewalker.walker.impact import relabel_torques
 
 
