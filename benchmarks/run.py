@@ -1,6 +1,7 @@
 """kneewalker benchmarks: one script, one table of figures.
 
-Usage: ``python benchmarks/run.py [--only model,gait,sim,hzd,study,ensemble,human,friction]``.
+Usage: ``python benchmarks/run.py [--only model,gait,sim,hzd,study,ensemble,human,friction,peer]`` (the peer row
+needs the ``bench`` extra, MuJoCo: ``pip install ".[bench]"``).
 Times are medians of repeated runs on this machine; nothing here is a test.
 """
 
@@ -420,9 +421,83 @@ def bench_friction() -> None:
     time_reproduce([], ["--future-work"])
 
 
+def walker_mjcf(biped) -> str:
+    """The walker's 4-hinge chain (stance foot centre fixed, stance knee, hip, swing knee) as MJCF: the same
+    masses, COMs and pitch inertias, the HAT a point mass at the hip, RK4 at 1 kHz, contacts off."""
+    b = biped.body
+    t, s, d = b.thigh, b.shank, b.foot_centre_below_knee
+
+    def inertial(z: float, mass: float, inertia: float) -> str:
+        small = max(inertia, 1e-9)
+        return f'<inertial pos="0 0 {z:.9g}" mass="{mass:.9g}" diaginertia="{small:.9g} {small:.9g} {small:.9g}"/>'
+
+    return f"""<mujoco model="kneewalker">
+  <option timestep="0.001" integrator="RK4" gravity="0 0 -{biped.gravity:.9g}"><flag contact="disable"/></option>
+  <worldbody>
+    <body name="stance_shank">
+      <joint name="ankle" type="hinge" axis="0 1 0"/>
+      {inertial(d - s.com, s.mass, s.inertia)}
+      <body name="stance_thigh" pos="0 0 {d:.9g}">
+        <joint name="stance_knee" type="hinge" axis="0 1 0"/>
+        {inertial(t.length - t.com, t.mass, t.inertia)}
+        <body name="hat" pos="0 0 {t.length:.9g}">{inertial(0.0, b.hip_mass, 0.0)}</body>
+        <body name="swing_thigh" pos="0 0 {t.length:.9g}">
+          <joint name="hip" type="hinge" axis="0 1 0"/>
+          {inertial(-t.com, t.mass, t.inertia)}
+          <body name="swing_shank" pos="0 0 {-t.length:.9g}">
+            <joint name="swing_knee" type="hinge" axis="0 1 0"/>
+            {inertial(-s.com, s.mass, s.inertia)}
+          </body>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+</mujoco>"""
+
+
+def bench_peer() -> None:
+    """MuJoCo's compiled rollout of the same 4-hinge body beside our compiled closed loop, in one run."""
+    from kneewalker.planning import optimize_gait
+    from kneewalker.study import make_controller
+    from kneewalker.walker import Biped, Simulator
+
+    try:
+        import mujoco
+        from mujoco import rollout
+    except ImportError:
+        row("MuJoCo rollout, same 4-hinge body", "not run", "MuJoCo is not installed: pip install \".[bench]\"")
+        return
+    biped = Biped.default()
+    gait = optimize_gait(biped)
+    model = mujoco.MjModel.from_xml_string(walker_mjcf(biped))
+    data = mujoco.MjData(model)
+    steps = int(round(4 * gait.step_time * 1000))  # the 4-step walk's control periods
+    q, v = biped.to_relative(*gait.start_state())
+    state = np.zeros((1, mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS)))
+    data.qpos[:], data.qvel[:] = q, v
+    mujoco.mj_getState(model, data, state[0], mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    rollout.rollout(model, data, state, nstep=steps)  # warm-up
+    peer = statistics.median(_timed(lambda: rollout.rollout(model, data, state, nstep=steps)) for _ in range(7))
+    row(f"MuJoCo {mujoco.__version__} rollout, 4 steps ({steps} periods), RK4 1 kHz", f"{peer * 1e3:.1f} ms",
+        f"{4 * gait.step_time / peer:.0f}x real time; no controller, no rolling contact, no impacts")
+    for kind in ("ctm", "smc", "qp"):
+        sim = Simulator(biped, make_controller(kind, biped, gait))
+        sim.run(1)
+        ours = statistics.median(sim.run(4).wall_time for _ in range(7))
+        row(f"compiled 4-step {kind.upper()} walk / MuJoCo's rollout, same run", f"{peer / ours:.2f}x faster",
+            f"{ours * 1e3:.1f} ms against {peer * 1e3:.1f} ms; ours with its controller, the rolling foot and 4 "
+            "impacts (target >= 5x)")
+
+
+def _timed(fn: Callable[[], object]) -> float:
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0
+
+
 SECTIONS: dict[str, Callable[[], None]] = {"model": bench_model, "gait": bench_gait, "sim": bench_sim,
                                            "hzd": bench_hzd, "study": bench_study, "ensemble": bench_ensemble,
-                                           "human": bench_human, "friction": bench_friction}
+                                           "human": bench_human, "friction": bench_friction, "peer": bench_peer}
 
 
 def main() -> None:
