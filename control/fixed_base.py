@@ -184,6 +184,12 @@ class FixedBaseSimulator:
         self.substeps = positive_int("substeps", substeps)
         self._manifold = plant.nq != plant.nv
 
+    def _moved(self, q: np.ndarray):
+        """``dq -> q`` moved by dq: ``pin.integrate`` with continuous joints, else the sum."""
+        if self._manifold:
+            return lambda dq: pin.integrate(self.plant, q, dq)
+        return q.__add__
+
     def _rk4(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
         """One classical RK4 step on ABA; with continuous joints the positions move by ``pin.integrate``."""
         model, data = self.plant, self.data
@@ -191,12 +197,7 @@ class FixedBaseSimulator:
         def f(q_, v_):
             return v_, pin.aba(model, data, q_, v_, tau)
 
-        if self._manifold:
-            def moved(dq):
-                return pin.integrate(model, q, dq)
-        else:
-            def moved(dq):
-                return q + dq
+        moved = self._moved(q)
         k1q, k1v = f(q, v)
         k2q, k2v = f(moved(0.5 * h * k1q), v + 0.5 * h * k1v)
         k3q, k3v = f(moved(0.5 * h * k2q), v + 0.5 * h * k2v)

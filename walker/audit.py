@@ -445,7 +445,7 @@ class _Walk:
                 energy += float(x[10])
                 if i + 1 < len(r.t) and r.step[i + 1] == r.step[i] and r.t[i + 1] <= s.end:
                     offset = r.x_offset[i + 1] - r.x_offset[i]
-                    worst.see(abs(offset - float(x[8])) / HEIGHT_TOLERANCE * STATE_TOLERANCE, where)
+                    worst.see(abs(offset - float(x[8])), where)  # m, against the slide's tolerance
             worst.see(max(abs(distance - s.distance), abs(energy - s.energy_lost)), where)
         stray = np.flatnonzero(~inside & (r.sliding != 0))
         if stray.size == 1 and stray[0] == len(r.t) - 1 and r.t[-1] == self.end_time:

@@ -193,7 +193,6 @@ def reduce_humanoid(urdf: str | Path, *, joints: tuple[str, str, str] | None = N
     if np.linalg.norm(lateral) < 1e-6:
         raise URDFError(f"{path}: '{model.name}''s two lowest limbs end at one point: no left and right leg")
     lateral /= np.linalg.norm(lateral)
-    forward = np.cross(lateral, up)
     pitch = [_pitch_joints(model, data, chain, lateral) for chain in chains]
     if joints is not None:
         named = [model.getJointId(n) if model.existJointName(n) else None for n in joints]
