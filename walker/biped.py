@@ -28,7 +28,7 @@ import math
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import NamedTuple
+from typing import Literal, NamedTuple, get_args
 
 import numpy as np
 import pinocchio as pin
@@ -47,8 +47,18 @@ from kneewalker.walker.defaults import DEFAULT_URDF
 from kneewalker.walker.errors import InvalidArgumentError, NonFiniteError
 from kneewalker.walker.friction import FrictionCone
 from kneewalker.walker.humanoid import reduce_humanoid
-from kneewalker.walker.impact import ImpactResult, relabel_absolute, solve_impact, solve_impact_in_cone
+from kneewalker.walker.impact import (
+    ImpactResult,
+    KKTImpact,
+    relabel_absolute,
+    solve_impact,
+    solve_impact_in_cone,
+)
 from kneewalker.walker.validate import Coordinates
+
+#: Which feet a strike leaves on the ground (see :meth:`Biped.impact`).
+Support = Literal["single", "double"]
+SUPPORTS: tuple[str, ...] = get_args(Support)
 
 
 class BipedData:
@@ -152,6 +162,7 @@ class Biped:
         # Disc-centre rolling constraint on the floating model (x_c - R theta, z_c): constant.
         self._rolling_jacobian = np.array([[1.0, 0.0, -R, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0, 0.0, 0.0]])
         self._zeros2 = np.zeros(2)
+        self._zeros6 = np.zeros(6)
         #: Sliding embedding d q_float / d (s, q_rel) (6 x 5): the slip s moves the disc centre along x.
         self.sliding_embedding = np.hstack((np.eye(6)[:, :1], E))
 
@@ -313,6 +324,51 @@ class Biped:
         tau[2:] = T
         return pin.forwardDynamics(self.model, data.pin, q_float, v_float, tau, self._rolling_jacobian, self._zeros2)
 
+    def swing_rolling_constraint(self, data: BipedData, q_float: np.ndarray, v_float: np.ndarray
+                                 ) -> tuple[np.ndarray, np.ndarray]:
+        """The swing foot rolling on the ground as a constraint on the floating model (hot path, no checks).
+
+        The swing disc's centre holds its height and rolls: ``g = (x_c - R phi, z_c - R)`` is constant, phi the
+        swing shank's pitch (rad). Its Jacobian (2 x 6) is also the velocity of the disc's lowest material point
+        (x, z); its drift ``J' v`` (2,) is the centre's acceleration at zero joint acceleration (m/s^2), not the
+        material point's (which accelerates at R w^2 toward the centre, see :meth:`stance_dynamics`).
+
+        Returns:
+            (J (2, 6), drift (2,)).
+        """
+        model, d, frame, R = self.model, data.pin, self._swing_frame, self.foot_radius
+        pin.forwardKinematics(model, d, q_float, v_float, self._zeros6)
+        drift = pin.getFrameClassicalAcceleration(model, d, frame, pin.LOCAL_WORLD_ALIGNED)
+        J = pin.computeFrameJacobian(model, d, q_float, frame, pin.LOCAL_WORLD_ALIGNED)
+        jacobian = np.vstack((J[0] - R * J[4], J[2]))
+        return jacobian, np.array((drift.linear[0] - R * drift.angular[1], drift.linear[2]))
+
+    def double_support_dynamics(self, data: BipedData, q_float: np.ndarray, v_float: np.ndarray, T: np.ndarray
+                                ) -> StanceDynamics:
+        """Both feet rolling: accelerations and both contact forces under five torques (hot path, no checks).
+
+        The chain is closed through the ground: the stance disc rolls as in :meth:`stance_dynamics` and the swing
+        disc as in :meth:`swing_rolling_constraint`, four constraint rows on the floating model in one KKT solve
+        (Pinocchio's ``forwardDynamics``), 2 degrees of freedom left.
+
+        Args:
+            data: the caller's workspace (:meth:`create_data`).
+            q_float, v_float: a floating state with both feet on the ground (velocity consistent with both).
+            T: (5,) N m: ankle, stance knee, hip, swing knee, and the swing foot's ankle torque (the ground's on the
+                swing shank, about +y: the push-off of a trailing foot), which enters every relative coordinate
+                (the swing shank's pitch is their sum).
+
+        Returns:
+            acceleration (6,) and ``contact_force`` (4,): (F_t, F_n) at the stance foot, then at the swing foot, N.
+        """
+        J_swing, drift = self.swing_rolling_constraint(data, q_float, v_float)
+        J = np.vstack((self._rolling_jacobian, J_swing))
+        gamma = np.concatenate((self._zeros2, drift))
+        tau = data.tau
+        tau[2:] = T[:4] + T[4]
+        a = pin.forwardDynamics(self.model, data.pin, q_float, v_float, tau, J, gamma)
+        return StanceDynamics(a, data.pin.lambda_c.copy())
+
     def sliding_dynamics(self, data: BipedData, q_rel: np.ndarray, v_rel: np.ndarray, slip_rate: float,
                          T: np.ndarray, sigma: float) -> tuple[np.ndarray, float, np.ndarray]:
         """The stance dynamics while the foot slides: only the contact height is held (hot path, no checks).
@@ -453,24 +509,39 @@ class Biped:
 
     # ------------------------------------------------------------------ impact
     def impact(self, q: np.ndarray, v: np.ndarray, coords: Coordinates = "absolute", *,
-               friction: FrictionCone | None = None, slip_rate: float = 0.0) -> ImpactResult:
+               friction: FrictionCone | None = None, slip_rate: float = 0.0, into: Support = "single"
+               ) -> ImpactResult:
         """Swing-foot strike (paper eq. 4) followed by the relabeling (eq. 5).
 
         Args:
             friction: the floor's cone: the strike sticks if its impulse fits, else the new stance foot slides
                 through it (:func:`kneewalker.walker.impact.solve_impact_in_cone`); None: it always sticks.
             slip_rate: m/s, the stance foot's slip rate before the strike (0 while it rolls).
+            into: "single": the old stance foot leaves the ground with no impulse (the paper's strike);
+                "double": the KKT holds both feet, the walk goes on in double support (the old stance foot,
+                now the trailing one, keeps rolling; its impulse is ``trailing_impulse``, consistent while its
+                normal part is >= 0). Double support is modelled on a floor without friction limits only.
 
         Returns the post-impact relabeled state in ``coords``, the impulse,
         the kinetic energy lost and the old stance foot's lift-off velocity; after a sliding strike, the new
         stance foot's slip rate.
         """
         validate.coords(coords)
+        validate.choice("into", into, SUPPORTS)
+        if into == "double" and (friction is not None or slip_rate != 0.0):
+            raise InvalidArgumentError("an impact into double support holds both feet: it needs a floor without "
+                                       "friction limits (friction=None) and a rolling stance foot (slip_rate=0)")
         q_rel, v_rel = self._rel(q, coords), self._rel_v(v, coords)
         qf, vf = self.to_floating(q_rel, v_rel)
         vf[0] += validate.finite("slip_rate", slip_rate)
         J_swing = self.foot_point_jacobian(qf, swing=True)
-        if friction is None:
+        trailing = None
+        if into == "double":
+            both = np.vstack((J_swing, self.foot_point_jacobian(qf, swing=False)))
+            kkt = solve_impact(self.model, self._work.pin, qf, vf, both)
+            trailing = (float(kkt.impulse[2]), float(kkt.impulse[3]))
+            kkt = KKTImpact(kkt.v_after, kkt.impulse[:2].copy(), kkt.energy_lost)
+        elif friction is None:
             kkt = solve_impact(self.model, self._work.pin, qf, vf, J_swing)
         else:
             kkt = solve_impact_in_cone(self.model, self._work.pin, qf, vf, J_swing, friction.static, friction.kinetic)
@@ -483,7 +554,8 @@ class Biped:
         if coords == "relative":
             q_new, v_new = coordinates.to_relative(q_new, v_new)
         _finite("impact", q_new, v_new, kkt.impulse, liftoff)
-        return ImpactResult(q_new, v_new, kkt.impulse, kkt.energy_lost, liftoff, x_shift, kkt.sliding, slip_after)
+        return ImpactResult(q_new, v_new, kkt.impulse, kkt.energy_lost, liftoff, x_shift, kkt.sliding, slip_after,
+                            trailing)
 
     def relabel(self, q: np.ndarray, v: np.ndarray, coords: Coordinates = "absolute") -> tuple[np.ndarray, np.ndarray]:
         """Swap the legs' roles (paper eq. 5); angles kept on the reference branch."""

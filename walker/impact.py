@@ -35,6 +35,9 @@ class ImpactResult:
             just after impact, m/s (z >= 0 for a consistent impact).
         x_shift: m, how far the step-frame origin moves forward, so that
             positions after the impact continue those before it.
+        sliding, slip_rate: whether the new stance foot slides out of the strike, and at what rate (m/s).
+        trailing_impulse: after a strike into double support, the (tangential, normal) impulse on the old stance
+            foot, which stays on the ground (N s); None after a strike that lifts it.
     """
 
     q: np.ndarray
@@ -45,6 +48,7 @@ class ImpactResult:
     x_shift: float
     sliding: bool = False
     slip_rate: float = 0.0
+    trailing_impulse: tuple[float, float] | None = None
 
 
 @dataclass(frozen=True)

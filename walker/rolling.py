@@ -83,6 +83,37 @@ class RollingSymbolic:
         solution = ca.solve(ca.horzcat(*columns, force), rhs)
         return solution[1:5], solution[0], solution[5]
 
+    def swing_rolling_constraint(self, q):
+        """``g(q) = (x_c - R phi, z_c - R)`` of the swing disc (m): constant while the swing foot rolls on the ground
+        (phi, rad, the swing shank's pitch: the sum of the relative coordinates)."""
+        _, centre = self.sym.frame_placement(self.position(q), self.swing_frame)
+        return ca.vertcat(centre[0] - self.R * ca.sum1(q), centre[2] - self.R)
+
+    def double_support_dynamics(self, q, v, T, inertias):
+        """Both feet rolling (:meth:`kneewalker.walker.Biped.double_support_dynamics` in CasADi).
+
+        The stance dynamics ``M_r a + h_r = T_r + J' lambda`` (mass-matrix columns by RNEA, as
+        :meth:`forward_dynamics`) with the swing disc's constraint ``J a + J' v = 0``, ``J = dg/dq``
+        (:meth:`swing_rolling_constraint`), solved together. T: (5,) N m, the fifth the swing foot's ankle torque.
+
+        Returns:
+            (q_rel'' (4,), contact forces (4,): (F_t, F_n) at the stance foot, then at the swing foot, N).
+        """
+        inertias = self.structural(inertias)
+        qf, vf = self.floating(q, v)
+        zero = ca.SX.zeros(6)
+        h = self.E.T @ self.sym.inverse_dynamics(qf, vf, zero, inertias)
+        columns = [self.E.T @ self.sym.inverse_dynamics(qf, zero, self.E[:, k], inertias, gravity=False)
+                   for k in range(4)]
+        J = ca.jacobian(self.swing_rolling_constraint(q), q)
+        drift = ca.jacobian(J @ v, q) @ v
+        kkt = ca.blockcat([[ca.horzcat(*columns), -J.T], [J, ca.SX.zeros(2, 2)]])
+        generalized = T[:4] + T[4]
+        solution = ca.solve(kkt, ca.vertcat(generalized - h, -drift))
+        a, swing = solution[:4], solution[4:]
+        stance = self.sym.inverse_dynamics(qf, vf, self.E @ a, inertias)[0:2] - swing
+        return a, ca.vertcat(stance, swing)
+
     def kinematics(self, q):
         """(swing-foot height, swing-foot lead over the stance-foot centre, hip height), m."""
         qf = self.position(q)
