@@ -1,4 +1,4 @@
-"""The closed loop as compiled code: controller, zero-order hold and RK4 of the rolling stance, per control period.
+"""The closed loop as compiled code: controller, zero-order hold and RK4 of the stance's domain, per control period.
 
 Built from the project's CasADi transcription of the Pinocchio model
 (:mod:`kneewalker.walker.symbolic`), for a plant and a controller's model of
@@ -13,7 +13,8 @@ Functions (relative state ``x = (q, v)`` of :mod:`kneewalker.walker.biped`):
 
 * ``chunk``: ``N`` control periods in a row (``mapaccum``): per period the
   law's torque from the absolute state, clipped to the limits and held while
-  ``substeps`` RK4 steps integrate the plant; out come the states, torques,
+  ``substeps`` RK4 steps of the rolling domain (:mod:`kneewalker.walker.domains`, the numpy path's step,
+  :func:`kneewalker.walker.rk4.rk4_step`) integrate the plant; out come the states, torques,
   contact forces at the period starts, the desired angles and the step
   kinematics after each period;
 * ``advance``: the plant alone over h seconds with a held torque (to locate
@@ -50,7 +51,9 @@ import numpy as np
 from kneewalker.walker import native
 from kneewalker.walker.biped import Biped
 from kneewalker.walker.coordinates import A_INV, A_MATRIX, OFFSET
+from kneewalker.walker.domains import ROLLING, ContactDomain, SlidingSupport
 from kneewalker.walker.fingerprint import LRUCache, body_fingerprint
+from kneewalker.walker.rk4 import rk4_step
 from kneewalker.walker.rolling import RollingSymbolic
 from kneewalker.walker.symbolic import SymbolicModel, inertia_vector
 
@@ -133,7 +136,7 @@ def build_functions(plant: Biped, model: Biped, law, substeps: int, friction: bo
     accel = ca.Function("accel", [qs, vs, T_in, p_plant], [rolling.forward_dynamics(qs, vs, T_in, p_plant)])
 
     def rk4(state, torque, step):
-        return rolling_rk4(accel, state, torque, step, substeps, p_plant)
+        return domain_rk4(ROLLING, rolling, state, torque, step, substeps, p_plant)
 
     a_start = accel(q, v, T, p_plant)
     _, contact = rolling.inverse_dynamics(q, v, a_start, p_plant)
@@ -163,7 +166,7 @@ def build_functions(plant: Biped, model: Biped, law, substeps: int, friction: bo
     slide = ca.Function("slide", [qs, vs, sd_in, T_in, sigma, p_plant], [a_s, sdd_s, fn_s])
 
     def slide_rk4(state, torque, step, sg):
-        return sliding_rk4(slide, state, torque, step, sg, substeps, p_plant)
+        return domain_rk4(SlidingSupport(sg), rolling, state, torque, step, substeps, p_plant)
 
     law_f = ca.Function("law", [x, z, t, elapsed, limits, coeffs, step_time, p_law, p_model], [T, z_next, qd, clipped])
     y = ca.SX.sym("y", 11)
@@ -186,41 +189,17 @@ def build_functions(plant: Biped, model: Biped, law, substeps: int, friction: bo
     }
 
 
-def rolling_rk4(accel: ca.Function, state, torque, step, substeps: int, p_plant):
-    """``substeps`` classical RK4 steps of the rolling stance over ``step`` s, torque held (CasADi expressions).
+def domain_rk4(domain: ContactDomain, rolling: RollingSymbolic, state, torque, step, substeps: int, p_plant):
+    """``substeps`` classical RK4 steps of a domain over ``step`` s, torque held (CasADi expressions).
 
-    ``accel(q, v, T, p_plant)`` gives the relative accelerations; ``state`` is the relative ``(q, v)`` (8,).
-    """
-    for _ in range(substeps):
-        hh = step / substeps
-        qq, vv = state[:4], state[4:]
-        a1 = accel(qq, vv, torque, p_plant)
-        a2 = accel(qq + 0.5 * hh * vv, vv + 0.5 * hh * a1, torque, p_plant)
-        v2 = vv + 0.5 * hh * a1
-        a3 = accel(qq + 0.5 * hh * v2, vv + 0.5 * hh * a2, torque, p_plant)
-        v3 = vv + 0.5 * hh * a2
-        a4 = accel(qq + hh * v3, vv + hh * a3, torque, p_plant)
-        v4 = vv + hh * a3
-        state = ca.vertcat(qq + hh / 6.0 * (vv + 2.0 * (v2 + v3) + v4), vv + hh / 6.0 * (a1 + 2.0 * (a2 + a3) + a4))
-    return state
-
-
-def sliding_rk4(slide: ca.Function, state, torque, step, sigma, substeps: int, p_plant):
-    """``substeps`` RK4 steps of the sliding stance on ``(q, v, s, s', w)`` (11,), friction ``F_t = sigma F_n``.
-
-    ``slide(q, v, s', T, sigma, p_plant)`` gives ``(q'', s'', F_n)``; w integrates the power friction takes.
+    The rates are the domain's own (:meth:`kneewalker.walker.domains.ContactDomain.symbolic_rates`) on its
+    relative state, and the step is the numpy path's (:func:`kneewalker.walker.rk4.rk4_step`).
     """
     def rate(y):
-        a, sdd, fn = slide(y[:4], y[4:8], y[9], torque, sigma, p_plant)
-        return ca.vertcat(y[4:8], a, y[9], sdd, -sigma * fn * y[9])
+        return domain.symbolic_rates(rolling, y, torque, p_plant)
 
     for _ in range(substeps):
-        hh = step / substeps
-        k1 = rate(state)
-        k2 = rate(state + 0.5 * hh * k1)
-        k3 = rate(state + 0.5 * hh * k2)
-        k4 = rate(state + hh * k3)
-        state = state + hh / 6.0 * (k1 + 2.0 * (k2 + k3) + k4)
+        state = rk4_step(rate, state, step / substeps)
     return state
 
 
@@ -241,9 +220,9 @@ def plant_functions(plant: Biped, substeps: int) -> dict[str, ca.Function]:
     contact = rolling.inverse_dynamics(x[:4], x[4:], accel(x[:4], x[4:], T, p), p)[1]
     _, sdd, fn = slide(y[:4], y[4:8], y[9], T, sigma, p)
     return {
-        "advance": ca.Function("advance", [x, T, h, p], [rolling_rk4(accel, x, T, h, substeps, p)]),
+        "advance": ca.Function("advance", [x, T, h, p], [domain_rk4(ROLLING, rolling, x, T, h, substeps, p)]),
         "slide_advance": ca.Function("slide_advance", [y, T, h, sigma, p],
-                                     [sliding_rk4(slide, y, T, h, sigma, substeps, p)]),
+                                     [domain_rk4(SlidingSupport(sigma), rolling, y, T, h, substeps, p)]),
         "contact": ca.Function("contact", [x, T, p], [contact]),
         "slide_contact": ca.Function("slide_contact", [y, T, sigma, p], [ca.vertcat(sigma * fn, fn, sdd)]),
     }
@@ -435,6 +414,8 @@ def _cached(recipe: str) -> dict[str, NativeFunction] | None:
 
 #: What generates the code: a change to any of these sources makes new recipes (and new libraries).
 _SOURCES = hashlib.sha256(b"".join(Path(m.__file__).read_bytes() for m in (
-    sys.modules[__name__], sys.modules[SymbolicModel.__module__], sys.modules[RollingSymbolic.__module__]))).hexdigest()
+    sys.modules[__name__], sys.modules[SymbolicModel.__module__], sys.modules[RollingSymbolic.__module__],
+    sys.modules[type(ROLLING).__module__], sys.modules[SlidingSupport.__module__],
+    sys.modules[rk4_step.__module__]))).hexdigest()
 
 
