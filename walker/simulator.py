@@ -23,7 +23,6 @@ from __future__ import annotations
 import functools
 import math
 import time
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal, Protocol, get_args, runtime_checkable
@@ -41,6 +40,7 @@ from kneewalker.walker.friction import FrictionCone, slide_direction
 from kneewalker.walker.impact import relabel_torques
 from kneewalker.walker.integrator import PlantIntegrator
 from kneewalker.walker.result import Failure, ImpactEvent, SimResult, SlideEvent
+from kneewalker.walker.roots import illinois
 
 
 @runtime_checkable
@@ -134,28 +134,6 @@ def require_same_body(fingerprint: str, biped: Biped, what: str) -> None:
                                 f"({body_fingerprint(biped)[:12]}): plan a gait for this walker (kneewalker gait "
                                 f"--urdf {biped.urdf_path.name}), or, from Python, track it anyway with "
                                 "Simulator(..., allow_other_body=True)")
-
-
-def _illinois(f: Callable[[float], float], a: float, b: float, fa: float, fb: float, tol: float) -> float:
-    """Root of f in [a, b] (fa > 0 >= fb) by the Illinois variant of regula falsi."""
-    side = 0
-    c = b
-    for _ in range(100):
-        c = (a * fb - b * fa) / (fb - fa)
-        fc = f(c)
-        if fc > 0:
-            a, fa = c, fc
-            if side == -1:
-                fb *= 0.5
-            side = -1
-        else:
-            b, fb = c, fc
-            if side == 1:
-                fa *= 0.5
-            side = 1
-        if b - a < tol or fc == 0.0:
-            break
-    return c
 
 
 #: s, how far into a slide its consistency is judged (when a slide begins): the sign of the slip rate after it
@@ -503,14 +481,14 @@ class Simulator:
                 return cone.static * float(contact[1]) - abs(float(contact[0]))
 
             end = p.end_contact[:, k]
-            return _illinois(inside, 0.0, dt, inside(0.0), cone.static * float(end[1]) - abs(float(end[0])), 1e-13)
+            return illinois(inside, 0.0, dt, inside(0.0), cone.static * float(end[1]) - abs(float(end[0])), 1e-13)
 
         direction = run.direction
         if x[9] != 0.0:
             def slipping(s: float) -> float:
                 return direction * float(stepper.advance(x, T, s)[9])
 
-            return _illinois(slipping, 0.0, dt, direction * float(x[9]), direction * float(p.X[9, k]), 1e-13)
+            return illinois(slipping, 0.0, dt, direction * float(x[9]), direction * float(p.X[9, k]), 1e-13)
 
         # A slide that starts here, from rest: its slip rate's root at 0 is not the stick. The mean slip
         # acceleration since the start, s'(s) / s, is positive until the foot stops. Its limit at 0, s'', is 0 to
@@ -523,7 +501,7 @@ class Simulator:
         start = mean_acceleration(opening)
         if not start > 0.0:
             return opening
-        return _illinois(mean_acceleration, opening, dt, start, direction * float(p.X[9, k]) / dt, 1e-13)
+        return illinois(mean_acceleration, opening, dt, start, direction * float(p.X[9, k]) / dt, 1e-13)
 
     def _held_period(self, run: _Run, stepper, x: np.ndarray, ref_q) -> _Periods:
         """The rest of a control period after a switch: the torque held to the tick, scanned as a period."""
@@ -579,7 +557,7 @@ class Simulator:
         def height_at(s: float) -> float:
             return stepper.kinematics(stepper.advance(x, T, s)[:4]).swing_height
 
-        return _illinois(height_at, 0.0, dt, height, h_next, 1e-13)
+        return illinois(height_at, 0.0, dt, height, h_next, 1e-13)
 
     def _touchdown(self, run: _Run, stepper, x: np.ndarray, T: np.ndarray, s_hit: float) -> np.ndarray:
         """Apply the impact map at the located touchdown ``s_hit`` into the period and start the next step.
