@@ -10,11 +10,15 @@ the foot rolls, else the signed kinetic coefficient of the slide (``F_t = sigma 
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from kneewalker.walker.biped import Biped
 from kneewalker.walker.domains import ROLLING, ContactDomain, SlidingSupport
+from kneewalker.walker.errors import InvalidArgumentError
 from kneewalker.walker.rk4 import rk4_step
+from kneewalker.walker.roots import illinois
 
 
 class PlantIntegrator:
@@ -65,6 +69,25 @@ class PlantIntegrator:
     def forces(self, domain: ContactDomain, x: np.ndarray, T: np.ndarray) -> np.ndarray:
         """The contact forces (F_t, F_n per foot on the ground, N) in ``domain`` at state x under T."""
         return domain.forces(self.plant, self.data, x, T)
+
+    def locate(self, domain: ContactDomain, x: np.ndarray, T: np.ndarray, h: float,
+               value: Callable[[np.ndarray], float], tol: float = 1e-13) -> tuple[float, np.ndarray]:
+        """Where a guard's value crosses 0 inside a run of h s from x under T held, on the same RK4 map.
+
+        Args:
+            value: the guard's value at a relative state (e.g. the trailing foot's normal force, N), > 0 at x and
+                <= 0 after h s (InvalidArgumentError otherwise: nothing is bracketed).
+            tol: s, the bracket's width at the end.
+
+        Returns:
+            (s, the state after s s): s in (0, h], the first crossing's time to ``tol`` when the value crosses once.
+        """
+        start, end = value(x), value(self.run(domain, x, T, h))
+        if not (start > 0.0 >= end):
+            raise InvalidArgumentError(f"no crossing to locate in the {domain.name} domain over {h} s: the guard's "
+                                       f"value goes from {start} to {end}")
+        s = illinois(lambda s: value(self.run(domain, x, T, s)), 0.0, h, start, end, tol)
+        return s, self.run(domain, x, T, s)
 
     # ------------------------------------------------------------------ the simulator's single support
     @staticmethod

@@ -21,6 +21,7 @@ from typing import Any, ClassVar, Literal
 import numpy as np
 
 from kneewalker.walker.biped import Biped, BipedData
+from kneewalker.walker.errors import InvalidArgumentError
 
 #: What ends a domain: the swing foot reaching the ground, a foot's normal force reaching 0, the reaction leaving
 #: the friction cone, a sliding foot's slip rate crossing 0, the planned end of a double support.
@@ -86,6 +87,14 @@ class ContactDomain(ABC):
     @abstractmethod
     def forces(self, plant: Biped, data: BipedData, x: np.ndarray, T: np.ndarray) -> np.ndarray:
         """(F_t, F_n) in N of each foot in :attr:`feet`, at the relative state x under T, one after the other."""
+
+    def normal_force(self, forces: np.ndarray, foot: str) -> float:
+        """The normal force (N) on ``foot`` ("stance" or "swing") out of :meth:`forces`' vector: a lift-off guard's
+        value (InvalidArgumentError for a foot not on the ground in this domain)."""
+        if foot not in self.feet:
+            raise InvalidArgumentError(f"the {self.name} domain has no {foot!r} foot on the ground "
+                                       f"(it has {', '.join(self.feet)})")
+        return float(forces[2 * self.feet.index(foot) + 1])
 
     # ------------------------------------------------------------------ CasADi
     @abstractmethod
