@@ -437,7 +437,7 @@ def build_gait_nlp(biped: Biped, options: GaitOptions, initial_guess: Gait | Non
         if initial_guess is None:
             q, v, a, u = initial_guess_arrays(biped, options, times)
         else:
-            q, v, a, u = _resample(biped, initial_guess, times * (initial_guess.step_time / Tf))
+            q, v, a, u = resample_gait(biped, initial_guess, times * (initial_guess.step_time / Tf))
         previous = None if initial_guess is None else initial_guess.virtual_constraints
         if degree is None:
             alpha0 = np.zeros(0)
@@ -578,7 +578,7 @@ def _alpha_guess(q_rel: np.ndarray, v_rel: np.ndarray, weights: np.ndarray, degr
     return alpha.ravel(order="F")
 
 
-def _resample(biped: Biped, gait: Gait, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def resample_gait(biped: Biped, gait: Gait, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Relative q, v, a and T of a previous gait's grid at ``times`` (s of that gait) (:meth:`Gait.interpolate`);
     a from the walker's dynamics, so each node starts consistent."""
     q_abs, v_abs, T = gait.interpolate(times)
@@ -618,6 +618,18 @@ STARTS: dict[str, dict] = {
 }
 
 
+def ipopt_options(derivatives: dict, *, start: Start = "cold", max_iter: int = 500, tol: float = 1e-8,
+                  print_level: int = 0) -> dict:
+    """The planners' IPOPT settings (MUMPS, exact derivatives ``derivatives`` of a separable NLP, how the solve
+    starts: :data:`STARTS`)."""
+    if start not in STARTS:
+        raise InvalidArgumentError(f"start must be one of {', '.join(STARTS)}, got {start!r}")
+    return {"ipopt.max_iter": max_iter, "ipopt.tol": tol, "ipopt.print_level": print_level, "print_time": False,
+            "ipopt.sb": "yes", "ipopt.constr_viol_tol": 1e-9, "ipopt.linear_solver": "mumps",
+            # MUMPS' own row/column scaling: the same iterations without it, 12-16% less time per solve here.
+            "ipopt.mumps_permuting_scaling": 0, "ipopt.mumps_scaling": 0, **derivatives, **STARTS[start]}
+
+
 def make_solver(nlp: GaitNLP, *, start: Start = "cold", max_iter: int = 500, tol: float = 1e-8,
                 print_level: int = 0) -> ca.Function:
     """The IPOPT solver (exact CasADi derivatives, MUMPS) of a built gait NLP.
@@ -629,13 +641,7 @@ def make_solver(nlp: GaitNLP, *, start: Start = "cold", max_iter: int = 500, tol
         start: "cold", or a restart from a previous solution (see :data:`STARTS`): "continuation"
             (a neighbouring problem's solution) or "refinement" (the same problem's, on another mesh).
     """
-    opts = {"ipopt.max_iter": max_iter, "ipopt.tol": tol, "ipopt.print_level": print_level, "print_time": False,
-            "ipopt.sb": "yes", "ipopt.constr_viol_tol": 1e-9, "ipopt.linear_solver": "mumps",
-            # MUMPS' own row/column scaling: the same iterations without it, 12-16% less time per solve here.
-            "ipopt.mumps_permuting_scaling": 0, "ipopt.mumps_scaling": 0, **nlp.derivatives}
-    if start not in STARTS:
-        raise InvalidArgumentError(f"start must be one of {', '.join(STARTS)}, got {start!r}")
-    opts.update(STARTS[start])
+    opts = ipopt_options(nlp.derivatives, start=start, max_iter=max_iter, tol=tol, print_level=print_level)
     if nlp.options.virtual_constraint_degree is not None:
         # The constrained problem starts far from feasible (from a gait without the constraints):
         # IPOPT's adaptive barrier update took 84 iterations over its passes instead of 95 here.

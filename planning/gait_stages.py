@@ -47,6 +47,14 @@ KNOT_SIZE = 4 * NQ
 MID_SIZE = 2 * NQ
 #: Variables of the boundary piece: q, v at the first knot, q, v at the last, v_plus (6) and F (2).
 BOUNDARY_SIZE = 4 * NQ + 8
+#: A double-support node's "u": the 5 torques (the fifth the trailing foot's ankle) and the trailing foot's force
+#: (F_t, F_n), N.
+DOUBLE_SUPPORT_NU = 7
+DOUBLE_SUPPORT_KNOT_SIZE = 3 * NQ + DOUBLE_SUPPORT_NU
+DOUBLE_SUPPORT_MID_SIZE = NQ + DOUBLE_SUPPORT_NU
+#: Variables of the two-domain boundary: q, v at the double support's first and last knots and the single
+#: support's first and last, v_plus (6) and the strike's impulses on both feet (4).
+TWO_DOMAIN_BOUNDARY_SIZE = 8 * NQ + 10
 
 
 def hip_phase_weights(biped: Biped) -> np.ndarray:
@@ -127,6 +135,25 @@ def _knot_bounds(c: BoundsContext) -> Bounds:
     return dict(_CONTACT_BOUNDS)
 
 
+def _double_support_knot_bounds(c: BoundsContext) -> Bounds:
+    return {**_CONTACT_BOUNDS, "trailing foot pushed": (0.0, np.inf)}
+
+
+def _double_support_segment_bounds(c: BoundsContext) -> Bounds:
+    r = c.options.joint_ranges
+    (knee_lo, knee_hi), (hip_lo, hip_hi) = r.knee_flexion, r.thigh_angle
+    return {**_double_support_knot_bounds(c),
+            "joint ranges (midpoints)": ([knee_lo, knee_lo, hip_lo], [knee_hi, knee_hi, hip_hi])}
+
+
+def _trailing_contact_bounds(c: BoundsContext) -> Bounds:
+    return {"trailing foot on the ground": (0.0, 0.0), "trailing foot rolls": (0.0, 0.0)}
+
+
+def _two_domain_boundary_bounds(c: BoundsContext) -> Bounds:
+    return {**_boundary_bounds(c), "lift-off (state continuous)": (0.0, 0.0)}
+
+
 def _clearance_bounds(c: BoundsContext) -> Bounds:
     r = c.options.joint_ranges
     return {"swing foot clearance": (clearance_profile(r.min_clearance, c.knot_fractions[1:-1])[:, None],
@@ -166,6 +193,11 @@ def _human_deviation(q, s, targets: HumanTargets):
 
 def _split(z):
     return z[0:NQ], z[NQ:2 * NQ], z[2 * NQ:3 * NQ], z[3 * NQ:4 * NQ]
+
+
+def _split_double_support(z):
+    """q, v, a, the 5 torques and the trailing foot's force of a double-support knot."""
+    return z[0:NQ], z[NQ:2 * NQ], z[2 * NQ:3 * NQ], z[3 * NQ:3 * NQ + 5], z[3 * NQ + 5:3 * NQ + 7]
 
 
 class GaitStages:
@@ -301,6 +333,105 @@ class GaitStages:
                     ("swing foot arrives downward", sw.swing_foot_velocity(qN, vN)[1])]
             return StageFunctions.of("boundary", w, ca.SX.sym("p", 0), 0, rows)
         return GaitStage("boundary", self._get(("boundary",), build), _boundary_bounds)
+
+    # ------------------------------------------------------------------ two domains: double, then single support
+    def _double_support_rows(self, q, v, a, u, lam, friction: float | None) -> list[tuple[str, ca.SX]]:
+        """Both feet rolling: the dynamics and the trailing foot's rolling (acceleration level), both feet pushed,
+        both inside the cone."""
+        r = self.symbolic.double_support_node(q, v, a, u, lam)
+        rows = [("collocation + dynamics", r[:6]), ("stance foot pushed", r[7]), ("trailing foot pushed", lam[1])]
+        if friction is not None:
+            rows.append(("friction cone", ca.vertcat(friction * r[7] - r[6], friction * r[7] + r[6],
+                                                     friction * lam[1] - lam[0], friction * lam[1] + lam[0])))
+        return rows
+
+    def double_support_segment(self, method: Method, smoothness_weight: float, friction: float | None
+                               ) -> GaitStage:
+        """One collocation segment of double support: its defects, its midpoint's rows (Hermite-Simpson) and its
+        share of the torque cost (all 5 torques).
+
+        Variables: first knot, last knot (q, v, a, 5 torques, trailing force), and the midpoint's (a, torques,
+        force). Parameters as :meth:`segment`'s: the width as a fraction of the step, the step time (s),
+        1 / (segments of the step).
+        """
+        key = ("double support segment", method, smoothness_weight, friction)
+        functions = self._get(key, lambda: self._double_support_segment(method, smoothness_weight, friction))
+        return GaitStage("double_support_segment", functions, _double_support_segment_bounds)
+
+    def _double_support_segment(self, method, smoothness_weight, friction) -> StageFunctions:
+        hs = method == "hermite-simpson"
+        K = DOUBLE_SUPPORT_KNOT_SIZE
+        w = ca.SX.sym("w", 2 * K + (DOUBLE_SUPPORT_MID_SIZE if hs else 0))
+        p = ca.SX.sym("p", 3)
+        fraction, step_time, per_segment = p[0], p[1], p[2]
+        q0, v0, a0, u0, f0 = _split_double_support(w[:K])
+        q1, v1, a1, u1, f1 = _split_double_support(w[K:2 * K])
+        h = step_time * fraction
+        scale = TORQUE_SCALE**2
+        rate_weight = smoothness_weight * (RATE_TIME / step_time) ** 2 * per_segment / scale
+        if hs:
+            am, um, fm = w[2 * K:2 * K + NQ], w[2 * K + NQ:2 * K + NQ + 5], w[2 * K + NQ + 5:]
+            qm, vm = hermite_simpson_midpoint(q0, v0, a0, q1, v1, a1, h)
+            dq, dv = segment_defects(method, q0, v0, a0, q1, v1, a1, h, vm, am)
+            mid = self._double_support_rows(qm, vm, am, um, fm, friction)
+            rows = [("collocation + dynamics", ca.vertcat(dq, dv, mid[0][1])), *mid[1:],
+                    ("joint ranges (midpoints)", ca.vertcat(-qm[1], qm[3], qm[2]))]
+            torque = fraction / 6.0 * (ca.sumsqr(u0) + 4 * ca.sumsqr(um) + ca.sumsqr(u1)) / scale
+            rates = (ca.sumsqr(um - u0) + ca.sumsqr(u1 - um)) / (fraction / 2.0) ** 2
+        else:
+            dq, dv = segment_defects(method, q0, v0, a0, q1, v1, a1, h)
+            rows = [("collocation + dynamics", ca.vertcat(dq, dv))]
+            torque = fraction / 2.0 * (ca.sumsqr(u0) + ca.sumsqr(u1)) / scale
+            rates = ca.sumsqr(u1 - u0) / fraction**2
+        return StageFunctions.of("double_support_segment", w, p, torque + rate_weight * rates, rows)
+
+    def double_support_knot(self, friction: float | None) -> GaitStage:
+        """A double-support knot's dynamics, the trailing foot's rolling and both feet's forces. Variables: the
+        knot."""
+        def build():
+            w = ca.SX.sym("w", DOUBLE_SUPPORT_KNOT_SIZE)
+            return StageFunctions.of("double_support_knot", w, ca.SX.sym("p", 0), 0,
+                                     self._double_support_rows(*_split_double_support(w), friction))
+        return GaitStage("double_support_knot", self._get(("double support knot", friction), build),
+                         _double_support_knot_bounds)
+
+    def trailing_contact(self) -> GaitStage:
+        """The trailing foot on the ground and rolling, at the position and velocity levels (the acceleration
+        level is in the dynamics rows: alone it would let the discretization drift the foot off the ground).
+        Variables: a double-support knot's q, v (every knot but the first, where the strike puts it so)."""
+        def build():
+            w = ca.SX.sym("w", 2 * NQ)
+            q, v = w[:NQ], w[NQ:]
+            J, _ = self.symbolic.rolling.swing_rolling_terms(q, v)
+            rows = [("trailing foot on the ground", self.symbolic.swing_foot(q)[1]), ("trailing foot rolls", J @ v)]
+            return StageFunctions.of("trailing_contact", w, ca.SX.sym("p", 0), 0, rows)
+        return GaitStage("trailing_contact", self._get(("trailing contact",), build), _trailing_contact_bounds)
+
+    def two_domain_boundary(self) -> GaitStage:
+        """The two-domain step's switches: the strike into double support (the KKT holding both feet) and the
+        relabeling into the double support's start; the lift-off, where the state carries over into single
+        support; the touchdown conditions.
+
+        Variables: q, v at the double support's first and last knots, at the single support's first and last,
+        the post-impact floating velocity (6) and the impulses (4: the new stance foot's, then the trailing one's).
+        """
+        def build():
+            sw = self.symbolic
+            w = ca.SX.sym("w", TWO_DOMAIN_BOUNDARY_SIZE)
+            d0q, d0v, dNq, dNv, s0q, s0v, sNq, sNv = (w[NQ * k:NQ * (k + 1)] for k in range(8))
+            v_plus, F = w[8 * NQ:8 * NQ + 6], w[8 * NQ + 6:]
+            q_re, v_re = sw.relabel(sNq, v_plus)
+            foot = sw.swing_foot(sNq)
+            rows = [("impact KKT", sw.double_impact_residual(sNq, sNv, v_plus, F)),
+                    ("periodicity", ca.vertcat(d0q - q_re, d0v - v_re)),
+                    ("lift-off (state continuous)", ca.vertcat(s0q - dNq, s0v - dNv)),
+                    ("impulse pushes", ca.vertcat(F[1], F[3])),
+                    ("touchdown on ground", foot[1]),
+                    ("step length", foot[0] - sw.stance_foot_x(sNq)),
+                    ("swing foot arrives downward", sw.swing_foot_velocity(sNq, sNv)[1])]
+            return StageFunctions.of("two_domain_boundary", w, ca.SX.sym("p", 0), 0, rows)
+        return GaitStage("two_domain_boundary", self._get(("two domain boundary",), build),
+                         _two_domain_boundary_bounds)
 
     def virtual_constraints(self, degree: int, weights: np.ndarray) -> GaitStage:
         """y = 0, dy/dt = 0 and a monotonic phase at one knot.

@@ -76,6 +76,12 @@ class NormativeClass:
     moments: dict[str, tuple[np.ndarray, np.ndarray]]
 
     @property
+    def double_support_fraction(self) -> float:
+        """The share of the cycle with both feet on the ground: two double supports, each from the contralateral
+        foot strike (50%) to the ipsilateral foot-off."""
+        return 2.0 * (self.foot_off - 0.5)
+
+    @property
     def thigh(self) -> tuple[np.ndarray, np.ndarray]:
         """(mean, sd) deg of the thigh's angle from the vertical: hip flexion less the pelvis's anterior tilt (the
         walker has no pelvis), the sds combined as independent."""

@@ -37,6 +37,11 @@ class SymbolicWalker:
         energy(q, v) -> (kinetic, potential).
         impact_residual(q, v, v_plus, F) -> KKT residual (8,); zero at the impact solution.
         relabel(q, v_plus) -> (q0, v0): relabeled post-impact state (relative).
+        double_support_node(q, v, a, u, lam) -> (dynamics residual (4), swing-foot rolling at the acceleration
+            level (2), stance foot's force (2)): both feet rolling, u the 5 torques (the fifth the swing foot's
+            ankle), lam the swing foot's force (F_t, F_n), N.
+        double_impact_residual(q, v, v_plus, F) -> KKT residual (10,) of a strike into double support, F the
+            new stance foot's impulse then the old one's (N s).
     """
 
     def __init__(self, biped: Biped):
@@ -70,6 +75,7 @@ class SymbolicWalker:
         qf_free = ca.SX.sym("qf", 6)
         J_new = self._point_jacobian(qf_free, swing_id, R)
         self._J_new = ca.Function("J_new", [qf_free], [J_new])
+        self._J_old = ca.Function("J_old", [qf_free], [self._point_jacobian(qf_free, stance_id, R)])
         v_lowest = self._J_new(qf) @ vf
         self.swing_foot_velocity = ca.Function("swing_foot_velocity", [q, v], [v_lowest], ["q", "v"], ["v_point"])
 
@@ -84,6 +90,19 @@ class SymbolicWalker:
         residual = ca.vertcat(M_f @ (v_plus - vf) - Jq.T @ F, Jq @ v_plus)
         self.impact_residual = ca.Function("impact_residual", [q, v, v_plus, F], [residual],
                                            ["q", "v", "v_plus", "F"], ["r"])
+        # Double support: the swing disc rolls on the ground too (the trailing foot, after a strike into it).
+        J_sw, drift = self.rolling.swing_rolling_terms(q, v)
+        u5, lam = ca.SX.sym("u", 5), ca.SX.sym("lam", 2)
+        # The floating rows hold both feet's forces; the swing foot's point moves one for one with the base.
+        self.double_support_node = ca.Function(
+            "double_support_node", [q, v, a, u5, lam],
+            [ca.vertcat(E.T @ tau_f - (u5[:4] + u5[4]) - J_sw.T @ lam, J_sw @ a + drift, tau_f[0:2] - lam)],
+            ["q", "v", "a", "u", "lam"], ["r"])
+        F_both = ca.SX.sym("F", 4)
+        J_both = ca.vertcat(Jq, self._J_old(qf))
+        self.double_impact_residual = ca.Function(
+            "double_impact_residual", [q, v, v_plus, F_both],
+            [ca.vertcat(M_f @ (v_plus - vf) - J_both.T @ F_both, J_both @ v_plus)], ["q", "v", "v_plus", "F"], ["r"])
         q_abs = ca.DM(A_MATRIX) @ q + ca.DM(OFFSET)
         q_new_abs = ca.DM(FLIP) @ q_abs - np.pi + ca.DM(BRANCH)
         v_new_abs = ca.DM(FLIP) @ (ca.DM(A_MATRIX) @ v_plus[2:6])

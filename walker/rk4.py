@@ -29,3 +29,13 @@ def rk4_step(rate: Callable[[State], State], x: State, h, k1: State | None = Non
     k3 = rate(x + (0.5 * h) * k2)
     k4 = rate(x + h * k3)
     return x + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+
+
+def rk4_step_in_time(rate: Callable[[float, State], State], t: float, x: State, h: float) -> State:
+    """One classical RK4 step of ``x' = rate(t, x)`` from time t (s) over h (s): rates that vary within the step
+    (a torque interpolated in time). Same stages as :func:`rk4_step`, at t, t + h/2, t + h/2 and t + h."""
+    k1 = rate(t, x)
+    k2 = rate(t + 0.5 * h, x + (0.5 * h) * k1)
+    k3 = rate(t + 0.5 * h, x + (0.5 * h) * k2)
+    k4 = rate(t + h, x + h * k3)
+    return x + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)

@@ -89,6 +89,13 @@ class RollingSymbolic:
         _, centre = self.sym.frame_placement(self.position(q), self.swing_frame)
         return ca.vertcat(centre[0] - self.R * ca.sum1(q), centre[2] - self.R)
 
+    def swing_rolling_terms(self, q, v):
+        """The swing disc's rolling constraint at the velocity and acceleration levels: its Jacobian
+        ``J = dg/dq`` (2 x 4, the contact point's velocity (x, z) per relative rate) and its drift ``J' v`` (2,),
+        so that ``J a + J' v = 0`` while the swing foot rolls (:meth:`swing_rolling_constraint`)."""
+        J = ca.jacobian(self.swing_rolling_constraint(q), q)
+        return J, ca.jacobian(J @ v, q) @ v
+
     def double_support_dynamics(self, q, v, T, inertias):
         """Both feet rolling (:meth:`kneewalker.walker.Biped.double_support_dynamics` in CasADi).
 
@@ -105,8 +112,7 @@ class RollingSymbolic:
         h = self.E.T @ self.sym.inverse_dynamics(qf, vf, zero, inertias)
         columns = [self.E.T @ self.sym.inverse_dynamics(qf, zero, self.E[:, k], inertias, gravity=False)
                    for k in range(4)]
-        J = ca.jacobian(self.swing_rolling_constraint(q), q)
-        drift = ca.jacobian(J @ v, q) @ v
+        J, drift = self.swing_rolling_terms(q, v)
         kkt = ca.blockcat([[ca.horzcat(*columns), -J.T], [J, ca.SX.zeros(2, 2)]])
         generalized = T[:4] + T[4]
         solution = ca.solve(kkt, ca.vertcat(generalized - h, -drift))

@@ -38,6 +38,9 @@ MAX_URDF_BYTES = 8 * 2**20
 #: s, step time of a gait: at least 0.05 s (nothing walks faster; a shorter step leaves IPOPT searching for
 #: minutes) and at most 60 s.
 MIN_STEP_TIME, MAX_STEP_TIME = 0.05, 60.0
+#: The share of a step a two-domain gait may spend in double support (the slowest normative class spends 18% of
+#: the cycle in each of its two double supports: 36%).
+MIN_DOUBLE_SUPPORT, MAX_DOUBLE_SUPPORT = 0.02, 0.6
 #: m, step length of a gait.
 MAX_STEP_LENGTH = 10.0
 #: The human cost's weight (``GaitOptions.human_weight``, ``gait --human-weight``): about 330 times the default
