@@ -194,6 +194,8 @@ def cmd_gait(args: argparse.Namespace) -> int:
         return _gait_family(args, biped, guess)
     if args.human_weights is not None:
         return _human_tradeoff(args, biped, guess)
+    if args.double_support is not None:
+        return _two_domain_gait(args, biped, guess)
     _progress(f"optimizing: step time {args.step_time:.4g} s, step length {args.step_length:.4g} m, cost {args.cost}, "
               f"{args.method} with {args.segments} segments ...")
     from kneewalker.study.parallel import worker_pool
@@ -268,6 +270,57 @@ def cmd_gait(args: argparse.Namespace) -> int:
         print(f"kneewalker: the gait is written, but {len(warnings)} of its checks failed (see the warnings above)",
               file=sys.stderr)
         return EXIT_CHECKS_FAILED
+    return 0
+
+
+def _two_domain_gait(args: argparse.Namespace, biped, guess) -> int:
+    """``gait --double-support F``: the one-domain gait, then the step over double and single support from it."""
+    from kneewalker.planning import optimize_gait
+    from kneewalker.planning.human import froude_speed, normative_class, speed_class_of
+    from kneewalker.planning.two_domain_nlp import TwoDomainOptions, optimize_two_domain_gait
+
+    if args.cost != "torque" or args.passive_ankle or args.hzd or args.friction is not None:
+        raise InvalidArgumentError("--double-support plans with the torque cost, an ankle torque at each foot and "
+                                   "a floor without friction limits: drop --cost, --passive-ankle, --hzd and "
+                                   "--friction")
+    options = TwoDomainOptions(GaitOptions(step_time=args.step_time, step_length=args.step_length,
+                                           method=args.method, segments=args.segments),
+                               args.double_support, args.double_support_segments).validated()
+    _progress(f"optimizing the one-domain gait first (step time {args.step_time:.4g} s, step length "
+              f"{args.step_length:.4g} m) ...")
+    single = optimize_gait(biped, step_time=args.step_time, step_length=args.step_length, method=args.method,
+                           segments=args.segments, initial_guess=guess, fit=args.fit, refine=not args.no_refine,
+                           tolerance=args.tolerance)
+    _progress(f"optimizing the step over two domains: {100 * args.double_support:.0f}% of it in double support "
+              f"({args.double_support_segments} segments), then single support ({args.segments} segments) ...")
+    gait = optimize_two_domain_gait(biped, options, initial_guess=single)
+    s, c = gait.solver, gait.check(biped)
+    norm = normative_class(speed_class_of(froude_speed(gait.step_length / gait.step_time, biped)))
+    one_domain = float(np.trapezoid(np.sum(single.grid_T**2, axis=1), single.grid_t)) / single.step_time
+    print(f"solver: {s.status}, {s.iterations} iterations, {s.seconds:.2f} s (+ {s.build_seconds:.2f} s NLP build); "
+          f"{s.variables} variables, {s.constraints} constraints")
+    print(f"double support: {100 * gait.double_support_fraction:.1f}% of the cycle "
+          f"({1000 * gait.double_support.duration:.0f} ms per step); the {norm.name} class spends "
+          f"{100 * norm.double_support_fraction:.1f}%")
+    print(f"torque cost {gait.torque_cost():.4g} N^2 m^2, {gait.torque_cost() / one_domain:.2f}x the one-domain "
+          f"gait's {one_domain:.4g} (same body, step and run)")
+    peaks = gait.peak_torques()
+    print("peak torque " + ", ".join(f"{k} {v:.1f}" for k, v in peaks.items()) + " N m ("
+          + ", ".join(f"{v / biped.total_mass:.2f}" for v in peaks.values()) + " N m/kg)")
+    print("checks (numeric walker):")
+    print(f"  segment replay error         double support {c.replay_error_double:.1e} rad, single support "
+          f"{c.replay_error_single:.1e} rad (uniform meshes, not refined)")
+    print(f"  periodicity error            {c.periodicity_error:.1e} (through the numeric strike into double "
+          "support)")
+    print(f"  trailing foot in double support: up to {1000 * c.trailing_height:.3f} mm off the ground, its contact "
+          f"point up to {1000 * c.trailing_speed:.2f} mm/s; lifts off at F_n = 0")
+    print(f"  min normal force             stance {c.min_stance_force:.1f} N, trailing {c.min_trailing_force:.1f} N")
+    out = gait.save(args.output)
+    print(f"wrote {out}")
+    if args.plot:
+        from kneewalker.viz.plots import plot_two_domain_gait
+
+        print(f"wrote {plot_two_domain_gait(biped, gait, args.plot)}")
     return 0
 
 
@@ -831,6 +884,14 @@ def build_parser() -> argparse.ArgumentParser:
                       help=f"the multi-start: plan from this many starts (perturbed initial guesses on other first "
                            f"meshes), 1 to {MAX_STARTS}, and keep the best; the report lists the distinct optima "
                            f"within 1%% of its cost (default {CLI_STARTS})")
+    gait.add_argument("--double-support", type=_in_range(validate.MIN_DOUBLE_SUPPORT, validate.MAX_DOUBLE_SUPPORT),
+                      metavar="F",
+                      help="plan a step over two contact domains: double support (both feet roll, the trailing "
+                           "foot's ankle pushes off) for this fraction of the step, "
+                           f"{validate.MIN_DOUBLE_SUPPORT:g} to {validate.MAX_DOUBLE_SUPPORT:g}, then single "
+                           "support; the one-domain gait is planned first and starts it (torque cost)")
+    gait.add_argument("--double-support-segments", type=_int_in(2, validate.MAX_SEGMENTS), default=8, metavar="N",
+                      help="with --double-support, collocation segments of the double support (default 8)")
     gait.add_argument("--warm-start", type=Path, metavar="GAIT", help="start from a saved gait")
     gait.add_argument("--passive-ankle", action="store_true",
                       help="fix the ankle torque at exactly 0 (an underactuated walker's gait)")

@@ -2,7 +2,8 @@
 
 * :func:`plot_errors` / :func:`plot_torques`: one axis per joint vs time, impacts marked, limits drawn;
 * :func:`plot_simulation`: both side by side;
-* :func:`plot_gait_tile`: the gait as a stick-figure tile (paper Fig. 1);
+* :func:`plot_gait_tile`: the gait as a stick-figure tile (paper Fig. 1); :func:`plot_two_domain_gait`: a step over
+  double and single support;
 * :func:`plot_heatmap`: a robustness map (steps walked over a grid);
 * :func:`plot_verdict_matrix` / :func:`plot_figure_spread`: claims and figures over an ensemble of
   configurations.
@@ -141,6 +142,49 @@ def plot_gait_tile(biped, gait, path: str | Path, frames: int = 12) -> Path:
     ax.set_ylabel("z (m)")
     ax.set_title(f"planned gait: step {gait.step_length:.2f} m in {gait.step_time:.2f} s "
                  "(stance leg blue, swing leg orange)")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_two_domain_gait(biped, gait, path: str | Path, frames: int = 8) -> Path:
+    """A two-domain step (:class:`kneewalker.planning.two_domain_gait.TwoDomainGait`): stick figures through the step
+    with the feet on the ground marked, the torques (the push-off dashed) and both feet's normal forces, double
+    support shaded; 1200 x 900 px."""
+    ds, ss = gait.double_support, gait.single_support
+    t = np.concatenate((ds.t, ss.t))
+    q = np.vstack((ds.q, ss.q))
+    fig = Figure(figsize=(12, 9))
+    tile, torques, forces = (fig.add_subplot(3, 1, k) for k in (1, 2, 3))
+    spacing = 1.0
+    for k, time in enumerate(np.linspace(0.0, gait.step_time, frames)):
+        p = biped.points(np.array([np.interp(time, t, q[:, j]) for j in range(4)]), "relative")
+        dx = k * spacing - p["hip"][0]
+        both = time <= ds.t[-1]
+        stance = np.array([p["stance_contact"], p["stance_foot_centre"], p["stance_knee"], p["hip"]])
+        swing = np.array([p["hip"], p["swing_knee"], p["swing_foot_centre"], p["swing_foot_lowest"]])
+        tile.plot(stance[:, 0] + dx, stance[:, 1], color="tab:blue", lw=2)
+        tile.plot(swing[:, 0] + dx, swing[:, 1], color="tab:orange", lw=2)
+        tile.plot(p["stance_contact"][0] + dx, 0.0, "^", color="tab:blue", ms=8)
+        if both:
+            tile.plot(p["swing_foot_lowest"][0] + dx, 0.0, "^", color="tab:orange", ms=8)
+    tile.axhline(0.0, color="0.3", lw=1)
+    tile.set_aspect("equal")
+    tile.set_title(f"two-domain step: {gait.step_length:.2f} m in {gait.step_time:.2f} s, "
+                   f"{100 * gait.double_support_fraction:.0f}% in double support (feet on the ground marked; "
+                   "leading leg blue, trailing orange)")
+    for j, name in enumerate(JOINTS):
+        torques.plot(t, np.concatenate((ds.torque[:, j], ss.torque[:, j])), label=name)
+    torques.plot(ds.t, ds.torque[:, 4], "k--", label="push-off (trailing ankle)")
+    torques.set_ylabel("torque (N m)")
+    torques.legend(loc="best", fontsize=8, ncol=3)
+    forces.plot(ds.t, ds.forces[:, 1], color="tab:blue", label="leading foot")
+    forces.plot(ss.t, ss.forces[:, 1], color="tab:blue")
+    forces.plot(ds.t, ds.forces[:, 3], color="tab:orange", label="trailing foot")
+    forces.set_ylabel("normal force (N)")
+    forces.set_xlabel("t (s) from the strike")
+    forces.legend(loc="best", fontsize=8)
+    for ax in (torques, forces):
+        ax.axvspan(ds.t[0], ds.t[-1], color="0.9", zorder=0)
     fig.tight_layout()
     return _save(fig, path)
 
