@@ -56,6 +56,7 @@ from kneewalker.planning.gait_stages import (
     BoundsContext,
     GaitStage,
     GaitStages,
+    HumanCost,
     hip_phase_weights,
 )
 from kneewalker.planning.human import SPEED_CLASSES, froude_speed, human_targets, speed_class_of
@@ -507,7 +508,7 @@ def _phase_weights(biped: Biped, options: GaitOptions) -> np.ndarray | None:
 
 def _pieces(pieces: GaitStages, o: GaitOptions, weights: np.ndarray | None) -> dict[str, GaitStage]:
     """The stages of ``o``'s NLP by name, in assembly order."""
-    human = (human_targets(o.human_class), o.human_weight * human_weight_scale(pieces.symbolic.biped)) \
+    human = HumanCost(human_targets(o.human_class), o.human_weight * human_weight_scale(pieces.symbolic.biped)) \
         if o.cost == "human" else None
     kinds = [pieces.segment(o.method, o.cost, o.torque_weight, o.smoothness_weight, o.friction, human),
              pieces.knot(o.friction), pieces.clearance(), pieces.boundary()]

@@ -24,7 +24,7 @@ import numpy as np
 
 from kneewalker.planning.collocation import Method, hermite_simpson_midpoint, segment_defects
 from kneewalker.planning.gait import Cost
-from kneewalker.planning.human import HumanTargets
+from kneewalker.planning.human import HumanTargets, Mapping
 from kneewalker.planning.separable import StageFunctions
 from kneewalker.planning.symbolic_walker import SymbolicWalker
 from kneewalker.walker import Biped, coordinates
@@ -179,16 +179,45 @@ def _multiplier_bounds(c: BoundsContext) -> Bounds:
 HUMAN_SCALE = 0.1
 
 
-def _human_deviation(q, s, targets: HumanTargets):
-    """Mean squared deviation (in HUMAN_SCALE units) of the stance and swing legs' thigh angles and knee flexions
-    (relative q) from the class's mean curves, at step fraction ``s``: the stance leg follows the class's stance
-    (cycle 0 to foot-off), the swing leg its swing (foot-off to 1), phase-normalised."""
-    q_abs = ca.DM(A_MATRIX) @ q + ca.DM(OFFSET)
-    stance_c, swing_c = targets.foot_off * s, targets.foot_off + (1.0 - targets.foot_off) * s
-    walker = coordinates.leg_angles(q_abs)
-    wanted = tuple(HumanTargets.value(curve, c, ca.cos, ca.sin)
-                   for c in (stance_c, swing_c) for curve in (targets.thigh, targets.knee))
-    return sum((a - b) ** 2 for a, b in zip(walker, wanted, strict=True)) / (4 * HUMAN_SCALE**2)
+@dataclass(frozen=True)
+class HumanCost:
+    """The human-likeness term of a gait cost: the deviation from a class's mean curves, weighted.
+
+    Attributes:
+        targets: the class's curves (:func:`kneewalker.planning.human.human_targets`).
+        weight: the weight of the mean squared deviation (in :data:`HUMAN_SCALE` units) against the torque cost.
+        mapping: how a step maps onto the class's cycle. "phase": the one-domain step is the stance leg's whole
+            stance (cycle 0 to foot-off) and the swing leg's swing (foot-off to 1), each squeezed into the step;
+            "time": a step is half the cycle, the stance leg's 0 to 50% and the other leg's 50 to 100% (a
+            two-domain step, whose double support is the other leg's stance up to its foot-off).
+    """
+
+    targets: HumanTargets
+    weight: float
+    mapping: Mapping = "phase"
+
+    def deviation(self, q, s):
+        """Mean squared deviation (in HUMAN_SCALE units) of the stance and swing legs' thigh angles and knee
+        flexions (relative q) from the class's mean curves at step fraction ``s``."""
+        targets = self.targets
+        q_abs = ca.DM(A_MATRIX) @ q + ca.DM(OFFSET)
+        if self.mapping == "phase":
+            stance_c, swing_c = targets.foot_off * s, targets.foot_off + (1.0 - targets.foot_off) * s
+        else:
+            stance_c, swing_c = 0.5 * s, 0.5 + 0.5 * s
+        walker = coordinates.leg_angles(q_abs)
+        wanted = tuple(HumanTargets.value(curve, c, ca.cos, ca.sin)
+                       for c in (stance_c, swing_c) for curve in (targets.thigh, targets.knee))
+        return sum((a - b) ** 2 for a, b in zip(walker, wanted, strict=True)) / (4 * HUMAN_SCALE**2)
+
+    def over_segment(self, hs: bool, start, fraction, q0, qm, q1):
+        """The weighted deviation's share of a segment from step fraction ``start``, ``fraction`` wide (Simpson's
+        rule on Hermite-Simpson's knots and midpoint, as the torque cost; the trapezoid rule otherwise)."""
+        end = start + fraction
+        if hs:
+            middle = self.deviation(qm, start + fraction / 2)
+            return self.weight * fraction / 6.0 * (self.deviation(q0, start) + 4 * middle + self.deviation(q1, end))
+        return self.weight * fraction / 2.0 * (self.deviation(q0, start) + self.deviation(q1, end))
 
 
 def _split(z):
@@ -228,16 +257,16 @@ class GaitStages:
         return rows
 
     def segment(self, method: Method, cost: Cost, torque_weight: float, smoothness_weight: float,
-                friction: float | None, human: tuple[HumanTargets, float] | None = None) -> GaitStage:
+                friction: float | None, human: HumanCost | None = None) -> GaitStage:
         """One collocation segment: its defects, and for Hermite-Simpson its midpoint's dynamics,
         contact force, clearance and joint ranges; its share of the cost.
 
         Variables: first knot, last knot (and the midpoint's a, T). Parameters: the segment's width as a
         fraction of the step, the step time (s), 1 / (number of segments), and with the human cost the segment's
-        start as a fraction of the step. ``human``: the class's targets and the weight of the human cost.
+        start as a fraction of the step. ``human``: the human-likeness term of the cost, if any.
         """
         key = ("segment", method, cost, torque_weight, smoothness_weight, friction,
-               None if human is None else (human[0], float(human[1])))
+               human)
         functions = self._get(key, lambda: self._segment(method, cost, torque_weight, smoothness_weight, friction,
                                                          human))
         return GaitStage("segment", functions, _segment_bounds)
@@ -281,18 +310,7 @@ class GaitStages:
         # which no 10th-order polynomial can follow.
         objective = lagrangian + torque_weight * torque if cost == "lagrangian" else torque
         if human is not None:
-            targets, weight = human
-            start = p[3]
-
-            def deviation(q, s):
-                return _human_deviation(q, s, targets)
-
-            end = start + fraction
-            if hs:  # Simpson's rule, as the torque cost
-                objective = objective + weight * fraction / 6.0 * (
-                    deviation(q0, start) + 4 * deviation(qm, start + fraction / 2) + deviation(q1, end))
-            else:
-                objective = objective + weight * fraction / 2.0 * (deviation(q0, start) + deviation(q1, end))
+            objective = objective + human.over_segment(hs, p[3], fraction, q0, qm if hs else None, q1)
         return StageFunctions.of("segment", w, p, objective + rate_weight * rates, rows)
 
     def knot(self, friction: float | None) -> GaitStage:
@@ -345,24 +363,24 @@ class GaitStages:
                                                      friction * lam[1] - lam[0], friction * lam[1] + lam[0])))
         return rows
 
-    def double_support_segment(self, method: Method, smoothness_weight: float, friction: float | None
-                               ) -> GaitStage:
+    def double_support_segment(self, method: Method, smoothness_weight: float, friction: float | None,
+                               human: HumanCost | None = None) -> GaitStage:
         """One collocation segment of double support: its defects, its midpoint's rows (Hermite-Simpson) and its
-        share of the torque cost (all 5 torques).
+        share of the cost (the torque cost of all 5 torques, and the human-likeness term if any).
 
         Variables: first knot, last knot (q, v, a, 5 torques, trailing force), and the midpoint's (a, torques,
-        force). Parameters as :meth:`segment`'s: the width as a fraction of the step, the step time (s),
-        1 / (segments of the step).
+        force). Parameters as :meth:`segment`'s: the width as a fraction of the step, the step time (s), the
+        torque-rate penalty's weight of the segment (its width), and with ``human`` its start (step fraction).
         """
-        key = ("double support segment", method, smoothness_weight, friction)
-        functions = self._get(key, lambda: self._double_support_segment(method, smoothness_weight, friction))
+        key = ("double support segment", method, smoothness_weight, friction, human)
+        functions = self._get(key, lambda: self._double_support_segment(method, smoothness_weight, friction, human))
         return GaitStage("double_support_segment", functions, _double_support_segment_bounds)
 
-    def _double_support_segment(self, method, smoothness_weight, friction) -> StageFunctions:
+    def _double_support_segment(self, method, smoothness_weight, friction, human) -> StageFunctions:
         hs = method == "hermite-simpson"
         K = DOUBLE_SUPPORT_KNOT_SIZE
         w = ca.SX.sym("w", 2 * K + (DOUBLE_SUPPORT_MID_SIZE if hs else 0))
-        p = ca.SX.sym("p", 3)
+        p = ca.SX.sym("p", 3 if human is None else 4)
         fraction, step_time, per_segment = p[0], p[1], p[2]
         q0, v0, a0, u0, f0 = _split_double_support(w[:K])
         q1, v1, a1, u1, f1 = _split_double_support(w[K:2 * K])
@@ -383,7 +401,10 @@ class GaitStages:
             rows = [("collocation + dynamics", ca.vertcat(dq, dv))]
             torque = fraction / 2.0 * (ca.sumsqr(u0) + ca.sumsqr(u1)) / scale
             rates = ca.sumsqr(u1 - u0) / fraction**2
-        return StageFunctions.of("double_support_segment", w, p, torque + rate_weight * rates, rows)
+        objective = torque + rate_weight * rates
+        if human is not None:
+            objective = objective + human.over_segment(hs, p[3], fraction, q0, qm if hs else None, q1)
+        return StageFunctions.of("double_support_segment", w, p, objective, rows)
 
     def double_support_knot(self, friction: float | None) -> GaitStage:
         """A double-support knot's dynamics, the trailing foot's rolling and both feet's forces. Variables: the

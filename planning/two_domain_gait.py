@@ -16,8 +16,8 @@ from typing import Any
 import numpy as np
 
 from kneewalker.planning.collocation import METHODS, Method
-from kneewalker.planning.gait import REPLAY_SUBSTEPS, SolverReport
-from kneewalker.walker import Biped
+from kneewalker.planning.gait import REPLAY_SUBSTEPS, SolverReport, hermite_interpolate
+from kneewalker.walker import Biped, coordinates
 from kneewalker.walker.domains import DOUBLE_SUPPORT, ROLLING, ContactDomain, DoubleSupport, domain_class
 from kneewalker.walker.errors import DataFileError
 from kneewalker.walker.files import check_format, read_json, write_text_atomic
@@ -144,6 +144,36 @@ class TwoDomainGait:
         peaks = np.maximum(ds[:, :4].max(axis=0), ss.max(axis=0))
         return {"ankle": float(peaks[0]), "stance knee": float(peaks[1]), "hip": float(peaks[2]),
                 "swing knee": float(peaks[3]), "push-off": float(ds[:, 4].max())}
+
+    @property
+    def walking_speed(self) -> float:
+        """m/s, step length over step time."""
+        return self.step_length / self.step_time
+
+    def interpolate(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The nodes between them at ``times`` (s, clamped to the step), each time in its own domain: absolute q
+        (rad) and v (rad/s) by cubic Hermite interpolation, the chain's 4 torques (N m) linearly (the push-off is
+        in :attr:`double_support`); three (len(times), 4) arrays, as :meth:`kneewalker.planning.Gait.interpolate`."""
+        times = np.clip(np.asarray(times, float).reshape(-1), 0.0, self.step_time)
+        q, v, T = np.empty((len(times), 4)), np.empty((len(times), 4)), np.empty((len(times), 4))
+        inside = times <= self.double_support.t[-1]
+        for nodes, where in ((self.double_support, inside), (self.single_support, ~inside)):
+            if np.any(where):
+                q_abs, v_abs = coordinates.to_absolute(nodes.q, nodes.v)
+                q[where], v[where], _ = hermite_interpolate(nodes.t, q_abs, v_abs, times[where])
+                T[where] = np.column_stack([np.interp(times[where], nodes.t, nodes.torque[:, j]) for j in range(4)])
+        return q, v, T
+
+    def sample(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Absolute q, v and a at ``times`` (s) from the nodes (:meth:`interpolate`; a linearly between nodes)."""
+        q, v, _ = self.interpolate(times)
+        times = np.clip(np.asarray(times, float).reshape(-1), 0.0, self.step_time)
+        a = np.empty((len(times), 4))
+        inside = times <= self.double_support.t[-1]
+        for nodes, where in ((self.double_support, inside), (self.single_support, ~inside)):
+            a_abs = nodes.a @ coordinates.A_MATRIX.T
+            a[where] = np.column_stack([np.interp(times[where], nodes.t, a_abs[:, j]) for j in range(4)])
+        return q, v, a
 
     def check(self, biped: Biped, substeps: int = REPLAY_SUBSTEPS) -> TwoDomainChecks:
         """The numeric walker's checks of the step (:class:`TwoDomainChecks`)."""

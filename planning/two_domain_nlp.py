@@ -13,8 +13,10 @@ One step of the walker (relative coordinates, SI units) is two domains of :mod:`
 Each domain is a Hermite-Simpson (or trapezoid) collocation on its own uniform mesh, from the pieces of
 :mod:`kneewalker.planning.gait_stages` (the single-support pieces are the one-domain gait's own). A double-support
 node holds q, v, a, the 5 torques and the trailing foot's force; its rows are the constrained dynamics and the
-trailing disc's rolling at the acceleration level (the strike puts it on the ground at rest, and the rows keep it
-there to the collocation's accuracy). The cost is the torque cost of both domains (all five torques) over the step.
+trailing disc's rolling at the acceleration level, and at the position and velocity levels at every knot after the
+first (alone, the acceleration level lets the discretization drift the foot off the ground). The trailing foot lifts
+off where its normal force reaches 0. The cost is the torque cost of both domains (all five torques) over the step,
+with the human cost's time-normalised deviation from the class's curves if asked.
 """
 
 from __future__ import annotations
@@ -28,8 +30,16 @@ import pinocchio as pin
 
 from kneewalker.planning.collocation import CollocationLayout, node_times, uniform_mesh
 from kneewalker.planning.gait import Gait, SolverReport
-from kneewalker.planning.gait_nlp import GaitOptions, ipopt_options, pieces_of, resample_gait
-from kneewalker.planning.gait_stages import DOUBLE_SUPPORT_NU, NQ, BoundsContext, GaitStage
+from kneewalker.planning.gait_nlp import (
+    GaitOptions,
+    human_weight_scale,
+    ipopt_options,
+    pieces_of,
+    resample_gait,
+    with_human_class,
+)
+from kneewalker.planning.gait_stages import DOUBLE_SUPPORT_NU, NQ, BoundsContext, GaitStage, HumanCost
+from kneewalker.planning.human import human_targets
 from kneewalker.planning.optimize import GaitOptimizationError, optimize_gait
 from kneewalker.planning.reach import pose_bounds
 from kneewalker.planning.separable import Stage, assemble
@@ -46,8 +56,10 @@ class TwoDomainOptions:
 
     Attributes:
         gait: the step's options (step time and length, ranges, torque limits, friction, the single support's
-            segments and method). The cost is the torque cost; passive ankles and virtual constraints are
-            single-domain options (InvalidArgumentError here).
+            segments and method). The cost is the torque cost (of all five torques in double support) or the human
+            cost, whose deviation from the class's curves is time-normalised here (a step is half the cycle: the
+            stance leg's 0 to 50%, the other leg's 50 to 100%, its double support up to its foot-off); passive
+            ankles and virtual constraints are single-domain options (InvalidArgumentError here).
         double_support: the fraction of the step in double support (set, not free), from 0.02 to 0.6.
         double_support_segments: collocation segments of the double support.
         max_iter: IPOPT iterations at most.
@@ -68,9 +80,9 @@ class TwoDomainOptions:
                                        f"got {self.double_support!r}")
         validate.int_in("double_support_segments", self.double_support_segments, 2, validate.MAX_SEGMENTS)
         validate.int_in("max_iter", self.max_iter, 1, 100_000)
-        if self.gait.cost != "torque":
-            raise InvalidArgumentError(f"a two-domain gait is planned with the torque cost; got cost "
-                                       f"{self.gait.cost!r}")
+        if self.gait.cost not in ("torque", "human"):
+            raise InvalidArgumentError(f"a two-domain gait is planned with the torque cost or the human cost "
+                                       f"(time-normalised); got cost {self.gait.cost!r}")
         if self.gait.passive_ankle or self.gait.virtual_constraint_degree is not None:
             raise InvalidArgumentError("a two-domain gait has an ankle torque at each foot: passive_ankle and "
                                        "virtual constraints are single-support options")
@@ -158,16 +170,22 @@ def build_two_domain_nlp(biped: Biped, options: TwoDomainOptions, initial_guess:
     ss_width = ca.repmat((1.0 - fraction) / Ns, 1, Ns)
     ds_parameters = ca.vertcat(ds_width, ca.repmat(step_time, 1, Nd), ds_width)
     ss_parameters = ca.vertcat(ss_width, ca.repmat(step_time, 1, Ns), ss_width)
+    human = None
+    if g.cost == "human":  # a two-domain step is half the cycle in time: the deviation is time-normalised
+        speed_class = with_human_class(g, biped).human_class
+        human = HumanCost(human_targets(speed_class), g.human_weight * human_weight_scale(biped), "time")
+        ds_parameters = ca.vertcat(ds_parameters, fraction * ca.DM(np.arange(Nd)).T / Nd)
+        ss_parameters = ca.vertcat(ss_parameters, fraction + (1.0 - fraction) * ca.DM(np.arange(Ns)).T / Ns)
     ds_knots, ss_knots = ds.knots(), ss.knots()
     kinds: list[tuple[GaitStage, Stage, BoundsContext]] = []
     ds_context = BoundsContext(g, np.linspace(0.0, 1.0, Nd + 1))
     ss_context = BoundsContext(g, np.linspace(0.0, 1.0, Ns + 1))  # the clearance profile spans single support
     for kind, variables, parameters, context in (
-            (pieces.double_support_segment(g.method, g.smoothness_weight, g.friction), ds.segment_variables(),
+            (pieces.double_support_segment(g.method, g.smoothness_weight, g.friction, human), ds.segment_variables(),
              ds_parameters, ds_context),
             (pieces.double_support_knot(g.friction), ds_knots, None, ds_context),
             (pieces.trailing_contact(), ds_knots[:2 * NQ, 1:], None, ds_context),
-            (pieces.segment(g.method, "torque", g.torque_weight, g.smoothness_weight, g.friction),
+            (pieces.segment(g.method, "torque", g.torque_weight, g.smoothness_weight, g.friction, human),
              ss.segment_variables(), ss_parameters, ss_context),
             (pieces.knot(g.friction), ss_knots, None, ss_context),
             (pieces.clearance(), ss_knots[:NQ, 1:-1], None, ss_context),

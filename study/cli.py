@@ -276,21 +276,22 @@ def cmd_gait(args: argparse.Namespace) -> int:
 def _two_domain_gait(args: argparse.Namespace, biped, guess) -> int:
     """``gait --double-support F``: the one-domain gait, then the step over double and single support from it."""
     from kneewalker.planning import optimize_gait
-    from kneewalker.planning.human import froude_speed, normative_class, speed_class_of
+    from kneewalker.planning.human import froude_speed, gait_profile, normative_class, speed_class_of
     from kneewalker.planning.two_domain_nlp import TwoDomainOptions, optimize_two_domain_gait
 
-    if args.cost != "torque" or args.passive_ankle or args.hzd or args.friction is not None:
-        raise InvalidArgumentError("--double-support plans with the torque cost, an ankle torque at each foot and "
-                                   "a floor without friction limits: drop --cost, --passive-ankle, --hzd and "
-                                   "--friction")
+    if args.cost == "lagrangian" or args.passive_ankle or args.hzd or args.friction is not None:
+        raise InvalidArgumentError("--double-support plans with the torque or the human cost, an ankle torque at "
+                                   "each foot and a floor without friction limits: drop --cost lagrangian, "
+                                   "--passive-ankle, --hzd and --friction")
     options = TwoDomainOptions(GaitOptions(step_time=args.step_time, step_length=args.step_length,
-                                           method=args.method, segments=args.segments),
+                                           method=args.method, segments=args.segments, cost=args.cost,
+                                           human_weight=args.human_weight),
                                args.double_support, args.double_support_segments).validated()
     _progress(f"optimizing the one-domain gait first (step time {args.step_time:.4g} s, step length "
-              f"{args.step_length:.4g} m) ...")
+              f"{args.step_length:.4g} m, cost {args.cost}) ...")
     single = optimize_gait(biped, step_time=args.step_time, step_length=args.step_length, method=args.method,
                            segments=args.segments, initial_guess=guess, fit=args.fit, refine=not args.no_refine,
-                           tolerance=args.tolerance)
+                           tolerance=args.tolerance, cost=args.cost, human_weight=args.human_weight)
     _progress(f"optimizing the step over two domains: {100 * args.double_support:.0f}% of it in double support "
               f"({args.double_support_segments} segments), then single support ({args.segments} segments) ...")
     gait = optimize_two_domain_gait(biped, options, initial_guess=single)
@@ -307,6 +308,12 @@ def _two_domain_gait(args: argparse.Namespace, biped, guess) -> int:
     peaks = gait.peak_torques()
     print("peak torque " + ", ".join(f"{k} {v:.1f}" for k, v in peaks.items()) + " N m ("
           + ", ".join(f"{v / biped.total_mass:.2f}" for v in peaks.values()) + " N m/kg)")
+    print("against the class (gait profile score, deg; moments' RMS deviation, N m/kg):")
+    for name, planned in (("two-domain", gait), ("one-domain", single)):
+        time_profile, phase_profile = gait_profile(planned, biped, "time"), gait_profile(planned, biped, "phase")
+        print(f"  {name:<11} GPS {time_profile.gps:5.2f} time-normalised, {phase_profile.gps:5.2f} phase-normalised; "
+              f"knee moment {time_profile.moments[1].rms:.3f} / {phase_profile.moments[1].rms:.3f}, hip moment "
+              f"{time_profile.moments[0].rms:.3f} / {phase_profile.moments[0].rms:.3f}")
     print("checks (numeric walker):")
     print(f"  segment replay error         double support {c.replay_error_double:.1e} rad, single support "
           f"{c.replay_error_single:.1e} rad (uniform meshes, not refined)")
@@ -889,7 +896,8 @@ def build_parser() -> argparse.ArgumentParser:
                       help="plan a step over two contact domains: double support (both feet roll, the trailing "
                            "foot's ankle pushes off) for this fraction of the step, "
                            f"{validate.MIN_DOUBLE_SUPPORT:g} to {validate.MAX_DOUBLE_SUPPORT:g}, then single "
-                           "support; the one-domain gait is planned first and starts it (torque cost)")
+                           "support; the one-domain gait is planned first and starts it (torque cost, or the "
+                           "human cost time-normalised: a step is half the cycle)")
     gait.add_argument("--double-support-segments", type=_int_in(2, validate.MAX_SEGMENTS), default=8, metavar="N",
                       help="with --double-support, collocation segments of the double support (default 8)")
     gait.add_argument("--warm-start", type=Path, metavar="GAIT", help="start from a saved gait")

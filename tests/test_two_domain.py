@@ -83,15 +83,15 @@ def test_files_round_trip(two_domain, tmp_path):
 def test_options_are_checked():
     with pytest.raises(InvalidArgumentError, match="double_support must be a fraction"):
         TwoDomainOptions(double_support=0.9).validated()
-    with pytest.raises(InvalidArgumentError, match="torque cost"):
-        TwoDomainOptions(GaitOptions(cost="human")).validated()
+    with pytest.raises(InvalidArgumentError, match="torque cost or the human cost"):
+        TwoDomainOptions(GaitOptions(cost="lagrangian")).validated()
     with pytest.raises(InvalidArgumentError, match="passive_ankle"):
         TwoDomainOptions(GaitOptions(passive_ankle=True)).validated()
 
 
 @pytest.mark.parametrize(("args", "message"), [
     (["--double-support", "0.9"], "argument --double-support: must be from 0.02 to 0.6"),
-    (["--double-support", "0.2", "--cost", "human"], "--double-support plans with the torque cost"),
+    (["--double-support", "0.2", "--cost", "lagrangian"], "--double-support plans with the torque or the human cost"),
 ])
 def test_cli_refuses_bad_double_support(tmp_path, args, message):
     out = subprocess.run([KNEEWALKER, "gait", *args, "-o", str(tmp_path / "g.json")], capture_output=True,
@@ -100,3 +100,19 @@ def test_cli_refuses_bad_double_support(tmp_path, args, message):
     assert message in out.stderr and "Traceback" not in out.stderr
     assert len(out.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "g.json").exists()
+
+
+def test_the_human_cost_follows_the_class_in_time(biped, default_gait):
+    """With the class's double support (36% of the cycle in the very slow class) the time-normalised human cost
+    brings the stride's angles toward the class's curves in time: a step is half the cycle."""
+    from kneewalker.planning import gait_profile
+    from kneewalker.planning.human import normative_class
+
+    share = normative_class("very_slow").double_support_fraction
+    profiles = {}
+    for cost, weight in (("torque", 0.03), ("human", 1.0)):
+        options = TwoDomainOptions(GaitOptions(cost=cost, human_weight=weight), share)
+        gait = optimize_two_domain_gait(biped, options, initial_guess=default_gait)
+        assert gait.double_support_fraction == pytest.approx(share, abs=1e-12)
+        profiles[cost] = gait_profile(gait, biped, "time", speed_class="very_slow")
+    assert profiles["human"].gps < profiles["torque"].gps - 5.0
