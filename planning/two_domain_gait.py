@@ -52,14 +52,10 @@ class DomainNodes:
         """s."""
         return float(self.t[-1] - self.t[0])
 
-    def torque_integral(self, method: Method) -> float:
-        """The integral of the squared torques over the domain, N^2 m^2 s (Simpson on Hermite-Simpson nodes,
-        the trapezoid rule otherwise: the collocation's own quadrature)."""
-        squares = np.sum(self.torque**2, axis=1)
-        if method == "hermite-simpson":
-            h = self.t[2::2] - self.t[:-2:2]
-            return float(np.sum(h / 6.0 * (squares[:-2:2] + 4.0 * squares[1::2] + squares[2::2])))
-        return float(np.trapezoid(squares, self.t))
+    def torque_integral(self) -> float:
+        """The integral of the squared torques over the domain, N^2 m^2 s (the trapezoid rule on the nodes, as
+        :func:`kneewalker.planning.human.torque_effort` on a one-domain gait's grid)."""
+        return float(np.trapezoid(np.sum(self.torque**2, axis=1), self.t))
 
     def to_dict(self) -> dict[str, Any]:
         return {"domain": self.domain, **{k: getattr(self, k).tolist() for k in ("t", "q", "v", "a", "torque",
@@ -133,10 +129,10 @@ class TwoDomainGait:
         return self.double_support.duration / self.step_time
 
     def torque_cost(self) -> float:
-        """The torque cost, N^2 m^2: the integral of the squared torques (all five in double support) over the
-        step, divided by the step time."""
-        return (self.double_support.torque_integral(self.method)
-                + self.single_support.torque_integral(self.method)) / self.step_time
+        """The torque effort, N^2 m^2: the integral of the squared torques (all five in double support) over the
+        step, divided by the step time (the trapezoid rule on the nodes, as a one-domain gait's
+        :func:`kneewalker.planning.human.torque_effort`)."""
+        return (self.double_support.torque_integral() + self.single_support.torque_integral()) / self.step_time
 
     def peak_torques(self) -> dict[str, float]:
         """N m, the largest |torque| of each joint over the step, the push-off (trailing ankle) on its own."""

@@ -276,7 +276,7 @@ def cmd_gait(args: argparse.Namespace) -> int:
 def _two_domain_gait(args: argparse.Namespace, biped, guess) -> int:
     """``gait --double-support F``: the one-domain gait, then the step over double and single support from it."""
     from kneewalker.planning import optimize_gait
-    from kneewalker.planning.human import froude_speed, gait_profile, normative_class, speed_class_of
+    from kneewalker.planning.human import froude_speed, gait_profile, normative_class, speed_class_of, torque_effort
     from kneewalker.planning.two_domain_nlp import TwoDomainOptions, optimize_two_domain_gait
 
     if args.cost == "lagrangian" or args.passive_ankle or args.hzd or args.friction is not None:
@@ -297,7 +297,7 @@ def _two_domain_gait(args: argparse.Namespace, biped, guess) -> int:
     gait = optimize_two_domain_gait(biped, options, initial_guess=single)
     s, c = gait.solver, gait.check(biped)
     norm = normative_class(speed_class_of(froude_speed(gait.step_length / gait.step_time, biped)))
-    one_domain = float(np.trapezoid(np.sum(single.grid_T**2, axis=1), single.grid_t)) / single.step_time
+    one_domain = torque_effort(single)
     print(f"solver: {s.status}, {s.iterations} iterations, {s.seconds:.2f} s (+ {s.build_seconds:.2f} s NLP build); "
           f"{s.variables} variables, {s.constraints} constraints")
     print(f"double support: {100 * gait.double_support_fraction:.1f}% of the cycle "

@@ -79,6 +79,36 @@ def write_limits(generated: Path) -> None:
 
 
 
+def write_domains(generated: Path) -> None:
+    """The registered contact domains' graph (``domains.png``) and their transitions as a table (``domains.md``)."""
+    from kneewalker.viz.plots import plot_domain_graph
+    from kneewalker.walker.domains import DOMAINS, edges
+
+    plot_domain_graph(generated / "domains.png")
+    lines = ["| domain | state | torques | degrees of freedom | feet on the ground |", "|---|---|---|---|---|"]
+    lines += [f"| {name} | {cls.state_size} | {cls.torque_size} | {cls.degrees_of_freedom} | {', '.join(cls.feet)} |"
+              for name, cls in DOMAINS.items()]
+    lines += ["", "| from | guard | foot | reset map | into |", "|---|---|---|---|---|"]
+    lines += [f"| {e.source} | {e.guard.kind} | {e.guard.foot} | {e.guard.reset} | {e.target} |" for e in edges()]
+    (generated / "domains.md").write_text("\n".join(lines) + "\n")
+
+
+def write_human_timing(generated: Path, progress: Callable[[str], None] | None = None) -> None:
+    """The two-domain steps against the one-domain gait and the very slow class (``human_timing.md`` and the
+    human step's figure, ``human_timing.png``): :mod:`kneewalker.study.human_timing`."""
+    from kneewalker.planning import optimize_gait
+    from kneewalker.study.human_timing import human_timing, timing_table
+    from kneewalker.viz.plots import plot_two_domain_gait
+    from kneewalker.walker import Biped
+
+    if progress:
+        progress("planning the two-domain steps (human-like timing) ...")
+    biped = Biped.default()
+    norm, rows, human = human_timing(biped, optimize_gait(biped))
+    (generated / "human_timing.md").write_text(timing_table(norm, rows) + "\n")
+    plot_two_domain_gait(biped, human, generated / "human_timing.png")
+
+
 def write_humanoids(generated: Path, progress: Callable[[str], None] | None = None) -> None:
     """The table of example-robot-data's humanoids reduced to the walker, planned and walked
     (:func:`kneewalker.study.humanoids.humanoid_walk`), as ``humanoids.md``."""
@@ -187,6 +217,8 @@ def build(source: Path, out: Path | None = None, results: Path | None = None,
     generated.mkdir(exist_ok=True)
     write_api(generated)
     write_limits(generated)
+    write_domains(generated)
+    write_human_timing(generated, progress)
     write_humanoids(generated, progress)
     data = write_study(generated, results, progress)
     out = Path(out) if out is not None else source / "_build" / "html"

@@ -189,6 +189,54 @@ def plot_two_domain_gait(biped, gait, path: str | Path, frames: int = 8) -> Path
     return _save(fig, path)
 
 
+def plot_domain_graph(path: str | Path) -> Path:
+    """The walk's hybrid system as drawn from the registered domains (:func:`kneewalker.walker.domains.edges`):
+    each domain a box on a circle, "failure" below it, each transition an arrow labelled with its guard
+    (kind, foot) and reset map; 1000 x 800 px."""
+    from matplotlib.patches import FancyArrowPatch
+
+    from kneewalker.walker.domains import DOMAINS, edges
+
+    names = list(DOMAINS)
+    angles = np.pi / 2 + 2 * np.pi * np.arange(len(names)) / len(names)
+    place = {name: np.array([np.cos(a), np.sin(a)]) for name, a in zip(names, angles, strict=True)}
+    place["failure"] = np.array([0.0, -1.35])  # below the circle: the arcs between domains keep its middle
+    labels: dict[tuple[str, str], list[str]] = {}
+    for edge in edges():
+        reset = "" if edge.guard.reset == "none" else f" / {edge.guard.reset}"
+        labels.setdefault((edge.source, edge.target), []).append(f"{edge.guard.kind} ({edge.guard.foot}){reset}")
+    fig = Figure(figsize=(10, 8))
+    ax = fig.add_subplot(1, 1, 1)
+    for (source, target), text in labels.items():
+        a, b = place[source], place[target]
+        label = "\n".join(text)
+        if source == target:  # a loop outside the circle
+            across = 0.09 * np.array([-a[1], a[0]])
+            ax.add_patch(FancyArrowPatch(a * 1.12 + across, a * 1.12 - across, connectionstyle="arc3,rad=-2.5",
+                                         arrowstyle="-|>", mutation_scale=14, color="0.35"))
+            ax.text(*(a * 1.62), label, ha="center", va="center", fontsize=8, color="0.15")
+            continue
+        bend = 0.0 if target == "failure" else 0.25
+        ax.add_patch(FancyArrowPatch(a, b, connectionstyle=f"arc3,rad={bend}", arrowstyle="-|>", mutation_scale=14,
+                                     color="0.35", shrinkA=28, shrinkB=28))
+        control = 0.5 * (a + b) + bend * np.array([b[1] - a[1], a[0] - b[0]])  # matplotlib's arc3 control point
+        t = 0.5 if target == "failure" else 0.35  # labels nearer their sources: the two arcs of a pair stay apart
+        spot = (1 - t) ** 2 * a + 2 * t * (1 - t) * control + t**2 * b
+        ax.text(*spot, label, ha="center", va="center", fontsize=8, color="0.15",
+                bbox={"facecolor": "white", "edgecolor": "none", "alpha": 0.8, "pad": 1})
+    for name, where in place.items():
+        ax.text(*where, name, ha="center", va="center", fontsize=11, weight="bold",
+                bbox={"boxstyle": "round,pad=0.5", "facecolor": "mistyrose" if name == "failure" else "aliceblue",
+                      "edgecolor": "0.3"})
+    ax.set_xlim(-1.8, 1.8)
+    ax.set_ylim(-1.6, 1.8)
+    ax.set_aspect("equal")
+    ax.axis("off")
+    ax.set_title("the walk's contact domains: guards (kind, foot) / reset maps")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
 def plot_heatmap(values: np.ndarray, x_values: Sequence[float], y_values: Sequence[float], path: str | Path,
                  *, x_label: str, y_label: str, title: str, value_label: str = "steps walked") -> Path:
     """A grid of values (rows = y, columns = x) as an annotated heatmap; 800 x 600 px."""
