@@ -151,7 +151,7 @@ def _trailing_contact_bounds(c: BoundsContext) -> Bounds:
 
 
 def _two_domain_boundary_bounds(c: BoundsContext) -> Bounds:
-    return {**_boundary_bounds(c), "lift-off (state continuous)": (0.0, 0.0)}
+    return {**_boundary_bounds(c), "lift-off (state continuous)": (0.0, 0.0), "friction cone": (0.0, np.inf)}
 
 
 def _clearance_bounds(c: BoundsContext) -> Bounds:
@@ -428,10 +428,10 @@ class GaitStages:
             return StageFunctions.of("trailing_contact", w, ca.SX.sym("p", 0), 0, rows)
         return GaitStage("trailing_contact", self._get(("trailing contact",), build), _trailing_contact_bounds)
 
-    def two_domain_boundary(self) -> GaitStage:
-        """The two-domain step's switches: the strike into double support (the KKT holding both feet) and the
-        relabeling into the double support's start; the lift-off, where the state carries over into single
-        support; the touchdown conditions.
+    def two_domain_boundary(self, friction: float | None = None) -> GaitStage:
+        """The two-domain step's switches: the strike into double support (the KKT holding both feet, both
+        impulses inside the friction cone if there is one) and the relabeling into the double support's start; the
+        lift-off, where the state carries over into single support; the touchdown conditions.
 
         Variables: q, v at the double support's first and last knots, at the single support's first and last,
         the post-impact floating velocity (6) and the impulses (4: the new stance foot's, then the trailing one's).
@@ -450,8 +450,11 @@ class GaitStages:
                     ("touchdown on ground", foot[1]),
                     ("step length", foot[0] - sw.stance_foot_x(sNq)),
                     ("swing foot arrives downward", sw.swing_foot_velocity(sNq, sNv)[1])]
+            if friction is not None:
+                rows.append(("friction cone", ca.vertcat(friction * F[1] - F[0], friction * F[1] + F[0],
+                                                         friction * F[3] - F[2], friction * F[3] + F[2])))
             return StageFunctions.of("two_domain_boundary", w, ca.SX.sym("p", 0), 0, rows)
-        return GaitStage("two_domain_boundary", self._get(("two domain boundary",), build),
+        return GaitStage("two_domain_boundary", self._get(("two domain boundary", friction), build),
                          _two_domain_boundary_bounds)
 
     def virtual_constraints(self, degree: int, weights: np.ndarray) -> GaitStage:

@@ -9,6 +9,7 @@ support, the trailing foot kept on the ground.
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -87,6 +88,8 @@ class TwoDomainChecks:
         trailing_height, trailing_speed: m and m/s, the largest height of the trailing foot and speed of its
             contact point at the double support's nodes (0 for a foot that rolls on the ground).
         min_trailing_force, min_stance_force: N, the smallest normal forces (>= 0: the feet are pushed).
+        max_friction_ratio: the largest ``|F_t| / F_n`` at a node of either foot or in the strike's impulses (a foot
+            unloaded to within :data:`UNLOADED` N needs none; inf where it would need a pull).
     """
 
     replay_error_double: float
@@ -96,6 +99,7 @@ class TwoDomainChecks:
     trailing_speed: float
     min_trailing_force: float
     min_stance_force: float
+    max_friction_ratio: float
 
 
 @dataclass(frozen=True)
@@ -183,7 +187,9 @@ class TwoDomainGait:
             replay_error(biped, DOUBLE_SUPPORT, ds, self.method, substeps),
             replay_error(biped, ROLLING, ss, self.method, substeps), float(periodicity),
             max(abs(float(h)) for h, _ in residuals), max(float(np.abs(u).max()) for _, u in residuals),
-            float(ds.forces[:, 3].min()), float(min(ds.forces[:, 1].min(), ss.forces[:, 1].min())))
+            float(ds.forces[:, 3].min()), float(min(ds.forces[:, 1].min(), ss.forces[:, 1].min())),
+            max(friction_ratio(t, n) for t, n in (*ds.forces[:, :2], *ds.forces[:, 2:], *ss.forces,
+                                                  *self.impulse.reshape(2, 2))))
 
     # ------------------------------------------------------------------ files
     def to_dict(self) -> dict[str, Any]:
@@ -219,6 +225,18 @@ class TwoDomainGait:
                        str(data.get("urdf", "")), str(data.get("body", "")))
         except (KeyError, TypeError, ValueError) as exc:
             raise DataFileError(f"{source}: malformed two-domain gait ({exc})") from exc
+
+
+#: N (or N s), a load this small is no load: a foot unloaded to it needs no friction (the lift-off's 0, to rounding).
+UNLOADED = 1e-6
+
+
+def friction_ratio(tangential: float, normal: float) -> float:
+    """|F_t| / F_n, the friction a load needs: 0 for an unloaded foot (both within :data:`UNLOADED`), inf for one
+    that would be pulled."""
+    if abs(tangential) <= UNLOADED and normal <= UNLOADED:
+        return 0.0
+    return abs(float(tangential)) / float(normal) if normal > 0.0 else math.inf
 
 
 def replay_error(biped: Biped, domain: ContactDomain, nodes: DomainNodes, method: Method,

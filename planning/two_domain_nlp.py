@@ -189,7 +189,7 @@ def build_two_domain_nlp(biped: Biped, options: TwoDomainOptions, initial_guess:
              ss.segment_variables(), ss_parameters, ss_context),
             (pieces.knot(g.friction), ss_knots, None, ss_context),
             (pieces.clearance(), ss_knots[:NQ, 1:-1], None, ss_context),
-            (pieces.two_domain_boundary(),
+            (pieces.two_domain_boundary(g.friction),
              np.concatenate([ds_knots[:2 * NQ, 0], ds_knots[:2 * NQ, -1], ss_knots[:2 * NQ, 0],
                              ss_knots[:2 * NQ, -1], impact])[:, None], None, ss_context)):
         kinds.append((kind, Stage(kind.functions, variables, parameters), context))

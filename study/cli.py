@@ -279,19 +279,19 @@ def _two_domain_gait(args: argparse.Namespace, biped, guess) -> int:
     from kneewalker.planning.human import froude_speed, gait_profile, normative_class, speed_class_of, torque_effort
     from kneewalker.planning.two_domain_nlp import TwoDomainOptions, optimize_two_domain_gait
 
-    if args.cost == "lagrangian" or args.passive_ankle or args.hzd or args.friction is not None:
-        raise InvalidArgumentError("--double-support plans with the torque or the human cost, an ankle torque at "
-                                   "each foot and a floor without friction limits: drop --cost lagrangian, "
-                                   "--passive-ankle, --hzd and --friction")
+    if args.cost == "lagrangian" or args.passive_ankle or args.hzd:
+        raise InvalidArgumentError("--double-support plans with the torque or the human cost and an ankle torque at "
+                                   "each foot: drop --cost lagrangian, --passive-ankle and --hzd")
     options = TwoDomainOptions(GaitOptions(step_time=args.step_time, step_length=args.step_length,
                                            method=args.method, segments=args.segments, cost=args.cost,
-                                           human_weight=args.human_weight),
+                                           human_weight=args.human_weight, friction=args.friction),
                                args.double_support, args.double_support_segments).validated()
     _progress(f"optimizing the one-domain gait first (step time {args.step_time:.4g} s, step length "
               f"{args.step_length:.4g} m, cost {args.cost}) ...")
     single = optimize_gait(biped, step_time=args.step_time, step_length=args.step_length, method=args.method,
                            segments=args.segments, initial_guess=guess, fit=args.fit, refine=not args.no_refine,
-                           tolerance=args.tolerance, cost=args.cost, human_weight=args.human_weight)
+                           tolerance=args.tolerance, cost=args.cost, human_weight=args.human_weight,
+                           friction=args.friction)
     _progress(f"optimizing the step over two domains: {100 * args.double_support:.0f}% of it in double support "
               f"({args.double_support_segments} segments), then single support ({args.segments} segments) ...")
     gait = optimize_two_domain_gait(biped, options, initial_guess=single)
@@ -322,6 +322,8 @@ def _two_domain_gait(args: argparse.Namespace, biped, guess) -> int:
     print(f"  trailing foot in double support: up to {1000 * c.trailing_height:.3f} mm off the ground, its contact "
           f"point up to {1000 * c.trailing_speed:.2f} mm/s; lifts off at F_n = 0")
     print(f"  min normal force             stance {c.min_stance_force:.1f} N, trailing {c.min_trailing_force:.1f} N")
+    print(f"  friction ratio needed        {c.max_friction_ratio:.2f} (both feet and the strike's impulses)"
+          + ("" if args.friction is None else f"; the floor's mu {args.friction:g}"))
     out = gait.save(args.output)
     print(f"wrote {out}")
     if args.plot:

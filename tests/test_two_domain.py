@@ -91,7 +91,7 @@ def test_options_are_checked():
 
 @pytest.mark.parametrize(("args", "message"), [
     (["--double-support", "0.9"], "argument --double-support: must be from 0.02 to 0.6"),
-    (["--double-support", "0.2", "--cost", "lagrangian"], "--double-support plans with the torque or the human cost"),
+    (["--double-support", "0.2", "--cost", "lagrangian"], "--double-support plans with the torque or the human"),
 ])
 def test_cli_refuses_bad_double_support(tmp_path, args, message):
     out = subprocess.run([KNEEWALKER, "gait", *args, "-o", str(tmp_path / "g.json")], capture_output=True,
@@ -116,3 +116,12 @@ def test_the_human_cost_follows_the_class_in_time(biped, default_gait):
         assert gait.double_support_fraction == pytest.approx(share, abs=1e-12)
         profiles[cost] = gait_profile(gait, biped, "time", speed_class="very_slow")
     assert profiles["human"].gps < profiles["torque"].gps - 5.0
+
+
+def test_the_friction_cone_holds_at_both_feet_and_in_the_strike(biped, default_gait):
+    mu = 0.8
+    gait = optimize_two_domain_gait(biped, TwoDomainOptions(GaitOptions(friction=mu), 0.2),
+                                    initial_guess=default_gait)
+    checks = gait.check(biped)
+    assert checks.max_friction_ratio <= mu + 1e-6
+    assert checks.max_friction_ratio > mu - 1e-3  # the cone binds: without it the plan needs more
