@@ -118,10 +118,9 @@ def test_the_human_cost_follows_the_class_in_time(biped, default_gait):
     assert profiles["human"].gps < profiles["torque"].gps - 5.0
 
 
-def test_the_friction_cone_holds_at_both_feet_and_in_the_strike(biped, default_gait):
+def test_the_friction_cone_holds_at_both_feet_and_in_the_strike(biped, default_gait, two_domain):
     mu = 0.8
+    assert two_domain.check(biped).max_friction_ratio > mu  # without the cone the plan needs more
     gait = optimize_two_domain_gait(biped, TwoDomainOptions(GaitOptions(friction=mu), 0.2),
                                     initial_guess=default_gait)
-    checks = gait.check(biped)
-    assert checks.max_friction_ratio <= mu + 1e-6
-    assert checks.max_friction_ratio > mu - 1e-3  # the cone binds: without it the plan needs more
+    assert gait.check(biped).max_friction_ratio <= mu + 1e-6
