@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from kneewalker.planning.collocation import METHODS, Method
-from kneewalker.planning.gait import REPLAY_SUBSTEPS, SolverReport, hermite_interpolate
+from kneewalker.planning.gait import REPLAY_SUBSTEPS, Gait, SolverReport, hermite_interpolate
 from kneewalker.walker import Biped, coordinates
 from kneewalker.walker.domains import DOUBLE_SUPPORT, ROLLING, ContactDomain, DoubleSupport, domain_class
 from kneewalker.walker.errors import DataFileError
@@ -164,6 +164,14 @@ class TwoDomainGait:
                 T[where] = np.column_stack([np.interp(times[where], nodes.t, nodes.torque[:, j]) for j in range(4)])
         return q, v, T
 
+    def q(self, t: float) -> np.ndarray:
+        """Absolute angles (4,) in rad at time t (s) from the nodes (:meth:`interpolate`)."""
+        return self.interpolate(np.array([t]))[0][0]
+
+    def v(self, t: float) -> np.ndarray:
+        """Absolute rates (4,) in rad/s at time t (s) from the nodes (:meth:`interpolate`)."""
+        return self.interpolate(np.array([t]))[1][0]
+
     def sample(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Absolute q, v and a at ``times`` (s) from the nodes (:meth:`interpolate`; a linearly between nodes)."""
         q, v, _ = self.interpolate(times)
@@ -237,6 +245,15 @@ def friction_ratio(tangential: float, normal: float) -> float:
     if abs(tangential) <= UNLOADED and normal <= UNLOADED:
         return 0.0
     return abs(float(tangential)) / float(normal) if normal > 0.0 else math.inf
+
+
+def load_gait_file(path: str | Path) -> Gait | TwoDomainGait:
+    """A gait file of either kind: a one-domain :class:`~kneewalker.planning.Gait` or a :class:`TwoDomainGait` (by
+    its format; DataFileError naming the file otherwise)."""
+    data = read_json(path, "gait")
+    if isinstance(data, dict) and data.get("format") == FORMAT:
+        return TwoDomainGait.from_dict(data, source=str(path))
+    return Gait.from_dict(data, source=str(path))
 
 
 def replay_error(biped: Biped, domain: ContactDomain, nodes: DomainNodes, method: Method,

@@ -96,16 +96,19 @@ def _progress(message: str) -> None:
     print(message, file=sys.stderr, flush=True)
 
 
-def load_or_plan_gait(gait_path: Path | None, biped, quiet: bool = False, hzd: bool = False):
+def load_or_plan_gait(gait_path: Path | None, biped, quiet: bool = False, hzd: bool = False,
+                      two_domain: bool = False):
     """The gait of ``gait_path``, or the default gait planned now (what ``kneewalker gait`` makes).
 
-    With ``hzd`` the default is the passive-ankle gait with virtual constraints (``kneewalker gait --hzd``).
+    With ``hzd`` the default is the passive-ankle gait with virtual constraints (``kneewalker gait --hzd``); with
+    ``two_domain`` the file may also hold a two-domain step (``kneewalker gait --double-support``).
     """
     from kneewalker.planning import DEFAULT_HZD_DEGREE, Gait, GaitOptions, optimize_gait
+    from kneewalker.planning.two_domain_gait import load_gait_file
     from kneewalker.walker.simulator import require_same_body
 
     if gait_path is not None:
-        gait = Gait.load(gait_path)
+        gait = Gait.load(gait_path) if not two_domain else load_gait_file(gait_path)
         require_same_body(gait.body, biped, f"{gait_path} (planned for {Path(gait.urdf).name or 'an unnamed walker'})")
         return gait
     if not quiet:
@@ -657,7 +660,7 @@ def cmd_view(args: argparse.Namespace) -> int:
     elif args.controller is not None:
         result = _view_walk(args, biped, floor)
     else:
-        result = gait_result(biped, load_or_plan_gait(args.gait, biped), steps=args.steps)
+        result = gait_result(biped, load_or_plan_gait(args.gait, biped, two_domain=True), steps=args.steps)
     with MeshcatViewer(biped, port=args.port) as viewer:
         if args.html is not None:
             print(f"wrote {viewer.save_html(args.html, result)}")

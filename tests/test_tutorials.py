@@ -12,9 +12,9 @@ TUTORIALS = sorted(p for p in (Path(__file__).resolve().parent.parent / "docs" /
                    if p.stem != "index")
 
 
-def test_there_are_six_tutorials():
+def test_there_are_seven_tutorials():
     assert {p.stem for p in TUTORIALS} == {"walk", "reproduce", "passive_ankle", "continuation", "own_body",
-                                           "robot_library"}
+                                           "double_support", "robot_library"}
 
 
 @pytest.mark.slow

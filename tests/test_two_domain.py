@@ -124,3 +124,20 @@ def test_the_friction_cone_holds_at_both_feet_and_in_the_strike(biped, default_g
     gait = optimize_two_domain_gait(biped, TwoDomainOptions(GaitOptions(friction=mu), 0.2),
                                     initial_guess=default_gait)
     assert gait.check(biped).max_friction_ratio <= mu + 1e-6
+
+
+def test_the_replay_lists_its_double_supports_and_files_keep_them(biped, two_domain, tmp_path):
+    from kneewalker.planning.two_domain_gait import load_gait_file
+    from kneewalker.viz.meshcat_viewer import gait_result
+    from kneewalker.walker import SimResult
+
+    replay = gait_result(biped, two_domain, steps=2)
+    spans = np.array([(e.start, e.end) for e in replay.double_supports])
+    duration, step = two_domain.double_support.duration, two_domain.step_time
+    assert np.allclose(spans, [(0.0, duration), (step, step + duration)], atol=1e-12)
+    again = SimResult.from_dict(json.loads(json.dumps(replay.to_dict())))
+    assert again.double_supports == replay.double_supports
+    assert isinstance(load_gait_file(two_domain.save(tmp_path / "two.json")), TwoDomainGait)
+    # the replay starts where the plan does: its first pose is the double support's first node
+    q_abs, _ = two_domain.interpolate(np.array([0.0]))[:2]
+    assert np.allclose(replay.q[0], q_abs[0], atol=1e-12)

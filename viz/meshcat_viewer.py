@@ -34,7 +34,7 @@ from kneewalker.walker import coordinates
 from kneewalker.walker.biped import Biped
 from kneewalker.walker.errors import WalkerError
 from kneewalker.walker.files import write_text_atomic
-from kneewalker.walker.result import SimResult
+from kneewalker.walker.result import DoubleSupportEvent, SimResult
 
 HOST = "127.0.0.1"
 FPS = 30
@@ -201,13 +201,19 @@ class MeshcatViewer:
         """Load the walk as a Meshcat animation (played by the page, and by saved HTML).
 
         On a floor with friction, a red strip on the ground marks the stance foot while it slides (the walker
-        itself moves with the slip, which ``x_offset`` carries).
+        itself moves with the slip, which ``x_offset`` carries). A walk with double supports has a green strip
+        under each foot on the ground: the stance foot's always, the trailing foot's until it lifts off.
         """
         frames = self._frames(result)
         anim = meshcat.animation.Animation(default_framerate=FPS)
         slides = [(s.start, s.end) for s in result.slides]
         if slides:
             self.viewer["scene/slip"].set_object(mg.Box([0.14, 0.64, 0.022]), mg.MeshLambertMaterial(color=0xD03020))
+        doubles = [(e.start, e.end) for e in result.double_supports]
+        if doubles:  # a green strip under each foot on the ground
+            for foot in ("stance", "trailing"):
+                self.viewer[f"scene/contact/{foot}"].set_object(mg.Box([0.1, 0.64, 0.022]),
+                                                                mg.MeshLambertMaterial(color=0x2E9E4F))
         for k, i in enumerate(frames):
             with anim.at_frame(self.viewer, k) as frame:
                 if slides:
@@ -215,6 +221,14 @@ class MeshcatViewer:
                     sliding = any(start <= t <= end for start, end in slides)
                     contact = self.biped.points(result.q[i], x0=float(result.x_offset[i]))["stance_contact"][0]
                     frame["scene/slip"].set_transform(_translation([contact, 0.0, -0.008 if sliding else -1.0]))
+                if doubles:
+                    t = float(result.t[i])
+                    points = self.biped.points(result.q[i], x0=float(result.x_offset[i]))
+                    both = any(start <= t <= end for start, end in doubles)
+                    frame["scene/contact/stance"].set_transform(_translation([points["stance_contact"][0], 0.0,
+                                                                              -0.008]))
+                    frame["scene/contact/trailing"].set_transform(_translation([points["swing_foot_lowest"][0], 0.0,
+                                                                                -0.008 if both else -1.0]))
                 for node, pose in zip(self._nodes, self._poses(result.q[i], int(result.step[i]),
                                                                float(result.x_offset[i])), strict=True):
                     frame[node].set_transform(pose)
@@ -278,7 +292,8 @@ def write_animation_html(biped: Biped, result: SimResult, path: str | Path) -> P
 
 
 def gait_result(biped: Biped, gait, steps: int = 3) -> SimResult:
-    """A :class:`SimResult`-shaped replay of the planned gait over ``steps`` steps (no simulation)."""
+    """A :class:`SimResult`-shaped replay of the planned gait over ``steps`` steps (no simulation); a two-domain
+    gait's double supports are listed (``double_supports``), for the viewer to mark both feet on the ground."""
     rate = 200.0
     t_step = np.arange(0.0, gait.step_time, 1.0 / rate)
     qs, ts, step_idx, xs = [], [], [], []
@@ -293,5 +308,9 @@ def gait_result(biped: Biped, gait, steps: int = 3) -> SimResult:
         x += end.x_shift
     q = np.vstack(qs)
     n = len(q)
+    double = getattr(gait, "double_support", None)  # a TwoDomainGait's first domain
+    spans = [] if double is None else [DoubleSupportEvent(k * gait.step_time, k * gait.step_time + double.duration, k)
+                                       for k in range(steps)]
     return SimResult(np.concatenate(ts), np.concatenate(step_idx), q, np.zeros((n, 4)), np.zeros((n, 4)), q.copy(),
-                     np.zeros((n, 2)), np.concatenate(xs), [], steps, steps, None, 0.0, {"controller": "gait"})
+                     np.zeros((n, 2)), np.concatenate(xs), [], steps, steps, None, 0.0, {"controller": "gait"},
+                     double_supports=spans)

@@ -25,7 +25,7 @@ _EXPORTS = {
     "FAILURE_REASONS": "failures", "IMPACT_WINDOW": "result", "JOINTS": "result", "Failure": "result",
     "ImpactEvent": "result", "Metrics": "result", "PeakTorques": "result", "SimResult": "result",
     "TrackingMetrics": "tracking",
-    "SlideEvent": "result", "FrictionCone": "friction",
+    "SlideEvent": "result", "DoubleSupportEvent": "result", "FrictionCone": "friction",
     "LRUCache": "fingerprint", "body_fingerprint": "fingerprint",
     "Simulator": "simulator",
     "SymbolicModel": "symbolic", "inertia_vector": "symbolic",
@@ -47,6 +47,7 @@ if TYPE_CHECKING:
     from .result import (
         IMPACT_WINDOW,
         JOINTS,
+        DoubleSupportEvent,
         Failure,
         ImpactEvent,
         Metrics,

@@ -113,6 +113,20 @@ class SlideEvent:
 
 
 @dataclass(frozen=True)
+class DoubleSupportEvent:
+    """Both feet on the ground: from a strike into double support to the trailing foot's lift-off.
+
+    Attributes:
+        start, end: s.
+        step: index of the step it begins.
+    """
+
+    start: float
+    end: float
+    step: int
+
+
+@dataclass(frozen=True)
 class Metrics(TrackingMetrics):
     """A walk's summary figures: the tracking ones (:class:`TrackingMetrics`) and the walker's; per-joint tuples
     are in :data:`JOINTS` order.
@@ -165,7 +179,8 @@ class SimResult:
     (m, world x of the step frame's origin, for drawing the walk; it carries a sliding foot's slip),
     ``sliding`` (the stance foot's mode over the period a sample starts: 0 rolling, +1 sliding forward, -1
     back) and ``slip_rate`` (m/s, the sliding foot's slip rate; 0 while it rolls).
-    ``slides`` lists the stance foot's slides on a floor with friction.
+    ``slides`` lists the stance foot's slides on a floor with friction, ``double_supports`` the spans with both
+    feet on the ground (a two-domain gait's replay; empty for a walk in single support).
     """
 
     t: np.ndarray
@@ -187,6 +202,7 @@ class SimResult:
     slip_rate: np.ndarray | None = None
     #: The metrics a result file recorded (None for a walk just simulated): what :meth:`audit` compares.
     recorded_metrics: dict[str, Any] | None = None
+    double_supports: list[DoubleSupportEvent] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         n = len(self.t)
@@ -297,6 +313,7 @@ class SimResult:
             "failure": None if self.failure is None else asdict(self.failure),
             "wall_time": self.wall_time, "info": self.info, "metrics": self.metrics().to_dict(),
             "impacts": [asdict(e) for e in self.impacts], "slides": [asdict(e) for e in self.slides],
+            **({"double_supports": [asdict(e) for e in self.double_supports]} if self.double_supports else {}),
             "arrays": {k: getattr(self, k).tolist() for k in ARRAYS},
         }
 
@@ -346,13 +363,14 @@ class SimResult:
             impacts = [ImpactEvent(**{k: tuple(float(x) for x in v) if isinstance(v, list) else v
                                       for k, v in _record(e, ImpactEvent).items()}) for e in data["impacts"]]
             slides = [SlideEvent(**_record(e, SlideEvent)) for e in data.get("slides", [])]
+            double = [DoubleSupportEvent(**_record(e, DoubleSupportEvent)) for e in data.get("double_supports", [])]
             counts = [data["steps_requested"], data["steps_completed"]]
             if any(isinstance(c, bool) or not isinstance(c, int) or not 0 <= c <= MAX_STEPS for c in counts):
                 raise ValueError(f"step counts must be whole numbers from 0 to {MAX_STEPS}, got {counts}")
             return cls(arrays["t"], step, arrays["q"], arrays["v"], arrays["T"],
                        arrays["q_desired"], arrays["contact"], arrays["x_offset"], impacts,
                        counts[0], counts[1], failure, float(data["wall_time"]), dict(data.get("info") or {}), slides,
-                       arrays["sliding"].astype(int), arrays["slip_rate"], data.get("metrics"))
+                       arrays["sliding"].astype(int), arrays["slip_rate"], data.get("metrics"), double)
         except (KeyError, TypeError, ValueError, AttributeError, IndexError) as exc:
             raise DataFileError(f"{path}: malformed result file ({exc})") from exc
 
