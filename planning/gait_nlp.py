@@ -580,7 +580,8 @@ def _alpha_guess(q_rel: np.ndarray, v_rel: np.ndarray, weights: np.ndarray, degr
 
 
 def resample_gait(biped: Biped, gait: Gait, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Relative q, v, a and T of a previous gait's grid at ``times`` (s of that gait) (:meth:`Gait.interpolate`);
+    """Relative q, v, a and T of a previous gait's grid at ``times`` (s of that gait)
+    (:meth:`kneewalker.planning.gait.Gait.interpolate`);
     a from the walker's dynamics, so each node starts consistent."""
     q_abs, v_abs, T = gait.interpolate(times)
     q, v = coordinates.to_relative(q_abs, v_abs)

@@ -37,11 +37,12 @@ class SymbolicWalker:
         energy(q, v) -> (kinetic, potential).
         impact_residual(q, v, v_plus, F) -> KKT residual (8,); zero at the impact solution.
         relabel(q, v_plus) -> (q0, v0): relabeled post-impact state (relative).
-        double_support_node(q, v, a, u, lam) -> (dynamics residual (4), swing-foot rolling at the acceleration
-            level (2), stance foot's force (2)): both feet rolling, u the 5 torques (the fifth the swing foot's
-            ankle), lam the swing foot's force (F_t, F_n), N.
-        double_impact_residual(q, v, v_plus, F) -> KKT residual (10,) of a strike into double support, F the
-            new stance foot's impulse then the old one's (N s).
+        double_support_node(q, v, a, u, lam) -> (dynamics residual (4), swing foot's rolling (2), stance force (2)).
+        double_impact_residual(q, v, v_plus, F) -> KKT residual (10,) of a strike into double support.
+
+    In double support both feet roll: ``u`` holds the 5 torques (the fifth the swing foot's ankle), ``lam`` the
+    swing foot's force (F_t, F_n) in N, and the rolling row is at the acceleration level; a strike into double
+    support takes ``F``, the new stance foot's impulse then the old one's (N s).
     """
 
     def __init__(self, biped: Biped):

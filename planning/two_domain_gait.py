@@ -33,7 +33,7 @@ class DomainNodes:
     """One domain's collocation nodes of a planned step.
 
     Attributes:
-        domain: the registered domain (:data:`kneewalker.walker.domains.DOMAINS`): "double support" or "rolling".
+        domain: the registered domain (:data:`kneewalker.walker.domains.graph.DOMAINS`): "double support" or "rolling".
         t: (n,) s from the step's start.
         q, v, a: (n, 4) relative coordinates, rad, rad/s, rad/s^2.
         torque: (n, 4) N m, or (n, 5) in double support (the fifth the trailing foot's ankle: the push-off).

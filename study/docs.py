@@ -42,10 +42,11 @@ LAYER_TITLES = {"walker": "model and simulator", "planning": "gait planning", "c
 
 
 def public_modules(layer: str) -> list[str]:
-    """The installed layer's modules whose names do not start with an underscore."""
+    """The installed layer's modules whose names do not start with an underscore, with a subpackage's own
+    modules after it (``kneewalker.walker.domains``, then ``kneewalker.walker.domains.base``...)."""
     package = importlib.import_module(f"kneewalker.{layer}")
-    return sorted(f"kneewalker.{layer}.{m.name}" for m in pkgutil.iter_modules(package.__path__)
-                  if not m.name.startswith("_"))
+    return sorted(m.name for m in pkgutil.walk_packages(package.__path__, prefix=f"kneewalker.{layer}.")
+                  if not any(part.startswith("_") for part in m.name.split(".")))
 
 
 def write_api(generated: Path) -> None:

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import json
 import subprocess
-from concurrent.futures import ThreadPoolExecutor
 
 import pytest
 from conftest import KNEEWALKER, write_mutated_urdf
@@ -186,35 +185,28 @@ CASES = [
 ]
 
 
-def _run(case, files, tmp_path):
-    name, argv = case
-    folder = tmp_path / name.replace(" ", "_")
-    folder.mkdir()
-    out = folder / "out.json"
+def test_there_are_enough_cases():
+    assert len(CASES) >= 50
+    assert len({name for name, _ in CASES}) == len(CASES)
+
+
+@pytest.mark.parametrize("argv", [argv for _, argv in CASES], ids=[name for name, _ in CASES])
+def test_a_bad_invocation_is_one_line_and_exit_2(argv, files, tmp_path):
+    """One case per test, so that the run shows its progress."""
+    out = tmp_path / "out.json"
     out.write_text(SENTINEL)
-    outdir = folder / "outdir"
+    outdir = tmp_path / "outdir"
     outdir.mkdir()
     (outdir / "report.md").write_text(SENTINEL)
     args = [a.format(d=files, out=out, outdir=outdir) for a in argv]
-    proc = subprocess.run([KNEEWALKER, *args], capture_output=True, text=True, timeout=120, cwd=folder)
-    return name, proc, out, outdir
-
-
-def test_every_bad_invocation_is_one_line_and_exit_2(files, tmp_path):
-    assert len(CASES) >= 50
-    with ThreadPoolExecutor(max_workers=3) as pool:
-        runs = list(pool.map(lambda case: _run(case, files, tmp_path), CASES))
-    bad = []
-    for name, proc, out, outdir in runs:
-        lines = proc.stderr.strip().splitlines()
-        if proc.returncode != 2 or len(lines) != 1 or "Traceback" in proc.stderr:
-            bad.append(f"{name}: exit {proc.returncode}, stderr {proc.stderr.strip()[-300:]!r}")
-        if out.read_text() != SENTINEL or (outdir / "report.md").read_text() != SENTINEL:
-            bad.append(f"{name}: an existing output file changed")
-        leftovers = [p.name for p in out.parent.rglob(".*") if p.is_file()]
-        if leftovers:
-            bad.append(f"{name}: temporary files left behind: {leftovers}")
-    assert not bad, "\n".join(bad)
+    proc = subprocess.run([KNEEWALKER, *args], capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    lines = proc.stderr.strip().splitlines()
+    assert proc.returncode == 2 and len(lines) == 1 and "Traceback" not in proc.stderr, \
+        f"exit {proc.returncode}, stderr {proc.stderr.strip()[-300:]!r}"
+    assert out.read_text() == SENTINEL and (outdir / "report.md").read_text() == SENTINEL, \
+        "an existing output file changed"
+    leftovers = [p.name for p in tmp_path.rglob(".*") if p.is_file()]
+    assert not leftovers, f"temporary files left behind: {leftovers}"
 
 
 def test_a_plot_into_a_folder_fails_cleanly_and_leaves_no_temporary_file(files, tmp_path):

@@ -4,7 +4,7 @@ See :mod:`kneewalker.walker.domains.base` for what a domain gives and :mod:`knee
 for how they connect.
 """
 
-from kneewalker.walker.domains.base import ContactDomain, Guard
+from kneewalker.walker.domains.base import ContactDomain, FloatingStateDomain, Guard
 from kneewalker.walker.domains.double_support import DoubleSupport
 from kneewalker.walker.domains.graph import DOMAINS, Edge, domain_class, edges, mermaid
 from kneewalker.walker.domains.rolling import RollingSupport
@@ -15,5 +15,6 @@ ROLLING = RollingSupport()
 #: The double-support domain (no parameters either).
 DOUBLE_SUPPORT = DoubleSupport()
 
-__all__ = ["DOMAINS", "DOUBLE_SUPPORT", "ROLLING", "ContactDomain", "DoubleSupport", "Edge", "Guard",
+__all__ = ["DOMAINS", "DOUBLE_SUPPORT", "ROLLING", "ContactDomain", "DoubleSupport", "Edge", "FloatingStateDomain",
+           "Guard",
            "RollingSupport", "SlidingSupport", "domain_class", "edges", "mermaid"]

@@ -49,7 +49,7 @@ class Guard:
 class ContactDomain(ABC):
     """One continuous phase of the walk: the feet on the ground and how they move there.
 
-    Class attributes:
+    Attributes:
         name: the registered name ("rolling", "sliding", "double support").
         feet: the feet on the ground, in the order of :meth:`forces` ("stance", then "swing").
         torque_size: the torques the domain takes, N m (4: ankle, stance knee, hip, swing knee; 5 in double
@@ -108,3 +108,16 @@ class ContactDomain(ABC):
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}()"
+
+
+class FloatingStateDomain(ContactDomain):
+    """A domain that integrates the floating model's state ``(q_f, v_f) = (E q + c, E v)`` (12,) instead of the
+    relative one: the stance disc's rolling is linear in it with a constant Jacobian, so RK4's linear combinations
+    of constrained accelerations keep it exactly, and each stage is one Pinocchio call without conversions."""
+
+    def lift(self, plant: Biped, x: np.ndarray) -> np.ndarray:
+        qf, vf = plant.to_floating(x[:4], x[4:8])
+        return np.concatenate((qf, vf))
+
+    def lower(self, plant: Biped, y: np.ndarray) -> np.ndarray:
+        return np.concatenate((y[2:6], y[8:12]))

@@ -8,10 +8,10 @@ import casadi as ca
 import numpy as np
 
 from kneewalker.walker.biped import Biped, BipedData
-from kneewalker.walker.domains.base import ContactDomain, Guard
+from kneewalker.walker.domains.base import FloatingStateDomain, Guard
 
 
-class DoubleSupport(ContactDomain):
+class DoubleSupport(FloatingStateDomain):
     """Both discs roll: the stance (leading) foot as in single support, the swing (trailing) foot on the ground.
 
     It follows a strike into double support (:meth:`kneewalker.walker.Biped.impact` with ``into="double"``),
@@ -36,13 +36,6 @@ class DoubleSupport(ContactDomain):
         Guard("planned liftoff", "swing", "rolling", "none"),
         Guard("liftoff", "stance", "failure", "none"),
     )
-
-    def lift(self, plant: Biped, x: np.ndarray) -> np.ndarray:
-        qf, vf = plant.to_floating(x[:4], x[4:8])
-        return np.concatenate((qf, vf))
-
-    def lower(self, plant: Biped, y: np.ndarray) -> np.ndarray:
-        return np.concatenate((y[2:6], y[8:12]))
 
     def rates(self, plant: Biped, data: BipedData, y: np.ndarray, T: np.ndarray) -> np.ndarray:
         return np.concatenate((y[6:], plant.double_support_dynamics(data, y[:6], y[6:], T).acceleration))

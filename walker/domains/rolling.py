@@ -8,10 +8,10 @@ import casadi as ca
 import numpy as np
 
 from kneewalker.walker.biped import Biped, BipedData
-from kneewalker.walker.domains.base import ContactDomain, Guard
+from kneewalker.walker.domains.base import FloatingStateDomain, Guard
 
 
-class RollingSupport(ContactDomain):
+class RollingSupport(FloatingStateDomain):
     """The stance disc rolls on the ground: 4 degrees of freedom, state ``(q, v)`` (8,), relative coordinates.
 
     Numerically the floating model's state ``(q_f, v_f) = (E q + c, E v)`` (12,) is integrated: the rolling
@@ -29,13 +29,6 @@ class RollingSupport(ContactDomain):
         Guard("cone exit", "stance", "sliding", "slide"),
         Guard("liftoff", "stance", "failure", "none"),
     )
-
-    def lift(self, plant: Biped, x: np.ndarray) -> np.ndarray:
-        qf, vf = plant.to_floating(x[:4], x[4:8])
-        return np.concatenate((qf, vf))
-
-    def lower(self, plant: Biped, y: np.ndarray) -> np.ndarray:
-        return np.concatenate((y[2:6], y[8:12]))
 
     def rates(self, plant: Biped, data: BipedData, y: np.ndarray, T: np.ndarray) -> np.ndarray:
         return np.concatenate((y[6:], plant.stance_acceleration(data, y[:6], y[6:], T)))
