@@ -37,33 +37,37 @@ class PlantIntegrator:
     # ------------------------------------------------------------------ any domain
     def step(self, domain: ContactDomain, x: np.ndarray, T: np.ndarray, h: float) -> np.ndarray:
         """One RK4 step of h s in ``domain`` from its relative state x, the torques T (N m) held."""
-        plant, data = self.plant, self.data
-        y = rk4_step(lambda z: domain.rates(plant, data, z, T), domain.lift(plant, x), h)
-        return domain.lower(plant, y)
+        plant = self.plant
+        return domain.lower(plant, rk4_step(domain.rate_function(plant, self.data, T), domain.lift(plant, x), h))
 
     def step_with_forces(self, domain: ContactDomain, x: np.ndarray, T: np.ndarray, h: float
                          ) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`step` and the contact forces (N) at its start, from the first stage's own solve."""
-        plant, data = self.plant, self.data
+        return self._step_with_forces(domain, domain.rate_function(self.plant, self.data, T), x, T, h)
+
+    def _step_with_forces(self, domain: ContactDomain, rate: Callable[[np.ndarray], np.ndarray], x: np.ndarray,
+                          T: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+        plant = self.plant
         y = domain.lift(plant, x)
-        k1, forces = domain.rates_and_forces(plant, data, y, T)
-        y = rk4_step(lambda z: domain.rates(plant, data, z, T), y, h, k1)
-        return domain.lower(plant, y), forces
+        k1, forces = domain.rates_and_forces(plant, self.data, y, T)
+        return domain.lower(plant, rk4_step(rate, y, h, k1)), forces
 
     def run(self, domain: ContactDomain, x: np.ndarray, T: np.ndarray, h: float) -> np.ndarray:
         """The state after h s in ``domain`` (``substeps`` RK4 steps), T held."""
-        n = self.substeps
+        plant, n = self.plant, self.substeps
+        rate = domain.rate_function(plant, self.data, T)
         for _ in range(n):
-            x = self.step(domain, x, T, h / n)
+            x = domain.lower(plant, rk4_step(rate, domain.lift(plant, x), h / n))
         return x
 
     def run_with_forces(self, domain: ContactDomain, x: np.ndarray, T: np.ndarray, h: float
                         ) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`run` and the contact forces (N) at its start."""
-        n = self.substeps
-        x, forces = self.step_with_forces(domain, x, T, h / n)
+        plant, n = self.plant, self.substeps
+        rate = domain.rate_function(plant, self.data, T)
+        x, forces = self._step_with_forces(domain, rate, x, T, h / n)
         for _ in range(n - 1):
-            x = self.step(domain, x, T, h / n)
+            x = domain.lower(plant, rk4_step(rate, domain.lift(plant, x), h / n))
         return x, forces
 
     def forces(self, domain: ContactDomain, x: np.ndarray, T: np.ndarray) -> np.ndarray:
@@ -98,8 +102,17 @@ class PlantIntegrator:
     def roll(self, q: np.ndarray, v: np.ndarray, T: np.ndarray, h: float
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The rolling state after h s with T held (``substeps`` RK4 steps), and the contact force at its start."""
-        x, contact = self.run_with_forces(ROLLING, np.concatenate((q, v)), T, h)
-        return x[:4], x[4:], contact
+        # The simulator's hot path: the rolling domain's floating state handled in parts (q and v apart), the
+        # steps and their order those of run_with_forces.
+        plant, data, n = self.plant, self.data, self.substeps
+        rate = ROLLING.rate_function(plant, data, T)
+        y = ROLLING.lift_parts(plant, q, v)
+        k1, contact = ROLLING.rates_and_forces(plant, data, y, T)
+        y = rk4_step(rate, y, h / n, k1)
+        for _ in range(n - 1):
+            y = rk4_step(rate, ROLLING.lift_parts(plant, *ROLLING.parts(y)), h / n)
+        q, v = ROLLING.parts(y)
+        return q, v, contact
 
     def advance(self, x: np.ndarray, T: np.ndarray, h: float, sigma: float | None) -> np.ndarray:
         """The state (8 rolling, 11 sliding) after h seconds with T held, in the stance mode ``sigma``."""

@@ -15,6 +15,7 @@ that form; symbolically the rates are on the relative state itself.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, ClassVar, Literal
 
@@ -79,6 +80,11 @@ class ContactDomain(ABC):
     def rates(self, plant: Biped, data: BipedData, y: np.ndarray, T: np.ndarray) -> np.ndarray:
         """The time derivative of the integrated state ``y`` under the torques T held (N m)."""
 
+    def rate_function(self, plant: Biped, data: BipedData, T: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
+        """:meth:`rates` as a function of ``y`` alone, T held: what RK4 calls at each stage (a domain on the hot
+        path binds what it needs once here)."""
+        return lambda y: self.rates(plant, data, y, T)
+
     def rates_and_forces(self, plant: Biped, data: BipedData, y: np.ndarray, T: np.ndarray
                          ) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`rates` and the contact forces at ``y`` (a domain that has both from one solve overrides it)."""
@@ -116,8 +122,18 @@ class FloatingStateDomain(ContactDomain):
     of constrained accelerations keep it exactly, and each stage is one Pinocchio call without conversions."""
 
     def lift(self, plant: Biped, x: np.ndarray) -> np.ndarray:
-        qf, vf = plant.to_floating(x[:4], x[4:8])
-        return np.concatenate((qf, vf))
+        return self.lift_parts(plant, x[:4], x[4:8])
 
     def lower(self, plant: Biped, y: np.ndarray) -> np.ndarray:
-        return np.concatenate((y[2:6], y[8:12]))
+        return np.concatenate(self.parts(y))
+
+    @staticmethod
+    def lift_parts(plant: Biped, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """The integrated state of relative q (rad) and v (rad/s) given apart."""
+        qf, vf = plant.to_floating(q, v)
+        return np.concatenate((qf, vf))
+
+    @staticmethod
+    def parts(y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Relative (q, v) of an integrated state, as views (no copy)."""
+        return y[2:6], y[8:12]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any, ClassVar
 
 import casadi as ca
@@ -31,7 +32,14 @@ class RollingSupport(FloatingStateDomain):
     )
 
     def rates(self, plant: Biped, data: BipedData, y: np.ndarray, T: np.ndarray) -> np.ndarray:
-        return np.concatenate((y[6:], plant.stance_acceleration(data, y[:6], y[6:], T)))
+        return self.rate_function(plant, data, T)(y)
+
+    def rate_function(self, plant: Biped, data: BipedData, T: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
+        accel = plant.stance_acceleration  # bound once: the simulator's Python path calls this at every stage
+
+        def rate(y: np.ndarray) -> np.ndarray:
+            return np.concatenate((y[6:], accel(data, y[:6], y[6:], T)))
+        return rate
 
     def rates_and_forces(self, plant: Biped, data: BipedData, y: np.ndarray, T: np.ndarray
                          ) -> tuple[np.ndarray, np.ndarray]:
