@@ -172,6 +172,19 @@ class TwoDomainGait:
         """Absolute rates (4,) in rad/s at time t (s) from the nodes (:meth:`interpolate`)."""
         return self.interpolate(np.array([t]))[1][0]
 
+    def a(self, t: float) -> np.ndarray:
+        """Absolute accelerations (4,) in rad/s^2 at time t (s) from the nodes (:meth:`sample`)."""
+        return self.sample(np.array([t]))[2][0]
+
+    def desired(self, t: float) -> np.ndarray:
+        """(12,) absolute q, v, a at time t (s): the step as a :class:`kneewalker.control.Reference`."""
+        q, v, a = self.sample(np.array([t]))
+        return np.concatenate((q[0], v[0], a[0]))
+
+    def start_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """Absolute (q, v) at the step's start: just after the strike into double support."""
+        return self.q(0.0), self.v(0.0)
+
     def sample(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Absolute q, v and a at ``times`` (s) from the nodes (:meth:`interpolate`; a linearly between nodes)."""
         q, v, _ = self.interpolate(times)

@@ -49,6 +49,10 @@ PASSIVE_ANKLE_TOLERANCE = 1e-9
 
 def passive_ankle_constraints(gait) -> VirtualConstraints:
     """The virtual constraints of a passive-ankle gait, or InvalidArgumentError saying what is missing."""
+    if getattr(gait, "double_support", None) is not None:
+        raise InvalidArgumentError("hybrid zero dynamics is a single-support controller: its virtual constraints "
+                                   "and zero dynamics are those of one foot on the ground, and this gait has double "
+                                   "support (plan a one-domain gait with `kneewalker gait --hzd`)")
     constraints = getattr(gait, "virtual_constraints", None)
     if constraints is None:
         raise InvalidArgumentError("the hzd controller needs a gait with virtual constraints: plan one with "

@@ -141,3 +141,16 @@ def test_the_replay_lists_its_double_supports_and_files_keep_them(biped, two_dom
     # the replay starts where the plan does: its first pose is the double support's first node
     q_abs, _ = two_domain.interpolate(np.array([0.0]))[:2]
     assert np.allclose(replay.q[0], q_abs[0], atol=1e-12)
+
+
+def test_single_support_controllers_and_the_simulator_say_so(biped, two_domain):
+    from kneewalker.control import ComputedTorque
+    from kneewalker.study.scenarios import make_controller
+    from kneewalker.walker import Simulator
+
+    for kind in ("hzd", "hzd-smc"):
+        with pytest.raises(InvalidArgumentError, match="single-support controller"):
+            make_controller(kind, biped, two_domain)
+    controller = ComputedTorque(biped.dynamics_model("absolute"), two_domain)
+    with pytest.raises(InvalidArgumentError, match="simulator walks single support"):
+        Simulator(biped, controller)

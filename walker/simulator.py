@@ -109,7 +109,12 @@ def compiled_path_refusal(controller: StepController) -> str | None:
 
 
 def _require_walker_controller(controller: object, reference: object) -> None:
-    """InvalidArgumentError unless ``controller`` drives the walker's 4 coordinates (its model's and reference's)."""
+    """InvalidArgumentError unless ``controller`` drives the walker's 4 coordinates (its model's and reference's)
+    in single support."""
+    if getattr(reference, "double_support", None) is not None:  # a two-domain gait (kneewalker.planning)
+        raise InvalidArgumentError("the simulator walks single support (the stance foot rolling or sliding): a "
+                                   "two-domain gait, with double support, is planned and viewed (kneewalker gait "
+                                   "--double-support, kneewalker view --gait) but not walked in closed loop yet")
     nv = getattr(getattr(controller, "dynamics", None), "nv", 4)
     size = None
     if reference is not None and hasattr(reference, "q"):
