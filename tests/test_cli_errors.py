@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import subprocess
+from concurrent.futures import ThreadPoolExecutor
 
 import pytest
 from conftest import KNEEWALKER, write_mutated_urdf
@@ -185,28 +186,49 @@ CASES = [
 ]
 
 
+def _run(argv, files, folder):
+    """One case in its own folder: (process, sentinel file, sentinel folder)."""
+    folder.mkdir()
+    out = folder / "out.json"
+    out.write_text(SENTINEL)
+    outdir = folder / "outdir"
+    outdir.mkdir()
+    (outdir / "report.md").write_text(SENTINEL)
+    args = [a.format(d=files, out=out, outdir=outdir) for a in argv]
+    return subprocess.run([KNEEWALKER, *args], capture_output=True, text=True, timeout=120, cwd=folder), out, outdir
+
+
+def _problems(name: str, proc, out, outdir) -> list[str]:
+    bad = []
+    lines = proc.stderr.strip().splitlines()
+    if proc.returncode != 2 or len(lines) != 1 or "Traceback" in proc.stderr:
+        bad.append(f"{name}: exit {proc.returncode}, stderr {proc.stderr.strip()[-300:]!r}")
+    if out.read_text() != SENTINEL or (outdir / "report.md").read_text() != SENTINEL:
+        bad.append(f"{name}: an existing output file changed")
+    leftovers = [p.name for p in out.parent.rglob(".*") if p.is_file()]
+    if leftovers:
+        bad.append(f"{name}: temporary files left behind: {leftovers}")
+    return bad
+
+
+#: The cases in groups, one test each: a run shows its progress, and each group's cases run 3 at a time (most of a
+#: case is the interpreter starting).
+GROUPS = 8
+
+
 def test_there_are_enough_cases():
     assert len(CASES) >= 50
     assert len({name for name, _ in CASES}) == len(CASES)
 
 
-@pytest.mark.parametrize("argv", [argv for _, argv in CASES], ids=[name for name, _ in CASES])
-def test_a_bad_invocation_is_one_line_and_exit_2(argv, files, tmp_path):
-    """One case per test, so that the run shows its progress."""
-    out = tmp_path / "out.json"
-    out.write_text(SENTINEL)
-    outdir = tmp_path / "outdir"
-    outdir.mkdir()
-    (outdir / "report.md").write_text(SENTINEL)
-    args = [a.format(d=files, out=out, outdir=outdir) for a in argv]
-    proc = subprocess.run([KNEEWALKER, *args], capture_output=True, text=True, timeout=120, cwd=tmp_path)
-    lines = proc.stderr.strip().splitlines()
-    assert proc.returncode == 2 and len(lines) == 1 and "Traceback" not in proc.stderr, \
-        f"exit {proc.returncode}, stderr {proc.stderr.strip()[-300:]!r}"
-    assert out.read_text() == SENTINEL and (outdir / "report.md").read_text() == SENTINEL, \
-        "an existing output file changed"
-    leftovers = [p.name for p in tmp_path.rglob(".*") if p.is_file()]
-    assert not leftovers, f"temporary files left behind: {leftovers}"
+@pytest.mark.parametrize("group", range(GROUPS))
+def test_bad_invocations_are_one_line_and_exit_2(group, files, tmp_path):
+    cases = CASES[group::GROUPS]
+    with ThreadPoolExecutor(max_workers=3) as pool:
+        runs = list(pool.map(lambda case: (case[0], *_run(case[1], files, tmp_path / case[0].replace(" ", "_"))),
+                             cases))
+    bad = [problem for name, proc, out, outdir in runs for problem in _problems(name, proc, out, outdir)]
+    assert not bad, "\n".join(bad)
 
 
 def test_a_plot_into_a_folder_fails_cleanly_and_leaves_no_temporary_file(files, tmp_path):
