@@ -55,6 +55,7 @@ def test_the_trailing_foot_rolls_then_lifts_off_unloaded(biped, two_domain):
     assert two_domain.double_support.forces[:, 3].max() > 100.0  # it carried weight before
 
 
+@pytest.mark.slow
 def test_the_replay_converges_with_the_mesh(biped, default_gait):
     """The transcription's accuracy: the single support's segments, replayed by Pinocchio in their domain, land
     closer to their knots on a finer mesh (Hermite-Simpson's error falls as h^4)."""
