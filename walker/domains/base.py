@@ -21,7 +21,7 @@ from typing import Any, ClassVar, Literal
 
 import numpy as np
 
-from kneewalker.walker.biped import Biped, BipedData, StanceDynamics
+from kneewalker.walker.biped import Biped, BipedData
 from kneewalker.walker.errors import InvalidArgumentError
 
 #: What ends a domain: the swing foot reaching the ground, a foot's normal force reaching 0, the reaction leaving
@@ -119,27 +119,7 @@ class ContactDomain(ABC):
 class FloatingStateDomain(ContactDomain):
     """A domain that integrates the floating model's state ``(q_f, v_f) = (E q + c, E v)`` (12,) instead of the
     relative one: the stance disc's rolling is linear in it with a constant Jacobian, so RK4's linear combinations
-    of constrained accelerations keep it exactly, and each stage is one Pinocchio call without conversions.
-
-    A subclass gives its constrained dynamics on the floating state (:meth:`floating_dynamics`); the rates and the
-    forces follow from it."""
-
-    @abstractmethod
-    def floating_dynamics(self, plant: Biped, data: BipedData, q_float: np.ndarray, v_float: np.ndarray,
-                          T: np.ndarray) -> StanceDynamics:
-        """The floating model's acceleration (6,) and the feet's forces (:meth:`forces`' order) under T."""
-
-    def rates(self, plant: Biped, data: BipedData, y: np.ndarray, T: np.ndarray) -> np.ndarray:
-        return np.concatenate((y[6:], self.floating_dynamics(plant, data, y[:6], y[6:], T).acceleration))
-
-    def rates_and_forces(self, plant: Biped, data: BipedData, y: np.ndarray, T: np.ndarray
-                         ) -> tuple[np.ndarray, np.ndarray]:
-        a, forces = self.floating_dynamics(plant, data, y[:6], y[6:], T)
-        return np.concatenate((y[6:], a)), forces
-
-    def forces(self, plant: Biped, data: BipedData, x: np.ndarray, T: np.ndarray) -> np.ndarray:
-        qf, vf = plant.to_floating(x[:4], x[4:8])
-        return self.floating_dynamics(plant, data, qf, vf, T).contact_force
+    of constrained accelerations keep it exactly, and each stage is one Pinocchio call without conversions."""
 
     def lift(self, plant: Biped, x: np.ndarray) -> np.ndarray:
         return self.lift_parts(plant, x[:4], x[4:8])

@@ -7,7 +7,7 @@ from typing import Any, ClassVar
 import casadi as ca
 import numpy as np
 
-from kneewalker.walker.biped import Biped, BipedData, StanceDynamics
+from kneewalker.walker.biped import Biped, BipedData
 from kneewalker.walker.domains.base import FloatingStateDomain, Guard
 
 
@@ -37,9 +37,17 @@ class DoubleSupport(FloatingStateDomain):
         Guard("liftoff", "stance", "failure", "none"),
     )
 
-    def floating_dynamics(self, plant: Biped, data: BipedData, q_float: np.ndarray, v_float: np.ndarray,
-                          T: np.ndarray) -> StanceDynamics:
-        return plant.double_support_dynamics(data, q_float, v_float, T)
+    def rates(self, plant: Biped, data: BipedData, y: np.ndarray, T: np.ndarray) -> np.ndarray:
+        return np.concatenate((y[6:], plant.double_support_dynamics(data, y[:6], y[6:], T).acceleration))
+
+    def rates_and_forces(self, plant: Biped, data: BipedData, y: np.ndarray, T: np.ndarray
+                         ) -> tuple[np.ndarray, np.ndarray]:
+        a, forces = plant.double_support_dynamics(data, y[:6], y[6:], T)
+        return np.concatenate((y[6:], a)), forces
+
+    def forces(self, plant: Biped, data: BipedData, x: np.ndarray, T: np.ndarray) -> np.ndarray:
+        qf, vf = plant.to_floating(x[:4], x[4:8])
+        return plant.double_support_dynamics(data, qf, vf, T).contact_force
 
     def symbolic_rates(self, symbolic: Any, x, T, inertias):
         a, _ = symbolic.double_support_dynamics(x[:4], x[4:8], T, inertias)

@@ -8,7 +8,7 @@ from typing import Any, ClassVar
 import casadi as ca
 import numpy as np
 
-from kneewalker.walker.biped import Biped, BipedData, StanceDynamics
+from kneewalker.walker.biped import Biped, BipedData
 from kneewalker.walker.domains.base import FloatingStateDomain, Guard
 
 
@@ -31,10 +31,6 @@ class RollingSupport(FloatingStateDomain):
         Guard("liftoff", "stance", "failure", "none"),
     )
 
-    def floating_dynamics(self, plant: Biped, data: BipedData, q_float: np.ndarray, v_float: np.ndarray,
-                          T: np.ndarray) -> StanceDynamics:
-        return plant.stance_dynamics(data, q_float, v_float, T)
-
     def rates(self, plant: Biped, data: BipedData, y: np.ndarray, T: np.ndarray) -> np.ndarray:
         return self.rate_function(plant, data, T)(y)
 
@@ -44,6 +40,15 @@ class RollingSupport(FloatingStateDomain):
         def rate(y: np.ndarray) -> np.ndarray:
             return np.concatenate((y[6:], accel(data, y[:6], y[6:], T)))
         return rate
+
+    def rates_and_forces(self, plant: Biped, data: BipedData, y: np.ndarray, T: np.ndarray
+                         ) -> tuple[np.ndarray, np.ndarray]:
+        a, contact = plant.stance_dynamics(data, y[:6], y[6:], T)
+        return np.concatenate((y[6:], a)), contact
+
+    def forces(self, plant: Biped, data: BipedData, x: np.ndarray, T: np.ndarray) -> np.ndarray:
+        qf, vf = plant.to_floating(x[:4], x[4:8])
+        return plant.stance_dynamics(data, qf, vf, T).contact_force[:2]
 
     def symbolic_rates(self, symbolic: Any, x, T, inertias):
         return ca.vertcat(x[4:8], symbolic.forward_dynamics(x[:4], x[4:8], T, inertias))
