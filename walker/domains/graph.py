@@ -52,7 +52,8 @@ def edges() -> tuple[Edge, ...]:
 
 
 def mermaid() -> str:
-    """The graph as a Mermaid flowchart (the architecture page draws it)."""
+    """The graph as a Mermaid flowchart (text, for a page or notebook that renders Mermaid; the site draws the graph
+    with :func:`kneewalker.viz.plots.plot_domain_graph`)."""
     ids = {name: f"d{i}" for i, name in enumerate(DOMAINS)} | {"failure": "fail"}
     lines = ["flowchart LR"]
     lines += [f'    {ids[name]}["{name}"]' for name in DOMAINS]
