@@ -8,13 +8,15 @@ the only part that loads Pinocchio, on first use, with :class:`FixedBaseSimulato
 such a model). :class:`SampledTrajectory` makes a reference of sampled data, :func:`switching_gains`
 the sliding mode's gains by the paper's rule and :func:`boundary_layer` its layer for a robot and a control
 rate; :func:`load_robot` builds example-robot-data's robots by name and :func:`scaled_inertias` a heavier or
-lighter plant.
+lighter plant. On a two-domain gait computed torque, sliding mode and the QP track double support too
+(:mod:`kneewalker.control.double_support`: the constrained form, :func:`constrained_torques`).
 """
 
 from typing import TYPE_CHECKING, Any
 
 from kneewalker.control.base import Controller, DynamicsModel, Reference, Trajectory, desired_state, pd_gains
 from kneewalker.control.computed_torque import ComputedTorque
+from kneewalker.control.double_support import ConstrainedTracking, constrained_torques
 from kneewalker.control.gains import BoundaryLayer, boundary_layer, switching_gains
 from kneewalker.control.hybrid_zero_dynamics import HybridZeroDynamics
 from kneewalker.control.sampled import SampledTrajectory
@@ -31,6 +33,7 @@ if TYPE_CHECKING:
 __all__ = [
     "BoundaryLayer",
     "ComputedTorque",
+    "ConstrainedTracking",
     "Controller",
     "DynamicsModel",
     "FixedBaseResult",
@@ -45,6 +48,7 @@ __all__ = [
     "Trajectory",
     "ZeroDynamicsOrbit",
     "boundary_layer",
+    "constrained_torques",
     "desired_state",
     "levant_gains",
     "load_robot",

@@ -25,15 +25,19 @@ from kneewalker.control.base import (
     finite_torques,
     pd_gains,
 )
+from kneewalker.control.double_support import ConstrainedTracking
 
 
-class ComputedTorque(Controller):
+class ComputedTorque(ConstrainedTracking, Controller):
     """Feedback linearization plus PD on the tracking error.
 
     Args:
         dynamics: the controller's own model (estimate) of the robot.
         reference: the trajectory to track.
         omega_n: rad/s, natural frequency of the designed error dynamics (paper: 40).
+
+    On a two-domain gait, :meth:`double_support_torque` gives the law's constrained form in double support
+    (:mod:`kneewalker.control.double_support`).
     """
 
     #: Whether the controller needs every coordinate actuated (B square and invertible).

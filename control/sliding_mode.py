@@ -32,6 +32,7 @@ from kneewalker.control.base import (
     finite_torques,
     pd_gains,
 )
+from kneewalker.control.double_support import ConstrainedTracking
 from kneewalker.walker.errors import InvalidArgumentError
 
 
@@ -55,7 +56,7 @@ def saturation(x: np.ndarray) -> np.ndarray:
     return laws.saturation(laws.NUMPY, x)
 
 
-class SlidingMode(Controller):
+class SlidingMode(ConstrainedTracking, Controller):
     """Integral sliding-mode tracking controller.
 
     Args:
@@ -72,6 +73,9 @@ class SlidingMode(Controller):
             joints. The paper's walker used (21, 16, 5, 5), which the study passes.
         control_rate: Hz, the rate the controller will run at: the defaults of ``epsilon`` and ``eta_c`` keep the
             boundary layer's loop smooth at this rate (a given ``epsilon``, ``eta_c`` and ``K`` ignore it).
+
+    On a two-domain gait, :meth:`double_support_torque` gives the law's constrained form in double support
+    (:mod:`kneewalker.control.double_support`), the error integral running on through it.
 
     On the walker the defaults are the paper's eta_c and epsilon; on a light arm (a wrist of 3e-4 kg m^2 at
     1 kHz) the paper's would chatter, and the defaults scale them down.

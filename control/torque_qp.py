@@ -12,6 +12,12 @@ i.e. ``min (B T - tau*)' M^-1 (B T - tau*)``. When ``B^-1 tau*`` is inside
 the box it is the minimizer and is returned as is, so TorqueQP equals
 computed torque whenever no limit binds; otherwise proxsuite solves the box
 QP and the result is projected on the box so the limits hold exactly.
+
+In double support (a two-domain gait, :meth:`TorqueQP.double_support_torque`) the five torques, both feet's
+reactions and the acceleration are found together: the acceleration closest to ``qdd_r`` in the same metric that
+the closed chain can take, with both reactions inside their friction cones (``|F_t| <= mu F_n``) and the torques
+within their limits (the trailing ankle's the ankle's), the trailing foot's reaction then as close as possible to
+the plan's, and the torques to the plan's.
 """
 
 from __future__ import annotations
@@ -21,6 +27,7 @@ import proxsuite
 
 from kneewalker.control.base import DynamicsModel, Reference, checked_state, finite_torques
 from kneewalker.control.computed_torque import ComputedTorque
+from kneewalker.control.double_support import DoubleSupportTerms, constrained_torques, require_two_domain
 from kneewalker.control.laws import ControlLaw, single_limit_qp_law
 from kneewalker.walker.errors import InvalidArgumentError
 
@@ -33,15 +40,25 @@ class TorqueQP(ComputedTorque):
         torque_limits: (nu,) bounds on |T| (N m); ``inf`` for an unlimited joint, 0 for an unpowered one. Default:
             the model's ``effort_limits`` when it has them (a URDF's, :class:`kneewalker.control.PinocchioDynamics`),
             else none.
+        friction: mu, the friction coefficient both feet's reactions are kept within in double support.
     """
+
+    #: Double support's priorities as weights of one cost (the acceleration's miss in the mass-matrix metric, kg m^2
+    #: rad^2/s^4, comes first): the trailing reaction's distance from the plan's (per N^2), then the torques' from
+    #: the plan's (per N^2 m^2), a tie-break.
+    force_weight = 1e-4
+    plan_weight = 1e-6
 
     #: An underactuated robot (B with fewer columns than coordinates) is fine: the QP finds the torques whose
     #: acceleration is closest, in the mass-matrix metric, to the computed-torque one.
     square_actuation = False
 
     def __init__(self, dynamics: DynamicsModel, reference: Reference, omega_n: float = 40.0,
-                 torque_limits: tuple[float, ...] | np.ndarray | None = None):
+                 torque_limits: tuple[float, ...] | np.ndarray | None = None, friction: float = 1.0):
         super().__init__(dynamics, reference, omega_n)
+        if isinstance(friction, bool) or not isinstance(friction, int | float) or not 0 < friction < np.inf:
+            raise InvalidArgumentError(f"friction must be a number > 0 (the coefficient mu), got {friction!r}")
+        self.friction = float(friction)
         B = np.asarray(dynamics.actuation, dtype=float)
         self._square = B.shape[0] == B.shape[1] and np.linalg.matrix_rank(B) == B.shape[0]
         nu = dynamics.actuation.shape[1]
@@ -60,6 +77,7 @@ class TorqueQP(ComputedTorque):
         self._qp.settings.eps_rel = 0.0
         self._initialized = False
         self.qp_solves = 0
+        self._double_qp: proxsuite.proxqp.dense.QP | None = None
 
     def symbolic_law(self) -> ControlLaw | None:
         """The law in closed form for a compiled closed loop: computed torque's when no limit is finite (the QP
@@ -107,3 +125,57 @@ class TorqueQP(ComputedTorque):
         self._qp.solve()
         self.qp_solves += 1
         return finite_torques(np.clip(self._qp.results.x, -self.torque_limits, self.torque_limits), t)
+
+    def double_support_torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Five torques (N m: ankle, stance knee, hip, swing knee, trailing ankle) at t s into the step, in double
+        support: the QP over acceleration, torques and both reactions (see the module's docstring).
+
+        When no cone and no limit binds, this is :class:`ComputedTorque`'s constrained form
+        (:func:`kneewalker.control.double_support.constrained_torques`) to the plan weight's tie-break.
+        """
+        dynamics, reference = require_two_domain(self)
+        t, q, v = checked_state(t, q, v, self.dynamics.nv, self.nq)
+        tau_star = self.generalized_force(t, q, v)
+        terms = dynamics.double_support_terms(q, v)
+        T_plan = np.asarray(reference.double_support_torque(t), dtype=float)
+        f_plan = np.asarray(reference.double_support_force(t), dtype=float)
+        limits = np.append(self.torque_limits, self.torque_limits[0])  # the trailing ankle is an ankle
+        T = self._double_support_qp(terms, np.linalg.solve(terms.mass, tau_star - terms.bias), T_plan, f_plan,
+                                    limits)
+        if T is None:  # infeasible within the cones and limits: the constrained form, clipped
+            T = constrained_torques(terms, tau_star, T_plan, f_plan)
+        return finite_torques(np.clip(T, -limits, limits), t)
+
+    def _double_support_qp(self, terms: DoubleSupportTerms, a_r: np.ndarray, T_plan: np.ndarray, f_plan: np.ndarray,
+                           limits: np.ndarray) -> np.ndarray | None:
+        """The QP over z = (a (4), T (5), f (2)); the torques, or None if proxsuite finds no solution."""
+        M, B, J = terms.mass, terms.actuation, terms.jacobian
+        nv, nu, nf = M.shape[0], B.shape[1], J.shape[0]
+        n = nv + nu + nf
+        H = np.zeros((n, n))
+        H[:nv, :nv] = 0.5 * (M + M.T)
+        H[nv:nv + nu, nv:nv + nu] = self.plan_weight * np.eye(nu)
+        H[nv + nu:, nv + nu:] = self.force_weight * np.eye(nf)
+        g = np.concatenate((-M @ a_r, -self.plan_weight * T_plan, -self.force_weight * f_plan))
+        A = np.vstack((np.hstack((M, -B, -J.T)), np.hstack((J, np.zeros((nf, nu + nf))))))
+        b = np.concatenate((-terms.bias, -terms.drift))
+        mu = self.friction
+        cone = np.array([[1.0, -mu], [-1.0, -mu], [0.0, -1.0]])  # |F_t| <= mu F_n, F_n >= 0
+        trailing = np.zeros((3, n))
+        trailing[:, nv + nu:] = cone
+        C = np.vstack((trailing, cone @ terms.stance_force_matrix))
+        upper = np.concatenate((np.zeros(3), -cone @ terms.stance_force_offset))
+        lower = np.full(6, -1e20)
+        box = np.concatenate((np.full(nv, 1e20), np.where(np.isfinite(limits), limits, 1e20), np.full(nf, 1e20)))
+        if self._double_qp is None:
+            self._double_qp = proxsuite.proxqp.dense.QP(n, A.shape[0], C.shape[0], True)
+            self._double_qp.settings.eps_abs = 1e-9
+            self._double_qp.settings.eps_rel = 0.0
+            self._double_qp.init(H, g, A, b, C, lower, upper, -box, box)
+        else:
+            self._double_qp.update(H=H, g=g, A=A, b=b, C=C, l=lower, u=upper, l_box=-box, u_box=box)
+        self._double_qp.solve()
+        self.qp_solves += 1
+        if self._double_qp.results.info.status != proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED:
+            return None
+        return self._double_qp.results.x[nv:nv + nu].copy()

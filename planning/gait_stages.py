@@ -29,6 +29,7 @@ from kneewalker.planning.separable import StageFunctions
 from kneewalker.planning.symbolic_walker import SymbolicWalker
 from kneewalker.walker import Biped, coordinates
 from kneewalker.walker.coordinates import A_MATRIX, OFFSET
+from kneewalker.walker.domains import SEPARATION_SPEED
 from kneewalker.walker.fingerprint import body_fingerprint
 from kneewalker.walker.virtual_constraints import bezier
 
@@ -82,10 +83,14 @@ class BoundsContext:
     Attributes:
         options: the problem (:class:`kneewalker.planning.GaitOptions`).
         knot_fractions: (segments + 1,) the knots' times as fractions of the step.
+        touchdown_speed: m/s, the least downward speed of the swing foot at a strike into double support.
+        min_stance_force: N, the least normal force on the stance foot at a knot.
     """
 
     options: GaitOptions
     knot_fractions: np.ndarray
+    touchdown_speed: float = 0.0
+    min_stance_force: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -126,24 +131,25 @@ _CONTACT_BOUNDS: Bounds = {"collocation + dynamics": (0.0, 0.0), "stance foot pu
 def _segment_bounds(c: BoundsContext) -> Bounds:
     r = c.options.joint_ranges
     (knee_lo, knee_hi), (hip_lo, hip_hi), f = r.knee_flexion, r.thigh_angle, c.knot_fractions
-    return {**_CONTACT_BOUNDS,
+    return {**_knot_bounds(c),
             "swing foot clearance": (clearance_profile(r.min_clearance, 0.5 * (f[:-1] + f[1:]))[:, None], r.max_lift),
             "joint ranges (midpoints)": ([knee_lo, knee_lo, hip_lo], [knee_hi, knee_hi, hip_hi])}
 
 
 def _knot_bounds(c: BoundsContext) -> Bounds:
-    return dict(_CONTACT_BOUNDS)
+    return {**_CONTACT_BOUNDS, "stance foot pushed": (c.min_stance_force, np.inf)}
 
 
 def _double_support_knot_bounds(c: BoundsContext) -> Bounds:
-    return {**_CONTACT_BOUNDS, "trailing foot pushed": (0.0, np.inf)}
+    return {**_knot_bounds(c), "trailing foot pushed": (0.0, np.inf)}
 
 
 def _double_support_segment_bounds(c: BoundsContext) -> Bounds:
     r = c.options.joint_ranges
     (knee_lo, knee_hi), (hip_lo, hip_hi) = r.knee_flexion, r.thigh_angle
     return {**_double_support_knot_bounds(c),
-            "joint ranges (midpoints)": ([knee_lo, knee_lo, hip_lo], [knee_hi, knee_hi, hip_hi])}
+            "joint ranges (midpoints)": ([knee_lo, knee_lo, hip_lo], [knee_hi, knee_hi, hip_hi]),
+            "weight passes forward": (0.0, np.inf)}
 
 
 def _trailing_contact_bounds(c: BoundsContext) -> Bounds:
@@ -151,7 +157,9 @@ def _trailing_contact_bounds(c: BoundsContext) -> Bounds:
 
 
 def _two_domain_boundary_bounds(c: BoundsContext) -> Bounds:
-    return {**_boundary_bounds(c), "lift-off (state continuous)": (0.0, 0.0), "friction cone": (0.0, np.inf)}
+    return {**_boundary_bounds(c), "lift-off (state continuous)": (0.0, 0.0), "friction cone": (0.0, np.inf),
+            "trailing foot held (separation speed squared)": (-np.inf, (0.25 * SEPARATION_SPEED) ** 2),
+            "swing foot arrives downward": (-np.inf, -c.touchdown_speed)}
 
 
 def _clearance_bounds(c: BoundsContext) -> Bounds:
@@ -365,8 +373,11 @@ class GaitStages:
 
     def double_support_segment(self, method: Method, smoothness_weight: float, friction: float | None,
                                human: HumanCost | None = None) -> GaitStage:
-        """One collocation segment of double support: its defects, its midpoint's rows (Hermite-Simpson) and its
-        share of the cost (the torque cost of all 5 torques, and the human-likeness term if any).
+        """One collocation segment of double support: its defects, its midpoint's rows (Hermite-Simpson), the weight
+        passing forward (the trailing foot's normal force never rises, node to node, as in a person's double
+        support: without it the torque-optimal step rides on the trailing foot and hands the weight over in a
+        few milliseconds before lift-off) and its share of the cost (the torque cost of all 5 torques, and the
+        human-likeness term if any).
 
         Variables: first knot, last knot (q, v, a, 5 torques, trailing force), and the midpoint's (a, torques,
         force). Parameters as :meth:`segment`'s: the width as a fraction of the step, the step time (s), the
@@ -393,12 +404,13 @@ class GaitStages:
             dq, dv = segment_defects(method, q0, v0, a0, q1, v1, a1, h, vm, am)
             mid = self._double_support_rows(qm, vm, am, um, fm, friction)
             rows = [("collocation + dynamics", ca.vertcat(dq, dv, mid[0][1])), *mid[1:],
-                    ("joint ranges (midpoints)", ca.vertcat(-qm[1], qm[3], qm[2]))]
+                    ("joint ranges (midpoints)", ca.vertcat(-qm[1], qm[3], qm[2])),
+                    ("weight passes forward", ca.vertcat(f0[1] - fm[1], fm[1] - f1[1]))]
             torque = fraction / 6.0 * (ca.sumsqr(u0) + 4 * ca.sumsqr(um) + ca.sumsqr(u1)) / scale
             rates = (ca.sumsqr(um - u0) + ca.sumsqr(u1 - um)) / (fraction / 2.0) ** 2
         else:
             dq, dv = segment_defects(method, q0, v0, a0, q1, v1, a1, h)
-            rows = [("collocation + dynamics", ca.vertcat(dq, dv))]
+            rows = [("collocation + dynamics", ca.vertcat(dq, dv)), ("weight passes forward", f0[1] - f1[1])]
             torque = fraction / 2.0 * (ca.sumsqr(u0) + ca.sumsqr(u1)) / scale
             rates = ca.sumsqr(u1 - u0) / fraction**2
         objective = torque + rate_weight * rates
@@ -443,16 +455,17 @@ class GaitStages:
             v_plus, F = w[8 * NQ:8 * NQ + 6], w[8 * NQ + 6:]
             q_re, v_re = sw.relabel(sNq, v_plus)
             foot = sw.swing_foot(sNq)
+            separation = sw.single_strike_separation(sNq, sNv)
             rows = [("impact KKT", sw.double_impact_residual(sNq, sNv, v_plus, F)),
                     ("periodicity", ca.vertcat(d0q - q_re, d0v - v_re)),
                     ("lift-off (state continuous)", ca.vertcat(s0q - dNq, s0v - dNv)),
-                    ("impulse pushes", ca.vertcat(F[1], F[3])),
+                    ("impulse pushes", F[1]),
+                    ("trailing foot held (separation speed squared)", ca.dot(separation, separation)),
                     ("touchdown on ground", foot[1]),
                     ("step length", foot[0] - sw.stance_foot_x(sNq)),
                     ("swing foot arrives downward", sw.swing_foot_velocity(sNq, sNv)[1])]
             if friction is not None:
-                rows.append(("friction cone", ca.vertcat(friction * F[1] - F[0], friction * F[1] + F[0],
-                                                         friction * F[3] - F[2], friction * F[3] + F[2])))
+                rows.append(("friction cone", ca.vertcat(friction * F[1] - F[0], friction * F[1] + F[0])))
             return StageFunctions.of("two_domain_boundary", w, ca.SX.sym("p", 0), 0, rows)
         return GaitStage("two_domain_boundary", self._get(("two domain boundary", friction), build),
                          _two_domain_boundary_bounds)

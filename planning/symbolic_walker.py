@@ -39,6 +39,8 @@ class SymbolicWalker:
         relabel(q, v_plus) -> (q0, v0): relabeled post-impact state (relative).
         double_support_node(q, v, a, u, lam) -> (dynamics residual (4), swing foot's rolling (2), stance force (2)).
         double_impact_residual(q, v, v_plus, F) -> KKT residual (10,) of a strike into double support.
+        single_strike_separation(q, v) -> (vx, vz) m/s of the old stance foot's lowest point after a single-support
+            strike (the impact KKT solved in closed form): how fast that strike would lift the trailing foot.
 
     In double support both feet roll: ``u`` holds the 5 torques (the fifth the swing foot's ankle), ``lam`` the
     swing foot's force (F_t, F_n) in N, and the rolling row is at the acceleration level; a strike into double
@@ -104,6 +106,10 @@ class SymbolicWalker:
         self.double_impact_residual = ca.Function(
             "double_impact_residual", [q, v, v_plus, F_both],
             [ca.vertcat(M_f @ (v_plus - vf) - J_both.T @ F_both, J_both @ v_plus)], ["q", "v", "v_plus", "F"], ["r"])
+        Minv_Jt = ca.solve(M_f, Jq.T)
+        v_single = vf - Minv_Jt @ ca.solve(Jq @ Minv_Jt, Jq @ vf)
+        self.single_strike_separation = ca.Function("single_strike_separation", [q, v], [self._J_old(qf) @ v_single],
+                                                    ["q", "v"], ["v_point"])
         q_abs = ca.DM(A_MATRIX) @ q + ca.DM(OFFSET)
         q_new_abs = ca.DM(FLIP) @ q_abs - np.pi + ca.DM(BRANCH)
         v_new_abs = ca.DM(FLIP) @ (ca.DM(A_MATRIX) @ v_plus[2:6])

@@ -88,8 +88,10 @@ class TwoDomainChecks:
         trailing_height, trailing_speed: m and m/s, the largest height of the trailing foot and speed of its
             contact point at the double support's nodes (0 for a foot that rolls on the ground).
         min_trailing_force, min_stance_force: N, the smallest normal forces (>= 0: the feet are pushed).
-        max_friction_ratio: the largest ``|F_t| / F_n`` at a node of either foot or in the strike's impulses (a foot
-            unloaded to within :data:`UNLOADED` N needs none; inf where it would need a pull).
+        max_friction_ratio: the largest ``|F_t| / F_n`` at a node of either foot or in the new stance foot's strike
+            impulse (a foot unloaded to within :data:`UNLOADED` N needs none; inf where it would need a pull).
+        strike_separation: m/s, how fast a single-support strike would lift the trailing foot at the step's end
+            (it stays on the ground below :data:`kneewalker.walker.domains.SEPARATION_SPEED`).
     """
 
     replay_error_double: float
@@ -100,6 +102,7 @@ class TwoDomainChecks:
     min_trailing_force: float
     min_stance_force: float
     max_friction_ratio: float
+    strike_separation: float
 
 
 @dataclass(frozen=True)
@@ -144,6 +147,25 @@ class TwoDomainGait:
         peaks = np.maximum(ds[:, :4].max(axis=0), ss.max(axis=0))
         return {"ankle": float(peaks[0]), "stance knee": float(peaks[1]), "hip": float(peaks[2]),
                 "swing knee": float(peaks[3]), "push-off": float(ds[:, 4].max())}
+
+    @property
+    def liftoff_time(self) -> float:
+        """s from the step's start, when the plan lifts the trailing foot (the double support's end)."""
+        return float(self.double_support.t[-1])
+
+    def double_support_torque(self, t: float) -> np.ndarray:
+        """The plan's five torques (N m; the fifth the trailing foot's ankle) at t s into double support (linear
+        between the nodes, t clamped to the double support)."""
+        nodes = self.double_support
+        t = min(max(float(t), float(nodes.t[0])), float(nodes.t[-1]))
+        return np.array([np.interp(t, nodes.t, nodes.torque[:, j]) for j in range(5)])
+
+    def double_support_force(self, t: float) -> np.ndarray:
+        """The plan's trailing-foot reaction (F_t, F_n) in N at t s into double support (linear between the nodes,
+        t clamped to the double support)."""
+        nodes = self.double_support
+        t = min(max(float(t), float(nodes.t[0])), float(nodes.t[-1]))
+        return np.array([np.interp(t, nodes.t, nodes.forces[:, j]) for j in (2, 3)])
 
     @property
     def walking_speed(self) -> float:
@@ -200,6 +222,7 @@ class TwoDomainGait:
         """The numeric walker's checks of the step (:class:`TwoDomainChecks`)."""
         ds, ss = self.double_support, self.single_support
         end = biped.impact(ss.q[-1], ss.v[-1], "relative", into="double")
+        single = biped.impact(ss.q[-1], ss.v[-1], "relative")
         periodicity = max(np.abs(end.q - ds.q[0]).max(), np.abs(end.v - ds.v[0]).max())
         data = biped.create_data()
         residuals = [DoubleSupport.constraint_residual(biped, data, np.concatenate((q, v)))
@@ -210,7 +233,8 @@ class TwoDomainGait:
             max(abs(float(h)) for h, _ in residuals), max(float(np.abs(u).max()) for _, u in residuals),
             float(ds.forces[:, 3].min()), float(min(ds.forces[:, 1].min(), ss.forces[:, 1].min())),
             max(friction_ratio(t, n) for t, n in (*ds.forces[:, :2], *ds.forces[:, 2:], *ss.forces,
-                                                  *self.impulse.reshape(2, 2))))
+                                                  self.impulse[:2])),
+            float(np.hypot(*single.liftoff_velocity)))
 
     # ------------------------------------------------------------------ files
     def to_dict(self) -> dict[str, Any]:

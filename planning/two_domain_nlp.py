@@ -5,7 +5,9 @@ One step of the walker (relative coordinates, SI units) is two domains of :mod:`
 1. **double support**, for ``double_support`` of the step: the swing foot's strike ended in it (the KKT holds
    both feet, :meth:`kneewalker.walker.Biped.impact` with ``into="double"``) and the legs were relabeled; both
    discs roll, five torques act (the fifth the trailing foot's ankle: its push-off), both feet are pushed, never
-   pulled, and stay inside the friction cone if there is one;
+   pulled, and stay inside the friction cone if there is one (the strike itself, with the swing foot arriving at
+   ``touchdown_speed``, pulls the trailing foot by a little: it is held within a quarter of the separation threshold,
+   :data:`kneewalker.walker.domains.SEPARATION_SPEED`);
 2. **single support**, for the rest: the trailing foot lifted off (the state carries over unchanged) and swings
    through to the next strike, with every condition of the one-domain gait (:mod:`kneewalker.planning.gait_nlp`:
    clearance, joint ranges, step length, touchdown).
@@ -63,12 +65,21 @@ class TwoDomainOptions:
         double_support: the fraction of the step in double support (set, not free), from 0.02 to 0.6.
         double_support_segments: collocation segments of the double support.
         max_iter: IPOPT iterations at most.
+        touchdown_speed: m/s, the least downward speed of the swing foot at the strike. A foot that arrives at
+            rest grazes the ground, and a tracking walk a little off the plan misses it; one that arrives moving
+            pulls the trailing foot in the rigid strike, which is held within a quarter of the separation threshold
+            (:data:`kneewalker.walker.domains.SEPARATION_SPEED`): the trailing foot stays.
+        stance_load: the least share of the body's weight on the stance (leading) foot at every node of both
+            domains. At 0 the torque-optimal step unloads it for a moment, where the stance foot would lift off and
+            a tracking walk a little off the plan falls on its trailing foot.
     """
 
     gait: GaitOptions = field(default_factory=GaitOptions)
     double_support: float = 0.2
     double_support_segments: int = 8
     max_iter: int = 1000
+    touchdown_speed: float = 0.03
+    stance_load: float = 0.1
 
     def validated(self) -> TwoDomainOptions:
         """Check every field; raise InvalidArgumentError before any solve."""
@@ -80,6 +91,10 @@ class TwoDomainOptions:
                                        f"got {self.double_support!r}")
         validate.int_in("double_support_segments", self.double_support_segments, 2, validate.MAX_SEGMENTS)
         validate.int_in("max_iter", self.max_iter, 1, 100_000)
+        validate.non_negative("touchdown_speed", self.touchdown_speed)
+        if not 0.0 <= validate.finite("stance_load", self.stance_load) < 1.0:
+            raise InvalidArgumentError(f"stance_load must be a share of the weight from 0 to below 1, got "
+                                       f"{self.stance_load!r}")
         if self.gait.cost not in ("torque", "human"):
             raise InvalidArgumentError(f"a two-domain gait is planned with the torque cost or the human cost "
                                        f"(time-normalised); got cost {self.gait.cost!r}")
@@ -178,8 +193,10 @@ def build_two_domain_nlp(biped: Biped, options: TwoDomainOptions, initial_guess:
         ss_parameters = ca.vertcat(ss_parameters, fraction + (1.0 - fraction) * ca.DM(np.arange(Ns)).T / Ns)
     ds_knots, ss_knots = ds.knots(), ss.knots()
     kinds: list[tuple[GaitStage, Stage, BoundsContext]] = []
-    ds_context = BoundsContext(g, np.linspace(0.0, 1.0, Nd + 1))
-    ss_context = BoundsContext(g, np.linspace(0.0, 1.0, Ns + 1))  # the clearance profile spans single support
+    least = o.stance_load * biped.total_mass * biped.gravity
+    ds_context = BoundsContext(g, np.linspace(0.0, 1.0, Nd + 1), min_stance_force=least)
+    # The clearance profile spans single support; the strike ends it.
+    ss_context = BoundsContext(g, np.linspace(0.0, 1.0, Ns + 1), o.touchdown_speed, least)
     for kind, variables, parameters, context in (
             (pieces.double_support_segment(g.method, g.smoothness_weight, g.friction, human), ds.segment_variables(),
              ds_parameters, ds_context),
@@ -210,8 +227,11 @@ def build_two_domain_nlp(biped: Biped, options: TwoDomainOptions, initial_guess:
             lbx[rows[:5]], ubx[rows[:5]] = -five, five
 
     # The trailing foot lifts off where its normal force reaches 0 (a loaded foot cannot leave the ground).
-    last_force = ds.rows("u")[Nd][6]
-    lbx[last_force] = ubx[last_force] = 0.0
+    # ... and pushes off no more there: the fifth torque is a ground-to-shank torque, which an unloaded foot cannot
+    # take (it jumps to 0 at lift-off otherwise, and the swing starts with a kick).
+    last = ds.rows("u")[Nd]
+    lbx[last[6]] = ubx[last[6]] = 0.0
+    lbx[last[4]] = ubx[last[4]] = 0.0
 
     built = TwoDomainNLP(o, ds, ss, nlp.problem, lbx, ubx, np.concatenate(lbg), np.concatenate(ubg),
                          np.zeros(n_col + 10), nlp.blocks, slice(n_col, n_col + 10), nlp.derivatives)

@@ -31,6 +31,7 @@ from kneewalker.study.scenarios import (
 )
 from kneewalker.walker import validate
 from kneewalker.walker.defaults import DEFAULT_STEP_LENGTH, DEFAULT_STEP_TIME
+from kneewalker.walker.domains import SEPARATION_SPEED
 from kneewalker.walker.errors import InvalidArgumentError, WalkerError
 from kneewalker.walker.simulator import BACKENDS, CLOCKS
 
@@ -325,8 +326,10 @@ def _two_domain_gait(args: argparse.Namespace, biped, guess) -> int:
     print(f"  trailing foot in double support: up to {1000 * c.trailing_height:.3f} mm off the ground, its contact "
           f"point up to {1000 * c.trailing_speed:.2f} mm/s; lifts off at F_n = 0")
     print(f"  min normal force             stance {c.min_stance_force:.1f} N, trailing {c.min_trailing_force:.1f} N")
-    print(f"  friction ratio needed        {c.max_friction_ratio:.2f} (both feet and the strike's impulses)"
-          + ("" if args.friction is None else f"; the floor's mu {args.friction:g}"))
+    print(f"  friction ratio needed        {c.max_friction_ratio:.2f} (both feet, and the new stance foot's strike "
+          "impulse)" + ("" if args.friction is None else f"; the floor's mu {args.friction:g}"))
+    print(f"  the strike                   a single-support strike would lift the trailing foot at "
+          f"{1000 * c.strike_separation:.1f} mm/s: it stays (below {1000 * SEPARATION_SPEED:.0f} mm/s)")
     out = gait.save(args.output)
     print(f"wrote {out}")
     if args.plot:

@@ -13,6 +13,7 @@ from kneewalker.planning import GaitOptions
 from kneewalker.planning.two_domain_gait import TwoDomainGait
 from kneewalker.planning.two_domain_nlp import TwoDomainOptions, optimize_two_domain_gait
 from kneewalker.walker import DataFileError, InvalidArgumentError
+from kneewalker.walker.domains import SEPARATION_SPEED
 
 
 @pytest.fixture(scope="module")
@@ -44,7 +45,14 @@ def test_the_step_closes_through_the_numeric_strike(biped, two_domain):
     assert np.abs(strike.q - ds.q[0]).max() < 1e-9 and np.abs(strike.v - ds.v[0]).max() < 1e-9
     impulse = np.concatenate((strike.impulse, strike.trailing_impulse))
     assert np.abs(impulse - two_domain.impulse).max() < 1e-6 * (1 + np.abs(impulse).max())
-    assert impulse[1] >= -1e-9 and impulse[3] >= -1e-9  # both feet pushed by the ground
+    assert impulse[1] > 0.0  # the new stance foot is pushed by the ground
+    # The swing foot arrives moving down, and the rigid strike pulls the trailing foot a little: a single-support
+    # strike would lift it at no more than a quarter of the separation threshold, and it stays.
+    assert biped.swing_foot_velocity(ss.q[-1], ss.v[-1], "relative")[1] <= -0.03 + 1e-9
+    single = biped.impact(ss.q[-1], ss.v[-1], "relative")
+    separation = float(np.hypot(*single.liftoff_velocity))
+    assert 0.0 < separation <= 0.25 * SEPARATION_SPEED + 1e-6  # (IPOPT holds the squared bound to ~1e-9 m^2/s^2)
+    assert two_domain.check(biped).strike_separation == pytest.approx(separation, rel=1e-12)
 
 
 def test_the_trailing_foot_rolls_then_lifts_off_unloaded(biped, two_domain):
@@ -152,6 +160,154 @@ def test_single_support_controllers_and_the_simulator_say_so(biped, two_domain):
     for kind in ("hzd", "hzd-smc"):
         with pytest.raises(InvalidArgumentError, match="single-support controller"):
             make_controller(kind, biped, two_domain)
+
+    class SingleSupportOnly:  # a controller without double_support_torque
+        reference = two_domain
+
+        def reset(self, t, q, v):
+            pass
+
+        def torque(self, t, q, v):
+            return np.zeros(4)
+
+    with pytest.raises(InvalidArgumentError, match="single-support controller"):
+        Simulator(biped, SingleSupportOnly())
     controller = ComputedTorque(biped.dynamics_model("absolute"), two_domain)
-    with pytest.raises(InvalidArgumentError, match="simulator walks single support"):
-        Simulator(biped, controller)
+    for kwargs, message in (({"backend": "compiled"}, "Python path"), ({"friction": 0.8}, "without friction"),
+                            ({"clock": "fixed"}, "event clock")):
+        with pytest.raises(InvalidArgumentError, match=message):
+            Simulator(biped, controller, **kwargs)
+
+
+# ---------------------------------------------------------------------- walking double support in closed loop
+def test_the_controllers_double_support_terms_are_pinocchios_kkt(biped, two_domain):
+    """``double_support_terms`` (the model left unsolved, in absolute coordinates) against Pinocchio's KKT solve:
+    the KKT's accelerations and forces satisfy its equations, and its stance force map gives the KKT's."""
+    from kneewalker.walker import coordinates
+
+    dynamics, data, ds = biped.dynamics_model("absolute"), biped.create_data(), two_domain.double_support
+    for q, v, T in zip(ds.q, ds.v, ds.torque, strict=True):
+        out = biped.double_support_dynamics(data, *biped.to_floating(q, v), T)
+        a = coordinates.A_MATRIX @ out.acceleration[2:]
+        f = out.contact_force
+        terms = dynamics.double_support_terms(*coordinates.to_absolute(q, v))
+        scale = 1.0 + np.abs(terms.bias).max()
+        assert np.abs(terms.mass @ a + terms.bias - terms.actuation @ T - terms.jacobian.T @ f[2:]).max() < 1e-9 * scale
+        assert np.abs(terms.jacobian @ a + terms.drift).max() < 1e-9 * (1.0 + np.abs(a).max())
+        stance = terms.stance_force_matrix @ np.concatenate((a, T, f[2:])) + terms.stance_force_offset
+        assert np.abs(stance - f[:2]).max() < 1e-9 * (1.0 + np.abs(f).max())
+
+
+def test_on_the_plan_the_constrained_laws_give_the_plans_torques(biped, two_domain):
+    """At the plan's own state the feedback is zero: CTM's and SMC's constrained forms, and the QP (where no cone
+    binds: the plan needs no friction limit here), return the plan's five torques."""
+    from kneewalker.control import ComputedTorque, SlidingMode, TorqueQP
+    from kneewalker.walker import coordinates
+
+    dynamics, ds = biped.dynamics_model("absolute"), two_domain.double_support
+    controllers = [ComputedTorque(dynamics, two_domain), SlidingMode(dynamics, two_domain),
+                   TorqueQP(dynamics, two_domain, friction=100.0)]
+    for t, q, v, T in zip(ds.t[1:-1], ds.q[1:-1], ds.v[1:-1], ds.torque[1:-1], strict=True):
+        qa, va = coordinates.to_absolute(q, v)
+        for controller in controllers:
+            controller.reset(0.0, qa, va)
+            tolerance = 1e-6 if isinstance(controller, TorqueQP) else 1e-9
+            assert np.abs(controller.double_support_torque(t, qa, va) - T).max() < tolerance * (1 + np.abs(T).max())
+
+
+def test_the_qp_keeps_both_feet_inside_a_tight_cone(biped, two_domain):
+    """With a friction coefficient the plan violates, the QP's five torques load both feet of its model (Pinocchio's
+    KKT at the plan's states) within that cone."""
+    from kneewalker.control import TorqueQP
+    from kneewalker.walker import coordinates
+
+    mu = 0.6
+    data, ds = biped.create_data(), two_domain.double_support
+    assert max(abs(f[0]) / f[1] for f in ds.forces[:, 2:] if f[1] > 1.0) > mu  # the plan needs more friction
+    qp = TorqueQP(biped.dynamics_model("absolute"), two_domain, friction=mu)
+    for t, q, v in zip(ds.t[1:-2], ds.q[1:-2], ds.v[1:-2], strict=True):
+        T = qp.double_support_torque(t, *coordinates.to_absolute(q, v))
+        forces = biped.double_support_dynamics(data, *biped.to_floating(q, v), T).contact_force
+        for tangential, normal in forces.reshape(2, 2):
+            assert normal >= -1e-6 and abs(tangential) <= mu * normal + 1e-6
+
+
+@pytest.fixture(scope="module")
+def ctm_walk(biped, two_domain):
+    from kneewalker.control import ComputedTorque
+    from kneewalker.walker import Simulator
+
+    return Simulator(biped, ComputedTorque(biped.dynamics_model("absolute"), two_domain)).run(4)
+
+
+def test_ctm_walks_the_two_domain_gait_with_its_double_supports(two_domain, ctm_walk):
+    result = ctm_walk
+    assert result.succeeded, result.failure
+    assert len(result.double_supports) == 4 and len(result.impacts) == 4
+    planned = two_domain.liftoff_time
+    for event, impact in zip(result.double_supports[1:], result.impacts[:3], strict=True):
+        assert event.start == impact.time  # each strike goes into double support
+        assert event.trailing_impulse[1] < 0.0 < event.separation_speed < SEPARATION_SPEED  # a held pull
+        assert abs(event.liftoff_delay) < 0.01
+        assert event.end == pytest.approx(event.start + planned + event.liftoff_delay)
+    inside = result.push_off != 0.0
+    assert inside.any() and np.all(result.trailing_contact[inside, 1] > 0.0)
+    assert np.abs(result.error).max() < 0.02
+
+
+def test_lift_off_is_located_where_the_trailing_force_reaches_zero(biped, ctm_walk):
+    """Each double support ends where the trailing foot's normal force reaches 0: inside a period (its last sample's
+    torques held to the located lift-off give 0 there, and a positive force a microsecond before), or at a tick
+    where the torques change (positive under the last ones, not under the new ones at that instant)."""
+    from kneewalker.walker import coordinates
+    from kneewalker.walker.domains import DOUBLE_SUPPORT
+    from kneewalker.walker.integrator import PlantIntegrator
+
+    integrator, result = PlantIntegrator(biped), ctm_walk
+    located = 0
+    for event in result.double_supports:
+        last = np.flatnonzero((result.t >= event.start) & (result.t < event.end))[-1]
+        x = np.concatenate(coordinates.to_relative(result.q[last], result.v[last]))
+        T = np.append(result.T[last], result.push_off[last])
+        h = event.end - result.t[last]
+        at = integrator.forces(DOUBLE_SUPPORT, integrator.run(DOUBLE_SUPPORT, x, T, h), T)[3]
+        if abs(at) < 1e-6:  # inside the period
+            located += 1
+            assert integrator.forces(DOUBLE_SUPPORT, integrator.run(DOUBLE_SUPPORT, x, T, h - 1e-6), T)[3] > 0.0
+        else:  # at the tick: the next sample starts single support there, under torques that unload the foot
+            after = last + 1
+            assert at > 0.0 and result.t[after] == event.end and result.push_off[after] == 0.0
+            x_after = np.concatenate(coordinates.to_relative(result.q[after], result.v[after]))
+            assert integrator.forces(DOUBLE_SUPPORT, x_after, np.append(result.T[after], 0.0))[3] <= 0.0
+    assert located + len(result.double_supports) > 0
+
+
+def test_a_two_domain_walk_is_audited_and_its_file_keeps_both_feet(biped, ctm_walk, tmp_path):
+    from kneewalker.walker import SimResult
+    from kneewalker.walker.audit import positive_work
+
+    result = ctm_walk
+    with_push_off = positive_work(result.t, result.q, result.v, result.T, result.push_off)
+    assert with_push_off == result.info["positive_work"]
+    assert with_push_off > positive_work(result.t, result.q, result.v, result.T)  # the push-off works too
+    again = SimResult.load(result.save(tmp_path / "walk.json"))
+    assert np.array_equal(again.push_off, result.push_off)
+    assert np.array_equal(again.trailing_contact, result.trailing_contact)
+    assert again.double_supports == result.double_supports
+    report = again.audit(biped)
+    assert report.passed, report.table()
+    assert report.check("energy").count == 4 and report.check("impact map").count == 4
+    # Half the push-off: the periods no longer replay into the next samples, nor does the energy balance.
+    again.push_off = 0.5 * again.push_off
+    tampered = again.audit(biped, replay="python")
+    assert {c.name for c in tampered.failed} >= {"replay", "energy"}
+
+
+@pytest.mark.parametrize("kind", ["smc", "qp"])
+def test_smc_and_the_qp_walk_it_too(biped, two_domain, kind):
+    from kneewalker.study.scenarios import make_controller
+    from kneewalker.walker import Simulator
+
+    result = Simulator(biped, make_controller(kind, biped, two_domain)).run(2)
+    assert result.succeeded, result.failure
+    assert len(result.double_supports) == 2 and np.abs(result.error).max() < 0.02

@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Any
 #: Public name -> submodule that defines it.
 _EXPORTS = {
     "Biped": "biped", "BipedData": "biped", "BipedDynamics": "biped", "ContactForce": "biped",
-    "DEFAULT_URDF": "defaults", "StanceDynamics": "biped", "StepKinematics": "biped",
+    "DEFAULT_URDF": "defaults", "StanceDynamics": "biped", "StepKinematics": "biped", "DoubleSupportTerms": "biped",
     "BodyDescription": "body", "Segment": "body",
     "A_MATRIX": "coordinates", "OFFSET": "coordinates", "PHI": "coordinates",
     "BodyMismatchError": "errors", "DataFileError": "errors", "InvalidArgumentError": "errors",
@@ -35,7 +35,7 @@ _EXPORTS = {
 __all__ = sorted(_EXPORTS)
 
 if TYPE_CHECKING:
-    from .biped import Biped, BipedData, BipedDynamics, ContactForce, StanceDynamics, StepKinematics
+    from .biped import Biped, BipedData, BipedDynamics, ContactForce, DoubleSupportTerms, StanceDynamics, StepKinematics
     from .body import BodyDescription, Segment
     from .coordinates import A_MATRIX, OFFSET, PHI
     from .defaults import DEFAULT_CONTROL_RATE, DEFAULT_STEP_LENGTH, DEFAULT_STEP_TIME, DEFAULT_URDF

@@ -20,6 +20,10 @@ slides as events. :func:`audit_walk` checks that these records are one consisten
   are rolling; each slide's distance and friction energy replayed; the x offset carries the slip;
 * **metrics**: the figures a file recorded (its metrics and positive work) equal those recomputed from its arrays.
 
+A walk with double support is checked the same way: its samples inside a recorded double support are replayed
+in that domain under their five torques (the push-off among them, whose work is in the energy balance), both
+feet's forces are checked, and a strike into double support is the impact map with both feet held.
+
 What it proves: the file is one walk of the plant it names, under the torques it records, with the events it
 lists. What it does not: that the controller commanded those torques (the controller is not replayed), that the
 gait tracked is the one planned, or that RK4 at the recorded rate is accurate (both paths integrate the same RK4).
@@ -36,6 +40,7 @@ import pinocchio as pin
 
 from kneewalker.walker import coordinates
 from kneewalker.walker.biped import Biped
+from kneewalker.walker.domains import DOUBLE_SUPPORT
 from kneewalker.walker.errors import BodyMismatchError, DataFileError, InvalidArgumentError
 from kneewalker.walker.fingerprint import body_fingerprint
 from kneewalker.walker.friction import FrictionCone
@@ -163,6 +168,12 @@ class _PinocchioReplay:
     def contact(self, x: np.ndarray, T: np.ndarray, sigma: float | None) -> np.ndarray:
         return np.asarray(self.integrator.contact(x, T, sigma), float)[:2]
 
+    def advance_double(self, x: np.ndarray, T: np.ndarray, h: float) -> np.ndarray:
+        return self.integrator.run(DOUBLE_SUPPORT, x, T, h)
+
+    def contact_double(self, x: np.ndarray, T: np.ndarray) -> np.ndarray:
+        return np.asarray(self.integrator.forces(DOUBLE_SUPPORT, x, T), float)
+
 
 class _SymbolicReplay:
     """The CasADi transcription (RNEA in SX), evaluated in CasADi's virtual machine."""
@@ -185,6 +196,12 @@ class _SymbolicReplay:
         if sigma is None:
             return np.asarray(self.f["contact"](x[:8], T, self.p)).ravel()[:2]
         return np.asarray(self.f["slide_contact"](x, T, sigma, self.p)).ravel()[:2]
+
+    def advance_double(self, x: np.ndarray, T: np.ndarray, h: float) -> np.ndarray:
+        return np.asarray(self.f["double_advance"](x[:8], T, h, self.p)).ravel()
+
+    def contact_double(self, x: np.ndarray, T: np.ndarray) -> np.ndarray:
+        return np.asarray(self.f["double_contact"](x[:8], T, self.p)).ravel()
 
 
 def plant_of(result: SimResult) -> Biped:
@@ -253,6 +270,12 @@ class _Walk:
         #: Sample i starts a period that ends at sample i + 1 (same step).
         self.inner = [i for i in range(n - 1) if result.step[i] == result.step[i + 1]]
         self.kinetic = 0.0 if cone is None else cone.kinetic
+        #: Whether sample i is in double support (the trailing foot loaded, as the simulator records only there),
+        #: and the strikes (times) into it: those whose next step begins there.
+        self.double = (result.trailing_contact[:, 1] != 0.0) | (result.push_off != 0.0)
+        self.double_strikes = {e.time for e in result.impacts
+                               if np.any(result.step == e.step + 1)
+                               and self.double[int(np.flatnonzero(result.step == e.step + 1)[0])]}
         #: s, when the walk ended: its failure, or the last impact of a completed walk.
         self.end_time = result.failure.time if result.failure is not None else \
             (result.impacts[-1].time if result.impacts else float(result.t[-1]) if n else 0.0)
@@ -265,6 +288,22 @@ class _Walk:
         """Sample i's state in its stance mode (8 rolling, 11 sliding)."""
         x = np.concatenate((self.q_rel[i], self.v_rel[i]))
         return x if self.r.sliding[i] == 0 else np.concatenate((x, (0.0, float(self.r.slip_rate[i]), 0.0)))
+
+    def torques(self, i: int) -> np.ndarray:
+        """Sample i's torques: 4, or 5 in double support (the trailing ankle's last)."""
+        return np.append(self.r.T[i], self.r.push_off[i]) if self.double[i] else self.r.T[i]
+
+    def advance(self, path, i: int, h: float) -> np.ndarray:
+        """Sample i's state after h s under its torques, in its domain, on ``path``."""
+        if self.double[i]:
+            return path.advance_double(self.state(i), self.torques(i), h)
+        return path.advance(self.state(i), self.r.T[i], h, self.sigma(i))
+
+    def work(self, i: int, q_rel_end: np.ndarray) -> float:
+        """J, the work of sample i's torques held to the relative pose ``q_rel_end`` (the push-off's on the
+        trailing shank, whose pitch is the sum of the relative angles)."""
+        dq = q_rel_end - self.q_rel[i]
+        return float(self.r.T[i] @ dq + (self.r.push_off[i] * dq.sum() if self.double[i] else 0.0))
 
     def where(self, i: int) -> str:
         return f"t = {self.r.t[i]:.6f} s, step {int(self.r.step[i])}"
@@ -281,7 +320,7 @@ class _Walk:
         worst = _Worst()
         r = self.r
         for i in self.inner:
-            x = self.path.advance(self.state(i), r.T[i], float(r.t[i + 1] - r.t[i]), self.sigma(i))
+            x = self.advance(self.path, i, float(r.t[i + 1] - r.t[i]))
             q, v = coordinates.to_absolute(x[:4], x[4:8])
             slip = float(x[9]) if x.size > 8 else 0.0
             gap = max(np.abs(q - r.q[i + 1]).max(), np.abs(v - r.v[i + 1]).max(), abs(slip - r.slip_rate[i + 1]))
@@ -292,7 +331,7 @@ class _Walk:
     def _pre_impact(self, e) -> tuple[np.ndarray, int]:
         """The replayed state at impact e's touchdown, and the sample its last period starts at."""
         i = self.last_of(e.step)
-        return self.path.advance(self.state(i), self.r.T[i], float(e.time - self.r.t[i]), self.sigma(i)), i
+        return self.advance(self.path, i, float(e.time - self.r.t[i])), i
 
     def touchdown(self) -> AuditCheck:
         worst = _Worst()
@@ -311,8 +350,11 @@ class _Walk:
         worst = _Worst()
         r = self.r
         for e in r.impacts:
-            after = self.plant.impact(np.array(e.pre_q), np.array(e.pre_v), "absolute", friction=self.cone,
-                                      slip_rate=e.pre_slip_rate)
+            if e.time in self.double_strikes:  # a strike into double support: both feet held
+                after = self.plant.impact(np.array(e.pre_q), np.array(e.pre_v), "absolute", into="double")
+            else:
+                after = self.plant.impact(np.array(e.pre_q), np.array(e.pre_v), "absolute", friction=self.cone,
+                                          slip_rate=e.pre_slip_rate)
             figures = [_relative(after.energy_lost, e.energy_lost)] + \
                 [_relative(a, b) for a, b in zip(after.impulse, e.impulse, strict=True)]
             j = int(np.flatnonzero(r.step == e.step + 1)[0]) if np.any(r.step == e.step + 1) else None
@@ -363,12 +405,12 @@ class _Walk:
                     q_end, v_end, slip_end = np.array(event.pre_q), np.array(event.pre_v), event.pre_slip_rate
                     h = float(event.time - r.t[i])
                 q_rel_end = coordinates.to_relative(q_end, v_end)[0]
-                recorded += float(r.T[i] @ (q_rel_end - self.q_rel[i]))
-                x = fine.advance(self.state(i), r.T[i], h, self.sigma(i))
+                recorded += self.work(i, q_rel_end)
+                x = self.advance(fine, i, h)
                 q, v = coordinates.to_absolute(x[:4], x[4:8])
                 slip, lost = (float(x[9]), float(x[10])) if x.size > 8 else (0.0, 0.0)
                 begin = self._energy(r.q[i], r.v[i], float(r.slip_rate[i]))
-                fine_residual += self._energy(q, v, slip) - begin - float(r.T[i] @ (x[:4] - self.q_rel[i])) + lost
+                fine_residual += self._energy(q, v, slip) - begin - self.work(i, x[:4]) + lost
             end = self._energy(q_end, v_end, slip_end)
             friction = sum(s.energy_lost for s in r.slides if s.step == step)
             residual = end - start - recorded + friction
@@ -392,12 +434,20 @@ class _Walk:
         # period (a walk's last instant: after its last impact, or the state that shows its failure, a lift-off's
         # among them) is checked as a record only.
         ends: dict[int, np.ndarray | None] = {
-            i: None if r.sliding[i + 1] else np.concatenate((self.q_rel[i + 1], self.v_rel[i + 1])) for i in self.inner}
+            i: None if r.sliding[i + 1] or self.double[i] else np.concatenate((self.q_rel[i + 1], self.v_rel[i + 1]))
+            for i in self.inner}
         for e in r.impacts:
             x, i = self._pre_impact(e)
             ends[i] = x[:8] if r.sliding[i] == 0 else None
         for i in range(len(r.t)):
             x, sigma = self.state(i), self.sigma(i)
+            if self.double[i]:  # both feet: the stance foot's force, then the trailing foot's
+                F = self.path.contact_double(x, self.torques(i))
+                recorded = np.concatenate((r.contact[i], r.trailing_contact[i]))
+                record.see(float(np.abs(F - recorded).max() / (1.0 + np.abs(F).max())), self.where(i))
+                if i in ends:
+                    normal.see(-float(min(r.contact[i, 1], r.trailing_contact[i, 1])), self.where(i))
+                continue
             F = self.path.contact(x, r.T[i], sigma)
             record.see(float(np.abs(F - r.contact[i]).max() / (1.0 + np.abs(F).max())), self.where(i))
             if i not in ends:
@@ -479,7 +529,7 @@ def _metrics_check(result: SimResult, recorded: dict[str, Any]) -> AuditCheck:
             continue
         worst.see(_figure_gap(value, fresh[key]), key)
     if "positive_work" in result.info:
-        from_arrays = positive_work(result.t, result.q, result.v, result.T)
+        from_arrays = positive_work(result.t, result.q, result.v, result.T, result.push_off)
         worst.see(_relative(from_arrays, result.info["positive_work"]), "positive_work")
     return worst.check("metrics", "recorded metrics against those recomputed from the arrays, relative",
                        RELATIVE_TOLERANCE, "relative", "no metrics recorded")
@@ -497,14 +547,21 @@ def _figure_gap(a: Any, b: Any) -> float:
     return _relative(a, b)
 
 
-def positive_work(t: np.ndarray, q: np.ndarray, v: np.ndarray, T: np.ndarray) -> float:
+def positive_work(t: np.ndarray, q: np.ndarray, v: np.ndarray, T: np.ndarray, push_off: np.ndarray | None = None
+                  ) -> float:
     """A walk's positive actuator work (J): the joint power ``|T_i qd_rel,i|`` of each sample held over its period.
 
     Args:
         t: (n,) s; q, v: (n, 4) absolute angles and rates (rad, rad/s); T: (n, 4) torques (N m).
+        push_off: (n,) N m, the trailing foot's ankle torque in double support (0 in single support), whose power
+            is the torque times the trailing shank's pitch rate (the sum of the relative rates); None: no double
+            support.
     """
     if len(t) < 2:
         return 0.0
     v_rel = coordinates.to_relative(q, v)[1]
-    return float((np.abs(T[:-1] * v_rel[:-1]).sum(axis=1) * np.diff(t)).sum())
+    power = np.abs(T[:-1] * v_rel[:-1]).sum(axis=1)
+    if push_off is not None and np.any(push_off):
+        power = power + np.abs(push_off[:-1] * v_rel[:-1].sum(axis=1))
+    return float((power * np.diff(t)).sum())
 

@@ -90,6 +90,32 @@ class StanceDynamics(NamedTuple):
     contact_force: np.ndarray
 
 
+class DoubleSupportTerms(NamedTuple):
+    """The double-support dynamics at one state, in a controller's coordinates (:meth:`Biped.double_support_terms`).
+
+    With both feet rolling, ``M a + bias = B T + J' f`` and ``J a + drift = 0``: the stance foot's constraint is
+    already eliminated by the coordinates (as in single support), ``f`` = (F_t, F_n) is the trailing foot's reaction
+    (N) and T the five torques (N m; the fifth the trailing foot's ankle). The stance foot's reaction is affine in
+    ``z = (a, T, f)``: ``stance_force_matrix @ z + stance_force_offset`` (N).
+
+    Attributes:
+        mass: (4, 4) M, kg m^2 (as :meth:`Biped.dynamics`).
+        bias: (4,) C v + G, N m.
+        actuation: (4, 5) B, the generalized force of the five torques.
+        jacobian: (2, 4) J, the trailing foot's constraint (its contact point's velocity is J v, m/s).
+        drift: (2,) m/s^2, J' v.
+        stance_force_matrix: (2, 11); stance_force_offset: (2,) N.
+    """
+
+    mass: np.ndarray
+    bias: np.ndarray
+    actuation: np.ndarray
+    jacobian: np.ndarray
+    drift: np.ndarray
+    stance_force_matrix: np.ndarray
+    stance_force_offset: np.ndarray
+
+
 class StepKinematics(NamedTuple):
     """What ends or breaks a step, from one forward-kinematics pass (m, step frame).
 
@@ -163,6 +189,13 @@ class Biped:
         self._rolling_jacobian = np.array([[1.0, 0.0, -R, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0, 0.0, 0.0]])
         self._zeros2 = np.zeros(2)
         self._zeros6 = np.zeros(6)
+        # The five torques of double support on the floating model: the joints', and the swing foot's ankle torque,
+        # which enters every joint coordinate (the swing shank's pitch is their sum).
+        self._double_support_actuation = np.zeros((6, 5))
+        self._double_support_actuation[2:, :4] = np.eye(4)
+        self._double_support_actuation[2:, 4] = 1.0
+        J_st = self._rolling_jacobian
+        self._stance_force_rows = np.linalg.solve(J_st @ J_st.T, J_st)  # (J J')^-1 J: the stance reaction
         #: Sliding embedding d q_float / d (s, q_rel) (6 x 5): the slip s moves the disc centre along x.
         self.sliding_embedding = np.hstack((np.eye(6)[:, :1], E))
 
@@ -368,6 +401,27 @@ class Biped:
         tau[2:] = T[:4] + T[4]
         a = pin.forwardDynamics(self.model, data.pin, q_float, v_float, tau, J, gamma)
         return StanceDynamics(a, data.pin.lambda_c.copy())
+
+    def double_support_terms(self, data: BipedData, q: np.ndarray, v: np.ndarray, coords: Coordinates
+                             ) -> DoubleSupportTerms:
+        """The double-support dynamics at (q, v) in ``coords`` for a controller (:class:`DoubleSupportTerms`; hot
+        path, no checks).
+
+        The same physics as :meth:`double_support_dynamics` (CRBA, nonlinear effects, the swing disc's rolling
+        constraint), left unsolved so that a controller can choose the torques: projected on the stance foot's
+        rolling (the coordinates' embedding), the trailing foot's constraint and its reaction kept.
+        """
+        P, PT = self._P[coords], self._PT[coords]
+        qf, vf = P @ q + self._c[coords], P @ v
+        model, d = self.model, data.pin
+        M = pin.crba(model, d, qf)
+        M = np.triu(M) + np.triu(M, 1).T
+        h = pin.nonLinearEffects(model, d, qf, vf)
+        J_swing, drift = self.swing_rolling_constraint(data, qf, vf)
+        S = self._double_support_actuation
+        W = self._stance_force_rows
+        return DoubleSupportTerms(PT @ M @ P, PT @ h, PT @ S, J_swing @ P, drift,
+                                  W @ np.hstack((M @ P, -S, -J_swing.T)), W @ h)
 
     def sliding_dynamics(self, data: BipedData, q_rel: np.ndarray, v_rel: np.ndarray, slip_rate: float,
                          T: np.ndarray, sigma: float) -> tuple[np.ndarray, float, np.ndarray]:
@@ -609,3 +663,8 @@ class BipedDynamics:
     def inverse_dynamics(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """M a + C v + G (generalized force) by one RNEA, in this interface's coordinates."""
         return self.biped._inverse_dynamics(self._data, q, v, a, self.coords)
+
+    def double_support_terms(self, q: np.ndarray, v: np.ndarray) -> DoubleSupportTerms:
+        """The walker's dynamics with both feet rolling at (q, v), in this interface's coordinates (no argument
+        checks; :meth:`Biped.double_support_terms`)."""
+        return self.biped.double_support_terms(self._data, q, v, self.coords)

@@ -28,6 +28,8 @@ JOINTS = ("ankle", "stance knee", "hip", "swing knee")
 IMPACT_WINDOW = 0.02
 #: The per-sample arrays a result file holds, by name.
 ARRAYS = ("t", "step", "q", "v", "T", "q_desired", "contact", "x_offset", "sliding", "slip_rate")
+#: The arrays a walk with double support adds (see :class:`SimResult`).
+DOUBLE_SUPPORT_ARRAYS = ("push_off", "trailing_contact")
 
 
 @dataclass(frozen=True)
@@ -119,11 +121,20 @@ class DoubleSupportEvent:
     Attributes:
         start, end: s.
         step: index of the step it begins.
+        trailing_impulse: (tangential, normal) N s on the trailing foot at the strike (negative normal: a pull
+            within the separation threshold, see :data:`kneewalker.walker.domains.SEPARATION_SPEED`).
+        separation_speed: m/s, how fast the trailing foot would have left the ground in a single-support strike
+            (0 where the strike pushes it).
+        liftoff_delay: s, how much later than planned the trailing foot left the ground (its normal force reached
+            0; negative: earlier).
     """
 
     start: float
     end: float
     step: int
+    trailing_impulse: tuple[float, float] = (0.0, 0.0)
+    separation_speed: float = 0.0
+    liftoff_delay: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -180,7 +191,10 @@ class SimResult:
     ``sliding`` (the stance foot's mode over the period a sample starts: 0 rolling, +1 sliding forward, -1
     back) and ``slip_rate`` (m/s, the sliding foot's slip rate; 0 while it rolls).
     ``slides`` lists the stance foot's slides on a floor with friction, ``double_supports`` the spans with both
-    feet on the ground (a two-domain gait's replay; empty for a walk in single support).
+    feet on the ground (a two-domain walk or a gait's replay; empty for a walk in single support). In double
+    support ``push_off`` (n,) holds the trailing foot's ankle torque (N m) and ``trailing_contact`` (n, 2) its
+    (tangential, normal) ground force (N); both are 0 in single support, and files hold them only for a walk with
+    double support.
     """
 
     t: np.ndarray
@@ -203,9 +217,15 @@ class SimResult:
     #: The metrics a result file recorded (None for a walk just simulated): what :meth:`audit` compares.
     recorded_metrics: dict[str, Any] | None = None
     double_supports: list[DoubleSupportEvent] = field(default_factory=list)
+    push_off: np.ndarray | None = None
+    trailing_contact: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         n = len(self.t)
+        if self.push_off is None:
+            self.push_off = np.zeros(n)
+        if self.trailing_contact is None:
+            self.trailing_contact = np.zeros((n, 2))
         if self.sliding is None:  # a walk on a floor without friction: the foot always rolls
             self.sliding = np.zeros(n, dtype=int)
         if self.slip_rate is None:
@@ -314,7 +334,8 @@ class SimResult:
             "wall_time": self.wall_time, "info": self.info, "metrics": self.metrics().to_dict(),
             "impacts": [asdict(e) for e in self.impacts], "slides": [asdict(e) for e in self.slides],
             **({"double_supports": [asdict(e) for e in self.double_supports]} if self.double_supports else {}),
-            "arrays": {k: getattr(self, k).tolist() for k in ARRAYS},
+            "arrays": {k: getattr(self, k).tolist() for k in ARRAYS + (DOUBLE_SUPPORT_ARRAYS if self.double_supports
+                                                                       else ())},
         }
 
     def save(self, path: str | Path) -> Path:
@@ -363,14 +384,21 @@ class SimResult:
             impacts = [ImpactEvent(**{k: tuple(float(x) for x in v) if isinstance(v, list) else v
                                       for k, v in _record(e, ImpactEvent).items()}) for e in data["impacts"]]
             slides = [SlideEvent(**_record(e, SlideEvent)) for e in data.get("slides", [])]
-            double = [DoubleSupportEvent(**_record(e, DoubleSupportEvent)) for e in data.get("double_supports", [])]
+            double = [DoubleSupportEvent(**{k: tuple(float(x) for x in v) if isinstance(v, list) else v
+                                            for k, v in _record(e, DoubleSupportEvent).items()})
+                      for e in data.get("double_supports", [])]
+            extra = {k: np.asarray(arr[k], dtype=float) for k in DOUBLE_SUPPORT_ARRAYS if k in arr}
+            for k, shape in (("push_off", (n,)), ("trailing_contact", (n, 2))):
+                if k in extra and (extra[k].shape != shape or not np.isfinite(extra[k]).all()):
+                    raise ValueError(f"array '{k}' must be {shape} finite numbers, got shape {extra[k].shape}")
             counts = [data["steps_requested"], data["steps_completed"]]
             if any(isinstance(c, bool) or not isinstance(c, int) or not 0 <= c <= MAX_STEPS for c in counts):
                 raise ValueError(f"step counts must be whole numbers from 0 to {MAX_STEPS}, got {counts}")
             return cls(arrays["t"], step, arrays["q"], arrays["v"], arrays["T"],
                        arrays["q_desired"], arrays["contact"], arrays["x_offset"], impacts,
                        counts[0], counts[1], failure, float(data["wall_time"]), dict(data.get("info") or {}), slides,
-                       arrays["sliding"].astype(int), arrays["slip_rate"], data.get("metrics"), double)
+                       arrays["sliding"].astype(int), arrays["slip_rate"], data.get("metrics"), double,
+                       extra.get("push_off"), extra.get("trailing_contact"))
         except (KeyError, TypeError, ValueError, AttributeError, IndexError) as exc:
             raise DataFileError(f"{path}: malformed result file ({exc})") from exc
 

@@ -29,6 +29,7 @@ class RollingSymbolic:
     """
 
     def __init__(self, biped: Biped):
+        self._swing_terms: ca.Function | None = None
         self.sym = SymbolicModel(biped.model)
         self.n_inertia = self.sym.n_inertia_parameters
         #: Which inertial parameters are non-zero: the others are the constant 0 in the generated code, so
@@ -92,9 +93,14 @@ class RollingSymbolic:
     def swing_rolling_terms(self, q, v):
         """The swing disc's rolling constraint at the velocity and acceleration levels: its Jacobian
         ``J = dg/dq`` (2 x 4, the contact point's velocity (x, z) per relative rate) and its drift ``J' v`` (2,),
-        so that ``J a + J' v = 0`` while the swing foot rolls (:meth:`swing_rolling_constraint`)."""
-        J = ca.jacobian(self.swing_rolling_constraint(q), q)
-        return J, ca.jacobian(J @ v, q) @ v
+        so that ``J a + J' v = 0`` while the swing foot rolls (:meth:`swing_rolling_constraint`); q and v may be
+        any expressions (an RK4 stage's state)."""
+        if self._swing_terms is None:  # differentiated once, on symbols
+            qs, vs = ca.SX.sym("q", 4), ca.SX.sym("v", 4)
+            J = ca.jacobian(self.swing_rolling_constraint(qs), qs)
+            self._swing_terms = ca.Function("swing_rolling_terms", [qs, vs], [J, ca.jacobian(J @ vs, qs) @ vs])
+        J, drift = self._swing_terms(q, v)
+        return J, drift
 
     def double_support_dynamics(self, q, v, T, inertias):
         """Both feet rolling (:meth:`kneewalker.walker.Biped.double_support_dynamics` in CasADi).

@@ -33,13 +33,14 @@ from kneewalker.walker import coordinates, validate
 from kneewalker.walker.audit import positive_work
 from kneewalker.walker.biped import Biped, BipedDynamics, StepKinematics
 from kneewalker.walker.defaults import DEFAULT_CONTROL_RATE, DEFAULT_STEP_TIME
+from kneewalker.walker.domains import DOUBLE_SUPPORT, SEPARATION_SPEED
 from kneewalker.walker.errors import BodyMismatchError, InvalidArgumentError, NonFiniteError
 from kneewalker.walker.failures import FALL, KNEE_HYPEREXTENSION, LIFTOFF, NO_TOUCHDOWN, NON_FINITE, SCUFF, SLIP
 from kneewalker.walker.fingerprint import body_fingerprint
 from kneewalker.walker.friction import FrictionCone, slide_direction
 from kneewalker.walker.impact import relabel_torques
 from kneewalker.walker.integrator import PlantIntegrator
-from kneewalker.walker.result import Failure, ImpactEvent, SimResult, SlideEvent
+from kneewalker.walker.result import DoubleSupportEvent, Failure, ImpactEvent, SimResult, SlideEvent
 from kneewalker.walker.roots import illinois
 
 
@@ -109,12 +110,13 @@ def compiled_path_refusal(controller: StepController) -> str | None:
 
 
 def _require_walker_controller(controller: object, reference: object) -> None:
-    """InvalidArgumentError unless ``controller`` drives the walker's 4 coordinates (its model's and reference's)
-    in single support."""
-    if getattr(reference, "double_support", None) is not None:  # a two-domain gait (kneewalker.planning)
-        raise InvalidArgumentError("the simulator walks single support (the stance foot rolling or sliding): a "
-                                   "two-domain gait, with double support, is planned and viewed (kneewalker gait "
-                                   "--double-support, kneewalker view --gait) but not walked in closed loop yet")
+    """InvalidArgumentError unless ``controller`` drives the walker's 4 coordinates (its model's and reference's),
+    and, for a two-domain gait, also its double support."""
+    two_domain = getattr(reference, "liftoff_time", None) is not None
+    if two_domain and not callable(getattr(controller, "double_support_torque", None)):
+        raise InvalidArgumentError(f"{type(controller).__name__} is a single-support controller: a two-domain gait, "
+                                   "with double support, is tracked by ComputedTorque, SlidingMode or TorqueQP "
+                                   "(their double_support_torque)")
     nv = getattr(getattr(controller, "dynamics", None), "nv", 4)
     size = None
     if reference is not None and hasattr(reference, "q"):
@@ -190,6 +192,17 @@ class Simulator:
     sticks if its impulse fits the cone and slides through otherwise. A normal force that reaches 0 is a
     lift-off failure. The result's ``slides`` record each slide (distance, energy lost to friction), and
     its ``x_offset`` carries the slip, so that a replay shows the foot sliding.
+
+    With a two-domain gait (a reference with a ``liftoff_time``, ``kneewalker.planning.TwoDomainGait``) each step
+    begins in double support: the strike's KKT holds both feet (:meth:`kneewalker.walker.Biped.impact`,
+    ``into="double"``; one that would lift the trailing foot faster than
+    :data:`~kneewalker.walker.domains.SEPARATION_SPEED` is a single-support strike), both feet roll
+    (:class:`~kneewalker.walker.domains.DoubleSupport`) under the controller's five torques
+    (``double_support_torque(t, q, v)``, the trailing ankle's limit the ankle's) until the plan's lift-off time,
+    then under its single-support law with the trailing ankle at 0; the trailing foot lifts off where its normal
+    force reaches 0, located inside the period, and the swing begins, the controller's clock running on. Such a
+    walk runs on the Python path, on the event clock and a floor without friction limits; ``push_off``,
+    ``trailing_contact`` and ``double_supports`` record it.
     """
 
     def __init__(self, biped: Biped, controller: StepController, *, plant: Biped | None = None,
@@ -226,6 +239,18 @@ class Simulator:
         if friction is None and kinetic_friction is not None:
             raise InvalidArgumentError("kinetic_friction needs friction (the static coefficient) as well")
         self.friction: FrictionCone | None = None if friction is None else FrictionCone.of(friction, kinetic_friction)
+        #: s from a step's start to the planned lift-off of a two-domain gait (None: single support only).
+        self.liftoff_time: float | None = getattr(reference, "liftoff_time", None)
+        if self.liftoff_time is not None:
+            if self.friction is not None:
+                raise InvalidArgumentError("a two-domain gait walks on a floor without friction limits: double support "
+                                           "holds both feet rolling (leave friction=None)")
+            if self.clock != "event":
+                raise InvalidArgumentError("a two-domain gait walks on the event clock (clock='event'): its double "
+                                           "support begins at the located strike")
+            if self.backend == "compiled":
+                raise InvalidArgumentError("backend 'compiled' is not available: a two-domain gait walks on the "
+                                           "Python path (backend='auto' or 'python')")
         self.scuff_tolerance = 1e-4  # m of swing-foot penetration tolerated behind the stance foot
         self.fall_height = 0.6 * leg  # m: hip below 60% of its standing height is a fall
 
@@ -260,7 +285,8 @@ class Simulator:
         self._walk(run, _PythonPeriods(self) if loop is None else _CompiledPeriods(self, loop), q, v, slip_rate)
         wall = time.perf_counter() - wall0
         arrays = run.trace.arrays()
-        work = positive_work(arrays[0], arrays[2], arrays[3], arrays[4])
+        push_off, trailing = run.trace.double_support()
+        work = positive_work(arrays[0], arrays[2], arrays[3], arrays[4], push_off)
         backend = "python" if loop is None else ("compiled" if loop.compiled else "virtual machine")
         info: dict[str, Any] = {"control_rate": self.control_rate,
                                 "torque_limits": [float(x) if np.isfinite(x) else None for x in self.torque_limits],
@@ -272,12 +298,12 @@ class Simulator:
         if self.friction is not None:
             info["friction"] = {"static": self.friction.static, "kinetic": self.friction.kinetic}
         return SimResult(*arrays, run.impacts, steps, min(run.step, steps), run.failure, wall, info, run.slides,
-                         *run.trace.stance())
+                         *run.trace.stance(), None, run.double_supports, push_off, trailing)
 
     # ------------------------------------------------------------------ backends
     def _closed_loop(self):
         """The compiled closed loop for this controller and plant, or None for the Python path."""
-        if self.backend == "python":
+        if self.backend == "python" or self.liftoff_time is not None:
             return None
         controller = self.controller
         why = compiled_path_refusal(controller)
@@ -312,7 +338,9 @@ class Simulator:
         stepper.reset(x)
         if slip_rate != 0.0:
             x = self._begin_slide(run, stepper, x, math.copysign(1.0, slip_rate), slip_rate)
-        height = kinematics(q).swing_height
+        if self.liftoff_time is not None:
+            x = self._double_support(run, x)
+        height = kinematics(x[:4]).swing_height
         while run.failure is None and not trace.full:
             held = run.hold is not None
             p = self._held_period(run, stepper, x, ref_q) if held else stepper.periods(run, x)
@@ -395,9 +423,11 @@ class Simulator:
                     break
                 if self.clock == "fixed":
                     x_new = self._hold_to_tick(run, stepper, x_new, T_k, float(p.times[k + 1]))
-                height = kinematics(x_new[:4]).swing_height
                 x = x_new
                 stepper.reset(x)
+                if self.liftoff_time is not None and run.double_support_next:
+                    x = self._double_support(run, x)
+                height = kinematics(x[:4]).swing_height
                 continue
             if s_switch < math.inf:
                 if not held:
@@ -426,6 +456,87 @@ class Simulator:
                       self._integrator.contact(x, p.T[:, k], sigma), slide, slip)
         if stepper.mode is not None and x.size > 8:  # a slide still going on when the walk ended
             self._end_slide(run, stepper, x, run.t)
+
+    # ------------------------------------------------------------------ double support
+    def _double_support(self, run: _Run, x: np.ndarray) -> np.ndarray:
+        """Both feet rolling from the strike (``run.t``, the step's start) to the trailing foot's lift-off.
+
+        Each control period, the torques (limits applied, the trailing ankle's the ankle's) are held over RK4 on
+        the double-support dynamics (Pinocchio, the Python path): the controller's five
+        (``double_support_torque``) until the plan's lift-off time, then its single-support law's four with the
+        trailing ankle at 0 (a foot about to leave pushes no more), the last period before that time cut short to
+        it. The trailing foot lifts off where its normal force reaches 0: at a tick, under the new torques, or
+        inside a period, located on the same RK4 map; a foot the controller keeps loaded stays on the ground. A
+        stance normal force that is not positive, a non-finite torque or state, a fall, a knee bent backwards or
+        no lift-off within twice the step time end the walk. Returns the relative state at lift-off, where single
+        support begins.
+        """
+        integrator, trace, controller = self._integrator, run.trace, self.controller
+        ref_q = controller.reference.q
+        dt = 1.0 / self.control_rate
+        switch = run.t_step + self.liftoff_time
+        limits = np.append(self.torque_limits, self.torque_limits[0])
+        start = run.t
+
+        def trailing_force(y: np.ndarray, T: np.ndarray) -> float:
+            return float(integrator.forces(DOUBLE_SUPPORT, y, T)[3])
+
+        while run.failure is None and not trace.full:
+            since = run.t - run.t_step
+            planned = switch - run.t > 1e-12  # before the plan's lift-off: the controller's five torques
+            h = min(dt, switch - run.t) if planned else dt
+            qa, va = coordinates.to_absolute(x[:4], x[4:8])
+            try:
+                T_cmd = np.asarray(controller.double_support_torque(since, qa, va) if planned else
+                                   np.append(controller.torque(since, qa, va), 0.0), dtype=float)
+            except NonFiniteError as exc:
+                run.failure = Failure(NON_FINITE, run.t, run.step, str(exc))
+                break
+            if T_cmd.shape != (5,):
+                raise InvalidArgumentError(f"{type(controller).__name__}.double_support_torque must return 5 torques "
+                                           f"(N m), got shape {T_cmd.shape}")
+            T = np.minimum(np.maximum(T_cmd, -limits), limits)
+            run.saturated += int(not np.array_equal(T, T_cmd))
+            if not np.isfinite(T).all():
+                run.failure = Failure(NON_FINITE, run.t, run.step, f"controller returned torques {T_cmd.tolist()}")
+                break
+            x_next, forces = integrator.run_with_forces(DOUBLE_SUPPORT, x, T, h)
+            if not forces[1] > 0.0:
+                run.failure = Failure(LIFTOFF, run.t, run.step, f"the stance foot's normal force fell to "
+                                                                f"{forces[1]:.1f} N in double support")
+                break
+            if not forces[3] > 0.0:  # the new torques unload the trailing foot: it lifts off at this tick
+                break
+            trace.add(run.t, run.step, run.x_offset, qa, va, T[:4], ref_q(since), forces[:2], push_off=T[4],
+                      trailing=forces[2:])
+            if not math.isfinite(float(x_next @ x_next)):
+                run.failure = Failure(NON_FINITE, run.t + h, run.step, "the state became non-finite")
+                break
+            if not trailing_force(x_next, T) > 0.0:  # its normal force crosses 0 inside the period
+                s_off, x = integrator.locate(DOUBLE_SUPPORT, x, T, h, lambda y, T=T: trailing_force(y, T))
+                run.t += s_off
+                break
+            run.t += h
+            run.failure = self._check(x_next[:4], run.t, run.t_step, run.step, *self._kinematics(x_next[:4]))
+            x = x_next
+        if run.failure is None:
+            (tangential, normal), separation = run.strike
+            run.double_supports.append(DoubleSupportEvent(start, run.t, run.step, (float(tangential), float(normal)),
+                                                          separation, run.t - switch))
+        return x
+
+    def _record_double_support_start(self, run: _Run, x: np.ndarray, qc: np.ndarray, vc: np.ndarray) -> None:
+        """The sample at a last strike into double support: the controller's first five torques and both forces."""
+        limits = np.append(self.torque_limits, self.torque_limits[0])
+        self.controller.reset(0.0, qc, vc)
+        try:
+            T = np.minimum(np.maximum(np.asarray(self.controller.double_support_torque(0.0, qc, vc), dtype=float),
+                                      -limits), limits)
+        except NonFiniteError:
+            T = np.zeros(5)
+        forces = self._integrator.forces(DOUBLE_SUPPORT, x, T)
+        run.trace.add(run.t, run.step, run.x_offset, qc, vc, T[:4], self.controller.reference.q(0.0), forces[:2],
+                      push_off=T[4], trailing=forces[2:])
 
     # ------------------------------------------------------------------ friction events
     def _begin_slide(self, run: _Run, stepper, x: np.ndarray, direction: float, slip_rate: float = 0.0
@@ -530,6 +641,9 @@ class Simulator:
         motors' held torques in the legs' new labels (:func:`~kneewalker.walker.impact.relabel_torques`).
         """
         qc, vc = coordinates.to_absolute(x[:4], x[4:8])
+        if self.liftoff_time is not None and run.double_support_next:
+            self._record_double_support_start(run, x, qc, vc)
+            return
         applied = relabel_torques(T)
         if self.clock == "event":
             try:
@@ -579,6 +693,14 @@ class Simulator:
         plant = self.plant
         descent = float(plant.swing_foot_velocity(q_pre, v_pre, "relative")[1])
         after = plant.impact(q_pre, v_pre, "relative", friction=self.friction, slip_rate=slip_rate)
+        run.double_support_next = False
+        if self.liftoff_time is not None:  # into double support, unless the trailing foot would leave the ground
+            both = plant.impact(q_pre, v_pre, "relative", into="double")
+            pushed = both.trailing_impulse[1] >= 0.0
+            separation = 0.0 if pushed else float(np.hypot(*after.liftoff_velocity))
+            if separation <= SEPARATION_SPEED:
+                after, run.double_support_next = both, True
+                run.strike = (both.trailing_impulse, separation)
         q_abs, v_abs = coordinates.to_absolute(q_pre, v_pre)
         event = ImpactEvent(
             run.t + s_hit, run.step, (float(after.impulse[0]), float(after.impulse[1])), float(after.energy_lost),
@@ -808,11 +930,15 @@ class _Run:
 
     def __init__(self, sim: Simulator, steps: int):
         self.steps = steps
-        periods = int(math.ceil(steps * 2.0 * sim.step_time * sim.control_rate)) + steps + 8
+        # (+ 2 steps: a lift-off inside a period, or at a planned time between ticks, adds a sample)
+        periods = int(math.ceil(steps * 2.0 * sim.step_time * sim.control_rate)) + 3 * steps + 8
         # On a floor with friction, each stick-slip switch adds one sample (its held rest of a period).
         self.trace = _Trace(periods if sim.friction is None else 2 * periods + 64)
         self.impacts: list[ImpactEvent] = []
         self.slides: list[SlideEvent] = []
+        self.double_supports: list[DoubleSupportEvent] = []
+        self.double_support_next = False  # the last strike went into double support
+        self.strike: tuple[tuple[float, float], float] = ((0.0, 0.0), 0.0)  # its trailing impulse and separation
         self.failure: Failure | None = None
         self.hold: tuple[np.ndarray, float] | None = None  # the torque held to the next tick after a switch
         self.slide_start = 0.0
@@ -837,14 +963,20 @@ class _Trace:
         self.contact = np.zeros((capacity, 2))
         self.sliding = np.zeros(capacity)
         self.slip_rate = np.zeros(capacity)
+        self.push_off = np.zeros(capacity)
+        self.trailing = np.zeros((capacity, 2))
 
     @property
     def full(self) -> bool:
         return self.n >= self.capacity
 
     def add(self, t: float, step: int, x: float, q: np.ndarray, v: np.ndarray, T: np.ndarray, qd: np.ndarray,
-            contact: np.ndarray, sliding: float = 0.0, slip_rate: float = 0.0) -> None:
+            contact: np.ndarray, sliding: float = 0.0, slip_rate: float = 0.0, push_off: float = 0.0,
+            trailing: np.ndarray | None = None) -> None:
         n = self.n
+        if trailing is not None:  # a sample in double support
+            self.push_off[n] = push_off
+            self.trailing[n] = trailing[0], trailing[1]
         self.t[n], self.step[n], self.x[n] = t, step, x
         self.q[n], self.v[n], self.T[n], self.qd[n] = q, v, T, qd
         self.contact[n] = contact[0], contact[1]
@@ -866,6 +998,12 @@ class _Trace:
         n = self.n
         return (self.t[:n].copy(), self.step[:n].copy(), self.q[:n].copy(), self.v[:n].copy(), self.T[:n].copy(),
                 self.qd[:n].copy(), self.contact[:n].copy(), self.x[:n].copy())
+
+    def double_support(self) -> tuple[np.ndarray, np.ndarray]:
+        """The trailing foot's ankle torque (N m) and (tangential, normal) force (N) at each sample (0 in single
+        support)."""
+        n = self.n
+        return self.push_off[:n].copy(), self.trailing[:n].copy()
 
     def stance(self) -> tuple[np.ndarray, np.ndarray]:
         """The stance foot's mode (0 rolling, +1/-1 sliding forward/back) and slip rate (m/s) at each sample."""

@@ -25,8 +25,8 @@ from kneewalker.walker.biped import Biped, BipedData
 from kneewalker.walker.errors import InvalidArgumentError
 
 #: What ends a domain: the swing foot reaching the ground, a foot's normal force reaching 0, the reaction leaving
-#: the friction cone, a sliding foot's slip rate crossing 0, the planned end of a double support.
-GuardKind = Literal["touchdown", "liftoff", "cone exit", "stick", "planned liftoff"]
+#: the friction cone, a sliding foot's slip rate crossing 0.
+GuardKind = Literal["touchdown", "liftoff", "cone exit", "stick"]
 
 
 @dataclass(frozen=True)

@@ -10,6 +10,15 @@ import numpy as np
 from kneewalker.walker.biped import Biped, BipedData
 from kneewalker.walker.domains.base import FloatingStateDomain, Guard
 
+#: m/s, the separation threshold of a strike into double support. In the rigid model a strike with the swing foot
+#: still moving down pulls the trailing foot (the KKT holding both feet gives it a negative normal impulse): only a
+#: landing at rest keeps both feet pushed, and a landing at rest grazes the ground, which a tracking walk a little
+#: off its plan misses. A trailing foot that a single-support strike would lift at less than this speed stays on
+#: the ground (the pull is the momentum of that separation), as a contact solver's bounce threshold keeps a slow
+#: contact closed (a foot leaving at 0.1 m/s would rise about half a millimetre); faster, the strike is a
+#: single-support one. The planner keeps its strikes within a quarter of it.
+SEPARATION_SPEED = 0.1
+
 
 class DoubleSupport(FloatingStateDomain):
     """Both discs roll: the stance (leading) foot as in single support, the swing (trailing) foot on the ground.
@@ -23,8 +32,9 @@ class DoubleSupport(FloatingStateDomain):
     disc's constraint is nonlinear, so RK4 keeps it to its own error (about 1e-12 m per 1 ms step on the
     default walker), not exactly.
 
-    It ends when the trailing foot's normal force reaches 0, or at the planned time of its lift-off if that
-    comes first; the state carries over unchanged into rolling single support.
+    It ends when the trailing foot's normal force reaches 0 (a walk's controller stops pushing off at the plan's
+    lift-off time, :class:`kneewalker.walker.Simulator`); the state carries over unchanged into rolling single
+    support.
     """
 
     name: ClassVar[str] = "double support"
@@ -33,7 +43,6 @@ class DoubleSupport(FloatingStateDomain):
     degrees_of_freedom: ClassVar[int] = 2
     guards: ClassVar[tuple[Guard, ...]] = (
         Guard("liftoff", "swing", "rolling", "none"),
-        Guard("planned liftoff", "swing", "rolling", "none"),
         Guard("liftoff", "stance", "failure", "none"),
     )
 
