@@ -16,9 +16,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from kneewalker.study.records import UNLIMITED, ZERO_ANKLE, Condition, Outcome, StudyResults, mass_condition
+
+if TYPE_CHECKING:
+    from kneewalker.study.human_timing import HumanTiming
 
 AGREES, DIFFERS, NOT_TESTED = "agrees", "differs", "not tested"
 #: The three verdicts a claim can get.
@@ -300,3 +303,43 @@ def future_work_claims(results: dict[str, Any]) -> list[Claim]:
         {"walked": walked, "closer": closer, "hzd_walked": hzd_walked, "plants": len(scales)}, FUTURE_WORK_KEYS[1]))
     return claims
 
+
+
+#: The two rows of ``reproduce --human-timing`` (beyond the paper), in the order :func:`human_timing_claims` gives.
+HUMAN_TIMING_KEYS = ("timing.gps", "timing.tracking")
+
+
+def human_timing_claims(section: HumanTiming) -> list[Claim]:
+    """The human-like timing section's two rows (:mod:`kneewalker.study.human_timing`).
+
+    * Double support and a person's timing: agrees if the two-domain human step's time-normalised gait profile
+      score is at most the target (6 deg) and below the one-domain human-like gait's; differs otherwise.
+    * The paper's controllers in double support: agrees if CTM, SMC and the QP all walk every step of the human
+      two-domain step on every plant of the section (90% to 110%); differs otherwise.
+    """
+    from kneewalker.study.human_timing import GPS_TARGET
+
+    human, baseline = section.human, section.baseline()
+    experiment = "double support and push-off (beyond the paper)"
+    claims = [Claim(
+        experiment, "with a double support of the class's share the gait follows a person in time as well",
+        f"GPS {human.gps_time:.2f} deg time-normalised (one domain {baseline.gps_time:.2f}); knee moment "
+        f"{human.knee_moment:.3f} N m/kg RMS (one domain {baseline.knee_moment:.3f})",
+        _judge(human.gps_time <= GPS_TARGET and human.gps_time < baseline.gps_time),
+        f"agrees if the two-domain human step's time-normalised GPS is at most {GPS_TARGET:g} deg and below the "
+        "one-domain human-like gait's",
+        {"gps_time": human.gps_time, "baseline_gps_time": baseline.gps_time, "knee_moment": human.knee_moment},
+        HUMAN_TIMING_KEYS[0])]
+    rows = section.tracking
+    walked = sum(r.walked for r in rows)
+    plants = sorted({r.mass_scale for r in rows})
+    span = f"{100 * plants[0]:.0f}-{100 * plants[-1]:.0f}%" if plants else "no plant"
+    failed = ", ".join(f"{r.controller.upper()} at {100 * r.mass_scale:.0f}% ({r.failure})" for r in rows
+                       if not r.walked)
+    claims.append(Claim(
+        experiment, "CTM, SMC and the QP track a step with double support under model uncertainty",
+        f"{walked} of {len(rows)} walks complete every step" + (f"; not {failed}" if failed else ""),
+        _judge(bool(rows) and walked == len(rows)),
+        f"agrees if every controller walks every step on every plant of {span}, in its constrained form (CTM, "
+        "SMC) or within both friction cones (the QP)", {"walked": walked, "walks": len(rows)}, HUMAN_TIMING_KEYS[1]))
+    return claims

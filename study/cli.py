@@ -457,17 +457,24 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     _output_file(args.output)
     _output_file(args.plot, ".png")
     hzd = args.controller in PASSIVE_CONTROLLERS
-    gait = load_or_plan_gait(args.gait, biped, hzd=hzd)
+    gait = load_or_plan_gait(args.gait, biped, hzd=hzd, two_domain=True)
     if hzd:
         passive_ankle_constraints(gait)  # before any walking: a gait HZD cannot use is an argument error
+    two_domain = not hasattr(gait, "grid_T")  # a step over double and single support
     context = StudyContext(biped, gait, args.backend, args.clock, **floor)
     _progress(f"simulating {CONTROLLER_NAMES[args.controller]} for {args.steps} steps ...")
     result = run_scenario(context, args.controller, steps=args.steps, torque_limits=limits,
                           mass_scale=1.0 if args.mass_scale is None else args.mass_scale, plant=plant,
                           omega_n=args.omega_n)
     print_metrics(result)
-    for warning in torque_warnings(result, np.abs(gait.grid_T).max(axis=0)):
+    planned = np.array(list(gait.peak_torques().values())[:4]) if two_domain else np.abs(gait.grid_T).max(axis=0)
+    for warning in torque_warnings(result, planned):
         print(f"warning: {warning}")
+    if result.double_supports:
+        delays = [1000 * e.liftoff_delay for e in result.double_supports]
+        print(f"double support: {len(result.double_supports)} of {len(result.impacts) + 1} steps began in it; the "
+              f"trailing foot lifted off {min(delays):+.1f} to {max(delays):+.1f} ms from the plan; peak push-off "
+              f"{np.abs(result.push_off).max():.1f} N m")
     if hzd:
         vc = gait.virtual_constraints
         y = np.abs(vc.output(result.q, result.v)[0]).max(axis=1)
@@ -561,14 +568,15 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     if args.scheduler and not args.ensemble:
         raise InvalidArgumentError("--scheduler distributes the ensemble's configurations: it needs --ensemble")
     floor = _floor(args)
-    if args.friction is not None and (args.ensemble or args.future_work):
-        raise InvalidArgumentError("--friction sets the floor of the paper's study; --ensemble and --future-work "
-                                   "run on their own floors: give them without --friction")
+    if args.friction is not None and (args.ensemble or args.future_work or args.human_timing):
+        raise InvalidArgumentError("--friction sets the floor of the paper's study; --ensemble, --future-work and "
+                                   "--human-timing run on their own floors: give them without --friction")
     _output_folder(args.output)
     design = ensemble_design(StudyChoices(fit=args.fit, clock=args.clock)) if args.ensemble else None
     settings = QUICK if args.quick else StudySettings(steps=args.steps, long_steps=args.long_steps)
     settings = replace(settings, html=not args.no_html, fit=args.fit, backend=args.backend, clock=args.clock,
-                       ensemble=None if design is None else tuple(design), future_work=args.future_work, **floor)
+                       ensemble=None if design is None else tuple(design), future_work=args.future_work,
+                       human_timing=args.human_timing, **floor)
     results = reproduce(args.output, settings, urdf=args.urdf, workers=args.workers, scheduler=args.scheduler,
                         progress=_progress)
     claims = results["claims"]
@@ -990,6 +998,10 @@ def build_parser() -> argparse.ArgumentParser:
                      help="also the paper's future work (about a minute more): the smallest floor friction each "
                           "controller needs, walks on floors of mu 1.0 to 0.2 (also on a gait planned inside the cone "
                           "at 0.3), the second-order sliding mode beside HZD under mass error, and two claim rows")
+    rep.add_argument("--human-timing", action="store_true",
+                     help="also the human-like timing section (about two minutes more): a step with the very slow "
+                          "class's double support and push-off beside the one-domain gaits against the class, CTM, "
+                          "SMC and the QP walking it on the 90%%, 100%% and 110%% plants, and two claim rows")
     rep.add_argument("--scheduler", metavar="ADDRESS",
                      help="with --ensemble, run its configurations on a Dask cluster, e.g. tcp://127.0.0.1:8786")
 

@@ -95,18 +95,20 @@ def write_domains(generated: Path) -> None:
 
 
 def write_human_timing(generated: Path, progress: Callable[[str], None] | None = None) -> None:
-    """The two-domain steps against the one-domain gait and the very slow class (``human_timing.md`` and the
-    human step's figure, ``human_timing.png``): :mod:`kneewalker.study.human_timing`."""
+    """The two-domain steps against the one-domain gaits and the very slow class (``human_timing.md``), the
+    controllers tracking the human step (``human_tracking.md``) and its figure (``human_timing.png``):
+    :mod:`kneewalker.study.human_timing`."""
     from kneewalker.planning import optimize_gait
-    from kneewalker.study.human_timing import human_timing, timing_table
+    from kneewalker.study.human_timing import human_timing, timing_table, tracking_table
     from kneewalker.viz.plots import plot_two_domain_gait
     from kneewalker.walker import Biped
 
     if progress:
-        progress("planning the two-domain steps (human-like timing) ...")
+        progress("planning the two-domain steps and walking them (human-like timing) ...")
     biped = Biped.default()
-    norm, rows, human = human_timing(biped, optimize_gait(biped))
-    (generated / "human_timing.md").write_text(timing_table(norm, rows) + "\n")
+    section, human = human_timing(biped, optimize_gait(biped), progress=progress)
+    (generated / "human_timing.md").write_text(timing_table(section) + "\n")
+    (generated / "human_tracking.md").write_text(tracking_table(section) + "\n")
     plot_two_domain_gait(biped, human, generated / "human_timing.png")
 
 

@@ -113,6 +113,8 @@ class StudySettings:
         ensemble: configurations to rerun the headline figures and claims over (the first is compared with the
             others; :func:`kneewalker.study.ensemble.ensemble_design` makes the standard one); None: none.
         future_work: also run the section on the paper's future work (:mod:`kneewalker.study.future_work`).
+        human_timing: also run the human-like timing section (:mod:`kneewalker.study.human_timing`): the
+            two-domain step against the class, and the controllers tracking it.
     """
 
     steps: int = 4
@@ -130,6 +132,7 @@ class StudySettings:
     friction: float | None = None
     kinetic_friction: float | None = None
     future_work: bool = False
+    human_timing: bool = False
 
     def validated(self) -> StudySettings:
         """Check the fields (InvalidArgumentError naming the one that is off)."""
@@ -143,8 +146,9 @@ class StudySettings:
             FrictionCone.of(self.friction, self.kinetic_friction)
         elif self.kinetic_friction is not None:
             raise InvalidArgumentError("kinetic_friction needs friction (the static coefficient) as well")
-        if self.friction is not None and self.future_work:
-            raise InvalidArgumentError("the future-work section sets its own floors: run it without friction")
+        if self.friction is not None and (self.future_work or self.human_timing):
+            raise InvalidArgumentError("the future-work and human-timing sections set their own floors: run them "
+                                       "without friction")
         if self.friction is not None and self.ensemble:
             raise InvalidArgumentError("the ensemble reruns the study's numerical choices on the paper's rolling "
                                        "foot: run it without friction")
@@ -272,6 +276,17 @@ def render_report(results: dict[str, Any]) -> str:
                   "Not run: `kneewalker reproduce --future-work` adds the friction each controller needs, walks on "
                   "floors from mu 1.0 to 0.2 (also with a gait planned inside the cone), the second-order sliding "
                   "mode beside HZD under mass error, and two claim rows."]
+    if results.get("human_timing"):
+        from kneewalker.study.human_timing import HumanTiming
+        from kneewalker.study.human_timing import report_lines as timing_lines
+
+        lines += ["", *timing_lines(HumanTiming.from_dict(results["human_timing"])), "See `fig_human_timing.png` "
+                  "and `gait_two_domain.json`."]
+    else:
+        lines += ["", "## Human-like timing (beyond the paper)", "",
+                  "Not run: `kneewalker reproduce --human-timing` plans a step with the class's double support and "
+                  "push-off, compares it with the one-domain gaits against the class, walks it with CTM, SMC and the "
+                  "QP on the 90%, 100% and 110% plants, and adds two claim rows."]
     claims = results["claims"]
     plural = {"agrees": "agree", "differs": "differ"}
     counts = ", ".join(f"{sum(c['verdict'] == v for c in claims)} {plural.get(v, v)}" for v in VERDICTS)
@@ -632,6 +647,13 @@ def _study(out: Path, biped: Biped, gait, payload: Payload, settings: StudySetti
         from kneewalker.study.future_work import future_work
 
         later = future_work(biped, payload, replace(payload, gait=hzd_gait.to_dict()), settings, pool, progress)
+    timing = None
+    if settings.human_timing:
+        from kneewalker.study.human_timing import human_timing
+
+        _say(progress, "      human-like timing: a step with double support, and the controllers tracking it")
+        timing, two_domain = human_timing(biped, gait, steps=settings.steps, progress=progress)
+        two_domain.save(out / "gait_two_domain.json")
     _say(progress, "[8/8] figures and report")
     sections: dict[str, Any] = {
         "scenarios": {scenario.key: o.to_dict() for scenario, o in study.outcomes.items()},
@@ -639,6 +661,8 @@ def _study(out: Path, biped: Biped, gait, payload: Payload, settings: StudySetti
         "cost_of_transport": cost_of_transport, "verdict_rules": RULES}
     if later is not None:
         sections["future_work"] = later.to_dict()
+    if timing is not None:
+        sections["human_timing"] = timing.to_dict()
     judged = {**sections, "settings": {"steps": settings.steps, "long_steps": settings.long_steps,
                                        "mass_scales": list(MASS_SCALES)}}
     claims = evaluate_claims(judged, ANKLE_LIMITED, ANKLE_NO_STEP)
@@ -646,11 +670,19 @@ def _study(out: Path, biped: Biped, gait, payload: Payload, settings: StudySetti
         from kneewalker.study.claims import future_work_claims
 
         claims += future_work_claims(judged)
+    if timing is not None:
+        from kneewalker.study.claims import human_timing_claims
+
+        claims += human_timing_claims(timing)
     sections["claims"] = [asdict(claim) for claim in claims]
     if later is not None:
         from kneewalker.viz.plots import plot_friction_floors
 
         drawing.append(plot_friction_floors(sections["future_work"], out / "fig_friction_floors.png"))
+    if timing is not None:
+        from kneewalker.viz.plots import plot_two_domain_gait
+
+        drawing.append(plot_two_domain_gait(biped, two_domain, out / "fig_human_timing.png"))
     drawing += _draw(_passive_ankle_figures(out, study.series, sections["ankle"], settings,
                                             hzd_gait.virtual_constraints), pool)
     files = [item.result() if isinstance(item, Future) else item for item in drawing]
