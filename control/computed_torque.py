@@ -36,7 +36,9 @@ class ComputedTorque(ConstrainedTracking, Controller):
         reference: the trajectory to track.
         omega_n: rad/s, natural frequency of the designed error dynamics (paper: 40).
 
-    On a two-domain gait, :meth:`double_support_torque` gives the law's constrained form in double support
+    On a two-domain gait,
+    :meth:`~kneewalker.control.double_support.ConstrainedTracking.double_support_torque` gives the law's
+    constrained form in double support
     (:mod:`kneewalker.control.double_support`).
     """
 

@@ -74,7 +74,9 @@ class SlidingMode(ConstrainedTracking, Controller):
         control_rate: Hz, the rate the controller will run at: the defaults of ``epsilon`` and ``eta_c`` keep the
             boundary layer's loop smooth at this rate (a given ``epsilon``, ``eta_c`` and ``K`` ignore it).
 
-    On a two-domain gait, :meth:`double_support_torque` gives the law's constrained form in double support
+    On a two-domain gait,
+    :meth:`~kneewalker.control.double_support.ConstrainedTracking.double_support_torque` gives the law's
+    constrained form in double support
     (:mod:`kneewalker.control.double_support`), the error integral running on through it.
 
     On the walker the defaults are the paper's eta_c and epsilon; on a light arm (a wrist of 3e-4 kg m^2 at

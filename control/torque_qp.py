@@ -130,8 +130,9 @@ class TorqueQP(ComputedTorque):
         """Five torques (N m: ankle, stance knee, hip, swing knee, trailing ankle) at t s into the step, in double
         support: the QP over acceleration, torques and both reactions (see the module's docstring).
 
-        When no cone and no limit binds, this is :class:`ComputedTorque`'s constrained form
-        (:func:`kneewalker.control.double_support.constrained_torques`) to the plan weight's tie-break.
+        When no cone and no limit binds, this is the constrained form of
+        :class:`~kneewalker.control.computed_torque.ComputedTorque`
+        (:func:`kneewalker.control.double_support.constrained_torques`) to the weights' tie-break.
         """
         dynamics, reference = require_two_domain(self)
         t, q, v = checked_state(t, q, v, self.dynamics.nv, self.nq)

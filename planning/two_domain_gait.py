@@ -91,7 +91,7 @@ class TwoDomainChecks:
         max_friction_ratio: the largest ``|F_t| / F_n`` at a node of either foot or in the new stance foot's strike
             impulse (a foot unloaded to within :data:`UNLOADED` N needs none; inf where it would need a pull).
         strike_separation: m/s, how fast a single-support strike would lift the trailing foot at the step's end
-            (it stays on the ground below :data:`kneewalker.walker.domains.SEPARATION_SPEED`).
+            (it stays on the ground below :data:`kneewalker.walker.domains.double_support.SEPARATION_SPEED`).
     """
 
     replay_error_double: float

@@ -7,7 +7,7 @@ One step of the walker (relative coordinates, SI units) is two domains of :mod:`
    discs roll, five torques act (the fifth the trailing foot's ankle: its push-off), both feet are pushed, never
    pulled, and stay inside the friction cone if there is one (the strike itself, with the swing foot arriving at
    ``touchdown_speed``, pulls the trailing foot by a little: it is held within a quarter of the separation threshold,
-   :data:`kneewalker.walker.domains.SEPARATION_SPEED`);
+   :data:`kneewalker.walker.domains.double_support.SEPARATION_SPEED`);
 2. **single support**, for the rest: the trailing foot lifted off (the state carries over unchanged) and swings
    through to the next strike, with every condition of the one-domain gait (:mod:`kneewalker.planning.gait_nlp`:
    clearance, joint ranges, step length, touchdown).
@@ -68,7 +68,7 @@ class TwoDomainOptions:
         touchdown_speed: m/s, the least downward speed of the swing foot at the strike. A foot that arrives at
             rest grazes the ground, and a tracking walk a little off the plan misses it; one that arrives moving
             pulls the trailing foot in the rigid strike, which is held within a quarter of the separation threshold
-            (:data:`kneewalker.walker.domains.SEPARATION_SPEED`): the trailing foot stays.
+            (:data:`kneewalker.walker.domains.double_support.SEPARATION_SPEED`): the trailing foot stays.
         stance_load: the least share of the body's weight on the stance (leading) foot at every node of both
             domains. At 0 the torque-optimal step unloads it for a moment, where the stance foot would lift off and
             a tracking walk a little off the plan falls on its trailing foot.

@@ -122,7 +122,7 @@ class DoubleSupportEvent:
         start, end: s.
         step: index of the step it begins.
         trailing_impulse: (tangential, normal) N s on the trailing foot at the strike (negative normal: a pull
-            within the separation threshold, see :data:`kneewalker.walker.domains.SEPARATION_SPEED`).
+            within the separation threshold, see :data:`kneewalker.walker.domains.double_support.SEPARATION_SPEED`).
         separation_speed: m/s, how fast the trailing foot would have left the ground in a single-support strike
             (0 where the strike pushes it).
         liftoff_delay: s, how much later than planned the trailing foot left the ground (its normal force reached

@@ -196,8 +196,8 @@ class Simulator:
     With a two-domain gait (a reference with a ``liftoff_time``, ``kneewalker.planning.TwoDomainGait``) each step
     begins in double support: the strike's KKT holds both feet (:meth:`kneewalker.walker.Biped.impact`,
     ``into="double"``; one that would lift the trailing foot faster than
-    :data:`~kneewalker.walker.domains.SEPARATION_SPEED` is a single-support strike), both feet roll
-    (:class:`~kneewalker.walker.domains.DoubleSupport`) under the controller's five torques
+    :data:`~kneewalker.walker.domains.double_support.SEPARATION_SPEED` is a single-support strike), both feet roll
+    (:class:`~kneewalker.walker.domains.double_support.DoubleSupport`) under the controller's five torques
     (``double_support_torque(t, q, v)``, the trailing ankle's limit the ankle's) until the plan's lift-off time,
     then under its single-support law with the trailing ankle at 0; the trailing foot lifts off where its normal
     force reaches 0, located inside the period, and the swing begins, the controller's clock running on. Such a
