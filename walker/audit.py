@@ -186,6 +186,8 @@ class _SymbolicReplay:
 
         self.f = plant_functions(plant, substeps)
         self.p = inertia_vector(plant.model)
+        self.plant, self.substeps = plant, substeps
+        self._double: dict | None = None  # double support's functions, built for a walk that has one
 
     def advance(self, x: np.ndarray, T: np.ndarray, h: float, sigma: float | None) -> np.ndarray:
         if sigma is None:
@@ -197,11 +199,18 @@ class _SymbolicReplay:
             return np.asarray(self.f["contact"](x[:8], T, self.p)).ravel()[:2]
         return np.asarray(self.f["slide_contact"](x, T, sigma, self.p)).ravel()[:2]
 
+    def _double_support(self) -> dict:
+        if self._double is None:
+            from kneewalker.walker.compiled import double_support_plant_functions
+
+            self._double = double_support_plant_functions(self.plant, self.substeps)
+        return self._double
+
     def advance_double(self, x: np.ndarray, T: np.ndarray, h: float) -> np.ndarray:
-        return np.asarray(self.f["double_advance"](x[:8], T, h, self.p)).ravel()
+        return np.asarray(self._double_support()["double_advance"](x[:8], T, h, self.p)).ravel()
 
     def contact_double(self, x: np.ndarray, T: np.ndarray) -> np.ndarray:
-        return np.asarray(self.f["double_contact"](x[:8], T, self.p)).ravel()
+        return np.asarray(self._double_support()["double_contact"](x[:8], T, self.p)).ravel()
 
 
 def plant_of(result: SimResult) -> Biped:

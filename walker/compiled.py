@@ -208,9 +208,8 @@ def plant_functions(plant: Biped, substeps: int) -> dict[str, ca.Function]:
 
     ``advance(x, T, h, p)`` and ``slide_advance(y, T, h, sigma, p)`` (``substeps`` RK4 steps over h s),
     ``contact(x, T, p)`` (N, rolling) and ``slide_contact(y, T, sigma, p)`` ((F_t, F_n, s'')), ``p`` the plant's
-    inertia vector (:func:`kneewalker.walker.symbolic.inertia_vector`); states as in the module docstring. In double
-    support, ``double_advance(x, T5, h, p)`` and ``double_contact(x, T5, p)`` (both feet's (F_t, F_n), N) under the
-    five torques.
+    inertia vector (:func:`kneewalker.walker.symbolic.inertia_vector`); states as in the module docstring (double
+    support's are :func:`double_support_plant_functions`).
     """
     rolling = RollingSymbolic(plant)
     p = ca.SX.sym("p_plant", rolling.n_inertia)
@@ -221,18 +220,26 @@ def plant_functions(plant: Biped, substeps: int) -> dict[str, ca.Function]:
     x, y = ca.SX.sym("x", 8), ca.SX.sym("y", 11)
     contact = rolling.inverse_dynamics(x[:4], x[4:], accel(x[:4], x[4:], T, p), p)[1]
     _, sdd, fn = slide(y[:4], y[4:8], y[9], T, sigma, p)
-    T5 = ca.SX.sym("T5", 5)
     return {
-        "double_advance": ca.Function("double_advance", [x, T5, h, p],
-                                      [domain_rk4(DOUBLE_SUPPORT, rolling, x, T5, h, substeps, p)]),
-        "double_contact": ca.Function("double_contact", [x, T5, p],
-                                      [DOUBLE_SUPPORT.symbolic_forces(rolling, x, T5, p)]),
         "advance": ca.Function("advance", [x, T, h, p], [domain_rk4(ROLLING, rolling, x, T, h, substeps, p)]),
         "slide_advance": ca.Function("slide_advance", [y, T, h, sigma, p],
                                      [domain_rk4(SlidingSupport(sigma), rolling, y, T, h, substeps, p)]),
         "contact": ca.Function("contact", [x, T, p], [contact]),
         "slide_contact": ca.Function("slide_contact", [y, T, sigma, p], [ca.vertcat(sigma * fn, fn, sdd)]),
     }
+
+
+def double_support_plant_functions(plant: Biped, substeps: int) -> dict[str, ca.Function]:
+    """The plant in double support in CasADi (the replay of a walk's double supports): ``double_advance(x, T5, h,
+    p)`` (``substeps`` RK4 steps over h s) and ``double_contact(x, T5, p)`` (both feet's (F_t, F_n), N), under the
+    five torques T5 (N m), as :func:`plant_functions`."""
+    rolling = RollingSymbolic(plant)
+    p = ca.SX.sym("p_plant", rolling.n_inertia)
+    x, T5, h = ca.SX.sym("x", 8), ca.SX.sym("T5", 5), ca.SX.sym("h")
+    return {"double_advance": ca.Function("double_advance", [x, T5, h, p],
+                                          [domain_rk4(DOUBLE_SUPPORT, rolling, x, T5, h, substeps, p)]),
+            "double_contact": ca.Function("double_contact", [x, T5, p],
+                                          [DOUBLE_SUPPORT.symbolic_forces(rolling, x, T5, p)])}
 
 
 def _chunk(period: ca.Function, n: int, name: str) -> ca.Function:
