@@ -39,8 +39,7 @@ class SymbolicWalker:
         relabel(q, v_plus) -> (q0, v0): relabeled post-impact state (relative).
         double_support_node(q, v, a, u, lam) -> (dynamics residual (4), swing foot's rolling (2), stance force (2)).
         double_impact_residual(q, v, v_plus, F) -> KKT residual (10,) of a strike into double support.
-        single_strike_separation(q, v) -> (vx, vz) m/s of the old stance foot's lowest point after a single-support
-            strike (the impact KKT solved in closed form): how fast that strike would lift the trailing foot.
+        single_strike_separation(q, v) -> (vx, vz) m/s of the old stance foot's point after a single strike.
 
     In double support both feet roll: ``u`` holds the 5 torques (the fifth the swing foot's ankle), ``lam`` the
     swing foot's force (F_t, F_n) in N, and the rolling row is at the acceleration level; a strike into double
