@@ -279,7 +279,7 @@ def test_lift_off_is_located_where_the_trailing_force_reaches_zero(biped, ctm_wa
             assert at > 0.0 and result.t[after] == event.end and result.push_off[after] == 0.0
             x_after = np.concatenate(coordinates.to_relative(result.q[after], result.v[after]))
             assert integrator.forces(DOUBLE_SUPPORT, x_after, np.append(result.T[after], 0.0))[3] <= 0.0
-    assert located + len(result.double_supports) > 0
+    assert len(result.double_supports) == 4  # every lift-off of the walk was checked, one way or the other
 
 
 def test_a_two_domain_walk_is_audited_and_its_file_keeps_both_feet(biped, ctm_walk, tmp_path):
