@@ -372,7 +372,8 @@ def bench_ensemble() -> None:
 
 def bench_human() -> None:
     from kneewalker.planning import GaitPlanner, optimize_gait
-    from kneewalker.planning.human import gait_profile, human_tradeoff, torque_effort
+    from kneewalker.planning.human import gait_profile, torque_effort
+    from kneewalker.planning.tradeoff import human_tradeoff
     from kneewalker.walker import Biped
 
     biped = Biped.default()

@@ -22,6 +22,7 @@ from kneewalker.planning.gait import FITS
 from kneewalker.planning.gait_nlp import COSTS, MAX_STARTS, GaitOptions
 from kneewalker.planning.optimize import CANONICAL_SEGMENTS, CANONICAL_TOLERANCE
 from kneewalker.planning.reach import NEAR_REACH, pinned
+from kneewalker.study.limits import MAX_MASS_SCALE, MAX_PORT
 from kneewalker.study.scenarios import (
     ALL_CONTROLLERS,
     CONTROLLER_NAMES,
@@ -143,7 +144,7 @@ def print_human_profile(gait, biped) -> None:
 
 def _human_tradeoff(args: argparse.Namespace, biped, guess) -> int:
     """``gait --human-weights``: the gaits at each weight, a table and a figure of what human-likeness costs."""
-    from kneewalker.planning.human import human_tradeoff
+    from kneewalker.planning.tradeoff import human_tradeoff
     from kneewalker.study.robustness import parse_range
     from kneewalker.viz.plots import plot_human_tradeoff
 
@@ -768,10 +769,8 @@ def _in_range(low: float, high: float) -> Callable[[str], float]:
 
 STEPS = _int_in(1, validate.MAX_STEPS)
 WORKERS = _int_in(1, validate.MAX_WORKERS)
-MAX_PORT = 65535
 PORT = _int_in(1, MAX_PORT)
 LIMIT = _number(float, lambda name, x: x if x == float("inf") else validate.non_negative(name, x))
-MAX_MASS_SCALE = 10.0
 MASS_SCALE = _positive_up_to(MAX_MASS_SCALE)
 OMEGA_N = _positive_up_to(validate.MAX_OMEGA_N)
 FRICTION = _number(float, validate.non_negative)
@@ -781,29 +780,6 @@ HUMAN_WEIGHT = _number(float, lambda name, x: validate.weight(name, x, validate.
 SWEEP_ANKLE_LIMITS = "1:41:1"
 SWEEP_MASS_SCALES = "0.8:1.2:0.01"
 SWEEP_STEPS = 20
-
-
-def limits_table() -> str:
-    """The argument bounds every command and function checks before any work (markdown), from the one place that
-    holds them, :mod:`kneewalker.walker.validate`."""
-    v = validate
-    rows = [
-        ("steps of a walk (`simulate --steps`, `Simulator.run`, sweep cells)", f"1 to {v.MAX_STEPS:,}"),
-        ("steps of a gait replay (`view --steps`)", f"1 to {v.MAX_VIEW_STEPS:,}"),
-        ("collocation segments (`gait --segments`)", f"4 to {v.MAX_SEGMENTS:,}"),
-        ("cells of a robustness map (controllers x limits x scales)", f"{v.MAX_CELLS:,}"),
-        ("local workers (`--workers`)", f"1 to {v.MAX_WORKERS:,}"),
-        ("controller natural frequency (`--omega-n`, `omega_n=`)", f"(0, {v.MAX_OMEGA_N:,.0f}] rad/s"),
-        ("gait step time / step length", f"[{v.MIN_STEP_TIME:g}, {v.MAX_STEP_TIME:g}] s as options, "
-                                         f"(0, {v.MAX_STEP_TIME:g}] s in files / (0, {v.MAX_STEP_LENGTH:g}] m"),
-        ("mass scale (`--mass-scale`)", f"(0, {MAX_MASS_SCALE:g}]"),
-        ("floor friction (`--friction`, `--kinetic-friction`, `friction=`)", "finite, >= 0; kinetic <= static"),
-        ("human cost weight (`gait --human-weight(s)`, `human_weight=`)", f"0 to {v.MAX_HUMAN_WEIGHT:g}"),
-        ("viewer port (`--port`)", f"1 to {MAX_PORT}"),
-        ("input file (gait, result, sweep cells)", f"{v.MAX_INPUT_BYTES // 2**20} MiB, UTF-8 JSON"),
-        ("URDF file", f"{v.MAX_URDF_BYTES // 2**20} MiB, UTF-8; numbers finite; names unique; meshes local files"),
-    ]
-    return "\n".join(["| what | bound |", "|---|---|", *(f"| {what} | {bound} |" for what, bound in rows)])
 
 
 def add_urdf(parser: argparse.ArgumentParser, what: str = "walker URDF") -> None:

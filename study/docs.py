@@ -5,7 +5,7 @@ makes them a site, so that the reference always documents the installed package:
 
 * the generated pages, under ``docs/_generated`` (never edited by hand): a ``reproduce --future-work`` run (or
   a given ``results.json``) whose report is the study page and whose figures the method page quotes by
-  substitution; the argument bounds (:func:`kneewalker.study.cli.limits_table`); one API page per public
+  substitution; the argument bounds (:func:`kneewalker.study.limits.limits_table`); one API page per public
   module;
 * the Sphinx configuration (no ``conf.py``): MyST and myst-nb (the tutorials are executed as the pages are
   built), autodoc with napoleon's Google style, sphinx-argparse for the CLI from its own parser, the furo
@@ -74,7 +74,7 @@ def write_api(generated: Path) -> None:
 
 
 def write_limits(generated: Path) -> None:
-    from kneewalker.study.cli import limits_table
+    from kneewalker.study.limits import limits_table
 
     (generated / "limits.md").write_text(limits_table() + "\n")
 

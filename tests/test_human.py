@@ -65,7 +65,7 @@ def test_the_human_cost_lowers_the_score_with_its_weight_and_keeps_the_walk(bipe
     """On the default body the score falls with the weight; at the default weight the gait is within the 8 deg
     target, meets the replay tolerance, and CTM and SMC walk it."""
     from kneewalker.planning import optimize_gait
-    from kneewalker.planning.human import human_tradeoff
+    from kneewalker.planning.tradeoff import human_tradeoff
     from kneewalker.study.scenarios import make_controller
     from kneewalker.walker import Simulator
 

@@ -89,3 +89,82 @@ def test_control_and_the_errors_load_without_the_model():
             "print(','.join(heavy))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=REPO.parent)
     assert out.stdout.strip() == ""
+
+
+def module_name(path) -> str:
+    """The installed name of a source file: ``planning/gait.py`` is ``kneewalker.planning.gait``."""
+    parts = ["kneewalker", *path.relative_to(REPO).with_suffix("").parts]
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def import_graph() -> dict[str, set[str]]:
+    """Module -> the kneewalker modules it imports at run time, at the top or inside a function.
+
+    ``from package import name`` is an import of the submodule ``package.name`` if there is one, else of the
+    package itself (its ``__init__``). Imports under ``if TYPE_CHECKING:`` never run and are left out.
+    """
+    paths = {module_name(p): p for layer in ALLOWED for p in (REPO / layer).rglob("*.py")}
+
+    def known(name: str) -> str | None:
+        while name and name not in paths:
+            name = name.rpartition(".")[0]
+        return name or None
+
+    graph = {}
+    for module, path in paths.items():
+        tree = ast.parse(path.read_text())
+        package = module if path.name == "__init__.py" else module.rpartition(".")[0]
+        type_only = {id(n) for node in ast.walk(tree) if isinstance(node, ast.If)
+                     and "TYPE_CHECKING" in ast.unparse(node.test) for sub in node.body for n in ast.walk(sub)}
+        deps = set()
+        for node in ast.walk(tree):
+            if id(node) in type_only:
+                continue
+            if isinstance(node, ast.Import):
+                deps |= {known(a.name) for a in node.names}
+            elif isinstance(node, ast.ImportFrom):
+                base = node.module or ""
+                if node.level:
+                    anchor = package.split(".")[:len(package.split(".")) - node.level + 1]
+                    base = ".".join(anchor + ([base] if base else []))
+                deps |= {f"{base}.{a.name}" if f"{base}.{a.name}" in paths else known(base) for a in node.names}
+        graph[module] = deps - {None, module}
+    return graph
+
+
+def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
+    """One import circle of ``graph`` (its modules in order, the first repeated last), or None."""
+    state: dict[str, int] = {}  # 1: on the current path, 2: done
+    path: list[str] = []
+
+    def visit(node: str) -> list[str] | None:
+        state[node] = 1
+        path.append(node)
+        for dep in sorted(graph.get(node, ())):
+            if state.get(dep) == 1:
+                return path[path.index(dep):] + [dep]
+            if dep not in state and (cycle := visit(dep)):
+                return cycle
+        state[node] = 2
+        path.pop()
+        return None
+
+    for node in sorted(graph):
+        if node not in state and (cycle := visit(node)):
+            return cycle
+    return None
+
+
+def test_the_cycle_finder_finds_a_circle_through_a_function_level_import(tmp_path):
+    graph = {"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}
+    assert find_cycle(graph) == ["a", "b", "c", "a"]
+    assert find_cycle({"a": {"b"}, "b": set()}) is None
+
+
+def test_no_import_circles_not_even_through_imports_inside_functions():
+    graph = import_graph()
+    assert {"kneewalker.planning.gait", "kneewalker.study.cli", "kneewalker.walker.simulator"} <= set(graph)
+    # the graph sees imports inside functions: the CLI builds the docs site only when asked
+    assert "kneewalker.study.docs" in graph["kneewalker.study.cli"]
+    cycle = find_cycle(graph)
+    assert cycle is None, "import circle: " + " -> ".join(cycle)

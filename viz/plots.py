@@ -443,7 +443,7 @@ def plot_gait_profile(profiles: dict, path: str | Path, title: str = "") -> Path
 def plot_human_tradeoff(points, path: str | Path, title: str = "what human-likeness costs") -> Path:
     """The gait profile score (deg, phase- and time-normalised) against the torque effort ((N m)^2) of gaits planned
     at rising weights of the human cost, and the peak stance-knee torque per kg; ``points``:
-    :class:`kneewalker.planning.human.TradeoffPoint` s."""
+    :class:`kneewalker.planning.tradeoff.TradeoffPoint` s."""
     fig = Figure(figsize=(10, 4))
     effort = [p.torque_effort for p in points]
     ax = fig.add_subplot(1, 2, 1)
