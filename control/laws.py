@@ -57,14 +57,17 @@ def sliding_surface(q, v, qd, vd, integral, Kp, Kd):
     return v - (vd - Kd * (q - qd) - Kp * integral)
 
 
-def sliding_mode_terms(ops, q, v, qd, vd, ad, integral, Kp, Kd, K, epsilon, eta_c):
+def sliding_mode_terms(ops, q, v, qd, vd, ad, integral, params):
     """Eqs. (12)-(16) but for the model term: (qdd_r, switching term (K + eta(s)) sat(s / eps)).
 
-    ``tau = M qdd_r + C qd + G - switching``.
+    ``tau = M qdd_r + C qd + G - switching``; ``params`` holds the gains ``Kp``, ``Kd`` (1/s^2, 1/s), the switching
+    gains ``K`` and the ceiling ``eta_c`` (units of tau) and the boundary layer ``epsilon`` (units of s), as
+    :class:`ControlLaw`'s parameters do.
     """
+    Kp, Kd, epsilon = params["Kp"], params["Kd"], params["epsilon"]
     s = sliding_surface(q, v, qd, vd, integral, Kp, Kd)
     a_r = pd_reference_acceleration(q, v, qd, vd, ad, Kp, Kd)
-    return a_r, (K + regulated_eta(ops, s, epsilon, eta_c)) * saturation(ops, s / epsilon)
+    return a_r, (params["K"] + regulated_eta(ops, s, epsilon, params["eta_c"])) * saturation(ops, s / epsilon)
 
 
 #: ``law(ops, inverse_dynamics, q, v, qd, vd, ad, state, elapsed, params) -> (T, new_state)``.
@@ -110,8 +113,7 @@ def computed_torque_law(ops, inverse_dynamics, q, v, qd, vd, ad, state, elapsed,
 def sliding_mode_law(ops, inverse_dynamics, q, v, qd, vd, ad, state, elapsed, params):
     """Integral SMC (eqs. 12-16); ``state`` is the error integral, accumulated by the rectangle rule."""
     integral = state + (q - qd) * elapsed
-    a_r, switching = sliding_mode_terms(ops, q, v, qd, vd, ad, integral, params["Kp"], params["Kd"],
-                                           params["K"], params["epsilon"], params["eta_c"])
+    a_r, switching = sliding_mode_terms(ops, q, v, qd, vd, ad, integral, params)
     return params["B_inv"] @ (inverse_dynamics(q, v, a_r) - switching), integral
 
 

@@ -2,7 +2,7 @@
 
 from kneewalker.planning.collocation import METHODS, Collocation, transcribe
 from kneewalker.planning.continuation import optimize_gaits
-from kneewalker.planning.gait import Gait, GaitChecks, SolverReport
+from kneewalker.planning.gait import Gait, GaitChecks, GaitGrid, SolverReport
 from kneewalker.planning.gait_audit import audit_gait
 from kneewalker.planning.gait_nlp import (
     COSTS,
@@ -27,6 +27,7 @@ __all__ = [
     "Collocation",
     "Gait",
     "GaitChecks",
+    "GaitGrid",
     "GaitNLP",
     "GaitOptimizationError",
     "GaitOptions",

@@ -20,7 +20,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from kneewalker.planning.gait import Gait
+from kneewalker.planning.gait import Gait, GaitGrid
 from kneewalker.planning.gait_nlp import REPLAY_TOLERANCE, GaitOptions, JointRanges
 from kneewalker.planning.optimize import (
     CARRY_MARGIN,
@@ -76,8 +76,8 @@ def predicted_guess(previous: Gait, last: Gait, ratio: float, step_length: float
     q = last.grid_q + ratio * (last.grid_q - q_prev)
     per_step = last.grid_v * last.step_time + ratio * (last.grid_v * last.step_time - v_prev * previous.step_time)
     T = last.grid_T + ratio * (last.grid_T - T_prev)
-    guess = Gait.from_grid(step_time=step_time, step_length=step_length, t=phase * step_time, q=q,
-                           v=per_step / step_time, T=T, method=last.method, cost=last.cost, segments=last.segments,
+    guess = Gait.from_grid(GaitGrid(phase * step_time, q, per_step / step_time, T), step_time=step_time,
+                           step_length=step_length, method=last.method, cost=last.cost, segments=last.segments,
                            urdf=last.urdf, fit=last.fit)
     guess.virtual_constraints = last.virtual_constraints  # its Bézier coefficients start the next solve
     return guess

@@ -18,7 +18,7 @@ import json
 import math
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Literal, get_args
+from typing import TYPE_CHECKING, Any, Literal, NamedTuple, get_args
 
 import numpy as np
 from numpy.polynomial import chebyshev as cheb
@@ -275,6 +275,21 @@ def replay_errors(biped: Biped, t: np.ndarray, q: np.ndarray, v: np.ndarray, T: 
     return np.abs(x[:, :4] - qr[end]).max(axis=1)
 
 
+class GaitGrid(NamedTuple):
+    """A gait's collocation nodes, in absolute coordinates (:mod:`kneewalker.walker.coordinates`).
+
+    Attributes:
+        t: (n,) s from the step's start.
+        q, v: (n, 4) absolute angles (rad) and rates (rad/s).
+        T: (n, 4) physical joint torques (N m).
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    T: np.ndarray
+
+
 @dataclass
 class Gait:
     """One periodic step of the walker.
@@ -329,17 +344,19 @@ class Gait:
 
     # ------------------------------------------------------------------ construction
     @classmethod
-    def from_grid(cls, *, step_time: float, step_length: float, t: np.ndarray, q: np.ndarray, v: np.ndarray,
-                  T: np.ndarray, method: Method, cost: Cost, segments: int, solver: SolverReport | None = None,
-                  urdf: str = "", fit: Fit = "least-squares") -> Gait:
+    def from_grid(cls, grid: GaitGrid, *, step_time: float, step_length: float, method: Method, cost: Cost,
+                  segments: int, solver: SolverReport | None = None, urdf: str = "",
+                  fit: Fit = "least-squares") -> Gait:
         """Fit the 10th-order polynomials to an absolute-coordinate grid.
 
         Args:
+            grid: the nodes (:class:`GaitGrid`: times in s from the step's start, absolute angles, rates, torques).
             fit: "least-squares" (the paper's, as a continuous L2 fit of the collocation's interpolant: the
                 polynomials miss the impact map a little, so each tracked step starts with a mismatch),
                 "endpoints" (the same, held exactly to the periodic states at both ends) or "nodes" (least
                 squares at the grid nodes, which depends on the mesh); see :func:`fit_coefficients`.
         """
+        t, q, v, T = grid
         coefficients = fit_coefficients(fit, t, q, v, step_time, method)
         solver = replace(solver or SolverReport(), fit=fit)
         return cls(step_time, step_length, np.asarray(t, float), np.asarray(q, float), np.asarray(v, float),
@@ -348,13 +365,17 @@ class Gait:
     def refit(self, fit: Fit, biped: Biped | None = None) -> Gait:
         """The same grid with its polynomials fitted another way (one of :data:`FITS`), checked with ``biped``
         if given (the checks hold the fit's error and impact mismatch); ``self`` is left as it is."""
-        gait = Gait.from_grid(step_time=self.step_time, step_length=self.step_length, t=self.grid_t, q=self.grid_q,
-                              v=self.grid_v, T=self.grid_T, method=self.method, cost=self.cost,
-                              segments=self.segments, solver=self.solver, urdf=self.urdf, fit=fit)
+        gait = Gait.from_grid(self.grid, step_time=self.step_time, step_length=self.step_length, method=self.method,
+                              cost=self.cost, segments=self.segments, solver=self.solver, urdf=self.urdf, fit=fit)
         gait.virtual_constraints, gait.body = self.virtual_constraints, self.body
         if biped is not None:
             gait.check(biped)
         return gait
+
+    @property
+    def grid(self) -> GaitGrid:
+        """The collocation nodes as one record (the arrays themselves, not copies)."""
+        return GaitGrid(self.grid_t, self.grid_q, self.grid_v, self.grid_T)
 
     @property
     def mesh(self) -> np.ndarray:

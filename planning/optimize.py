@@ -12,7 +12,7 @@ import casadi as ca
 import numpy as np
 
 from kneewalker.planning.collocation import uniform_mesh
-from kneewalker.planning.gait import Gait, SolverReport
+from kneewalker.planning.gait import Gait, GaitGrid, SolverReport
 from kneewalker.planning.gait_nlp import (
     GaitNLP,
     GaitOptions,
@@ -367,8 +367,8 @@ class GaitPlanner:
                 solution.status, solution.iterations)
         q_abs, v_abs = nodes_to_absolute(solution.nodes)
         gait = Gait.from_grid(
-            step_time=options.step_time, step_length=options.step_length, t=solution.nodes["t"], q=q_abs, v=v_abs,
-            T=solution.nodes["u"], method=options.method, cost=options.cost, segments=options.segments,
+            GaitGrid(solution.nodes["t"], q_abs, v_abs, solution.nodes["u"]), step_time=options.step_time,
+            step_length=options.step_length, method=options.method, cost=options.cost, segments=options.segments,
             urdf=str(self.biped.urdf_path), fit=options.fit,
             solver=SolverReport(status=solution.status, iterations=solution.iterations, seconds=solution.seconds,
                                 build_seconds=nlp.build_seconds, setup_seconds=solution.setup_seconds,
