@@ -308,8 +308,8 @@ def bench_study() -> None:
     import tempfile
 
     from kneewalker.planning import optimize_gait
-    from kneewalker.study.parallel import Payload
-    from kneewalker.study.robustness import sweep
+    from kneewalker.study.parallel import Payload, Workers
+    from kneewalker.study.robustness import SweepGrid, sweep
     from kneewalker.walker import Biped
 
     with tempfile.TemporaryDirectory() as tmp:
@@ -323,12 +323,11 @@ def bench_study() -> None:
                 f"2 workers, HTML included {target}")
         biped = Biped.default()
         payload = Payload.of(biped, optimize_gait(biped))
-        grid = {"controllers": ["ctm", "smc"], "ankle_limits": [20.0, 25.0, 30.0, 35.0, 40.0, 45.0, 50.0, 55.0],
-                "mass_scales": [0.9, 1.0, 1.1, 1.2], "steps": 20}
+        grid = SweepGrid(["ctm", "smc"], [20.0, 25.0, 30.0, 35.0, 40.0, 45.0, 50.0, 55.0], [0.9, 1.0, 1.1, 1.2], 20)
         rates = {}
         for workers in (1, 2):
             t0 = time.perf_counter()
-            result = sweep(payload, out_dir=f"{tmp}/sweep{workers}", workers=workers, **grid)
+            result = sweep(payload, grid, out_dir=f"{tmp}/sweep{workers}", workers=Workers(workers))
             wall = time.perf_counter() - t0
             steps = sum(r["steps_completed"] for r in result.rows)
             rates[workers] = steps / result.compute_seconds
@@ -351,7 +350,7 @@ def bench_ensemble() -> None:
     import contextlib
 
     from kneewalker.study.ensemble import ensemble_design, run_ensemble
-    from kneewalker.study.parallel import worker_pool
+    from kneewalker.study.parallel import Workers, worker_pool
     from kneewalker.walker import Biped
 
     urdf = str(Biped.default().urdf_path)
@@ -360,7 +359,7 @@ def bench_ensemble() -> None:
     for workers in (2, 1):
         t0 = time.perf_counter()
         with worker_pool(workers) or contextlib.nullcontext() as pool:
-            result = run_ensemble(urdf, design, pool=pool, workers=workers)
+            result = run_ensemble(urdf, design, workers=Workers(workers, pool=pool))
         seconds[workers] = time.perf_counter() - t0
         busy = sum(c.wall_time for c in result.configurations)
         row(f"full ensemble, {len(design)} configurations, {workers} worker(s)", f"{seconds[workers]:.1f} s",

@@ -15,7 +15,7 @@ model, the planner, the controllers and the plots); none of them imports it.
 from kneewalker.study.claims import Claim, evaluate_claims
 from kneewalker.study.ensemble import EnsembleResult, StudyChoices, ensemble_design, run_ensemble
 from kneewalker.study.paper import render_report, reproduce
-from kneewalker.study.parallel import Job, Payload, run_jobs
+from kneewalker.study.parallel import Job, Payload, Workers, run_jobs
 from kneewalker.study.robustness import SweepResult, parse_range, sweep
 from kneewalker.study.scenarios import (
     CONTROLLER_NAMES,
@@ -41,7 +41,9 @@ __all__ = [
     "CONTROLLERS",
     "Job",
     "Payload",
+    "SweepGrid",
     "SweepResult",
+    "Workers",
     "evaluate_claims",
     "parse_range",
     "render_report",

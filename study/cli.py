@@ -607,8 +607,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     """Robustness map over controllers x ankle limits x plant mass scales."""
-    from kneewalker.study.parallel import Payload, ProgressBar
-    from kneewalker.study.robustness import parse_range, sweep
+    from kneewalker.study.parallel import Payload, ProgressBar, Workers
+    from kneewalker.study.robustness import SweepGrid, parse_range, sweep
 
     controllers = [c.strip() for c in args.controllers.split(",") if c.strip()]
     unknown = [c for c in controllers if c not in ALL_CONTROLLERS]
@@ -625,10 +625,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     biped = _biped(args)
     gait = load_or_plan_gait(args.gait, biped, hzd=any(c in PASSIVE_CONTROLLERS for c in controllers))
     where = f"Dask scheduler {args.scheduler}" if args.scheduler else f"{args.workers or 'all'} local worker(s)"
-    result = sweep(Payload.of(biped, gait, args.backend, args.clock, **floor), controllers=controllers,
-                   ankle_limits=limits,
-                   mass_scales=scales, steps=args.steps, out_dir=args.output, workers=args.workers,
-                   scheduler=args.scheduler, progress=ProgressBar("cells"), fresh=args.fresh)
+    result = sweep(Payload.of(biped, gait, args.backend, args.clock, **floor),
+                   SweepGrid(controllers, limits, scales, args.steps), out_dir=args.output,
+                   workers=Workers(args.workers, args.scheduler), progress=ProgressBar("cells"), fresh=args.fresh)
     reused = len(result.rows) - result.computed
     floor_text = "" if floor["friction"] is None else f", on a floor of mu {floor['friction']:g}"
     print(f"sweep: {len(controllers)} controllers x {len(limits)} ankle limits x {len(scales)} mass scales, "

@@ -27,7 +27,7 @@ import numpy as np
 
 from kneewalker.planning.gait import Cost, Fit
 from kneewalker.study.claims import AGREES, ANKLE_READINGS, CLAIM_KEYS, Claim, evaluate_claims
-from kneewalker.study.parallel import map_tasks
+from kneewalker.study.parallel import Workers
 from kneewalker.study.records import (
     ANKLE_LIMITED,
     ANKLE_LIMITED_NM,
@@ -438,8 +438,7 @@ def run_configuration(urdf: str, choices: StudyChoices, gait: dict, hzd_gait: di
 
 def run_ensemble(urdf: str | Path, design: Sequence[StudyChoices] | None = None, *, steps: int = 4,
                  long_steps: int = 20, threshold_tolerance: float = 0.25, backend: Backend = "auto",
-                 workers: int | None = None, scheduler: str | None = None, pool=None,
-                 progress: Callable[[str], None] | None = None,
+                 workers: Workers | None = None, progress: Callable[[str], None] | None = None,
                  on_configuration: Callable[[int, int], None] | None = None) -> EnsembleResult:
     """Rerun the study's headline figures and claims over ``design`` (default: :func:`ensemble_design`).
 
@@ -451,11 +450,12 @@ def run_ensemble(urdf: str | Path, design: Sequence[StudyChoices] | None = None,
         urdf: the walker's URDF.
         design: the configurations; the first is the one the others are compared with.
         steps, long_steps, threshold_tolerance, backend: as in :func:`kneewalker.study.reproduce`.
-        workers, scheduler, pool: where the work runs (see :func:`kneewalker.study.parallel.map_tasks`).
+        workers: where the work runs (:class:`kneewalker.study.parallel.Workers`; default one process per core).
         progress: called with a line of text as each phase starts.
         on_configuration: called with (done, total) as configurations finish.
     """
     t0 = time.perf_counter()
+    workers = workers or Workers()
     design = list(ensemble_design() if design is None else design)
     if not design:
         raise InvalidArgumentError("an ensemble needs at least one configuration")
@@ -464,9 +464,8 @@ def run_ensemble(urdf: str | Path, design: Sequence[StudyChoices] | None = None,
     if progress:
         progress(f"ensemble: planning {2 * len(keys)} gaits ({len(keys)} first meshes, tolerances and costs, each "
                  "with its passive-ankle gait)")
-    planned = map_tasks(plan_gaits, [{"urdf": str(urdf), "segments": s, "tolerance": tol, "cost": cost,
-                                      "backend": backend} for s, tol, cost in keys],
-                        workers=workers, scheduler=scheduler, pool=pool)
+    planned = workers.map(plan_gaits, [{"urdf": str(urdf), "segments": s, "tolerance": tol, "cost": cost,
+                                        "backend": backend} for s, tol, cost in keys])
     gaits = dict(zip(keys, planned, strict=True))
     optima, spread = _gait_optima(keys, planned)
     costs = len({k[2] for k in keys})
@@ -475,8 +474,7 @@ def run_ensemble(urdf: str | Path, design: Sequence[StudyChoices] | None = None,
     calls = [{"urdf": str(urdf), "choices": c, "gait": gaits[c.gait_key][0], "hzd_gait": gaits[c.gait_key][1],
               "steps": steps, "long_steps": long_steps, "threshold_tolerance": threshold_tolerance,
               "backend": backend} for c in design]
-    done = map_tasks(run_configuration, calls, workers=workers, scheduler=scheduler, pool=pool,
-                     progress=on_configuration)
+    done = workers.map(run_configuration, calls, progress=on_configuration)
     return EnsembleResult(tuple(done), time.perf_counter() - t0, steps, long_steps, optima, spread, costs)
 
 

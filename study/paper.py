@@ -38,7 +38,16 @@ import numpy as np
 from kneewalker.planning.gait import FITS, Fit
 from kneewalker.study.claims import PAPER, RULES, VERDICTS, evaluate_claims
 from kneewalker.study.ensemble import StudyChoices
-from kneewalker.study.parallel import Job, Payload, ProgressBar, dask_client, run_calls, run_jobs, worker_pool
+from kneewalker.study.parallel import (
+    Job,
+    Payload,
+    ProgressBar,
+    Workers,
+    dask_client,
+    run_calls,
+    run_jobs,
+    worker_pool,
+)
 from kneewalker.study.passive_ankle import (
     BASIN_OFFSETS,
     BASIN_SPEEDS,
@@ -698,9 +707,8 @@ def _ensemble(out: Path, biped: Biped, design: list[StudyChoices], results: dict
     s = results["settings"]
     bar = ProgressBar("      configurations") if progress is not None else None
     result = run_ensemble(str(biped.urdf_path), design, steps=s["steps"], long_steps=s["long_steps"],
-                          threshold_tolerance=s["threshold_tolerance"], backend=s["backend"], pool=pool,
-                          scheduler=scheduler, progress=progress,
-                          on_configuration=bar)
+                          threshold_tolerance=s["threshold_tolerance"], backend=s["backend"],
+                          workers=Workers(pool=pool, scheduler=scheduler), progress=progress, on_configuration=bar)
     results["ensemble"] = result.to_dict()
     words = {r.key: r for r in result.robustness()}
     for claim in results["claims"]:

@@ -21,6 +21,7 @@ import numpy as np
 from tqdm import tqdm
 
 from kneewalker.study.records import PAPER_SMC_EPSILON, Outcome
+from kneewalker.walker import validate
 from kneewalker.walker.defaults import DEFAULT_CONTROL_RATE
 from kneewalker.walker.errors import InvalidArgumentError, WalkerError
 
@@ -76,6 +77,34 @@ class Job:
         """A stable text key (for resuming)."""
         limit = "none" if self.ankle_limit is None else repr(float(self.ankle_limit))
         return f"{self.controller}|{limit}|{float(self.mass_scale)!r}|{self.steps}"
+
+
+@dataclass(frozen=True)
+class Workers:
+    """Where a study's independent tasks run.
+
+    Attributes:
+        processes: local worker processes (None: one per core; 1 runs in this process).
+        scheduler: address of a Dask distributed scheduler (then ``processes`` and ``pool`` are ignored).
+        pool: an executor to use, left running (a :func:`worker_pool` shared between stages).
+
+    Raises:
+        InvalidArgumentError: ``processes`` outside 1 to :data:`kneewalker.walker.validate.MAX_WORKERS`.
+    """
+
+    processes: int | None = None
+    scheduler: str | None = None
+    pool: Executor | None = None
+
+    def __post_init__(self) -> None:
+        if self.processes is not None:
+            validate.int_in("workers", self.processes, 1, validate.MAX_WORKERS)
+
+    def map(self, function: Callable[..., Any], calls: list[dict[str, Any]],
+            progress: Callable[[int, int], None] | None = None) -> list[Any]:
+        """:func:`map_tasks` on these workers."""
+        return map_tasks(function, calls, workers=self.processes, scheduler=self.scheduler, pool=self.pool,
+                         progress=progress)
 
 
 _CONTEXTS: dict[str, Any] = {}

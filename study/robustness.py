@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from kneewalker.study.parallel import Job, Payload, run_jobs
+from kneewalker.study.parallel import Job, Payload, Workers, run_jobs
 from kneewalker.study.records import Outcome
 from kneewalker.study.scenarios import (
     ALL_CONTROLLERS,
@@ -172,21 +172,65 @@ def _read_cells(path: Path, setup: str) -> dict[str, dict[str, Any]]:
     return done
 
 
-def sweep(payload: Payload, *, controllers: Sequence[str], ankle_limits: Sequence[float],
-          mass_scales: Sequence[float], steps: int, out_dir: str | Path, workers: int | None = None,
-          scheduler: str | None = None, progress: Callable[[int, int], None] | None = None,
-          max_new_cells: int | None = None, fresh: bool = False) -> SweepResult:
+@dataclass(frozen=True)
+class SweepGrid:
+    """The cells of a robustness map: every controller x ankle limit x plant mass scale, each walked ``steps``.
+
+    Attributes:
+        controllers: a subset of :data:`kneewalker.study.scenarios.ALL_CONTROLLERS`.
+        ankle_limits: N m, the ankle's torque bound (the other joints unlimited).
+        mass_scales: the plants' masses and inertias relative to the controller's model.
+        steps: steps per cell.
+    """
+
+    controllers: Sequence[str]
+    ankle_limits: Sequence[float]
+    mass_scales: Sequence[float]
+    steps: int
+
+    def validated(self, payload: Payload) -> SweepGrid:
+        """The grid with its numbers as floats and ints, checked for ``payload``'s gait before any work.
+
+        Raises:
+            InvalidArgumentError: an unknown or missing controller, an empty axis or a non-positive value, more
+                cells than :data:`kneewalker.walker.validate.MAX_CELLS`, steps out of range, or a passive-ankle
+                controller for a gait without virtual constraints.
+        """
+        if not self.controllers:
+            raise InvalidArgumentError(f"controllers must name at least one of {', '.join(ALL_CONTROLLERS)}")
+        for c in self.controllers:
+            if c not in ALL_CONTROLLERS:
+                raise InvalidArgumentError(f"controllers must be among {', '.join(ALL_CONTROLLERS)}; got {c!r}")
+        if any(c in PASSIVE_CONTROLLERS for c in self.controllers):
+            from kneewalker.planning import Gait
+
+            passive_ankle_constraints(Gait.from_dict(payload.gait))
+        if not self.ankle_limits or not self.mass_scales or any(not (math.isfinite(x) and x > 0)
+                                                                for x in (*self.ankle_limits, *self.mass_scales)):
+            raise InvalidArgumentError("ankle limits and mass scales must be non-empty lists of positive numbers")
+        cells = len(self.controllers) * len(self.ankle_limits) * len(self.mass_scales)
+        if cells > validate.MAX_CELLS:
+            raise InvalidArgumentError(f"the map has {cells} cells, more than the {validate.MAX_CELLS} allowed")
+        steps = validate.int_in("steps", self.steps, 1, validate.MAX_STEPS)
+        return SweepGrid(list(self.controllers), [float(a) for a in self.ankle_limits],
+                         [float(m) for m in self.mass_scales], int(steps))
+
+    def jobs(self) -> list[Job]:
+        """One :class:`kneewalker.study.parallel.Job` per cell, controllers outermost, ankle limits innermost."""
+        return [Job(c, float(a), float(m), int(self.steps))
+                for c in self.controllers for m in self.mass_scales for a in self.ankle_limits]
+
+
+def sweep(payload: Payload, grid: SweepGrid, *, out_dir: str | Path, workers: Workers | None = None,
+          progress: Callable[[int, int], None] | None = None, max_new_cells: int | None = None,
+          fresh: bool = False) -> SweepResult:
     """Compute (or finish) a robustness map and write its files.
 
     Args:
         payload: walker URDF and gait.
-        controllers: subset of ("ctm", "smc", "qp").
-        ankle_limits: N m.
-        mass_scales: plant masses relative to the controller's model.
-        steps: steps per cell.
+        grid: the cells (:class:`SweepGrid`).
         out_dir: output folder (created; an earlier run's cells there are reused).
-        workers: local processes (default one per core); ignored with ``scheduler``.
-        scheduler: Dask scheduler address.
+        workers: where the cells run (:class:`kneewalker.study.parallel.Workers`; default one process per core).
         progress: callback (done, total).
         max_new_cells: stop after computing this many new cells (for staged runs); None = all.
         fresh: discard the cells an earlier run left in ``out_dir`` (needed when its setup differs).
@@ -195,24 +239,8 @@ def sweep(payload: Payload, *, controllers: Sequence[str], ankle_limits: Sequenc
         InvalidArgumentError: a bad grid (before any work).
         DataFileError: ``out_dir`` holds cells of another setup (and ``fresh`` is False), or unreadable cells.
     """
-    if not controllers:
-        raise InvalidArgumentError(f"controllers must name at least one of {', '.join(ALL_CONTROLLERS)}")
-    for c in controllers:
-        if c not in ALL_CONTROLLERS:
-            raise InvalidArgumentError(f"controllers must be among {', '.join(ALL_CONTROLLERS)}; got {c!r}")
-    if any(c in PASSIVE_CONTROLLERS for c in controllers):
-        from kneewalker.planning import Gait
-
-        passive_ankle_constraints(Gait.from_dict(payload.gait))
-    if not ankle_limits or not mass_scales or any(not (math.isfinite(x) and x > 0)
-                                                  for x in (*ankle_limits, *mass_scales)):
-        raise InvalidArgumentError("ankle limits and mass scales must be non-empty lists of positive numbers")
-    cells = len(controllers) * len(ankle_limits) * len(mass_scales)
-    if cells > validate.MAX_CELLS:
-        raise InvalidArgumentError(f"the map has {cells} cells, more than the {validate.MAX_CELLS} allowed")
-    steps = validate.int_in("steps", steps, 1, validate.MAX_STEPS)
-    if workers is not None:
-        validate.int_in("workers", workers, 1, validate.MAX_WORKERS)
+    grid = grid.validated(payload)
+    workers = workers or Workers()
     fingerprint = setup_fingerprint(payload)
     out = Path(out_dir)
     try:
@@ -224,14 +252,15 @@ def sweep(payload: Payload, *, controllers: Sequence[str], ankle_limits: Sequenc
         cells_path.unlink(missing_ok=True)
     done = _read_cells(cells_path, fingerprint["setup"])
     write_text_atomic(out / SETUP_FILE, json.dumps(fingerprint, indent=1))
-    jobs = [Job(c, float(a), float(m), int(steps)) for c in controllers for m in mass_scales for a in ankle_limits]
+    jobs = grid.jobs()
     todo = [j for j in jobs if j.key not in done]
     if max_new_cells is not None:
         todo = todo[:max_new_cells]
     computed = 0
     started = synced = time.monotonic()
     with open(cells_path, "a") as fh:
-        for job, outcome in run_jobs(todo, payload, workers=workers, scheduler=scheduler, progress=progress):
+        for job, outcome in run_jobs(todo, payload, workers=workers.processes, scheduler=workers.scheduler,
+                                     progress=progress, pool=workers.pool):
             row = _row(job, outcome["summary"])
             fh.write(json.dumps({"key": job.key, "setup": fingerprint["setup"], "row": row}) + "\n")
             fh.flush()  # in the OS's hands: a killed sweep keeps every finished cell
@@ -243,8 +272,8 @@ def sweep(payload: Payload, *, controllers: Sequence[str], ankle_limits: Sequenc
         os.fsync(fh.fileno())
     compute_seconds = time.monotonic() - started
     rows = [done[j.key] for j in jobs if j.key in done]
-    result = SweepResult(list(controllers), [float(a) for a in ankle_limits], [float(m) for m in mass_scales],
-                         int(steps), rows, computed, out, compute_seconds)
+    result = SweepResult(list(grid.controllers), list(grid.ankle_limits), list(grid.mass_scales), grid.steps, rows,
+                         computed, out, compute_seconds)
     if len(rows) == len(jobs):
         write_outputs(result)
     return result

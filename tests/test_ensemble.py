@@ -89,12 +89,14 @@ def test_a_configuration_on_dask_matches_the_same_in_this_process(biped):
     from distributed import Client, LocalCluster
 
     from kneewalker.study.ensemble import run_ensemble
+    from kneewalker.study.parallel import Workers
 
     design = [replace(PAPER_FAITHFUL, segments=20)]
     kwargs = {"steps": 1, "long_steps": 2, "threshold_tolerance": 4.0}
-    local = run_ensemble(str(biped.urdf_path), design, workers=1, **kwargs)
+    local = run_ensemble(str(biped.urdf_path), design, workers=Workers(1), **kwargs)
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1",
                       dashboard_address=None) as cluster, Client(cluster):
-        remote = run_ensemble(str(biped.urdf_path), design, scheduler=cluster.scheduler_address, **kwargs)
+        remote = run_ensemble(str(biped.urdf_path), design, workers=Workers(scheduler=cluster.scheduler_address),
+                              **kwargs)
     assert remote.verdict_matrix() == local.verdict_matrix()
     assert remote.configurations[0].figures == local.configurations[0].figures

@@ -16,8 +16,8 @@ import pytest
 from conftest import KNEEWALKER
 
 from kneewalker.control import ComputedTorque, TorqueQP
-from kneewalker.study.parallel import Payload
-from kneewalker.study.robustness import CELLS_FILE, parse_range, sweep
+from kneewalker.study.parallel import Payload, Workers
+from kneewalker.study.robustness import CELLS_FILE, SweepGrid, parse_range, sweep
 from kneewalker.walker import DataFileError, InvalidArgumentError, Simulator
 from kneewalker.walker.files import write_text_atomic
 
@@ -50,15 +50,15 @@ def other_gait(biped, planner):
 
 
 def test_a_sweep_never_resumes_cells_of_another_setup(biped, default_gait, other_gait, tmp_path):
-    grid = {"controllers": ["ctm"], "ankle_limits": [30.0], "mass_scales": [1.0], "steps": 1, "workers": 1}
-    first = sweep(Payload.of(biped, default_gait), out_dir=tmp_path, **grid)
+    grid, one = SweepGrid(["ctm"], [30.0], [1.0], 1), Workers(1)
+    first = sweep(Payload.of(biped, default_gait), grid, out_dir=tmp_path, workers=one)
     assert first.computed == 1
-    assert sweep(Payload.of(biped, default_gait), out_dir=tmp_path, **grid).computed == 0  # same setup: reused
+    assert sweep(Payload.of(biped, default_gait), grid, out_dir=tmp_path, workers=one).computed == 0  # same setup
     with pytest.raises(DataFileError, match="another setup.*--fresh"):
-        sweep(Payload.of(biped, other_gait), out_dir=tmp_path, **grid)
+        sweep(Payload.of(biped, other_gait), grid, out_dir=tmp_path, workers=one)
     with pytest.raises(DataFileError, match="another setup"):
-        sweep(Payload.of(biped, default_gait, backend="python"), out_dir=tmp_path, **grid)
-    again = sweep(Payload.of(biped, other_gait), out_dir=tmp_path, fresh=True, **grid)
+        sweep(Payload.of(biped, default_gait, backend="python"), grid, out_dir=tmp_path, workers=one)
+    again = sweep(Payload.of(biped, other_gait), grid, out_dir=tmp_path, workers=one, fresh=True)
     assert again.computed == 1
     setup = json.loads((tmp_path / "sweep-setup.json").read_text())
     cells = [json.loads(line) for line in (tmp_path / CELLS_FILE).read_text().splitlines()]

@@ -282,14 +282,14 @@ def test_a_stability_aware_gait_bounds_the_zero_dynamics_multiplier(biped, plann
 
 
 def test_an_hzd_robustness_map_walks_every_cell_with_a_passive_ankle(biped, hzd_gait, tmp_path):
-    from kneewalker.study.parallel import Payload
-    from kneewalker.study.robustness import sweep
+    from kneewalker.study.parallel import Payload, Workers
+    from kneewalker.study.robustness import SweepGrid, sweep
 
-    result = sweep(Payload.of(biped, hzd_gait), controllers=["hzd"], ankle_limits=[1.0, 50.0],
-                   mass_scales=[0.9, 1.0, 1.1], steps=6, out_dir=tmp_path / "map", workers=1)
+    result = sweep(Payload.of(biped, hzd_gait), SweepGrid(["hzd"], [1.0, 50.0], [0.9, 1.0, 1.1], 6),
+                   out_dir=tmp_path / "map", workers=Workers(1))
     assert len(result.rows) == 6
     assert all(r["steps_completed"] == 6 and r["max_ankle_torque"] == 0.0 for r in result.rows)
     with pytest.raises(InvalidArgumentError, match="virtual constraints"):
         sweep(Payload.of(biped, hzd_gait.__class__.from_dict({**hzd_gait.to_dict(), "virtual_constraints": None})),
-              controllers=["hzd"], ankle_limits=[1.0], mass_scales=[1.0], steps=1, out_dir=tmp_path / "no")
+              SweepGrid(["hzd"], [1.0], [1.0], 1), out_dir=tmp_path / "no")
     assert not (tmp_path / "no").exists()  # refused before any work

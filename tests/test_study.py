@@ -16,8 +16,8 @@ from kneewalker.study import StudyContext, floquet_multipliers, run_scenario, to
 from kneewalker.study.claims import CLAIM_KEYS, NOT_TESTED, evaluate_claims
 from kneewalker.study.ensemble import FRAGILE, PAPER_FAITHFUL, ROBUST, EnsembleResult
 from kneewalker.study.paper import ANKLE_LIMITED, ANKLE_NO_STEP, render_report, reproduce
-from kneewalker.study.parallel import Payload
-from kneewalker.study.robustness import CELLS_FILE, parse_range, sweep
+from kneewalker.study.parallel import Payload, Workers
+from kneewalker.study.robustness import CELLS_FILE, SweepGrid, parse_range, sweep
 
 
 @pytest.fixture(scope="module")
@@ -233,19 +233,19 @@ def test_claim_verdicts_follow_the_results(small_study):
 def test_sweep_on_dask_matches_local_processes_and_resumes(payload, tmp_path):
     from distributed import Client, LocalCluster
 
-    grid = {"controllers": ["ctm", "smc"], "ankle_limits": [18.0, 30.0], "mass_scales": [1.0, 1.1], "steps": 1}
-    local = sweep(payload, out_dir=tmp_path / "local", workers=2, **grid)
+    grid = SweepGrid(["ctm", "smc"], [18.0, 30.0], [1.0, 1.1], 1)
+    local = sweep(payload, grid, out_dir=tmp_path / "local", workers=Workers(2))
     assert local.computed == 8 and (tmp_path / "local" / "sweep.csv").exists()
     assert (tmp_path / "local" / "heatmap_ctm.png").exists()
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
                       dashboard_address=None) as cluster, Client(cluster):
-        remote = sweep(payload, out_dir=tmp_path / "dask", scheduler=cluster.scheduler_address, **grid)
+        remote = sweep(payload, grid, out_dir=tmp_path / "dask", workers=Workers(scheduler=cluster.scheduler_address))
     assert remote.table() == local.table()
 
     staged = tmp_path / "staged"
-    first = sweep(payload, out_dir=staged, workers=1, max_new_cells=3, **grid)
+    first = sweep(payload, grid, out_dir=staged, workers=Workers(1), max_new_cells=3)
     assert first.computed == 3 and not (staged / "sweep.csv").exists()
-    second = sweep(payload, out_dir=staged, workers=2, **grid)
+    second = sweep(payload, grid, out_dir=staged, workers=Workers(2))
     assert second.computed == 5
     assert second.table() == local.table()
     lines = (staged / CELLS_FILE).read_text().splitlines()
@@ -303,15 +303,15 @@ def test_cli_sweep_bad_range_exits_2(tmp_path):
 def test_a_cut_last_cell_line_is_recomputed_and_a_bad_middle_line_is_an_error(payload, tmp_path):
     from kneewalker.walker import DataFileError
 
-    grid = {"controllers": ["ctm"], "ankle_limits": [30.0], "mass_scales": [1.0, 1.1], "steps": 1}
-    first = sweep(payload, out_dir=tmp_path / "s", workers=1, **grid)
+    grid = SweepGrid(["ctm"], [30.0], [1.0, 1.1], 1)
+    first = sweep(payload, grid, out_dir=tmp_path / "s", workers=Workers(1))
     cells = tmp_path / "s" / CELLS_FILE
     lines = cells.read_text().splitlines()
     cells.write_text(lines[0] + "\n" + lines[1][: len(lines[1]) // 2])  # interrupted mid-write
-    again = sweep(payload, out_dir=tmp_path / "s", workers=1, **grid)
+    again = sweep(payload, grid, out_dir=tmp_path / "s", workers=Workers(1))
     assert again.computed == 1 and again.table() == first.table()
-    assert sweep(payload, out_dir=tmp_path / "s", workers=1, **grid).computed == 0  # the file is whole again
+    assert sweep(payload, grid, out_dir=tmp_path / "s", workers=Workers(1)).computed == 0  # the file is whole again
     assert len(cells.read_text().splitlines()) == 2
     cells.write_text("garbage\n" + cells.read_text())
     with pytest.raises(DataFileError, match="line 1"):
-        sweep(payload, out_dir=tmp_path / "s", workers=1, **grid)
+        sweep(payload, grid, out_dir=tmp_path / "s", workers=Workers(1))
