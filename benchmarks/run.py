@@ -209,7 +209,7 @@ def bench_sim() -> None:
 
     from kneewalker.planning import optimize_gait
     from kneewalker.study import make_controller
-    from kneewalker.walker import Biped, Simulator
+    from kneewalker.walker import Biped, Simulator, WalkSettings
 
     biped = Biped.default()
     gait = optimize_gait(biped)
@@ -219,8 +219,8 @@ def bench_sim() -> None:
         factors = {}
         for backend in ("python", "compiled", "virtual-machine"):
             walls = []
-            sim = Simulator(biped, make_controller(kind, biped, gait, torque_limits=limits), torque_limits=limits,
-                            backend=backend)
+            sim = Simulator(biped, make_controller(kind, biped, gait, torque_limits=limits), WalkSettings(backend),
+                            torque_limits=limits)
             sim.run(1)  # builds (and, the first time on this machine, compiles) the closed loop
             for _ in range(5 if backend != "python" else 3):
                 result = sim.run(4)
@@ -239,8 +239,8 @@ def bench_sim() -> None:
                        torque_limits=np.array([25.0, 200.0, np.inf, np.inf])).run(4)
     row("QP with two limited joints", f"{result.wall_time * 1e3:.0f} ms",
         f"path {result.info['backend']} (the closed form covers one limited joint)")
-    for path, walk in (("compiled", result), ("python", Simulator(biped, make_controller("smc", biped, gait),
-                                                                   backend="python", friction=0.3).run(4))):
+    slipping = Simulator(biped, make_controller("smc", biped, gait), WalkSettings("python", friction=0.3)).run(4)
+    for path, walk in (("compiled", result), ("python", slipping)):
         t0 = time.perf_counter()
         report = walk.audit()
         row(f"audit of a 4-step walk ({path} path, {'SMC on mu 0.3' if path == 'python' else 'QP'})",
@@ -262,7 +262,7 @@ def bench_sim() -> None:
 def bench_hzd() -> None:
     from kneewalker.control import HybridZeroDynamics, zero_dynamics_orbit
     from kneewalker.planning import DEFAULT_HZD_DEGREE, optimize_gait
-    from kneewalker.walker import Biped, Simulator
+    from kneewalker.walker import Biped, Simulator, WalkSettings
 
     biped = Biped.default()
     t0 = time.perf_counter()
@@ -287,7 +287,7 @@ def bench_hzd() -> None:
         f"multiplier {orbit.multiplier:.3f}")
     factors = {}
     for backend, steps in (("python", 20), ("compiled", 20), ("compiled", 100)):
-        sim = Simulator(biped, controller, step_time=gait.step_time, backend=backend)
+        sim = Simulator(biped, controller, WalkSettings(backend=backend), step_time=gait.step_time)
         sim.run(1)
         walls = []
         for _ in range(3):
@@ -397,7 +397,7 @@ def bench_friction() -> None:
 
     from kneewalker.planning import optimize_gait
     from kneewalker.study import make_controller
-    from kneewalker.walker import Biped, Simulator
+    from kneewalker.walker import Biped, Simulator, WalkSettings
 
     biped = Biped.default()
     gait = optimize_gait(biped)
@@ -406,7 +406,7 @@ def bench_friction() -> None:
     for kind, mu in (("ctm", None), ("ctm", 0.35), ("smc", 0.35), ("smc", 0.3)):
         factors = {}
         for backend in ("python", "compiled"):
-            sim = Simulator(biped, make_controller(kind, biped, gait), backend=backend, friction=mu)
+            sim = Simulator(biped, make_controller(kind, biped, gait), WalkSettings(backend=backend, friction=mu))
             sim.run(1)
             walls, result = [], None
             for _ in range(3 if backend == "compiled" else 1):

@@ -8,7 +8,7 @@ takes its maximum over the reference and adds eta_c.
 
 On the default walker's gait this gives K = (31.3, 26.4, 8.3, 4.0) in the paper's absolute coordinates against
 the paper's (21, 16, 5, 5): its body and gait differ (its peak torque was at the ankle, ours is at the stance
-knee), and the study keeps the paper's numbers (:data:`kneewalker.study.scenarios.CONTROLLER_SETTINGS`), a test
+knee), and the study keeps the paper's numbers (:mod:`kneewalker.study.controllers`), a test
 holds the rule to these figures.
 
 The boundary layer's defaults come from the robot and the control rate (:func:`boundary_layer`). Inside the

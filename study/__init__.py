@@ -13,13 +13,19 @@ model, the planner, the controllers and the plots); none of them imports it.
 """
 
 from kneewalker.study.claims import Claim, evaluate_claims
+from kneewalker.study.controllers import (
+    CONTROLLERS,
+    ControllerEntry,
+    controller_entry,
+    controller_names,
+    register_controller,
+    unregister_controller,
+)
 from kneewalker.study.ensemble import EnsembleResult, StudyChoices, ensemble_design, run_ensemble
 from kneewalker.study.paper import render_report, reproduce
 from kneewalker.study.parallel import Job, Payload, Workers, run_jobs
-from kneewalker.study.robustness import SweepResult, parse_range, sweep
+from kneewalker.study.robustness import SweepGrid, SweepResult, parse_range, sweep
 from kneewalker.study.scenarios import (
-    CONTROLLER_NAMES,
-    CONTROLLERS,
     Floquet,
     StudyContext,
     Threshold,
@@ -50,7 +56,11 @@ __all__ = [
     "reproduce",
     "run_jobs",
     "sweep",
-    "CONTROLLER_NAMES",
+    "ControllerEntry",
+    "controller_entry",
+    "controller_names",
+    "register_controller",
+    "unregister_controller",
     "Floquet",
     "StudyContext",
     "Threshold",

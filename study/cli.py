@@ -22,19 +22,18 @@ from kneewalker.planning.gait import FITS
 from kneewalker.planning.gait_nlp import COSTS, MAX_STARTS, GaitOptions
 from kneewalker.planning.optimize import CANONICAL_SEGMENTS, CANONICAL_TOLERANCE
 from kneewalker.planning.reach import NEAR_REACH, pinned
-from kneewalker.study.limits import MAX_MASS_SCALE, MAX_PORT
-from kneewalker.study.scenarios import (
-    ALL_CONTROLLERS,
-    CONTROLLER_NAMES,
+from kneewalker.study.controllers import (
     CONTROLLERS,
-    PASSIVE_CONTROLLERS,
+    controller_entry,
+    controller_names,
     passive_ankle_constraints,
 )
+from kneewalker.study.limits import MAX_MASS_SCALE, MAX_PORT
 from kneewalker.walker import validate
 from kneewalker.walker.defaults import DEFAULT_STEP_LENGTH, DEFAULT_STEP_TIME
 from kneewalker.walker.domains import SEPARATION_SPEED
 from kneewalker.walker.errors import InvalidArgumentError, WalkerError
-from kneewalker.walker.simulator import BACKENDS, CLOCKS
+from kneewalker.walker.settings import BACKENDS, CLOCKS, WalkSettings
 
 EXIT_USAGE = 2
 #: ``kneewalker gait``'s multi-start: starts of the default plan.
@@ -457,13 +456,13 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     plant = Biped.from_urdf(args.plant_urdf) if args.plant_urdf else None
     _output_file(args.output)
     _output_file(args.plot, ".png")
-    hzd = args.controller in PASSIVE_CONTROLLERS
+    hzd = controller_entry(args.controller).passive_ankle
     gait = load_or_plan_gait(args.gait, biped, hzd=hzd, two_domain=True)
     if hzd:
         passive_ankle_constraints(gait)  # before any walking: a gait HZD cannot use is an argument error
     two_domain = not hasattr(gait, "grid_T")  # a step over double and single support
-    context = StudyContext(biped, gait, args.backend, args.clock, **floor)
-    _progress(f"simulating {CONTROLLER_NAMES[args.controller]} for {args.steps} steps ...")
+    context = StudyContext(biped, gait, WalkSettings(args.backend, args.clock, **floor))
+    _progress(f"simulating {controller_entry(args.controller).title} for {args.steps} steps ...")
     result = run_scenario(context, args.controller, steps=args.steps, torque_limits=limits,
                           mass_scale=1.0 if args.mass_scale is None else args.mass_scale, plant=plant,
                           omega_n=args.omega_n)
@@ -611,9 +610,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from kneewalker.study.robustness import SweepGrid, parse_range, sweep
 
     controllers = [c.strip() for c in args.controllers.split(",") if c.strip()]
-    unknown = [c for c in controllers if c not in ALL_CONTROLLERS]
+    unknown = [c for c in controllers if c not in controller_names()]
     if not controllers or unknown:
-        raise InvalidArgumentError(f"--controllers must be a comma list of {', '.join(ALL_CONTROLLERS)}, "
+        raise InvalidArgumentError(f"--controllers must be a comma list of {', '.join(controller_names())}, "
                                    f"got {args.controllers!r}")
     floor = _floor(args)
     _output_folder(args.output)
@@ -623,9 +622,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if cells > validate.MAX_CELLS:
         raise InvalidArgumentError(f"the map would have {cells} cells, more than the {validate.MAX_CELLS} allowed")
     biped = _biped(args)
-    gait = load_or_plan_gait(args.gait, biped, hzd=any(c in PASSIVE_CONTROLLERS for c in controllers))
+    gait = load_or_plan_gait(args.gait, biped, hzd=any(controller_entry(c).passive_ankle for c in controllers))
     where = f"Dask scheduler {args.scheduler}" if args.scheduler else f"{args.workers or 'all'} local worker(s)"
-    result = sweep(Payload.of(biped, gait, args.backend, args.clock, **floor),
+    result = sweep(Payload.of(biped, gait, WalkSettings(args.backend, args.clock, **floor)),
                    SweepGrid(controllers, limits, scales, args.steps), out_dir=args.output,
                    workers=Workers(args.workers, args.scheduler), progress=ProgressBar("cells"), fresh=args.fresh)
     reused = len(result.rows) - result.computed
@@ -711,12 +710,12 @@ def _view_walk(args: argparse.Namespace, biped, floor: dict[str, float | None]) 
     """The walk ``view --controller`` shows: the gait tracked for ``--steps`` on the floor asked for."""
     from kneewalker.study import StudyContext, run_scenario
 
-    hzd = args.controller in PASSIVE_CONTROLLERS
+    hzd = controller_entry(args.controller).passive_ankle
     gait = load_or_plan_gait(args.gait, biped, hzd=hzd)
     if hzd:
         passive_ankle_constraints(gait)
-    _progress(f"simulating {CONTROLLER_NAMES[args.controller]} for {args.steps} steps ...")
-    result = run_scenario(StudyContext(biped, gait, **floor), args.controller, steps=args.steps)
+    _progress(f"simulating {controller_entry(args.controller).title} for {args.steps} steps ...")
+    result = run_scenario(StudyContext(biped, gait, WalkSettings(**floor)), args.controller, steps=args.steps)
     m = result.metrics()
     print(f"walked {m.steps_completed} of {m.steps_requested} steps"
           + ("" if result.failure is None else f" ({result.failure.reason} at {result.failure.time:.3f} s)")
@@ -814,6 +813,13 @@ def _floor(args: argparse.Namespace) -> dict[str, float | None]:
         raise InvalidArgumentError(f"--kinetic-friction must not exceed --friction ({args.friction:g}), got "
                                    f"{args.kinetic_friction:g}")
     return {"friction": args.friction, "kinetic_friction": args.kinetic_friction}
+
+
+def _controllers_help() -> str:
+    """The registered controllers, one clause each (:mod:`kneewalker.study.controllers`)."""
+    return "; ".join(f"{e.name}: {e.title}" + (" (the ankle passive: needs a gait from `kneewalker gait --hzd`)"
+                                               if e.passive_ankle else "")
+                     for e in map(controller_entry, controller_names()))
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -928,10 +934,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_urdf(sim, "the controller's walker model")
     sim.add_argument("--gait", type=Path, help="gait JSON from `kneewalker gait` (default: plan the default gait; "
                                                "for hzd the default `gait --hzd` gait)")
-    sim.add_argument("--controller", choices=ALL_CONTROLLERS, required=True,
-                     help="ctm: computed torque; smc: integral sliding mode; qp: torque-limited QP; hzd: hybrid zero "
-                          "dynamics, the ankle passive (needs a gait from `kneewalker gait --hzd`); hzd-smc: a "
-                          "second-order (super-twisting) sliding mode on the same virtual constraints")
+    sim.add_argument("--controller", choices=controller_names(), required=True, help=_controllers_help())
     sim.add_argument("--steps", type=STEPS, default=4, help=f"steps to walk, 1 to {validate.MAX_STEPS} (default 4)")
     sim.add_argument("--ankle-limit", type=LIMIT, metavar="X", help="ankle torque limit, N m")
     sim.add_argument("--torque-limits", metavar="a,b,c,d",
@@ -985,8 +988,9 @@ def build_parser() -> argparse.ArgumentParser:
     add_urdf(sw)
     sw.add_argument("--gait", type=Path, help="gait JSON (default: plan the default gait)")
     sw.add_argument("--controllers", default=",".join(CONTROLLERS),
-                    help=f"comma list of {', '.join(ALL_CONTROLLERS)} (default {','.join(CONTROLLERS)}); hzd needs a "
-                         "`gait --hzd` gait, whose passive ankle makes the ankle-limit axis change nothing")
+                    help=f"comma list of {', '.join(controller_names())} (default {','.join(CONTROLLERS)}); the "
+                         "passive-ankle ones (hzd, hzd-smc) need a `gait --hzd` gait, whose passive ankle makes the "
+                         "ankle-limit axis change nothing")
     sw.add_argument("--ankle-limits", default=SWEEP_ANKLE_LIMITS, metavar="START:STOP:STEP",
                     help=f"ankle torque limits, N m (STOP included), or a comma list (default {SWEEP_ANKLE_LIMITS}: "
                          "41 limits)")
@@ -1051,7 +1055,7 @@ def build_parser() -> argparse.ArgumentParser:
     view.add_argument("--html", type=Path, metavar="OUT", help="write a self-contained HTML animation and exit")
     view.add_argument("--no-browser", action="store_true", help="print the viewer URL without opening a browser")
     view.add_argument("--port", type=PORT, help="viewer web port, 1 to 65535 (default: first free from 7000)")
-    view.add_argument("--controller", choices=ALL_CONTROLLERS,
+    view.add_argument("--controller", choices=controller_names(),
                       help="walk the gait with this controller and show the walk (default: replay the plan)")
     add_floor(view)
     return parser
@@ -1091,7 +1095,11 @@ class _ClosedPipeSafe:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``kneewalker`` console script."""
-    parser = build_parser()
+    try:
+        parser = build_parser()  # reads the controller registry, plug-ins' entry points included
+    except WalkerError as exc:
+        print(f"kneewalker: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
     args = parser.parse_args(argv)
     if not isinstance(sys.stdout, _ClosedPipeSafe) and hasattr(sys.stdout, "fileno"):
         try:

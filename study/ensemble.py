@@ -46,7 +46,7 @@ from kneewalker.study.records import (
 from kneewalker.walker import validate
 from kneewalker.walker.defaults import DEFAULT_CONTROL_RATE
 from kneewalker.walker.errors import InvalidArgumentError
-from kneewalker.walker.simulator import Backend, Clock
+from kneewalker.walker.settings import Backend, Clock, WalkSettings
 
 #: How the paper's "99" and "95" ankle limits are read (:data:`kneewalker.study.claims.ANKLE_READINGS`).
 AnkleReading = Literal["relative", "absolute"]
@@ -88,17 +88,19 @@ class StudyChoices:
     def validated(self) -> StudyChoices:
         """Check every field (InvalidArgumentError naming it)."""
         from kneewalker.planning.gait import FITS
-        from kneewalker.walker.simulator import CLOCKS
 
         validate.choice("fit", self.fit, FITS)
         validate.int_in("segments", self.segments, 4, validate.MAX_SEGMENTS)
         validate.positive("tolerance", self.tolerance)
-        validate.positive("control_rate", self.control_rate)
-        validate.choice("clock", self.clock, CLOCKS)
+        self.walk_settings()
         validate.choice("ankle_reading", self.ankle_reading, ANKLE_READINGS)
         validate.positive("smc_epsilon", self.smc_epsilon)
         validate.choice("cost", self.cost, ("torque", "human"))
         return self
+
+    def walk_settings(self, backend: Backend = "auto") -> WalkSettings:
+        """How this configuration's walks run on ``backend``: its clock and control rate, the rolling foot."""
+        return WalkSettings(backend, self.clock, self.control_rate)
 
     def changes(self, base: StudyChoices | None = None) -> tuple[str, ...]:
         """What this configuration changes with respect to ``base`` (the paper-faithful one), in words."""
@@ -372,13 +374,14 @@ def run_configuration(urdf: str, choices: StudyChoices, gait: dict, hzd_gait: di
         backend: the simulator path.
     """
     from kneewalker.planning import Gait
-    from kneewalker.study.scenarios import HZD, StudyContext, run_scenario, torque_threshold
+    from kneewalker.study.controllers import HZD
+    from kneewalker.study.scenarios import StudyContext, run_scenario, torque_threshold
     from kneewalker.walker.biped import Biped
 
     t0 = time.perf_counter()
     biped = Biped.from_urdf(urdf)
     reference = Gait.from_dict(gait).refit(choices.fit, biped)
-    context = StudyContext(biped, reference, backend, choices.clock, choices.control_rate, choices.smc_epsilon)
+    context = StudyContext(biped, reference, choices.walk_settings(backend), choices.smc_epsilon)
     outcomes: dict[Scenario, Outcome] = {}
 
     def walk(ctx: StudyContext, controller: str, condition: Condition, n: int, peak: float = math.nan) -> Outcome:

@@ -23,8 +23,9 @@ from typing import Any
 
 import numpy as np
 
+from kneewalker.study.controllers import CONTROLLERS, HZD, HZD_SMC
 from kneewalker.study.parallel import Payload, call_with_context, map_tasks
-from kneewalker.study.scenarios import CONTROLLERS, HZD, HZD_SMC, bisect_walking, run_scenario
+from kneewalker.study.scenarios import bisect_walking, run_scenario
 
 #: The floors every controller walks on (mu = mu_k), in the report's table.
 FLOORS = (1.0, 0.6, 0.4, 0.3, 0.2)
@@ -135,7 +136,7 @@ class FutureWorkSection:
 # ---------------------------------------------------------------------------------------------- tasks
 def floor_task(context, controller: str, gait: str, friction: float, steps: int) -> FloorRun:
     """One walk on a floor of mu = mu_k = ``friction``."""
-    result = run_scenario(replace(context, friction=friction), controller, steps=steps, ankle_limit=_ankle(controller))
+    result = run_scenario(context.on_floor(friction), controller, steps=steps, ankle_limit=_ankle(controller))
     m = result.metrics()
     return FloorRun(controller, gait, friction, steps, m.steps_completed, m.failure, m.slides, m.slip_distance,
                     m.sliding_energy, sum(e.sliding for e in result.impacts), max(m.max_abs_error))
@@ -149,7 +150,7 @@ def friction_threshold_task(context, controller: str, gait: str, steps: int, hig
     def walks(mu: float) -> bool:
         nonlocal evaluations
         evaluations += 1
-        return run_scenario(replace(context, friction=mu), controller, steps=steps,
+        return run_scenario(context.on_floor(mu), controller, steps=steps,
                             ankle_limit=_ankle(controller)).steps_completed >= steps
 
     on_ice = walks(0.0)

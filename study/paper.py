@@ -37,6 +37,7 @@ import numpy as np
 
 from kneewalker.planning.gait import FITS, Fit
 from kneewalker.study.claims import PAPER, RULES, VERDICTS, evaluate_claims
+from kneewalker.study.controllers import CONTROLLERS, HZD, controller_entry
 from kneewalker.study.ensemble import StudyChoices
 from kneewalker.study.parallel import (
     Job,
@@ -83,10 +84,6 @@ from kneewalker.study.records import (
     mass_condition,
 )
 from kneewalker.study.scenarios import (
-    CONTROLLER_NAMES,
-    CONTROLLER_SETTINGS,
-    CONTROLLERS,
-    HZD,
     Threshold,
     torque_threshold,
     walker_floquet,
@@ -96,9 +93,8 @@ from kneewalker.walker.biped import Biped
 from kneewalker.walker.defaults import DEFAULT_CONTROL_RATE
 from kneewalker.walker.errors import InvalidArgumentError
 from kneewalker.walker.files import write_text_atomic
-from kneewalker.walker.friction import FrictionCone
 from kneewalker.walker.result import IMPACT_WINDOW, SimResult
-from kneewalker.walker.simulator import BACKENDS, CLOCKS, Backend, Clock
+from kneewalker.walker.settings import Backend, Clock, WalkSettings
 
 #: Ankle limits of the sweep, as fractions of the unlimited peak ankle torque.
 SWEEP_FRACTIONS = (1.0, 0.99, 0.97, 0.95, 0.9, 0.85, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3, 0.2, 0.1, 0.0)
@@ -149,12 +145,7 @@ class StudySettings:
         validate.int_in("long_steps", self.long_steps, 1, validate.MAX_STEPS)
         validate.positive("threshold_tolerance", self.threshold_tolerance)
         validate.choice("fit", self.fit, FITS)
-        validate.choice("backend", self.backend, BACKENDS)
-        validate.choice("clock", self.clock, CLOCKS)
-        if self.friction is not None:
-            FrictionCone.of(self.friction, self.kinetic_friction)
-        elif self.kinetic_friction is not None:
-            raise InvalidArgumentError("kinetic_friction needs friction (the static coefficient) as well")
+        self.walk_settings()
         if self.friction is not None and (self.future_work or self.human_timing):
             raise InvalidArgumentError("the future-work and human-timing sections set their own floors: run them "
                                        "without friction")
@@ -162,6 +153,10 @@ class StudySettings:
             raise InvalidArgumentError("the ensemble reruns the study's numerical choices on the paper's rolling "
                                        "foot: run it without friction")
         return self
+
+    def walk_settings(self) -> WalkSettings:
+        """How every walk of the study runs: its backend, clock and floor at the default control rate."""
+        return WalkSettings(self.backend, self.clock, friction=self.friction, kinetic_friction=self.kinetic_friction)
 
 
 #: ``reproduce(out, QUICK)``: the whole study through the same code, reduced to a smoke test.
@@ -357,7 +352,7 @@ def _paper_figures(out: Path, series: dict[Scenario, SimResult], n: int) -> list
     for scenario, result in series.items():
         cond = scenario.condition.name
         tasks.append((plot_simulation, (result, out / f"fig_{cond}_{scenario.controller}.png"),
-                      {"title": f"{CONTROLLER_NAMES[scenario.controller]}, {cond.replace('_', ' ')}"}))
+                      {"title": f"{controller_entry(scenario.controller).title}, {cond.replace('_', ' ')}"}))
     for condition in (UNLIMITED, MASS_LOW, MASS_HIGH, ANKLE_LIMITED):
         runs = {c.upper(): series[Scenario(c, condition, n)] for c in CONTROLLERS
                 if Scenario(c, condition, n) in series}
@@ -516,14 +511,14 @@ class _StudyRun:
                 "replay_error": hzd_gait.checks.replay_error, "seconds": hs.total_seconds,
                 "iterations_total": hs.iterations_total, "peak_torque": np.abs(hzd_gait.grid_T).max(axis=0).tolist(),
                 "virtual_constraints": vc.to_dict()}
-        return HZDSection(gait, CONTROLLER_SETTINGS[HZD]["omega_n"], tuple(rows), orbit, floquet, tuple(basin),
+        return HZDSection(gait, controller_entry(HZD).settings["omega_n"], tuple(rows), orbit, floquet, tuple(basin),
                           long_steps)
 
     def other_clock(self) -> ClockThresholds:
         """Stage 7: the unlimited peaks and the ankle thresholds on the other control clock."""
-        other = "fixed" if self.payload.clock == "event" else "event"
+        other = "fixed" if self.payload.walk.clock == "event" else "event"
         _say(self.progress, f"[7/8] ankle thresholds on the {other} clock")
-        payload = replace(self.payload, clock=other)
+        payload = replace(self.payload, walk=replace(self.payload.walk, clock=other))
         peaks = {}
         for done, outcome in run_jobs([Job(c, None, 1.0, self.settings.steps) for c in CONTROLLERS], payload,
                                       workers=self.workers, pool=self.pool):
@@ -570,8 +565,7 @@ def reproduce(out_dir: str | Path, settings: StudySettings | None = None, *, urd
         _say(progress, "[1/8] planning the gait (Hermite-Simpson collocation, IPOPT) ...")
         gait = optimize_gait(biped, GaitOptions.similar(biped), fit=settings.fit)
         gait.save(out / "gait.json")
-        payload = Payload.of(biped, gait, backend, clock, friction=settings.friction,
-                             kinetic_friction=settings.kinetic_friction)
+        payload = Payload.of(biped, gait, settings.walk_settings())
         checks = gait.checks
         h = gait_extremes(gait)
         profiles = {m: gait_profile(gait, biped, m) for m in MAPPINGS}
@@ -639,7 +633,7 @@ def _study(out: Path, biped: Biped, gait, payload: Payload, settings: StudySetti
         drawing.append(write_animation_html(biped, study.series[Scenario("smc", UNLIMITED, settings.steps)],
                                             out / "walk_smc.html"))
     hzd_gait = Gait.from_dict(hzd_gait_future.result() if hzd_gait_future is not None
-                              else plan_hzd_gait(str(biped.urdf_path), payload.backend))
+                              else plan_hzd_gait(str(biped.urdf_path), payload.walk.backend))
     hzd_gait.save(out / "gait_hzd.json")
     hzd = study.passive_ankle(biped, hzd_gait)
     weight = biped.total_mass * biped.gravity

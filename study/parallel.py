@@ -14,50 +14,77 @@ import os
 import sys
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
-from dataclasses import asdict, dataclass
-from typing import TYPE_CHECKING, Any
+from dataclasses import asdict, dataclass, field
+from typing import Any
 
 import numpy as np
 from tqdm import tqdm
 
 from kneewalker.study.records import PAPER_SMC_EPSILON, Outcome
 from kneewalker.walker import validate
-from kneewalker.walker.defaults import DEFAULT_CONTROL_RATE
-from kneewalker.walker.errors import InvalidArgumentError, WalkerError
+from kneewalker.walker.errors import BodyMismatchError, InvalidArgumentError, WalkerError
+from kneewalker.walker.fingerprint import body_fingerprint
+from kneewalker.walker.settings import WalkSettings
 
-if TYPE_CHECKING:
-    from kneewalker.walker.simulator import Backend, Clock
+#: Version of a sweep cell's meaning; part of every payload's fingerprint.
+CELLS_FORMAT = 2
 
 
 @dataclass(frozen=True)
 class Payload:
     """What a worker needs to rebuild the study context: the walker URDF, the gait, and how runs are simulated
-    and controlled (see :class:`kneewalker.study.StudyContext`)."""
+    and controlled (see :class:`kneewalker.study.StudyContext`).
+
+    Attributes:
+        urdf: the walker's URDF file.
+        gait: the gait, as :meth:`kneewalker.planning.Gait.to_dict` writes it.
+        body: the walker's body fingerprint (:func:`kneewalker.walker.fingerprint.body_fingerprint`), checked
+            against the URDF where the context is rebuilt.
+        walk: how every run is simulated (:class:`kneewalker.walker.WalkSettings`).
+        smc_epsilon: rad/s, SMC's boundary layer (the paper's 0.5).
+    """
 
     urdf: str
     gait: dict
-    backend: Backend = "auto"
-    clock: Clock = "event"
-    control_rate: float = DEFAULT_CONTROL_RATE
+    body: str
+    walk: WalkSettings = field(default_factory=WalkSettings)
     smc_epsilon: float = PAPER_SMC_EPSILON
-    friction: float | None = None
-    kinetic_friction: float | None = None
 
     @classmethod
-    def of(cls, biped, gait, backend: Backend = "auto", clock: Clock = "event",
-           control_rate: float = DEFAULT_CONTROL_RATE, smc_epsilon: float = PAPER_SMC_EPSILON,
-           friction: float | None = None, kinetic_friction: float | None = None) -> Payload:
+    def of(cls, biped, gait, walk: WalkSettings | None = None, smc_epsilon: float = PAPER_SMC_EPSILON) -> Payload:
         """The payload of a walker and a :class:`kneewalker.planning.Gait`."""
-        return cls(str(biped.urdf_path), gait.to_dict(), backend, clock, float(control_rate), float(smc_epsilon),
-                   friction, kinetic_friction)
+        return cls(str(biped.urdf_path), gait.to_dict(), body_fingerprint(biped), walk or WalkSettings(),
+                   float(smc_epsilon))
+
+    def fingerprint(self) -> dict[str, str]:
+        """Everything a run's result depends on besides its own controller, limit, mass scale, steps and start.
+
+        The gait's content, the walker's body, the controllers' settings, the simulator backend and clock, the
+        control rate, the floor and the cells' format, each hashed; ``setup`` hashes them all (the payload's
+        identity, :attr:`key`). The URDF's path is not part of it: a moved file is the same walker.
+        """
+        from kneewalker.study.controllers import controller_settings
+
+        def digest(obj: Any) -> str:
+            return hashlib.sha256(json.dumps(obj, sort_keys=True).encode()).hexdigest()[:16]
+
+        gait = {k: self.gait.get(k) for k in ("step_time", "step_length", "polynomial", "grid", "method", "cost")}
+        settings = controller_settings()
+        settings["smc"]["epsilon"] = self.smc_epsilon
+        walk = self.walk
+        parts = {"gait": digest(gait), "urdf": self.body[:16], "controllers": digest(settings),
+                 "backend": walk.backend, "clock": walk.clock, "control rate": str(walk.control_rate),
+                 "format": str(CELLS_FORMAT)}
+        if walk.friction is not None:  # the floor (absent: the rolling foot, as the cells of older maps)
+            parts["friction"] = f"{walk.friction!r}/{walk.kinetic_friction!r}"
+        if walk.substeps != 1:
+            parts["substeps"] = str(walk.substeps)
+        return {**parts, "setup": digest(parts)}
 
     @property
     def key(self) -> str:
-        """Fingerprint of the payload (URDF path + gait content + how runs are simulated and controlled)."""
-        blob = (json.dumps(self.gait["polynomial"]["coefficients"]) + self.urdf + self.backend + self.clock
-                + repr(self.control_rate) + repr(self.smc_epsilon)
-                + ("" if self.friction is None else f"/{self.friction!r}/{self.kinetic_friction!r}"))
-        return hashlib.sha1(blob.encode()).hexdigest()[:16]
+        """The payload's identity: :meth:`fingerprint`'s ``setup``."""
+        return self.fingerprint()["setup"]
 
 
 @dataclass(frozen=True)
@@ -111,16 +138,22 @@ _CONTEXTS: dict[str, Any] = {}
 
 
 def context_for(payload: Payload):
-    """The study context of a payload, built once per process."""
+    """The study context of a payload, built once per process (per :attr:`Payload.key`).
+
+    Raises:
+        BodyMismatchError: the URDF file no longer holds the payload's body.
+    """
     from kneewalker.planning import Gait
     from kneewalker.study.scenarios import StudyContext
     from kneewalker.walker.biped import Biped
 
     key = payload.key
     if key not in _CONTEXTS:
-        _CONTEXTS[key] = StudyContext(Biped.from_urdf(payload.urdf), Gait.from_dict(payload.gait), payload.backend,
-                                      payload.clock, payload.control_rate, payload.smc_epsilon, payload.friction,
-                                      payload.kinetic_friction)
+        biped = Biped.from_urdf(payload.urdf)
+        if body_fingerprint(biped) != payload.body:
+            raise BodyMismatchError(f"{payload.urdf} is not the body its payload was made for (it changed since): "
+                                    "make the payload again")
+        _CONTEXTS[key] = StudyContext(biped, Gait.from_dict(payload.gait), payload.walk, payload.smc_epsilon)
     return _CONTEXTS[key]
 
 

@@ -21,15 +21,13 @@ virtual constraints (``optimize_gait(passive_ankle=True, virtual_constraint_degr
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 
+from kneewalker.study.controllers import HZD
 from kneewalker.study.records import Condition, mass_condition
-from kneewalker.study.scenarios import HZD, run_scenario
-
-if TYPE_CHECKING:
-    from kneewalker.walker.simulator import Backend
+from kneewalker.study.scenarios import run_scenario
+from kneewalker.walker.settings import Backend, WalkSettings
 
 #: The basin's starts: ds/dt after the impact relative to the orbit's, and a rotation of the swing leg (rad:
 #: both swing links' absolute angles offset, the swing knee unchanged) off the constraint manifold.
@@ -61,7 +59,7 @@ def plan_hzd_gait(urdf: str, backend: Backend = "auto") -> dict:
     biped = Biped.from_urdf(urdf)
     gait = optimize_gait(biped, GaitOptions.similar(biped), passive_ankle=True,
                          virtual_constraint_degree=DEFAULT_HZD_DEGREE)
-    run_scenario(StudyContext(biped, gait, backend), HZD, steps=1, ankle_limit=0.0)
+    run_scenario(StudyContext(biped, gait, WalkSettings(backend)), HZD, steps=1, ankle_limit=0.0)
     return gait.to_dict()
 
 

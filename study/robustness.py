@@ -9,7 +9,6 @@ the rest. At the end the table is written as ``DIR/sweep.csv`` and
 from __future__ import annotations
 
 import csv
-import hashlib
 import io
 import json
 import math
@@ -22,25 +21,16 @@ from typing import Any
 
 import numpy as np
 
+from kneewalker.study.controllers import controller_entry, controller_names, passive_ankle_constraints
 from kneewalker.study.parallel import Job, Payload, Workers, run_jobs
 from kneewalker.study.records import Outcome
-from kneewalker.study.scenarios import (
-    ALL_CONTROLLERS,
-    CONTROLLER_SETTINGS,
-    PASSIVE_CONTROLLERS,
-    passive_ankle_constraints,
-)
 from kneewalker.walker import validate
-from kneewalker.walker.biped import Biped
 from kneewalker.walker.errors import DataFileError, InvalidArgumentError
 from kneewalker.walker.files import read_capped, write_text_atomic
-from kneewalker.walker.fingerprint import body_fingerprint
 
 CELLS_FILE = "cells.jsonl"
 
 
-#: Version of the cells' meaning; part of every setup fingerprint.
-CELLS_FORMAT = 2
 SETUP_FILE = "sweep-setup.json"
 
 
@@ -77,26 +67,6 @@ def parse_range(text: str, name: str, limit: int = validate.MAX_CELLS, allow_zer
     if not values or not all(math.isfinite(x) and (x >= 0 if allow_zero else x > 0) for x in values):
         raise InvalidArgumentError(usage)
     return values
-
-
-def setup_fingerprint(payload: Payload) -> dict[str, str]:
-    """Everything a cell's result depends on besides its own controller, limit, mass scale and steps.
-
-    The gait's content, the walker's body (:func:`kneewalker.walker.fingerprint.body_fingerprint`), the
-    controllers' settings, the simulator backend and clock, the control rate and the cells' format, each hashed;
-    ``setup`` hashes them all.
-    """
-    def digest(obj: Any) -> str:
-        return hashlib.sha256(json.dumps(obj, sort_keys=True).encode()).hexdigest()[:16]
-
-    gait = {k: payload.gait.get(k) for k in ("step_time", "step_length", "polynomial", "grid", "method", "cost")}
-    settings = {**CONTROLLER_SETTINGS, "smc": {**CONTROLLER_SETTINGS["smc"], "epsilon": payload.smc_epsilon}}
-    parts = {"gait": digest(gait), "urdf": body_fingerprint(Biped.from_urdf(payload.urdf))[:16],
-             "controllers": digest(settings), "backend": payload.backend, "clock": payload.clock,
-             "control rate": str(payload.control_rate), "format": str(CELLS_FORMAT)}
-    if payload.friction is not None:  # the floor (absent: the rolling foot, as the cells of older maps)
-        parts["friction"] = f"{payload.friction!r}/{payload.kinetic_friction!r}"
-    return {**parts, "setup": digest(parts)}
 
 
 @dataclass
@@ -177,7 +147,7 @@ class SweepGrid:
     """The cells of a robustness map: every controller x ankle limit x plant mass scale, each walked ``steps``.
 
     Attributes:
-        controllers: a subset of :data:`kneewalker.study.scenarios.ALL_CONTROLLERS`.
+        controllers: registered controllers' names (:func:`kneewalker.study.controllers.controller_names`).
         ankle_limits: N m, the ankle's torque bound (the other joints unlimited).
         mass_scales: the plants' masses and inertias relative to the controller's model.
         steps: steps per cell.
@@ -197,11 +167,11 @@ class SweepGrid:
                 controller for a gait without virtual constraints.
         """
         if not self.controllers:
-            raise InvalidArgumentError(f"controllers must name at least one of {', '.join(ALL_CONTROLLERS)}")
+            raise InvalidArgumentError(f"controllers must name at least one of {', '.join(controller_names())}")
         for c in self.controllers:
-            if c not in ALL_CONTROLLERS:
-                raise InvalidArgumentError(f"controllers must be among {', '.join(ALL_CONTROLLERS)}; got {c!r}")
-        if any(c in PASSIVE_CONTROLLERS for c in self.controllers):
+            if c not in controller_names():
+                raise InvalidArgumentError(f"controllers must be among {', '.join(controller_names())}; got {c!r}")
+        if any(controller_entry(c).passive_ankle for c in self.controllers):
             from kneewalker.planning import Gait
 
             passive_ankle_constraints(Gait.from_dict(payload.gait))
@@ -241,7 +211,7 @@ def sweep(payload: Payload, grid: SweepGrid, *, out_dir: str | Path, workers: Wo
     """
     grid = grid.validated(payload)
     workers = workers or Workers()
-    fingerprint = setup_fingerprint(payload)
+    fingerprint = payload.fingerprint()
     out = Path(out_dir)
     try:
         out.mkdir(parents=True, exist_ok=True)

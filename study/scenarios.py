@@ -3,65 +3,21 @@
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
-from kneewalker.control import ComputedTorque, SlidingMode, TorqueQP
-from kneewalker.control.hybrid_zero_dynamics import HybridZeroDynamics
-from kneewalker.control.super_twisting import SuperTwistingHZD
+from kneewalker.study.controllers import (
+    controller_entry,
+)
 from kneewalker.study.records import PAPER_SMC_EPSILON
 from kneewalker.walker.biped import Biped
-from kneewalker.walker.defaults import DEFAULT_CONTROL_RATE
 from kneewalker.walker.errors import InvalidArgumentError
 from kneewalker.walker.result import SimResult
-from kneewalker.walker.simulator import Backend, Clock, Simulator
+from kneewalker.walker.settings import WalkSettings
+from kneewalker.walker.simulator import Simulator
 from kneewalker.walker.variants import urdf_variant
-from kneewalker.walker.virtual_constraints import VirtualConstraints
-
-#: The paper's study: the fully actuated controllers.
-CONTROLLERS = ("ctm", "smc", "qp")
-#: Hybrid zero dynamics: the passive-ankle controller (it needs a gait with virtual constraints).
-HZD = "hzd"
-#: The second-order (super-twisting) sliding mode on the same virtual constraints.
-HZD_SMC = "hzd-smc"
-#: The controllers of a passive-ankle gait with virtual constraints.
-PASSIVE_CONTROLLERS = (HZD, HZD_SMC)
-#: Every controller the study and the CLI know (``--controller``).
-ALL_CONTROLLERS = (*CONTROLLERS, *PASSIVE_CONTROLLERS)
-CONTROLLER_NAMES = {"ctm": "computed torque", "smc": "sliding mode", "qp": "torque QP", HZD: "hybrid zero dynamics",
-                    HZD_SMC: "second-order sliding mode on the virtual constraints"}
-#: The paper's gains of each controller (section III), as :func:`make_controller` sets them; HZD's output
-#: dynamics as fast as CTM's error dynamics.
-CONTROLLER_SETTINGS = {
-    "ctm": {"omega_n": 40.0},
-    "smc": {"omega_n": 15.0, "epsilon": PAPER_SMC_EPSILON, "eta_c": 1.0, "K": [21.0, 16.0, 5.0, 5.0]},
-    "qp": {"omega_n": 40.0},
-    HZD: {"omega_n": 40.0},
-    # Levant's rule for a perturbation rate of 2000 1/s^3: k1 = 1.5 sqrt(L), k2 = 1.1 L; chosen by hand like the
-    # paper's SMC gains, as the smallest decade that keeps the constraints within 1.2e-3 rad on plants at 80-120%.
-    HZD_SMC: {"lam": 40.0, "L": 2000.0},
-}
-#: N m: the largest ankle torque a gait's grid may hold and still count as a passive-ankle gait.
-PASSIVE_ANKLE_TOLERANCE = 1e-9
-
-
-def passive_ankle_constraints(gait) -> VirtualConstraints:
-    """The virtual constraints of a passive-ankle gait, or InvalidArgumentError saying what is missing."""
-    if getattr(gait, "double_support", None) is not None:
-        raise InvalidArgumentError("hybrid zero dynamics is a single-support controller: its virtual constraints "
-                                   "and zero dynamics are those of one foot on the ground, and this gait has double "
-                                   "support (plan a one-domain gait with `kneewalker gait --hzd`)")
-    constraints = getattr(gait, "virtual_constraints", None)
-    if constraints is None:
-        raise InvalidArgumentError("the hzd controller needs a gait with virtual constraints: plan one with "
-                                   "`kneewalker gait --hzd` (this gait has none)")
-    ankle = float(np.abs(gait.grid_T[:, 0]).max())
-    if ankle > PASSIVE_ANKLE_TOLERANCE:
-        raise InvalidArgumentError(f"the hzd controller needs a passive-ankle gait; this gait's ankle torque "
-                                   f"reaches {ankle:.3g} N m")
-    return constraints
 
 
 def make_controller(kind: str, biped: Biped, gait, *, omega_n: float | None = None,
@@ -79,23 +35,13 @@ def make_controller(kind: str, biped: Biped, gait, *, omega_n: float | None = No
         torque_limits: (4,) N m, used by "qp" (the others are saturated by the simulator).
         smc_epsilon: rad/s, override of SMC's boundary layer (the paper's 0.5); ignored by the others.
     """
-    dynamics = biped.dynamics_model("absolute")
-    settings = dict(CONTROLLER_SETTINGS.get(kind, {}))
+    entry = controller_entry(kind)
+    settings = dict(entry.settings)
     if omega_n is not None:
         settings["omega_n"] = omega_n
     if smc_epsilon is not None and kind == "smc":
         settings["epsilon"] = smc_epsilon
-    if kind == "ctm":
-        return ComputedTorque(dynamics, gait, **settings)
-    if kind == "smc":
-        return SlidingMode(dynamics, gait, **settings)
-    if kind == "qp":
-        return TorqueQP(dynamics, gait, torque_limits=torque_limits, **settings)
-    if kind == HZD:
-        return HybridZeroDynamics(dynamics, passive_ankle_constraints(gait), reference=gait, **settings)
-    if kind == HZD_SMC:
-        return SuperTwistingHZD(dynamics, passive_ankle_constraints(gait), reference=gait, **settings)
-    raise InvalidArgumentError(f"controller must be one of {', '.join(ALL_CONTROLLERS)}; got {kind!r}")
+    return entry.build(biped.dynamics_model("absolute"), gait, settings, torque_limits)
 
 
 def ankle_limits(limit: float | None) -> np.ndarray | None:
@@ -108,22 +54,22 @@ class StudyContext:
     """The walker, its gait, how every run is simulated and controlled, and the plants built so far.
 
     Attributes:
-        backend, clock: the simulator path and control clock (see :class:`kneewalker.walker.Simulator`).
-        control_rate: Hz, the controllers' update rate.
+        biped: the walker the controllers are designed for; gait: the reference they track.
+        walk: how every run is simulated: backend, clock, control rate, floor
+            (:class:`kneewalker.walker.WalkSettings`).
         smc_epsilon: rad/s, SMC's boundary layer (the paper's 0.5).
-        friction, kinetic_friction: the floor's Coulomb coefficients (None: the foot always rolls; see
-            :class:`kneewalker.walker.Simulator`).
     """
 
     biped: Biped
     gait: Any
-    backend: Backend = "auto"
-    clock: Clock = "event"
-    control_rate: float = DEFAULT_CONTROL_RATE
+    walk: WalkSettings = field(default_factory=WalkSettings)
     smc_epsilon: float = PAPER_SMC_EPSILON
-    friction: float | None = None
-    kinetic_friction: float | None = None
     _plants: dict[float, Biped] = field(default_factory=dict)
+
+    def on_floor(self, friction: float | None, kinetic_friction: float | None = None) -> StudyContext:
+        """The same context on another floor (its plants shared): mu, mu_k as in
+        :class:`kneewalker.walker.WalkSettings`."""
+        return replace(self, walk=replace(self.walk, friction=friction, kinetic_friction=kinetic_friction))
 
     def plant(self, mass_scale: float) -> Biped:
         """The walker with masses and inertias scaled by ``mass_scale`` (cached)."""
@@ -142,7 +88,8 @@ def run_scenario(context: StudyContext, controller: str, *, steps: int = 4, ankl
 
     Args:
         context: walker, gait and plant cache.
-        controller: one of :data:`ALL_CONTROLLERS` ("ctm", "smc", "qp", "hzd", "hzd-smc").
+        controller: a registered controller's name (:func:`kneewalker.study.controllers.controller_names`:
+            "ctm", "smc", "qp", "hzd", "hzd-smc" and any registered since).
         steps: steps to walk.
         ankle_limit: N m bound on the ankle (others unlimited); ignored if ``torque_limits`` is given.
         torque_limits: (4,) N m bounds on all joints.
@@ -154,10 +101,8 @@ def run_scenario(context: StudyContext, controller: str, *, steps: int = 4, ankl
     limits = torque_limits if torque_limits is not None else ankle_limits(ankle_limit)
     ctrl = make_controller(controller, context.biped, context.gait, omega_n=omega_n, torque_limits=limits,
                            smc_epsilon=context.smc_epsilon)
-    sim = Simulator(context.biped, ctrl, plant=plant or context.plant(mass_scale), torque_limits=limits,
-                    step_time=context.gait.step_time, backend=context.backend, clock=context.clock,
-                    control_rate=context.control_rate, friction=context.friction,
-                    kinetic_friction=context.kinetic_friction)
+    sim = Simulator(context.biped, ctrl, context.walk, plant=plant or context.plant(mass_scale), torque_limits=limits,
+                    step_time=context.gait.step_time)
     result = sim.run(steps, q0, v0)
     result.info.update({"controller_kind": controller, "mass_scale": mass_scale,
                         "ankle_limit": None if limits is None else float(limits[0])})
@@ -169,7 +114,8 @@ class Threshold:
     """Smallest ankle torque limit that still walks the requested steps.
 
     Attributes:
-        controller: one of :data:`ALL_CONTROLLERS` ("ctm", "smc", "qp", "hzd", "hzd-smc").
+        controller: a registered controller's name (:func:`kneewalker.study.controllers.controller_names`:
+            "ctm", "smc", "qp", "hzd", "hzd-smc" and any registered since).
         steps: steps required.
         walks_at: N m, a limit at which all ``steps`` were walked.
         fails_at: N m, a limit below it (by at most ``tolerance``) at which they were not.

@@ -17,7 +17,7 @@ from conftest import KNEEWALKER
 
 from kneewalker.planning import Gait, audit_gait
 from kneewalker.study import StudyContext, run_scenario
-from kneewalker.walker import SimResult
+from kneewalker.walker import SimResult, WalkSettings
 from kneewalker.walker.impact import relabel_torques
 
 
@@ -29,8 +29,8 @@ def contexts(biped, default_gait, hzd_gait):
     def context(gait: str = "paper", backend: str = "auto", clock: str = "event", friction: float | None = None):
         key = (gait, backend, clock, friction)
         if key not in made:
-            made[key] = StudyContext(biped, default_gait if gait == "paper" else hzd_gait, backend, clock,
-                                     friction=friction)
+            made[key] = StudyContext(biped, default_gait if gait == "paper" else hzd_gait,
+                                     WalkSettings(backend, clock, friction=friction))
         return made[key]
 
     return context

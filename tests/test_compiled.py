@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from kneewalker.control import ComputedTorque, SlidingMode, TorqueQP
-from kneewalker.walker import Biped, InvalidArgumentError, Simulator, urdf_variant
+from kneewalker.walker import Biped, InvalidArgumentError, Simulator, WalkSettings, urdf_variant
 from kneewalker.walker.native import cache_dir
 
 
@@ -27,7 +27,7 @@ def heavy(biped, tmp_path_factory):
 
 def _walk(biped, gait, make, backend, plant=None, limits=None, steps=4):
     controller = make(biped.dynamics_model(), gait)
-    return Simulator(biped, controller, plant=plant, torque_limits=limits, backend=backend).run(steps)
+    return Simulator(biped, controller, WalkSettings(backend=backend), plant=plant, torque_limits=limits).run(steps)
 
 
 def assert_same_walk(a, b):
@@ -158,12 +158,12 @@ def test_a_compile_failure_falls_back_with_one_warning(tmp_path, trouble):
 import json, numpy as np
 from kneewalker.control import ComputedTorque
 from kneewalker.planning import optimize_gait
-from kneewalker.walker import Biped, Simulator
+from kneewalker.walker import Biped, Simulator, WalkSettings
 b = Biped.default()
 g = optimize_gait(b)
 out = []
 for backend in ("auto", "auto", "python"):
-    r = Simulator(b, ComputedTorque(b.dynamics_model(), g), backend=backend).run(1)
+    r = Simulator(b, ComputedTorque(b.dynamics_model(), g), WalkSettings(backend)).run(1)
     out.append([r.info["backend"], r.steps_completed, r.q[-1].tolist()])
 print(json.dumps(out))
 """
@@ -190,7 +190,7 @@ def test_a_fixed_control_clock_samples_on_its_grid_on_both_paths(biped, default_
     walks = {}
     for backend in ("python", "compiled"):
         controller = make(biped.dynamics_model(), default_gait)
-        walks[backend] = Simulator(biped, controller, clock="fixed", backend=backend).run(3)
+        walks[backend] = Simulator(biped, controller, WalkSettings(clock="fixed", backend=backend)).run(3)
     a, b = walks["python"], walks["compiled"]
     assert a.steps_completed == 3 and a.info["clock"] == "fixed"
     assert_same_walk(a, b)
@@ -198,7 +198,7 @@ def test_a_fixed_control_clock_samples_on_its_grid_on_both_paths(biped, default_
     assert np.abs(ticks - np.round(ticks)).max() < 1e-6
     impacts = [e.time for e in a.impacts]
     assert any(abs(t * 1000.0 - round(t * 1000.0)) > 1e-3 for t in impacts)  # touchdowns fall between ticks
-    event = Simulator(biped, make(biped.dynamics_model(), default_gait), backend="compiled").run(3)
+    event = Simulator(biped, make(biped.dynamics_model(), default_gait), WalkSettings(backend="compiled")).run(3)
     assert event.info["clock"] == "event"
     after = np.searchsorted(event.t, event.impacts[0].time)
     assert event.t[after] == pytest.approx(event.impacts[0].time, abs=1e-12)  # event clock: restart at impact

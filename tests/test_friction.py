@@ -8,7 +8,7 @@ import pinocchio as pin
 import pytest
 
 from kneewalker.control import ComputedTorque, SlidingMode
-from kneewalker.walker import FrictionCone, InvalidArgumentError, Simulator, coordinates
+from kneewalker.walker import FrictionCone, InvalidArgumentError, Simulator, WalkSettings, coordinates
 from kneewalker.walker.impact import solve_impact, solve_impact_in_cone
 from kneewalker.walker.rolling import RollingSymbolic
 from kneewalker.walker.symbolic import inertia_vector
@@ -97,8 +97,8 @@ def test_impact_in_the_cone(biped, default_gait):
 @pytest.mark.parametrize("backend", ["python", "compiled"])
 def test_a_wide_cone_is_the_rolling_walk(biped, default_gait, backend):
     dyn = biped.dynamics_model()
-    rolling = Simulator(biped, SlidingMode(dyn, default_gait), backend=backend).run(4)
-    cone = Simulator(biped, SlidingMode(dyn, default_gait), backend=backend, friction=5.0).run(4)
+    rolling = Simulator(biped, SlidingMode(dyn, default_gait), WalkSettings(backend=backend)).run(4)
+    cone = Simulator(biped, SlidingMode(dyn, default_gait), WalkSettings(backend=backend, friction=5.0)).run(4)
     assert rolling.succeeded and cone.succeeded and not cone.slides
     assert rolling.t.shape == cone.t.shape
     assert np.abs(rolling.q - cone.q).max() <= 1e-10
@@ -121,7 +121,7 @@ def test_a_slide_stops_at_the_predicted_time(biped):
     assert normal == pytest.approx(biped.total_mass * g)
     T = tau[2:].copy()
     T[0] -= biped.foot_radius * mu_k * normal  # the friction's moment about the disc centre, taken by the ankle
-    result = Simulator(biped, HeldTorque(T), friction=0.8, kinetic_friction=mu_k).run(1, q_abs, v_abs,
+    result = Simulator(biped, HeldTorque(T), WalkSettings(friction=0.8, kinetic_friction=mu_k)).run(1, q_abs, v_abs,
                                                                                        slip_rate=slip0)
     slide = result.slides[0]
     assert slide.start == 0.0
@@ -141,7 +141,7 @@ def test_energy_falls_by_the_friction_work(biped, default_gait):
     start = total_energy(biped, q0, v0, slip0)
     residuals = []
     for substeps in (1, 2, 4):
-        result = Simulator(biped, HeldTorque(np.zeros(4)), friction=0.9, substeps=substeps).run(
+        result = Simulator(biped, HeldTorque(np.zeros(4)), WalkSettings(friction=0.9, substeps=substeps)).run(
             1, q0, v0, slip_rate=slip0)
         slide = result.slides[0]
         assert 0.0 < slide.end < 0.1 and slide.distance < 0.0
@@ -154,7 +154,7 @@ def test_energy_falls_by_the_friction_work(biped, default_gait):
 
 def test_a_frictionless_floor_keeps_the_horizontal_momentum(biped, default_gait):
     """mu = 0: no horizontal force on the walker, so its centre of mass moves at a constant speed in a stance."""
-    result = Simulator(biped, SlidingMode(biped.dynamics_model(), default_gait), friction=0.0).run(1)
+    result = Simulator(biped, SlidingMode(biped.dynamics_model(), default_gait), WalkSettings(friction=0.0)).run(1)
     assert result.slides
     first = result.step_slices()[0]
     com = []
@@ -168,14 +168,14 @@ def test_a_frictionless_floor_keeps_the_horizontal_momentum(biped, default_gait)
 
 
 def test_a_frictionless_floor_fails_cleanly_for_ctm(biped, default_gait):
-    result = Simulator(biped, ComputedTorque(biped.dynamics_model(), default_gait), friction=0.0).run(4)
+    result = Simulator(biped, ComputedTorque(biped.dynamics_model(), default_gait), WalkSettings(friction=0.0)).run(4)
     assert result.failure is not None and result.steps_completed == 0
     assert result.failure.reason in ("lift-off", "fall", "friction paradox", "knee hyperextension")
 
 
 def test_python_and_compiled_paths_slip_alike(biped, default_gait):
     dyn = biped.dynamics_model()
-    runs = [Simulator(biped, SlidingMode(dyn, default_gait), friction=0.35, backend=backend).run(4)
+    runs = [Simulator(biped, SlidingMode(dyn, default_gait), WalkSettings(friction=0.35, backend=backend)).run(4)
             for backend in ("python", "compiled")]
     python, compiled = runs
     assert compiled.info["backend"] == "compiled" and python.succeeded and compiled.succeeded
@@ -196,7 +196,7 @@ def test_python_and_compiled_paths_slip_alike(biped, default_gait):
 ])
 def test_friction_arguments_are_checked(biped, default_gait, kwargs, message):
     with pytest.raises(InvalidArgumentError, match=message):
-        Simulator(biped, SlidingMode(biped.dynamics_model(), default_gait), **kwargs)
+        Simulator(biped, SlidingMode(biped.dynamics_model(), default_gait), WalkSettings(**kwargs))
 
 
 def test_a_slip_rate_needs_a_floor_with_friction(biped, default_gait):
@@ -213,7 +213,7 @@ def test_the_cone(biped):
 def test_slides_survive_the_result_file(biped, default_gait, tmp_path):
     from kneewalker.walker import SimResult
 
-    result = Simulator(biped, SlidingMode(biped.dynamics_model(), default_gait), friction=0.35).run(1)
+    result = Simulator(biped, SlidingMode(biped.dynamics_model(), default_gait), WalkSettings(friction=0.35)).run(1)
     assert result.slides
     back = SimResult.load(result.save(tmp_path / "r.json"))
     assert back.slides == result.slides

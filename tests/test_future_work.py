@@ -67,7 +67,7 @@ def test_friction_brackets_hold_on_direct_runs(study, biped):
         ankle = 0.0 if t["controller"].startswith("hzd") else None
 
         def steps(mu, t=t, context=context, ankle=ankle):
-            return run_scenario(dataclasses.replace(context, friction=mu), t["controller"], steps=n,
+            return run_scenario(context.on_floor(mu), t["controller"], steps=n,
                                 ankle_limit=ankle).steps_completed
 
         assert steps(t["walks_at"]) == n and steps(t["fails_at"]) < n, t

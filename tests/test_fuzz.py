@@ -256,11 +256,11 @@ def test_urdf_attributes_of_any_value_load_or_raise_urdf_error(tmp_path_factory,
                                 st.just('{"key": "k", "row": {}}')), max_size=5))
 def test_sweep_cells_of_any_content_are_read_or_refused_cleanly(tmp_path_factory, biped, default_gait, lines):
     from kneewalker.study.parallel import Payload
-    from kneewalker.study.robustness import CELLS_FILE, _read_cells, setup_fingerprint
+    from kneewalker.study.robustness import CELLS_FILE, _read_cells
 
     folder = tmp_path_factory.mktemp("cells")
     (folder / CELLS_FILE).write_bytes("\n".join(lines).encode("utf-8", "surrogateescape"))
-    setup = setup_fingerprint(Payload.of(biped, default_gait))["setup"]
+    setup = Payload.of(biped, default_gait).key
     try:
         cells = _read_cells(folder / CELLS_FILE, setup)
     except DataFileError:

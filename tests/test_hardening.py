@@ -18,7 +18,7 @@ from conftest import KNEEWALKER
 from kneewalker.control import ComputedTorque, TorqueQP
 from kneewalker.study.parallel import Payload, Workers
 from kneewalker.study.robustness import CELLS_FILE, SweepGrid, parse_range, sweep
-from kneewalker.walker import DataFileError, InvalidArgumentError, Simulator
+from kneewalker.walker import DataFileError, InvalidArgumentError, Simulator, WalkSettings
 from kneewalker.walker.files import write_text_atomic
 
 
@@ -57,7 +57,7 @@ def test_a_sweep_never_resumes_cells_of_another_setup(biped, default_gait, other
     with pytest.raises(DataFileError, match="another setup.*--fresh"):
         sweep(Payload.of(biped, other_gait), grid, out_dir=tmp_path, workers=one)
     with pytest.raises(DataFileError, match="another setup"):
-        sweep(Payload.of(biped, default_gait, backend="python"), grid, out_dir=tmp_path, workers=one)
+        sweep(Payload.of(biped, default_gait, WalkSettings("python")), grid, out_dir=tmp_path, workers=one)
     again = sweep(Payload.of(biped, other_gait), grid, out_dir=tmp_path, workers=one, fresh=True)
     assert again.computed == 1
     setup = json.loads((tmp_path / "sweep-setup.json").read_text())

@@ -22,7 +22,7 @@ from kneewalker.planning import Gait, GaitOptions, hip_phase_weights, optimize_g
 from kneewalker.study import StudyContext, run_scenario
 from kneewalker.study.passive_ankle import basin_start
 from kneewalker.study.scenarios import floquet_multipliers, make_controller
-from kneewalker.walker import InvalidArgumentError, Simulator, urdf_variant
+from kneewalker.walker import InvalidArgumentError, Simulator, WalkSettings, urdf_variant
 from kneewalker.walker.errors import DataFileError
 from kneewalker.walker.virtual_constraints import VirtualConstraints, bezier
 
@@ -149,15 +149,15 @@ def test_hzd_walks_twenty_steps_on_a_plant_at_90_and_110_percent(biped, hzd, hzd
 
 @pytest.mark.slow
 def test_hzd_walks_a_hundred_steps(biped, hzd, hzd_gait):
-    r = Simulator(biped, hzd, step_time=hzd_gait.step_time, backend="compiled").run(100)
+    r = Simulator(biped, hzd, WalkSettings(backend="compiled"), step_time=hzd_gait.step_time).run(100)
     assert r.failure is None and r.steps_completed == 100 and np.all(r.T[:, 0] == 0.0)
     times = np.diff([e.time for e in r.impacts])
     assert np.ptp(times[-20:]) < 1e-6  # settled on its periodic walk
 
 
 def test_the_compiled_hzd_loop_walks_the_pinocchio_walk(biped, hzd, hzd_gait):
-    a = Simulator(biped, hzd, step_time=hzd_gait.step_time, backend="python").run(3)
-    b = Simulator(biped, hzd, step_time=hzd_gait.step_time, backend="compiled").run(3)
+    a = Simulator(biped, hzd, WalkSettings(backend="python"), step_time=hzd_gait.step_time).run(3)
+    b = Simulator(biped, hzd, WalkSettings(backend="compiled"), step_time=hzd_gait.step_time).run(3)
     assert b.info["backend"] == "compiled" and a.steps_completed == b.steps_completed == 3
     assert max(abs(x.time - y.time) for x, y in zip(a.impacts, b.impacts, strict=True)) < 1e-9
     assert np.abs(a.q - b.q).max() < 1e-8 and np.abs(a.T - b.T).max() < 1e-6
@@ -178,7 +178,7 @@ def test_the_zero_dynamics_fixed_point_is_the_gaits_periodic_state(hzd_gait, orb
 @pytest.mark.slow
 def test_the_closed_loop_approaches_the_zero_dynamics_as_its_clock_gets_faster(biped, hzd, hzd_gait, orbit):
     """Two implementations of one orbit: the full walk at 16 kHz against the phase-integrated zero dynamics."""
-    sim = Simulator(biped, hzd, step_time=hzd_gait.step_time, control_rate=16000.0, backend="compiled")
+    sim = Simulator(biped, hzd, WalkSettings(control_rate=16000.0, backend="compiled"), step_time=hzd_gait.step_time)
     settle = sim.run(30)
     assert settle.steps_completed == 30
     step_times = np.diff([e.time for e in settle.impacts])

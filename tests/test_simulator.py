@@ -14,8 +14,10 @@ from kneewalker.walker import (
     OFFSET,
     Biped,
     DataFileError,
+    InvalidArgumentError,
     SimResult,
     Simulator,
+    WalkSettings,
     urdf_variant,
 )
 
@@ -98,7 +100,7 @@ def test_knee_pushed_backwards_is_a_hyperextension_failure(biped, default_gait):
 def test_qp_with_ankle_limit_stays_within_it(biped, default_gait):
     lim = (20.0, np.inf, np.inf, np.inf)
     ctrl = TorqueQP(biped.dynamics_model(), default_gait, torque_limits=lim)
-    r = Simulator(biped, ctrl, torque_limits=lim, backend="python").run(2)  # proxsuite in the loop
+    r = Simulator(biped, ctrl, WalkSettings(backend="python"), torque_limits=lim).run(2)  # proxsuite in the loop
     assert np.abs(r.T[:, 0]).max() <= 20.0
     assert ctrl.qp_solves > 0
 
@@ -181,3 +183,28 @@ def test_peak_torques_place_a_constructed_kick(runs):
     assert kicked.peak_torques().after_impact[0] == 1e3
     assert kicked.peak_torques().mid_step[0] == r.peak_torques().mid_step[0]
     assert kicked.peak_torques(window=0.002).mid_step[0] == 1e3
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"backend": "gpu"}, "backend must be one of"),
+    ({"clock": "wall"}, "clock must be one of"),
+    ({"control_rate": 0.0}, "control_rate"),
+    ({"control_rate": float("nan")}, "control_rate"),
+    ({"substeps": 0}, "substeps"),
+    ({"substeps": 1.5}, "substeps"),
+])
+def test_the_walk_settings_check_every_field(kwargs, message):
+    with pytest.raises(InvalidArgumentError, match=message):
+        WalkSettings(**kwargs)
+
+
+def test_a_simulator_holds_its_walk_settings_and_refuses_anything_else(biped, default_gait):
+    controller = ComputedTorque(biped.dynamics_model(), default_gait)
+    settings = WalkSettings("python", "fixed", 2000.0, friction=0.8, kinetic_friction=0.5, substeps=2)
+    sim = Simulator(biped, controller, settings)
+    assert sim.settings is settings
+    assert (sim.backend, sim.clock, sim.control_rate, sim.substeps) == ("python", "fixed", 2000.0, 2)
+    assert (sim.friction.static, sim.friction.kinetic) == (0.8, 0.5)
+    assert Simulator(biped, controller).settings == WalkSettings()  # the paper's walk by default
+    with pytest.raises(InvalidArgumentError, match="settings must be a WalkSettings, got dict"):
+        Simulator(biped, controller, {"backend": "python"})

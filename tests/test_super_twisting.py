@@ -7,7 +7,7 @@ import pytest
 
 from kneewalker.control import HybridZeroDynamics, SuperTwistingHZD, levant_gains
 from kneewalker.study.scenarios import make_controller
-from kneewalker.walker import Biped, Simulator, urdf_variant
+from kneewalker.walker import Biped, Simulator, WalkSettings, urdf_variant
 from kneewalker.walker.errors import InvalidArgumentError
 
 PASSIVE = (0.0, np.inf, np.inf, np.inf)
@@ -15,8 +15,8 @@ PASSIVE = (0.0, np.inf, np.inf, np.inf)
 
 def _walk(biped, controller, gait, scale, steps=20, backend="auto"):
     plant = Biped.from_urdf(urdf_variant(biped.urdf_path, mass_scale=scale))
-    return Simulator(biped, controller, plant=plant, torque_limits=PASSIVE, step_time=gait.step_time,
-                     backend=backend).run(steps)
+    return Simulator(biped, controller, WalkSettings(backend), plant=plant, torque_limits=PASSIVE,
+                     step_time=gait.step_time).run(steps)
 
 
 def test_levant_gains_and_bad_gains():

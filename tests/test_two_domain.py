@@ -12,7 +12,7 @@ from conftest import KNEEWALKER
 from kneewalker.planning import GaitOptions
 from kneewalker.planning.two_domain_gait import TwoDomainGait
 from kneewalker.planning.two_domain_nlp import TwoDomainOptions, optimize_two_domain_gait
-from kneewalker.walker import DataFileError, InvalidArgumentError
+from kneewalker.walker import DataFileError, InvalidArgumentError, WalkSettings
 from kneewalker.walker.domains import SEPARATION_SPEED
 
 
@@ -176,7 +176,7 @@ def test_single_support_controllers_and_the_simulator_say_so(biped, two_domain):
     for kwargs, message in (({"backend": "compiled"}, "Python path"), ({"friction": 0.8}, "without friction"),
                             ({"clock": "fixed"}, "event clock")):
         with pytest.raises(InvalidArgumentError, match=message):
-            Simulator(biped, controller, **kwargs)
+            Simulator(biped, controller, WalkSettings(**kwargs))
 
 
 # ---------------------------------------------------------------------- walking double support in closed loop

@@ -27,7 +27,7 @@ _EXPORTS = {
     "TrackingMetrics": "tracking",
     "SlideEvent": "result", "DoubleSupportEvent": "result", "FrictionCone": "friction",
     "LRUCache": "fingerprint", "body_fingerprint": "fingerprint",
-    "Simulator": "simulator",
+    "Simulator": "simulator", "WalkSettings": "settings", "BACKENDS": "settings", "CLOCKS": "settings",
     "SymbolicModel": "symbolic", "inertia_vector": "symbolic",
     "urdf_variant": "variants",
 }
@@ -55,6 +55,7 @@ if TYPE_CHECKING:
         SimResult,
         SlideEvent,
     )
+    from .settings import BACKENDS, CLOCKS, WalkSettings
     from .simulator import Simulator
     from .symbolic import SymbolicModel, inertia_vector
     from .tracking import TrackingMetrics

@@ -25,14 +25,14 @@ import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal, Protocol, get_args, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
 from kneewalker.walker import coordinates, validate
 from kneewalker.walker.audit import positive_work
 from kneewalker.walker.biped import Biped, BipedDynamics, StepKinematics
-from kneewalker.walker.defaults import DEFAULT_CONTROL_RATE, DEFAULT_STEP_TIME
+from kneewalker.walker.defaults import DEFAULT_STEP_TIME
 from kneewalker.walker.domains import DOUBLE_SUPPORT, SEPARATION_SPEED
 from kneewalker.walker.errors import BodyMismatchError, InvalidArgumentError, NonFiniteError
 from kneewalker.walker.failures import FALL, KNEE_HYPEREXTENSION, LIFTOFF, NO_TOUCHDOWN, NON_FINITE, SCUFF, SLIP
@@ -42,6 +42,7 @@ from kneewalker.walker.impact import relabel_torques
 from kneewalker.walker.integrator import PlantIntegrator
 from kneewalker.walker.result import DoubleSupportEvent, Failure, ImpactEvent, SimResult, SlideEvent
 from kneewalker.walker.roots import illinois
+from kneewalker.walker.settings import WalkSettings
 
 
 @runtime_checkable
@@ -148,14 +149,6 @@ def require_same_body(fingerprint: str, biped: Biped, what: str) -> None:
 #: starts at zero, its jerk), far above the rounding of an acceleration that is zero.
 SLIDE_PROBE = 1e-6
 
-#: Simulator paths (see :class:`Simulator`).
-Backend = Literal["auto", "compiled", "python", "virtual-machine"]
-BACKENDS: tuple[str, ...] = get_args(Backend)
-#: Control clocks (see :class:`Simulator`).
-Clock = Literal["event", "fixed"]
-CLOCKS: tuple[str, ...] = get_args(Clock)
-
-
 class Simulator:
     """Walk a biped under a controller.
 
@@ -165,24 +158,28 @@ class Simulator:
         plant: the walker that is simulated (e.g. from another URDF); default ``biped``.
         torque_limits: (4,) bounds on |T| (N m) applied to the commanded torques (inf: unlimited, 0: an
             unpowered joint); None = unlimited.
-        control_rate: Hz, controller update rate (torque held in between).
         step_time: s, nominal step time: no touchdown within ``2 * step_time`` is a failure (default: the
             reference's ``step_time`` if it has one, else the default gait's).
         min_step_length: m, the swing foot must land at least this far ahead of the
             stance foot, else the contact is a scuff (default: 25% of the leg length).
-        substeps: RK4 steps per control period.
-        clock: "event" (the controller restarts at the located touchdown instant) or "fixed" (a digital
-            controller on a fixed clock: the touchdown falls between ticks, the last torques are held,
-            relabeled with the legs, until the next tick, where the controller restarts).
-        backend: "auto" (compiled when the controller offers a symbolic law, else Python),
-            "compiled" (an error if it cannot), "python" (Pinocchio in the loop, the reference path) or
-            "virtual-machine" (the compiled path's functions in CasADi's virtual machine, no C compiler).
         allow_other_body: track a reference planned for another body than ``biped`` (one whose ``body``
             fingerprint differs); by default that is a :class:`BodyMismatchError`.
-        friction: mu, the floor's static Coulomb coefficient: the stance foot rolls while the reaction it
-            needs stays inside the cone ``|F_t| <= mu F_n`` and slides otherwise (see below); None (default):
-            it always rolls, as the paper's model.
-        kinetic_friction: mu_k (<= mu, default mu), the coefficient a sliding foot feels.
+
+    The third argument, ``settings`` (:class:`~kneewalker.walker.settings.WalkSettings`; default: the paper's
+    walk), says how the walk runs:
+
+    - ``control_rate``: Hz, the controller's update rate (the torque held in between); ``substeps``: RK4 steps
+      per control period.
+    - ``clock``: "event" (the controller restarts at the located touchdown instant) or "fixed" (a digital
+      controller on a fixed clock: the touchdown falls between ticks, the last torques are held, relabeled with
+      the legs, until the next tick, where the controller restarts).
+    - ``backend``: "auto" (compiled when the controller offers a symbolic law, else Python), "compiled" (an
+      error if it cannot), "python" (Pinocchio in the loop, the reference path) or "virtual-machine" (the
+      compiled path's functions in CasADi's virtual machine, no C compiler).
+    - ``friction``: mu, the floor's static Coulomb coefficient: the stance foot rolls while the reaction it
+      needs stays inside the cone ``|F_t| <= mu F_n`` and slides otherwise (see below); None (default): it
+      always rolls, as the paper's model. ``kinetic_friction``: mu_k (<= mu, default mu), the coefficient a
+      sliding foot feels.
 
     With ``friction``, the stance foot's horizontal slip s becomes a coordinate while it slides and only the
     contact height is held (:meth:`kneewalker.walker.Biped.sliding_dynamics`). A slide starts when the cone
@@ -205,12 +202,14 @@ class Simulator:
     ``trailing_contact`` and ``double_supports`` record it.
     """
 
-    def __init__(self, biped: Biped, controller: StepController, *, plant: Biped | None = None,
-                 torque_limits: np.ndarray | tuple[float, ...] | None = None,
-                 control_rate: float = DEFAULT_CONTROL_RATE, step_time: float | None = None,
-                 min_step_length: float | None = None, substeps: int = 1, backend: Backend = "auto",
-                 clock: Clock = "event", allow_other_body: bool = False, friction: float | None = None,
-                 kinetic_friction: float | None = None):
+    def __init__(self, biped: Biped, controller: StepController, settings: WalkSettings | None = None, *,
+                 plant: Biped | None = None, torque_limits: np.ndarray | tuple[float, ...] | None = None,
+                 step_time: float | None = None, min_step_length: float | None = None,
+                 allow_other_body: bool = False):
+        settings = WalkSettings() if settings is None else settings
+        if not isinstance(settings, WalkSettings):
+            raise InvalidArgumentError(f"settings must be a WalkSettings, got {type(settings).__name__}")
+        self.settings = settings
         self.biped = biped
         self.controller = controller
         reference = getattr(controller, "reference", None)
@@ -227,18 +226,15 @@ class Simulator:
         if limits.shape != (4,) or np.any(~(limits >= 0)):  # inf: unlimited, 0: unpowered; NaN refused
             raise InvalidArgumentError(f"torque_limits must be 4 numbers >= 0 (N m), got {torque_limits!r}")
         self.torque_limits = limits
-        self.control_rate = validate.positive("control_rate", control_rate)
+        self.control_rate = settings.control_rate
         self.step_time = validate.positive("step_time", step_time)
         leg = self.plant.body.leg_length
         self.min_step_length = 0.25 * leg if min_step_length is None else \
             validate.non_negative("min_step_length", min_step_length)
-        self.substeps = validate.positive_int("substeps", substeps)
+        self.substeps = settings.substeps
         self._integrator = PlantIntegrator(self.plant, self.substeps)  # the hot path's Pinocchio workspace
-        self.backend = validate.choice("backend", backend, BACKENDS)
-        self.clock = validate.choice("clock", clock, CLOCKS)
-        if friction is None and kinetic_friction is not None:
-            raise InvalidArgumentError("kinetic_friction needs friction (the static coefficient) as well")
-        self.friction: FrictionCone | None = None if friction is None else FrictionCone.of(friction, kinetic_friction)
+        self.backend, self.clock = settings.backend, settings.clock
+        self.friction: FrictionCone | None = settings.cone
         #: s from a step's start to the planned lift-off of a two-domain gait (None: single support only).
         self.liftoff_time: float | None = getattr(reference, "liftoff_time", None)
         if self.liftoff_time is not None:
@@ -277,7 +273,7 @@ class Simulator:
         q, v = coordinates.to_relative(validate.vector("q0", q0, 4), validate.vector("v0", v0, 4))
         slip_rate = validate.finite("slip_rate", slip_rate)
         if slip_rate != 0.0 and self.friction is None:
-            raise InvalidArgumentError("slip_rate needs a floor with friction (Simulator(friction=...))")
+            raise InvalidArgumentError("slip_rate needs a floor with friction (WalkSettings(friction=...))")
         run = _Run(self, steps)
         built = time.perf_counter()
         loop = self._closed_loop()  # generated and compiled on a walker's first compiled run (cached after)
