@@ -40,6 +40,17 @@ class ComputedTorque(ConstrainedTracking, Controller):
     :meth:`~kneewalker.control.double_support.ConstrainedTracking.double_support_torque` gives the law's
     constrained form in double support
     (:mod:`kneewalker.control.double_support`).
+
+    Example:
+        >>> import numpy as np
+        >>> from kneewalker.control import FixedBaseSimulator, PinocchioDynamics, SampledTrajectory, load_robot
+        >>> arm = load_robot("z1")  # example-robot-data's Unitree Z1 arm
+        >>> t = np.linspace(0.0, 1.0, 11)  # s
+        >>> q = 0.5 * (arm.lowerPositionLimit + arm.upperPositionLimit) + 0.2 * np.sin(np.pi * t)[:, None]  # rad
+        >>> ctm = ComputedTorque(PinocchioDynamics(arm), SampledTrajectory(t, q))
+        >>> run = FixedBaseSimulator(arm, ctm).run(1.0)
+        >>> bool(run.max_abs_error.max() < 1e-4)  # rad: on its own model it tracks to the reference's spline
+        True
     """
 
     #: Whether the controller needs every coordinate actuated (B square and invertible).

@@ -149,6 +149,17 @@ class FixedBaseSimulator:
         torque_limits: (nu,) bounds on |T| (inf: none); None = unlimited.
         control_rate: Hz; the torque is held over each period.
         substeps: RK4 steps per period.
+
+    Example:
+        >>> import numpy as np
+        >>> from kneewalker.control import FixedBaseSimulator, PinocchioDynamics, SampledTrajectory, load_robot
+        >>> arm = load_robot("z1")  # example-robot-data's Unitree Z1 arm
+        >>> t = np.linspace(0.0, 1.0, 11)  # s
+        >>> q = 0.5 * (arm.lowerPositionLimit + arm.upperPositionLimit) + 0.2 * np.sin(np.pi * t)[:, None]  # rad
+        >>> from kneewalker.control import ComputedTorque
+        >>> run = FixedBaseSimulator(arm, ComputedTorque(PinocchioDynamics(arm), SampledTrajectory(t, q))).run(0.5)
+        >>> run.q.shape, run.failure  # 1 kHz samples of the 7 joints (rad), no failure
+        ((501, 7), None)
     """
 
     def __init__(self, plant: pin.Model, controller, *, actuation: np.ndarray | None = None,

@@ -81,6 +81,18 @@ class SlidingMode(ConstrainedTracking, Controller):
 
     On the walker the defaults are the paper's eta_c and epsilon; on a light arm (a wrist of 3e-4 kg m^2 at
     1 kHz) the paper's would chatter, and the defaults scale them down.
+
+    Example:
+        >>> import numpy as np
+        >>> from kneewalker.control import FixedBaseSimulator, PinocchioDynamics, SampledTrajectory, load_robot
+        >>> arm = load_robot("z1")  # example-robot-data's Unitree Z1 arm
+        >>> t = np.linspace(0.0, 1.0, 11)  # s
+        >>> q = 0.5 * (arm.lowerPositionLimit + arm.upperPositionLimit) + 0.2 * np.sin(np.pi * t)[:, None]  # rad
+        >>> from kneewalker.control import scaled_inertias
+        >>> smc = SlidingMode(PinocchioDynamics(arm), SampledTrajectory(t, q))
+        >>> run = FixedBaseSimulator(scaled_inertias(arm, 1.1), smc).run(1.0)  # a plant 10% heavier
+        >>> bool(run.max_abs_error.max() < 5e-3)  # rad
+        True
     """
 
     def __init__(self, dynamics: DynamicsModel, reference: Reference, omega_n: float = 15.0,

@@ -306,6 +306,16 @@ class Gait:
         checks: :class:`GaitChecks` (None until :meth:`check` is run).
         urdf: the walker URDF the gait was planned for.
         body: the fingerprint of that walker's body.
+
+    Example:
+        >>> from kneewalker.planning import optimize_gait
+        >>> from kneewalker.walker import Biped
+        >>> gait = optimize_gait(Biped.default())
+        >>> q, v, T = gait.interpolate([0.0, 0.5 * gait.step_time])  # absolute rad, rad/s; joint torques, N m
+        >>> q.shape, T.shape
+        ((2, 4), (2, 4))
+        >>> bool(gait.checks.periodicity_error < 1e-9)  # the impact map takes the last state to the first
+        True
     """
 
     step_time: float

@@ -443,6 +443,14 @@ def optimize_gait(biped: Biped, options: GaitOptions | None = None, *, initial_g
         InvalidArgumentError: before any solve, for an unknown option, a bad value, or a step length beyond the
             walker's reach at touchdown (:func:`kneewalker.planning.reach.touchdown_reach`).
         GaitOptimizationError: IPOPT did not converge (status and iterations attached).
+
+    Example:
+        >>> from kneewalker.walker import Biped
+        >>> gait = optimize_gait(Biped.default(), step_length=0.5)
+        >>> gait.step_time, gait.step_length  # s, m
+        (0.88, 0.5)
+        >>> bool(gait.checks.replay_error < 1e-5)  # rad: the numeric walker replays the plan
+        True
     """
     return (planner or GaitPlanner(biped)).optimize(gait_options(options, **overrides), initial_guess, pool)
 

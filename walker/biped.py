@@ -157,6 +157,13 @@ class Biped:
     threads; use :meth:`copy` per thread or process. The hot-path methods
     (:meth:`stance_dynamics`, :meth:`step_kinematics`) take the caller's own
     :class:`BipedData` from :meth:`create_data`.
+
+    Example:
+        >>> biped = Biped.default()  # the shipped average adult, kneewalker/urdf/kneewalker.urdf
+        >>> round(biped.total_mass, 2), round(biped.body.leg_length, 3)  # kg, m
+        (75.0, 0.928)
+        >>> biped.dynamics_model().nv  # the four relative joint coordinates of single support
+        4
     """
 
     def __init__(self, loaded: LoadedWalker, package_dirs: tuple[str, ...] = ()):

@@ -181,6 +181,15 @@ class Simulator:
       always rolls, as the paper's model. ``kinetic_friction``: mu_k (<= mu, default mu), the coefficient a
       sliding foot feels.
 
+    Example:
+        >>> from kneewalker.control import ComputedTorque
+        >>> from kneewalker.planning import optimize_gait
+        >>> biped = Biped.default()
+        >>> gait = optimize_gait(biped)  # the paper's step: 0.88 s, 0.55 m
+        >>> result = Simulator(biped, ComputedTorque(biped.dynamics_model(), gait)).run(steps=4)
+        >>> result.steps_completed, result.failure, result.info["backend"]
+        (4, None, 'compiled')
+
     With ``friction``, the stance foot's horizontal slip s becomes a coordinate while it slides and only the
     contact height is held (:meth:`kneewalker.walker.Biped.sliding_dynamics`). A slide starts when the cone
     is left, at a control tick or located inside a period like a touchdown; it ends, located the same way,
