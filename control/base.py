@@ -45,15 +45,20 @@ class Reference(Protocol):
     derives the last two from the first three.
     """
 
-    def q(self, t: float) -> np.ndarray: ...
+    def q(self, t: float) -> np.ndarray:
+        """Desired position (nv,) at t s."""
 
-    def v(self, t: float) -> np.ndarray: ...
+    def v(self, t: float) -> np.ndarray:
+        """Desired rate (nv,) at t s."""
 
-    def a(self, t: float) -> np.ndarray: ...
+    def a(self, t: float) -> np.ndarray:
+        """Desired acceleration (nv,) at t s."""
 
-    def desired(self, t: float) -> np.ndarray: ...
+    def desired(self, t: float) -> np.ndarray:
+        """(3 nv,) = q, v, a at t s."""
 
-    def start_state(self) -> tuple[np.ndarray, np.ndarray]: ...
+    def start_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """(q, v) at t = 0."""
 
 
 class Trajectory(ABC):

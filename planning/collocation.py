@@ -147,18 +147,22 @@ class CollocationLayout:
 
     @property
     def knot_size(self) -> int:
+        """Variables per knot: q, v, a (nq each) and the torques (nu)."""
         return 3 * self.nq + self.nu
 
     @property
     def mid_size(self) -> int:
+        """Variables per segment midpoint (Hermite-Simpson: q and the torques; 0 otherwise)."""
         return self.nq + self.nu if self.method == "hermite-simpson" else 0
 
     @property
     def n_variables(self) -> int:
+        """Length of the decision vector."""
         return self.knot_size * (self.segments + 1) + self.mid_size * self.segments
 
     @property
     def n_nodes(self) -> int:
+        """Nodes of the grid: knots and, for Hermite-Simpson, the midpoints between them."""
         return 2 * self.segments + 1 if self.method == "hermite-simpson" else self.segments + 1
 
     @property

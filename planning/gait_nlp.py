@@ -322,10 +322,12 @@ class GaitNLP:
 
     @property
     def n_variables(self) -> int:
+        """Length of the NLP's decision vector."""
         return int(self.problem["x"].shape[0])
 
     @property
     def n_constraints(self) -> int:
+        """Rows of the NLP's constraint vector."""
         return int(self.problem["g"].shape[0])
 
     def describe(self) -> str:

@@ -55,14 +55,17 @@ class StageFunctions:
 
     @property
     def n_variables(self) -> int:
+        """Variables of one stage instance."""
         return int(self.value.size1_in(0))
 
     @property
     def n_parameters(self) -> int:
+        """Parameters of one stage instance."""
         return int(self.value.size1_in(1))
 
     @property
     def n_rows(self) -> int:
+        """Constraint rows of one stage instance."""
         return int(self.value.size1_out(1))
 
     @classmethod
@@ -108,6 +111,7 @@ class Stage:
 
     @property
     def count(self) -> int:
+        """Instances of the stage in the NLP (columns of ``variables``)."""
         return int(self.variables.shape[1])
 
 

@@ -59,11 +59,13 @@ class DomainNodes:
         return float(np.trapezoid(np.sum(self.torque**2, axis=1), self.t))
 
     def to_dict(self) -> dict[str, Any]:
+        """The nodes as JSON-ready lists."""
         return {"domain": self.domain, **{k: getattr(self, k).tolist() for k in ("t", "q", "v", "a", "torque",
                                                                                  "forces")}}
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> DomainNodes:
+        """Nodes from :meth:`to_dict`'s dictionary."""
         domain = domain_class(str(data["domain"]))
         arrays = {k: np.asarray(data[k], dtype=float) for k in ("t", "q", "v", "a", "torque", "forces")}
         n = arrays["t"].shape[0]

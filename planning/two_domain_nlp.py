@@ -140,6 +140,7 @@ class TwoDomainNLP:
 
     @property
     def parameters(self) -> np.ndarray:
+        """The NLP's parameter vector: step time (s) and double-support share of the step."""
         return np.array([self.options.gait.step_time, self.options.double_support])
 
     def node_times(self) -> tuple[np.ndarray, np.ndarray]:

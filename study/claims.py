@@ -80,6 +80,7 @@ class Claim:
 
     @property
     def agrees(self) -> bool:
+        """Whether the verdict is that ours agrees with the paper."""
         return self.verdict == AGREES
 
 

@@ -50,6 +50,7 @@ def public_modules(layer: str) -> list[str]:
 
 
 def write_api(generated: Path) -> None:
+    """The API reference's pages (``api/``): a page per layer and one per public module."""
     out = generated / "api"
     out.mkdir(parents=True, exist_ok=True)
     index = ["API reference", "=============", "",
@@ -74,6 +75,7 @@ def write_api(generated: Path) -> None:
 
 
 def write_limits(generated: Path) -> None:
+    """The argument bounds' table (``limits.md``)."""
     from kneewalker.study.limits import limits_table
 
     (generated / "limits.md").write_text(limits_table() + "\n")

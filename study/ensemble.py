@@ -193,6 +193,7 @@ class HeadlineFigures:
 
     @classmethod
     def names(cls) -> tuple[str, ...]:
+        """The figures' names, in field order."""
         return tuple(f.name for f in fields(cls))
 
     @classmethod
@@ -212,14 +213,17 @@ class ConfigurationResult:
     wall_time: float
 
     def verdict(self, key: str) -> str:
+        """The verdict of claim ``key`` in this configuration."""
         return next(c.verdict for c in self.claims if c.key == key)
 
     def to_dict(self) -> dict[str, Any]:
+        """The configuration's record as JSON-ready dictionaries."""
         return {"choices": asdict(self.choices), "label": self.choices.label, "figures": asdict(self.figures),
                 "claims": [asdict(c) for c in self.claims], "wall_time": self.wall_time}
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> ConfigurationResult:
+        """A configuration's record from :meth:`to_dict`'s dictionary."""
         return cls(StudyChoices(**data["choices"]),
                    HeadlineFigures(**{k: math.nan if v is None else v for k, v in data["figures"].items()}),
                    tuple(Claim(**c) for c in data["claims"]), data["wall_time"])
@@ -339,6 +343,7 @@ class EnsembleResult:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> EnsembleResult:
+        """An ensemble's record from :meth:`to_dict`'s dictionary."""
         return cls(tuple(ConfigurationResult.from_dict(c) for c in data["configurations"]), data["wall_time"],
                    data["steps"], data["long_steps"], int(data.get("gait_optima", 1)),
                    float(data.get("gait_spread", 0.0)), int(data.get("gait_costs", 1)))

@@ -130,6 +130,7 @@ class FutureWorkSection:
     settings: dict[str, Any]
 
     def to_dict(self) -> dict[str, Any]:
+        """The section as JSON-ready dictionaries."""
         return asdict(self)
 
 

@@ -122,10 +122,12 @@ class HumanTiming:
         return next(r for r in self.rows if r.double_support == 0.0 and "human" in r.label)
 
     def to_dict(self) -> dict[str, Any]:
+        """The section as JSON-ready dictionaries."""
         return asdict(self)
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> HumanTiming:
+        """A section from :meth:`to_dict`'s dictionary."""
         return cls(data["speed_class"], float(data["class_double_support"]), float(data["weight"]),
                    float(data["friction"]), tuple(TimingRow(**r) for r in data["rows"]),
                    tuple(TrackingRow(**r) for r in data.get("tracking", [])))

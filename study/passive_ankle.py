@@ -137,6 +137,7 @@ class BasinStart:
     converged: bool
 
     def to_dict(self) -> dict:
+        """The start as a JSON-ready dictionary."""
         return asdict(self)
 
 
@@ -153,6 +154,7 @@ class HZDSection:
     basin_steps: int
 
     def to_dict(self) -> dict:
+        """The section as JSON-ready dictionaries."""
         return {"gait": self.gait, "omega_n": self.omega_n, "runs": [r.to_dict() for r in self.runs],
                 "orbit": self.orbit.to_dict(), "floquet": self.floquet.to_dict(),
                 "basin": [b.to_dict() for b in self.basin], "basin_steps": self.basin_steps}

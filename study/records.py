@@ -205,6 +205,7 @@ class ThresholdRecord:
     fraction_of_peak: float
 
     def to_dict(self) -> dict[str, Any]:
+        """The record as JSON-ready dictionaries."""
         return asdict(self)
 
 
@@ -217,6 +218,7 @@ class ClockThresholds:
     thresholds: dict[str, dict[str, ThresholdRecord]]
 
     def to_dict(self) -> dict[str, Any]:
+        """The record as JSON-ready dictionaries."""
         return {"clock": self.clock, "peak": dict(self.peak), "thresholds": _plain(self.thresholds)}
 
 
@@ -230,6 +232,7 @@ class SweepCell:
     max_error: float
 
     def to_dict(self) -> dict[str, Any]:
+        """The record as JSON-ready dictionaries."""
         return asdict(self)
 
 
@@ -241,6 +244,7 @@ class SweepRow:
     cells: dict[str, SweepCell]
 
     def to_dict(self) -> dict[str, Any]:
+        """The record as JSON-ready dictionaries."""
         return {"fraction": self.fraction, **_plain(self.cells)}
 
 
@@ -258,6 +262,7 @@ class AnkleSection:
     other_clock: ClockThresholds
 
     def to_dict(self) -> dict[str, Any]:
+        """The record as JSON-ready dictionaries."""
         return {"peak": dict(self.peak), "limited_fraction": self.limited_fraction,
                 "limited_limit": dict(self.limited_limit), "no_step_fraction": self.no_step_fraction,
                 "no_step_limit": dict(self.no_step_limit), "sweep": _plain(self.sweep),
@@ -275,6 +280,7 @@ class FloquetRecord:
     fixed_point: tuple[float, ...]
 
     def to_dict(self) -> dict[str, Any]:
+        """The record as JSON-ready dictionaries."""
         return {**asdict(self), "multipliers_abs": list(self.multipliers_abs), "fixed_point": list(self.fixed_point)}
 
 
@@ -292,4 +298,5 @@ class HZDRun:
     max_ankle_torque: float
 
     def to_dict(self) -> dict[str, Any]:
+        """The record as JSON-ready dictionaries."""
         return asdict(self)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import doctest
 import importlib
+import inspect
 import pkgutil
 
 #: The installed layers (each a package with a real folder, also in an editable install).
@@ -35,3 +36,30 @@ def test_every_docstring_example_runs_and_prints_what_it_shows():
             runner.run(test, out=report.append)
     assert runner.failures == 0, "".join(report)
     assert examples >= 10, examples  # the examples are found (and not all skipped)
+
+
+def public_callables(module) -> list[tuple[str, object]]:
+    """(qualified name, object) of the module's public functions and classes and of those classes' public methods
+    and properties, all defined in the module (an alias or a closure bound to another name is not listed)."""
+    out = []
+    for name, obj in vars(module).items():
+        if name.startswith("_") or getattr(obj, "__module__", None) != module.__name__:
+            continue
+        if inspect.isfunction(obj) and obj.__name__ == name:
+            out.append((f"{module.__name__}.{name}", obj))
+        elif inspect.isclass(obj) and obj.__name__ == name:
+            out.append((f"{module.__name__}.{name}", obj))
+            for member_name, member in vars(obj).items():
+                if member_name.startswith("_"):
+                    continue
+                if isinstance(member, property) or inspect.isfunction(getattr(member, "__func__", member)):
+                    out.append((f"{module.__name__}.{name}.{member_name}", getattr(obj, member_name)
+                                if not isinstance(member, property) else member))
+    return out
+
+
+def test_every_public_class_function_and_method_has_a_docstring():
+    objects = [item for name in MODULES for item in public_callables(importlib.import_module(name))]
+    assert len(objects) > 500  # the walk sees the package
+    missing = [name for name, obj in objects if not inspect.getdoc(obj)]
+    assert not missing, f"{len(missing)} without a docstring: {', '.join(missing)}"

@@ -31,6 +31,7 @@ def _end_with_parent(parent: int) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run a Meshcat server on 127.0.0.1 (``--port``), until the ``--parent`` process ends."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--port", type=int, default=None, help="web port (default: first free from 7000)")
     parser.add_argument("--parent", type=int, default=None, help="end when this process ends (its pid)")

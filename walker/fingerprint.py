@@ -61,6 +61,7 @@ class LRUCache(Generic[K, V]):
         return key in self._items
 
     def clear(self) -> None:
+        """Forget every cached item."""
         self._items.clear()
 
 

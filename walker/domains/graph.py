@@ -27,6 +27,7 @@ class Edge:
 
     @property
     def target(self) -> str:
+        """The domain the guard's reset map leads into (or "failure")."""
         return self.guard.target
 
 
