@@ -90,7 +90,7 @@ from kneewalker.study.scenarios import (
 )
 from kneewalker.walker import validate
 from kneewalker.walker.biped import Biped
-from kneewalker.walker.defaults import DEFAULT_CONTROL_RATE
+from kneewalker.walker.defaults import DEFAULT_CONTROL_RATE, shown_path
 from kneewalker.walker.errors import InvalidArgumentError
 from kneewalker.walker.files import write_text_atomic
 from kneewalker.walker.result import IMPACT_WINDOW, SimResult
@@ -183,7 +183,7 @@ def render_report(results: dict[str, Any]) -> str:
     low, high = (mass_condition(x) for x in s["mass_scales"])
     lines = [f"# kneewalker reproduce: {results['walker']['name']}", ""]
     g = results["gait"]
-    lines += [f"Walker `{results['walker']['urdf']}`: {results['walker']['total_mass']:.2f} kg, "
+    lines += [f"Walker `{shown_path(results['walker']['urdf'])}`: {results['walker']['total_mass']:.2f} kg, "
               f"leg {results['walker']['leg_length']:.3f} m, foot radius {results['walker']['foot_radius']:.3f} m.",
               "",
               f"Gait (cost {g['cost']}, {g['method']}, {g['segments']} segments, {g['fit']} polynomial fit): "

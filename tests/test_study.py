@@ -62,6 +62,8 @@ def test_reproduce_writes_report_results_and_figures(small_study):
         assert (out / name).stat().st_size > 0, name
     on_disk = json.loads((out / "results.json").read_text())
     assert on_disk["claims"] and len(on_disk["scenarios"]) >= 3 * 3 * 2
+    # the report names the shipped walker by its package path, the same on every install
+    assert "Walker `kneewalker/urdf/kneewalker.urdf`:" in (out / "report.md").read_text()
     assert set(on_disk["floquet"]) == {"ctm", "smc", "qp"}
     # The passive-ankle section: HZD walks every run with its ankle torque exactly 0, on a stable orbit, and
     # of the basin's two starts the slow one falls and the fast one walks back toward the periodic walk.
