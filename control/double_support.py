@@ -13,7 +13,10 @@ f the trailing foot's reaction):
    ``B T = M a* + h - J' f_plan``, 4 equations for 5 torques, of whose solutions the one closest to the plan's
    torques is taken: ``T = T_plan + B^+ (M a* + h - J' f_plan - B T_plan)``. The weight is shared between the
    feet as planned, so that the trailing foot unloads toward its planned lift-off, and the push-off is the
-   plan's but for what the feedback asks.
+   plan's but for what the feedback asks. Where those torques would leave the stance foot less than
+   :data:`STANCE_LOAD_FLOOR` of the feet's normal load (the feedback pulling the landing foot up, as a sliding
+   mode's switching term can right after the strike), the trailing reaction nearest ``f_plan`` that leaves it
+   that share is taken instead (one linear condition on f, in closed form): the weight passes forward sooner.
 
 On the plan's state and acceleration the law's torques are the plan's; the feedback moves only the part the
 constraint lets it move.
@@ -26,6 +29,10 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from kneewalker.walker.errors import InvalidArgumentError
+
+#: The least share of the feet's normal load the stance foot keeps under the constrained form (the planner keeps
+#: 10% of the weight on it, ``kneewalker.planning.two_domain_nlp.TwoDomainOptions.stance_load``).
+STANCE_LOAD_FLOOR = 0.1
 
 
 @runtime_checkable
@@ -81,10 +88,22 @@ def constrained_acceleration(terms: DoubleSupportTerms, a_r: np.ndarray) -> np.n
 def projected_torques(terms: DoubleSupportTerms, a: np.ndarray, T_plan: np.ndarray, f_plan: np.ndarray
                       ) -> np.ndarray:
     """Step 2: the torques (N m) closest to ``T_plan`` that give the acceleration ``a`` (rad/s^2) with the trailing
-    foot's reaction ``f_plan`` (N)."""
-    B = terms.actuation
-    residual = terms.mass @ a + terms.bias - terms.jacobian.T @ f_plan - B @ T_plan
-    return T_plan + np.linalg.pinv(B) @ residual
+    foot's reaction ``f_plan`` (N), or with the reaction nearest it that leaves the stance foot
+    :data:`STANCE_LOAD_FLOOR` of the feet's normal load."""
+    B_pinv = np.linalg.pinv(terms.actuation)
+    T_free = T_plan + B_pinv @ (terms.mass @ a + terms.bias - terms.actuation @ T_plan)  # T = T_free + dT_df f
+    dT_df = -B_pinv @ terms.jacobian.T
+    S = terms.stance_force_matrix  # columns: a (4), T (5), f (2)
+    na, nT = a.size, T_plan.size
+    F_0 = S[:, :na] @ a + S[:, na:na + nT] @ T_free + terms.stance_force_offset  # stance reaction at f = 0
+    dF_df = S[:, na:na + nT] @ dT_df + S[:, na + nT:]
+    stance_normal = F_0[1] + dF_df[1] @ f_plan
+    floor = STANCE_LOAD_FLOOR * (stance_normal + f_plan[1])
+    f = f_plan
+    if stance_normal < floor:  # the nearest reaction on the floor: one linear constraint, in closed form
+        g = dF_df[1] - STANCE_LOAD_FLOOR * (dF_df[1] + np.array([0.0, 1.0]))
+        f = f_plan + (floor - stance_normal) * g / (g @ g)
+    return T_free + dT_df @ f
 
 
 def constrained_torques(terms: DoubleSupportTerms, tau: np.ndarray, T_plan: np.ndarray, f_plan: np.ndarray

@@ -232,6 +232,37 @@ def test_the_qp_keeps_both_feet_inside_a_tight_cone(biped, two_domain):
             assert normal >= -1e-6 and abs(tangential) <= mu * normal + 1e-6
 
 
+def test_the_constrained_form_keeps_the_stance_foot_loaded(biped, two_domain):
+    """Asked for a trailing reaction that would pull the landing foot off the ground, the constrained form gives the
+    same acceleration with the reaction nearest the one asked that leaves the stance foot its floor share of the
+    feet's load; where the floor holds already, it gives the torques for the reaction asked. Checked by Pinocchio's
+    KKT of the walker at the torques returned."""
+    from kneewalker.control.double_support import STANCE_LOAD_FLOOR, constrained_acceleration, projected_torques
+    from kneewalker.walker import coordinates
+
+    dynamics, data, ds = biped.dynamics_model("absolute"), biped.create_data(), two_domain.double_support
+    bound = 0
+    for t, q, v in zip(ds.t[1:-2], ds.q[1:-2], ds.v[1:-2], strict=True):
+        terms = dynamics.double_support_terms(*coordinates.to_absolute(q, v))
+        T_plan, f_plan = two_domain.double_support_torque(t), two_domain.double_support_force(t)
+        a_r = np.linalg.solve(terms.mass, terms.actuation @ T_plan + terms.jacobian.T @ f_plan - terms.bias)
+        a = constrained_acceleration(terms, a_r)
+        for extra, binds in ((0.0, False), (2000.0, True)):  # N more on the trailing foot than it can carry
+            f_asked = f_plan + np.array([0.0, extra])
+            T = projected_torques(terms, a, T_plan, f_asked)
+            kkt = biped.double_support_dynamics(data, *biped.to_floating(q, v), T)
+            (stance_t, stance_n), trailing = kkt.contact_force.reshape(2, 2)
+            share = stance_n / (stance_n + trailing[1])
+            if binds:
+                bound += 1
+                assert share == pytest.approx(STANCE_LOAD_FLOOR, abs=1e-9)
+                assert trailing[1] < f_asked[1]  # the weight passed forward, the acceleration kept
+            else:
+                assert share >= STANCE_LOAD_FLOOR - 1e-9 and np.allclose(trailing, f_asked, atol=1e-6)
+            assert np.allclose(coordinates.to_absolute(q, kkt.acceleration[-4:])[1], a, atol=1e-6)
+    assert bound == len(ds.t[1:-2])
+
+
 @pytest.fixture(scope="module")
 def ctm_walk(biped, two_domain):
     from kneewalker.control import ComputedTorque
