@@ -36,6 +36,8 @@ from kneewalker.walker.errors import InvalidArgumentError, WalkerError
 from kneewalker.walker.settings import BACKENDS, CLOCKS, WalkSettings
 
 EXIT_USAGE = 2
+#: ``add(name, func, help)``: a sub-command's parser, made by :func:`build_parser`.
+AddCommand = Callable[[str, Callable[[argparse.Namespace], int], str], argparse.ArgumentParser]
 #: ``kneewalker gait``'s multi-start: starts of the default plan.
 CLI_STARTS = 4
 #: A check failed: ``kneewalker audit`` read the file and ran every check; ``kneewalker gait`` wrote the gait and
@@ -822,34 +824,14 @@ def _controllers_help() -> str:
                      for e in map(controller_entry, controller_names()))
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of every sub-command."""
-    parser = _Parser(
-        prog="kneewalker",
-        description="Planar biped with knees and rolling feet: model, gait optimization, "
-                    "CTM/SMC/QP tracking control, the paper's study and a browser viewer.",
-        epilog="examples:\n"
-               "  kneewalker reproduce -o out          the paper's whole study (its time: the benchmarks)\n"
-               "  kneewalker reproduce --ensemble      ... and every claim over the admissible numerical choices\n"
-               "  kneewalker gait -o gait.json         plan the default gait\n"
-               "  kneewalker simulate --controller smc --mass-scale 1.1 --plot smc.png\n"
-               "  kneewalker view --html walk.html     a walk you can open in any browser\n"
-               "Units are SI; angles in rad unless a column says deg. Errors: one line, exit code 2.",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    sub.required = True
-
-    def add(name: str, func: Callable[[argparse.Namespace], int], help_: str) -> argparse.ArgumentParser:
-        # argparse %-formats help strings (not descriptions): a literal % must be doubled there only.
-        p = sub.add_parser(name, help=help_.replace("%", "%%"), description=help_)
-        p.set_defaults(func=func)
-        return p
-
+def _add_info_command(add: AddCommand) -> None:
+    """The ``info`` command's parser, on ``add`` (:func:`build_parser`'s sub-command maker)."""
     info = add("info", cmd_info, "print the walker's masses, lengths, COMs, inertias and foot radius")
     add_urdf(info)
 
+
+def _add_gait_command(add: AddCommand) -> None:
+    """The ``gait`` command's parser, on ``add`` (:func:`build_parser`'s sub-command maker)."""
     gait = add("gait", cmd_gait, "optimize a periodic gait (Hermite-Simpson collocation + IPOPT) and save it; exit "
                                  "0 when its checks pass, 1 when it is written with warnings (a check failed: "
                                  "torques far above the body's range, the fit's impact mismatch, the knee range, "
@@ -928,6 +910,9 @@ def build_parser() -> argparse.ArgumentParser:
                       help=f"output gait JSON (default ./{DEFAULT_GAIT_PATH})")
     gait.add_argument("--plot", type=Path, metavar="PNG", help="also draw the gait as a stick-figure tile")
 
+
+def _add_simulate_command(add: AddCommand) -> None:
+    """The ``simulate`` command's parser, on ``add`` (:func:`build_parser`'s sub-command maker)."""
     sim = add("simulate", cmd_simulate, "track a gait with a controller (CTM, SMC, torque QP, or HZD on a "
                                         "passive-ankle gait) through steps with impacts, torque limits and model "
                                         "mismatch")
@@ -950,6 +935,9 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("-o", "--output", type=Path, metavar="RESULT", help="save the run as JSON")
     sim.add_argument("--plot", type=Path, metavar="PNG", help="plot errors and torques per joint")
 
+
+def _add_reproduce_command(add: AddCommand) -> None:
+    """The ``reproduce`` command's parser, on ``add`` (:func:`build_parser`'s sub-command maker)."""
     rep = add("reproduce", cmd_reproduce,
               "rerun the paper's study (no limit, ankle limits, 90% / 110% plants, 20-step runs, thresholds, "
               "Floquet multipliers) and write report.md, results.json and figures")
@@ -983,6 +971,9 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--scheduler", metavar="ADDRESS",
                      help="with --ensemble, run its configurations on a Dask cluster, e.g. tcp://127.0.0.1:8786")
 
+
+def _add_sweep_command(add: AddCommand) -> None:
+    """The ``sweep`` command's parser, on ``add`` (:func:`build_parser`'s sub-command maker)."""
     sw = add("sweep", cmd_sweep, "robustness map: steps walked over controllers x ankle limits x plant mass "
                                  "scales, on local processes or a Dask cluster; resumes an interrupted sweep")
     add_urdf(sw)
@@ -1007,6 +998,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="discard the cells an earlier run left in the output folder (needed when its gait, walker, "
                          "controllers or backend differ: a sweep never mixes cells of two setups)")
 
+
+def _add_docs_command(add: AddCommand) -> None:
+    """The ``docs`` command's parser, on ``add`` (:func:`build_parser`'s sub-command maker)."""
     docs = add("docs", cmd_docs, "build the documentation site (HTML) from the installed package: the pages in "
                                  "the repository's docs/, the study run now, the API from the docstrings, the "
                                  "tutorials executed; any warning fails the build (needs the docs extra)")
@@ -1015,6 +1009,9 @@ def build_parser() -> argparse.ArgumentParser:
     docs.add_argument("--results", type=Path, metavar="RESULTS_JSON",
                       help="render this `kneewalker reproduce` results.json instead of running the study")
 
+
+def _add_reduce_command(add: AddCommand) -> None:
+    """The ``reduce`` command's parser, on ``add`` (:func:`build_parser`'s sub-command maker)."""
     reduce = add("reduce", cmd_reduce, "reduce a 3-D humanoid's or human's URDF to the planar walker: the thigh, "
                                        "the shank with its foot and the HAT (mass, COM, pitch inertia), the leg "
                                        "lengths, the foot radius and the hip, knee and ankle effort limits; --walk "
@@ -1030,6 +1027,9 @@ def build_parser() -> argparse.ArgumentParser:
     reduce.add_argument("--walk", action="store_true",
                         help="plan the reduced body's gait (the defaults scaled to its legs) and walk it")
 
+
+def _add_audit_command(add: AddCommand) -> None:
+    """The ``audit`` command's parser, on ``add`` (:func:`build_parser`'s sub-command maker)."""
     audit = add("audit", cmd_audit, "check a result or gait file: a walk's control periods replayed by the other "
                                     "simulator path, its energy balance per step, contact forces, impact maps and "
                                     "slides; a gait's replay, periodicity and fit. Prints a table of the checks "
@@ -1044,6 +1044,9 @@ def build_parser() -> argparse.ArgumentParser:
     audit.add_argument("--friction", type=FRICTION, metavar="MU",
                        help="a gait must fit this floor's cone (default 1)")
 
+
+def _add_view_command(add: AddCommand) -> None:
+    """The ``view`` command's parser, on ``add`` (:func:`build_parser`'s sub-command maker)."""
     view = add("view", cmd_view, "watch a simulated walk or the planned gait in the browser (Meshcat on "
                                  "127.0.0.1), or write it as a standalone HTML animation")
     add_urdf(view)
@@ -1058,6 +1061,42 @@ def build_parser() -> argparse.ArgumentParser:
     view.add_argument("--controller", choices=controller_names(),
                       help="walk the gait with this controller and show the walk (default: replay the plan)")
     add_floor(view)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of every sub-command."""
+    parser = _Parser(
+        prog="kneewalker",
+        description="Planar biped with knees and rolling feet: model, gait optimization, "
+                    "CTM/SMC/QP tracking control, the paper's study and a browser viewer.",
+        epilog="examples:\n"
+               "  kneewalker reproduce -o out          the paper's whole study (its time: the benchmarks)\n"
+               "  kneewalker reproduce --ensemble      ... and every claim over the admissible numerical choices\n"
+               "  kneewalker gait -o gait.json         plan the default gait\n"
+               "  kneewalker simulate --controller smc --mass-scale 1.1 --plot smc.png\n"
+               "  kneewalker view --html walk.html     a walk you can open in any browser\n"
+               "Units are SI; angles in rad unless a column says deg. Errors: one line, exit code 2.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+
+    def add(name: str, func: Callable[[argparse.Namespace], int], help_: str) -> argparse.ArgumentParser:
+        # argparse %-formats help strings (not descriptions): a literal % must be doubled there only.
+        p = sub.add_parser(name, help=help_.replace("%", "%%"), description=help_)
+        p.set_defaults(func=func)
+        return p
+
+    _add_info_command(add)
+    _add_gait_command(add)
+    _add_simulate_command(add)
+    _add_reproduce_command(add)
+    _add_sweep_command(add)
+    _add_docs_command(add)
+    _add_reduce_command(add)
+    _add_audit_command(add)
+    _add_view_command(add)
     return parser
 
 
