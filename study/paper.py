@@ -177,12 +177,15 @@ def _fmt_list(values: list[float], digits: int) -> str:
 
 def render_report(results: dict[str, Any]) -> str:
     """report.md from results.json's content (its ``claims`` included)."""
-    s = results["settings"]
-    n, long_n = s["steps"], s["long_steps"]
-    study = StudyResults(results)
-    low, high = (mass_condition(x) for x in s["mass_scales"])
-    lines = [f"# kneewalker reproduce: {results['walker']['name']}", ""]
-    g = results["gait"]
+    lines = [*_header_lines(results), *_tracking_lines(results), *_ankle_lines(results), *_stability_lines(results),
+             *_beyond_lines(results), *_claims_lines(results), f"Wall time {results['wall_time']:.1f} s.", ""]
+    return "\n".join(lines)
+
+
+def _header_lines(results: dict[str, Any]) -> list[str]:
+    """The report's title, walker, gait, human profile, clock and units."""
+    s, g = results["settings"], results["gait"]
+    lines: list[str] = [f"# kneewalker reproduce: {results['walker']['name']}", ""]
     lines += [f"Walker `{shown_path(results['walker']['urdf'])}`: {results['walker']['total_mass']:.2f} kg, "
               f"leg {results['walker']['leg_length']:.3f} m, foot radius {results['walker']['foot_radius']:.3f} m.",
               "",
@@ -208,6 +211,16 @@ def render_report(results: dict[str, Any]) -> str:
               f"path: {s.get('backend', 'auto')}.", ""]
     lines += ["Per-joint lists are ankle / stance knee / hip / swing knee. Errors in rad, torques in N m, "
               "chatter in N m/s (torque total variation per second).", ""]
+    return lines
+
+
+def _tracking_lines(results: dict[str, Any]) -> list[str]:
+    """One table per condition of the paper: each controller's runs of both lengths."""
+    s = results["settings"]
+    n, long_n = s["steps"], s["long_steps"]
+    study = StudyResults(results)
+    low, high = (mass_condition(x) for x in s["mass_scales"])
+    lines: list[str] = []
     header = ("| scenario | controller | steps | failure | max error | RMS error | max torque | chatter |\n"
               "|---|---|---|---|---|---|---|---|")
     groups = [
@@ -227,7 +240,15 @@ def render_report(results: dict[str, Any]) -> str:
                              f"{_fmt_list(r.max_abs_error, 4)} | {_fmt_list(r.rms_error, 4)} | "
                              f"{_fmt_list(r.max_abs_torque, 1)} | {_fmt_list(r.chatter, 0)} |")
         lines.append("")
+    return lines
+
+
+def _ankle_lines(results: dict[str, Any]) -> list[str]:
+    """The ankle torque sweep and the thresholds on both clocks."""
+    s = results["settings"]
+    n = s["steps"]
     a = results["ankle"]
+    lines: list[str] = []
     hzd_zero = results["scenarios"].get(f"{HZD}/{ZERO_ANKLE.name}/{n}")
     hzd_cell = "" if hzd_zero is None else f"{hzd_zero['steps_completed']} at 0.00" + (
         f" ({hzd_zero['failure']})" if hzd_zero["failure"] else "")
@@ -259,7 +280,12 @@ def render_report(results: dict[str, Any]) -> str:
                          f"{t['one_step']['fails_at']:.2f} | {t['all_steps']['walks_at']:.2f} / "
                          f"{t['all_steps']['fails_at']:.2f} | {t['one_step']['fraction_of_peak']:.2f} | "
                          f"{t['all_steps']['fraction_of_peak']:.2f} |")
-    lines += ["", "## Limit-cycle stability", "",
+    return lines
+
+
+def _stability_lines(results: dict[str, Any]) -> list[str]:
+    """The Floquet multipliers of each controller's step-to-step map."""
+    lines: list[str] = ["", "## Limit-cycle stability", "",
               "Floquet multipliers of the closed-loop step-to-step map (central differences at the periodic walk):",
               "", "| controller | largest modulus | fixed-point residual | stable |", "|---|---|---|---|"]
     for c in CONTROLLERS:
@@ -270,7 +296,12 @@ def render_report(results: dict[str, Any]) -> str:
         f = results["hzd"]["floquet"]
         lines.append(f"| HZD (passive ankle, own gait) | {f['max_modulus']:.3e} | {f['fixed_point_residual']:.1e} | "
                      f"{'yes' if f['max_modulus'] < 1 else 'no'} |")
-    lines += ["", *render_section(results)]
+    return lines
+
+
+def _beyond_lines(results: dict[str, Any]) -> list[str]:
+    """The sections beyond the paper: the passive ankle, feet that slip, human-like timing."""
+    lines: list[str] = ["", *render_section(results)]
     if results.get("future_work"):
         from kneewalker.study.future_work import report_lines
 
@@ -291,7 +322,13 @@ def render_report(results: dict[str, Any]) -> str:
                   "Not run: `kneewalker reproduce --human-timing` plans a step with the class's double support and "
                   "push-off, compares it with the one-domain gaits against the class, walks it with CTM, SMC and the "
                   "QP on the 90%, 100% and 110% plants, and adds two claim rows."]
+    return lines
+
+
+def _claims_lines(results: dict[str, Any]) -> list[str]:
+    """The paper's claims beside ours, the peak split and the ensemble (or how to run it)."""
     claims = results["claims"]
+    lines: list[str] = []
     plural = {"agrees": "agree", "differs": "differ"}
     counts = ", ".join(f"{sum(c['verdict'] == v for c in claims)} {plural.get(v, v)}" for v in VERDICTS)
     lines += ["", "## The paper's claims beside ours", "",
@@ -315,8 +352,7 @@ def render_report(results: dict[str, Any]) -> str:
                   "Not run: `kneewalker reproduce --ensemble` reruns the headline figures and every claim over "
                   "the fit, the first mesh, the tolerance, the control rate and clock, the reading of the ankle "
                   "limits and SMC's boundary layer, and marks each claim robust or fragile.", ""]
-    lines += [f"Wall time {results['wall_time']:.1f} s.", ""]
-    return "\n".join(lines)
+    return lines
 
 
 def _peak_split_section(results: dict[str, Any]) -> list[str]:
