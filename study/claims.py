@@ -134,24 +134,29 @@ def evaluate_claims(results: dict[str, Any], ankle_limited: Condition, ankle_no_
             (fractions of each controller's own unlimited peak ankle torque).
     """
     study = StudyResults(results)
-    n, long_n = study.steps, study.long_steps
-    get = study.outcome
+    free = {c: study.outcome(c, UNLIMITED) for c in ("ctm", "smc")}
+    ankle = _ankle_claims(study, results["ankle"], free, ankle_limited, ankle_no_step)
+    return [*_unlimited_claims(study, free), *ankle, *_mass_claims(study, results, free), passive_ankle_claim(results)]
+
+
+def _unlimited_claims(study: StudyResults, free: dict[str, Outcome]) -> list[Claim]:
+    """The claims on the walks without a torque limit (``free``: CTM's and SMC's)."""
+    n = study.steps
     both = ("ctm", "smc")
     claims = []
 
-    free = {c: get(c, UNLIMITED) for c in both}
     walked = all(free[c].steps_completed >= n for c in both)
     claims.append(Claim("no torque limit", f"both controllers walk {PAPER['unlimited_steps']} steps",
                         f"CTM {free['ctm'].steps_completed}, SMC {free['smc'].steps_completed} of {n} steps",
-                        _judge(walked), f"agrees if CTM and SMC both complete all {n} steps", key=CLAIM_KEYS[0]))
+                        _judge(walked), f"agrees if CTM and SMC both complete all {n} steps", key="unlimited.walk"))
     peak = max(max(free[c].max_abs_torque) for c in both)
     lo, hi = (PAPER["peak_torque"] * b for b in PEAK_BAND)
     claims.append(Claim("no torque limit", f"peak torque just above {PAPER['peak_torque']:.0f} N m",
                         f"peak {peak:.1f} N m", _judge(lo <= peak <= hi),
                         f"agrees if the largest torque of CTM and SMC is within {lo:.0f} to {hi:.0f} N m",
-                        {"peak": peak}, CLAIM_KEYS[1]))
+                        {"peak": peak}, "unlimited.peak"))
     ratio = free["smc"].max_error / free["ctm"].max_error
-    claims.append(_magnitude_claim(CLAIM_KEYS[2], "no torque limit",
+    claims.append(_magnitude_claim("unlimited.smc_over_ctm", "no torque limit",
                                    f"SMC error about {PAPER['smc_over_ctm_error']:.0f}x CTM's", "SMC/CTM max error",
                                    ratio, PAPER["smc_over_ctm_error"], f"{ratio:.2f}x", walked, "either run fell"))
     rise = []
@@ -162,13 +167,22 @@ def evaluate_claims(results: dict[str, Any], ankle_limited: Condition, ankle_no_
            "either walk has fewer than 2 steps"
     if min(free[c].steps_completed for c in both) < 2:
         claims.append(Claim("no torque limit", "errors rise after each impact and decay within the step",
-                            "fewer than 2 steps walked", NOT_TESTED, rule, key=CLAIM_KEYS[3]))
+                            "fewer than 2 steps walked", NOT_TESTED, rule, key="unlimited.rise_decay"))
     else:
         claims.append(Claim("no torque limit", "errors rise after each impact and decay within the step",
                             f"rise then decay in every step after the first: CTM {'yes' if rise[0] else 'no'}, "
-                            f"SMC {'yes' if rise[1] else 'no'}", _judge(all(rise)), rule, key=CLAIM_KEYS[3]))
+                            f"SMC {'yes' if rise[1] else 'no'}", _judge(all(rise)), rule, key="unlimited.rise_decay"))
 
-    lim = results["ankle"]
+    return claims
+
+
+def _ankle_claims(study: StudyResults, lim: dict[str, Any], free: dict[str, Outcome], ankle_limited: Condition,
+                  ankle_no_step: Condition) -> list[Claim]:
+    """The claims on the paper's ankle limits "99" and "95 or below" (``lim``: results.json's ankle section)."""
+    long_n = study.long_steps
+    get = study.outcome
+    both = ("ctm", "smc")
+    claims = []
     experiment = _limit_experiment(lim, "limited")
     long_free = {c: get(c, UNLIMITED, long_n) for c in both}
     long_lim = {c: get(c, ankle_limited, long_n) for c in both}
@@ -183,18 +197,18 @@ def evaluate_claims(results: dict[str, Any], ankle_limited: Condition, ankle_no_
                f"SMC {long_lim['smc'].steps_completed} ({long_lim['smc'].failure or 'no failure'})")
     if not effective:
         claims.append(Claim(experiment, "error grows step by step until a constraint is violated",
-                            f"{summary}; {why_not}", NOT_TESTED, rule, key=CLAIM_KEYS[4]))
+                            f"{summary}; {why_not}", NOT_TESTED, rule, key="limited.error_grows"))
     else:
         grows = [long_lim[c].steps_completed < long_n and len(long_lim[c].per_step_max_error) >= 2
                  and long_lim[c].per_step_max_error[-1] > long_lim[c].per_step_max_error[0] for c in both]
         claims.append(Claim(experiment, "error grows step by step until a constraint is violated", summary,
-                            _judge(all(grows)), rule, key=CLAIM_KEYS[4]))
+                            _judge(all(grows)), rule, key="limited.error_grows"))
     short_lim = {c: get(c, ankle_limited) for c in both}
     short_effective = all(_limit_changed_tracking(short_lim[c], free[c]) for c in both)
     ratio_l = short_lim["smc"].max_error / short_lim["ctm"].max_error
-    claims.append(_magnitude_claim(CLAIM_KEYS[5], experiment, "SMC error about 50% above CTM's", "SMC/CTM max error",
-                                   ratio_l, PAPER["limited_smc_over_ctm_error"], f"{ratio_l:.2f}x", short_effective,
-                                   "the limit did not change the tracking"))
+    claims.append(_magnitude_claim("limited.smc_over_ctm", experiment, "SMC error about 50% above CTM's",
+                                   "SMC/CTM max error", ratio_l, PAPER["limited_smc_over_ctm_error"],
+                                   f"{ratio_l:.2f}x", short_effective, "the limit did not change the tracking"))
 
     no_step = {c: get(c, ankle_no_step) for c in both}
     thresholds = lim["thresholds"]
@@ -205,17 +219,26 @@ def evaluate_claims(results: dict[str, Any], ankle_limited: Condition, ankle_no_
     bound = all(no_step[c].saturated_samples > 0 for c in both)
     claims.append(Claim(f"{_limit_experiment(lim, 'no_step')} or below", "neither controller completes one step",
                         text, _judge(max(o.steps_completed for o in no_step.values()) == 0) if bound else NOT_TESTED,
-                        rule, key=CLAIM_KEYS[6]))
+                        rule, key="no_step.no_step"))
 
+    return claims
+
+
+def _mass_claims(study: StudyResults, results: dict[str, Any], free: dict[str, Outcome]) -> list[Claim]:
+    """The claims on the plants lighter and heavier than the controllers' model."""
+    n = study.steps
+    get = study.outcome
+    both = ("ctm", "smc")
+    claims = []
     low, high = (mass_condition(s) for s in results["settings"]["mass_scales"])
     at_low = {c: get(c, low) for c in both}
     low_pct = 100 * low.mass_scale
     claims.append(Claim(f"plant at {low_pct:.0f}%", f"both walk {PAPER['unlimited_steps']} steps",
                         f"CTM {at_low['ctm'].steps_completed}, SMC {at_low['smc'].steps_completed} of {n}",
                         _judge(min(o.steps_completed for o in at_low.values()) >= n),
-                        f"agrees if CTM and SMC both complete all {n} steps", key=CLAIM_KEYS[7]))
-    for c, key, claim_key in (("ctm", "mass_090_ctm_error_change", CLAIM_KEYS[8]),
-                               ("smc", "mass_090_smc_error_change", CLAIM_KEYS[9])):
+                        f"agrees if CTM and SMC both complete all {n} steps", key="mass_low.walk"))
+    for c, key, claim_key in (("ctm", "mass_090_ctm_error_change", "mass_low.ctm_change"),
+                               ("smc", "mass_090_smc_error_change", "mass_low.smc_change")):
         change = at_low[c].max_error / free[c].max_error - 1.0
         paper = PAPER[key]
         tested = at_low[c].steps_completed >= n and free[c].steps_completed >= n
@@ -227,11 +250,10 @@ def evaluate_claims(results: dict[str, Any], ankle_limited: Condition, ankle_no_
     high_pct = 100 * high.mass_scale
     claims.append(Claim(f"plant at {high_pct:.0f}%", f"CTM completes {PAPER['mass_110_ctm_steps']} step",
                         f"CTM {at_high['ctm'].steps_completed} of {n}", _judge(at_high["ctm"].steps_completed < n),
-                        f"agrees if CTM fails before completing {n} steps", key=CLAIM_KEYS[10]))
+                        f"agrees if CTM fails before completing {n} steps", key="mass_high.ctm_fails"))
     claims.append(Claim(f"plant at {high_pct:.0f}%", f"SMC completes all {PAPER['mass_110_smc_steps']}",
                         f"SMC {at_high['smc'].steps_completed} of {n}", _judge(at_high["smc"].steps_completed >= n),
-                        f"agrees if SMC completes all {n} steps", key=CLAIM_KEYS[11]))
-    claims.append(passive_ankle_claim(results))
+                        f"agrees if SMC completes all {n} steps", key="mass_high.smc_walks"))
     return claims
 
 
@@ -245,14 +267,14 @@ def passive_ankle_claim(results: dict[str, Any]) -> Claim:
     zero_row = next((row for row in results["ankle"]["sweep"] if row["fraction"] == 0.0), None)
     if not section or zero_row is None:
         return Claim(experiment, claim, "not measured (no HZD section or no 0 N m row)", NOT_TESTED, rule,
-                     key=CLAIM_KEYS[12])
+                     key="passive_ankle.hzd")
     n, long_n = results["settings"]["steps"], results["settings"]["long_steps"]
     hzd_steps = StudyResults(results).outcome("hzd", ZERO_ANKLE, long_n).steps_completed
     ctm, smc = zero_row["ctm"]["steps_completed"], zero_row["smc"]["steps_completed"]
     ours = f"HZD {hzd_steps} of {long_n} steps; CTM {ctm}, SMC {smc} of {n}"
     verdict = AGREES if hzd_steps >= long_n and ctm < n and smc < n else DIFFERS
     return Claim(experiment, claim, ours, verdict, rule,
-                 {"hzd_steps": hzd_steps, "ctm_steps": ctm, "smc_steps": smc}, CLAIM_KEYS[12])
+                 {"hzd_steps": hzd_steps, "ctm_steps": ctm, "smc_steps": smc}, "passive_ankle.hzd")
 
 
 #: The two rows of ``reproduce --future-work`` (beyond the paper), in the order :func:`future_work_claims` gives.

@@ -52,7 +52,7 @@ def _configuration(choices: StudyChoices, verdicts: dict[str, str], peak: float)
 
 
 def test_robust_fragile_and_what_makes_a_claim_agree():
-    key, other = CLAIM_KEYS[6], CLAIM_KEYS[10]
+    key, other = "no_step.no_step", "mass_high.ctm_fails"
     base = _configuration(PAPER_FAITHFUL, {key: DIFFERS, other: DIFFERS}, 30.0)
     reading = _configuration(replace(PAPER_FAITHFUL, ankle_reading="absolute"), {key: AGREES, other: DIFFERS}, 31.0)
     both = replace(PAPER_FAITHFUL, fit="endpoints", segments=16)
@@ -67,7 +67,7 @@ def test_robust_fragile_and_what_makes_a_claim_agree():
     assert grown[key].remedy == "agrees if 99 and 95 read as N m"
     assert grown[other].word == FRAGILE and grown[other].agrees_with == ()
     assert "agrees only with endpoints fit, first mesh 16 segments" in grown[other].remedy
-    assert grown[CLAIM_KEYS[0]].word == ROBUST and grown[CLAIM_KEYS[0]].remedy == ""
+    assert grown["unlimited.walk"].word == ROBUST and grown["unlimited.walk"].remedy == ""
 
     spread = {s.name: s for s in EnsembleResult((base, reading, combined), 1.0, 4, 20).spreads()}
     peak = spread["ctm_peak_ankle"]
@@ -77,7 +77,7 @@ def test_robust_fragile_and_what_makes_a_claim_agree():
 
 
 def test_ensemble_round_trips_through_its_dictionary():
-    result = EnsembleResult((_configuration(PAPER_FAITHFUL, {CLAIM_KEYS[1]: NOT_TESTED}, 30.0),), 1.5, 4, 20)
+    result = EnsembleResult((_configuration(PAPER_FAITHFUL, {"unlimited.peak": NOT_TESTED}, 30.0),), 1.5, 4, 20)
     again = EnsembleResult.from_dict(result.to_dict())
     assert again.verdict_matrix() == result.verdict_matrix()
     assert again.configurations[0].choices == PAPER_FAITHFUL
