@@ -42,7 +42,7 @@ def walk(contexts, controller, steps=4, **kwargs) -> SimResult:
 
 
 # ---------------------------------------------------------------------------------------------------- fault 1
-@pytest.mark.parametrize("backend", ["compiled", "python"])
+@pytest.mark.parametrize("backend", ["compiled", pytest.param("python", marks=pytest.mark.slow)])
 @pytest.mark.parametrize("controller,friction", [("ctm", None), ("smc", 0.25)])
 def test_the_last_sample_is_the_next_steps_first(contexts, backend, controller, friction):
     """A completed walk ends on the state after its last impact, recorded as the step that would follow starts:
@@ -81,7 +81,7 @@ def test_the_last_sample_needs_the_friction_every_step_start_needs(contexts):
 
 
 # ---------------------------------------------------------------------------------------------------- fault 2
-@pytest.mark.parametrize("backend", ["compiled", "python"])
+@pytest.mark.parametrize("backend", ["compiled", pytest.param("python", marks=pytest.mark.slow)])
 def test_no_slide_of_zero_duration(contexts, backend):
     """A walk that ends on a sliding strike records no slide for it; its slides are the longer walk's so far."""
     four = walk(contexts, "smc", 4, backend=backend, friction=0.1)
@@ -99,7 +99,7 @@ def test_no_slide_of_zero_duration(contexts, backend):
 
 
 # ---------------------------------------------------------------------------------------------------- fault 3
-@pytest.mark.parametrize("friction", [0.25, 0.3, 0.35])
+@pytest.mark.parametrize("friction", [0.25, *(pytest.param(mu, marks=pytest.mark.slow) for mu in (0.3, 0.35))])
 def test_rolling_periods_stay_in_the_cone_on_both_paths(contexts, friction):
     """In a rolling period the reaction stays in the cone at both ends (|F_t| <= mu F_n (1 + 1e-9)); the paths
     switch alike (same slides, to 1e-9 s)."""
@@ -143,7 +143,7 @@ def test_every_controller_and_floor_passes_the_audit(contexts, controller, frict
     assert report.check("replay").worst < 1e-10
 
 
-@pytest.mark.parametrize("clock", ["event", "fixed"])
+@pytest.mark.parametrize("clock", ["event", pytest.param("fixed", marks=pytest.mark.slow)])
 def test_the_python_path_is_audited_by_the_symbolic_one(contexts, clock):
     result = walk(contexts, "smc", 2, backend="python", clock=clock, friction=0.3)
     report = result.audit()

@@ -221,7 +221,8 @@ def test_there_are_enough_cases():
     assert len({name for name, _ in CASES}) == len(CASES)
 
 
-@pytest.mark.parametrize("group", range(GROUPS))
+# the first group in the fast subset, all of them in CI
+@pytest.mark.parametrize("group", [0, *(pytest.param(g, marks=pytest.mark.slow) for g in range(1, GROUPS))])
 def test_bad_invocations_are_one_line_and_exit_2(group, files, tmp_path):
     cases = CASES[group::GROUPS]
     with ThreadPoolExecutor(max_workers=3) as pool:
