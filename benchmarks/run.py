@@ -230,7 +230,7 @@ def bench_sim() -> None:
             target = {"python": "", "compiled": " (target >= 400x)", "virtual-machine": " (target >= 50x)"}[backend]
             condition = "no limit" if limits is None else f"ankle {limits[0]:.0f} N m"
             row(f"4-step {kind.upper()} walk, {condition}, {backend}", f"{wall * 1e3:.1f} ms",
-                f"real-time factor {factors[backend]:.0f}x{target}, path {result.info['backend']}, "
+                f"real-time factor {factors[backend]:.0f}x{target}, path {result.info.backend}, "
                 f"{result.steps_completed} steps")
         row(f"{kind.upper()} compiled / Python, same run", f"{factors['compiled'] / factors['python']:.1f}x",
             "(target >= 20x)")
@@ -238,7 +238,7 @@ def bench_sim() -> None:
                                                                                          np.inf])),
                        torque_limits=np.array([25.0, 200.0, np.inf, np.inf])).run(4)
     row("QP with two limited joints", f"{result.wall_time * 1e3:.0f} ms",
-        f"path {result.info['backend']} (the closed form covers one limited joint)")
+        f"path {result.info.backend} (the closed form covers one limited joint)")
     slipping = Simulator(biped, make_controller("smc", biped, gait), WalkSettings("python", friction=0.3)).run(4)
     for path, walk in (("compiled", result), ("python", slipping)):
         t0 = time.perf_counter()

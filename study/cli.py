@@ -431,7 +431,7 @@ def print_metrics(result) -> None:
     print(f"energy per step: {m.energy_per_step:.1f} J of positive actuator work; "
           f"{m.energy_lost_per_impact:.2f} J lost per impact")
     pulled = "yes" if m.stance_foot_pulled else "no"
-    cone = result.info.get("friction")
+    cone = result.info.friction
     if cone is None:
         print(f"min normal force: {m.min_normal_force:.1f} N (stance foot pulled: {pulled}); "
               f"friction ratio needed: {m.max_friction_ratio:.2f}")
@@ -440,7 +440,7 @@ def print_metrics(result) -> None:
         print(f"floor: mu {cone['static']:g}, mu_k {cone['kinetic']:g}; min normal force {m.min_normal_force:.1f} N")
         print(f"  slides: {m.slides} ({sliding} of {len(result.impacts)} heel strikes slid); slip "
               f"{1000 * m.slip_distance:.2f} mm in all, {m.sliding_energy:.2f} J taken by friction")
-    setup = float(result.info.get("setup_seconds", 0.0))
+    setup = float(result.info.setup_seconds)
     built = f" (before it, {setup:.1f} s to build the compiled closed loop for this walker, once per machine)" \
         if setup > 0.5 else ""
     print(f"wall time: {m.wall_time:.3f} s; real-time factor: {m.real_time_factor:.1f}x{built}")
@@ -668,7 +668,7 @@ def cmd_view(args: argparse.Namespace) -> int:
         result = SimResult.load(args.result)
         from kneewalker.walker.simulator import require_same_body
 
-        require_same_body(str(result.info.get("plant_body", "")), biped, f"{args.result} (its plant)")
+        require_same_body(result.info.plant_body, biped, f"{args.result} (its plant)")
     elif args.controller is not None:
         result = _view_walk(args, biped, floor)
     else:

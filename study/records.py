@@ -144,7 +144,7 @@ class Outcome:
             chatter=list(m.chatter), energy_per_step=m.energy_per_step, min_normal_force=m.min_normal_force,
             max_friction_ratio=m.max_friction_ratio, stance_foot_pulled=m.stance_foot_pulled,
             wall_time=m.wall_time, simulated_time=result.duration,
-            saturated_samples=int(result.info.get("saturated_samples", 0)),
+            saturated_samples=int(result.info.saturated_samples),
             per_step_max_error=[float(np.abs(result.error[s]).max()) for s in steps],
             per_step_early_error=[float(n[: max(1, len(n) // 5)].max()) for n in norms],
             per_step_late_error=[float(n[-max(1, len(n) // 10):].max()) for n in norms],

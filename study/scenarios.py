@@ -104,9 +104,8 @@ def run_scenario(context: StudyContext, controller: str, *, steps: int = 4, ankl
     sim = Simulator(context.biped, ctrl, context.walk, plant=plant or context.plant(mass_scale), torque_limits=limits,
                     step_time=context.gait.step_time)
     result = sim.run(steps, q0, v0)
-    result.info.update({"controller_kind": controller, "mass_scale": mass_scale,
-                        "ankle_limit": None if limits is None else float(limits[0])})
-    return result
+    return replace(result, info=replace(result.info, controller_kind=controller, mass_scale=mass_scale,
+                                        ankle_limit=None if limits is None else float(limits[0])))
 
 
 @dataclass(frozen=True)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import subprocess
 
@@ -158,8 +159,8 @@ def test_a_first_compile_is_reported_and_left_out_of_the_real_time_factor(biped,
     from kneewalker.study.cli import print_metrics
 
     result = Simulator(biped, ComputedTorque(biped.dynamics_model(), default_gait)).run(1)
-    assert result.info["setup_seconds"] >= 0.0
-    slow = SimResult(**{**result.__dict__, "info": {**result.info, "setup_seconds": 4.2}})
+    assert result.info.setup_seconds >= 0.0
+    slow = dataclasses.replace(result, info=dataclasses.replace(result.info, setup_seconds=4.2))
     print_metrics(slow)
     line = capsys.readouterr().out.strip().splitlines()[-1]
     assert "4.2 s to build the compiled closed loop" in line

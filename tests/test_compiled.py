@@ -44,7 +44,7 @@ def assert_same_walk(a, b):
     assert np.abs(a.T - b.T).max() <= 1e-6
     assert np.abs(a.contact - b.contact).max() <= 1e-6
     assert np.abs(a.q_desired - b.q_desired).max() <= 1e-12
-    assert a.info["saturated_samples"] == b.info["saturated_samples"]
+    assert a.info.saturated_samples == b.info.saturated_samples
 
 
 @pytest.mark.parametrize("make", [ComputedTorque, SlidingMode], ids=["ctm", "smc"])
@@ -55,11 +55,11 @@ def test_compiled_walks_equal_the_pinocchio_path(biped, default_gait, heavy, mak
     limits = np.array([0.7 * 35.0, np.inf, np.inf, np.inf]) if case == "ankle limit" else None
     reference = _walk(biped, default_gait, make, "python", plant, limits)
     compiled = _walk(biped, default_gait, make, "compiled", plant, limits)
-    assert reference.info["backend"] == "python"
-    assert compiled.info["backend"] == "compiled"
+    assert reference.info.backend == "python"
+    assert compiled.info.backend == "compiled"
     assert_same_walk(reference, compiled)
     if case == "ankle limit":
-        assert compiled.info["saturated_samples"] > 0
+        assert compiled.info.saturated_samples > 0
 
 
 def test_a_fall_is_located_the_same_way(biped, default_gait):
@@ -81,25 +81,25 @@ def test_torque_qp_closed_form_equals_proxsuite(biped, default_gait, limit):
 
     a = _walk(biped, default_gait, make, "python", limits=limits)
     b = _walk(biped, default_gait, make, "compiled", limits=limits)
-    assert b.info["backend"] == "compiled"
+    assert b.info.backend == "compiled"
     assert_same_walk(a, b)
 
 
 def test_the_virtual_machine_runs_the_same_functions(biped, default_gait):
     a = _walk(biped, default_gait, SlidingMode, "python", steps=2)
     b = _walk(biped, default_gait, SlidingMode, "virtual-machine", steps=2)
-    assert b.info["backend"] == "virtual machine"
+    assert b.info.backend == "virtual machine"
     assert_same_walk(a, b)
 
 
 def test_auto_takes_the_compiled_path_only_when_it_can(biped, default_gait):
-    assert _walk(biped, default_gait, ComputedTorque, "auto", steps=1).info["backend"] == "compiled"
+    assert _walk(biped, default_gait, ComputedTorque, "auto", steps=1).info.backend == "compiled"
     two_limits = np.array([30.0, 200.0, np.inf, np.inf])  # the QP's closed form covers one limit
 
     def make(dynamics, gait):
         return TorqueQP(dynamics, gait, torque_limits=two_limits)
 
-    assert _walk(biped, default_gait, make, "auto", limits=two_limits, steps=1).info["backend"] == "python"
+    assert _walk(biped, default_gait, make, "auto", limits=two_limits, steps=1).info.backend == "python"
     with pytest.raises(InvalidArgumentError, match="compiled"):
         _walk(biped, default_gait, make, "compiled", limits=two_limits, steps=1)
 
@@ -115,7 +115,7 @@ def test_auto_takes_the_compiled_path_only_when_it_can(biped, default_gait):
             return self.inner.torque(t, q, v)
 
     r = Simulator(biped, Plain()).run(1)
-    assert r.info["backend"] == "python" and r.steps_completed == 1
+    assert r.info.backend == "python" and r.steps_completed == 1
 
 
 def test_gains_limits_gait_and_masses_are_parameters_not_recompiles(biped, default_gait, heavy, tmp_path):
@@ -134,7 +134,7 @@ walks = []
 for omega, plant, limit in ((40.0, None, None), (30.0, heavy, None), (40.0, heavy, 25.0)):
     limits = None if limit is None else np.array([limit, np.inf, np.inf, np.inf])
     r = Simulator(b, ComputedTorque(b.dynamics_model(), g, omega_n=omega), plant=plant, torque_limits=limits).run(1)
-    walks.append(r.info["backend"])
+    walks.append(r.info.backend)
 print(",".join(walks))
 """
     env = {**os.environ, "KNEEWALKER_CACHE_DIR": str(tmp_path / "cache")}
@@ -164,7 +164,7 @@ g = optimize_gait(b)
 out = []
 for backend in ("auto", "auto", "python"):
     r = Simulator(b, ComputedTorque(b.dynamics_model(), g), WalkSettings(backend)).run(1)
-    out.append([r.info["backend"], r.steps_completed, r.q[-1].tolist()])
+    out.append([r.info.backend, r.steps_completed, r.q[-1].tolist()])
 print(json.dumps(out))
 """
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
@@ -192,13 +192,13 @@ def test_a_fixed_control_clock_samples_on_its_grid_on_both_paths(biped, default_
         controller = make(biped.dynamics_model(), default_gait)
         walks[backend] = Simulator(biped, controller, WalkSettings(clock="fixed", backend=backend)).run(3)
     a, b = walks["python"], walks["compiled"]
-    assert a.steps_completed == 3 and a.info["clock"] == "fixed"
+    assert a.steps_completed == 3 and a.info.clock == "fixed"
     assert_same_walk(a, b)
     ticks = a.t[:-1] * 1000.0  # the last sample is the final touchdown itself
     assert np.abs(ticks - np.round(ticks)).max() < 1e-6
     impacts = [e.time for e in a.impacts]
     assert any(abs(t * 1000.0 - round(t * 1000.0)) > 1e-3 for t in impacts)  # touchdowns fall between ticks
     event = Simulator(biped, make(biped.dynamics_model(), default_gait), WalkSettings(backend="compiled")).run(3)
-    assert event.info["clock"] == "event"
+    assert event.info.clock == "event"
     after = np.searchsorted(event.t, event.impacts[0].time)
     assert event.t[after] == pytest.approx(event.impacts[0].time, abs=1e-12)  # event clock: restart at impact

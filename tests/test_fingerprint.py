@@ -24,7 +24,7 @@ def test_gait_and_result_files_carry_the_fingerprint(biped, default_gait, tmp_pa
 
     result = Simulator(biped, ComputedTorque(biped.dynamics_model(), default_gait),
                        step_time=default_gait.step_time).run(1)
-    assert result.info["model_body"] == result.info["plant_body"] == default_gait.body
+    assert result.info.model_body == result.info.plant_body == default_gait.body
 
 
 def test_lru_cache_keeps_the_most_recently_used():

@@ -178,7 +178,7 @@ def test_python_and_compiled_paths_slip_alike(biped, default_gait):
     runs = [Simulator(biped, SlidingMode(dyn, default_gait), WalkSettings(friction=0.35, backend=backend)).run(4)
             for backend in ("python", "compiled")]
     python, compiled = runs
-    assert compiled.info["backend"] == "compiled" and python.succeeded and compiled.succeeded
+    assert compiled.info.backend == "compiled" and python.succeeded and compiled.succeeded
     assert len(python.slides) == len(compiled.slides) >= 4
     assert python.t.shape == compiled.t.shape
     assert np.abs(python.q - compiled.q).max() < 1e-8

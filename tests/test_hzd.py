@@ -131,7 +131,7 @@ def test_hzd_is_generic_over_the_dynamics_interface():
 def test_hzd_walks_twenty_steps_with_no_ankle_torque_and_stays_on_its_constraints(biped, hzd, hzd_gait):
     r = Simulator(biped, hzd, step_time=hzd_gait.step_time, torque_limits=(0.0, np.inf, np.inf, np.inf)).run(20)
     assert r.failure is None and r.steps_completed == 20
-    assert np.all(r.T[:, 0] == 0.0) and r.info["saturated_samples"] == 0
+    assert np.all(r.T[:, 0] == 0.0) and r.info.saturated_samples == 0
     y, dy = hzd_gait.virtual_constraints.output(r.q, r.v)
     # Off zero only by what the 1 kHz zero-order hold lets through (a fraction of the ~0.3 rad strides).
     assert np.abs(y).max() < 5e-3 and np.abs(dy).max() < 0.2
@@ -158,7 +158,7 @@ def test_hzd_walks_a_hundred_steps(biped, hzd, hzd_gait):
 def test_the_compiled_hzd_loop_walks_the_pinocchio_walk(biped, hzd, hzd_gait):
     a = Simulator(biped, hzd, WalkSettings(backend="python"), step_time=hzd_gait.step_time).run(3)
     b = Simulator(biped, hzd, WalkSettings(backend="compiled"), step_time=hzd_gait.step_time).run(3)
-    assert b.info["backend"] == "compiled" and a.steps_completed == b.steps_completed == 3
+    assert b.info.backend == "compiled" and a.steps_completed == b.steps_completed == 3
     assert max(abs(x.time - y.time) for x, y in zip(a.impacts, b.impacts, strict=True)) < 1e-9
     assert np.abs(a.q - b.q).max() < 1e-8 and np.abs(a.T - b.T).max() < 1e-6
 

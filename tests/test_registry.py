@@ -59,7 +59,7 @@ def test_a_registered_controller_is_in_simulate_help_and_walks_as_its_class_does
     assert "toy-ctm" in help_text and "computed torque with a user's defaults" in help_text
     context = StudyContext(biped, default_gait)
     mine, theirs = (run_scenario(context, name, steps=1) for name in ("toy-ctm", "ctm"))
-    assert mine.info["controller"] == "SlowComputedTorque"
+    assert mine.info.controller == "SlowComputedTorque"
     assert mine.steps_completed == theirs.steps_completed == 1
     assert (mine.q == theirs.q).all() and (mine.T == theirs.T).all()  # the same law, built from the registration
 

@@ -114,7 +114,7 @@ def test_plant_variant_changes_the_walk_not_the_controller(biped, default_gait, 
     nominal = Simulator(biped, ComputedTorque(dyn, default_gait)).run(1)
     mismatched = Simulator(biped, ComputedTorque(dyn, default_gait), plant=heavy).run(1)
     assert mismatched.metrics().max_abs_error != nominal.metrics().max_abs_error
-    assert mismatched.info["plant_urdf"].endswith("heavy.urdf")
+    assert mismatched.info.plant_urdf.endswith("heavy.urdf")
 
 
 def test_result_round_trip_and_corrupt_file(runs, tmp_path):

@@ -48,7 +48,7 @@ def test_both_simulator_paths_walk_the_second_order_mode_alike(biped, hzd_gait):
     vc = hzd_gait.virtual_constraints
     runs = [_walk(biped, SuperTwistingHZD(biped.dynamics_model(), vc, reference=hzd_gait), hzd_gait, 1.1, 3, b)
             for b in ("python", "compiled")]
-    assert runs[1].info["backend"] == "compiled" and runs[0].steps_completed == runs[1].steps_completed == 3
+    assert runs[1].info.backend == "compiled" and runs[0].steps_completed == runs[1].steps_completed == 3
     assert np.abs(runs[0].q[: min(len(r.q) for r in runs)] - runs[1].q[: min(len(r.q) for r in runs)]).max() < 1e-4
     assert max(abs(a.time - b.time) for a, b in zip(runs[0].impacts, runs[1].impacts, strict=True)) < 1e-6
     hzd = HybridZeroDynamics(biped.dynamics_model(), vc, reference=hzd_gait)

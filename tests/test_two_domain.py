@@ -319,7 +319,7 @@ def test_a_two_domain_walk_is_audited_and_its_file_keeps_both_feet(biped, ctm_wa
 
     result = ctm_walk
     with_push_off = positive_work(result.t, result.q, result.v, result.T, result.push_off)
-    assert with_push_off == result.info["positive_work"]
+    assert with_push_off == result.info.positive_work
     assert with_push_off > positive_work(result.t, result.q, result.v, result.T)  # the push-off works too
     again = SimResult.load(result.save(tmp_path / "walk.json"))
     assert np.array_equal(again.push_off, result.push_off)

@@ -34,7 +34,7 @@ from kneewalker.walker import coordinates
 from kneewalker.walker.biped import Biped
 from kneewalker.walker.errors import WalkerError
 from kneewalker.walker.files import write_text_atomic
-from kneewalker.walker.result import DoubleSupportEvent, SimResult
+from kneewalker.walker.result import DoubleSupportEvent, SimResult, WalkInfo
 
 HOST = "127.0.0.1"
 FPS = 30
@@ -312,5 +312,5 @@ def gait_result(biped: Biped, gait, steps: int = 3) -> SimResult:
     spans = [] if double is None else [DoubleSupportEvent(k * gait.step_time, k * gait.step_time + double.duration, k)
                                        for k in range(steps)]
     return SimResult(np.concatenate(ts), np.concatenate(step_idx), q, np.zeros((n, 4)), np.zeros((n, 4)), q.copy(),
-                     np.zeros((n, 2)), np.concatenate(xs), [], steps, steps, None, 0.0, {"controller": "gait"},
+                     np.zeros((n, 2)), np.concatenate(xs), [], steps, steps, None, 0.0, WalkInfo(controller="gait"),
                      double_supports=spans)

@@ -72,7 +72,7 @@ def _draw_torques(axes, result: SimResult, limits: Sequence[float] | None) -> No
 def _limits(result: SimResult, limits: Sequence[float] | None) -> Sequence[float] | None:
     if limits is not None:
         return limits
-    stored = result.info.get("torque_limits")
+    stored = result.info.torque_limits
     return [np.inf if x is None else x for x in stored] if stored else None
 
 
@@ -101,7 +101,7 @@ def simulation_figure(result: SimResult, title: str = "", limits: Sequence[float
     _draw_torques(_joint_axes(fig, 1, 2), result, _limits(result, limits))
     m = result.metrics()
     status = "walked" if result.failure is None else f"failed ({result.failure.reason})"
-    fig.suptitle(title or f"{result.info.get('controller', '')}: {status}, {m.steps_completed} steps")
+    fig.suptitle(title or f"{result.info.controller}: {status}, {m.steps_completed} steps")
     _joint_grid_layout(fig)
     return fig
 

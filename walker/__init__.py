@@ -23,7 +23,7 @@ _EXPORTS = {
     "ImpactResult": "impact", "relabel_absolute": "impact", "wrap_branch": "impact",
     "DEFAULT_CONTROL_RATE": "defaults", "DEFAULT_STEP_LENGTH": "defaults", "DEFAULT_STEP_TIME": "defaults",
     "FAILURE_REASONS": "failures", "IMPACT_WINDOW": "result", "JOINTS": "result", "Failure": "result",
-    "ImpactEvent": "result", "Metrics": "result", "PeakTorques": "result", "SimResult": "result",
+    "ImpactEvent": "result", "Metrics": "result", "WalkInfo": "result", "PeakTorques": "result", "SimResult": "result",
     "TrackingMetrics": "tracking",
     "SlideEvent": "result", "DoubleSupportEvent": "result", "FrictionCone": "friction",
     "LRUCache": "fingerprint", "body_fingerprint": "fingerprint",
@@ -54,6 +54,7 @@ if TYPE_CHECKING:
         PeakTorques,
         SimResult,
         SlideEvent,
+        WalkInfo,
     )
     from .settings import BACKENDS, CLOCKS, WalkSettings
     from .simulator import Simulator

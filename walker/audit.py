@@ -214,22 +214,22 @@ class _SymbolicReplay:
 
 
 def plant_of(result: SimResult) -> Biped:
-    """The plant a result names (``info["plant_urdf"]``), checked against the body it records.
+    """The plant a result names (``info.plant_urdf``), checked against the body it records.
 
     Raises:
         DataFileError: the result names no plant, or its file is gone.
         BodyMismatchError: the file now holds another body than the walk's.
     """
-    path = result.info.get("plant_urdf")
+    path = result.info.plant_urdf or None
     if not path:
-        raise DataFileError("the result names no plant URDF (info['plant_urdf']): give the plant explicitly")
+        raise DataFileError("the result names no plant URDF (info.plant_urdf): give the plant explicitly")
     try:
         plant = Biped.from_urdf(path)
     except DataFileError:
         raise
     except Exception as exc:  # the URDF's own errors name the file
         raise DataFileError(f"{path}: the walk's plant cannot be loaded ({exc}); give the plant explicitly") from exc
-    recorded = result.info.get("plant_body", "")
+    recorded = result.info.plant_body
     if recorded and recorded != body_fingerprint(plant):
         raise BodyMismatchError(f"{path} now holds another body ({body_fingerprint(plant)[:12]}) than the walk's "
                                 f"plant ({recorded[:12]}): give the walk's plant explicitly")
@@ -252,13 +252,13 @@ def audit_walk(result: SimResult, plant: Biped | None = None, *, replay: ReplayP
     if replay not in REPLAY_PATHS:
         raise InvalidArgumentError(f"replay must be one of {', '.join(REPLAY_PATHS)}, got {replay!r}")
     plant = plant_of(result) if plant is None else plant
-    substeps = int(result.info.get("substeps", 1))
-    backend = str(result.info.get("backend", "python"))
+    substeps = int(result.info.substeps)
+    backend = str(result.info.backend)
     if replay == "auto":
         replay = "symbolic" if backend == "python" else "python"
     kind = _SymbolicReplay if replay == "symbolic" else _PinocchioReplay
     path = kind(plant, substeps)
-    friction = result.info.get("friction")
+    friction = result.info.friction
     cone = None if not friction else FrictionCone.of(friction["static"], friction["kinetic"])
     walk = _Walk(result, plant, path, cone, fine=kind(plant, 2 * substeps))
     checks = [walk.replay(), walk.touchdown(), walk.impact_map(), walk.energy(), walk.contact(), walk.slides()]
@@ -537,9 +537,8 @@ def _metrics_check(result: SimResult, recorded: dict[str, Any]) -> AuditCheck:
             worst.see(math.inf, f"the file records an unknown metric {key!r}")
             continue
         worst.see(_figure_gap(value, fresh[key]), key)
-    if "positive_work" in result.info:
-        from_arrays = positive_work(result.t, result.q, result.v, result.T, result.push_off)
-        worst.see(_relative(from_arrays, result.info["positive_work"]), "positive_work")
+    from_arrays = positive_work(result.t, result.q, result.v, result.T, result.push_off)
+    worst.see(_relative(from_arrays, result.info.positive_work), "positive_work")
     return worst.check("metrics", "recorded metrics against those recomputed from the arrays, relative",
                        RELATIVE_TOLERANCE, "relative", "no metrics recorded")
 

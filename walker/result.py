@@ -6,7 +6,7 @@ import json
 import math
 from dataclasses import MISSING, asdict, dataclass, field, fields
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
@@ -179,6 +179,75 @@ _METRICS_ORDER = ("steps_completed", "steps_requested", "failure", "failure_time
                   "sliding_energy", "slides")
 
 
+@dataclass(frozen=True)
+class WalkInfo:
+    """How a walk was run, recorded beside it (a result file's ``info``).
+
+    Attributes:
+        control_rate: Hz; step_time: s, the nominal step (no touchdown within two is a failure).
+        torque_limits: N m per joint (None: unlimited), as applied by the simulator.
+        plant_urdf, model_urdf: the walker simulated and the controller's model; plant_body, model_body: their
+            body fingerprints (:func:`kneewalker.walker.fingerprint.body_fingerprint`).
+        controller: the controller's class name.
+        positive_work: J, the joints' positive work over the walk (push-off included).
+        saturated_samples: control periods in which a torque sat on a bound.
+        backend: the path that ran ("compiled", "virtual machine" or "python"); setup_seconds: s, getting the
+            closed loop (generating and compiling it the first time), which the wall time leaves out.
+        clock: "event" or "fixed"; substeps: RK4 steps per control period.
+        friction: the floor's coefficients ``{"static": mu, "kinetic": mu_k}``; None: the rolling foot.
+        controller_kind, mass_scale, ankle_limit: what the study's scenario was (its registered controller name, the
+            plant's mass scale and the ankle limit in N m); None for a walk run without the study.
+
+    Example:
+        >>> WalkInfo.from_dict({"backend": "compiled", "clock": "event"}).backend
+        'compiled'
+    """
+
+    control_rate: float = 1000.0
+    torque_limits: tuple[float | None, ...] = (None, None, None, None)
+    plant_urdf: str = ""
+    model_urdf: str = ""
+    plant_body: str = ""
+    model_body: str = ""
+    controller: str = ""
+    positive_work: float = 0.0
+    saturated_samples: int = 0
+    step_time: float = 0.0
+    backend: str = "python"
+    setup_seconds: float = 0.0
+    clock: str = "event"
+    substeps: int = 1
+    friction: dict[str, float] | None = None
+    controller_kind: str | None = None
+    mass_scale: float | None = None
+    ankle_limit: float | None = None
+
+    #: The study's fields: a file holds them for a walk of the study's scenarios (``controller_kind`` set) only.
+    SCENARIO: ClassVar[tuple[str, ...]] = ("controller_kind", "mass_scale", "ankle_limit")
+
+    def to_dict(self) -> dict[str, Any]:
+        """The record as a result file's ``info`` (JSON-ready): ``friction`` only on a floor with friction, the
+        scenario's fields only for a walk of the study."""
+        out = asdict(self)
+        out["torque_limits"] = list(self.torque_limits)
+        if self.friction is None:
+            del out["friction"]
+        if self.controller_kind is None:
+            for name in self.SCENARIO:
+                del out[name]
+        return out
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any] | None) -> WalkInfo:
+        """From a result file's ``info`` (keys it does not know are ignored; missing ones take the defaults)."""
+        data = dict(data or {})
+        known = {f.name for f in fields(cls)}
+        values = {k: v for k, v in data.items() if k in known}
+        if "torque_limits" in values:
+            values["torque_limits"] = tuple(values["torque_limits"])
+        return cls(**values)
+
+
 @dataclass
 class SimResult:
     """A simulated walk, sampled at the control rate.
@@ -210,7 +279,7 @@ class SimResult:
     steps_completed: int
     failure: Failure | None
     wall_time: float
-    info: dict[str, Any] = field(default_factory=dict)
+    info: WalkInfo = field(default_factory=WalkInfo)
     slides: list[SlideEvent] = field(default_factory=list)
     sliding: np.ndarray | None = None
     slip_rate: np.ndarray | None = None
@@ -267,7 +336,7 @@ class SimResult:
             rms_error=tuple(np.sqrt((err**2).mean(axis=0)).tolist()) if n else zeros,
             max_abs_torque=tuple(np.abs(self.T).max(axis=0).tolist()) if n else zeros,
             chatter=tuple(chatter.tolist()),
-            energy_per_step=float(self.info.get("positive_work", 0.0)) / steps_for_energy,
+            energy_per_step=float(self.info.positive_work) / steps_for_energy,
             energy_lost_per_impact=float(np.mean([e.energy_lost for e in self.impacts])) if self.impacts else 0.0,
             min_normal_force=float(normal.min()) if n else 0.0,
             max_friction_ratio=float(ratio.max()) if n else 0.0,
@@ -283,7 +352,7 @@ class SimResult:
         See :mod:`kneewalker.walker.audit` for the checks, what they prove and what they do not.
 
         Args:
-            plant: the walker simulated (default: the URDF ``info["plant_urdf"]`` names, checked by its body).
+            plant: the walker simulated (default: the URDF ``info.plant_urdf`` names, checked by its body).
             replay: "auto" (the other path than the walk's), "python" (Pinocchio) or "symbolic" (CasADi).
 
         Example:
@@ -331,7 +400,7 @@ class SimResult:
             "format": FORMAT, "version": VERSION,
             "steps_requested": self.steps_requested, "steps_completed": self.steps_completed,
             "failure": None if self.failure is None else asdict(self.failure),
-            "wall_time": self.wall_time, "info": self.info, "metrics": self.metrics().to_dict(),
+            "wall_time": self.wall_time, "info": self.info.to_dict(), "metrics": self.metrics().to_dict(),
             "impacts": [asdict(e) for e in self.impacts], "slides": [asdict(e) for e in self.slides],
             **({"double_supports": [asdict(e) for e in self.double_supports]} if self.double_supports else {}),
             "arrays": {k: getattr(self, k).tolist() for k in ARRAYS + (DOUBLE_SUPPORT_ARRAYS if self.double_supports
@@ -396,7 +465,8 @@ class SimResult:
                 raise ValueError(f"step counts must be whole numbers from 0 to {MAX_STEPS}, got {counts}")
             return cls(arrays["t"], step, arrays["q"], arrays["v"], arrays["T"],
                        arrays["q_desired"], arrays["contact"], arrays["x_offset"], impacts,
-                       counts[0], counts[1], failure, float(data["wall_time"]), dict(data.get("info") or {}), slides,
+                       counts[0], counts[1], failure, float(data["wall_time"]), WalkInfo.from_dict(data.get("info")),
+                       slides,
                        arrays["sliding"].astype(int), arrays["slip_rate"], data.get("metrics"), double,
                        extra.get("push_off"), extra.get("trailing_contact"))
         except (KeyError, TypeError, ValueError, AttributeError, IndexError) as exc:

@@ -40,7 +40,7 @@ from kneewalker.walker.fingerprint import body_fingerprint
 from kneewalker.walker.friction import FrictionCone, slide_direction
 from kneewalker.walker.impact import relabel_torques
 from kneewalker.walker.integrator import PlantIntegrator
-from kneewalker.walker.result import DoubleSupportEvent, Failure, ImpactEvent, SimResult, SlideEvent
+from kneewalker.walker.result import DoubleSupportEvent, Failure, ImpactEvent, SimResult, SlideEvent, WalkInfo
 from kneewalker.walker.roots import illinois
 from kneewalker.walker.settings import WalkSettings
 
@@ -187,7 +187,7 @@ class Simulator:
         >>> biped = Biped.default()
         >>> gait = optimize_gait(biped)  # the paper's step: 0.88 s, 0.55 m
         >>> result = Simulator(biped, ComputedTorque(biped.dynamics_model(), gait)).run(steps=4)
-        >>> result.steps_completed, result.failure, result.info["backend"]
+        >>> result.steps_completed, result.failure, result.info.backend
         (4, None, 'compiled')
 
     With ``friction``, the stance foot's horizontal slip s becomes a coordinate while it slides and only the
@@ -271,10 +271,11 @@ class Simulator:
             slip_rate: m/s, the stance foot's initial slip rate (needs ``friction``; 0: it starts rolling).
 
         Returns:
-            The :class:`SimResult` (check ``failure`` and ``steps_completed``); its
-            ``info["backend"]`` says which path ran ("compiled", "virtual machine" or "python"), and
-            ``info["setup_seconds"]`` how long getting the closed loop took (s: generating and compiling it
-            the first time for a walker, ~4 s; loading it after), which ``wall_time`` leaves out.
+            The :class:`SimResult` (check ``failure`` and ``steps_completed``); its ``info``
+            (:class:`~kneewalker.walker.result.WalkInfo`): ``info.backend`` says which path ran ("compiled",
+            "virtual machine" or "python"), and ``info.setup_seconds`` how long getting the closed loop took
+            (s: generating and compiling it the first time for a walker, ~4 s; loading it after), which
+            ``wall_time`` leaves out.
         """
         steps = validate.int_in("steps", steps, 1, validate.MAX_STEPS)
         controller = self.controller
@@ -293,15 +294,12 @@ class Simulator:
         push_off, trailing = run.trace.double_support()
         work = positive_work(arrays[0], arrays[2], arrays[3], arrays[4], push_off)
         backend = "python" if loop is None else ("compiled" if loop.compiled else "virtual machine")
-        info: dict[str, Any] = {"control_rate": self.control_rate,
-                                "torque_limits": [float(x) if np.isfinite(x) else None for x in self.torque_limits],
-                                "plant_urdf": str(self.plant.urdf_path), "model_urdf": str(self.biped.urdf_path),
-                                "plant_body": body_fingerprint(self.plant), "model_body": body_fingerprint(self.biped),
-                                "controller": type(controller).__name__, "positive_work": work,
-                                "saturated_samples": run.saturated, "step_time": self.step_time, "backend": backend,
-                                "setup_seconds": wall0 - built, "clock": self.clock, "substeps": self.substeps}
-        if self.friction is not None:
-            info["friction"] = {"static": self.friction.static, "kinetic": self.friction.kinetic}
+        info = WalkInfo(self.control_rate, tuple(float(x) if np.isfinite(x) else None for x in self.torque_limits),
+                        str(self.plant.urdf_path), str(self.biped.urdf_path), body_fingerprint(self.plant),
+                        body_fingerprint(self.biped), type(controller).__name__, work, run.saturated, self.step_time,
+                        backend, wall0 - built, self.clock, self.substeps,
+                        None if self.friction is None else {"static": self.friction.static,
+                                                            "kinetic": self.friction.kinetic})
         return SimResult(*arrays, run.impacts, steps, min(run.step, steps), run.failure, wall, info, run.slides,
                          *run.trace.stance(), None, run.double_supports, push_off, trailing)
 
