@@ -19,7 +19,7 @@ from kneewalker.control.computed_torque import ComputedTorque
 from kneewalker.control.double_support import ConstrainedTracking, constrained_torques
 from kneewalker.control.gains import BoundaryLayer, boundary_layer, switching_gains
 from kneewalker.control.hybrid_zero_dynamics import HybridZeroDynamics
-from kneewalker.control.sampled import SampledTrajectory
+from kneewalker.control.sampled import SampledTrajectory, swing_reference
 from kneewalker.control.sliding_mode import SlidingMode, regulated_eta, saturation
 from kneewalker.control.super_twisting import SuperTwistingHZD, levant_gains
 from kneewalker.control.torque_qp import TorqueQP
@@ -42,6 +42,7 @@ __all__ = [
     "PinocchioDynamics",
     "Reference",
     "SampledTrajectory",
+    "swing_reference",
     "SlidingMode",
     "SuperTwistingHZD",
     "TorqueQP",

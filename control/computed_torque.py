@@ -42,12 +42,10 @@ class ComputedTorque(ConstrainedTracking, Controller):
     (:mod:`kneewalker.control.double_support`).
 
     Example:
-        >>> import numpy as np
-        >>> from kneewalker.control import FixedBaseSimulator, PinocchioDynamics, SampledTrajectory, load_robot
+        >>> from kneewalker.control import FixedBaseSimulator, PinocchioDynamics, load_robot, swing_reference
         >>> arm = load_robot("z1")  # example-robot-data's Unitree Z1 arm
-        >>> t = np.linspace(0.0, 1.0, 11)  # s
-        >>> q = 0.5 * (arm.lowerPositionLimit + arm.upperPositionLimit) + 0.2 * np.sin(np.pi * t)[:, None]  # rad
-        >>> ctm = ComputedTorque(PinocchioDynamics(arm), SampledTrajectory(t, q))
+        >>> reference = swing_reference(arm)  # each joint swings 0.2 rad about the middle of its range, 1 s
+        >>> ctm = ComputedTorque(PinocchioDynamics(arm), reference)
         >>> run = FixedBaseSimulator(arm, ctm).run(1.0)
         >>> bool(run.max_abs_error.max() < 1e-4)  # rad: on its own model it tracks to the reference's spline
         True

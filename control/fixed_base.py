@@ -151,13 +151,11 @@ class FixedBaseSimulator:
         substeps: RK4 steps per period.
 
     Example:
-        >>> import numpy as np
-        >>> from kneewalker.control import FixedBaseSimulator, PinocchioDynamics, SampledTrajectory, load_robot
+        >>> from kneewalker.control import FixedBaseSimulator, PinocchioDynamics, load_robot, swing_reference
         >>> arm = load_robot("z1")  # example-robot-data's Unitree Z1 arm
-        >>> t = np.linspace(0.0, 1.0, 11)  # s
-        >>> q = 0.5 * (arm.lowerPositionLimit + arm.upperPositionLimit) + 0.2 * np.sin(np.pi * t)[:, None]  # rad
+        >>> reference = swing_reference(arm)  # each joint swings 0.2 rad about the middle of its range, 1 s
         >>> from kneewalker.control import ComputedTorque
-        >>> run = FixedBaseSimulator(arm, ComputedTorque(PinocchioDynamics(arm), SampledTrajectory(t, q))).run(0.5)
+        >>> run = FixedBaseSimulator(arm, ComputedTorque(PinocchioDynamics(arm), reference)).run(0.5)
         >>> run.q.shape, run.failure  # 1 kHz samples of the 7 joints (rad), no failure
         ((501, 7), None)
     """

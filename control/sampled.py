@@ -131,3 +131,30 @@ class _Space:
                        lambda q, dv: pin.integrate(model, q, dv))
         raise InvalidArgumentError(f"SampledTrajectory: model must be a pinocchio.Model or have nq, difference and "
                                    f"integrate, got {type(model).__name__}")
+
+
+def swing_reference(model: Any, amplitude: float = 0.2, duration: float = 1.0, samples: int = 11
+                    ) -> SampledTrajectory:
+    """A reference to try a controller on: every joint of ``model`` (a fixed-base ``pin.Model``) swings by
+    ``amplitude`` (rad, or m for a prismatic joint) about the middle of its position range, ``sin(pi t / duration)``
+    sampled at ``samples`` times over ``duration`` s.
+
+    Example:
+        >>> from kneewalker.control import load_robot
+        >>> reference = swing_reference(load_robot("z1"))
+        >>> reference.duration, reference.q(0.5).shape
+        (1.0, (7,))
+
+    Raises:
+        InvalidArgumentError: a joint without finite position limits, or a non-positive amplitude, duration or
+            sample count below 4.
+    """
+    low, high = np.asarray(model.lowerPositionLimit, float), np.asarray(model.upperPositionLimit, float)
+    if low.shape != (model.nv,) or not (np.isfinite(low).all() and np.isfinite(high).all()):
+        raise InvalidArgumentError("swing_reference needs finite position limits for every joint of the model")
+    if not (amplitude > 0 and duration > 0) or isinstance(samples, bool) or not isinstance(samples, int) \
+            or samples < 4:
+        raise InvalidArgumentError(f"amplitude and duration must be > 0 and samples an integer >= 4, got "
+                                   f"{amplitude!r}, {duration!r}, {samples!r}")
+    t = np.linspace(0.0, duration, samples)
+    return SampledTrajectory(t, 0.5 * (low + high) + amplitude * np.sin(np.pi * t / duration)[:, None])

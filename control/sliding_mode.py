@@ -83,13 +83,11 @@ class SlidingMode(ConstrainedTracking, Controller):
     1 kHz) the paper's would chatter, and the defaults scale them down.
 
     Example:
-        >>> import numpy as np
-        >>> from kneewalker.control import FixedBaseSimulator, PinocchioDynamics, SampledTrajectory, load_robot
+        >>> from kneewalker.control import FixedBaseSimulator, PinocchioDynamics, load_robot, swing_reference
         >>> arm = load_robot("z1")  # example-robot-data's Unitree Z1 arm
-        >>> t = np.linspace(0.0, 1.0, 11)  # s
-        >>> q = 0.5 * (arm.lowerPositionLimit + arm.upperPositionLimit) + 0.2 * np.sin(np.pi * t)[:, None]  # rad
+        >>> reference = swing_reference(arm)  # each joint swings 0.2 rad about the middle of its range, 1 s
         >>> from kneewalker.control import scaled_inertias
-        >>> smc = SlidingMode(PinocchioDynamics(arm), SampledTrajectory(t, q))
+        >>> smc = SlidingMode(PinocchioDynamics(arm), reference)
         >>> run = FixedBaseSimulator(scaled_inertias(arm, 1.1), smc).run(1.0)  # a plant 10% heavier
         >>> bool(run.max_abs_error.max() < 5e-3)  # rad
         True

@@ -43,13 +43,12 @@ class TorqueQP(ComputedTorque):
         friction: mu, the friction coefficient both feet's reactions are kept within in double support.
 
     Example:
-        >>> import numpy as np
-        >>> from kneewalker.control import FixedBaseSimulator, PinocchioDynamics, SampledTrajectory, load_robot
+        >>> from kneewalker.control import FixedBaseSimulator, PinocchioDynamics, load_robot, swing_reference
         >>> arm = load_robot("z1")  # example-robot-data's Unitree Z1 arm
-        >>> t = np.linspace(0.0, 1.0, 11)  # s
-        >>> q = 0.5 * (arm.lowerPositionLimit + arm.upperPositionLimit) + 0.2 * np.sin(np.pi * t)[:, None]  # rad
+        >>> reference = swing_reference(arm)  # each joint swings 0.2 rad about the middle of its range, 1 s
+        >>> import numpy as np
         >>> limits = np.array([np.inf, 10.0, np.inf, np.inf, np.inf, np.inf, np.inf])  # N m at the shoulder
-        >>> qp = TorqueQP(PinocchioDynamics(arm), SampledTrajectory(t, q), torque_limits=limits)
+        >>> qp = TorqueQP(PinocchioDynamics(arm), reference, torque_limits=limits)
         >>> run = FixedBaseSimulator(arm, qp, torque_limits=limits).run(1.0)
         >>> float(np.abs(run.T[:, 1]).max())  # computed torque would need 10.5 N m there
         10.0
