@@ -94,6 +94,12 @@ class Scenario:
         return f"{self.controller}/{self.condition.name}/{self.steps}"
 
 
+#: The walk's :class:`kneewalker.walker.Metrics` an :class:`Outcome` keeps, as they are (tuples as lists).
+METRICS_KEPT = ("steps_completed", "steps_requested", "failure", "failure_time", "max_abs_error", "rms_error",
+                "max_abs_torque", "chatter", "energy_per_step", "min_normal_force", "max_friction_ratio",
+                "stance_foot_pulled", "wall_time")
+
+
 @dataclass(frozen=True)
 class Outcome:
     """The summary of one run kept by sweeps and the report (per-joint lists: ankle, stance knee, hip, swing knee).
@@ -133,18 +139,15 @@ class Outcome:
     @classmethod
     def of(cls, result: SimResult) -> Outcome:
         """Summarize a simulated walk."""
-        m = result.metrics()
+        metrics = result.metrics()
         steps = result.step_slices()
         norms = [np.linalg.norm(result.error[s], axis=1) for s in steps]
         peaks = result.peak_torques()
+        kept = {name: list(value) if isinstance(value, tuple) else value
+                for name in METRICS_KEPT for value in (getattr(metrics, name),)}
         return cls(
-            steps_completed=m.steps_completed, steps_requested=m.steps_requested, failure=m.failure,
-            failure_time=m.failure_time, failure_detail=None if result.failure is None else result.failure.detail,
-            max_abs_error=list(m.max_abs_error), rms_error=list(m.rms_error), max_abs_torque=list(m.max_abs_torque),
-            chatter=list(m.chatter), energy_per_step=m.energy_per_step, min_normal_force=m.min_normal_force,
-            max_friction_ratio=m.max_friction_ratio, stance_foot_pulled=m.stance_foot_pulled,
-            wall_time=m.wall_time, simulated_time=result.duration,
-            saturated_samples=int(result.info.saturated_samples),
+            **kept, failure_detail=None if result.failure is None else result.failure.detail,
+            simulated_time=result.duration, saturated_samples=int(result.info.saturated_samples),
             per_step_max_error=[float(np.abs(result.error[s]).max()) for s in steps],
             per_step_early_error=[float(n[: max(1, len(n) // 5)].max()) for n in norms],
             per_step_late_error=[float(n[-max(1, len(n) // 10):].max()) for n in norms],
