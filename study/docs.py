@@ -5,8 +5,8 @@ makes them a site, so that the reference always documents the installed package:
 
 * the generated pages, under ``docs/_generated`` (never edited by hand): a ``reproduce --future-work`` run (or
   a given ``results.json``) whose report is the study page and whose figures the method page quotes by
-  substitution; the argument bounds (:func:`kneewalker.study.limits.limits_table`); one API page per public
-  module;
+  substitution; the argument bounds (:func:`kneewalker.study.limits.limits_table`); the API reference, a page
+  per group of what a user imports (:data:`REFERENCE`), then the internals, one page per public module;
 * the Sphinx configuration (no ``conf.py``): MyST and myst-nb (the tutorials are executed as the pages are
   built), autodoc with napoleon's Google style, sphinx-argparse for the CLI from its own parser, the furo
   theme; every warning and every unresolved cross-reference is an error. Numpy's, Pinocchio's and CasADi's
@@ -49,13 +49,77 @@ def public_modules(layer: str) -> list[str]:
                   if not any(part.startswith("_") for part in m.name.split(".")))
 
 
+#: The reference by what a user imports: page -> (title, the objects it documents as (module, name)); the module
+#: pages (the internals) leave these out and point to them.
+REFERENCE: dict[str, tuple[str, tuple[tuple[str, str], ...]]] = {
+    "biped": ("The walker: ``Biped``", (
+        ("kneewalker.walker.biped", "Biped"), ("kneewalker.walker.biped", "BipedDynamics"),
+        ("kneewalker.walker.biped", "BipedData"))),
+    "simulator": ("Walking it: ``Simulator``, ``WalkSettings`` and the result", (
+        ("kneewalker.walker.simulator", "Simulator"), ("kneewalker.walker.settings", "WalkSettings"),
+        ("kneewalker.walker.result", "SimResult"), ("kneewalker.walker.result", "WalkInfo"),
+        ("kneewalker.walker.result", "Metrics"))),
+    "gait": ("A gait: ``Gait``", (
+        ("kneewalker.planning.gait", "Gait"), ("kneewalker.planning.gait", "GaitGrid"),
+        ("kneewalker.planning.gait", "GaitChecks"), ("kneewalker.planning.gait", "SolverReport"))),
+    "optimize_gait": ("Planning one: ``GaitOptions`` and ``optimize_gait``", (
+        ("kneewalker.planning.gait_nlp", "GaitOptions"), ("kneewalker.planning.optimize", "optimize_gait"),
+        ("kneewalker.planning.optimize", "GaitPlanner"))),
+    "computed_torque": ("Computed torque: ``ComputedTorque``", (
+        ("kneewalker.control.computed_torque", "ComputedTorque"),)),
+    "sliding_mode": ("Sliding mode: ``SlidingMode``", (("kneewalker.control.sliding_mode", "SlidingMode"),)),
+    "torque_qp": ("The torque QP: ``TorqueQP``", (("kneewalker.control.torque_qp", "TorqueQP"),)),
+    "hybrid_zero_dynamics": ("Hybrid zero dynamics: ``HybridZeroDynamics`` and ``SuperTwistingHZD``", (
+        ("kneewalker.control.hybrid_zero_dynamics", "HybridZeroDynamics"),
+        ("kneewalker.control.super_twisting", "SuperTwistingHZD"))),
+    "fixed_base": ("Any fixed-base robot: ``FixedBaseSimulator`` and ``PinocchioDynamics``", (
+        ("kneewalker.control.fixed_base", "FixedBaseSimulator"),
+        ("kneewalker.control.pinocchio_dynamics", "PinocchioDynamics"),
+        ("kneewalker.control.sampled", "SampledTrajectory"), ("kneewalker.control.sampled", "swing_reference"),
+        ("kneewalker.control.robots", "load_robot"))),
+    "study": ("The study: ``reproduce``, scenarios, sweeps and the controller registry", (
+        ("kneewalker.study.paper", "reproduce"), ("kneewalker.study.paper", "StudySettings"),
+        ("kneewalker.study.scenarios", "StudyContext"), ("kneewalker.study.scenarios", "run_scenario"),
+        ("kneewalker.study.robustness", "sweep"), ("kneewalker.study.robustness", "SweepGrid"),
+        ("kneewalker.study.parallel", "Workers"), ("kneewalker.study.ensemble", "run_ensemble"),
+        ("kneewalker.study.controllers", "ControllerEntry"),
+        ("kneewalker.study.controllers", "register_controller"))),
+    "viewer": ("The viewer: ``MeshcatViewer``", (
+        ("kneewalker.viz.meshcat_viewer", "MeshcatViewer"),
+        ("kneewalker.viz.meshcat_viewer", "write_animation_html"))),
+}
+
+
+def _reference_page(title: str, objects: tuple[tuple[str, str], ...]) -> str:
+    """One reference page: each object documented in full, in the module that defines it."""
+    lines = [title, "=" * len(title), ""]
+    for module, name in objects:
+        obj = getattr(importlib.import_module(module), name)
+        lines += [f".. currentmodule:: {module}", ""]
+        if isinstance(obj, type):
+            lines += [f".. autoclass:: {name}", "   :members:", "   :undoc-members:", "   :show-inheritance:", ""]
+        else:
+            lines += [f".. autofunction:: {name}", ""]
+    return "\n".join(lines) + "\n"
+
+
 def write_api(generated: Path) -> None:
-    """The API reference's pages (``api/``): a page per layer and one per public module."""
+    """The API reference's pages (``api/``): a page per group of what a user imports (:data:`REFERENCE`), then the
+    internals, a page per layer and one per public module (less what the reference pages hold)."""
     out = generated / "api"
     out.mkdir(parents=True, exist_ok=True)
     index = ["API reference", "=============", "",
-             "Every public module of the installed package, rendered from its docstrings. Each layer's package "
-             "page lists the names it exports; they are documented in the module that defines them.", ""]
+             "What a user imports, a page per class or group, rendered from the installed package's docstrings; "
+             "their examples run as doctests in the test suite.", ""]
+    on_pages: dict[str, list[tuple[str, str]]] = {}
+    for page, (title, objects) in REFERENCE.items():
+        (out / f"reference_{page}.rst").write_text(_reference_page(title, objects))
+        index.append(f"* :doc:`reference_{page}`")
+        for module, name in objects:
+            on_pages.setdefault(module, []).append((name, page))
+    index += ["", "Internals", "---------", "",
+              "Every public module of the installed package. Each layer's package page lists the names it "
+              "exports; they are documented in the module that defines them (or on the pages above).", ""]
     for layer in LAYERS:
         modules = public_modules(layer)
         package = f"kneewalker.{layer}"
@@ -68,9 +132,14 @@ def write_api(generated: Path) -> None:
             head = f"``{module}``"
             options = "".join(f"   :{o}:\n" for o in ("members", "undoc-members", "ignore-module-all",
                                                           "show-inheritance"))
-            (out / f"{module}.rst").write_text(f"{head}\n{'=' * len(head)}\n\n.. automodule:: {module}\n{options}")
+            elsewhere = on_pages.get(module, [])
+            if elsewhere:
+                options += f"   :exclude-members: {', '.join(name for name, _ in elsewhere)}\n"
+            see = "".join(f"\n``{name}``: :doc:`reference_{page}`.\n" for name, page in elsewhere)
+            (out / f"{module}.rst").write_text(f"{head}\n{'=' * len(head)}\n\n.. automodule:: {module}\n{options}{see}")
         index.append(f"* :doc:`{package}`")
-    index += ["", ".. toctree::", "   :hidden:", ""] + [f"   kneewalker.{layer}" for layer in LAYERS]
+    index += ["", ".. toctree::", "   :hidden:", ""] + [f"   reference_{page}" for page in REFERENCE]
+    index += [f"   kneewalker.{layer}" for layer in LAYERS]
     (out / "index.rst").write_text("\n".join(index) + "\n")
 
 
