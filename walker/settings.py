@@ -18,10 +18,12 @@ from kneewalker.walker.friction import FrictionCone
 #: Simulator paths: "auto" (the compiled closed loop when the controller has a symbolic law, else Python),
 #: "compiled", "python" (Pinocchio in the loop) or "virtual-machine" (the compiled path without a C compiler).
 Backend = Literal["auto", "compiled", "python", "virtual-machine"]
+#: The simulator paths' names, in :data:`Backend`'s order.
 BACKENDS: tuple[str, ...] = get_args(Backend)
 #: Control clocks: "event" (the controller restarts at the located touchdown) or "fixed" (a digital controller on
 #: its own clock, the last torques held from the touchdown to the next tick).
 Clock = Literal["event", "fixed"]
+#: The control clocks' names, in :data:`Clock`'s order.
 CLOCKS: tuple[str, ...] = get_args(Clock)
 
 
