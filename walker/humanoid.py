@@ -164,6 +164,44 @@ def reduce_humanoid(urdf: str | Path, *, joints: tuple[str, str, str] | None = N
         ('leg_left_3_joint', 'leg_left_4_joint', 'leg_left_5_joint')
     """
     path = Path(urdf)
+    model, data = _loaded(path)
+    chains, feet, pitch, across = _pitch_legs(model, data, path, joints)
+    hip, knee, ankle = pitch[0]
+    lateral, up, forward = _sagittal_axes(model, data, hip, knee, across)
+    thigh_set = _subtree(model, hip) - _subtree(model, knee)
+    shank_set = _subtree(model, knee)
+    thigh_y, shank_y = _world(model, data, thigh_set), _world(model, data, shank_set)
+    other_y = _world(model, data, _subtree(model, pitch[1][0]))
+    leg_mass = thigh_y.mass + shank_y.mass
+    if abs(other_y.mass - leg_mass) > LEG_ASYMMETRY * leg_mass:
+        raise URDFError(f"{path}: '{model.name}''s legs weigh {leg_mass:.3f} and {other_y.mass:.3f} kg: the walker's "
+                        "legs are identical")
+    total = sum(i.mass for i in model.inertias)
+    p_hip, p_knee = data.oMi[hip].translation, data.oMi[knee].translation
+    thigh_length = float((p_hip - p_knee) @ up)
+    p_knee_up = float(p_knee @ up)
+    radius, source, shank_length = _foot(model, data, path, package_dirs, ankle, up, forward, p_knee_up,
+                                         thigh_length, foot_radius)
+
+    def segment(name: str, inertia: pin.Inertia, proximal: np.ndarray, length: float) -> Segment:
+        # The walker's segment has its COM on the leg's axis: a COM forward of the axis adds its m d^2 to the pitch
+        # inertia, so that the segment's inertia about its proximal joint is the humanoid's.
+        com = float((proximal - inertia.lever) @ up)
+        ahead = float((inertia.lever - p_hip) @ forward)  # from the thigh's axis, on which the knee lies
+        pitch = float(lateral @ inertia.inertia @ lateral) + float(inertia.mass) * ahead**2
+        return Segment(name, float(inertia.mass), length, com, pitch)
+
+    efforts = model.effortLimit
+    limits = tuple(float(efforts[model.idx_vs[j]]) if efforts[model.idx_vs[j]] > 0 else math.inf
+                   for j in (ankle, knee, hip, knee))
+    return ReducedBody(path, model.name, segment("thigh", thigh_y, p_hip, thigh_length),
+                       segment("shank", shank_y, p_knee, shank_length), float(total - 2 * leg_mass), radius, source,
+                       float(total), tuple(model.names[j] for j in pitch[0]), tuple(model.names[j] for j in pitch[1]),
+                       limits)
+
+
+def _loaded(path: Path) -> tuple[pin.Model, pin.Data]:
+    """The URDF's Pinocchio model and data at its neutral pose (kinematics, frames and joint Jacobians done)."""
     if not path.is_file():
         raise URDFError(f"{path}: no such URDF file")
     try:
@@ -175,6 +213,13 @@ def reduce_humanoid(urdf: str | Path, *, joints: tuple[str, str, str] | None = N
     pin.forwardKinematics(model, data, q)
     pin.updateFramePlacements(model, data)
     pin.computeJointJacobians(model, data, q)
+    return model, data
+
+
+def _pitch_legs(model: pin.Model, data: pin.Data, path: Path, joints: tuple[str, str, str] | None
+                ) -> tuple[list[list[int]], list[int], list[list[int]], np.ndarray]:
+    """Both legs' joint chains, last joints and (hip, knee, ankle) pitch joints, the leg of ``joints`` (or the left
+    one) first, and the lateral direction from the right foot to the left (URDFError naming what is missing)."""
     if model.njoints < 7:
         raise URDFError(f"{path}: '{model.name}' has {model.njoints - 1} joints: no two legs of hip, knee and ankle")
     root = np.zeros(3)  # the root link: the world origin of a fixed-base model
@@ -209,33 +254,34 @@ def reduce_humanoid(urdf: str | Path, *, joints: tuple[str, str, str] | None = N
             names = ", ".join(model.names[j] for j in found) or "none"
             raise URDFError(f"{path}: '{model.name}''s {leg} leg has {len(found)} joints about the lateral axis "
                             f"({names}), not a hip, a knee and an ankle: name them with joints=(hip, knee, ankle)")
-    hip, knee, ankle = pitch[0]
+    return chains, feet, pitch, lateral
+
+
+def _sagittal_axes(model: pin.Model, data: pin.Data, hip: int, knee: int, across: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(lateral, up, forward) unit vectors of the sagittal plane, lateral on the side of ``across``."""
     # The sagittal plane is the one the hip swings in: lateral along its pitch axis, up along the thigh (knee to
     # hip), where the walker's knee sits.
     axis = _axis(model, data, hip)
-    lateral = axis if axis @ lateral > 0 else -axis
+    lateral = axis if axis @ across > 0 else -axis
     up = data.oMi[hip].translation - data.oMi[knee].translation
     up -= (up @ lateral) * lateral
     up /= np.linalg.norm(up)
     forward = np.cross(lateral, up)
-    thigh_set = _subtree(model, hip) - _subtree(model, knee)
-    shank_set = _subtree(model, knee)
-    thigh_y, shank_y = _world(model, data, thigh_set), _world(model, data, shank_set)
-    other_y = _world(model, data, _subtree(model, pitch[1][0]))
-    leg_mass = thigh_y.mass + shank_y.mass
-    if abs(other_y.mass - leg_mass) > LEG_ASYMMETRY * leg_mass:
-        raise URDFError(f"{path}: '{model.name}''s legs weigh {leg_mass:.3f} and {other_y.mass:.3f} kg: the walker's "
-                        "legs are identical")
-    total = sum(i.mass for i in model.inertias)
-    p_hip, p_knee = data.oMi[hip].translation, data.oMi[knee].translation
-    thigh_length = float((p_hip - p_knee) @ up)
+    return lateral, up, forward
+
+
+def _foot(model: pin.Model, data: pin.Data, path: Path, package_dirs: list[str] | None, ankle: int,
+          up: np.ndarray, forward: np.ndarray, p_knee_up: float, thigh_length: float, foot_radius: float | None
+          ) -> tuple[float, str, float]:
+    """The rolling radius (m), where it came from, and the shank's length (m, knee to sole)."""
     foot_set = _subtree(model, ankle)
     points = _points(model, path, package_dirs or _package_dirs(path), foot_set, data)
     if points is None:  # no geometry: the lowest frame of the foot
         points = np.array([data.oMf[i].translation for i in range(model.nframes)
                            if model.frames[i].parentJoint in foot_set])
     sole = float(np.min(points @ up)) if len(points) else float(data.oMi[ankle].translation @ up)
-    shank_length = float(p_knee @ up - sole)
+    shank_length = float(p_knee_up - sole)
     leg = thigh_length + shank_length
     if foot_radius is not None:
         if not (math.isfinite(foot_radius) and 0.0 < foot_radius < shank_length):
@@ -247,22 +293,7 @@ def reduce_humanoid(urdf: str | Path, *, joints: tuple[str, str, str] | None = N
     else:
         radius, source = MCGEER_RADIUS * leg, "McGeer's 0.2 x leg"
     radius = min(radius, 0.9 * shank_length)
-
-    def segment(name: str, inertia: pin.Inertia, proximal: np.ndarray, length: float) -> Segment:
-        # The walker's segment has its COM on the leg's axis: a COM forward of the axis adds its m d^2 to the pitch
-        # inertia, so that the segment's inertia about its proximal joint is the humanoid's.
-        com = float((proximal - inertia.lever) @ up)
-        ahead = float((inertia.lever - p_hip) @ forward)  # from the thigh's axis, on which the knee lies
-        pitch = float(lateral @ inertia.inertia @ lateral) + float(inertia.mass) * ahead**2
-        return Segment(name, float(inertia.mass), length, com, pitch)
-
-    efforts = model.effortLimit
-    limits = tuple(float(efforts[model.idx_vs[j]]) if efforts[model.idx_vs[j]] > 0 else math.inf
-                   for j in (ankle, knee, hip, knee))
-    return ReducedBody(path, model.name, segment("thigh", thigh_y, p_hip, thigh_length),
-                       segment("shank", shank_y, p_knee, shank_length), float(total - 2 * leg_mass), radius, source,
-                       float(total), tuple(model.names[j] for j in pitch[0]), tuple(model.names[j] for j in pitch[1]),
-                       limits)
+    return radius, source, shank_length
 
 
 def _distinct_legs(model: pin.Model, data: pin.Data, leaves: list[int]) -> list[int] | None:
