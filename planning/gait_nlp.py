@@ -170,6 +170,11 @@ class GaitOptions:
             report lists the distinct optima within 1% of its cost).
         guess_scale: the default initial guess's stride, stance-knee flexion and swing-knee bend, scaled (the
             multi-start's perturbations).
+
+    Example:
+        >>> options = GaitOptions(step_length=0.6, cost="human")
+        >>> options.step_time, options.segments, options.method  # the paper's step time, the first mesh
+        (0.88, 24, 'hermite-simpson')
     """
 
     step_time: float = DEFAULT_STEP_TIME

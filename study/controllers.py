@@ -70,6 +70,16 @@ class ControllerEntry:
         settings: its default keyword arguments (gains: ``omega_n`` in rad/s...), as the study sets them.
         passive_ankle: it tracks the virtual constraints of a passive-ankle gait (the ankle unpowered).
         takes_torque_limits: ``factory`` also takes ``torque_limits=`` ((4,) N m), as the torque QP does.
+
+    Example:
+        >>> from kneewalker.control import ComputedTorque
+        >>> class SoftTorque(ComputedTorque):  # a user's controller: computed torque, softer by default
+        ...     pass
+        >>> entry = register_controller(ControllerEntry("soft-ctm", "soft computed torque", SoftTorque,
+        ...                                             {"omega_n": 20.0}))
+        >>> "soft-ctm" in controller_names()
+        True
+        >>> unregister_controller("soft-ctm")
     """
 
     name: str

@@ -151,6 +151,10 @@ class SweepGrid:
         ankle_limits: N m, the ankle's torque bound (the other joints unlimited).
         mass_scales: the plants' masses and inertias relative to the controller's model.
         steps: steps per cell.
+
+    Example:
+        >>> len(SweepGrid(["ctm", "smc"], [20.0, 30.0, 40.0], [0.9, 1.0, 1.1], 20).jobs())  # 2 x 3 x 3 cells
+        18
     """
 
     controllers: Sequence[str]

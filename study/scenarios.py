@@ -97,6 +97,15 @@ def run_scenario(context: StudyContext, controller: str, *, steps: int = 4, ankl
         plant: another walker to simulate (e.g. from its own URDF); overrides ``mass_scale``.
         omega_n: rad/s, override of the controller's natural frequency.
         q0, v0: start state (absolute); default the gait's periodic start.
+
+    Example:
+        >>> from kneewalker.planning import optimize_gait
+        >>> from kneewalker.walker import Biped
+        >>> biped = Biped.default()
+        >>> context = StudyContext(biped, optimize_gait(biped))
+        >>> result = run_scenario(context, "smc", steps=4, mass_scale=1.1)  # SMC on a plant 10% heavier
+        >>> result.steps_completed, result.info.controller_kind, result.info.mass_scale
+        (4, 'smc', 1.1)
     """
     limits = torque_limits if torque_limits is not None else ankle_limits(ankle_limit)
     ctrl = make_controller(controller, context.biped, context.gait, omega_n=omega_n, torque_limits=limits,
