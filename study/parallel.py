@@ -8,6 +8,7 @@ dictionary, so results are identical wherever they were computed.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import os
@@ -61,8 +62,14 @@ class Payload:
 
         The gait's content, the walker's body, the controllers' settings, the simulator backend and clock, the
         control rate, the floor and the cells' format, each hashed; ``setup`` hashes them all (the payload's
-        identity, :attr:`key`). The URDF's path is not part of it: a moved file is the same walker.
+        identity, :attr:`key`). The URDF's path is not part of it: a moved file is the same walker. Computed once
+        per payload (a worker's every job asks for its key) and sent along with it.
         """
+        return dict(self._fingerprint)
+
+    @functools.cached_property
+    def _fingerprint(self) -> dict[str, str]:
+        """:meth:`fingerprint`, computed on first use (about 2 ms: the gait's content is hashed)."""
         from kneewalker.study.controllers import controller_settings
 
         def digest(obj: Any) -> str:
@@ -84,7 +91,7 @@ class Payload:
     @property
     def key(self) -> str:
         """The payload's identity: :meth:`fingerprint`'s ``setup``."""
-        return self.fingerprint()["setup"]
+        return self._fingerprint["setup"]
 
 
 @dataclass(frozen=True)
