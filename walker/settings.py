@@ -7,8 +7,8 @@ Pinocchio nor CasADi.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
-from typing import Any, Literal, get_args
+from dataclasses import dataclass
+from typing import Literal, get_args
 
 from kneewalker.walker import validate
 from kneewalker.walker.defaults import DEFAULT_CONTROL_RATE
@@ -67,10 +67,6 @@ class WalkSettings:
     def cone(self) -> FrictionCone | None:
         """The floor's friction cone (None: the foot always rolls)."""
         return None if self.friction is None else FrictionCone.of(self.friction, self.kinetic_friction)
-
-    def to_dict(self) -> dict[str, Any]:
-        """The fields by name (JSON-ready)."""
-        return asdict(self)
 
 
 __all__ = ["BACKENDS", "CLOCKS", "Backend", "Clock", "WalkSettings"]
