@@ -9,10 +9,11 @@ model, the planner, the controllers and the plots); none of them imports it.
 * :mod:`kneewalker.study.ensemble`: every headline figure and claim over an ensemble of admissible numerical
   choices (robust or fragile);
 * :mod:`kneewalker.study.paper`: the whole paper study and its report;
+* :mod:`kneewalker.study.result`: the study's result as one typed record (``results.json``);
 * :mod:`kneewalker.study.cli`: the ``kneewalker`` command.
 """
 
-from kneewalker.study.claims import Claim, evaluate_claims
+from kneewalker.study.claims import Claim, ClaimEvidence, evaluate_claims
 from kneewalker.study.controllers import (
     CONTROLLERS,
     ControllerEntry,
@@ -24,6 +25,7 @@ from kneewalker.study.controllers import (
 from kneewalker.study.ensemble import EnsembleResult, StudyChoices, ensemble_design, run_ensemble
 from kneewalker.study.paper import render_report, reproduce
 from kneewalker.study.parallel import Job, Payload, Workers, run_jobs
+from kneewalker.study.result import StudyResult
 from kneewalker.study.robustness import SweepGrid, SweepResult, parse_range, sweep
 from kneewalker.study.scenarios import (
     Floquet,
@@ -40,6 +42,8 @@ from kneewalker.study.scenarios import (
 
 __all__ = [
     "Claim",
+    "ClaimEvidence",
+    "StudyResult",
     "EnsembleResult",
     "StudyChoices",
     "ensemble_design",

@@ -563,7 +563,7 @@ def cmd_audit(args: argparse.Namespace) -> int:
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
     """Rerun the paper's whole study and write the report."""
-    from kneewalker.study.claims import AGREES, DIFFERS, NOT_TESTED, VERDICTS
+    from kneewalker.study.claims import AGREES, DIFFERS, NOT_TESTED
     from kneewalker.study.ensemble import StudyChoices, ensemble_design
     from kneewalker.study.paper import QUICK, StudySettings, reproduce
 
@@ -581,28 +581,27 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
                        human_timing=args.human_timing, **floor)
     results = reproduce(args.output, settings, urdf=args.urdf, workers=args.workers, scheduler=args.scheduler,
                         progress=_progress)
-    claims = results["claims"]
-    counts = {v: sum(c["verdict"] == v for c in claims) for v in VERDICTS}
+    counts = results.verdict_counts()
     print(f"paper claims: {counts[AGREES]} agree, {counts[DIFFERS]} differ, {counts[NOT_TESTED]} not tested "
-          f"(of {len(claims)}; rules in the report)")
-    for c in claims:
-        r = c.get("robustness")
-        word = f", {r['word']} ({r['agrees']}/{r['of']} agree)" if r else ""
-        print(f"  [{c['verdict']}{word}] {c['experiment']}: {c['claim']} -- ours: {c['ours']}")
-        if r and r["remedy"]:
-            print(f"      over the ensemble: {r['remedy']}")
-    if design is None:
+          f"(of {len(results.claims)}; rules in the report)")
+    for c in results.claims:
+        r = c.robustness
+        word = f", {r.word} ({r.agrees}/{r.of} agree)" if r else ""
+        print(f"  [{c.verdict}{word}] {c.experiment}: {c.claim} -- ours: {c.ours}")
+        if r and r.remedy:
+            print(f"      over the ensemble: {r.remedy}")
+    if results.ensemble is None:
         print(f"robustness over numerical choices: not run (it does not fit reproduce's time budget); "
               f"`kneewalker reproduce --ensemble` reruns every claim over {len(ensemble_design())} configurations")
     else:
-        e = results["ensemble"]
-        print(f"ensemble: {len(e['configurations'])} configurations in {e['wall_time']:.1f} s; "
-              f"{sum(r['word'] == 'robust' for r in e['robustness'])} of {len(e['robustness'])} claims robust")
-    figures = sum(name.endswith(".png") for name in results["files"])
-    others = len(results["files"]) - figures
+        robustness = results.ensemble.robustness()
+        print(f"ensemble: {len(results.ensemble.configurations)} configurations in {results.ensemble.wall_time:.1f} "
+              f"s; {sum(r.word == 'robust' for r in robustness)} of {len(robustness)} claims robust")
+    figures = sum(name.endswith(".png") for name in results.files)
+    others = len(results.files) - figures
     print(f"wrote {args.output / 'report.md'}, {args.output / 'results.json'}, {figures} figures"
           + (f" and {others} animation{'s' if others > 1 else ''}" if others else "")
-          + f" in {results['wall_time']:.1f} s")
+          + f" in {results.wall_time:.1f} s")
     return 0
 
 

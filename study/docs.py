@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import importlib
 import importlib.metadata
-import json
 import pkgutil
 import re
 import shutil
@@ -30,7 +29,9 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from kneewalker.walker.errors import InvalidArgumentError, WalkerError
+from kneewalker.study.records import UNLIMITED
+from kneewalker.study.result import StudyResult
+from kneewalker.walker.errors import DataFileError, InvalidArgumentError, WalkerError
 
 
 class DocsBuildError(WalkerError, RuntimeError):
@@ -79,6 +80,8 @@ REFERENCE: dict[str, tuple[str, tuple[tuple[str, str], ...]]] = {
         ("kneewalker.control.robots", "load_robot"))),
     "study": ("The study: ``reproduce``, scenarios, sweeps and the controller registry", (
         ("kneewalker.study.paper", "reproduce"), ("kneewalker.study.paper", "StudySettings"),
+        ("kneewalker.study.result", "StudyResult"), ("kneewalker.study.claims", "evaluate_claims"),
+        ("kneewalker.study.claims", "Claim"),
         ("kneewalker.study.scenarios", "StudyContext"), ("kneewalker.study.scenarios", "run_scenario"),
         ("kneewalker.study.robustness", "sweep"), ("kneewalker.study.robustness", "SweepGrid"),
         ("kneewalker.study.parallel", "Workers"), ("kneewalker.study.ensemble", "run_ensemble"),
@@ -197,9 +200,10 @@ def write_humanoids(generated: Path, progress: Callable[[str], None] | None = No
     (generated / "humanoids.md").write_text(humanoid_table(walks) + "\n")
 
 
-def write_study(generated: Path, results: Path | None, progress: Callable[[str], None] | None = None) -> dict:
+def write_study(generated: Path, results: Path | None, progress: Callable[[str], None] | None = None
+                ) -> StudyResult:
     """The study's files under ``generated/study``: a fresh ``reproduce --future-work``, or ``results`` re-rendered;
-    returns the results."""
+    returns the result."""
     from kneewalker.study.paper import StudySettings, render_report, reproduce
 
     out = generated / "study"
@@ -207,36 +211,36 @@ def write_study(generated: Path, results: Path | None, progress: Callable[[str],
         shutil.rmtree(out, ignore_errors=True)
         return reproduce(out, StudySettings(html=False, future_work=True), progress=progress)
     try:
-        data = json.loads(Path(results).read_text())
-    except (OSError, ValueError) as exc:
-        raise InvalidArgumentError(f"{results}: not a results file of `kneewalker reproduce` ({exc})") from exc
+        loaded = StudyResult.load(results)
+    except DataFileError as exc:
+        raise InvalidArgumentError(str(exc)) from exc
     out.mkdir(parents=True, exist_ok=True)
-    (out / "results.json").write_text(json.dumps(data))
-    (out / "report.md").write_text(render_report(data))
-    return data
+    (out / "results.json").write_text(Path(results).read_text())
+    (out / "report.md").write_text(render_report(loaded))
+    return loaded
 
 
-def study_figures(results: dict[str, Any]) -> dict[str, str]:
+def study_figures(result: StudyResult) -> dict[str, str]:
     """The figures the method page quotes (``{{ name }}``), from the study run the pages are built with."""
-    r = results
-    g, h = r["gait"], r["hzd"]
-    n = r["settings"]["steps"]
-    tracked = max(max(r["scenarios"][f"{c}/unlimited/{n}"]["max_abs_torque"]) for c in ("ctm", "smc"))
-    grid_peak = max(g["peak_torque"])
+    g, h = result.gait, result.hzd
+    if h is None:
+        raise InvalidArgumentError("the method page quotes the passive-ankle section: give a results file with it")
+    tracked = max(max(result.outcome(c, UNLIMITED).max_abs_torque) for c in ("ctm", "smc"))
+    grid_peak = max(g.peak_torque)
     return {
-        "gait_segments": str(g["segments"]), "gait_refinements": str(g["refinements"]),
-        "gait_replay_error": f"{g['replay_error']:.1e}", "gait_fit_mismatch": f"{g['fit_impact_mismatch']:.2f}",
-        "gait_fit_error": f"{g['fit_error']:.3f}", "gait_grid_peak": f"{grid_peak:.0f}",
-        "gait_grid_peak_joint": ("ankle", "stance knee", "hip", "swing knee")[g["peak_torque"].index(grid_peak)],
-        "tracked_peak": f"{tracked:.1f}", "hzd_segments": str(h["gait"]["segments"]),
-        "hzd_replay_error": f"{h['gait']['replay_error']:.1e}", "hzd_multiplier": f"{h['orbit']['multiplier']:.3f}",
-        "hzd_floquet": f"{h['floquet']['max_modulus']:.3f}",
-        "hzd_fixed_point_vs_gait": f"{h['orbit']['fixed_point_vs_gait']:.0e}",
+        "gait_segments": str(g.segments), "gait_refinements": str(g.refinements),
+        "gait_replay_error": f"{g.replay_error:.1e}", "gait_fit_mismatch": f"{g.fit_impact_mismatch:.2f}",
+        "gait_fit_error": f"{g.fit_error:.3f}", "gait_grid_peak": f"{grid_peak:.0f}",
+        "gait_grid_peak_joint": ("ankle", "stance knee", "hip", "swing knee")[g.peak_torque.index(grid_peak)],
+        "tracked_peak": f"{tracked:.1f}", "hzd_segments": str(h.gait.segments),
+        "hzd_replay_error": f"{h.gait.replay_error:.1e}", "hzd_multiplier": f"{h.orbit.multiplier:.3f}",
+        "hzd_floquet": f"{h.floquet.max_modulus:.3f}",
+        "hzd_fixed_point_vs_gait": f"{h.orbit.fixed_point_vs_gait:.0e}",
     }
 
 
 
-def sphinx_config(results: dict[str, Any]) -> dict[str, Any]:
+def sphinx_config(results: StudyResult) -> dict[str, Any]:
     """The site's Sphinx configuration (what a ``conf.py`` would hold)."""
     release = importlib.metadata.version("kneewalker")
     external = (r"(np|numpy|npt|pin|pinocchio|ca|casadi|proxsuite|meshcat|matplotlib|scipy|dask|distributed|"

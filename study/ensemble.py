@@ -21,12 +21,20 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 
 from kneewalker.planning.gait import Cost, Fit
-from kneewalker.study.claims import AGREES, ANKLE_READINGS, CLAIM_KEYS, Claim, evaluate_claims
+from kneewalker.study.claims import (
+    AGREES,
+    ANKLE_READINGS,
+    CLAIM_KEYS,
+    AnkleReading,
+    Claim,
+    ClaimEvidence,
+    evaluate_claims,
+)
 from kneewalker.study.parallel import Workers
 from kneewalker.study.records import (
     ANKLE_LIMITED,
@@ -47,9 +55,6 @@ from kneewalker.walker import validate
 from kneewalker.walker.defaults import DEFAULT_CONTROL_RATE
 from kneewalker.walker.errors import InvalidArgumentError
 from kneewalker.walker.settings import Backend, Clock, WalkSettings
-
-#: How the paper's "99" and "95" ankle limits are read (:data:`kneewalker.study.claims.ANKLE_READINGS`).
-AnkleReading = Literal["relative", "absolute"]
 
 #: The controllers whose claims the paper makes.
 PAPER_CONTROLLERS = ("ctm", "smc")
@@ -219,7 +224,7 @@ class ConfigurationResult:
     def to_dict(self) -> dict[str, Any]:
         """The configuration's record as JSON-ready dictionaries."""
         return {"choices": asdict(self.choices), "label": self.choices.label, "figures": asdict(self.figures),
-                "claims": [asdict(c) for c in self.claims], "wall_time": self.wall_time}
+                "claims": [c.to_dict() for c in self.claims], "wall_time": self.wall_time}
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> ConfigurationResult:
@@ -404,26 +409,19 @@ def run_configuration(urdf: str, choices: StudyChoices, gait: dict, hzd_gait: di
         for condition, n in ((limited, steps), (limited, long_steps), (no_step, steps), (MASS_LOW, steps),
                              (MASS_HIGH, steps), (ZERO_ANKLE, steps)):
             walk(context, c, condition, n, peak[c])
-    thresholds = {}
+    one_step = {}
     for c in PAPER_CONTROLLERS:
         t = torque_threshold(context, c, steps=1, high=1.5 * peak[c], tolerance=threshold_tolerance)
-        thresholds[c] = {"one_step": {"walks_at": t.walks_at, "fails_at": t.fails_at,
-                                      "fraction_of_peak": t.walks_at / peak[c]}}
+        one_step[c] = t.walks_at / peak[c]
     hzd_context = replace(context, gait=Gait.from_dict(hzd_gait))
     walk(hzd_context, HZD, ZERO_ANKLE, long_steps)
-    zero = {c: {"steps_completed": outcomes[Scenario(c, ZERO_ANKLE, steps)].steps_completed}
-            for c in PAPER_CONTROLLERS}
-    results = {
-        "settings": {"steps": steps, "long_steps": long_steps, "mass_scales": list(MASS_SCALES)},
-        "scenarios": {s.key: o.to_dict() for s, o in outcomes.items()},
-        "ankle": {"reading": choices.ankle_reading, "limited_fraction": ANKLE_LIMITED.ankle_fraction,
-                  "no_step_fraction": ANKLE_NO_STEP.ankle_fraction,
-                  "limited_limit": {c: limited.limit_for(peak[c]) for c in PAPER_CONTROLLERS},
-                  "no_step_limit": {c: no_step.limit_for(peak[c]) for c in PAPER_CONTROLLERS},
-                  "sweep": [{"fraction": 0.0, **zero}], "thresholds": thresholds},
-        "hzd": {"runs": 1},
-    }
-    claims = tuple(evaluate_claims(results, limited, no_step))
+    evidence = ClaimEvidence(
+        steps, long_steps, MASS_SCALES, {s.key: o for s, o in outcomes.items()}, choices.ankle_reading,
+        ANKLE_LIMITED.ankle_fraction, ANKLE_NO_STEP.ankle_fraction,
+        {c: limited.limit_for(peak[c]) for c in PAPER_CONTROLLERS},
+        {c: no_step.limit_for(peak[c]) for c in PAPER_CONTROLLERS}, one_step,
+        {c: outcomes[Scenario(c, ZERO_ANKLE, steps)].steps_completed for c in PAPER_CONTROLLERS}, True)
+    claims = tuple(evaluate_claims(evidence, limited, no_step))
     low = {c: outcomes[Scenario(c, MASS_LOW, steps)] for c in PAPER_CONTROLLERS}
 
     def growth(c: str) -> float:
@@ -437,8 +435,7 @@ def run_configuration(urdf: str, choices: StudyChoices, gait: dict, hzd_gait: di
         smc_peak_ankle=peak["smc"], smc_peak_ankle_after_impact=free["smc"].max_abs_torque_after_impact[0],
         smc_peak_ankle_mid_step=free["smc"].max_abs_torque_mid_step[0],
         ctm_max_error=free["ctm"].max_error, smc_over_ctm_error=free["smc"].max_error / free["ctm"].max_error,
-        ctm_one_step_fraction=thresholds["ctm"]["one_step"]["fraction_of_peak"],
-        smc_one_step_fraction=thresholds["smc"]["one_step"]["fraction_of_peak"],
+        ctm_one_step_fraction=one_step["ctm"], smc_one_step_fraction=one_step["smc"],
         ctm_error_growth_low=growth("ctm"), smc_error_growth_low=growth("smc"),
         fit_impact_mismatch=reference.checks.fit_impact_mismatch, gait_segments=float(reference.segments))
     return ConfigurationResult(choices, figures, claims, time.perf_counter() - t0)

@@ -116,18 +116,57 @@ class SecondOrderRun:
 
 
 @dataclass(frozen=True)
+class ZeroAnkleRun:
+    """The paper's first-order SMC with the ankle at 0 N m on the paper's gait: steps and why it stopped."""
+
+    controller: str
+    steps_requested: int
+    steps_completed: int
+    failure: str | None
+
+
+@dataclass(frozen=True)
+class PlannedGaitSummary:
+    """The gait planned inside the friction cone, beside the paper's.
+
+    Attributes:
+        max_friction_ratio: its largest |F_t| / F_n; min_normal_force: N, its smallest normal force.
+        peak_torque: N m per joint; status: IPOPT's.
+        paper_max_friction_ratio: the paper's gait's largest |F_t| / F_n.
+    """
+
+    max_friction_ratio: float
+    min_normal_force: float
+    peak_torque: tuple[float, ...]
+    status: str
+    paper_max_friction_ratio: float
+
+
+@dataclass(frozen=True)
+class FutureWorkSettings:
+    """What the section ran with: the bisection's bracket and start (mu), the plants' mass errors, the scanned
+    floors (mu), and whether mu_k = mu."""
+
+    tolerance: float
+    high: float
+    mass_errors: tuple[float, ...]
+    scan: tuple[float, ...]
+    kinetic_equals_static: bool
+
+
+@dataclass(frozen=True)
 class FutureWorkSection:
     """The section's records (``results["future_work"]``)."""
 
     steps: int
     floors: tuple[float, ...]
     planned_friction: float
-    planned_gait: dict[str, Any]
+    planned_gait: PlannedGaitSummary
     thresholds: tuple[FrictionThreshold, ...]
     floor_runs: tuple[FloorRun, ...]
     second_order: tuple[SecondOrderRun, ...]
-    first_order_zero_ankle: dict[str, Any]
-    settings: dict[str, Any]
+    first_order_zero_ankle: ZeroAnkleRun
+    settings: FutureWorkSettings
 
     def to_dict(self) -> dict[str, Any]:
         """The section as JSON-ready dictionaries."""
@@ -172,11 +211,10 @@ def second_order_task(context, controller: str, mass_scale: float, steps: int) -
                           m.chatter)
 
 
-def zero_ankle_task(context, controller: str, steps: int) -> dict[str, Any]:
+def zero_ankle_task(context, controller: str, steps: int) -> ZeroAnkleRun:
     """The paper's first-order SMC (or CTM) with the ankle at 0 N m on the paper's gait."""
     m = run_scenario(context, controller, steps=steps, ankle_limit=0.0).metrics()
-    return {"controller": controller, "steps_requested": steps, "steps_completed": m.steps_completed,
-            "failure": m.failure}
+    return ZeroAnkleRun(controller, steps, m.steps_completed, m.failure)
 
 
 # ---------------------------------------------------------------------------------------------- the section
@@ -213,27 +251,25 @@ def future_work(biped, paper: Payload, passive: Payload, settings: Any, pool: Ex
     c = planned_gait.checks
     return FutureWorkSection(
         steps, FLOORS, PLANNED_FRICTION,
-        {"max_friction_ratio": c.max_friction_ratio, "min_normal_force": c.min_normal_force,
-         "peak_torque": np.abs(planned_gait.grid_T).max(axis=0).tolist(), "status": planned_gait.solver.status,
-         "paper_max_friction_ratio": _gait_ratio(paper)},
+        PlannedGaitSummary(c.max_friction_ratio, c.min_normal_force,
+                           tuple(np.abs(planned_gait.grid_T).max(axis=0).tolist()), planned_gait.solver.status,
+                           _gait_ratio(paper)),
         tuple(x for x in done if isinstance(x, FrictionThreshold)),
         tuple(x for x in done if isinstance(x, FloorRun)),
         tuple(x for x in done if isinstance(x, SecondOrderRun)),
-        next(x for x in done if isinstance(x, dict)),
-        {"tolerance": FRICTION_TOLERANCE, "high": FRICTION_HIGH, "mass_errors": list(MASS_ERRORS),
-         "scan": list(SCAN), "kinetic_equals_static": True})
+        next(x for x in done if isinstance(x, ZeroAnkleRun)),
+        FutureWorkSettings(FRICTION_TOLERANCE, FRICTION_HIGH, tuple(MASS_ERRORS), tuple(SCAN), True))
 
 
-def walks_from(section: dict[str, Any], controller: str, gait: str) -> float | None:
+def walks_from(section: FutureWorkSection, controller: str, gait: str) -> float | None:
     """The smallest scanned mu from which every scanned floor (and 1.0) walks all the steps (None: not even 1.0)."""
-    n = section["steps"]
-    runs = sorted((r for r in section["floor_runs"] if r["controller"] == controller and r["gait"] == gait),
-                  key=lambda r: r["friction"])
+    runs = sorted((r for r in section.floor_runs if r.controller == controller and r.gait == gait),
+                  key=lambda r: r.friction)
     start = None
     for r in reversed(runs):
-        if r["steps_completed"] < n:
+        if r.steps_completed < section.steps:
             break
-        start = r["friction"]
+        start = r.friction
     return start
 
 
@@ -254,55 +290,55 @@ def _gait_ratio(payload: Payload) -> float:
 
 
 # ---------------------------------------------------------------------------------------------- report
-def report_lines(section: dict[str, Any]) -> list[str]:
-    """The report's section (markdown) from ``results["future_work"]``."""
-    n = section["steps"]
-    g = section["planned_gait"]
+def report_lines(section: FutureWorkSection) -> list[str]:
+    """The report's section (markdown)."""
+    n = section.steps
+    g = section.planned_gait
     lines = ["", "## Beyond the paper: feet that slip, and a second-order sliding mode", "",
              f"The stance foot rolls while the reaction it needs stays inside the Coulomb cone |F_t| <= mu F_n "
              f"(mu_k = mu) and slides otherwise. The paper's gait needs a friction ratio of "
-             f"{g['paper_max_friction_ratio']:.2f} at its worst; the gait planned inside the cone at "
-             f"{section['planned_friction']:g} needs {g['max_friction_ratio']:.2f} (peak torque "
-             f"{max(g['peak_torque']):.1f} N m).", "",
-             f"Smallest friction that walks {n} steps (bisection, bracket {section['settings']['tolerance']:g}):", "",
+             f"{g.paper_max_friction_ratio:.2f} at its worst; the gait planned inside the cone at "
+             f"{section.planned_friction:g} needs {g.max_friction_ratio:.2f} (peak torque "
+             f"{max(g.peak_torque):.1f} N m).", "",
+             f"Smallest friction that walks {n} steps (bisection, bracket {section.settings.tolerance:g}):", "",
              "| controller | gait | walks at mu | fails at mu | on a frictionless floor | walks run | "
              "every scanned floor walks from |", "|---|---|---|---|---|---|---|"]
-    for t in section["thresholds"]:
-        walks = "not at 1.5" if t["walks_at"] is None else f"{t['walks_at']:.3f}"
-        ice = "walks" if t["walks_without_friction"] else "fails"
-        start = walks_from(section, t["controller"], t["gait"])
-        fails = "none found" if t["fails_at"] is None else f"{t['fails_at']:.3f}"
-        lines.append(f"| {t['controller'].upper()} | {t['gait']} | {walks} | {fails} | {ice} | "
-                     f"{t['evaluations']} | {'none' if start is None else f'mu {start:g}'} |")
+    for t in section.thresholds:
+        walks = "not at 1.5" if t.walks_at is None else f"{t.walks_at:.3f}"
+        ice = "walks" if t.walks_without_friction else "fails"
+        start = walks_from(section, t.controller, t.gait)
+        fails = "none found" if t.fails_at is None else f"{t.fails_at:.3f}"
+        lines.append(f"| {t.controller.upper()} | {t.gait} | {walks} | {fails} | {ice} | "
+                     f"{t.evaluations} | {'none' if start is None else f'mu {start:g}'} |")
     lines += ["", "The bisection assumes the floors below its bracket fail. The ankle torque, as in the paper's "
                   "model, acts on the stance shank from the ground, not through the contact force, so it stays "
                   "available while the foot slides: a controller that uses it can walk on a frictionless floor "
                   "(its horizontal momentum then constant) and still fail where stick-slip sets in. The last column "
-                  "reads the scan of floors mu = " + ", ".join(f"{f:g}" for f in section["settings"]["scan"])
+                  "reads the scan of floors mu = " + ", ".join(f"{f:g}" for f in section.settings.scan)
                   + " and 1: the smallest mu from which every floor walks (`fig_friction_floors.png`)."]
-    floors = section["floors"]
+    floors = section.floors
     lines += ["", f"Steps walked of {n} and slip (mm) on each floor:", "",
               "| controller | gait | " + " | ".join(f"mu {f:g}" for f in floors) + " |",
               "|---|---|" + "---|" * len(floors)]
-    runs: dict[tuple[str, str], dict[float, dict[str, Any]]] = {}
-    for r in section["floor_runs"]:
-        runs.setdefault((r["controller"], r["gait"]), {})[r["friction"]] = r
+    runs: dict[tuple[str, str], dict[float, FloorRun]] = {}
+    for r in section.floor_runs:
+        runs.setdefault((r.controller, r.gait), {})[r.friction] = r
     for (controller, gait), by_floor in runs.items():
         cells = []
         for f in floors:
             r = by_floor[f]
-            cells.append(f"{r['steps_completed']}, {1000 * r['slip_distance']:.2f} mm"
-                         + ("" if r["failure"] is None else f" ({r['failure']})"))
+            cells.append(f"{r.steps_completed}, {1000 * r.slip_distance:.2f} mm"
+                         + ("" if r.failure is None else f" ({r.failure})"))
         lines.append(f"| {controller.upper()} | {gait} | " + " | ".join(cells) + " |")
     lines += ["", f"The second-order sliding mode beside HZD, ankle at 0 N m, {n} steps on plants with mass "
                   "errors (rolling foot):", "",
               "| plant | controller | steps | max abs y rad | peak torque N m | chatter N m/s |",
               "|---|---|---|---|---|---|"]
-    for r in section["second_order"]:
-        lines.append(f"| {100 * r['mass_scale']:.0f}% | {r['controller']} | {r['steps_completed']} | "
-                     f"{r['max_output']:.1e} | {max(r['max_abs_torque']):.0f} | {sum(r['chatter']):,.0f} |")
-    z = section["first_order_zero_ankle"]
-    lines += ["", f"The paper's first-order SMC with the ankle at 0 N m: {z['steps_completed']} of "
-                  f"{z['steps_requested']} steps ({z['failure'] or 'no failure'}): it needs its ankle, so it has no "
+    for r in section.second_order:
+        lines.append(f"| {100 * r.mass_scale:.0f}% | {r.controller} | {r.steps_completed} | "
+                     f"{r.max_output:.1e} | {max(r.max_abs_torque):.0f} | {sum(r.chatter):,.0f} |")
+    z = section.first_order_zero_ankle
+    lines += ["", f"The paper's first-order SMC with the ankle at 0 N m: {z.steps_completed} of "
+                  f"{z.steps_requested} steps ({z.failure or 'no failure'}): it needs its ankle, so it has no "
                   "common ground with the passive-ankle controllers."]
     return lines

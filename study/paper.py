@@ -24,19 +24,23 @@ computed from ``results.json``'s content by :func:`evaluate_claims`.
 from __future__ import annotations
 
 import contextlib
-import json
 import math
 import time
 from collections.abc import Callable
 from concurrent.futures import Executor, Future
-from dataclasses import asdict, dataclass, fields, replace
+from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from kneewalker.planning.gait import FITS, Fit
-from kneewalker.study.claims import PAPER, RULES, VERDICTS, evaluate_claims
+from kneewalker.study.claims import (
+    ClaimRobustnessNote,
+    evaluate_claims,
+    future_work_claims,
+    human_timing_claims,
+)
 from kneewalker.study.controllers import CONTROLLERS, HZD, controller_entry
 from kneewalker.study.ensemble import StudyChoices
 from kneewalker.study.parallel import (
@@ -52,6 +56,7 @@ from kneewalker.study.parallel import (
 from kneewalker.study.passive_ankle import (
     BASIN_OFFSETS,
     BASIN_SPEEDS,
+    HZDGaitSummary,
     HZDSection,
     basin_task,
     orbit_summary,
@@ -72,17 +77,18 @@ from kneewalker.study.records import (
     AnkleSection,
     ClockThresholds,
     Condition,
+    ControllerThresholds,
     FloquetRecord,
     HZDRun,
     Outcome,
     Scenario,
-    StudyResults,
     SweepCell,
     SweepRow,
     ThresholdRecord,
     ankle_condition,
     mass_condition,
 )
+from kneewalker.study.result import GaitSummary, RunSettings, StudyResult, WalkerSummary
 from kneewalker.study.scenarios import (
     Threshold,
     torque_threshold,
@@ -175,58 +181,57 @@ def _fmt_list(values: list[float], digits: int) -> str:
     return " / ".join(f"{v:.{digits}f}" for v in values)
 
 
-def render_report(results: dict[str, Any]) -> str:
-    """report.md from results.json's content (its ``claims`` included)."""
-    lines = [*_header_lines(results), *_tracking_lines(results), *_ankle_lines(results), *_stability_lines(results),
-             *_beyond_lines(results), *_claims_lines(results), f"Wall time {results['wall_time']:.1f} s.", ""]
+def render_report(result: StudyResult) -> str:
+    """report.md from the study's result (its claims included; :meth:`StudyResult.load` reads a results.json)."""
+    lines = [*_header_lines(result), *_tracking_lines(result), *_ankle_lines(result), *_stability_lines(result),
+             *_beyond_lines(result), *_claims_lines(result), f"Wall time {result.wall_time:.1f} s.", ""]
     return "\n".join(lines)
 
 
-def _header_lines(results: dict[str, Any]) -> list[str]:
+def _header_lines(result: StudyResult) -> list[str]:
     """The report's title, walker, gait, human profile, clock and units."""
-    s, g = results["settings"], results["gait"]
-    lines: list[str] = [f"# kneewalker reproduce: {results['walker']['name']}", ""]
-    lines += [f"Walker `{shown_path(results['walker']['urdf'])}`: {results['walker']['total_mass']:.2f} kg, "
-              f"leg {results['walker']['leg_length']:.3f} m, foot radius {results['walker']['foot_radius']:.3f} m.",
+    s, g, w = result.settings, result.gait, result.walker
+    lines: list[str] = [f"# kneewalker reproduce: {w.name}", ""]
+    lines += [f"Walker `{shown_path(w.urdf)}`: {w.total_mass:.2f} kg, "
+              f"leg {w.leg_length:.3f} m, foot radius {w.foot_radius:.3f} m.",
               "",
-              f"Gait (cost {g['cost']}, {g['method']}, {g['segments']} segments, {g['fit']} polynomial fit): "
-              f"step {g['step_length']:.2f} m in "
-              f"{g['step_time']:.2f} s ({g['speed']:.2f} m/s); IPOPT {g['status']} in {g['iterations']} iterations; "
-              f"periodicity error {g['periodicity_error']:.1e}, segment replay error {g['replay_error']:.1e} rad "
-              f"after {g['refinements']} mesh refinements, polynomial fit error {g['fit_error']:.4f} rad, "
-              f"impact mismatch of the fit {g['fit_impact_mismatch']:.3f}; peak torques "
-              f"{_fmt_list(g['peak_torque'], 1)} N m.", ""]
-    human = g.get("human_profile")
-    if human:
-        p = human["phase"]
+              f"Gait (cost {g.cost}, {g.method}, {g.segments} segments, {g.fit} polynomial fit): "
+              f"step {g.step_length:.2f} m in "
+              f"{g.step_time:.2f} s ({g.speed:.2f} m/s); IPOPT {g.status} in {g.iterations} iterations; "
+              f"periodicity error {g.periodicity_error:.1e}, segment replay error {g.replay_error:.1e} rad "
+              f"after {g.refinements} mesh refinements, polynomial fit error {g.fit_error:.4f} rad, "
+              f"impact mismatch of the fit {g.fit_impact_mismatch:.3f}; peak torques "
+              f"{_fmt_list(g.peak_torque, 1)} N m.", ""]
+    phase, in_time = g.human_profile.get("phase"), g.human_profile.get("time")
+    if phase is not None and in_time is not None:
+        rms = phase.rms
         lines += [f"Against normative human curves (Schwartz, Rozumalski and Trost, J. Biomech., class "
-                  f"'{p['speed_class'].replace('_', ' ')}', dimensionless speed {p['speed']:.2f}): gait profile score "
-                  f"{human['time']['gps']:.1f} deg time-normalised and {p['gps']:.1f} deg phase-normalised (thigh and "
-                  f"knee; RMS per curve, phase-normalised: thigh {p['rms']['thigh']:.1f} deg, knee "
-                  f"{p['rms']['knee']:.1f} deg, hip moment {p['rms']['hip moment']:.2f} N m/kg, knee moment "
-                  f"{p['rms']['knee moment']:.2f} N m/kg; `fig_human_profile.png`). The model cannot match: "
-                  + "; ".join(p["limits"]) + ".", ""]
-    lines += [f"Control clock: {s.get('clock', 'event')} (event: each controller restarts at the located "
+                  f"'{phase.speed_class.replace('_', ' ')}', dimensionless speed {phase.speed:.2f}): gait profile "
+                  f"score {in_time.gps:.1f} deg time-normalised and {phase.gps:.1f} deg phase-normalised (thigh and "
+                  f"knee; RMS per curve, phase-normalised: thigh {rms['thigh']:.1f} deg, knee "
+                  f"{rms['knee']:.1f} deg, hip moment {rms['hip moment']:.2f} N m/kg, knee moment "
+                  f"{rms['knee moment']:.2f} N m/kg; `fig_human_profile.png`). The model cannot match: "
+                  + "; ".join(phase.limits) + ".", ""]
+    lines += [f"Control clock: {s.clock} (event: each controller restarts at the located "
               "touchdown; fixed: on its own 1 kHz clock, the last torques held until the next tick). Simulator "
-              f"path: {s.get('backend', 'auto')}.", ""]
+              f"path: {s.backend}.", ""]
     lines += ["Per-joint lists are ankle / stance knee / hip / swing knee. Errors in rad, torques in N m, "
               "chatter in N m/s (torque total variation per second).", ""]
     return lines
 
 
-def _tracking_lines(results: dict[str, Any]) -> list[str]:
+def _tracking_lines(result: StudyResult) -> list[str]:
     """One table per condition of the paper: each controller's runs of both lengths."""
-    s = results["settings"]
-    n, long_n = s["steps"], s["long_steps"]
-    study = StudyResults(results)
-    low, high = (mass_condition(x) for x in s["mass_scales"])
+    n, long_n = result.settings.steps, result.settings.long_steps
+    low, high = (mass_condition(x) for x in result.settings.mass_scales)
     lines: list[str] = []
     header = ("| scenario | controller | steps | failure | max error | RMS error | max torque | chatter |\n"
               "|---|---|---|---|---|---|---|---|")
+    ankle = result.ankle
     groups = [
         ("No torque limit", UNLIMITED),
-        (f"Ankle limit {100 * results['ankle']['limited_fraction']:.0f}% of each controller's unlimited peak ("
-         + ", ".join(f"{c.upper()} {results['ankle']['limited_limit'][c]:.2f}" for c in CONTROLLERS) + " N m)",
+        (f"Ankle limit {100 * ankle.limited_fraction:.0f}% of each controller's unlimited peak ("
+         + ", ".join(f"{c.upper()} {ankle.limited_limit[c]:.2f}" for c in CONTROLLERS) + " N m)",
          ANKLE_LIMITED),
         (f"Plant masses at {100 * low.mass_scale:.0f}%", low),
         (f"Plant masses at {100 * high.mass_scale:.0f}%", high),
@@ -235,7 +240,7 @@ def _tracking_lines(results: dict[str, Any]) -> list[str]:
         lines += [f"## {title}", "", header]
         for steps in (n, long_n):
             for c in CONTROLLERS:
-                r = study.outcome(c, cond, steps)
+                r = result.outcome(c, cond, steps)
                 lines.append(f"| {steps} steps | {c.upper()} | {r.steps_completed} | {r.failure or '-'} | "
                              f"{_fmt_list(r.max_abs_error, 4)} | {_fmt_list(r.rms_error, 4)} | "
                              f"{_fmt_list(r.max_abs_torque, 1)} | {_fmt_list(r.chatter, 0)} |")
@@ -243,80 +248,78 @@ def _tracking_lines(results: dict[str, Any]) -> list[str]:
     return lines
 
 
-def _ankle_lines(results: dict[str, Any]) -> list[str]:
+def _ankle_lines(result: StudyResult) -> list[str]:
     """The ankle torque sweep and the thresholds on both clocks."""
-    s = results["settings"]
-    n = s["steps"]
-    a = results["ankle"]
+    s, a = result.settings, result.ankle
+    n = s.steps
     lines: list[str] = []
-    hzd_zero = results["scenarios"].get(f"{HZD}/{ZERO_ANKLE.name}/{n}")
-    hzd_cell = "" if hzd_zero is None else f"{hzd_zero['steps_completed']} at 0.00" + (
-        f" ({hzd_zero['failure']})" if hzd_zero["failure"] else "")
+    hzd_zero = result.scenarios.get(Scenario(HZD, ZERO_ANKLE, n).key)
+    hzd_cell = "" if hzd_zero is None else f"{hzd_zero.steps_completed} at 0.00" + (
+        f" ({hzd_zero.failure})" if hzd_zero.failure else "")
     lines += ["## Ankle torque sweep", "",
-              f"Clock: {s.get('clock', 'event')}. Each controller's limits are fractions of its own unlimited peak "
+              f"Clock: {s.clock}. Each controller's limits are fractions of its own unlimited peak "
               "ankle torque P ("
-              + ", ".join(f"{c.upper()} {a['peak'][c]:.2f}" for c in CONTROLLERS)
+              + ", ".join(f"{c.upper()} {a.peak[c]:.2f}" for c in CONTROLLERS)
               + f" N m). Steps completed (of {n}) and the limit in N m"
               + ("; HZD walks its own passive-ankle gait with the ankle at 0 N m, so one run serves every row" if
                  hzd_cell else "") + ":", "",
               "| fraction of P | " + " | ".join(c.upper() for c in CONTROLLERS) + (" | HZD |" if hzd_cell else " |"),
               "|---|" + "---|" * (len(CONTROLLERS) + bool(hzd_cell))]
-    for row in a["sweep"]:
-        cells = " | ".join(f"{row[c]['steps_completed']} at {row[c]['limit']:.2f}"
-                           + (f" ({row[c]['failure']})" if row[c]["failure"] else "")
-                           for c in CONTROLLERS)
-        lines.append(f"| {row['fraction']:.2f} | {cells} |" + (f" {hzd_cell} |" if hzd_cell else ""))
+    for row in a.sweep:
+        cells = " | ".join(f"{cell.steps_completed} at {cell.limit:.2f}" + (f" ({cell.failure})" if cell.failure
+                                                                             else "")
+                           for cell in (row.cells[c] for c in CONTROLLERS))
+        lines.append(f"| {row.fraction:.2f} | {cells} |" + (f" {hzd_cell} |" if hzd_cell else ""))
     lines += ["", "Thresholds by bisection (N m, walks at / fails at; and the walking limit as a fraction of P), "
               "on both control clocks:", "",
               "| clock | controller | P | one step | all steps | one step / P | all steps / P |",
               "|---|---|---|---|---|---|---|"]
-    clocks = [(s.get("clock", "event"), a["peak"], a["thresholds"])]
-    if "other_clock" in a:
-        clocks.append((a["other_clock"]["clock"], a["other_clock"]["peak"], a["other_clock"]["thresholds"]))
+    clocks = [(s.clock, a.peak, a.thresholds)]
+    if a.other_clock is not None:
+        clocks.append((a.other_clock.clock, a.other_clock.peak, a.other_clock.thresholds))
     for clock, peaks, thresholds in clocks:
         for c in CONTROLLERS:
-            t = thresholds[c]
-            lines.append(f"| {clock} | {c.upper()} | {peaks[c]:.2f} | {t['one_step']['walks_at']:.2f} / "
-                         f"{t['one_step']['fails_at']:.2f} | {t['all_steps']['walks_at']:.2f} / "
-                         f"{t['all_steps']['fails_at']:.2f} | {t['one_step']['fraction_of_peak']:.2f} | "
-                         f"{t['all_steps']['fraction_of_peak']:.2f} |")
+            one, every = thresholds[c].one_step, thresholds[c].all_steps
+            lines.append(f"| {clock} | {c.upper()} | {peaks[c]:.2f} | {one.walks_at:.2f} / {one.fails_at:.2f} | "
+                         f"{every.walks_at:.2f} / {every.fails_at:.2f} | {one.fraction_of_peak:.2f} | "
+                         f"{every.fraction_of_peak:.2f} |")
     return lines
 
 
-def _stability_lines(results: dict[str, Any]) -> list[str]:
+def _stability_lines(result: StudyResult) -> list[str]:
     """The Floquet multipliers of each controller's step-to-step map."""
     lines: list[str] = ["", "## Limit-cycle stability", "",
               "Floquet multipliers of the closed-loop step-to-step map (central differences at the periodic walk):",
               "", "| controller | largest modulus | fixed-point residual | stable |", "|---|---|---|---|"]
     for c in CONTROLLERS:
-        f = results["floquet"][c]
-        lines.append(f"| {c.upper()} | {f['max_modulus']:.3e} | {f['fixed_point_residual']:.1e} | "
-                     f"{'yes' if f['max_modulus'] < 1 else 'no'} |")
-    if results.get("hzd"):
-        f = results["hzd"]["floquet"]
-        lines.append(f"| HZD (passive ankle, own gait) | {f['max_modulus']:.3e} | {f['fixed_point_residual']:.1e} | "
-                     f"{'yes' if f['max_modulus'] < 1 else 'no'} |")
+        f = result.floquet[c]
+        lines.append(f"| {c.upper()} | {f.max_modulus:.3e} | {f.fixed_point_residual:.1e} | "
+                     f"{'yes' if f.max_modulus < 1 else 'no'} |")
+    if result.hzd is not None:
+        f = result.hzd.floquet
+        lines.append(f"| HZD (passive ankle, own gait) | {f.max_modulus:.3e} | {f.fixed_point_residual:.1e} | "
+                     f"{'yes' if f.max_modulus < 1 else 'no'} |")
     return lines
 
 
-def _beyond_lines(results: dict[str, Any]) -> list[str]:
+def _beyond_lines(result: StudyResult) -> list[str]:
     """The sections beyond the paper: the passive ankle, feet that slip, human-like timing."""
-    lines: list[str] = ["", *render_section(results)]
-    if results.get("future_work"):
-        from kneewalker.study.future_work import report_lines
+    from kneewalker.study.future_work import report_lines
+    from kneewalker.study.human_timing import report_lines as timing_lines
 
-        lines += [*report_lines(results["future_work"]), "See `fig_friction_floors.png`."]
+    lines: list[str] = [""]
+    if result.hzd is not None:
+        lines += render_section(result.hzd, result.settings.steps, result.settings.long_steps,
+                                result.cost_of_transport)
+    if result.future_work is not None:
+        lines += [*report_lines(result.future_work), "See `fig_friction_floors.png`."]
     else:
         lines += ["", "## Beyond the paper: feet that slip", "",
                   "Not run: `kneewalker reproduce --future-work` adds the friction each controller needs, walks on "
                   "floors from mu 1.0 to 0.2 (also with a gait planned inside the cone), the second-order sliding "
                   "mode beside HZD under mass error, and two claim rows."]
-    if results.get("human_timing"):
-        from kneewalker.study.human_timing import HumanTiming
-        from kneewalker.study.human_timing import report_lines as timing_lines
-
-        lines += ["", *timing_lines(HumanTiming.from_dict(results["human_timing"])), "See `fig_human_timing.png` "
-                  "and `gait_two_domain.json`."]
+    if result.human_timing is not None:
+        lines += ["", *timing_lines(result.human_timing), "See `fig_human_timing.png` and `gait_two_domain.json`."]
     else:
         lines += ["", "## Human-like timing (beyond the paper)", "",
                   "Not run: `kneewalker reproduce --human-timing` plans a step with the class's double support and "
@@ -325,28 +328,27 @@ def _beyond_lines(results: dict[str, Any]) -> list[str]:
     return lines
 
 
-def _claims_lines(results: dict[str, Any]) -> list[str]:
+def _claims_lines(result: StudyResult) -> list[str]:
     """The paper's claims beside ours, the peak split and the ensemble (or how to run it)."""
-    claims = results["claims"]
+    from kneewalker.study.ensemble import render_ensemble
+
     lines: list[str] = []
     plural = {"agrees": "agree", "differs": "differ"}
-    counts = ", ".join(f"{sum(c['verdict'] == v for c in claims)} {plural.get(v, v)}" for v in VERDICTS)
+    counts = ", ".join(f"{k} {plural.get(v, v)}" for v, k in result.verdict_counts().items())
     lines += ["", "## The paper's claims beside ours", "",
               f"{counts}. *Not tested* means the condition the claim is about did not occur (an ankle limit that "
               "did not change the tracking, a run that fell before the compared figure existed). Magnitudes agree "
-              f"within a factor of {results['verdict_rules']['magnitude_factor']} of the paper's figure, judged "
+              f"within a factor of {result.verdict_rules.magnitude_factor} of the paper's figure, judged "
               "apart from the direction.", "",
               "| experiment | paper | ours | verdict | over the ensemble | rule |", "|---|---|---|---|---|---|"]
-    for claim in claims:
-        r = claim.get("robustness")
-        spread = f"{r['word']}, agrees in {r['agrees']} of {r['of']}" if r else "-"
-        lines.append(f"| {claim['experiment']} | {claim['claim']} | {claim['ours']} | **{claim['verdict']}** | "
-                     f"{spread} | {claim['rule']} |")
-    lines += ["", *_peak_split_section(results)]
-    if results.get("ensemble"):
-        from kneewalker.study.ensemble import EnsembleResult, render_ensemble
-
-        lines += render_ensemble(EnsembleResult.from_dict(results["ensemble"]))
+    for claim in result.claims:
+        r = claim.robustness
+        spread = f"{r.word}, agrees in {r.agrees} of {r.of}" if r else "-"
+        lines.append(f"| {claim.experiment} | {claim.claim} | {claim.ours} | **{claim.verdict}** | "
+                     f"{spread} | {claim.rule} |")
+    lines += ["", *_peak_split_section(result)]
+    if result.ensemble is not None:
+        lines += render_ensemble(result.ensemble)
     else:
         lines += ["## Robustness over numerical choices", "",
                   "Not run: `kneewalker reproduce --ensemble` reruns the headline figures and every claim over "
@@ -355,18 +357,16 @@ def _claims_lines(results: dict[str, Any]) -> list[str]:
     return lines
 
 
-def _peak_split_section(results: dict[str, Any]) -> list[str]:
+def _peak_split_section(result: StudyResult) -> list[str]:
     """Where each controller's unlimited peak torques occur: just after an impact, or mid-step."""
-    n = results["settings"]["steps"]
-    study = StudyResults(results)
     lines = ["## What the peak torques measure", "",
-             f"Each controller's largest torques over {n} steps without a limit, split into the first "
-             f"{results['settings']['impact_window']} s after each touchdown (the impact's kick: the tracked step "
+             f"Each controller's largest torques over {result.settings.steps} steps without a limit, split into the "
+             f"first {result.settings.impact_window} s after each touchdown (the impact's kick: the tracked step "
              "starts with the fit's impact mismatch) and the rest of the step (N m, ankle / stance knee / hip / swing "
              "knee):", "",
              "| controller | after impact | rest of the step | the peak is |", "|---|---|---|---|"]
     for c in CONTROLLERS:
-        r = study.outcome(c, UNLIMITED)
+        r = result.outcome(c, UNLIMITED)
         if not r.max_abs_torque_after_impact:
             continue
         where = "an impact kick" if max(r.max_abs_torque_after_impact) > max(r.max_abs_torque_mid_step) else \
@@ -399,18 +399,18 @@ def _paper_figures(out: Path, series: dict[Scenario, SimResult], n: int) -> list
     return tasks
 
 
-def _passive_ankle_figures(out: Path, series: dict[Scenario, SimResult], a: dict[str, Any], settings: StudySettings,
+def _passive_ankle_figures(out: Path, series: dict[Scenario, SimResult], a: AnkleSection, settings: StudySettings,
                            hzd_constraints) -> list[FigureTask]:
     """The ankle sweep with HZD beside the others, and the HZD walk with its phase portrait."""
     from kneewalker.viz.plots import plot_simulation, plot_steps_vs_limit, plot_zero_dynamics_walk
 
     n, long_n = settings.steps, settings.long_steps
-    curves = {c: ([r["fraction"] for r in a["sweep"]], [r[c]["steps_completed"] for r in a["sweep"]])
-              for c in CONTROLLERS}
+    fractions = [row.fraction for row in a.sweep]
+    curves = {c: (fractions, [row.cells[c].steps_completed for row in a.sweep]) for c in CONTROLLERS}
     tasks: list[FigureTask] = []
     hzd_walk = series.get(Scenario(HZD, ZERO_ANKLE, n))
     if hzd_walk is not None:  # its ankle torque is 0 at every limit: one run serves every fraction
-        curves["hzd"] = ([r["fraction"] for r in a["sweep"]], [hzd_walk.steps_completed] * len(a["sweep"]))
+        curves["hzd"] = (fractions, [hzd_walk.steps_completed] * len(a.sweep))
     tasks.append((plot_steps_vs_limit, (curves, 1.0, out / "fig_ankle_sweep.png"),
                   {"steps": n, "x_label": "ankle torque limit / own unlimited peak (HZD: its ankle is passive)"}))
     long_hzd = series.get(Scenario(HZD, ZERO_ANKLE, long_n))
@@ -463,12 +463,12 @@ class _StudyRun:
             job = Job(scenario.controller, cond.limit_for(self.peak.get(scenario.controller, math.nan)),
                       cond.mass_scale, scenario.steps, keep_series=scenario in with_series)
             jobs.setdefault(job, []).append(scenario)
-        for done, outcome in run_jobs(list(jobs), on or self.payload, workers=self.workers, progress=bar,
-                                      pool=self.pool):
-            for scenario in jobs[done]:
-                self.outcomes[scenario] = outcome["summary"]
-                if "result" in outcome:
-                    self.series[scenario] = SimResult.from_dict(outcome["result"])
+        walked = dict(run_jobs(list(jobs), on or self.payload, workers=self.workers, progress=bar, pool=self.pool))
+        for job, shared in jobs.items():  # in the order asked, whatever order the workers finished in
+            for scenario in shared:
+                self.outcomes[scenario] = walked[job].summary
+                if walked[job].series is not None:
+                    self.series[scenario] = walked[job].walk()
 
     def outcome(self, controller: str, condition: Condition, steps: int | None = None) -> Outcome:
         return self.outcomes[Scenario(controller, condition, self.settings.steps if steps is None else steps)]
@@ -501,18 +501,15 @@ class _StudyRun:
                          self.outcome(c, cond).failure, self.outcome(c, cond).max_error) for c in CONTROLLERS})
             for cond in conditions)
 
-    def thresholds(self, payload: Payload, peak: dict[str, float]) -> dict[str, dict[str, ThresholdRecord]]:
+    def thresholds(self, payload: Payload, peak: dict[str, float]) -> dict[str, ControllerThresholds]:
         """Each controller's ankle thresholds for one step and for all the steps, from 1.5 x its ``peak`` (N m)."""
         steps = self.settings.steps
         calls = [{"controller": c, "steps": k, "high": 1.5 * peak[c], "tolerance": self.settings.threshold_tolerance}
                  for c in CONTROLLERS for k in (1, steps)]
         found = run_calls(_threshold_task, calls, payload, workers=self.workers, pool=self.pool)
-        out: dict[str, dict[str, ThresholdRecord]] = {c: {} for c in CONTROLLERS}
-        for call, t in zip(calls, found, strict=True):
-            c = call["controller"]
-            out[c]["one_step" if call["steps"] == 1 else "all_steps"] = ThresholdRecord(
-                t.walks_at, t.fails_at, t.tolerance, t.evaluations, t.walks_at / peak[c])
-        return out
+        records = [ThresholdRecord(t.walks_at, t.fails_at, t.tolerance, t.evaluations, t.walks_at / peak[c])
+                   for c, t in zip((call["controller"] for call in calls), found, strict=True)]
+        return {c: ControllerThresholds(*records[2 * i: 2 * i + 2]) for i, c in enumerate(CONTROLLERS)}
 
     def floquet(self) -> dict[str, FloquetRecord]:
         """Stage 5: each controller's Floquet multipliers."""
@@ -543,10 +540,9 @@ class _StudyRun:
                                float(np.abs(vc.output(r.q, r.v)[0]).max()), o.max_abs_torque, o.energy_per_step,
                                float(np.abs(r.T[:, 0]).max())))
         hs = hzd_gait.solver
-        gait = {"degree": vc.degree, "segments": hzd_gait.segments, "refinements": hs.refinements or 0,
-                "replay_error": hzd_gait.checks.replay_error, "seconds": hs.total_seconds,
-                "iterations_total": hs.iterations_total, "peak_torque": np.abs(hzd_gait.grid_T).max(axis=0).tolist(),
-                "virtual_constraints": vc.to_dict()}
+        gait = HZDGaitSummary(vc.degree, hzd_gait.segments, hs.refinements or 0, hzd_gait.checks.replay_error,
+                              hs.total_seconds, hs.iterations_total,
+                              tuple(np.abs(hzd_gait.grid_T).max(axis=0).tolist()), vc.to_dict())
         return HZDSection(gait, controller_entry(HZD).settings["omega_n"], tuple(rows), orbit, floquet, tuple(basin),
                           long_steps)
 
@@ -555,17 +551,17 @@ class _StudyRun:
         other = "fixed" if self.payload.walk.clock == "event" else "event"
         _say(self.progress, f"[7/8] ankle thresholds on the {other} clock")
         payload = replace(self.payload, walk=replace(self.payload.walk, clock=other))
-        peaks = {}
-        for done, outcome in run_jobs([Job(c, None, 1.0, self.settings.steps) for c in CONTROLLERS], payload,
-                                      workers=self.workers, pool=self.pool):
-            peaks[done.controller] = outcome["summary"].max_abs_torque[0]
+        jobs = {c: Job(c, None, 1.0, self.settings.steps) for c in CONTROLLERS}
+        walked = dict(run_jobs(list(jobs.values()), payload, workers=self.workers, pool=self.pool))
+        peaks = {c: walked[job].summary.max_abs_torque[0] for c, job in jobs.items()}
         return ClockThresholds(other, peaks, self.thresholds(payload, peaks))
 
 
 def reproduce(out_dir: str | Path, settings: StudySettings | None = None, *, urdf: str | Path | None = None,
               workers: int | None = None, scheduler: str | None = None,
-              progress: Callable[[str], None] | None = None, **overrides: Any) -> dict[str, Any]:
-    """Run the whole study and write its files; returns the results dictionary (results.json).
+              progress: Callable[[str], None] | None = None, **overrides: Any) -> StudyResult:
+    """Run the whole study and write its files; returns the result (``results.json`` is its :meth:`to_dict
+    <kneewalker.study.StudyResult.to_dict>`).
 
     Args:
         out_dir: output folder (created).
@@ -577,72 +573,50 @@ def reproduce(out_dir: str | Path, settings: StudySettings | None = None, *, urd
         **overrides: fields of :class:`StudySettings` to change (``steps=2``, ``ensemble=[...]``...).
     """
     from kneewalker.planning import GaitOptions, optimize_gait
-    from kneewalker.planning.gait import gait_extremes
-    from kneewalker.planning.human import MAPPINGS, gait_profile
 
     unknown = sorted(set(overrides) - {f.name for f in fields(StudySettings)})
     if unknown:
         raise InvalidArgumentError(f"unknown study setting {unknown[0]!r}")
-    if overrides.get("ensemble") is not None:
-        overrides["ensemble"] = tuple(overrides["ensemble"])
-    settings = replace(settings or StudySettings(), **overrides).validated()
-    steps, long_steps, sweep_fractions = settings.steps, settings.long_steps, settings.sweep_fractions
-    backend, clock, ensemble = settings.backend, settings.clock, settings.ensemble
+    settings = replace(settings or StudySettings(), **overrides)
+    if settings.ensemble is not None:  # a list of configurations is as good as a tuple
+        settings = replace(settings, ensemble=tuple(settings.ensemble))
+    settings = settings.validated()
     t_start = time.perf_counter()
     biped = Biped.from_urdf(urdf) if urdf else Biped.default()
-    if ensemble and scheduler is not None:  # an unreachable cluster fails before any work, not after the study
+    if settings.ensemble and scheduler is not None:  # an unreachable cluster fails before any work, not after
         client, _ = dask_client(scheduler)
         client.close()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     with worker_pool(workers) or contextlib.nullcontext() as pool:
         # The passive-ankle gait is planned on a worker while this process plans the paper's gait.
-        hzd_gait_future = pool.submit(plan_hzd_gait, str(biped.urdf_path), backend) if pool is not None else None
+        hzd_gait_future = pool.submit(plan_hzd_gait, str(biped.urdf_path), settings.backend) if pool is not None \
+            else None
         _say(progress, "[1/8] planning the gait (Hermite-Simpson collocation, IPOPT) ...")
         gait = optimize_gait(biped, GaitOptions.similar(biped), fit=settings.fit)
         gait.save(out / "gait.json")
         payload = Payload.of(biped, gait, settings.walk_settings())
-        checks = gait.checks
-        h = gait_extremes(gait)
-        profiles = {m: gait_profile(gait, biped, m) for m in MAPPINGS}
-        results: dict[str, Any] = {
-            "format": "kneewalker-reproduce", "version": 1,
-            "settings": {"steps": steps, "long_steps": long_steps, "sweep_fractions": list(sweep_fractions),
-                         "threshold_tolerance": settings.threshold_tolerance, "controllers": list(CONTROLLERS),
-                         "floquet_settle_steps": settings.floquet_settle_steps, "mass_scales": list(MASS_SCALES),
-                         "control_rate": DEFAULT_CONTROL_RATE, "backend": backend, "clock": clock,
-                         "basin_speeds": list(settings.basin_speeds), "basin_offsets": list(settings.basin_offsets),
-                         "impact_window": IMPACT_WINDOW, "friction": settings.friction,
-                         "kinetic_friction": settings.kinetic_friction},
-            "walker": {"name": biped.body.name, "urdf": str(biped.urdf_path), "total_mass": biped.total_mass,
-                       "leg_length": biped.body.leg_length, "foot_radius": biped.foot_radius},
-            "gait": {"cost": gait.cost, "method": gait.method, "fit": gait.fit, "segments": gait.segments,
-                     "step_time": gait.step_time,
-                     "step_length": gait.step_length, "speed": gait.walking_speed, "status": gait.solver.status,
-                     "iterations": gait.solver.iterations, "solve_seconds": gait.solver.seconds,
-                     "periodicity_error": checks.periodicity_error, "fit_error": checks.fit_error,
-                     "replay_error": checks.replay_error, "refinements": gait.solver.refinements or 0,
-                     "fit_impact_mismatch": checks.fit_impact_mismatch, "min_clearance": checks.min_clearance,
-                     "min_knee_flexion": checks.min_knee_flexion, "peak_torque": list(h.peak_torque),
-                     "hip_flexion_range": list(h.hip_flexion_range), "peak_swing_knee": h.peak_swing_knee,
-                     "human_profile": {m: {"speed_class": p.speed_class, "speed": p.speed, "gps": p.gps,
-                                           "within_sd": p.within_sd, "limits": list(p.limits),
-                                           "rms": {c.name: c.rms for c in (*p.angles, *p.moments)}}
-                                       for m, p in profiles.items()}},
-            "paper": PAPER,
-        }
-        results.update(_study(out, biped, gait, payload, settings, pool, progress, hzd_gait_future))
-        if ensemble:
-            _ensemble(out, biped, list(ensemble), results, pool, scheduler, progress)
-    results["wall_time"] = time.perf_counter() - t_start
-    write_text_atomic(out / "results.json", json.dumps(_finite(results), indent=1))
-    write_text_atomic(out / "report.md", render_report(results))
-    return results
+        result = _study(out, biped, gait, payload, settings, pool, progress, hzd_gait_future)
+        if settings.ensemble:
+            result = _ensemble(out, biped, list(settings.ensemble), result, pool, scheduler, progress)
+    result = replace(result, wall_time=time.perf_counter() - t_start)
+    write_text_atomic(out / "results.json", result.to_json())
+    write_text_atomic(out / "report.md", render_report(result))
+    return result
+
+
+def _run_settings(settings: StudySettings) -> RunSettings:
+    """What results.json records of the settings."""
+    return RunSettings(settings.steps, settings.long_steps, tuple(settings.sweep_fractions),
+                       settings.threshold_tolerance, tuple(CONTROLLERS), settings.floquet_settle_steps, MASS_SCALES,
+                       DEFAULT_CONTROL_RATE, settings.backend, settings.clock, tuple(settings.basin_speeds),
+                       tuple(settings.basin_offsets), IMPACT_WINDOW, settings.friction, settings.kinetic_friction)
 
 
 def _study(out: Path, biped: Biped, gait, payload: Payload, settings: StudySettings, pool: Executor | None,
-           progress: Callable[[str], None] | None, hzd_gait_future: Future | None = None) -> dict[str, Any]:
-    """Stages 2-8 of :func:`reproduce`: the results' sections from the study's records (walks on ``pool``)."""
+           progress: Callable[[str], None] | None, hzd_gait_future: Future | None = None) -> StudyResult:
+    """Stages 2-8 of :func:`reproduce`: the study's records (walks on ``pool``) and its claims, without the
+    ensemble and the wall time."""
     from kneewalker.planning import Gait
 
     study = _StudyRun(payload, settings, pool, progress)
@@ -694,76 +668,43 @@ def _study(out: Path, biped: Biped, gait, payload: Payload, settings: StudySetti
         timing, two_domain = human_timing(biped, gait, steps=settings.steps, progress=progress)
         two_domain.save(out / "gait_two_domain.json")
     _say(progress, "[8/8] figures and report")
-    sections: dict[str, Any] = {
-        "scenarios": {scenario.key: o.to_dict() for scenario, o in study.outcomes.items()},
-        "ankle": ankle.to_dict(), "floquet": {c: f.to_dict() for c, f in floquet.items()}, "hzd": hzd.to_dict(),
-        "cost_of_transport": cost_of_transport, "verdict_rules": RULES}
+    result = StudyResult(_run_settings(settings), WalkerSummary.of(biped), GaitSummary.of(gait, biped),
+                         {scenario.key: o for scenario, o in study.outcomes.items()}, ankle, floquet, hzd,
+                         cost_of_transport, future_work=later, human_timing=timing)
+    claims = evaluate_claims(result.evidence(), ANKLE_LIMITED, ANKLE_NO_STEP)
     if later is not None:
-        sections["future_work"] = later.to_dict()
+        claims += future_work_claims(later)
     if timing is not None:
-        sections["human_timing"] = timing.to_dict()
-    judged = {**sections, "settings": {"steps": settings.steps, "long_steps": settings.long_steps,
-                                       "mass_scales": list(MASS_SCALES)}}
-    claims = evaluate_claims(judged, ANKLE_LIMITED, ANKLE_NO_STEP)
-    if later is not None:
-        from kneewalker.study.claims import future_work_claims
-
-        claims += future_work_claims(judged)
-    if timing is not None:
-        from kneewalker.study.claims import human_timing_claims
-
         claims += human_timing_claims(timing)
-    sections["claims"] = [asdict(claim) for claim in claims]
     if later is not None:
         from kneewalker.viz.plots import plot_friction_floors
 
-        drawing.append(plot_friction_floors(sections["future_work"], out / "fig_friction_floors.png"))
+        drawing.append(plot_friction_floors(later.to_dict(), out / "fig_friction_floors.png"))
     if timing is not None:
         from kneewalker.viz.plots import plot_two_domain_gait
 
         drawing.append(plot_two_domain_gait(biped, two_domain, out / "fig_human_timing.png"))
-    drawing += _draw(_passive_ankle_figures(out, study.series, sections["ankle"], settings,
-                                            hzd_gait.virtual_constraints), pool)
+    drawing += _draw(_passive_ankle_figures(out, study.series, ankle, settings, hzd_gait.virtual_constraints), pool)
     files = [item.result() if isinstance(item, Future) else item for item in drawing]
-    sections["files"] = sorted(Path(f).name for f in files)
-    return sections
+    return replace(result, claims=tuple(claims), files=tuple(sorted(Path(f).name for f in files)))
 
 
-def _ensemble(out: Path, biped: Biped, design: list[StudyChoices], results: dict[str, Any], pool: Executor | None,
-              scheduler: str | None, progress: Callable[[str], None] | None) -> None:
+def _ensemble(out: Path, biped: Biped, design: list[StudyChoices], result: StudyResult, pool: Executor | None,
+              scheduler: str | None, progress: Callable[[str], None] | None) -> StudyResult:
     """Stage 9 of :func:`reproduce`: the ensemble, its figures, and each claim's robustness beside its verdict."""
     from kneewalker.study.ensemble import run_ensemble, spread_figure, verdict_matrix_figure
 
-    s = results["settings"]
+    s = result.settings
     bar = ProgressBar("      configurations") if progress is not None else None
-    result = run_ensemble(str(biped.urdf_path), design, steps=s["steps"], long_steps=s["long_steps"],
-                          threshold_tolerance=s["threshold_tolerance"], backend=s["backend"],
-                          workers=Workers(pool=pool, scheduler=scheduler), progress=progress, on_configuration=bar)
-    results["ensemble"] = result.to_dict()
-    words = {r.key: r for r in result.robustness()}
-    for claim in results["claims"]:
-        r = words.get(claim["key"])
-        if r is not None:
-            claim["robustness"] = {"word": r.word, "agrees": r.agrees, "of": len(r.verdicts), "remedy": r.remedy}
-    files = [verdict_matrix_figure(result, out / "fig_ensemble_verdicts.png"),
-             spread_figure(result, out / "fig_ensemble_spread.png")]
-    results["files"] = sorted({*results["files"], *(Path(f).name for f in files)})
-
-
-def _finite(obj: Any) -> Any:
-    """Plain Python types, with non-finite floats as None, so results.json stays strict JSON."""
-    if isinstance(obj, np.bool_ | bool):
-        return bool(obj)
-    if isinstance(obj, np.integer):
-        return int(obj)
-    if isinstance(obj, float | np.floating):
-        obj = float(obj)
-        return obj if math.isfinite(obj) else None
-    if isinstance(obj, dict):
-        return {k: _finite(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_finite(v) for v in obj]
-    return obj
+    ensemble = run_ensemble(str(biped.urdf_path), design, steps=s.steps, long_steps=s.long_steps,
+                            threshold_tolerance=s.threshold_tolerance, backend=s.backend,
+                            workers=Workers(pool=pool, scheduler=scheduler), progress=progress, on_configuration=bar)
+    words = {r.key: ClaimRobustnessNote(r.word, r.agrees, len(r.verdicts), r.remedy) for r in ensemble.robustness()}
+    claims = tuple(replace(claim, robustness=words.get(claim.key)) for claim in result.claims)
+    files = [verdict_matrix_figure(ensemble, out / "fig_ensemble_verdicts.png"),
+             spread_figure(ensemble, out / "fig_ensemble_spread.png")]
+    return replace(result, ensemble=ensemble, claims=claims,
+                   files=tuple(sorted({*result.files, *(Path(f).name for f in files)})))
 
 
 __all__ = ["QUICK", "StudySettings", "render_report", "reproduce"]

@@ -15,7 +15,7 @@ import os
 import sys
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -25,6 +25,7 @@ from kneewalker.study.records import PAPER_SMC_EPSILON, Outcome
 from kneewalker.walker import validate
 from kneewalker.walker.errors import BodyMismatchError, InvalidArgumentError, WalkerError
 from kneewalker.walker.fingerprint import body_fingerprint
+from kneewalker.walker.result import SimResult
 from kneewalker.walker.settings import WalkSettings
 
 #: Version of a sweep cell's meaning; part of every payload's fingerprint.
@@ -164,22 +165,28 @@ def context_for(payload: Payload):
     return _CONTEXTS[key]
 
 
-def run_job(job: Job, payload: Payload) -> dict[str, Any]:
-    """Run one job in this process (never raises for a fall).
+@dataclass(frozen=True)
+class JobOutcome:
+    """What a job returns: the walk's :class:`kneewalker.study.records.Outcome`, and the walk itself
+    (:meth:`kneewalker.walker.SimResult.to_dict`, for figures) when the job keeps its series."""
 
-    Returns ``{"job": asdict(job), "summary": Outcome}``, plus ``"result"`` (the
-    run's dictionary) when the job keeps its series.
-    """
+    summary: Outcome
+    series: dict[str, Any] | None = None
+
+    def walk(self) -> SimResult | None:
+        """The walk, when the job kept it."""
+        return None if self.series is None else SimResult.from_dict(self.series)
+
+
+def run_job(job: Job, payload: Payload) -> JobOutcome:
+    """Run one job in this process (never raises for a fall)."""
     from kneewalker.study.scenarios import run_scenario
 
     ctx = context_for(payload)
     result = run_scenario(ctx, job.controller, steps=job.steps, ankle_limit=job.ankle_limit,
                           mass_scale=job.mass_scale, q0=None if job.q0 is None else np.array(job.q0),
                           v0=None if job.v0 is None else np.array(job.v0))
-    outcome: dict[str, Any] = {"job": asdict(job), "summary": Outcome.of(result)}
-    if job.keep_series:
-        outcome["result"] = result.to_dict()
-    return outcome
+    return JobOutcome(Outcome.of(result), result.to_dict() if job.keep_series else None)
 
 
 def call_with_context(function: Callable[..., Any], payload: Payload, kwargs: dict[str, Any]) -> Any:
@@ -295,7 +302,7 @@ def _single_threaded_worker() -> None:
 
 def run_jobs(jobs: Iterable[Job], payload: Payload, *, workers: int | None = None, scheduler: str | None = None,
              progress: Callable[[int, int], None] | None = None, pool: Executor | None = None
-             ) -> Iterator[tuple[Job, dict[str, Any]]]:
+             ) -> Iterator[tuple[Job, JobOutcome]]:
     """Run jobs and yield (job, outcome) as each finishes (in completion order).
 
     Args:

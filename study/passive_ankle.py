@@ -21,11 +21,12 @@ virtual constraints (``optimize_gait(passive_ankle=True, virtual_constraint_degr
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from typing import Any
 
 import numpy as np
 
 from kneewalker.study.controllers import HZD
-from kneewalker.study.records import Condition, mass_condition
+from kneewalker.study.records import Condition, FloquetRecord, HZDRun, mass_condition
 from kneewalker.study.scenarios import run_scenario
 from kneewalker.walker.settings import Backend, WalkSettings
 
@@ -142,20 +143,40 @@ class BasinStart:
 
 
 @dataclass(frozen=True)
-class HZDSection:
-    """The passive-ankle section of the study: the HZD gait, its walks, its orbit and stability, the basin."""
+class HZDGaitSummary:
+    """The passive-ankle gait: its virtual constraints' Bézier degree and dictionary, its mesh (segments after
+    refinements), replay error (rad), planning time (s) and IPOPT iterations over every pass, peak torques (N m)."""
 
-    gait: dict
+    degree: int
+    segments: int
+    refinements: int
+    replay_error: float
+    seconds: float
+    iterations_total: int
+    peak_torque: tuple[float, ...]
+    virtual_constraints: dict[str, Any]
+
+
+@dataclass(frozen=True)
+class HZDSection:
+    """The passive-ankle section of the study: the HZD gait, its walks, its orbit and stability, the basin.
+
+    Attributes:
+        omega_n: rad/s, HZD's output bandwidth.
+        basin_steps: the steps each basin start walks.
+    """
+
+    gait: HZDGaitSummary
     omega_n: float
-    runs: tuple
+    runs: tuple[HZDRun, ...]
     orbit: OrbitSummary
-    floquet: object
+    floquet: FloquetRecord
     basin: tuple[BasinStart, ...]
     basin_steps: int
 
     def to_dict(self) -> dict:
         """The section as JSON-ready dictionaries."""
-        return {"gait": self.gait, "omega_n": self.omega_n, "runs": [r.to_dict() for r in self.runs],
+        return {"gait": asdict(self.gait), "omega_n": self.omega_n, "runs": [r.to_dict() for r in self.runs],
                 "orbit": self.orbit.to_dict(), "floquet": self.floquet.to_dict(),
                 "basin": [b.to_dict() for b in self.basin], "basin_steps": self.basin_steps}
 
@@ -174,45 +195,42 @@ def basin_task(context, speed_scale: float, offset: float, steps: int, s_dot: fl
                       end, converged)
 
 
-def render_section(results: dict) -> list[str]:
-    """The report's passive-ankle section (markdown lines) from results.json's content."""
-    section = results.get("hzd")
-    if not section:
-        return []
-    s = results["settings"]
-    n, long_n = s["steps"], s["long_steps"]
-    g, orbit, floquet = section["gait"], section["orbit"], section["floquet"]
+def render_section(section: HZDSection, steps: int, long_steps: int,
+                   cost_of_transport: dict[str, float]) -> list[str]:
+    """The report's passive-ankle section (markdown lines), with each nominal walk's cost of transport (the
+    paper's controllers over ``steps``, HZD over ``long_steps``)."""
+    g, orbit, floquet = section.gait, section.orbit, section.floquet
     lines = ["## Walking with a passive ankle: hybrid zero dynamics", "",
              f"Gait: passive ankle (torque fixed at 0 in the NLP), virtual constraints of Bézier degree "
-             f"{g['degree']} in the hip-over-foot phase; {g['segments']} segments after {g['refinements']} "
-             f"refinements, replay error {g['replay_error']:.1e} rad, planned in {g['seconds']:.2f} s "
-             f"({g['iterations_total']} IPOPT iterations over every pass); peak torques "
-             f"{' / '.join(f'{x:.1f}' for x in g['peak_torque'])} N m. HZD enforces the constraints by input-output "
-             f"linearization (output omega_n {section['omega_n']:.0f} rad/s); its ankle torque is identically 0 and "
+             f"{g.degree} in the hip-over-foot phase; {g.segments} segments after {g.refinements} "
+             f"refinements, replay error {g.replay_error:.1e} rad, planned in {g.seconds:.2f} s "
+             f"({g.iterations_total} IPOPT iterations over every pass); peak torques "
+             f"{' / '.join(f'{x:.1f}' for x in g.peak_torque)} N m. HZD enforces the constraints by input-output "
+             f"linearization (output omega_n {section.omega_n:.0f} rad/s); its ankle torque is identically 0 and "
              "every HZD run below also limits it to 0 N m.", "",
              "| run | steps | failure | largest output y, rad | max torque N m | energy per step J |",
              "|---|---|---|---|---|---|"]
-    for row in section["runs"]:
-        lines.append(f"| {row['title']}, {row['steps_requested']} steps | {row['steps_completed']} | "
-                     f"{row['failure'] or '-'} | {row['max_output']:.2e} | "
-                     f"{' / '.join(f'{x:.1f}' for x in row['max_abs_torque'])} | {row['energy_per_step']:.1f} |")
+    for row in section.runs:
+        lines.append(f"| {row.title}, {row.steps_requested} steps | {row.steps_completed} | "
+                     f"{row.failure or '-'} | {row.max_output:.2e} | "
+                     f"{' / '.join(f'{x:.1f}' for x in row.max_abs_torque)} | {row.energy_per_step:.1f} |")
     lines += ["", "Stability of the periodic walk:", "",
-              f"- restricted Poincaré map of the zero dynamics: multiplier **{orbit['multiplier']:.3f}** "
-              f"({'stable' if orbit['multiplier'] < 1 and orbit['exists'] else 'not stable'}); impact ratio of the "
-              f"phase rate {orbit['impact_ratio']:.3f}; fixed point ds/dt = {orbit['s_dot_start']:.4f} 1/s after "
-              f"the impact against the gait's {orbit['gait_s_dot_start']:.4f} (relative difference "
-              f"{orbit['fixed_point_vs_gait']:.1e}); orbit step time {orbit['step_time']:.4f} s against the gait's "
-              f"{orbit['gait_step_time']:.2f} s; impact invariance error {orbit['invariance_error']:.1e}.",
-              f"- full closed loop at 1 kHz: largest Floquet multiplier **{floquet['max_modulus']:.3f}** "
-              f"(next {', '.join(f'{m:.3f}' for m in floquet['multipliers_abs'][1:4])}; fixed-point residual "
-              f"{floquet['fixed_point_residual']:.1e}). The zero dynamics' multiplier is the limit of fast output "
+              f"- restricted Poincaré map of the zero dynamics: multiplier **{orbit.multiplier:.3f}** "
+              f"({'stable' if orbit.multiplier < 1 and orbit.exists else 'not stable'}); impact ratio of the "
+              f"phase rate {orbit.impact_ratio:.3f}; fixed point ds/dt = {orbit.s_dot_start:.4f} 1/s after "
+              f"the impact against the gait's {orbit.gait_s_dot_start:.4f} (relative difference "
+              f"{orbit.fixed_point_vs_gait:.1e}); orbit step time {orbit.step_time:.4f} s against the gait's "
+              f"{orbit.gait_step_time:.2f} s; impact invariance error {orbit.invariance_error:.1e}.",
+              f"- full closed loop at 1 kHz: largest Floquet multiplier **{floquet.max_modulus:.3f}** "
+              f"(next {', '.join(f'{m:.3f}' for m in floquet.multipliers_abs[1:4])}; fixed-point residual "
+              f"{floquet.fixed_point_residual:.1e}). The zero dynamics' multiplier is the limit of fast output "
               "dynamics on a fast clock; the 1 kHz zero-order hold moves the closed loop's away from it.", ""]
-    basin = section["basin"]
-    speeds = sorted({b["speed_scale"] for b in basin})
-    offsets = sorted({b["offset"] for b in basin})
-    cell = {(b["speed_scale"], b["offset"]): b for b in basin}
-    converged = sum(b["converged"] for b in basin)
-    lines += [f"Basin: {converged} of {len(basin)} starts return to the periodic walk within {section['basin_steps']} "
+    basin = section.basin
+    speeds = sorted({b.speed_scale for b in basin})
+    offsets = sorted({b.offset for b in basin})
+    cell = {(b.speed_scale, b.offset): b for b in basin}
+    converged = sum(b.converged for b in basin)
+    lines += [f"Basin: {converged} of {len(basin)} starts return to the periodic walk within {section.basin_steps} "
               f"steps (their distance to it shrinks at least {1 / CONTRACTION:.0f}-fold). Starts: ds/dt after the "
               "impact scaled from the orbit's (columns), the swing leg rotated off the constraint manifold (rows, rad; "
               "the swing knee unchanged). "
@@ -221,11 +239,10 @@ def render_section(results: dict) -> list[str]:
               "|---|" + "---|" * len(speeds)]
     for off in offsets:
         lines.append(f"| {off:+.3f} | " + " | ".join(
-            f"{cell[(sp, off)]['steps_completed']}{'*' if cell[(sp, off)]['converged'] else ''}" for sp in speeds)
+            f"{cell[(sp, off)].steps_completed}{'*' if cell[(sp, off)].converged else ''}" for sp in speeds)
             + " |")
-    cot = results.get("cost_of_transport", {})
-    if cot:
+    if cost_of_transport:
         lines += ["", "Cost of transport (positive actuator work per weight and distance, nominal walks: the paper's "
-                  f"controllers over {n} steps unlimited, HZD over {long_n} steps): "
-                  + ", ".join(f"{c.upper()} {v:.3f}" for c, v in cot.items()) + ".", ""]
+                  f"controllers over {steps} steps unlimited, HZD over {long_steps} steps): "
+                  + ", ".join(f"{c.upper()} {v:.3f}" for c, v in cost_of_transport.items()) + ".", ""]
     return lines

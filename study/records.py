@@ -8,8 +8,10 @@ number of steps; its :class:`Outcome` is the summary of the run. In
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field, fields
-from typing import Any
+import types
+import typing
+from dataclasses import asdict, dataclass, field, fields, is_dataclass
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -171,18 +173,61 @@ class Outcome:
         return max(self.max_abs_error)
 
 
-class StudyResults:
-    """Typed read access to a results dictionary (the content of ``results.json``)."""
+# ---------------------------------------------------------------------------------------------- serialisation
+R = TypeVar("R")
 
-    def __init__(self, results: dict[str, Any]):
-        self.raw = results
-        self.steps: int = results["settings"]["steps"]
-        self.long_steps: int = results["settings"]["long_steps"]
 
-    def outcome(self, controller: str, condition: Condition, steps: int | None = None) -> Outcome:
-        """The outcome of ``controller`` under ``condition`` for ``steps`` (default: the paper's number)."""
-        scenario = Scenario(controller, condition, self.steps if steps is None else steps)
-        return Outcome.from_dict(self.raw["scenarios"][scenario.key])
+def record_from_dict(kind: type[R], data: Any) -> R:
+    """A record rebuilt from its JSON-ready form, field by field from its type hints (the inverse of ``to_dict``).
+
+    Nested records, ``dict[str, X]``, ``list[X]``, ``tuple[X, ...]`` and ``X | None`` are rebuilt; a record class
+    that defines its own ``from_dict`` (a custom layout in the file) is rebuilt by it. Keys the record does not
+    have are ignored and fields missing from the data keep their defaults (files written before the field
+    existed). Numbers are kept as stored: a non-finite float was written as None and is read back as None.
+
+    Example:
+        >>> from kneewalker.study.records import ThresholdRecord, record_from_dict
+        >>> record_from_dict(ThresholdRecord, {"walks_at": 31.0, "fails_at": 30.75, "tolerance": 0.25,
+        ...                                    "evaluations": 9, "fraction_of_peak": 0.31})
+        ThresholdRecord(walks_at=31.0, fails_at=30.75, tolerance=0.25, evaluations=9, fraction_of_peak=0.31)
+    """
+    return _from_plain(kind, data)
+
+
+def _from_plain(kind: Any, data: Any) -> Any:
+    if data is None:
+        return None
+    origin, args = typing.get_origin(kind), typing.get_args(kind)
+    if origin in (typing.Union, types.UnionType):
+        options = [a for a in args if a is not type(None)]
+        return _from_plain(options[0], data) if len(options) == 1 else data
+    if origin is dict:
+        return {key: _from_plain(args[1], value) for key, value in data.items()}
+    if origin is list or (origin is tuple and len(args) == 2 and args[1] is Ellipsis):
+        return origin(_from_plain(args[0], value) for value in data)
+    if origin is tuple and args:
+        return tuple(_from_plain(a, value) for a, value in zip(args, data, strict=True))
+    if isinstance(kind, type) and is_dataclass(kind):
+        if "from_dict" in vars(kind):
+            return kind.from_dict(data)
+        return build_record(kind, data)
+    return data
+
+
+def build_record(kind: type[R], data: dict[str, Any]) -> R:
+    """``kind`` from a dictionary of its fields' JSON-ready values (for a ``from_dict`` over a custom layout)."""
+    hints = _type_hints(kind)
+    return kind(**{f.name: _from_plain(hints[f.name], data[f.name]) for f in fields(kind)
+                   if f.init and f.name in data})
+
+
+_HINTS: dict[type, dict[str, Any]] = {}
+
+
+def _type_hints(kind: type) -> dict[str, Any]:
+    if kind not in _HINTS:
+        _HINTS[kind] = typing.get_type_hints(kind)
+    return _HINTS[kind]
 
 
 # ---------------------------------------------------------------------------------------------- study sections
@@ -213,12 +258,24 @@ class ThresholdRecord:
 
 
 @dataclass(frozen=True)
+class ControllerThresholds:
+    """One controller's ankle thresholds: the limit that still walks one step, and the one that walks them all."""
+
+    one_step: ThresholdRecord
+    all_steps: ThresholdRecord
+
+    def to_dict(self) -> dict[str, Any]:
+        """The record as JSON-ready dictionaries."""
+        return asdict(self)
+
+
+@dataclass(frozen=True)
 class ClockThresholds:
     """Each controller's unlimited peak ankle torque (N m) and its thresholds for one step and all the steps."""
 
     clock: str
     peak: dict[str, float]
-    thresholds: dict[str, dict[str, ThresholdRecord]]
+    thresholds: dict[str, ControllerThresholds]
 
     def to_dict(self) -> dict[str, Any]:
         """The record as JSON-ready dictionaries."""
@@ -247,13 +304,27 @@ class SweepRow:
     cells: dict[str, SweepCell]
 
     def to_dict(self) -> dict[str, Any]:
-        """The record as JSON-ready dictionaries."""
+        """The record as JSON-ready dictionaries (the cells beside the fraction, keyed by controller)."""
         return {"fraction": self.fraction, **_plain(self.cells)}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> SweepRow:
+        """The row from :meth:`to_dict`'s dictionary."""
+        return cls(data["fraction"], {c: build_record(SweepCell, cell) for c, cell in data.items() if c != "fraction"})
 
 
 @dataclass(frozen=True)
 class AnkleSection:
-    """The ankle-limit experiments: peaks and limits (N m), the sweep, the thresholds on both clocks."""
+    """The ankle-limit experiments: peaks and limits (N m), the sweep, the thresholds on both clocks.
+
+    Attributes:
+        peak: N m, each controller's unlimited peak ankle torque.
+        limited_fraction, no_step_fraction: the paper's "99" and "95" as fractions of the peak.
+        limited_limit, no_step_limit: N m, those limits per controller.
+        sweep: the steps walked at each fraction of the peak.
+        thresholds: per controller, its thresholds for one step and for all the steps.
+        other_clock: the peaks and thresholds on the other control clock (None in files written before it).
+    """
 
     peak: dict[str, float]
     limited_fraction: float
@@ -261,15 +332,22 @@ class AnkleSection:
     no_step_fraction: float
     no_step_limit: dict[str, float]
     sweep: tuple[SweepRow, ...]
-    thresholds: dict[str, dict[str, ThresholdRecord]]
-    other_clock: ClockThresholds
+    thresholds: dict[str, ControllerThresholds]
+    other_clock: ClockThresholds | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """The record as JSON-ready dictionaries."""
-        return {"peak": dict(self.peak), "limited_fraction": self.limited_fraction,
+        data = {"peak": dict(self.peak), "limited_fraction": self.limited_fraction,
                 "limited_limit": dict(self.limited_limit), "no_step_fraction": self.no_step_fraction,
                 "no_step_limit": dict(self.no_step_limit), "sweep": _plain(self.sweep),
-                "thresholds": _plain(self.thresholds), "other_clock": self.other_clock.to_dict()}
+                "thresholds": _plain(self.thresholds)}
+        if self.other_clock is not None:
+            data["other_clock"] = self.other_clock.to_dict()
+        return data
+
+    def row_at(self, fraction: float) -> SweepRow | None:
+        """The sweep's row at ``fraction`` of the peaks (None when the sweep did not try it)."""
+        return next((row for row in self.sweep if row.fraction == fraction), None)
 
 
 @dataclass(frozen=True)

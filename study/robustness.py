@@ -235,7 +235,7 @@ def sweep(payload: Payload, grid: SweepGrid, *, out_dir: str | Path, workers: Wo
     with open(cells_path, "a") as fh:
         for job, outcome in run_jobs(todo, payload, workers=workers.processes, scheduler=workers.scheduler,
                                      progress=progress, pool=workers.pool):
-            row = _row(job, outcome["summary"])
+            row = _row(job, outcome.summary)
             fh.write(json.dumps({"key": job.key, "setup": fingerprint["setup"], "row": row}) + "\n")
             fh.flush()  # in the OS's hands: a killed sweep keeps every finished cell
             if time.monotonic() - synced > 1.0:  # on disk at least once a second, for a crash of the machine

@@ -13,11 +13,14 @@ import pytest
 from conftest import KNEEWALKER
 
 from kneewalker.study import StudyContext, floquet_multipliers, run_scenario, torque_threshold, walker_floquet
-from kneewalker.study.claims import CLAIM_KEYS, NOT_TESTED, evaluate_claims
+from kneewalker.study.claims import CLAIM_KEYS, NOT_TESTED, VERDICTS, evaluate_claims
 from kneewalker.study.ensemble import FRAGILE, PAPER_FAITHFUL, ROBUST, EnsembleResult
 from kneewalker.study.paper import ANKLE_LIMITED, ANKLE_NO_STEP, render_report, reproduce
 from kneewalker.study.parallel import Payload, Workers
+from kneewalker.study.records import UNLIMITED
+from kneewalker.study.result import StudyResult
 from kneewalker.study.robustness import CELLS_FILE, SweepGrid, parse_range, sweep
+from kneewalker.walker.errors import DataFileError
 
 
 @pytest.fixture(scope="module")
@@ -35,10 +38,17 @@ def small_study(tmp_path_factory):
     out = tmp_path_factory.mktemp("reproduce")
     # A reduced ensemble: the study's own configuration and the paper's limits read as N m.
     ensemble = [PAPER_FAITHFUL, dataclasses.replace(PAPER_FAITHFUL, ankle_reading="absolute")]
-    results = reproduce(out, steps=2, long_steps=3, sweep_fractions=(1.0, 0.5, 0.0), threshold_tolerance=2.0,
-                        floquet_settle_steps=3, workers=2, html=False, basin_speeds=(0.6, 1.1), basin_offsets=(0.05,),
-                        ensemble=ensemble)
-    return out, results
+    result = reproduce(out, steps=2, long_steps=3, sweep_fractions=(1.0, 0.5, 0.0), threshold_tolerance=2.0,
+                       floquet_settle_steps=3, workers=2, html=False, basin_speeds=(0.6, 1.1), basin_offsets=(0.05,),
+                       ensemble=ensemble)
+    return out, result
+
+
+@pytest.fixture(scope="module")
+def results(small_study) -> dict:
+    """The study's results.json, as a user reads it."""
+    out, _ = small_study
+    return json.loads((out / "results.json").read_text())
 
 
 def _numbers(obj) -> list[float]:
@@ -55,7 +65,7 @@ def _numbers(obj) -> list[float]:
 
 @pytest.mark.slow
 def test_reproduce_writes_report_results_and_figures(small_study):
-    out, results = small_study
+    out, _ = small_study
     for name in ("report.md", "results.json", "gait.json", "fig_gait_tile.png", "fig_unlimited_smc.png",
                  "fig_ankle_sweep.png", "fig_mass_110_ctm.png", "gait_hzd.json", "fig_hzd_phase_portrait.png",
                  "fig_hzd_walk.png"):
@@ -79,11 +89,38 @@ def test_reproduce_writes_report_results_and_figures(small_study):
 
 
 @pytest.mark.slow
-def test_ensemble_reproduces_the_study_and_a_reading_makes_claims_fragile(small_study):
+def test_the_result_is_a_record_that_results_json_serialises(small_study, results):
+    """reproduce returns a typed StudyResult; results.json is its serialisation, read back record for record, so
+    the report rendered from the file is the report written, character for character."""
+    out, result = small_study
+    assert isinstance(result, StudyResult)
+    text = (out / "results.json").read_text()
+    assert result.to_json() == text
+    loaded = StudyResult.load(out / "results.json")
+    assert loaded.to_json() == text
+    assert render_report(loaded) == (out / "report.md").read_text()
+    # typed all the way down: the records a reader uses, not dictionaries
+    assert loaded.ankle.thresholds["ctm"].one_step.walks_at == results["ankle"]["thresholds"]["ctm"]["one_step"][
+        "walks_at"]
+    assert loaded.outcome("smc", UNLIMITED).max_error == max(results["scenarios"]["smc/unlimited/2"]["max_abs_error"])
+    assert loaded.hzd.runs[0].steps_completed == results["hzd"]["runs"][0]["steps_completed"]
+    assert loaded.claims[0].key == "unlimited.walk" and loaded.claims[0].robustness.of == 2
+    assert loaded.verdict_counts() == {v: sum(c["verdict"] == v for c in results["claims"]) for v in VERDICTS}
+    broken = dict(results, format="kneewalker-sweep")
+    with pytest.raises(DataFileError, match="not a results file"):
+        StudyResult.from_dict(broken)
+    del broken["format"]
+    (out / "broken.json").write_text(json.dumps({**results, "ankle": {"peak": {}}}))
+    with pytest.raises(DataFileError, match="broken.json.*missing or malformed"):
+        StudyResult.load(out / "broken.json")
+
+
+@pytest.mark.slow
+def test_ensemble_reproduces_the_study_and_a_reading_makes_claims_fragile(small_study, results):
     """The ensemble's first configuration is the study's own, judged by a second pipeline
     (:func:`run_configuration`): the same verdicts. Read as N m, the paper's 95 never clips an ankle torque
     of about 30 N m, so "neither completes one step" is no longer tested and becomes fragile."""
-    out, results = small_study
+    out, _ = small_study
     ensemble = EnsembleResult.from_dict(results["ensemble"])
     base, absolute = ensemble.configurations
     assert [c.verdict for c in base.claims] == [c["verdict"] for c in results["claims"]]
@@ -138,8 +175,13 @@ def _derived(results) -> list[float]:
     return out
 
 
-def _verdicts(results) -> dict[str, str]:
-    return {f"{c.experiment}: {c.claim}": c.verdict for c in evaluate_claims(results, ANKLE_LIMITED, ANKLE_NO_STEP)}
+def _judged(results: dict) -> list:
+    """The claims judged again on a results.json's content (as a user who edited the file would)."""
+    return evaluate_claims(StudyResult.from_dict(results).evidence(), ANKLE_LIMITED, ANKLE_NO_STEP)
+
+
+def _verdicts(results: dict) -> dict[str, str]:
+    return {f"{c.experiment}: {c.claim}": c.verdict for c in _judged(results)}
 
 
 def _claim(verdicts: dict[str, str], words: str) -> str:
@@ -152,8 +194,7 @@ def _set_error(outcome: dict, value: float) -> None:
 
 
 @pytest.mark.slow
-def test_claim_verdicts_follow_the_results(small_study):
-    _, results = small_study
+def test_claim_verdicts_follow_the_results(results):
     n, long_n = results["settings"]["steps"], results["settings"]["long_steps"]
     sc = results["scenarios"]
     before = _verdicts(results)
@@ -213,8 +254,8 @@ def test_claim_verdicts_follow_the_results(small_study):
     for c in ("ctm", "smc"):
         changed["scenarios"][f"{c}/ankle_no_step/{n}"].update(saturated_samples=10, steps_completed=0)
     assert _claim(_verdicts(changed), "neither controller completes one step") == "agrees"
-    changed["claims"] = [dataclasses.asdict(c) for c in evaluate_claims(changed, ANKLE_LIMITED, ANKLE_NO_STEP)]
-    assert render_report(changed) != render_report(results)
+    changed["claims"] = [c.to_dict() for c in _judged(changed)]
+    assert render_report(StudyResult.from_dict(changed)) != render_report(StudyResult.from_dict(results))
 
     # The passive-ankle row: HZD walks at 0 N m where CTM and SMC do not; it differs when either half fails,
     # and it is not tested without the HZD section.
