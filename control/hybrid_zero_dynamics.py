@@ -53,6 +53,17 @@ class HybridZeroDynamics(Controller):
         omega_n: rad/s, natural frequency of the output dynamics.
         reference: optional trajectory (for example the gait the constraints came from): the start
             state of a run and the recorded desired angles; the law does not use it.
+
+    Example:
+        >>> import numpy as np
+        >>> from kneewalker.planning import optimize_gait
+        >>> from kneewalker.walker import Biped, Simulator
+        >>> biped = Biped.default()
+        >>> gait = optimize_gait(biped, passive_ankle=True, virtual_constraint_degree=6)
+        >>> hzd = HybridZeroDynamics(biped.dynamics_model("absolute"), gait.virtual_constraints, reference=gait)
+        >>> result = Simulator(biped, hzd, torque_limits=np.array([0.0, np.inf, np.inf, np.inf])).run(steps=2)
+        >>> result.steps_completed, result.failure, float(np.abs(result.T[:, 0]).max())  # the ankle: 0 N m
+        (2, None, 0.0)
     """
 
     def __init__(self, dynamics: DynamicsModel, constraints: VirtualConstraints, *, passive: Sequence[int] = (0,),

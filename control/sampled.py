@@ -37,6 +37,11 @@ class SampledTrajectory(Trajectory):
 
     Raises:
         InvalidArgumentError: shapes that do not match, non-finite values, or times that do not increase.
+
+    Example:
+        >>> ref = SampledTrajectory([0.0, 1.0, 2.0], [[0.0, 0.0], [0.5, -0.2], [0.0, 0.0]])  # s; two joints, rad
+        >>> ref.q(1.0).round(6).tolist(), ref.q(5.0).tolist(), ref.v(5.0).tolist()  # through the samples, then held
+        ([0.5, -0.2], [0.0, 0.0], [0.0, 0.0])
     """
 
     def __init__(self, t: np.ndarray, q: np.ndarray, v: np.ndarray | None = None, a: np.ndarray | None = None, *,

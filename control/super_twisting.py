@@ -47,6 +47,19 @@ class SuperTwistingHZD(HybridZeroDynamics):
         L: the perturbation-rate bound the gains are made for (:func:`levant_gains`); ignored if k1 and k2
             are both given.
         k1, k2: the super-twisting gains (1/s^(3/2)... per output: units of y'' over sqrt(sigma), and of y''' ).
+
+    Example:
+        >>> import numpy as np
+        >>> from kneewalker.planning import optimize_gait
+        >>> from kneewalker.walker import Biped, Simulator, urdf_variant
+        >>> biped = Biped.default()
+        >>> gait = optimize_gait(biped, passive_ankle=True, virtual_constraint_degree=6)
+        >>> controller = SuperTwistingHZD(biped.dynamics_model("absolute"), gait.virtual_constraints, reference=gait)
+        >>> plant = Biped.from_urdf(urdf_variant(biped.urdf_path, mass_scale=1.1))  # 10% above the model's masses
+        >>> limits = np.array([0.0, np.inf, np.inf, np.inf])  # N m: the ankle passive
+        >>> result = Simulator(plant, controller, torque_limits=limits, allow_other_body=True).run(steps=2)
+        >>> result.steps_completed, result.failure
+        (2, None)
     """
 
     def __init__(self, dynamics: DynamicsModel, constraints: VirtualConstraints, *, passive: Sequence[int] = (0,),

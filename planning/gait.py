@@ -140,6 +140,13 @@ class GaitChecks:
         replay_error_median: rad, the median over the segments.
         replay_worst_segment: index of the segment with the largest replay error (0 = first).
         segment_replay_errors: rad, the replay error of every segment, in time order.
+
+    Example:
+        >>> from kneewalker.planning import optimize_gait
+        >>> from kneewalker.walker import Biped
+        >>> checks = optimize_gait(Biped.default()).checks
+        >>> bool(checks.replay_error < 1e-4), bool(checks.min_clearance >= 0.0), bool(checks.periodicity_error < 1e-9)
+        (True, True, True)
     """
 
     max_defect: float
@@ -186,6 +193,14 @@ class SolverReport:
         optima: the distinct optima the starts reached on the canonical mesh within 1% of the best cost, best
             first: each ``{"objective", "distance" (rad, largest |q| from the best over the step), "starts"}``.
         extras: anything else a solver or an older file recorded.
+
+    Example:
+        >>> from kneewalker.planning import optimize_gait
+        >>> from kneewalker.walker import Biped
+        >>> gait = optimize_gait(Biped.default())
+        >>> report = gait.solver
+        >>> report.status, report.fit, report.pass_segments[-1] == gait.segments  # the last mesh is the gait's
+        ('Solve_Succeeded', 'least-squares', True)
     """
 
     status: str | None = None
@@ -282,6 +297,13 @@ class GaitGrid(NamedTuple):
         t: (n,) s from the step's start.
         q, v: (n, 4) absolute angles (rad) and rates (rad/s).
         T: (n, 4) physical joint torques (N m).
+
+    Example:
+        >>> from kneewalker.planning import optimize_gait
+        >>> from kneewalker.walker import Biped
+        >>> grid = optimize_gait(Biped.default()).grid  # the nodes of every Hermite-Simpson segment
+        >>> grid.q.shape == grid.v.shape == grid.T.shape, float(grid.t[0]), bool((grid.t[1:] > grid.t[:-1]).all())
+        (True, 0.0, True)
     """
 
     t: np.ndarray

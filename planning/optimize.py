@@ -160,6 +160,20 @@ class GaitPlanner:
     The symbolic pieces of the NLP are derived once per body and shared by every planner of it
     (:func:`kneewalker.planning.gait_nlp.pieces_of`); a planner keeps its IPOPT solvers per problem
     structure (method, segments, cost), so sweeps and warm-started re-solves only pay IPOPT's iterations.
+
+    Example:
+        Build the NLP apart from solving it, or do both in one call:
+
+        >>> from kneewalker.planning import GaitOptions, GaitPlanner
+        >>> from kneewalker.walker import Biped
+        >>> biped = Biped.default()
+        >>> planner = GaitPlanner(biped)
+        >>> nlp = planner.build(GaitOptions.similar(biped))  # CasADi NLP: x is (600, 1) on the first mesh
+        >>> planner.solve(nlp).status
+        'Solve_Succeeded'
+        >>> gait = planner.optimize(GaitOptions.similar(biped))  # with the mesh refinements; reuses the solvers
+        >>> gait.solver.status, round(gait.step_time, 2)
+        ('Solve_Succeeded', 0.88)
     """
 
     def __init__(self, biped: Biped, compiled: bool = True):

@@ -164,6 +164,12 @@ class Claim:
         key: a stable identifier of the claim (one of :data:`CLAIM_KEYS`), the same whatever the figures, so
             that one claim can be followed across configurations of the study.
         robustness: the claim over the ensemble, when one ran.
+
+    Example:
+        >>> claim = Claim("no torque limit", "both controllers walk 4 steps", "CTM 4, SMC 4 of 4 steps", AGREES,
+        ...               "agrees if CTM and SMC both complete all 4 steps", key="unlimited.walk")
+        >>> claim.agrees, sorted(claim.to_dict())  # no robustness until an ensemble judged it
+        (True, ['claim', 'experiment', 'figures', 'key', 'ours', 'rule', 'verdict'])
     """
 
     experiment: str
@@ -240,6 +246,23 @@ def evaluate_claims(evidence: ClaimEvidence, ankle_limited: Condition, ankle_no_
         evidence: the walks and ankle figures (:meth:`kneewalker.study.StudyResult.evidence` for a study).
         ankle_limited, ankle_no_step: the conditions standing for the paper's "99" and "95 or below"
             (fractions of each controller's own unlimited peak ankle torque).
+
+    Example:
+        The claims of a study judged again, after a change to one of its walks:
+
+        >>> import dataclasses, tempfile
+        >>> from kneewalker.study.paper import ANKLE_LIMITED, ANKLE_NO_STEP, StudySettings, reproduce
+        >>> tiny = StudySettings(steps=1, long_steps=2, sweep_fractions=(1.0, 0.0), threshold_tolerance=10.0,
+        ...                      floquet_settle_steps=1, basin_speeds=(1.0,), basin_offsets=(0.0,), html=False)
+        >>> result = reproduce(tempfile.mkdtemp(), tiny, workers=1)
+        >>> claims = evaluate_claims(result.evidence(), ANKLE_LIMITED, ANKLE_NO_STEP)
+        >>> [c.verdict for c in claims] == [c.verdict for c in result.claims]  # as the study judged them
+        True
+        >>> evidence = result.evidence()
+        >>> key = Scenario("ctm", UNLIMITED, 1).key
+        >>> evidence.scenarios[key] = dataclasses.replace(evidence.scenarios[key], steps_completed=0)  # CTM fell
+        >>> evaluate_claims(evidence, ANKLE_LIMITED, ANKLE_NO_STEP)[0].verdict
+        'differs'
     """
     ctm, smc = (evidence.outcome(c, UNLIMITED) for c in ("ctm", "smc"))
     return [*_unlimited_claims(evidence, ctm, smc), *_ankle_claims(evidence, ctm, smc, ankle_limited, ankle_no_step),

@@ -117,6 +117,15 @@ def register_controller(entry: ControllerEntry, *, replace: bool = False) -> Con
 
     Raises:
         InvalidArgumentError: not a :class:`ControllerEntry`, or its name is taken (and not ``replace``).
+
+    Example:
+        >>> from kneewalker.control import SlidingMode
+        >>> from kneewalker.study.controllers import ControllerEntry, controller_entry, unregister_controller
+        >>> entry = register_controller(ControllerEntry("smc-wide", "sliding mode, wider boundary layer", SlidingMode,
+        ...                                             {**controller_entry("smc").settings, "epsilon": 2.0}))
+        >>> controller_entry("smc-wide").settings["epsilon"]  # rad/s; the CLI, the study and the sweep see it now
+        2.0
+        >>> unregister_controller("smc-wide")
     """
     if not isinstance(entry, ControllerEntry):
         raise InvalidArgumentError(f"register_controller takes a ControllerEntry, got {type(entry).__name__}")

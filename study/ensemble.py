@@ -458,6 +458,17 @@ def run_ensemble(urdf: str | Path, design: Sequence[StudyChoices] | None = None,
         workers: where the work runs (:class:`kneewalker.study.parallel.Workers`; default one process per core).
         progress: called with a line of text as each phase starts.
         on_configuration: called with (done, total) as configurations finish.
+
+    Example:
+        The paper-faithful configuration alone, over one step (an ensemble of one judges nothing fragile):
+
+        >>> from kneewalker.study.ensemble import PAPER_FAITHFUL
+        >>> from kneewalker.study.parallel import Workers
+        >>> from kneewalker.walker import Biped
+        >>> ensemble = run_ensemble(Biped.default().urdf_path, [PAPER_FAITHFUL], steps=1, long_steps=2,
+        ...                         threshold_tolerance=10.0, workers=Workers(1))
+        >>> len(ensemble.configurations), {r.word for r in ensemble.robustness()}
+        (1, {'robust'})
     """
     t0 = time.perf_counter()
     workers = workers or Workers()

@@ -126,6 +126,15 @@ class StudySettings:
         future_work: also run the section on the paper's future work (:mod:`kneewalker.study.future_work`).
         human_timing: also run the human-like timing section (:mod:`kneewalker.study.human_timing`): the
             two-domain step against the class, and the controllers tracking it.
+
+    Example:
+        >>> from kneewalker.study.paper import QUICK, StudySettings
+        >>> StudySettings().steps, StudySettings().long_steps, QUICK.sweep_fractions
+        (4, 20, (1.0, 0.5, 0.0))
+        >>> StudySettings(steps=0).validated()
+        Traceback (most recent call last):
+        ...
+        kneewalker.walker.errors.InvalidArgumentError: steps ...
     """
 
     steps: int = 4
@@ -571,6 +580,17 @@ def reproduce(out_dir: str | Path, settings: StudySettings | None = None, *, urd
         scheduler: a Dask scheduler's address for the ensemble's configurations (the rest runs locally).
         progress: called with a line of text as each stage starts.
         **overrides: fields of :class:`StudySettings` to change (``steps=2``, ``ensemble=[...]``...).
+
+    Example:
+        A reduced study (one step, two ankle limits) through the same code; the full study is the default:
+
+        >>> import tempfile
+        >>> from kneewalker.study.paper import StudySettings, reproduce
+        >>> tiny = StudySettings(steps=1, long_steps=2, sweep_fractions=(1.0, 0.0), threshold_tolerance=10.0,
+        ...                      floquet_settle_steps=1, basin_speeds=(1.0,), basin_offsets=(0.0,), html=False)
+        >>> result = reproduce(tempfile.mkdtemp(), tiny, workers=1)
+        >>> len(result.claims), result.claims[0].key, result.outcome("ctm", UNLIMITED).steps_completed
+        (13, 'unlimited.walk', 1)
     """
     from kneewalker.planning import GaitOptions, optimize_gait
 

@@ -125,6 +125,11 @@ class Workers:
 
     Raises:
         InvalidArgumentError: ``processes`` outside 1 to :data:`kneewalker.walker.validate.MAX_WORKERS`.
+
+    Example:
+        >>> from kneewalker.study.parallel import Workers
+        >>> Workers(processes=1).map(round, [{"number": 2.567, "ndigits": 1}, {"number": 3.14159, "ndigits": 2}])
+        [2.6, 3.14]
     """
 
     processes: int | None = None

@@ -212,6 +212,18 @@ def sweep(payload: Payload, grid: SweepGrid, *, out_dir: str | Path, workers: Wo
     Raises:
         InvalidArgumentError: a bad grid (before any work).
         DataFileError: ``out_dir`` holds cells of another setup (and ``fresh`` is False), or unreadable cells.
+
+    Example:
+        >>> import tempfile
+        >>> from kneewalker.planning import optimize_gait
+        >>> from kneewalker.study import Payload, SweepGrid, Workers
+        >>> from kneewalker.walker import Biped
+        >>> biped = Biped.default()
+        >>> payload = Payload.of(biped, optimize_gait(biped))
+        >>> grid = SweepGrid(["ctm"], ankle_limits=[1.0, 60.0], mass_scales=[1.0], steps=1)  # N m; one step
+        >>> result = sweep(payload, grid, out_dir=tempfile.mkdtemp(), workers=Workers(1))
+        >>> result.grid("ctm").tolist()  # steps walked: rows mass scales, columns ankle limits
+        [[0.0, 1.0]]
     """
     grid = grid.validated(payload)
     workers = workers or Workers()

@@ -58,6 +58,17 @@ class StudyContext:
         walk: how every run is simulated: backend, clock, control rate, floor
             (:class:`kneewalker.walker.WalkSettings`).
         smc_epsilon: rad/s, SMC's boundary layer (the paper's 0.5).
+
+    Example:
+        >>> from kneewalker.planning import optimize_gait
+        >>> from kneewalker.study import StudyContext, run_scenario
+        >>> from kneewalker.walker import Biped
+        >>> biped = Biped.default()
+        >>> context = StudyContext(biped, optimize_gait(biped))
+        >>> run_scenario(context, "smc", steps=2, mass_scale=0.9).steps_completed  # the plant 10% lighter
+        2
+        >>> context.on_floor(0.6).walk.friction  # the same walker and gait on a floor of mu 0.6
+        0.6
     """
 
     biped: Biped

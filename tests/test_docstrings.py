@@ -8,6 +8,10 @@ import importlib
 import inspect
 import pkgutil
 
+import pytest
+
+from kneewalker.study.docs import REFERENCE
+
 #: The installed layers (each a package with a real folder, also in an editable install).
 LAYERS = ("walker", "planning", "control", "viz", "study")
 
@@ -24,7 +28,13 @@ def package_modules() -> list[str]:
 MODULES = package_modules()
 
 
-def test_every_docstring_example_runs_and_prints_what_it_shows():
+#: The examples that run a whole (reduced) study: a minute together, so they run with the slow tests.
+WHOLE_STUDY = {"kneewalker.study.paper.reproduce", "kneewalker.study.claims.evaluate_claims",
+               "kneewalker.study.ensemble.run_ensemble"}
+
+
+def run_examples(keep) -> int:
+    """Run the docstring examples whose doctest name ``keep`` accepts; returns how many examples ran."""
     finder = doctest.DocTestFinder(exclude_empty=True)
     runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
     report: list[str] = []
@@ -32,10 +42,30 @@ def test_every_docstring_example_runs_and_prints_what_it_shows():
     for name in MODULES:
         module = importlib.import_module(name)
         for test in finder.find(module, name):  # the objects defined in the module, not those it imports
-            examples += len(test.examples)
-            runner.run(test, out=report.append)
+            if keep(test.name):
+                examples += len(test.examples)
+                runner.run(test, out=report.append)
     assert runner.failures == 0, "".join(report)
-    assert examples >= 10, examples  # the examples are found (and not all skipped)
+    return examples
+
+
+def test_every_docstring_example_runs_and_prints_what_it_shows():
+    assert run_examples(lambda name: name not in WHOLE_STUDY) >= 100  # the examples are found (not all skipped)
+
+
+@pytest.mark.slow
+def test_the_whole_study_examples_run_and_print_what_they_show():
+    assert run_examples(lambda name: name in WHOLE_STUDY) >= 3 * 3
+
+
+def test_every_object_of_the_api_reference_has_an_example():
+    """Each class and function on a page of the API reference (what a user imports) shows how it is used."""
+    missing = []
+    for _, objects in REFERENCE.values():
+        for module, name in objects:
+            if ">>>" not in (inspect.getdoc(getattr(importlib.import_module(module), name)) or ""):
+                missing.append(f"{module}.{name}")
+    assert not missing, f"no example in the docstring of {', '.join(missing)}"
 
 
 def public_callables(module) -> list[tuple[str, object]]:

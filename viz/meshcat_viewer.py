@@ -81,6 +81,16 @@ class MeshcatViewer:
         zmq_url: attach to a running Meshcat server instead of starting one.
         port: web port of the server started here (default: the first free from 7000).
         trail: draw the swing foot's path in animations.
+
+    Example:
+        >>> import numpy as np
+        >>> from kneewalker.viz import MeshcatViewer
+        >>> from kneewalker.walker import Biped
+        >>> with MeshcatViewer(Biped.default()) as viewer:  # a Meshcat server on 127.0.0.1, closed at the end
+        ...     viewer.show(np.array([0.1, -0.05, 0.3, -0.4]))  # absolute angles, rad
+        ...     url, page = viewer.url, viewer.static_html()
+        >>> url.startswith("http://127.0.0.1:"), "<html" in page.lower()
+        (True, True)
     """
 
     def __init__(self, biped: Biped, *, zmq_url: str | None = None, port: int | None = None, trail: bool = True):
@@ -286,7 +296,20 @@ def _translation(p) -> np.ndarray:
 
 
 def write_animation_html(biped: Biped, result: SimResult, path: str | Path) -> Path:
-    """A standalone HTML file that plays ``result``'s walk (starts and stops a local server)."""
+    """A standalone HTML file that plays ``result``'s walk (starts and stops a local server).
+
+    Example:
+        >>> import tempfile
+        >>> from pathlib import Path
+        >>> from kneewalker.control import ComputedTorque
+        >>> from kneewalker.planning import optimize_gait
+        >>> from kneewalker.walker import Biped, Simulator
+        >>> biped = Biped.default()
+        >>> result = Simulator(biped, ComputedTorque(biped.dynamics_model(), optimize_gait(biped))).run(steps=1)
+        >>> page = write_animation_html(biped, result, Path(tempfile.mkdtemp()) / "walk.html")
+        >>> page.name, page.stat().st_size > 10_000  # opens in any browser, no server needed
+        ('walk.html', True)
+    """
     with MeshcatViewer(biped) as viewer:
         return viewer.save_html(path, result)
 

@@ -71,6 +71,16 @@ class BipedData:
     Attributes:
         pin: the Pinocchio ``Data`` of the floating model.
         tau: (6,) scratch generalized force of the floating model.
+
+    Example:
+        >>> import numpy as np
+        >>> from kneewalker.walker import Biped
+        >>> biped = Biped.default()
+        >>> data = biped.create_data()  # this caller's own workspace
+        >>> q, v = biped.floating_state(np.array([0.1, -0.05, 0.3, -0.4]))  # at rest
+        >>> out = biped.stance_dynamics(data, q, v, np.zeros(4))  # no torque
+        >>> out.acceleration.shape, bool(0 < out.contact_force[1] < biped.total_mass * biped.gravity)
+        ((6,), True)
     """
 
     def __init__(self, model: pin.Model):
@@ -654,6 +664,14 @@ class BipedDynamics:
     ``inverse_dynamics(q, v, a) = M a + C v + G`` by one RNEA, and the constant
     ``actuation`` matrix B with generalized force = B T (Phi for absolute
     coordinates, identity for relative).
+
+    Example:
+        >>> import numpy as np
+        >>> from kneewalker.walker import Biped
+        >>> dynamics = Biped.default().dynamics_model("absolute")
+        >>> M, C, G = dynamics.terms(np.zeros(4), np.zeros(4))  # kg m^2, N m s, N m
+        >>> M.shape, bool(np.allclose(M, M.T)), bool(np.all(np.linalg.eigvalsh(M) > 0))
+        ((4, 4), True, True)
     """
 
     def __init__(self, biped: Biped, coords: Coordinates):

@@ -151,6 +151,15 @@ class Metrics(TrackingMetrics):
         max_friction_ratio: the largest ``|F_t| / F_n`` needed.
         stance_foot_pulled: whether the normal force ever went below 0.
         slip_distance: m, the stance feet's total slip |s|; sliding_energy: J friction took; slides: how many.
+
+    Example:
+        >>> from kneewalker.control import ComputedTorque
+        >>> from kneewalker.planning import optimize_gait
+        >>> from kneewalker.walker import Biped, Simulator
+        >>> biped = Biped.default()
+        >>> m = Simulator(biped, ComputedTorque(biped.dynamics_model(), optimize_gait(biped))).run(steps=2).metrics()
+        >>> m.steps_completed, m.failure, len(m.max_abs_torque), bool(max(m.max_abs_error) < 0.05)  # rad
+        (2, None, 4, True)
     """
 
     steps_completed: int
@@ -264,6 +273,15 @@ class SimResult:
     support ``push_off`` (n,) holds the trailing foot's ankle torque (N m) and ``trailing_contact`` (n, 2) its
     (tangential, normal) ground force (N); both are 0 in single support, and files hold them only for a walk with
     double support.
+
+    Example:
+        >>> from kneewalker.control import ComputedTorque
+        >>> from kneewalker.planning import optimize_gait
+        >>> from kneewalker.walker import Biped, Simulator
+        >>> biped = Biped.default()
+        >>> result = Simulator(biped, ComputedTorque(biped.dynamics_model(), optimize_gait(biped))).run(steps=2)
+        >>> result.steps_completed, result.q.shape[1], len(result.impacts), round(result.duration, 2)
+        (2, 4, 2, 1.76)
     """
 
     t: np.ndarray
