@@ -25,7 +25,7 @@ import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Protocol, runtime_checkable
+from typing import Any, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -334,8 +334,6 @@ class Simulator:
         trace = run.trace
         reference = self.controller.reference
         ref_q = reference.q if reference is not None else None
-        dt = 1.0 / self.control_rate
-        cone = self.friction
         kinematics = stepper.kinematics
         x = np.concatenate((q, v))
         stepper.reset(x)
@@ -349,116 +347,143 @@ class Simulator:
             p = self._held_period(run, stepper, x, ref_q) if held else stepper.periods(run, x)
             run.hold = None
             sigma = stepper.mode
-            n = p.T.shape[1]
-            before = np.concatenate((x[:, None], p.X[:, :-1]), axis=1)
-            h_before = np.concatenate(((height,), p.kin[0, :-1]))
-            torque_ok, finite = p.torque_ok, p.finite
-            touchdown = (p.kin[0] <= 0.0) & (h_before > 0.0) & (p.kin[1] >= self.min_step_length)
-            knee, scuff, fall, late = self._failure_flags(p.X[:4], p.times[1:] - run.t_step, p.kin[0], p.kin[1],
-                                                          p.kin[2])
-            event = ~torque_ok | ~finite | touchdown | knee | scuff | fall | late
-            if cone is not None:
-                jammed = held and run.jammed  # no switch before the tick: neither slide was consistent
-                run.jammed = False
-                liftoff = ~(p.contact[1] > 0.0)
-                if sigma is None:  # rolling: the cone left at a tick, or inside the period
-                    leaves = ~(np.abs(p.contact[0]) <= cone.static * p.contact[1])
-                    switch = ~(np.abs(p.end_contact[0]) <= cone.static * p.end_contact[1])
-                else:  # sliding: the slip rate crosses zero
-                    leaves = np.zeros(n, bool)
-                    switch = run.direction * p.X[9] <= 0.0
-                if jammed:
-                    leaves, switch = np.zeros(n, bool), np.zeros(n, bool)
-                event |= liftoff | leaves | switch
-            first = int(event.argmax())
-            hit = bool(event[first])
-            last = first if hit else n - 1
+            scan = self._scan(run, p, x, height, held, sigma)
+            first = int(scan.event.argmax())
+            hit = bool(scan.event[first])
+            last = first if hit else p.T.shape[1] - 1
             last = min(last, trace.capacity - trace.n - 1)
             # A non-finite torque is not applied, nor recorded; a slide that starts at a tick is recorded by the
             # held period that follows, from the same instant.
-            tick_slide = hit and last == first and cone is not None and bool(leaves[first] and not liftoff[first])
-            m = last + (1 if torque_ok[last] and not tick_slide else 0)
-            q_abs, v_abs = coordinates.to_absolute(before[:4, :m].T, before[4:8, :m].T)
-            if sigma is None:
-                trace.add_many(p.times[:m], run.step, run.x_offset, q_abs, v_abs, p.T[:, :m].T, p.qd[:, :m].T,
-                               p.contact[:, :m].T)
-            else:
-                trace.add_many(p.times[:m], run.step, run.x_offset + before[8, :m], q_abs, v_abs, p.T[:, :m].T,
-                               p.qd[:, :m].T, p.contact[:, :m].T, run.direction, before[9, :m])
-            run.saturated += int(p.clipped[:m].sum())
+            tick_slide = hit and last == first and scan.leaves is not None and bool(
+                scan.leaves[first] and not scan.liftoff[first])
+            self._record_periods(run, p, scan.before, last + (1 if p.torque_ok[last] and not tick_slide else 0),
+                                 sigma)
             k = last
             if not hit or k != first:
                 x, run.t, height = p.X[:, k].copy(), float(p.times[k + 1]), float(p.kin[0, k])
                 if not held:
                     stepper.accept(k)
                 continue
-            run.t = float(p.times[k])
-            T_k = p.T[:, k]
-            x = before[:, k].copy()  # the state the event is met in
-            if not torque_ok[k]:
-                run.failure = Failure(NON_FINITE, run.t, run.step,
-                                      p.torque_failure or f"controller returned torques {p.T[:, k].tolist()}")
+            x, height, stop = self._at_event(run, stepper, p, scan, k, held, sigma, ref_q, height)
+            if stop:
                 break
-            if cone is not None and liftoff[k]:
-                run.failure = Failure(LIFTOFF, run.t, run.step, f"the stance foot's normal force fell to "
-                                                                f"{p.contact[1, k]:.1f} N")
-                break
-            if cone is not None and leaves[k]:
-                if not held:
-                    stepper.accept(k)
-                x = self._settle(run, stepper, before[:, k], T_k)
-                run.hold = (T_k.copy(), float(p.times[k + 1]))
-                continue
-            if not finite[k]:
-                run.failure = Failure(NON_FINITE, run.t + dt, run.step, "the state became non-finite")
-                break
-            x_k = before[:, k]
-            length = float(p.times[1] - p.times[0]) if held else dt  # of the period the event is in, s
-            s_touch = self._locate_touchdown(stepper, x_k, T_k, length, float(h_before[k]),
-                                             float(p.kin[0, k])) if touchdown[k] else math.inf
-            s_switch = self._locate_switch(run, stepper, x_k, T_k, length, p, k) \
-                if cone is not None and switch[k] else math.inf
-            if touchdown[k] and s_touch <= s_switch:
-                x_new = self._touchdown(run, stepper, x_k, T_k, s_touch)
-                if run.step >= run.steps:
-                    self._record_last(run, stepper, x_new, T_k, ref_q)
-                    x = x_new
-                    break
-                if self.clock == "fixed":
-                    x_new = self._hold_to_tick(run, stepper, x_new, T_k, float(p.times[k + 1]))
-                x = x_new
-                stepper.reset(x)
-                if self.liftoff_time is not None and run.double_support_next:
-                    x = self._double_support(run, x)
-                height = kinematics(x[:4]).swing_height
-                continue
-            if s_switch < math.inf:
-                if not held:
-                    stepper.accept(k)
-                x_at = stepper.advance(x_k, T_k, s_switch)
-                run.t = float(p.times[k]) + s_switch
-                run.instant_switches = run.instant_switches + 1 if run.t == run.last_switch else 0
-                if run.instant_switches > 4:  # switching without time passing: neither rolling nor sliding holds
-                    run.failure = Failure(SLIP, run.t, run.step, "the stance foot can neither roll nor slide "
-                                                                 "consistently here (a friction paradox)")
-                    break
-                run.last_switch = run.t
-                x = self._switch(run, stepper, x_at, T_k)
-                run.hold = (T_k.copy(), float(p.times[k + 1]))
-                height = kinematics(x[:4]).swing_height
-                continue
-            run.t = float(p.times[k + 1])
-            x = p.X[:, k].copy()
-            q_after = p.X[:4, k]
-            run.failure = self._check(q_after, run.t, run.t_step, run.step, *p.kin[:, k].tolist())
-            qa, va = coordinates.to_absolute(q_after, p.X[4:8, k])
-            offset, slide, slip = (run.x_offset, 0.0, 0.0) if sigma is None else \
-                (run.x_offset + float(p.X[8, k]), run.direction, float(p.X[9, k]))
-            # The state that shows the failure, with the torque held into it and the contact force there.
-            trace.add(run.t, run.step, offset, qa, va, p.T[:, k], qa if ref_q is None else ref_q(run.t - run.t_step),
-                      self._integrator.contact(x, p.T[:, k], sigma), slide, slip)
         if stepper.mode is not None and x.size > 8:  # a slide still going on when the walk ended
             self._end_slide(run, stepper, x, run.t)
+
+    def _scan(self, run: _Run, p, x: np.ndarray, height: float, held: bool, sigma) -> _Scan:
+        """The events of a chunk of periods ``p`` started from ``x`` (swing height ``height``, m), period by
+        period: touchdown, the failures, and on a floor with friction the lift-off, a slide starting at a tick
+        and a stick-slip switch inside a period."""
+        n = p.T.shape[1]
+        before = np.concatenate((x[:, None], p.X[:, :-1]), axis=1)
+        h_before = np.concatenate(((height,), p.kin[0, :-1]))
+        touchdown = (p.kin[0] <= 0.0) & (h_before > 0.0) & (p.kin[1] >= self.min_step_length)
+        knee, scuff, fall, late = self._failure_flags(p.X[:4], p.times[1:] - run.t_step, p.kin[0], p.kin[1],
+                                                      p.kin[2])
+        event = ~p.torque_ok | ~p.finite | touchdown | knee | scuff | fall | late
+        cone = self.friction
+        if cone is None:
+            return _Scan(before, h_before, touchdown, event, None, None, None)
+        jammed = held and run.jammed  # no switch before the tick: neither slide was consistent
+        run.jammed = False
+        liftoff = ~(p.contact[1] > 0.0)
+        if sigma is None:  # rolling: the cone left at a tick, or inside the period
+            leaves = ~(np.abs(p.contact[0]) <= cone.static * p.contact[1])
+            switch = ~(np.abs(p.end_contact[0]) <= cone.static * p.end_contact[1])
+        else:  # sliding: the slip rate crosses zero
+            leaves = np.zeros(n, bool)
+            switch = run.direction * p.X[9] <= 0.0
+        if jammed:
+            leaves, switch = np.zeros(n, bool), np.zeros(n, bool)
+        return _Scan(before, h_before, touchdown, event | liftoff | leaves | switch, liftoff, leaves, switch)
+
+    def _record_periods(self, run: _Run, p, before: np.ndarray, m: int, sigma) -> None:
+        """Record the first ``m`` periods of ``p`` (their start states ``before``) and count their clipped
+        torques."""
+        q_abs, v_abs = coordinates.to_absolute(before[:4, :m].T, before[4:8, :m].T)
+        if sigma is None:
+            run.trace.add_many(p.times[:m], run.step, run.x_offset, q_abs, v_abs, p.T[:, :m].T, p.qd[:, :m].T,
+                               p.contact[:, :m].T)
+        else:
+            run.trace.add_many(p.times[:m], run.step, run.x_offset + before[8, :m], q_abs, v_abs, p.T[:, :m].T,
+                               p.qd[:, :m].T, p.contact[:, :m].T, run.direction, before[9, :m])
+        run.saturated += int(p.clipped[:m].sum())
+
+    def _at_event(self, run: _Run, stepper: _PythonPeriods | _CompiledPeriods, p, scan: _Scan, k: int, held: bool,
+                  sigma, ref_q, height: float) -> tuple[np.ndarray, float, bool]:
+        """Handle the event met in period ``k``: a failure, a slide starting at the tick, a touchdown or a
+        stick-slip switch located inside the period, or a failure shown after it; returns the state to go on
+        from, the swing height (m) and whether the walk stops."""
+        run.t = float(p.times[k])
+        T_k = p.T[:, k]
+        x = scan.before[:, k].copy()  # the state the event is met in
+        if not p.torque_ok[k]:
+            run.failure = Failure(NON_FINITE, run.t, run.step,
+                                  p.torque_failure or f"controller returned torques {p.T[:, k].tolist()}")
+            return x, height, True
+        if scan.liftoff is not None and scan.liftoff[k]:
+            run.failure = Failure(LIFTOFF, run.t, run.step, f"the stance foot's normal force fell to "
+                                                            f"{p.contact[1, k]:.1f} N")
+            return x, height, True
+        if scan.leaves is not None and scan.leaves[k]:
+            if not held:
+                stepper.accept(k)
+            x = self._settle(run, stepper, scan.before[:, k], T_k)
+            run.hold = (T_k.copy(), float(p.times[k + 1]))
+            return x, height, False
+        if not p.finite[k]:
+            run.failure = Failure(NON_FINITE, run.t + 1.0 / self.control_rate, run.step,
+                                  "the state became non-finite")
+            return x, height, True
+        x_k = scan.before[:, k]
+        length = float(p.times[1] - p.times[0]) if held else 1.0 / self.control_rate  # the event's period, s
+        touchdown = bool(scan.touchdown[k])
+        s_touch = self._locate_touchdown(stepper, x_k, T_k, length, float(scan.h_before[k]),
+                                         float(p.kin[0, k])) if touchdown else math.inf
+        s_switch = self._locate_switch(run, stepper, x_k, T_k, length, p, k) \
+            if scan.switch is not None and scan.switch[k] else math.inf
+        if touchdown and s_touch <= s_switch:
+            return self._after_touchdown(run, stepper, x_k, T_k, s_touch, float(p.times[k + 1]), ref_q)
+        if s_switch < math.inf:
+            if not held:
+                stepper.accept(k)
+            x_at = stepper.advance(x_k, T_k, s_switch)
+            run.t = float(p.times[k]) + s_switch
+            run.instant_switches = run.instant_switches + 1 if run.t == run.last_switch else 0
+            if run.instant_switches > 4:  # switching without time passing: neither rolling nor sliding holds
+                run.failure = Failure(SLIP, run.t, run.step, "the stance foot can neither roll nor slide "
+                                                             "consistently here (a friction paradox)")
+                return x, height, True
+            run.last_switch = run.t
+            x = self._switch(run, stepper, x_at, T_k)
+            run.hold = (T_k.copy(), float(p.times[k + 1]))
+            return x, stepper.kinematics(x[:4]).swing_height, False
+        run.t = float(p.times[k + 1])
+        x = p.X[:, k].copy()
+        q_after = p.X[:4, k]
+        run.failure = self._check(q_after, run.t, run.t_step, run.step, *p.kin[:, k].tolist())
+        qa, va = coordinates.to_absolute(q_after, p.X[4:8, k])
+        offset, slide, slip = (run.x_offset, 0.0, 0.0) if sigma is None else \
+            (run.x_offset + float(p.X[8, k]), run.direction, float(p.X[9, k]))
+        # The state that shows the failure, with the torque held into it and the contact force there.
+        run.trace.add(run.t, run.step, offset, qa, va, p.T[:, k], qa if ref_q is None else ref_q(run.t - run.t_step),
+                      self._integrator.contact(x, p.T[:, k], sigma), slide, slip)
+        return x, height, False
+
+    def _after_touchdown(self, run: _Run, stepper: _PythonPeriods | _CompiledPeriods, x_k: np.ndarray,
+                         T_k: np.ndarray, s_touch: float, tick: float, ref_q) -> tuple[np.ndarray, float, bool]:
+        """The touchdown located ``s_touch`` s into the period from ``x_k``: the impact, then the last sample or
+        the next step (held to the ``tick`` on the fixed clock, through double support when planned)."""
+        x_new = self._touchdown(run, stepper, x_k, T_k, s_touch)
+        if run.step >= run.steps:
+            self._record_last(run, stepper, x_new, T_k, ref_q)
+            return x_new, math.nan, True
+        if self.clock == "fixed":
+            x_new = self._hold_to_tick(run, stepper, x_new, T_k, tick)
+        stepper.reset(x_new)
+        if self.liftoff_time is not None and run.double_support_next:
+            x_new = self._double_support(run, x_new)
+        return x_new, stepper.kinematics(x_new[:4]).swing_height, False
 
     # ------------------------------------------------------------------ double support
     def _double_support(self, run: _Run, x: np.ndarray) -> np.ndarray:
@@ -746,6 +771,23 @@ class Simulator:
         if late:
             return Failure(NO_TOUCHDOWN, t, step, f"no touchdown within {2.0 * self.step_time:.2f} s")
         return None
+
+
+class _Scan(NamedTuple):
+    """The events a chunk of control periods meets, one flag per period (:meth:`Simulator._scan`).
+
+    ``before``: the states the periods start from; ``h_before``: m, the swing foot's height there; ``event``:
+    any event in the period. ``liftoff``, ``leaves`` and ``switch`` (the stance foot's normal force gone, the
+    cone left at a tick, a stick-slip switch inside the period) are None on a floor without friction.
+    """
+
+    before: np.ndarray
+    h_before: np.ndarray
+    touchdown: np.ndarray
+    event: np.ndarray
+    liftoff: np.ndarray | None
+    leaves: np.ndarray | None
+    switch: np.ndarray | None
 
 
 @dataclass
