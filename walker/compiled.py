@@ -74,35 +74,43 @@ def _flat_parameters(law) -> tuple[list[str], list[tuple[int, ...]], np.ndarray]
     return names, shapes, values
 
 
-def build_functions(plant: Biped, model: Biped, law, substeps: int, friction: bool = False
-                    ) -> dict[str, ca.Function]:
-    """The CasADi (SX inside) functions of the compiled closed loop; see the module docstring.
+@dataclass(frozen=True)
+class _LoopSymbols:
+    """The closed loop's symbolic inputs (the state, the law's, the references', the plant's and the model's
+    parameters) and the control law at a period's start: the torques after the limits, the law's next state,
+    the desired angles and whether a limit clipped."""
 
-    Args:
-        plant: the simulated walker (its geometry; its inertias are a parameter).
-        model: the controller's walker model (same geometry; inertias a parameter).
-        law: the controller's law in absolute coordinates: a
-            :class:`kneewalker.control.laws.ControlLaw` (anything with its ``name``, ``parameters``,
-            ``state_size`` and ``symbolic(...)`` returning the physical torques).
-        substeps: RK4 steps per control period.
-        friction: also the functions of a foot that can slide (see the module docstring).
-    """
-    rolling = RollingSymbolic(plant)
-    ctrl = RollingSymbolic(model)
+    x: ca.SX
+    z: ca.SX
+    t: ca.SX
+    elapsed: ca.SX
+    dt: ca.SX
+    limits: ca.SX
+    coeffs: ca.SX
+    step_time: ca.SX
+    p_law: ca.SX
+    p_plant: ca.SX
+    p_model: ca.SX
+    T: ca.SX
+    z_next: ca.SX
+    qd: ca.SX
+    clipped: ca.SX
+
+
+def _control_law(rolling: RollingSymbolic, ctrl: RollingSymbolic, law) -> _LoopSymbols:
+    """The law's torques at the state ``x`` (relative coordinates), with the controller's model ``ctrl``."""
     names, shapes, values = _flat_parameters(law)
-    n_law = values.size
-    nz = law.state_size
     A, A_inv, off = ca.DM(A_MATRIX), ca.DM(A_INV), ca.DM(OFFSET)
 
     x = ca.SX.sym("x", 8)
-    z = ca.SX.sym("z", nz)
+    z = ca.SX.sym("z", law.state_size)
     t = ca.SX.sym("t")  # s since the step began
     elapsed = ca.SX.sym("elapsed")  # s since the previous control call (0 after a reset)
     dt = ca.SX.sym("dt")  # control period, s
     limits = ca.SX.sym("limits", 4)  # N m
     coeffs = ca.SX.sym("coeffs", 12, 11)  # desired q, v, a: power-basis coefficients in s = 2 t / T - 1
     step_time = ca.SX.sym("step_time")
-    p_law = ca.SX.sym("p_law", n_law)
+    p_law = ca.SX.sym("p_law", values.size)
     p_plant = ca.SX.sym("p_plant", rolling.n_inertia)
     p_model = ca.SX.sym("p_model", ctrl.n_inertia)
 
@@ -129,6 +137,27 @@ def build_functions(plant: Biped, model: Biped, law, substeps: int, friction: bo
     low, high = T_cmd < -limits, T_cmd > limits  # comparisons, not fmin/fmax: a NaN torque stays NaN
     T = ca.if_else(low, -limits, ca.if_else(high, limits, T_cmd))
     clipped = ca.sum1(low + high) > 0
+    return _LoopSymbols(x, z, t, elapsed, dt, limits, coeffs, step_time, p_law, p_plant, p_model, T, z_next, qd,
+                        clipped)
+
+
+def build_functions(plant: Biped, model: Biped, law, substeps: int, friction: bool = False
+                    ) -> dict[str, ca.Function]:
+    """The CasADi (SX inside) functions of the compiled closed loop; see the module docstring.
+
+    Args:
+        plant: the simulated walker (its geometry; its inertias are a parameter).
+        model: the controller's walker model (same geometry; inertias a parameter).
+        law: the controller's law in absolute coordinates: a
+            :class:`kneewalker.control.laws.ControlLaw` (anything with its ``name``, ``parameters``,
+            ``state_size`` and ``symbolic(...)`` returning the physical torques).
+        substeps: RK4 steps per control period.
+        friction: also the functions of a foot that can slide (see the module docstring).
+    """
+    rolling = RollingSymbolic(plant)
+    loop = _control_law(rolling, RollingSymbolic(model), law)
+    x, T, p_plant = loop.x, loop.T, loop.p_plant
+    q, v = x[:4], x[4:]
 
     T_in = ca.SX.sym("T", 4)
     h = ca.SX.sym("h")
@@ -140,16 +169,17 @@ def build_functions(plant: Biped, model: Biped, law, substeps: int, friction: bo
 
     a_start = accel(q, v, T, p_plant)
     _, contact = rolling.inverse_dynamics(q, v, a_start, p_plant)
-    x_next = rk4(x, T, dt)
+    x_next = rk4(x, T, loop.dt)
     kin = ca.Function("kin", [qs], [rolling.kinematics(qs)])
-    outputs = [x_next, z_next, T, contact, qd, kin(x_next[:4]), clipped]
+    outputs = [x_next, loop.z_next, T, contact, loop.qd, kin(x_next[:4]), loop.clipped]
     xs = ca.SX.sym("x", 8)
     if friction:  # the contact force at each period's end under its torque, where the cone may be left
         contact_f = ca.Function("contact", [xs, T_in, p_plant], [
             rolling.inverse_dynamics(xs[:4], xs[4:], accel(xs[:4], xs[4:], T_in, p_plant), p_plant)[1]])
         outputs.append(contact_f(x_next, T, p_plant))
-    period_sx = ca.Function("period_sx", [x, z, t, elapsed, dt, limits, coeffs, step_time, p_law, p_plant,
-                                          p_model], ca.cse(outputs))  # cse: merge repeated kinematics
+    period_sx = ca.Function("period_sx", [x, loop.z, loop.t, loop.elapsed, loop.dt, loop.limits, loop.coeffs,
+                                          loop.step_time, loop.p_law, p_plant, loop.p_model],
+                            ca.cse(outputs))  # cse: merge repeated kinematics
     functions = {
         "chunk": _chunk(period_sx, CHUNK, f"chunk_{law.name}"),
         "tail": _chunk(period_sx, TAIL, f"tail_{law.name}"),
@@ -158,8 +188,16 @@ def build_functions(plant: Biped, model: Biped, law, substeps: int, friction: bo
     }
     if not friction:
         return functions
+    return functions | {"short": _chunk(period_sx, SHORT, f"short_{law.name}"), "contact": contact_f,
+                        **_sliding_functions(rolling, loop, law.name, substeps, kin, T_in, h)}
 
-    # The sliding stance: state (q, v, s, s', w), friction F_t = sigma F_n.
+
+def _sliding_functions(rolling: RollingSymbolic, loop: _LoopSymbols, name: str, substeps: int, kin: ca.Function,
+                       T_in: ca.SX, h: ca.SX) -> dict[str, ca.Function]:
+    """The functions of the sliding stance: state (q, v, s, s', w), friction F_t = sigma F_n (see the module
+    docstring)."""
+    p_plant = loop.p_plant
+    qs, vs = ca.SX.sym("qs", 4), ca.SX.sym("vs", 4)
     sigma = ca.SX.sym("sigma")
     sd_in = ca.SX.sym("sd")
     a_s, sdd_s, fn_s = rolling.sliding_dynamics(qs, vs, sd_in, T_in, sigma, p_plant)
@@ -168,21 +206,21 @@ def build_functions(plant: Biped, model: Biped, law, substeps: int, friction: bo
     def slide_rk4(state, torque, step, sg):
         return domain_rk4(SlidingSupport(sg), rolling, state, torque, step, substeps, p_plant)
 
-    law_f = ca.Function("law", [x, z, t, elapsed, limits, coeffs, step_time, p_law, p_model], [T, z_next, qd, clipped])
+    z, t, elapsed, limits, coeffs, step_time = loop.z, loop.t, loop.elapsed, loop.limits, loop.coeffs, loop.step_time
+    law_f = ca.Function("law", [loop.x, z, t, elapsed, limits, coeffs, step_time, loop.p_law, loop.p_model],
+                        [loop.T, loop.z_next, loop.qd, loop.clipped])
     y = ca.SX.sym("y", 11)
-    T_y, z_y, qd_y, clipped_y = law_f(y[:8], z, t, elapsed, limits, coeffs, step_time, p_law, p_model)
+    T_y, z_y, qd_y, clipped_y = law_f(y[:8], z, t, elapsed, limits, coeffs, step_time, loop.p_law, loop.p_model)
     _, sdd_y, fn_y = slide(y[:4], y[4:8], y[9], T_y, sigma, p_plant)
-    y_next = slide_rk4(y, T_y, dt, sigma)
+    y_next = slide_rk4(y, T_y, loop.dt, sigma)
     slide_outputs = ca.cse([y_next, z_y, T_y, ca.vertcat(sigma * fn_y, fn_y), qd_y, kin(y_next[:4]), clipped_y])
-    slide_sx = ca.Function("slide_sx", [y, z, t, elapsed, dt, limits, coeffs, step_time, p_law, p_plant, p_model,
-                                        sigma], slide_outputs)
+    slide_sx = ca.Function("slide_sx", [y, z, t, elapsed, loop.dt, limits, coeffs, step_time, loop.p_law, p_plant,
+                                        loop.p_model, sigma], slide_outputs)
     ys = ca.SX.sym("y", 11)
     _, sdd_c, fn_c = slide(ys[:4], ys[4:8], ys[9], T_in, sigma, p_plant)
-    return functions | {
-        "short": _chunk(period_sx, SHORT, f"short_{law.name}"),
-        "contact": contact_f,
-        "slide_tail": _chunk(slide_sx, TAIL, f"slide_tail_{law.name}"),
-        "slide_short": _chunk(slide_sx, SHORT, f"slide_short_{law.name}"),
+    return {
+        "slide_tail": _chunk(slide_sx, TAIL, f"slide_tail_{name}"),
+        "slide_short": _chunk(slide_sx, SHORT, f"slide_short_{name}"),
         "slide_advance": ca.Function("slide_advance", [ys, T_in, h, sigma, p_plant], [slide_rk4(ys, T_in, h, sigma)]),
         "slide_contact": ca.Function("slide_contact", [ys, T_in, sigma, p_plant],
                                      [ca.vertcat(sigma * fn_c, fn_c, sdd_c)]),
