@@ -47,16 +47,15 @@ class PaperFigures:
         figures: the paper's figure numbers of each experiment.
     """
 
-    unlimited_steps: int = 4
-    peak_torque: float = 100.0
-    smc_over_ctm_error: float = 10.0
-    limited_smc_over_ctm_error: float = 1.5
-    mass_090_ctm_error_change: float = 0.37
-    mass_090_smc_error_change: float = -0.68
-    mass_110_ctm_steps: int = 1
-    mass_110_smc_steps: int = 4
-    figures: dict[str, tuple[int, ...]] = field(default_factory=lambda: {
-        "unlimited": (2, 3, 4, 5), "ankle_limited": (6, 7), "mass_090": (8, 9), "mass_110": (10, 11), "gait": (1,)})
+    unlimited_steps: int
+    peak_torque: float
+    smc_over_ctm_error: float
+    limited_smc_over_ctm_error: float
+    mass_090_ctm_error_change: float
+    mass_090_smc_error_change: float
+    mass_110_ctm_steps: int
+    mass_110_smc_steps: int
+    figures: dict[str, tuple[int, ...]]
 
     def to_dict(self) -> dict[str, Any]:
         """The record as JSON-ready dictionaries."""
@@ -64,7 +63,8 @@ class PaperFigures:
 
 
 #: The paper's figures (section IV).
-PAPER = PaperFigures()
+PAPER = PaperFigures(4, 100.0, 10.0, 1.5, 0.37, -0.68, 1, 4, {
+    "unlimited": (2, 3, 4, 5), "ankle_limited": (6, 7), "mass_090": (8, 9), "mass_110": (10, 11), "gait": (1,)})
 #: The claims' stable identifiers, in the order :func:`evaluate_claims` returns them.
 CLAIM_KEYS = ("unlimited.walk", "unlimited.peak", "unlimited.smc_over_ctm", "unlimited.rise_decay",
               "limited.error_grows", "limited.smc_over_ctm", "no_step.no_step", "mass_low.walk",
@@ -87,9 +87,9 @@ class VerdictRules:
         peak_band: :data:`PEAK_BAND`.
     """
 
-    magnitude_factor: float = MAGNITUDE_FACTOR
-    limit_effect: float = LIMIT_EFFECT
-    peak_band: tuple[float, float] = PEAK_BAND
+    magnitude_factor: float
+    limit_effect: float
+    peak_band: tuple[float, float]
 
     def to_dict(self) -> dict[str, Any]:
         """The record as JSON-ready dictionaries."""
@@ -97,7 +97,7 @@ class VerdictRules:
 
 
 #: The rules the claims are judged by.
-RULES = VerdictRules()
+RULES = VerdictRules(MAGNITUDE_FACTOR, LIMIT_EFFECT, PEAK_BAND)
 
 
 @dataclass(frozen=True)

@@ -200,8 +200,8 @@ class StudyResult:
     claims: tuple[Claim, ...] = ()
     files: tuple[str, ...] = ()
     wall_time: float = 0.0
-    paper: PaperFigures = PAPER
-    verdict_rules: VerdictRules = RULES
+    paper: PaperFigures = field(default_factory=lambda: PAPER)
+    verdict_rules: VerdictRules = field(default_factory=lambda: RULES)
     future_work: FutureWorkSection | None = None
     human_timing: HumanTiming | None = None
     ensemble: EnsembleResult | None = None
