@@ -71,6 +71,13 @@ class Collocation:
         defects: SX column of the defect and dynamics-residual equalities.
         outputs: per node, the residual function's entries past the first nq (often empty).
         slices: where each variable kind sits in ``x``: name -> (start, stop, stride info).
+
+    Example:
+        >>> import casadi as ca
+        >>> q, v, a, u = (ca.SX.sym(n) for n in "qvau")
+        >>> c = transcribe(1, 1, 2, 1.0, "trapezoid", ca.Function("residual", [q, v, a, u], [a - u]))
+        >>> c.method, c.segments, c.times.tolist()  # a trapezoid has no midpoints
+        ('trapezoid', 2, [0.0, 0.5, 1.0])
     """
 
     method: Method
@@ -265,6 +272,16 @@ def transcribe(nq: int, nu: int, segments: int, duration: float, method: Method,
 
     Returns:
         The :class:`Collocation`; add costs and constraints on its node expressions.
+
+    Example:
+        A unit mass pushed by u: the residual a - u, three Hermite-Simpson segments over 1 s.
+
+        >>> import casadi as ca
+        >>> q, v, a, u = (ca.SX.sym(n) for n in "qvau")
+        >>> residual = ca.Function("residual", [q, v, a, u], [a - u])
+        >>> c = transcribe(1, 1, 3, 1.0, "hermite-simpson", residual)
+        >>> len(c.times), c.x.shape[0] > 0, c.defects.shape[1]  # knots and midpoints
+        (7, True, 1)
     """
     validate.choice("method", method, METHODS)
     segments = validate.positive_int("segments", segments)

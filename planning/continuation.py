@@ -107,6 +107,12 @@ def optimize_gaits(biped: Biped, step_lengths: Sequence[float] | None = None, *,
         InvalidArgumentError: not exactly one of ``step_lengths`` and ``speeds``, an empty or bad list, a step
             time out of range or a step length beyond the reach (before any solve).
         GaitOptimizationError: a member did not converge (the status and the step length are named).
+
+    Example:
+        >>> from kneewalker.walker import Biped
+        >>> gaits = optimize_gaits(Biped.default(), [0.50, 0.55])  # m: each solve starts from the one before
+        >>> [round(g.step_length, 2) for g in gaits]
+        [0.5, 0.55]
     """
     if (step_lengths is None) == (speeds is None):
         raise InvalidArgumentError("give exactly one of step_lengths (m) and speeds (m/s)")

@@ -45,6 +45,13 @@ def audit_gait(gait: Gait, biped: Biped | None = None, *, friction: float | None
         gait: the gait (e.g. :meth:`Gait.load`).
         biped: the walker; default the gait's own URDF (``gait.urdf``), else the default walker.
         friction: the floor's coefficient the gait must fit (default 1: only an implausible ratio fails).
+
+    Example:
+        >>> from kneewalker.planning import optimize_gait
+        >>> from kneewalker.walker import Biped
+        >>> report = audit_gait(optimize_gait(Biped.default()))  # each recorded check recomputed by the walker
+        >>> report.passed, len(report.checks) > 3
+        (True, True)
     """
     biped = biped or (Biped.from_urdf(gait.urdf) if gait.urdf else Biped.default())
     rows: list[AuditCheck] = []

@@ -87,6 +87,12 @@ class JointRanges:
             (swing thigh minus stance thigh, about +y).
         max_lift: m, highest the swing foot's lowest point may rise.
         min_clearance: m, swing-foot clearance at mid-step (profile ``min_clearance * sin(pi t / T)``).
+
+    Example:
+        >>> import math
+        >>> ranges = JointRanges()
+        >>> [round(math.degrees(x)) for x in ranges.knee_flexion], [round(math.degrees(x)) for x in ranges.thigh_angle]
+        ([2, 65], [-45, 45])
     """
 
     knee_flexion: tuple[float, float] = (math.radians(2.0), math.radians(65.0))
@@ -290,6 +296,14 @@ class GaitNLP:
         derivatives: the exact gradient, constraint Jacobian and Lagrangian Hessian (nlpsol's options).
         native: per piece (segment, knot, clearance, boundary, then the virtual constraints' if any),
             whether its derivatives run compiled.
+
+    Example:
+        >>> from kneewalker.planning import GaitOptions, build_gait_nlp
+        >>> from kneewalker.walker import Biped
+        >>> biped = Biped.default()
+        >>> nlp = build_gait_nlp(biped, GaitOptions.similar(biped))
+        >>> nlp.lbx.shape == nlp.ubx.shape == nlp.x0.shape, nlp.options.segments  # bounds and start of every variable
+        (True, 24)
     """
 
     options: GaitOptions
@@ -403,6 +417,14 @@ def build_gait_nlp(biped: Biped, options: GaitOptions, initial_guess: Gait | Non
         compiled: evaluate the pieces' derivatives with their compiled twins where those are ready
             (:mod:`kneewalker.planning.native_stages`: each build counts a use of the pieces, and enough
             uses start their compile).
+
+    Example:
+        >>> from kneewalker.planning import GaitOptions
+        >>> from kneewalker.walker import Biped
+        >>> biped = Biped.default()
+        >>> nlp = build_gait_nlp(biped, GaitOptions.similar(biped))  # built, not solved
+        >>> nlp.problem["x"].shape, sorted(nlp.blocks)[:3]
+        ((600, 1), ...)
     """
     t_start = time.perf_counter()
     options = with_human_class(options.validated(), biped)
@@ -665,6 +687,14 @@ def solve_gait_nlp(nlp: GaitNLP, solver: ca.Function | None = None, *, start: St
         nlp: from :func:`build_gait_nlp`.
         solver: from :func:`make_solver` for an NLP of the same structure (made here if None).
         start: when making the solver, how the solve starts (see :func:`make_solver`).
+
+    Example:
+        >>> from kneewalker.planning import GaitOptions
+        >>> from kneewalker.walker import Biped
+        >>> biped = Biped.default()
+        >>> solution = solve_gait_nlp(build_gait_nlp(biped, GaitOptions.similar(biped)))
+        >>> solution.success, solution.status, solution.x.shape
+        (True, 'Solve_Succeeded', (600,))
     """
     t0 = time.perf_counter()
     solver = solver or make_solver(nlp, start=start)

@@ -65,6 +65,11 @@ def hip_phase_weights(biped: Biped) -> np.ndarray:
     (R foot radius, d disc centre below the knee, l thigh length); its linear part, normalised, is
     a phase that rises through a forward step while the ankle is passive (the stance-shank angle
     alone need not).
+
+    Example:
+        >>> from kneewalker.walker import Biped
+        >>> hip_phase_weights(Biped.default()).shape  # theta = c . q_abs, the phase of the virtual constraints
+        (4,)
     """
     body = biped.body
     shank = biped.foot_radius + body.foot_centre_below_knee

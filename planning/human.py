@@ -191,6 +191,14 @@ class GaitProfile:
         gps: deg, the gait profile score of ``angles``.
         within_sd: the fraction of the angles' points inside mean +- 1 sd.
         limits: what the model cannot match (:data:`MODEL_LIMITS`).
+
+    Example:
+        >>> from kneewalker.planning import gait_profile, optimize_gait
+        >>> from kneewalker.walker import Biped
+        >>> biped = Biped.default()
+        >>> profile = gait_profile(optimize_gait(biped), biped, "time")  # time-normalised
+        >>> isinstance(profile, GaitProfile), [c.name for c in profile.moments]
+        (True, ['hip moment', 'knee moment'])
     """
 
     speed_class: str
@@ -220,7 +228,16 @@ def stride_curves(gait, biped: Biped, percent: np.ndarray, mapping: Mapping, foo
 
 
 def gait_profile(gait, biped: Biped, mapping: Mapping = "phase", speed_class: str | None = None) -> GaitProfile:
-    """The gait's stride against the normative class of its dimensionless speed (or ``speed_class``)."""
+    """The gait's stride against the normative class of its dimensionless speed (or ``speed_class``).
+
+    Example:
+        >>> from kneewalker.planning import optimize_gait
+        >>> from kneewalker.walker import Biped
+        >>> biped = Biped.default()
+        >>> profile = gait_profile(optimize_gait(biped), biped)  # phase-normalised, the class of its speed
+        >>> profile.speed_class, profile.mapping, [c.name for c in profile.angles], bool(profile.gps > 0.0)
+        ('very_slow', 'phase', ['thigh', 'knee'], True)
+    """
     speed = dimensionless_speed(gait, biped)
     norm = normative_class(speed_class or speed_class_of(speed))
     curves = stride_curves(gait, biped, PERCENT, mapping, norm.foot_off)

@@ -146,7 +146,18 @@ def gait_warnings(gait: Gait, joint_ranges: JointRanges | None = None, friction:
 
 
 class GaitOptimizationError(SolverError):
-    """IPOPT did not find the gait. Carries the solver's ``status`` and ``iterations``."""
+    """IPOPT did not find the gait. Carries the solver's ``status`` and ``iterations``.
+
+    Example:
+        >>> from kneewalker.planning import GaitOptions, optimize_gait
+        >>> from kneewalker.walker import Biped
+        >>> biped = Biped.default()
+        >>> try:
+        ...     optimize_gait(biped, GaitOptions.similar(biped), max_iter=2)  # far too few iterations
+        ... except GaitOptimizationError as exc:
+        ...     print(exc.status, exc.iterations)
+        Maximum_Iterations_Exceeded 2
+    """
 
     def __init__(self, message: str, status: str, iterations: int):
         super().__init__(message)

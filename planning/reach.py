@@ -30,6 +30,13 @@ class Reach:
     Attributes:
         step_length: m, foot centre to foot centre, both feet on the ground.
         pose: rad, the relative angles (stance shank from vertical, stance knee, hip, swing knee) at touchdown.
+
+    Example:
+        >>> from kneewalker.planning import JointRanges, touchdown_reach
+        >>> from kneewalker.walker import Biped
+        >>> reach = touchdown_reach(Biped.default(), JointRanges().knee_flexion, JointRanges().thigh_angle)
+        >>> isinstance(reach, Reach), bool(reach.step_length > 0.0)
+        (True, True)
     """
 
     step_length: float
@@ -72,6 +79,14 @@ def touchdown_reach(biped: Biped, knee_flexion: tuple[float, float], thigh_angle
 
     Raises:
         SolverError: IPOPT found no touchdown pose inside the ranges from any start.
+
+    Example:
+        >>> from kneewalker.planning import JointRanges
+        >>> from kneewalker.walker import Biped
+        >>> ranges = JointRanges()
+        >>> reach = touchdown_reach(Biped.default(), ranges.knee_flexion, ranges.thigh_angle)
+        >>> bool(0.5 < reach.step_length < 1.5), reach.pose.shape  # m; the touchdown pose, rad
+        (True, (4,))
     """
     key = (body_fingerprint(biped), tuple(map(float, knee_flexion)), tuple(map(float, thigh_angle)))
     cached = _REACH.get(key)

@@ -44,6 +44,17 @@ class SymbolicWalker:
     In double support both feet roll: ``u`` holds the 5 torques (the fifth the swing foot's ankle), ``lam`` the
     swing foot's force (F_t, F_n) in N, and the rolling row is at the acceleration level; a strike into double
     support takes ``F``, the new stance foot's impulse then the old one's (N s).
+
+    Example:
+        >>> import numpy as np
+        >>> from kneewalker.walker import Biped
+        >>> biped = Biped.default()
+        >>> walker = SymbolicWalker(biped)
+        >>> q = np.array([0.1, -0.05, 0.3, -0.4])
+        >>> T = np.array(walker.inverse_dynamics(q, np.zeros(4), np.zeros(4))).ravel()  # N m holding the pose
+        >>> M, C, G = biped.dynamics(q, np.zeros(4), "relative")  # Pinocchio's, in the same coordinates
+        >>> bool(np.allclose(T, G))
+        True
     """
 
     def __init__(self, biped: Biped):

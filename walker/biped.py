@@ -94,6 +94,15 @@ class StanceDynamics(NamedTuple):
     Attributes:
         acceleration: (6,) floating-model acceleration (x, z in m/s^2; pitch and joints in rad/s^2).
         contact_force: (2,) (tangential, normal) ground reaction at the contact point, N.
+
+    Example:
+        >>> import numpy as np
+        >>> from kneewalker.walker import Biped
+        >>> biped = Biped.default()
+        >>> q, v = biped.floating_state(np.array([0.1, -0.05, 0.3, -0.4]))
+        >>> acceleration, force = biped.stance_dynamics(biped.create_data(), q, v, np.zeros(4))  # a named pair
+        >>> acceleration.shape, force.shape  # floating model (x, z, pitch, 3 joints); (tangential, normal), N
+        ((6,), (2,))
     """
 
     acceleration: np.ndarray
@@ -115,6 +124,13 @@ class DoubleSupportTerms(NamedTuple):
         jacobian: (2, 4) J, the trailing foot's constraint (its contact point's velocity is J v, m/s).
         drift: (2,) m/s^2, J' v.
         stance_force_matrix: (2, 11); stance_force_offset: (2,) N.
+
+    Example:
+        >>> import numpy as np
+        >>> from kneewalker.walker import Biped
+        >>> terms = Biped.default().dynamics_model().double_support_terms(np.array([0.2, 0.0, -0.4, 0.0]), np.zeros(4))
+        >>> terms.mass.shape, terms.actuation.shape, terms.jacobian.shape  # M, B (five torques), J (trailing foot)
+        ((4, 4), (4, 5), (2, 4))
     """
 
     mass: np.ndarray
@@ -133,6 +149,14 @@ class StepKinematics(NamedTuple):
         swing_height: height of the swing foot's lowest point above the ground.
         swing_ahead: horizontal distance of the swing-foot centre ahead of the stance-foot centre.
         hip_height: height of the hip above the ground.
+
+    Example:
+        >>> import numpy as np
+        >>> from kneewalker.walker import Biped
+        >>> biped = Biped.default()
+        >>> kinematics = biped.step_kinematics(biped.create_data(), np.zeros(4))  # legs together, straight
+        >>> abs(round(kinematics.swing_height, 9)), abs(round(kinematics.swing_ahead, 9)), bool(kinematics.hip_height > 0.8)
+        (0.0, 0.0, True)
     """
 
     swing_height: float
@@ -147,6 +171,14 @@ class ContactForce:
     Attributes:
         tangential: along +x (forward).
         normal: along +z (up); negative means the ground would have to pull.
+
+    Example:
+        >>> import numpy as np
+        >>> from kneewalker.walker import Biped
+        >>> biped = Biped.default()
+        >>> force = biped.contact_force(np.array([0.1, -0.05, 3.3, 2.9]), np.zeros(4), np.zeros(4))  # absolute, at rest
+        >>> bool(force.normal > 0.0), round(force.friction_ratio, 3) == round(abs(force.tangential) / force.normal, 3)
+        (True, True)
     """
 
     tangential: float

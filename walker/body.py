@@ -55,6 +55,12 @@ class Segment:
         com: m, distance of the COM from the proximal joint along the leg
             (hip for a thigh, knee for a shank).
         inertia: kg m^2, moment of inertia about the COM, about y.
+
+    Example:
+        >>> from kneewalker.walker import Biped
+        >>> thigh = Biped.default().body.thigh
+        >>> thigh.mass, thigh.length, round(thigh.com, 3), thigh.inertia  # kg, m, m from the hip, kg m^2
+        (7.5, 0.429, 0.186, 0.144)
     """
 
     name: str
@@ -78,6 +84,12 @@ class BodyDescription:
         total_mass: kg.
         joint_names: URDF names of the stance knee, hip and swing knee joints.
         link_names: URDF names of stance shank, stance thigh, swing thigh, swing shank.
+
+    Example:
+        >>> from kneewalker.walker import Biped
+        >>> body = Biped.default().body
+        >>> body.name, round(body.total_mass, 6), round(body.leg_length, 3), body.foot_radius  # kg, m
+        ('kneewalker', 75.0, 0.928, 0.186)
     """
 
     path: Path

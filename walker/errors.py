@@ -10,23 +10,67 @@ from __future__ import annotations
 
 
 class WalkerError(Exception):
-    """Base class of every kneewalker error."""
+    """Base class of every kneewalker error.
+
+    Example:
+        >>> from kneewalker.walker import Biped, WalkerError
+        >>> try:
+        ...     Biped.from_urdf("no-such-walker.urdf")
+        ... except WalkerError as exc:  # every kneewalker error; its message names the file, element and value
+        ...     print(type(exc).__name__, "-", exc)
+        URDFError - no-such-walker.urdf: file not found
+    """
 
 
 class InvalidArgumentError(WalkerError, ValueError):
-    """An argument is out of its domain (wrong shape, sign, name or value)."""
+    """An argument is out of its domain (wrong shape, sign, name or value).
+
+    Example:
+        >>> from kneewalker.walker import WalkSettings
+        >>> WalkSettings(control_rate=-1.0)
+        Traceback (most recent call last):
+        ...
+        kneewalker.walker.errors.InvalidArgumentError: control_rate ...
+    """
 
 
 class URDFError(WalkerError, ValueError):
-    """A URDF file cannot describe the walker: the message names the file, element and value."""
+    """A URDF file cannot describe the walker: the message names the file, element and value.
+
+    Example:
+        >>> from kneewalker.walker import Biped
+        >>> Biped.from_urdf("no-such-walker.urdf")
+        Traceback (most recent call last):
+        ...
+        kneewalker.walker.errors.URDFError: no-such-walker.urdf: file not found
+    """
 
 
 class DataFileError(WalkerError, ValueError):
-    """A saved gait or result file is missing, corrupt, or of another kind or version."""
+    """A saved gait or result file is missing, corrupt, or of another kind or version.
+
+    Example:
+        >>> import json, tempfile
+        >>> from pathlib import Path
+        >>> from kneewalker.planning import Gait
+        >>> path = Path(tempfile.mkdtemp()) / "gait.json"
+        >>> _ = path.write_text(json.dumps({"format": "kneewalker-sweep"}))
+        >>> Gait.load(path)
+        Traceback (most recent call last):
+        ...
+        kneewalker.walker.errors.DataFileError: ...gait.json: not a kneewalker gait (format 'kneewalker-sweep')
+    """
 
 
 class SolverError(WalkerError, RuntimeError):
-    """A numerical solve did not succeed."""
+    """A numerical solve did not succeed.
+
+    Example:
+        >>> from kneewalker.planning import GaitOptimizationError
+        >>> from kneewalker.walker import SolverError
+        >>> issubclass(GaitOptimizationError, SolverError)  # IPOPT not finding a gait is one
+        True
+    """
 
 
 class NonFiniteError(WalkerError, ArithmeticError):
@@ -34,7 +78,19 @@ class NonFiniteError(WalkerError, ArithmeticError):
 
 
 class BodyMismatchError(InvalidArgumentError):
-    """A gait or result file belongs to another walker body than the one it is used with (both are named)."""
+    """A gait or result file belongs to another walker body than the one it is used with (both are named).
+
+    Example:
+        >>> from kneewalker.control import ComputedTorque
+        >>> from kneewalker.planning import optimize_gait
+        >>> from kneewalker.walker import Biped, Simulator, urdf_variant
+        >>> biped = Biped.default()
+        >>> longer = Biped.from_urdf(urdf_variant(biped.urdf_path, length_scale=1.1))
+        >>> Simulator(longer, ComputedTorque(longer.dynamics_model(), optimize_gait(biped)))
+        Traceback (most recent call last):
+        ...
+        kneewalker.walker.errors.BodyMismatchError: the gait planned for kneewalker.urdf belongs to another body ...
+    """
 
 
 class WalkerWarning(UserWarning):

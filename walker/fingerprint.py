@@ -24,7 +24,14 @@ V = TypeVar("V")
 
 
 class LRUCache(Generic[K, V]):
-    """A mapping that keeps the ``maxsize`` most recently used entries (the in-memory caches' one policy)."""
+    """A mapping that keeps the ``maxsize`` most recently used entries (the in-memory caches' one policy).
+
+    Example:
+        >>> cache = LRUCache(2)
+        >>> _ = cache.put("a", 1), cache.put("b", 2), cache.get("a"), cache.put("c", 3)  # "b" was used least lately
+        >>> cache.get("b"), cache.get("a"), cache.get_or_make("d", lambda: 4)
+        (None, 1, 4)
+    """
 
     def __init__(self, maxsize: int):
         self.maxsize = maxsize
@@ -75,6 +82,15 @@ def body_fingerprint(biped: Biped, *, inertias: bool = True) -> str:
     Args:
         inertias: include every link's mass, centre of mass and rotational inertia. Without them, what remains
             is the geometry and which inertia parameters are zero: the structure of the generated code.
+
+    Example:
+        >>> from kneewalker.walker import Biped, urdf_variant
+        >>> biped = Biped.default()
+        >>> heavier = Biped.from_urdf(urdf_variant(biped.urdf_path, mass_scale=1.1))
+        >>> body_fingerprint(heavier) == body_fingerprint(biped)  # other inertias: another body
+        False
+        >>> body_fingerprint(heavier, inertias=False) == body_fingerprint(biped, inertias=False)  # the same geometry
+        True
     """
     model = biped.model
     key = (id(model), inertias)

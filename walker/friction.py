@@ -22,6 +22,14 @@ class FrictionCone:
     Attributes:
         static: mu: a rolling foot slides once the ratio ``|F_t| / F_n`` it needs exceeds this (>= 0).
         kinetic: mu_k: the ratio of the friction a sliding foot feels, ``0 <= mu_k <= mu``.
+
+    Example:
+        A walk's floor is given by its settings (``WalkSettings(friction=0.6, kinetic_friction=0.4)``); the
+        simulator holds it as a cone:
+
+        >>> cone = FrictionCone(0.6, 0.4)  # mu 0.6, mu_k 0.4
+        >>> cone.static * 500.0  # N: the largest tangential reaction a 500 N normal force holds
+        300.0
     """
 
     static: float

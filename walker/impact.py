@@ -38,6 +38,15 @@ class ImpactResult:
         sliding, slip_rate: whether the new stance foot slides out of the strike, and at what rate (m/s).
         trailing_impulse: after a strike into double support, the (tangential, normal) impulse on the old stance
             foot, which stays on the ground (N s); None after a strike that lifts it.
+
+    Example:
+        >>> import numpy as np
+        >>> from kneewalker.walker import Biped
+        >>> biped = Biped.default()
+        >>> q = np.array([0.3, 0.25, 3.45, 3.5])  # absolute rad: legs apart, the swing foot about to land
+        >>> after = biped.impact(q, np.array([-1.0, -1.0, 1.0, 0.5]))
+        >>> after.q.shape, bool(after.energy_lost >= 0.0), after.sliding  # relabeled: the swing leg is the stance leg now
+        ((4,), True, False)
     """
 
     q: np.ndarray
@@ -115,7 +124,13 @@ def solve_impact_in_cone(model: pin.Model, data: pin.Data, q_float: np.ndarray, 
 
 
 def wrap_branch(q_abs: np.ndarray) -> np.ndarray:
-    """Put absolute angles on the reference branch: stance links in [-pi, pi), swing links in [0, 2 pi)."""
+    """Put absolute angles on the reference branch: stance links in [-pi, pi), swing links in [0, 2 pi).
+
+    Example:
+        >>> import numpy as np
+        >>> wrap_branch(np.array([0.2 + 2 * np.pi, -0.1, 3.5, 2.9])).round(4).tolist()
+        [0.2, -0.1, 3.5, 2.9]
+    """
     out = np.asarray(q_abs, dtype=float).copy()
     out[:2] = (out[:2] + np.pi) % TWO_PI - np.pi
     out[2:] = out[2:] % TWO_PI
@@ -123,7 +138,14 @@ def wrap_branch(q_abs: np.ndarray) -> np.ndarray:
 
 
 def relabel_absolute(q_abs: np.ndarray, v_abs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Paper eq. (5): reverse the link order and subtract pi (then choose the branch)."""
+    """Paper eq. (5): reverse the link order and subtract pi (then choose the branch).
+
+    Example:
+        >>> import numpy as np
+        >>> q, v = relabel_absolute(np.array([0.2, 0.1, 3.5, 3.4]), np.array([1.0, 0.5, -0.5, -1.0]))
+        >>> q.round(4).tolist(), v.tolist()  # the legs' links in reverse order, each pi off, on the reference branch
+        ([0.2584, 0.3584, 3.2416, 3.3416], [-1.0, -0.5, 0.5, 1.0])
+    """
     return wrap_branch(q_abs[::-1] - np.pi), np.asarray(v_abs, dtype=float)[::-1].copy()
 
 

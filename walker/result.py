@@ -41,6 +41,15 @@ class PeakTorques:
             starts it (the first step starts from the orbit's post-impact state): the impact's kick.
         mid_step: largest |T| in the rest of every step.
         window: s.
+
+    Example:
+        >>> from kneewalker.control import ComputedTorque
+        >>> from kneewalker.planning import optimize_gait
+        >>> from kneewalker.walker import Biped, Simulator
+        >>> biped = Biped.default()
+        >>> peaks = Simulator(biped, ComputedTorque(biped.dynamics_model(), optimize_gait(biped))).run(steps=2).peak_torques()
+        >>> len(peaks.after_impact), len(peaks.mid_step), peaks.window  # per joint, N m; the impact's window, s
+        (4, 4, 0.02)
     """
 
     after_impact: tuple[float, ...]
@@ -57,6 +66,20 @@ class Failure:
         time: s since the start of the run.
         step: index of the step in progress (0 = first).
         detail: a human-readable sentence with the offending value.
+
+    Example:
+        A walk that falls is a result, not an exception:
+
+        >>> import numpy as np
+        >>> from kneewalker.control import ComputedTorque
+        >>> from kneewalker.planning import optimize_gait
+        >>> from kneewalker.walker import Biped, Simulator
+        >>> biped = Biped.default()
+        >>> controller = ComputedTorque(biped.dynamics_model(), optimize_gait(biped))
+        >>> result = Simulator(biped, controller, torque_limits=np.array([0.0, 40.0, 40.0, 40.0])).run(steps=2)
+        >>> from kneewalker.walker.failures import FAILURE_REASONS
+        >>> result.steps_completed, isinstance(result.failure, Failure), result.failure.reason in FAILURE_REASONS
+        (0, True, True)
     """
 
     reason: str
@@ -80,6 +103,15 @@ class ImpactEvent:
         pre_q, pre_v: absolute pre-impact state (rad, rad/s).
         sliding: whether the strike slid (its sticking impulse fell outside the floor's friction cone).
         pre_slip_rate: m/s, the old stance foot's slip rate just before the strike (0 if it rolled).
+
+    Example:
+        >>> from kneewalker.control import ComputedTorque
+        >>> from kneewalker.planning import optimize_gait
+        >>> from kneewalker.walker import Biped, Simulator
+        >>> biped = Biped.default()
+        >>> strike = Simulator(biped, ComputedTorque(biped.dynamics_model(), optimize_gait(biped))).run(steps=1).impacts[0]
+        >>> strike.step, bool(strike.energy_lost > 0.0), bool(strike.impulse[1] > 0.0)  # J; N s, (tangential, normal)
+        (0, True, True)
     """
 
     time: float
@@ -105,6 +137,16 @@ class SlideEvent:
         step: index of the step it belongs to.
         distance: m, the foot's slip (+ forward).
         energy_lost: J, the work friction took from the walker (>= 0).
+
+    Example:
+        >>> from kneewalker.control import ComputedTorque
+        >>> from kneewalker.planning import optimize_gait
+        >>> from kneewalker.walker import Biped, Simulator, WalkSettings
+        >>> biped = Biped.default()
+        >>> controller = ComputedTorque(biped.dynamics_model(), optimize_gait(biped))
+        >>> result = Simulator(biped, controller, WalkSettings(friction=0.2)).run(steps=2)  # a slippery floor
+        >>> bool(result.slides), all(s.end >= s.start and s.energy_lost >= 0.0 for s in result.slides)
+        (True, True)
     """
 
     start: float
@@ -127,6 +169,11 @@ class DoubleSupportEvent:
             (0 where the strike pushes it).
         liftoff_delay: s, how much later than planned the trailing foot left the ground (its normal force reached
             0; negative: earlier).
+
+    Example:
+        >>> event = DoubleSupportEvent(start=0.88, end=1.195, step=1)  # s: a strike, then the trailing foot's lift-off
+        >>> round(event.end - event.start, 3)  # s both feet on the ground
+        0.315
     """
 
     start: float

@@ -79,7 +79,13 @@ PARAMETERS_PER_BODY = 10
 
 
 def inertia_vector(model: pin.Model) -> np.ndarray:
-    """The inertial parameters of every body (joint 1..n) of a Pinocchio model, 10 per body (SI units)."""
+    """The inertial parameters of every body (joint 1..n) of a Pinocchio model, 10 per body (SI units).
+
+    Example:
+        >>> from kneewalker.walker import Biped
+        >>> inertia_vector(Biped.default().model).shape  # 10 per body (mass, first moments, rotational inertia)
+        (60,)
+    """
     out = []
     for i in range(1, model.njoints):
         inertia = model.inertias[i]
@@ -108,6 +114,18 @@ class SymbolicModel:
         nq, nv: sizes (equal here).
         rnea, crba, gravity: CasADi Functions ``rnea(q, v, a) -> tau``,
             ``crba(q) -> M``, ``gravity(q) -> g`` (SI units of the model).
+
+    Example:
+        >>> import casadi as ca
+        >>> import numpy as np
+        >>> import pinocchio as pin
+        >>> from kneewalker.walker import Biped
+        >>> model = Biped.default().model
+        >>> symbolic = SymbolicModel(model)
+        >>> q = np.array([0.0, 0.9, 0.1, -0.2, 0.3, 0.1])
+        >>> tau = symbolic.rnea(ca.DM(q), ca.DM.zeros(model.nv), ca.DM.zeros(model.nv))  # gravity, as Pinocchio's
+        >>> bool(np.allclose(np.array(tau).ravel(), pin.rnea(model, model.createData(), q, np.zeros(6), np.zeros(6))))
+        True
     """
 
     def __init__(self, model: pin.Model):

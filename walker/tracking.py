@@ -16,6 +16,15 @@ class TrackingMetrics:
         max_abs_torque: N m (N), the largest |T| per joint.
         chatter: N m/s, the torque's total variation per second per joint.
         wall_time: s. real_time_factor: simulated s per wall s.
+
+    Example:
+        >>> from kneewalker.control import ComputedTorque
+        >>> from kneewalker.planning import optimize_gait
+        >>> from kneewalker.walker import Biped, Simulator
+        >>> biped = Biped.default()
+        >>> metrics = Simulator(biped, ComputedTorque(biped.dynamics_model(), optimize_gait(biped))).run(steps=1).metrics()
+        >>> isinstance(metrics, TrackingMetrics), len(metrics.rms_error)  # a walk's metrics are tracking metrics too
+        (True, 4)
     """
 
     max_abs_error: tuple[float, ...]

@@ -80,6 +80,13 @@ def urdf_variant(path: str | Path, *, mass_scale: float = 1.0, length_scale: flo
     Raises:
         URDFError: the source is not a valid walker, or the variant is not (e.g. a foot
             radius longer than the shank).
+
+    Example:
+        >>> from kneewalker.walker import Biped
+        >>> biped = Biped.default()
+        >>> tall = Biped.from_urdf(urdf_variant(biped.urdf_path, length_scale=1.1, foot_radius=0.25))
+        >>> round(tall.body.leg_length / biped.body.leg_length, 6), tall.foot_radius, round(tall.total_mass, 6)
+        (1.1, 0.25, 75.0)
     """
     loaded = load_walker(path)
     mass_scale = validate.positive("mass_scale", mass_scale)
