@@ -155,7 +155,8 @@ class StepKinematics(NamedTuple):
         >>> from kneewalker.walker import Biped
         >>> biped = Biped.default()
         >>> kinematics = biped.step_kinematics(biped.create_data(), np.zeros(4))  # legs together, straight
-        >>> abs(round(kinematics.swing_height, 9)), abs(round(kinematics.swing_ahead, 9)), bool(kinematics.hip_height > 0.8)
+        >>> k = kinematics
+        >>> abs(round(k.swing_height, 9)), abs(round(k.swing_ahead, 9)), bool(k.hip_height > 0.8)  # m
         (0.0, 0.0, True)
     """
 

@@ -45,7 +45,7 @@ class ImpactResult:
         >>> biped = Biped.default()
         >>> q = np.array([0.3, 0.25, 3.45, 3.5])  # absolute rad: legs apart, the swing foot about to land
         >>> after = biped.impact(q, np.array([-1.0, -1.0, 1.0, 0.5]))
-        >>> after.q.shape, bool(after.energy_lost >= 0.0), after.sliding  # relabeled: the swing leg is the stance leg now
+        >>> after.q.shape, bool(after.energy_lost >= 0.0), after.sliding  # relabeled: the swing leg stands now
         ((4,), True, False)
     """
 

@@ -47,7 +47,8 @@ class PeakTorques:
         >>> from kneewalker.planning import optimize_gait
         >>> from kneewalker.walker import Biped, Simulator
         >>> biped = Biped.default()
-        >>> peaks = Simulator(biped, ComputedTorque(biped.dynamics_model(), optimize_gait(biped))).run(steps=2).peak_torques()
+        >>> result = Simulator(biped, ComputedTorque(biped.dynamics_model(), optimize_gait(biped))).run(steps=2)
+        >>> peaks = result.peak_torques()
         >>> len(peaks.after_impact), len(peaks.mid_step), peaks.window  # per joint, N m; the impact's window, s
         (4, 4, 0.02)
     """
@@ -109,7 +110,8 @@ class ImpactEvent:
         >>> from kneewalker.planning import optimize_gait
         >>> from kneewalker.walker import Biped, Simulator
         >>> biped = Biped.default()
-        >>> strike = Simulator(biped, ComputedTorque(biped.dynamics_model(), optimize_gait(biped))).run(steps=1).impacts[0]
+        >>> result = Simulator(biped, ComputedTorque(biped.dynamics_model(), optimize_gait(biped))).run(steps=1)
+        >>> strike = result.impacts[0]
         >>> strike.step, bool(strike.energy_lost > 0.0), bool(strike.impulse[1] > 0.0)  # J; N s, (tangential, normal)
         (0, True, True)
     """

@@ -22,7 +22,8 @@ class TrackingMetrics:
         >>> from kneewalker.planning import optimize_gait
         >>> from kneewalker.walker import Biped, Simulator
         >>> biped = Biped.default()
-        >>> metrics = Simulator(biped, ComputedTorque(biped.dynamics_model(), optimize_gait(biped))).run(steps=1).metrics()
+        >>> result = Simulator(biped, ComputedTorque(biped.dynamics_model(), optimize_gait(biped))).run(steps=1)
+        >>> metrics = result.metrics()
         >>> isinstance(metrics, TrackingMetrics), len(metrics.rms_error)  # a walk's metrics are tracking metrics too
         (True, 4)
     """
