@@ -23,6 +23,18 @@ class DynamicsModel(Protocol):
     Attributes:
         nv: number of generalized coordinates.
         actuation: (nv, nu) matrix B, generalized force = B T for physical torques T.
+
+    Example:
+        The biped's model and :class:`kneewalker.control.PinocchioDynamics` (any fixed-base robot) both are one:
+
+        >>> import numpy as np
+        >>> from kneewalker.walker import Biped
+        >>> dynamics = Biped.default().dynamics_model()
+        >>> isinstance(dynamics, DynamicsModel), dynamics.nv
+        (True, 4)
+        >>> M, C, G = dynamics.terms(np.zeros(4), np.zeros(4))
+        >>> bool(np.allclose(dynamics.inverse_dynamics(np.zeros(4), np.zeros(4), np.zeros(4)), G))
+        True
     """
 
     nv: int
@@ -43,6 +55,14 @@ class Reference(Protocol):
     ``desired`` all three stacked (3 nv,) in one evaluation, the controllers'
     hot path; ``start_state`` the (q, v) a run starts from. :class:`Trajectory`
     derives the last two from the first three.
+
+    Example:
+        A gait is one; so is any :class:`Trajectory`:
+
+        >>> from kneewalker.control import SampledTrajectory
+        >>> reference = SampledTrajectory([0.0, 1.0], [[0.0], [1.0]])
+        >>> isinstance(reference, Reference), reference.desired(1.0).shape  # (q, v, a) stacked
+        (True, (3,))
     """
 
     def q(self, t: float) -> np.ndarray:
@@ -62,7 +82,20 @@ class Reference(Protocol):
 
 
 class Trajectory(ABC):
-    """Base of a :class:`Reference` given by its ``q``, ``v`` and ``a``."""
+    """Base of a :class:`Reference` given by its ``q``, ``v`` and ``a``.
+
+    Example:
+        >>> import numpy as np
+        >>> class Sine(Trajectory):  # q = sin t on one joint
+        ...     def q(self, t):
+        ...         return np.array([np.sin(t)])
+        ...     def v(self, t):
+        ...         return np.array([np.cos(t)])
+        ...     def a(self, t):
+        ...         return np.array([-np.sin(t)])
+        >>> Sine().desired(0.0).tolist(), [x.tolist() for x in Sine().start_state()]
+        ([0.0, 1.0, -0.0], [[0.0], [1.0]])
+    """
 
     @abstractmethod
     def q(self, t: float) -> np.ndarray:
@@ -87,7 +120,14 @@ class Trajectory(ABC):
 
 def desired_state(reference: Reference, t: float, nv: int | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """q_d, v_d, a_d at t s, from one ``desired(t)`` evaluation; ``nv``: the rates' size, when the configuration has
-    more entries (continuous joints: q_d has nq, v_d and a_d nv); default a third each."""
+    more entries (continuous joints: q_d has nq, v_d and a_d nv); default a third each.
+
+    Example:
+        >>> from kneewalker.control import SampledTrajectory
+        >>> reference = SampledTrajectory([0.0, 1.0], [[0.0], [1.0]], [[1.0], [1.0]])  # a ramp, 1 rad/s
+        >>> [abs(x).round(6).tolist() for x in desired_state(reference, 0.5)]  # |q_d|, |v_d|, |a_d|
+        [[0.5], [1.0], [0.0]]
+    """
     x = reference.desired(t)
     n = x.shape[0] // 3 if nv is None else nv
     k = x.shape[0] - 2 * n
@@ -119,6 +159,18 @@ class Controller(ABC):
 
     Attributes:
         reference: the trajectory tracked (None for a controller that tracks none).
+
+    Example:
+        A controller is ``reset`` plus ``torque``; a PD law holding zero, on any fixed-base robot:
+
+        >>> import numpy as np
+        >>> class HoldZero(Controller):
+        ...     def reset(self, t, q, v):
+        ...         pass
+        ...     def torque(self, t, q, v):
+        ...         return -100.0 * np.asarray(q) - 20.0 * np.asarray(v)  # N m
+        >>> HoldZero().torque(0.0, np.array([0.1, -0.2]), np.zeros(2)).tolist()
+        [-10.0, 20.0]
     """
 
     reference: Reference | None = None
@@ -137,7 +189,13 @@ MAX_OMEGA_N = 1.0e4
 
 
 def pd_gains(omega_n: float, nv: int) -> tuple[np.ndarray, np.ndarray]:
-    """Critically damped gains: Kd = 2 omega_n, Kp = omega_n^2 (paper eq. 11), per joint."""
+    """Critically damped gains: Kd = 2 omega_n, Kp = omega_n^2 (paper eq. 11), per joint.
+
+    Example:
+        >>> Kd, Kp = pd_gains(40.0, 2)  # rad/s, two joints
+        >>> Kd.tolist(), Kp.tolist()
+        ([80.0, 80.0], [1600.0, 1600.0])
+    """
     if isinstance(omega_n, bool) or not isinstance(omega_n, int | float | np.floating | np.integer) \
             or not 0 < omega_n <= MAX_OMEGA_N:
         raise InvalidArgumentError(f"omega_n must be a number in (0, {MAX_OMEGA_N:g}] rad/s, got {omega_n!r}")

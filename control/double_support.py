@@ -108,7 +108,19 @@ def projected_torques(terms: DoubleSupportTerms, a: np.ndarray, T_plan: np.ndarr
 
 def constrained_torques(terms: DoubleSupportTerms, tau: np.ndarray, T_plan: np.ndarray, f_plan: np.ndarray
                         ) -> np.ndarray:
-    """The constrained form of a law's generalized force ``tau`` (4,): five torques (N m), steps 1 and 2."""
+    """The constrained form of a law's generalized force ``tau`` (4,): five torques (N m), steps 1 and 2.
+
+    Example:
+        >>> import numpy as np
+        >>> from kneewalker.walker import Biped
+        >>> dynamics = Biped.default().dynamics_model()
+        >>> q, v = np.array([0.2, 0.0, -0.4, 0.0]), np.zeros(4)  # both feet on the ground, at rest
+        >>> terms = dynamics.double_support_terms(q, v)
+        >>> M, C, G = dynamics.terms(q, v)
+        >>> T = constrained_torques(terms, G, np.zeros(5), np.array([0.0, 300.0]))  # a law holding the pose
+        >>> T.shape  # ankle, stance knee, hip, swing knee, trailing ankle (N m)
+        (5,)
+    """
     a_r = np.linalg.solve(terms.mass, tau - terms.bias)
     return projected_torques(terms, constrained_acceleration(terms, a_r), T_plan, f_plan)
 
@@ -133,6 +145,13 @@ class ConstrainedTracking:
     Mixed into a controller whose ``torque(t, q, v)`` is its single-support law on a model with
     ``actuation`` B (4 x 4) and ``double_support_terms``, and whose reference is a :class:`TwoDomainReference`.
     A law with memory (the sliding mode's error integral) runs on through double support, as one step.
+
+    Example:
+        CTM and SMC carry it, so they track a step with double support:
+
+        >>> from kneewalker.control import ComputedTorque, SlidingMode
+        >>> issubclass(ComputedTorque, ConstrainedTracking), issubclass(SlidingMode, ConstrainedTracking)
+        (True, True)
     """
 
     def double_support_torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:

@@ -50,6 +50,14 @@ class FixedBaseResult:
     why the run stopped (a non-finite torque or state), at ``t[-1]``. ``saturated_samples`` counts the samples
     where a torque sat on a bound (the simulator's clip or the controller's own limits), ``limit_excesses`` the
     joints that left their URDF position or velocity range.
+
+    Example:
+        >>> from kneewalker.control import (ComputedTorque, FixedBaseSimulator, PinocchioDynamics, load_robot,
+        ...                                 swing_reference)
+        >>> arm = load_robot("z1")
+        >>> run = FixedBaseSimulator(arm, ComputedTorque(PinocchioDynamics(arm), swing_reference(arm))).run(0.2)
+        >>> isinstance(run, FixedBaseResult), run.error.shape == run.v.shape, bool(run.max_abs_error.max() < 1e-3)
+        (True, True, True)
     """
 
     t: np.ndarray

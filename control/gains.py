@@ -86,6 +86,14 @@ def switching_gains(dynamics: DynamicsModel, reference: Reference, times: np.nda
 
     Raises:
         InvalidArgumentError: no times and a reference that does not say how long it lasts, or bad numbers.
+
+    Example:
+        >>> from kneewalker.planning import optimize_gait
+        >>> from kneewalker.walker import Biped
+        >>> biped = Biped.default()
+        >>> K = switching_gains(biped.dynamics_model("absolute"), optimize_gait(biped))  # N m: 10% model error + eta_c
+        >>> K.shape, bool((K > 1.0).all())
+        ((4,), True)
     """
     times = _reference_times(reference, times)
     ceiling = np.asarray(eta_c, dtype=float)
@@ -104,6 +112,14 @@ class BoundaryLayer:
         eta_c: (nv,) the regulated eta's ceiling, units of generalized force.
         inertia: (nv,) the smallest effective inertia ``1 / (M^-1)_ii`` along the reference (kg m^2 or kg), which
             scaled them.
+
+    Example:
+        >>> from kneewalker.planning import optimize_gait
+        >>> from kneewalker.walker import Biped
+        >>> biped = Biped.default()
+        >>> layer = boundary_layer(biped.dynamics_model("absolute"), optimize_gait(biped), 1000.0, epsilon=0.5)
+        >>> isinstance(layer, BoundaryLayer), layer.epsilon.tolist()  # a given epsilon is kept as given, rad/s
+        (True, [0.5, 0.5, 0.5, 0.5])
     """
 
     K: np.ndarray
@@ -121,6 +137,14 @@ def boundary_layer(dynamics: DynamicsModel, reference: Reference, control_rate: 
         control_rate: Hz, the rate the controller runs at (its period dt = 1 / rate).
         epsilon, eta_c: the paper's 0.5 rad/s and 1 N m are the rule's ceilings; given, they are used as they are.
         times, variation: as :func:`switching_gains`.
+
+    Example:
+        >>> from kneewalker.planning import optimize_gait
+        >>> from kneewalker.walker import Biped
+        >>> biped = Biped.default()
+        >>> layer = boundary_layer(biped.dynamics_model("absolute"), optimize_gait(biped), control_rate=1000.0)
+        >>> layer.K.shape, bool((layer.epsilon <= 0.5).all()), bool((layer.eta_c <= 1.0).all())  # the paper's ceilings
+        ((4,), True, True)
     """
     if isinstance(control_rate, bool) or not isinstance(control_rate, int | float | np.floating | np.integer) \
             or not (np.isfinite(control_rate) and control_rate > 0):

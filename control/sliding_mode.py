@@ -41,6 +41,11 @@ def regulated_eta(s: np.ndarray, epsilon: float, eta_c: float) -> np.ndarray:
 
     (With sigma = -1 inside the layer the bracket is 2 (e^|s| - 1)/(e^eps - 1); with
     sigma = +1 outside it is 2; at |s| = eps both give eta_c.)
+
+    Example:
+        >>> import numpy as np
+        >>> regulated_eta(np.array([0.0, 0.25, 0.5, 2.0]), epsilon=0.5, eta_c=1.0).round(4).tolist()  # rad/s in
+        [0.0, 0.4378, 1.0, 1.0]
     """
     return laws.regulated_eta(laws.NUMPY, s, epsilon, eta_c)
 
@@ -52,7 +57,13 @@ def _one_or_each(value: float | np.ndarray) -> float | np.ndarray:
 
 
 def saturation(x: np.ndarray) -> np.ndarray:
-    """Eq. (14): x clipped to [-1, 1]."""
+    """Eq. (14): x clipped to [-1, 1].
+
+    Example:
+        >>> import numpy as np
+        >>> saturation(np.array([-3.0, -0.5, 0.0, 0.5, 3.0])).tolist()
+        [-1.0, -0.5, 0.0, 0.5, 1.0]
+    """
     return laws.saturation(laws.NUMPY, x)
 
 

@@ -33,7 +33,13 @@ DEFAULT_L = 2000.0
 
 
 def levant_gains(L: float) -> tuple[float, float]:
-    """(k1, k2) = (1.5 sqrt(L), 1.1 L): super-twisting gains for a perturbation rate bounded by ``L``."""
+    """(k1, k2) = (1.5 sqrt(L), 1.1 L): super-twisting gains for a perturbation rate bounded by ``L``.
+
+    Example:
+        >>> k1, k2 = levant_gains(2000.0)
+        >>> round(k1, 2), k2
+        (67.08, 2200.0)
+    """
     L = positive("L", L)
     return 1.5 * float(np.sqrt(L)), 1.1 * L
 

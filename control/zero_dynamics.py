@@ -59,6 +59,16 @@ class ZeroDynamicsOrbit:
         invariance_error: largest |y| or |dy/dt| just after the impact, at the fixed point: how well the
             impact maps the manifold onto itself (0 for exactly impact-invariant constraints).
         exists: a fixed point with zeta* > 0 and a phase that rises throughout the step.
+
+    Example:
+        >>> from kneewalker.planning import optimize_gait
+        >>> from kneewalker.walker import Biped
+        >>> biped = Biped.default()
+        >>> gait = optimize_gait(biped, passive_ankle=True, virtual_constraint_degree=6)
+        >>> orbit = zero_dynamics_orbit(biped.dynamics_model("absolute"), gait.virtual_constraints,
+        ...                             lambda q, v: (lambda r: (r.q, r.v))(biped.impact(q, v)))
+        >>> isinstance(orbit, ZeroDynamicsOrbit), bool(abs(orbit.step_time - gait.step_time) < 0.05)  # s
+        (True, True)
     """
 
     multiplier: float
@@ -132,6 +142,18 @@ def zero_dynamics_orbit(dynamics: DynamicsModel, constraints: VirtualConstraints
         impact: the impact map with relabeling, ``(q-, v-) -> (q+, v+)``.
         passive: the unactuated joint (one).
         steps: RK4 steps in s.
+
+    Example:
+        >>> from kneewalker.planning import optimize_gait
+        >>> from kneewalker.walker import Biped
+        >>> biped = Biped.default()
+        >>> gait = optimize_gait(biped, passive_ankle=True, virtual_constraint_degree=6)
+        >>> def impact(q, v):
+        ...     after = biped.impact(q, v)
+        ...     return after.q, after.v
+        >>> orbit = zero_dynamics_orbit(biped.dynamics_model("absolute"), gait.virtual_constraints, impact)
+        >>> orbit.exists, bool(0.0 < orbit.multiplier < 1.0)  # a stable periodic orbit of the zero dynamics
+        (True, True)
     """
     w = unactuated_direction(dynamics.actuation, tuple(passive))
     flows = _flows(dynamics, constraints, w, np.array([1.0, 0.0]), steps)
