@@ -41,7 +41,19 @@ FPS = 30
 
 
 class ViewerError(WalkerError, RuntimeError):
-    """The viewer could not start (port taken, server died, no browser)."""
+    """The viewer could not start (port taken, server died, no browser).
+
+    Example:
+        >>> import socket
+        >>> from kneewalker.viz import MeshcatViewer
+        >>> from kneewalker.walker import Biped
+        >>> taken = socket.create_server(("127.0.0.1", 0))  # a port another program listens on
+        >>> MeshcatViewer(Biped.default(), port=taken.getsockname()[1])
+        Traceback (most recent call last):
+        ...
+        kneewalker.viz.meshcat_viewer.ViewerError: port ... on 127.0.0.1 is not available (Address already in use)
+        >>> taken.close()
+    """
 
 
 def start_local_server(port: int | None = None, timeout: float = 20.0) -> tuple[subprocess.Popen, str, str]:
@@ -316,7 +328,16 @@ def write_animation_html(biped: Biped, result: SimResult, path: str | Path) -> P
 
 def gait_result(biped: Biped, gait, steps: int = 3) -> SimResult:
     """A :class:`SimResult`-shaped replay of the planned gait over ``steps`` steps (no simulation); a two-domain
-    gait's double supports are listed (``double_supports``), for the viewer to mark both feet on the ground."""
+    gait's double supports are listed (``double_supports``), for the viewer to mark both feet on the ground.
+
+    Example:
+        >>> from kneewalker.planning import optimize_gait
+        >>> from kneewalker.walker import Biped
+        >>> biped = Biped.default()
+        >>> replay = gait_result(biped, optimize_gait(biped), steps=2)  # the plan itself, for the viewer and the plots
+        >>> replay.steps_completed, replay.q.shape[1], replay.failure
+        (2, 4, None)
+    """
     rate = 200.0
     t_step = np.arange(0.0, gait.step_time, 1.0 / rate)
     qs, ts, step_idx, xs = [], [], [], []

@@ -107,24 +107,70 @@ def simulation_figure(result: SimResult, title: str = "", limits: Sequence[float
 
 
 def plot_errors(result: SimResult, path: str | Path, title: str = "") -> Path:
-    """Save :func:`errors_figure` as PNG."""
+    """Save :func:`errors_figure` as PNG.
+
+    Example:
+        >>> import tempfile
+        >>> from pathlib import Path
+        >>> from kneewalker.control import SlidingMode
+        >>> from kneewalker.planning import optimize_gait
+        >>> from kneewalker.walker import Biped, Simulator
+        >>> biped = Biped.default()
+        >>> result = Simulator(biped, SlidingMode(biped.dynamics_model(), optimize_gait(biped))).run(steps=1)
+        >>> plot_errors(result, Path(tempfile.mkdtemp()) / "errors.png").stat().st_size > 10_000
+        True
+    """
     return _save(errors_figure(result, title), path)
 
 
 def plot_torques(result: SimResult, path: str | Path, limits: Sequence[float] | None = None,
                  title: str = "") -> Path:
-    """Save :func:`torques_figure` as PNG."""
+    """Save :func:`torques_figure` as PNG.
+
+    Example:
+        >>> import tempfile
+        >>> from pathlib import Path
+        >>> from kneewalker.control import ComputedTorque
+        >>> from kneewalker.planning import optimize_gait
+        >>> from kneewalker.walker import Biped, Simulator
+        >>> biped = Biped.default()
+        >>> result = Simulator(biped, ComputedTorque(biped.dynamics_model(), optimize_gait(biped))).run(steps=1)
+        >>> plot_torques(result, Path(tempfile.mkdtemp()) / "torques.png", limits=[40, 200, 200, 200]).suffix
+        '.png'
+    """
     return _save(torques_figure(result, limits, title), path)
 
 
 def plot_simulation(result: SimResult, path: str | Path, title: str = "",
                     limits: Sequence[float] | None = None) -> Path:
-    """Save :func:`simulation_figure` as PNG."""
+    """Save :func:`simulation_figure` as PNG.
+
+    Example:
+        >>> import tempfile
+        >>> from pathlib import Path
+        >>> from kneewalker.control import ComputedTorque
+        >>> from kneewalker.planning import optimize_gait
+        >>> from kneewalker.walker import Biped, Simulator
+        >>> biped = Biped.default()
+        >>> result = Simulator(biped, ComputedTorque(biped.dynamics_model(), optimize_gait(biped))).run(steps=1)
+        >>> plot_simulation(result, Path(tempfile.mkdtemp()) / "walk.png", title="CTM, 1 step").name
+        'walk.png'
+    """
     return _save(simulation_figure(result, title, limits), path)
 
 
 def plot_gait_tile(biped, gait, path: str | Path, frames: int = 12) -> Path:
-    """The gait as a stick-figure tile, later moments further right (paper Fig. 1); 1200 x 400 px."""
+    """The gait as a stick-figure tile, later moments further right (paper Fig. 1); 1200 x 400 px.
+
+    Example:
+        >>> import tempfile
+        >>> from pathlib import Path
+        >>> from kneewalker.planning import optimize_gait
+        >>> from kneewalker.walker import Biped
+        >>> biped = Biped.default()
+        >>> plot_gait_tile(biped, optimize_gait(biped), Path(tempfile.mkdtemp()) / "tile.png", frames=8).name
+        'tile.png'
+    """
     fig = Figure(figsize=(12, 4))
     ax = fig.add_subplot(1, 1, 1)
     spacing = 0.6
@@ -239,7 +285,17 @@ def plot_domain_graph(path: str | Path) -> Path:
 
 def plot_heatmap(values: np.ndarray, x_values: Sequence[float], y_values: Sequence[float], path: str | Path,
                  *, x_label: str, y_label: str, title: str, value_label: str = "steps walked") -> Path:
-    """A grid of values (rows = y, columns = x) as an annotated heatmap; 800 x 600 px."""
+    """A grid of values (rows = y, columns = x) as an annotated heatmap; 800 x 600 px.
+
+    Example:
+        >>> import tempfile
+        >>> from pathlib import Path
+        >>> import numpy as np
+        >>> steps = np.array([[0, 4, 4], [0, 2, 4]])  # rows: plants; columns: ankle limits
+        >>> plot_heatmap(steps, [10.0, 30.0, 50.0], [1.0, 1.1], Path(tempfile.mkdtemp()) / "map.png",
+        ...              x_label="ankle limit, N m", y_label="mass scale", title="steps walked").name
+        'map.png'
+    """
     values = np.asarray(values, dtype=float)
     fig = Figure(figsize=(8, 6))
     ax = fig.add_subplot(1, 1, 1)
@@ -262,7 +318,21 @@ def plot_heatmap(values: np.ndarray, x_values: Sequence[float], y_values: Sequen
 
 
 def plot_comparison(results: dict[str, SimResult], path: str | Path, title: str = "") -> Path:
-    """Tracking error per joint of several runs overlaid; 800 x 800 px."""
+    """Tracking error per joint of several runs overlaid; 800 x 800 px.
+
+    Example:
+        >>> import tempfile
+        >>> from pathlib import Path
+        >>> from kneewalker.control import ComputedTorque, SlidingMode
+        >>> from kneewalker.planning import optimize_gait
+        >>> from kneewalker.walker import Biped, Simulator
+        >>> biped = Biped.default()
+        >>> gait = optimize_gait(biped)
+        >>> runs = {name: Simulator(biped, law(biped.dynamics_model(), gait)).run(steps=1)
+        ...         for name, law in (("CTM", ComputedTorque), ("SMC", SlidingMode))}
+        >>> plot_comparison(runs, Path(tempfile.mkdtemp()) / "compare.png").name
+        'compare.png'
+    """
     fig = Figure(figsize=(8, 8))
     axes = _joint_axes(fig, 0, 1)
     for label, result in results.items():
@@ -275,7 +345,15 @@ def plot_comparison(results: dict[str, SimResult], path: str | Path, title: str 
 
 def plot_steps_vs_limit(curves: dict[str, tuple[Sequence[float], Sequence[int]]], peak: float, path: str | Path,
                         *, steps: int, x_label: str = "ankle torque limit (N m)") -> Path:
-    """Steps completed vs ankle torque limit, one line per controller, the unlimited peak marked; 800 x 500 px."""
+    """Steps completed vs ankle torque limit, one line per controller, the unlimited peak marked; 800 x 500 px.
+
+    Example:
+        >>> import tempfile
+        >>> from pathlib import Path
+        >>> curves = {"ctm": ([1.0, 0.5, 0.0], [4, 4, 0]), "smc": ([1.0, 0.5, 0.0], [4, 2, 0])}  # fraction, steps
+        >>> plot_steps_vs_limit(curves, 1.0, Path(tempfile.mkdtemp()) / "sweep.png", steps=4).name
+        'sweep.png'
+    """
     fig = Figure(figsize=(8, 5))
     ax = fig.add_subplot(1, 1, 1)
     for label, (limits, walked) in curves.items():
@@ -342,7 +420,16 @@ VERDICT_COLOURS = {"agrees": "#2e7d32", "differs": "#c62828", "not tested": "#9e
 
 def plot_verdict_matrix(verdicts: Sequence[Sequence[str]], claims: Sequence[str], configurations: Sequence[str],
                         path: str | Path, title: str = "the paper's claims over the ensemble") -> Path:
-    """Claims (rows) x configurations (columns), each cell coloured by its verdict (:data:`VERDICT_COLOURS`)."""
+    """Claims (rows) x configurations (columns), each cell coloured by its verdict (:data:`VERDICT_COLOURS`).
+
+    Example:
+        >>> import tempfile
+        >>> from pathlib import Path
+        >>> verdicts = [["agrees", "agrees"], ["differs", "not tested"]]  # claims x configurations
+        >>> plot_verdict_matrix(verdicts, ["walks", "no step"], ["paper", "absolute"],
+        ...                     Path(tempfile.mkdtemp()) / "verdicts.png").name
+        'verdicts.png'
+    """
     rows, cols = len(claims), len(configurations)
     fig = Figure(figsize=(4.5 + 0.42 * cols, 1.8 + 0.36 * rows))
     ax = fig.add_subplot(1, 1, 1)
@@ -373,6 +460,13 @@ def plot_figure_spread(figures: dict[str, Sequence[float]], configurations: Sequ
                        title: str = "headline figures over the ensemble") -> Path:
     """One small panel per figure: its value (x, in its own unit) in each configuration (y, by index), the first
     configuration drawn as a diamond and its value as a dashed line; non-finite values (a run that fell) left out.
+
+    Example:
+        >>> import tempfile
+        >>> from pathlib import Path
+        >>> figures = {"peak torque, N m": [102.0, 98.5, 110.2], "SMC / CTM error": [9.1, 8.7, 12.0]}
+        >>> plot_figure_spread(figures, ["paper", "fit", "mesh"], Path(tempfile.mkdtemp()) / "spread.png").name
+        'spread.png'
     """
     names = list(figures)
     columns = 2
