@@ -130,6 +130,18 @@ class ClaimEvidence:
         one_step_fraction: per controller, the ankle limit that still walks one step, over its peak.
         zero_ankle_steps: per controller, the steps walked with the ankle at 0 N m (None without that walk).
         passive_ankle: whether the passive-ankle (HZD) section ran.
+
+    Example:
+        >>> from kneewalker.planning import optimize_gait
+        >>> from kneewalker.walker import Biped
+        >>> biped = Biped.default()
+        >>> from kneewalker.study import StudyContext, run_scenario
+        >>> from kneewalker.study.records import Outcome, Scenario
+        >>> walk = Outcome.of(run_scenario(StudyContext(biped, optimize_gait(biped)), "ctm", steps=1))
+        >>> evidence = ClaimEvidence(1, 2, (0.9, 1.1), {Scenario("ctm", UNLIMITED, 1).key: walk}, "relative", 0.99,
+        ...                          0.95, {}, {}, {}, None, False)  # one walk; a study's holds them all
+        >>> evidence.outcome("ctm", UNLIMITED).steps_completed
+        1
     """
 
     steps: int

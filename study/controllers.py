@@ -137,7 +137,16 @@ def register_controller(entry: ControllerEntry, *, replace: bool = False) -> Con
 
 
 def unregister_controller(name: str) -> None:
-    """Remove a controller registered by a user (the built-in ones stay)."""
+    """Remove a controller registered by a user (the built-in ones stay).
+
+    Example:
+        >>> from kneewalker.control import ComputedTorque
+        >>> _ = register_controller(ControllerEntry("stiff-ctm", "stiff computed torque", ComputedTorque,
+        ...                                         {"omega_n": 80.0}))
+        >>> unregister_controller("stiff-ctm")
+        >>> "stiff-ctm" in controller_names()
+        False
+    """
     if name in BUILT_IN:
         raise InvalidArgumentError(f"{name!r} is one of the built-in controllers and stays registered")
     _REGISTRY.pop(name, None)
@@ -163,7 +172,12 @@ def _load_entry_points() -> None:
 
 def controller_names(*, passive_ankle: bool | None = None) -> tuple[str, ...]:
     """The registered controllers' names, in registration order (``passive_ankle``: only those that are, or
-    only those that are not)."""
+    only those that are not).
+
+    Example:
+        >>> controller_names()[:3], controller_names(passive_ankle=True)
+        (('ctm', 'smc', 'qp'), ('hzd', 'hzd-smc'))
+    """
     _load_entry_points()
     return tuple(name for name, e in _REGISTRY.items() if passive_ankle is None or e.passive_ankle == passive_ankle)
 
@@ -173,6 +187,11 @@ def controller_entry(name: str) -> ControllerEntry:
 
     Raises:
         InvalidArgumentError: no controller of that name (the message lists the registered ones).
+
+    Example:
+        >>> entry = controller_entry("ctm")
+        >>> entry.title, entry.settings["omega_n"], entry.passive_ankle  # the paper's gain, rad/s
+        ('computed torque', 40.0, False)
     """
     _load_entry_points()
     entry = _REGISTRY.get(name)

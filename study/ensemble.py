@@ -79,6 +79,12 @@ class StudyChoices:
         smc_epsilon: rad/s, SMC's boundary layer (the paper's 0.5).
         cost: the gait's cost: "torque" (the study's) or "human" (the torque cost plus the deviation from normative
             human curves, :mod:`kneewalker.planning.human`): whether the paper's claims hold on a human-like gait.
+
+    Example:
+        >>> from kneewalker.study.ensemble import PAPER_FAITHFUL
+        >>> choice = StudyChoices(fit="endpoints", clock="fixed")
+        >>> choice.changes(PAPER_FAITHFUL), choice.walk_settings().clock
+        (('endpoints fit', 'fixed clock'), 'fixed')
     """
 
     fit: Fit = "least-squares"
@@ -146,7 +152,15 @@ PRODUCT = ("fit", "segments")
 def ensemble_design(base: StudyChoices = PAPER_FAITHFUL, alternatives: dict[str, Sequence[Any]] | None = None,
                     product: Sequence[str] = PRODUCT) -> list[StudyChoices]:
     """The configurations of an ensemble: ``base`` first, then each alternative one at a time, then the full
-    product of the choices named in ``product`` (each configuration once)."""
+    product of the choices named in ``product`` (each configuration once).
+
+    Example:
+        >>> design = ensemble_design()
+        >>> len(design), design[0] == StudyChoices()  # the paper-faithful configuration first
+        (12, True)
+        >>> [c.label for c in ensemble_design(alternatives={"fit": ["endpoints"]}, product=())]
+        ['paper-faithful', 'endpoints fit']
+    """
     alternatives = ALTERNATIVES if alternatives is None else alternatives
     names = {f.name for f in fields(StudyChoices)}
     unknown = sorted(set(alternatives) - names) + sorted(set(product) - names)
@@ -289,7 +303,19 @@ class FigureSpread:
 
 @dataclass(frozen=True)
 class EnsembleResult:
-    """The ensemble's configurations (the paper-faithful one first) and how long it took (s)."""
+    """The ensemble's configurations (the paper-faithful one first) and how long it took (s).
+
+    Example:
+        A saved ensemble (``results["ensemble"]``) read back, its claims' robustness recomputed:
+
+        >>> from kneewalker.study.claims import Claim
+        >>> from kneewalker.study.ensemble import ConfigurationResult, HeadlineFigures
+        >>> figures = HeadlineFigures(**{name: 1.0 for name in HeadlineFigures.names()})
+        >>> claims = tuple(Claim("e", "c", "ours", "agrees", "rule", key=key) for key in CLAIM_KEYS)
+        >>> ensemble = EnsembleResult((ConfigurationResult(StudyChoices(), figures, claims, 1.0),), 1.0, 4, 20)
+        >>> EnsembleResult.from_dict(ensemble.to_dict()).robustness()[0].word
+        'robust'
+    """
 
     configurations: tuple[ConfigurationResult, ...]
     wall_time: float

@@ -191,7 +191,20 @@ def _fmt_list(values: list[float], digits: int) -> str:
 
 
 def render_report(result: StudyResult) -> str:
-    """report.md from the study's result (its claims included; :meth:`StudyResult.load` reads a results.json)."""
+    """report.md from the study's result (its claims included; :meth:`StudyResult.load` reads a results.json).
+
+    Example:
+        >>> import tempfile
+        >>> from pathlib import Path
+        >>> from kneewalker.study import StudyResult
+        >>> tiny = StudySettings(steps=1, long_steps=2, sweep_fractions=(1.0, 0.0), threshold_tolerance=10.0,
+        ...                      floquet_settle_steps=1, basin_speeds=(1.0,), basin_offsets=(0.0,), html=False)
+        >>> out = Path(tempfile.mkdtemp())
+        >>> _ = reproduce(out, tiny, workers=1)
+        >>> report = render_report(StudyResult.load(out / "results.json"))  # from the file alone
+        >>> report == (out / "report.md").read_text(), report.splitlines()[0]
+        (True, '# kneewalker reproduce: kneewalker')
+    """
     lines = [*_header_lines(result), *_tracking_lines(result), *_ankle_lines(result), *_stability_lines(result),
              *_beyond_lines(result), *_claims_lines(result), f"Wall time {result.wall_time:.1f} s.", ""]
     return "\n".join(lines)

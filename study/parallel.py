@@ -44,6 +44,16 @@ class Payload:
             against the URDF where the context is rebuilt.
         walk: how every run is simulated (:class:`kneewalker.walker.WalkSettings`).
         smc_epsilon: rad/s, SMC's boundary layer (the paper's 0.5).
+
+    Example:
+        >>> from kneewalker.planning import optimize_gait
+        >>> from kneewalker.walker import Biped
+        >>> biped = Biped.default()
+        >>> from kneewalker.study import Payload
+        >>> from kneewalker.walker import WalkSettings
+        >>> payload = Payload.of(biped, optimize_gait(biped), WalkSettings(friction=0.6))  # picklable, for workers
+        >>> payload.walk.friction, payload.key == payload.fingerprint()["setup"], len(payload.key)  # its identity
+        (0.6, True, 16)
     """
 
     urdf: str
@@ -97,7 +107,14 @@ class Payload:
 
 @dataclass(frozen=True)
 class Job:
-    """One scenario: controller, ankle limit (None = unlimited), plant mass scale, steps, optional start state."""
+    """One scenario: controller, ankle limit (None = unlimited), plant mass scale, steps, optional start state.
+
+    Example:
+        >>> from kneewalker.study.parallel import Job
+        >>> job = Job("smc", ankle_limit=30.0, mass_scale=1.1, steps=4)  # N m; the plant 10% heavier
+        >>> job.key  # how a sweep's file names its cell
+        'smc|30.0|1.1|4'
+    """
 
     controller: str
     ankle_limit: float | None
@@ -317,6 +334,16 @@ def run_jobs(jobs: Iterable[Job], payload: Payload, *, workers: int | None = Non
         scheduler: address of a Dask distributed scheduler (then ``workers`` is ignored).
         progress: called with (done, total) after each job.
         pool: an executor to use (left running) instead of new local processes.
+
+    Example:
+        >>> from kneewalker.planning import optimize_gait
+        >>> from kneewalker.walker import Biped
+        >>> biped = Biped.default()
+        >>> from kneewalker.study import Job, Payload
+        >>> jobs = [Job("ctm", None, 1.0, 1), Job("smc", None, 1.0, 1)]
+        >>> done = dict(run_jobs(jobs, Payload.of(biped, optimize_gait(biped)), workers=1))  # in this process
+        >>> [done[job].summary.steps_completed for job in jobs]
+        [1, 1]
     """
     jobs = list(jobs)
     for i, outcome in _completions(run_job, [{"job": job} for job in jobs], {"payload": payload}, workers, scheduler,

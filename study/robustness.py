@@ -41,6 +41,14 @@ def parse_range(text: str, name: str, limit: int = validate.MAX_CELLS, allow_zer
     Raises:
         InvalidArgumentError: naming the option ``name`` and the text given; also when the range would
             hold more than ``limit`` values (checked before any list is built).
+
+    Example:
+        >>> parse_range("20:30:5", "--ankle-limits"), parse_range("0.9,1.1", "--mass-scales")
+        ([20.0, 25.0, 30.0], [0.9, 1.1])
+        >>> parse_range("30:20:5", "--ankle-limits")
+        Traceback (most recent call last):
+        ...
+        kneewalker.walker.errors.InvalidArgumentError: --ankle-limits ...
     """
     usage = (f"{name} must be START:STOP:STEP or a comma list of {'non-negative' if allow_zero else 'positive'} "
              f"numbers, got {text!r}")
@@ -80,6 +88,17 @@ class SweepResult:
         computed: cells computed by this call (the rest were read from an earlier, interrupted run).
         out_dir: where the files are.
         compute_seconds: wall time spent computing cells (workers' start-up included, output files not).
+
+    Example:
+        >>> from kneewalker.planning import optimize_gait
+        >>> from kneewalker.walker import Biped
+        >>> biped = Biped.default()
+        >>> import tempfile
+        >>> from kneewalker.study import Payload, SweepGrid, Workers, sweep
+        >>> grid = SweepGrid(["smc"], ankle_limits=[60.0], mass_scales=[0.9, 1.1], steps=1)
+        >>> result = sweep(Payload.of(biped, optimize_gait(biped)), grid, out_dir=tempfile.mkdtemp(), workers=Workers(1))
+        >>> isinstance(result, SweepResult), result.computed, result.grid("smc").shape  # 2 plants x 1 limit
+        (True, 2, (2, 1))
     """
 
     controllers: list[str]

@@ -34,6 +34,14 @@ def make_controller(kind: str, biped: Biped, gait, *, omega_n: float | None = No
         omega_n: override of the natural frequency, rad/s.
         torque_limits: (4,) N m, used by "qp" (the others are saturated by the simulator).
         smc_epsilon: rad/s, override of SMC's boundary layer (the paper's 0.5); ignored by the others.
+
+    Example:
+        >>> from kneewalker.planning import optimize_gait
+        >>> from kneewalker.walker import Biped
+        >>> biped = Biped.default()
+        >>> smc = make_controller("smc", biped, optimize_gait(biped), smc_epsilon=1.0)  # the paper's gains, eps 1
+        >>> type(smc).__name__
+        'SlidingMode'
     """
     entry = controller_entry(kind)
     settings = dict(entry.settings)
@@ -45,7 +53,12 @@ def make_controller(kind: str, biped: Biped, gait, *, omega_n: float | None = No
 
 
 def ankle_limits(limit: float | None) -> np.ndarray | None:
-    """Torque limits with only the ankle bounded (N m); None when ``limit`` is None."""
+    """Torque limits with only the ankle bounded (N m); None when ``limit`` is None.
+
+    Example:
+        >>> ankle_limits(30.0).tolist(), ankle_limits(None)  # N m: only the ankle bounded
+        ([30.0, inf, inf, inf], None)
+    """
     return None if limit is None else np.array([float(limit), np.inf, np.inf, np.inf])
 
 
@@ -140,6 +153,15 @@ class Threshold:
         fails_at: N m, a limit below it (by at most ``tolerance``) at which they were not.
         tolerance: N m.
         evaluations: number of simulations run.
+
+    Example:
+        >>> from kneewalker.planning import optimize_gait
+        >>> from kneewalker.walker import Biped
+        >>> biped = Biped.default()
+        >>> from kneewalker.study import StudyContext, torque_threshold
+        >>> t = torque_threshold(StudyContext(biped, optimize_gait(biped)), "smc", steps=1, high=60.0, tolerance=5.0)
+        >>> isinstance(t, Threshold), t.steps, t.tolerance
+        (True, 1, 5.0)
     """
 
     controller: str
@@ -163,6 +185,15 @@ def torque_threshold(context: StudyContext, controller: str, *, steps: int = 4, 
 
     Raises:
         InvalidArgumentError: if ``high`` does not walk (nothing to bracket).
+
+    Example:
+        >>> from kneewalker.planning import optimize_gait
+        >>> from kneewalker.walker import Biped
+        >>> biped = Biped.default()
+        >>> from kneewalker.study import StudyContext
+        >>> t = torque_threshold(StudyContext(biped, optimize_gait(biped)), "ctm", steps=1, high=60.0, tolerance=5.0)
+        >>> bool(0.0 < t.walks_at - t.fails_at <= 5.0), t.controller  # N m: the smallest ankle limit, bracketed
+        (True, 'ctm')
     """
     evaluations = 0
 
@@ -213,6 +244,15 @@ class Floquet:
         fixed_point_residual: |P(x*) - x*|.
         epsilon: finite-difference step.
         jacobian: (8, 8).
+
+    Example:
+        >>> from kneewalker.planning import optimize_gait
+        >>> from kneewalker.walker import Biped
+        >>> biped = Biped.default()
+        >>> from kneewalker.study import StudyContext, walker_floquet
+        >>> f = walker_floquet(StudyContext(biped, optimize_gait(biped)), "smc", settle_steps=3)
+        >>> isinstance(f, Floquet), f.jacobian.shape, bool(f.fixed_point_residual < 1e-3)
+        (True, (8, 8), True)
     """
 
     multipliers: np.ndarray
@@ -229,7 +269,17 @@ class Floquet:
 
 def floquet_multipliers(step_map: Callable[[np.ndarray], np.ndarray], x_star: np.ndarray,
                         epsilon: float = 1e-6) -> tuple[np.ndarray, np.ndarray]:
-    """Eigenvalues (largest modulus first) and Jacobian of ``step_map`` at ``x_star`` by central differences."""
+    """Eigenvalues (largest modulus first) and Jacobian of ``step_map`` at ``x_star`` by central differences.
+
+    Example:
+        A linear map's multipliers are its matrix's eigenvalues:
+
+        >>> import numpy as np
+        >>> A = np.array([[0.5, 0.2], [0.0, -0.3]])
+        >>> multipliers, jacobian = floquet_multipliers(lambda x: A @ x, np.zeros(2))
+        >>> np.abs(multipliers).round(6).tolist(), bool(np.allclose(jacobian, A))
+        ([0.5, 0.3], True)
+    """
     x_star = np.asarray(x_star, dtype=float)
     n = x_star.size
     J = np.zeros((n, n))
@@ -243,7 +293,19 @@ def floquet_multipliers(step_map: Callable[[np.ndarray], np.ndarray], x_star: np
 
 def walker_step_map(context: StudyContext, controller: str, mass_scale: float = 1.0,
                     ankle_limit: float | None = None) -> Callable[[np.ndarray], np.ndarray]:
-    """The closed-loop Poincare map: post-impact state (8,) -> next post-impact state (absolute)."""
+    """The closed-loop Poincare map: post-impact state (8,) -> next post-impact state (absolute).
+
+    Example:
+        >>> from kneewalker.planning import optimize_gait
+        >>> from kneewalker.walker import Biped
+        >>> biped = Biped.default()
+        >>> from kneewalker.study import StudyContext
+        >>> context = StudyContext(biped, optimize_gait(biped))
+        >>> step_map = walker_step_map(context, "ctm")
+        >>> x_star = walker_floquet(context, "ctm", settle_steps=3).fixed_point  # the periodic walk's state
+        >>> bool(np.abs(step_map(x_star) - x_star).max() < 1e-3)  # maps to itself, one step later
+        True
+    """
 
     def step_map(x: np.ndarray) -> np.ndarray:
         r = run_scenario(context, controller, steps=1, mass_scale=mass_scale, ankle_limit=ankle_limit,
@@ -262,6 +324,15 @@ def walker_floquet(context: StudyContext, controller: str, *, settle_steps: int 
     The fixed point is found by walking ``settle_steps`` steps from the gait's
     start (the closed loop converges to its own periodic orbit), then the
     Jacobian of the step-to-step map by central differences.
+
+    Example:
+        >>> from kneewalker.planning import optimize_gait
+        >>> from kneewalker.walker import Biped
+        >>> biped = Biped.default()
+        >>> from kneewalker.study import StudyContext
+        >>> f = walker_floquet(StudyContext(biped, optimize_gait(biped)), "ctm", settle_steps=3)
+        >>> bool(np.abs(f.multipliers).max() < 1.0), f.fixed_point.shape  # a stable periodic walk; post-impact state
+        (True, (8,))
     """
     settle = run_scenario(context, controller, steps=settle_steps, mass_scale=mass_scale)
     if settle.steps_completed < settle_steps:

@@ -30,7 +30,7 @@ MODULES = package_modules()
 
 #: The examples that run a whole (reduced) study: a minute together, so they run with the slow tests.
 WHOLE_STUDY = {"kneewalker.study.paper.reproduce", "kneewalker.study.claims.evaluate_claims",
-               "kneewalker.study.ensemble.run_ensemble"}
+               "kneewalker.study.ensemble.run_ensemble", "kneewalker.study.paper.render_report"}
 
 
 def run_examples(keep) -> int:
@@ -55,17 +55,26 @@ def test_every_docstring_example_runs_and_prints_what_it_shows():
 
 @pytest.mark.slow
 def test_the_whole_study_examples_run_and_print_what_they_show():
-    assert run_examples(lambda name: name in WHOLE_STUDY) >= 3 * 3
+    assert run_examples(lambda name: name in WHOLE_STUDY) >= 4 * 3
 
 
-def test_every_object_of_the_api_reference_has_an_example():
-    """Each class and function on a page of the API reference (what a user imports) shows how it is used."""
-    missing = []
-    for _, objects in REFERENCE.values():
-        for module, name in objects:
-            if ">>>" not in (inspect.getdoc(getattr(importlib.import_module(module), name)) or ""):
-                missing.append(f"{module}.{name}")
-    assert not missing, f"no example in the docstring of {', '.join(missing)}"
+def exported() -> list[tuple[str, object]]:
+    """The classes and functions a user imports: the API reference's pages and each layer's ``__all__``."""
+    objects = [(f"{module}.{name}", getattr(importlib.import_module(module), name))
+               for _, listed in REFERENCE.values() for module, name in listed]
+    for layer in LAYERS:
+        package = importlib.import_module(f"kneewalker.{layer}")
+        objects += [(f"{package.__name__}.{name}", getattr(package, name)) for name in package.__all__]
+    return [(name, obj) for name, obj in objects if inspect.isclass(obj) or inspect.isfunction(obj)]
+
+
+def test_every_exported_class_and_function_has_an_example():
+    """Each class and function on a page of the API reference or in a layer's ``__all__`` shows how it is used
+    (an example the doctests above run)."""
+    objects = exported()
+    assert len(objects) > 150  # the reference pages and the five layers' exports
+    missing = sorted({name for name, obj in objects if ">>>" not in (inspect.getdoc(obj) or "")})
+    assert not missing, f"{len(missing)} without an example in their docstring: {', '.join(missing)}"
 
 
 def public_callables(module) -> list[tuple[str, object]]:
