@@ -96,7 +96,8 @@ class SweepResult:
         >>> import tempfile
         >>> from kneewalker.study import Payload, SweepGrid, Workers, sweep
         >>> grid = SweepGrid(["smc"], ankle_limits=[60.0], mass_scales=[0.9, 1.1], steps=1)
-        >>> result = sweep(Payload.of(biped, optimize_gait(biped)), grid, out_dir=tempfile.mkdtemp(), workers=Workers(1))
+        >>> payload = Payload.of(biped, optimize_gait(biped))
+        >>> result = sweep(payload, grid, out_dir=tempfile.mkdtemp(), workers=Workers(1))
         >>> isinstance(result, SweepResult), result.computed, result.grid("smc").shape  # 2 plants x 1 limit
         (True, 2, (2, 1))
     """
