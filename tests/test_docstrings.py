@@ -33,29 +33,35 @@ WHOLE_STUDY = {"kneewalker.study.paper.reproduce", "kneewalker.study.claims.eval
                "kneewalker.study.ensemble.run_ensemble", "kneewalker.study.paper.render_report"}
 
 
-def run_examples(keep) -> int:
-    """Run the docstring examples whose doctest name ``keep`` accepts; returns how many examples ran."""
+def run_examples(module_name: str, keep) -> int:
+    """Run the docstring examples of one module whose doctest name ``keep`` accepts; returns how many ran."""
     finder = doctest.DocTestFinder(exclude_empty=True)
     runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
     report: list[str] = []
     examples = 0
-    for name in MODULES:
-        module = importlib.import_module(name)
-        for test in finder.find(module, name):  # the objects defined in the module, not those it imports
-            if keep(test.name):
-                examples += len(test.examples)
-                runner.run(test, out=report.append)
+    for test in finder.find(importlib.import_module(module_name), module_name):  # defined there, not imported
+        if keep(test.name):
+            examples += len(test.examples)
+            runner.run(test, out=report.append)
     assert runner.failures == 0, "".join(report)
     return examples
 
 
-def test_every_docstring_example_runs_and_prints_what_it_shows():
-    assert run_examples(lambda name: name not in WHOLE_STUDY) >= 100  # the examples are found (not all skipped)
+@pytest.mark.parametrize("module_name", MODULES)
+def test_the_docstring_examples_run_and_print_what_they_show(module_name):
+    run_examples(module_name, lambda name: name not in WHOLE_STUDY)
 
 
 @pytest.mark.slow
-def test_the_whole_study_examples_run_and_print_what_they_show():
-    assert run_examples(lambda name: name in WHOLE_STUDY) >= 4 * 3
+@pytest.mark.parametrize("name", sorted(WHOLE_STUDY))
+def test_the_whole_study_examples_run_and_print_what_they_show(name):
+    assert run_examples(name.rsplit(".", 1)[0], lambda test: test == name) >= 3
+
+
+def test_the_examples_are_found():
+    finder = doctest.DocTestFinder(exclude_empty=True)
+    found = sum(len(test.examples) for name in MODULES for test in finder.find(importlib.import_module(name), name))
+    assert found >= 500, found  # every exported class and function has one (below); none is skipped
 
 
 def exported() -> list[tuple[str, object]]:
