@@ -47,7 +47,15 @@ def run_examples(module_name: str, keep) -> int:
     return examples
 
 
-@pytest.mark.parametrize("module_name", MODULES)
+#: The modules whose examples plan gaits and walk them (2 to 9 s each, about 50 s together): with the slow tests.
+WALKING_EXAMPLES = {"kneewalker.study.scenarios", "kneewalker.viz.plots", "kneewalker.viz.meshcat_viewer",
+                    "kneewalker.walker.result", "kneewalker.planning.gait", "kneewalker.control.gains",
+                    "kneewalker.control.zero_dynamics", "kneewalker.study.robustness", "kneewalker.planning.optimize",
+                    "kneewalker.planning.human", "kneewalker.study.parallel"}
+
+
+@pytest.mark.parametrize("module_name", [pytest.param(name, marks=pytest.mark.slow) if name in WALKING_EXAMPLES
+                                         else name for name in MODULES])
 def test_the_docstring_examples_run_and_print_what_they_show(module_name):
     run_examples(module_name, lambda name: name not in WHOLE_STUDY)
 
@@ -62,6 +70,7 @@ def test_the_examples_are_found():
     finder = doctest.DocTestFinder(exclude_empty=True)
     found = sum(len(test.examples) for name in MODULES for test in finder.find(importlib.import_module(name), name))
     assert found >= 500, found  # every exported class and function has one (below); none is skipped
+    assert WALKING_EXAMPLES | {name.rsplit(".", 1)[0] for name in WHOLE_STUDY} <= set(MODULES)  # run, if slow
 
 
 def exported() -> list[tuple[str, object]]:
