@@ -529,8 +529,8 @@ class _StudyRun:
         calls = [{"controller": c, "steps": k, "high": 1.5 * peak[c], "tolerance": self.settings.threshold_tolerance}
                  for c in CONTROLLERS for k in (1, steps)]
         found = run_calls(_threshold_task, calls, payload, workers=self.workers, pool=self.pool)
-        records = [ThresholdRecord(t.walks_at, t.fails_at, t.tolerance, t.evaluations, t.walks_at / peak[c])
-                   for c, t in zip((call["controller"] for call in calls), found, strict=True)]
+        records = [ThresholdRecord(t.walks_at, t.fails_at, t.tolerance, t.evaluations, t.walks_at / peak[t.controller])
+                   for t in found]
         return {c: ControllerThresholds(*records[2 * i: 2 * i + 2]) for i, c in enumerate(CONTROLLERS)}
 
     def floquet(self) -> dict[str, FloquetRecord]:
