@@ -36,10 +36,8 @@ functions (one warning says so).
 
 from __future__ import annotations
 
-import ctypes
 import hashlib
 import inspect
-import subprocess
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -299,101 +297,6 @@ def _chunk(period: ca.Function, n: int, name: str) -> ca.Function:
                        [ca.horzcat(*c) for c in columns])
 
 
-def _load(library: Path, names: dict[str, str]) -> dict[str, NativeFunction]:
-    lib = ctypes.CDLL(str(library))
-    return {key: NativeFunction(lib, name) for key, name in names.items()}
-
-
-def _compile(functions: dict[str, ca.Function], tag: str, recipe: str) -> dict[str, NativeFunction] | None:
-    """Generate C, compile it into the cache (once per code hash) and load it; None when that is not possible.
-
-    ``recipe`` fingerprints what the code is generated from; its index file in the cache names the library,
-    so that a later process loads it without generating the code again (see :func:`closed_loop`).
-    """
-    if native.compiler() is None:
-        native.warn_once("no-compiler", "kneewalker: no C compiler found (set CC or install gcc): the closed loop "
-                                        "runs in CasADi's virtual machine, several times slower")
-        return None
-    source = native.generate_source(list(functions.values()), tag)
-    library = native.library_path(source, tag, salt=str(FORMAT))
-    try:
-        native.build_library(source, library)
-        names = {key: f.name() for key, f in functions.items()}
-        loaded = _load(library, names)
-        native.write_index(INDEX_KIND, recipe, library, names)
-        return loaded
-    except (OSError, subprocess.SubprocessError, RuntimeError) as exc:
-        native.warn_once(f"compile-failed-{tag}", f"kneewalker: compiling the closed loop failed ({exc}); running "
-                                                  "it in CasADi's virtual machine instead")
-        return None
-
-
-class NativeFunction:
-    """A compiled CasADi function called through ctypes with preallocated buffers (no per-call conversions).
-
-    Called like the CasADi function with numbers or arrays (dense inputs); returns the outputs as numpy
-    arrays shaped like the function's, column-major as CasADi's. The returned arrays are reused by the
-    next call: copy what must outlive it.
-    """
-
-    def __init__(self, library: ctypes.CDLL, name: str):
-        self._f = getattr(library, name)
-        size = ctypes.c_longlong
-        sizes = [size() for _ in range(4)]
-        getattr(library, f"{name}_work")(*[ctypes.byref(s) for s in sizes])
-        sz_arg, sz_res, sz_iw, sz_w = (s.value for s in sizes)
-        self._in = [np.zeros(shape, order="F") for shape in _shapes(library, name, "in")]
-        self._out = [np.zeros(shape, order="F") for shape in _shapes(library, name, "out")]
-        double_p = ctypes.POINTER(ctypes.c_double)
-        self._arg = (double_p * max(sz_arg, len(self._in)))(*[a.ctypes.data_as(double_p) for a in self._in])
-        self._res = (double_p * max(sz_res, len(self._out)))(*[r.ctypes.data_as(double_p) for r in self._out])
-        self._iw = (ctypes.c_longlong * max(sz_iw, 1))()
-        self._w = (ctypes.c_double * max(sz_w, 1))()
-        self._f.restype = ctypes.c_int
-        # Column inputs take flat vectors as they are; the last object given per input, to skip copying the
-        # same (never mutated) constants again: the loop passes its gains, limits and inertias every call.
-        self._columns = [b.ndim == 2 and b.shape[1] == 1 for b in self._in]
-        self._last: list[Any] = [None] * len(self._in)
-
-    def __call__(self, *args) -> list[np.ndarray]:
-        if len(args) != len(self._in):
-            raise TypeError(f"expected {len(self._in)} inputs, got {len(args)}")
-        last = self._last
-        for i, value in enumerate(args):
-            if value is last[i] and isinstance(value, np.ndarray):
-                continue
-            buffer = self._in[i]
-            if self._columns[i] and np.ndim(value) == 1:
-                buffer[:, 0] = value
-            else:
-                buffer[...] = value
-            last[i] = value
-        if self._f(self._arg, self._res, self._iw, self._w, 0) != 0:
-            raise RuntimeError("a compiled closed-loop function failed")
-        return self._out
-
-
-def _shapes(library: ctypes.CDLL, name: str, side: str) -> list[tuple[int, int]]:
-    """(rows, columns) of each input or output, from the generated code's own sparsity patterns."""
-    count = getattr(library, f"{name}_n_{side}")
-    count.restype = ctypes.c_longlong
-    pattern = getattr(library, f"{name}_sparsity_{side}")
-    pattern.restype = ctypes.POINTER(ctypes.c_longlong)
-    pattern.argtypes = [ctypes.c_longlong]
-    return [(int(pattern(i)[0]), int(pattern(i)[1])) for i in range(count())]
-
-
-class MachineFunction:
-    """The same call convention on CasADi's virtual machine (when nothing could be compiled)."""
-
-    def __init__(self, function: ca.Function):
-        self._f = function
-
-    def __call__(self, *args) -> list[np.ndarray]:
-        out = self._f(*args)
-        return [np.asarray(o) for o in (out if isinstance(out, tuple | list) else [out])]
-
-
 @dataclass
 class CompiledLoop:
     """The closed loop of one plant, controller model and law, ready to run.
@@ -438,30 +341,20 @@ def closed_loop(plant: Biped, model: Biped, law, substeps: int, compile: bool = 
     def make() -> tuple[dict[str, Any], bool]:
         law_source = Path(inspect.getfile(law.function)).read_bytes()  # the law's own module
         recipe = hashlib.sha256(repr((FORMAT, key, _SOURCES, law_source)).encode()).hexdigest()[:20]
-        cached = _cached(recipe) if compile else None
+        cached = native.load_cached(INDEX_KIND, recipe) if compile else None
         if cached is not None:
             return cached, True
         functions = build_functions(plant, model, law, substeps, friction)
         tag = f"{law.name}_{substeps}" + ("_friction" if friction else "")
-        compiled = _compile(functions, tag, recipe) if compile else None
-        machine = {k: MachineFunction(f) for k, f in functions.items()}
+        compiled = native.compile_functions(functions, tag, recipe, INDEX_KIND, "the closed loop",
+                                            salt=str(FORMAT)) if compile else None
+        machine = {k: native.MachineFunction(f) for k, f in functions.items()}
         return compiled or machine, compiled is not None
 
     functions, is_compiled = _LOOPS.get_or_make(key, make)
     _, _, values = _flat_parameters(law)
     return CompiledLoop(functions, is_compiled, values, inertia_vector(plant.model), inertia_vector(model.model),
                         law.state_size)
-
-
-def _cached(recipe: str) -> dict[str, NativeFunction] | None:
-    """The library a recipe was compiled into before, loaded; None if there is none (or it cannot be read)."""
-    found = native.read_index(INDEX_KIND, recipe)
-    if found is None:
-        return None
-    try:
-        return _load(*found)
-    except (OSError, AttributeError):
-        return None
 
 
 #: What generates the code: a change to any of these sources makes new recipes (and new libraries).

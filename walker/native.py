@@ -8,10 +8,15 @@ the cache and an atomic rename: a reader never sees half a library. Two ways to 
   while the others wait for it);
 * :func:`start_build` starts the compiler as a detached process and returns at once: the library
   appears when it is done, even if the caller has exited by then.
+
+:func:`compile_functions` does both steps for a dict of CasADi functions and loads them as
+:class:`NativeFunction` (ctypes, preallocated buffers); :func:`load_cached` loads them again in a later
+process; :class:`MachineFunction` is the same call on CasADi's virtual machine, without a compiler.
 """
 
 from __future__ import annotations
 
+import ctypes
 import fcntl
 import hashlib
 import json
@@ -22,8 +27,10 @@ import subprocess
 import tempfile
 import warnings
 from pathlib import Path
+from typing import Any
 
 import casadi as ca
+import numpy as np
 
 _ENV_CACHE = "KNEEWALKER_CACHE_DIR"
 #: -O1: as fast as -O2 on CasADi's straight-line code, in 60% of the compile time.
@@ -158,3 +165,112 @@ def start_build(source: str, library: Path) -> subprocess.Popen:
     return subprocess.Popen(["sh", "-c", script], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL, start_new_session=True)
 
+
+class NativeFunction:
+    """A compiled CasADi function called through ctypes with preallocated buffers (no per-call conversions).
+
+    Called like the CasADi function with numbers or arrays (dense inputs); returns the outputs as numpy
+    arrays shaped like the function's, column-major as CasADi's. The returned arrays are reused by the
+    next call: copy what must outlive it.
+    """
+
+    def __init__(self, library: ctypes.CDLL, name: str):
+        self._name = name
+        self._f = getattr(library, name)
+        size = ctypes.c_longlong
+        sizes = [size() for _ in range(4)]
+        getattr(library, f"{name}_work")(*[ctypes.byref(s) for s in sizes])
+        sz_arg, sz_res, sz_iw, sz_w = (s.value for s in sizes)
+        self._in = [np.zeros(shape, order="F") for shape in _shapes(library, name, "in")]
+        self._out = [np.zeros(shape, order="F") for shape in _shapes(library, name, "out")]
+        double_p = ctypes.POINTER(ctypes.c_double)
+        self._arg = (double_p * max(sz_arg, len(self._in)))(*[a.ctypes.data_as(double_p) for a in self._in])
+        self._res = (double_p * max(sz_res, len(self._out)))(*[r.ctypes.data_as(double_p) for r in self._out])
+        self._iw = (ctypes.c_longlong * max(sz_iw, 1))()
+        self._w = (ctypes.c_double * max(sz_w, 1))()
+        self._f.restype = ctypes.c_int
+        # Column inputs take flat vectors as they are; the last object given per input, to skip copying the
+        # same (never mutated) constants again: the loop passes its gains, limits and inertias every call.
+        self._columns = [b.ndim == 2 and b.shape[1] == 1 for b in self._in]
+        self._last: list[Any] = [None] * len(self._in)
+
+    def __call__(self, *args) -> list[np.ndarray]:
+        if len(args) != len(self._in):
+            raise TypeError(f"expected {len(self._in)} inputs, got {len(args)}")
+        last = self._last
+        for i, value in enumerate(args):
+            if value is last[i] and isinstance(value, np.ndarray):
+                continue
+            buffer = self._in[i]
+            if self._columns[i] and np.ndim(value) == 1:
+                buffer[:, 0] = value
+            else:
+                buffer[...] = value
+            last[i] = value
+        if self._f(self._arg, self._res, self._iw, self._w, 0) != 0:
+            raise RuntimeError(f"the compiled function {self._name} failed")
+        return self._out
+
+
+def _shapes(library: ctypes.CDLL, name: str, side: str) -> list[tuple[int, int]]:
+    """(rows, columns) of each input or output, from the generated code's own sparsity patterns."""
+    count = getattr(library, f"{name}_n_{side}")
+    count.restype = ctypes.c_longlong
+    pattern = getattr(library, f"{name}_sparsity_{side}")
+    pattern.restype = ctypes.POINTER(ctypes.c_longlong)
+    pattern.argtypes = [ctypes.c_longlong]
+    return [(int(pattern(i)[0]), int(pattern(i)[1])) for i in range(count())]
+
+
+class MachineFunction:
+    """The same call convention on CasADi's virtual machine (when nothing could be compiled)."""
+
+    def __init__(self, function: ca.Function):
+        self._f = function
+
+    def __call__(self, *args) -> list[np.ndarray]:
+        out = self._f(*args)
+        return [np.asarray(o) for o in (out if isinstance(out, tuple | list) else [out])]
+
+
+def load_library(library: Path, names: dict[str, str]) -> dict[str, NativeFunction]:
+    """Load a compiled library's functions (``names``: key -> the function's name in the library)."""
+    lib = ctypes.CDLL(str(library))
+    return {key: NativeFunction(lib, name) for key, name in names.items()}
+
+
+def compile_functions(functions: dict[str, ca.Function], tag: str, recipe: str, kind: str, what: str, *,
+                      salt: str = "") -> dict[str, NativeFunction] | None:
+    """Generate C, compile it into the cache (once per code hash) and load it; None when that is not possible.
+
+    ``recipe`` fingerprints what the code is generated from; its index file (of ``kind``) in the cache names the
+    library, so that a later process loads it without generating the code again (:func:`load_cached`). ``what``
+    names the functions in the warning when they must run in CasADi's virtual machine instead.
+    """
+    if compiler() is None:
+        warn_once("no-compiler", f"kneewalker: no C compiler found (set CC or install gcc): {what} runs in "
+                                 "CasADi's virtual machine, several times slower")
+        return None
+    source = generate_source(list(functions.values()), tag)
+    library = library_path(source, tag, salt=salt)
+    try:
+        build_library(source, library)
+        names = {key: f.name() for key, f in functions.items()}
+        loaded = load_library(library, names)
+        write_index(kind, recipe, library, names)
+        return loaded
+    except (OSError, subprocess.SubprocessError, RuntimeError) as exc:
+        warn_once(f"compile-failed-{tag}", f"kneewalker: compiling {what} failed ({exc}); running it in CasADi's "
+                                           "virtual machine instead")
+        return None
+
+
+def load_cached(kind: str, recipe: str) -> dict[str, NativeFunction] | None:
+    """The library a recipe was compiled into before, loaded; None if there is none (or it cannot be read)."""
+    found = read_index(kind, recipe)
+    if found is None:
+        return None
+    try:
+        return load_library(*found)
+    except (OSError, AttributeError):
+        return None
