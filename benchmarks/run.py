@@ -92,6 +92,31 @@ def bench_model() -> None:
     row("pin.impulseDynamics (Jacobian overload)", f"{t_raw_imp:.2f} us")
     t_imp = per_call_us(lambda: biped.impact(q, v), number=500)
     row("Biped.impact (KKT + relabel)", f"{t_imp:.2f} us")
+    bench_gain_rule(biped)
+
+
+def bench_gain_rule(biped) -> None:
+    """``SlidingMode`` with the eq. 15 gains and boundary layer along the gait (201 samples), beside the same rule
+    state by state through Pinocchio in the same run."""
+    from kneewalker.control import SlidingMode
+    from kneewalker.planning import optimize_gait
+
+    gait = optimize_gait(biped)
+    dynamics = biped.dynamics_model("absolute")
+
+    class StateByState:  # the interface without its batched terms: the rule's other path
+        nv, actuation = dynamics.nv, dynamics.actuation
+
+        def terms(self, q, v):
+            return dynamics.terms(q, v)
+
+        def inverse_dynamics(self, q, v, a):
+            return dynamics.inverse_dynamics(q, v, a)
+
+    batched = per_call_us(lambda: SlidingMode(dynamics, gait), number=200) / 1e3
+    one_by_one = per_call_us(lambda: SlidingMode(StateByState(), gait), repeat=3, number=20) / 1e3
+    row("SlidingMode(...) with the eq. 15 gains (201 samples)", f"{batched:.2f} ms",
+        f"{one_by_one / batched:.0f}x faster than state by state ({one_by_one:.1f} ms); target <= 1 ms")
 
 
 def _median_seconds(fn: Callable[[], object], repeat: int = 3) -> tuple[float, object]:

@@ -134,6 +134,26 @@ def desired_state(reference: Reference, t: float, nv: int | None = None) -> tupl
     return x[:k], x[k:k + n], x[k + n:]
 
 
+def desired_states(reference: Reference, times: np.ndarray, nv: int | None = None
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """q_d, v_d, a_d at each of ``times`` (s): (n, nq), (n, nv), (n, nv) arrays, as :func:`desired_state` row by
+    row; one call for a reference with ``desired_at(times)`` (a gait), else one ``desired(t)`` each.
+
+    Example:
+        >>> from kneewalker.control import SampledTrajectory
+        >>> reference = SampledTrajectory([0.0, 1.0], [[0.0], [1.0]], [[1.0], [1.0]])  # a ramp, 1 rad/s
+        >>> q, v, a = desired_states(reference, [0.0, 0.5, 1.0])
+        >>> q.round(6).ravel().tolist(), q.shape, v.shape
+        ([0.0, 0.5, 1.0], (3, 1), (3, 1))
+    """
+    times = np.asarray(times, dtype=float).reshape(-1)
+    many = getattr(reference, "desired_at", None)
+    x = many(times) if many is not None else np.array([reference.desired(float(t)) for t in times])
+    n = x.shape[1] // 3 if nv is None else nv
+    k = x.shape[1] - 2 * n
+    return x[:, :k], x[:, k:k + n], x[:, k + n:]
+
+
 def configuration_size(dynamics: object) -> int:
     """nq of a dynamics model: its ``nq`` if it has one (a model with continuous joints), else its ``nv``."""
     return int(getattr(dynamics, "nq", dynamics.nv))

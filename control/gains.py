@@ -24,6 +24,12 @@ with rho = 1/2 and m_i the smallest effective inertia ``1 / (M^-1)_ii`` along th
 when the others move freely: on a coupled chain it is smaller than M_ii, and it is what the loop sees): eta_c
 shrinks with the joint's inertia and the period until the loop gain is rho, and the layer widens only where the
 model-error term alone is stiffer. On the walker both stay the paper's.
+
+Both read the model along :data:`SAMPLES` points of the reference. A model that offers
+``model_error_terms(q, v, a)`` (the walker's, compiled: :mod:`kneewalker.walker.model_terms`) gives all of them in
+one call, and a reference with ``desired_at(times)`` (a gait) all its states in one product, so a
+:class:`kneewalker.control.SlidingMode` with these defaults is made in about a millisecond; any other model is read
+state by state through its ``terms``.
 """
 
 from __future__ import annotations
@@ -32,7 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from kneewalker.control.base import DynamicsModel, Reference, desired_state, reference_span
+from kneewalker.control.base import DynamicsModel, Reference, desired_states, reference_span
 from kneewalker.walker.errors import InvalidArgumentError
 
 #: The paper's model variation (10% in either direction) and its eta_c.
@@ -61,10 +67,18 @@ def _reference_times(reference: Reference, times: np.ndarray | None) -> np.ndarr
 def _along(dynamics: DynamicsModel, reference: Reference, times: np.ndarray, inertia: bool = False
            ) -> tuple[np.ndarray, np.ndarray]:
     """The largest ``|M a| + |C v| + |G|`` per coordinate along the reference, and (with ``inertia``) the smallest
-    effective inertia ``1 / (M^-1)_ii``: the coordinate's inertia when the others move freely."""
+    effective inertia ``1 / (M^-1)_ii``: the coordinate's inertia when the others move freely.
+
+    A model with ``model_error_terms(q, v, a)`` (both at many states at once, as the walker's) computes them in
+    one call; any other model, state by state from its ``terms``.
+    """
+    Q, V, A = desired_states(reference, times, dynamics.nv)
+    batch = getattr(dynamics, "model_error_terms", None)
+    if batch is not None:
+        worst, lightest = batch(Q, V, A)
+        return worst.max(axis=0), lightest.min(axis=0) if inertia else np.full(dynamics.nv, np.inf)
     worst, lightest = np.zeros(dynamics.nv), np.full(dynamics.nv, np.inf)
-    for t in times:
-        q, v, a = desired_state(reference, float(t), dynamics.nv)
+    for q, v, a in zip(Q, V, A, strict=True):
         M, C, G = dynamics.terms(q, v)
         worst = np.maximum(worst, np.abs(M @ a) + np.abs(C @ v) + np.abs(G))
         if inertia:

@@ -440,6 +440,23 @@ class Gait:
             self._cache_t = t
         return self._cache
 
+    def desired_at(self, times: np.ndarray) -> np.ndarray:
+        """(n, 12): :meth:`desired` at each of ``times`` (s, clamped to [0, T]) in one matrix product (equal to it
+        up to the order of the sums, about 1e-16 relative).
+
+        Example:
+            >>> import numpy as np
+            >>> from kneewalker.planning import optimize_gait
+            >>> from kneewalker.walker import Biped
+            >>> gait = optimize_gait(Biped.default())
+            >>> many = gait.desired_at([0.0, 0.3, gait.step_time])
+            >>> many.shape, bool(np.allclose(many[1], gait.desired(0.3), rtol=1e-13, atol=1e-12))
+            ((3, 12), True)
+        """
+        tc = np.clip(np.asarray(times, dtype=float).reshape(-1), 0.0, self.step_time)
+        s = 2.0 * tc / self.step_time - 1.0
+        return (self._stacked @ (s[None, :] ** self._powers[:, None])).T
+
     def start_state(self) -> tuple[np.ndarray, np.ndarray]:
         """The periodic orbit's state at the step start (absolute, rad and rad/s): the grid's first node."""
         return self.grid_q[0].copy(), self.grid_v[0].copy()

@@ -18,8 +18,10 @@ from kneewalker.control import (
     SampledTrajectory,
     SlidingMode,
     TorqueQP,
+    boundary_layer,
     switching_gains,
 )
+from kneewalker.walker import Biped, urdf_variant
 from kneewalker.walker.errors import InvalidArgumentError
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
@@ -181,3 +183,36 @@ def test_the_ur5_example_compares_three_controllers(ur5_example):
     # The samples where the QP held its bound count as saturated, though the simulator clipped none of them.
     held = np.abs(results["QP"].T[:, 1]) >= limit * (1.0 - 1e-9)
     assert held.sum() > 0 and results["QP"].saturated_samples == held.sum()
+
+
+class _StateByState:
+    """The walker's dynamics interface without its batched terms: the gain rule's state-by-state path."""
+
+    def __init__(self, dynamics):
+        self.nv, self.actuation, self._dynamics = dynamics.nv, dynamics.actuation, dynamics
+
+    def terms(self, q, v):
+        return self._dynamics.terms(q, v)
+
+
+@pytest.mark.parametrize("coords", ["absolute", "relative"])
+def test_the_walkers_batched_gain_terms_are_pinocchios(coords, biped, default_gait):
+    """The compiled terms of the gain rule (the CasADi twin, 64 states a call) against Pinocchio state by state:
+    on the nominal walker and on a 20% heavier one (its inertias are the compiled function's parameter), and the
+    sliding mode's gains and boundary layer the same either way."""
+    rng = np.random.default_rng(3)
+    q, v, a = (rng.normal(size=(130, 4)) for _ in range(3))  # 130 states: three calls, the last one padded
+    q[:, 2:] += np.pi if coords == "absolute" else 0.0
+    heavy = Biped.from_urdf(urdf_variant(biped.urdf_path, mass_scale=1.2))
+    for walker in (biped, heavy):
+        dynamics = walker.dynamics_model(coords)
+        worst, inertia = dynamics.model_error_terms(q, v, a)
+        for k in range(len(q)):
+            M, C, G = dynamics.terms(q[k], v[k])
+            np.testing.assert_allclose(worst[k], np.abs(M @ a[k]) + np.abs(C @ v[k]) + np.abs(G), rtol=1e-12,
+                                       atol=1e-10)
+            np.testing.assert_allclose(inertia[k], 1.0 / np.diag(np.linalg.inv(M)), rtol=1e-12)
+    dynamics = biped.dynamics_model(coords)
+    batched, one_by_one = (boundary_layer(d, default_gait, 1000.0) for d in (dynamics, _StateByState(dynamics)))
+    for field in ("K", "epsilon", "eta_c", "inertia"):
+        np.testing.assert_allclose(getattr(batched, field), getattr(one_by_one, field), rtol=1e-12)

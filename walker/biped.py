@@ -54,6 +54,7 @@ from kneewalker.walker.impact import (
     solve_impact,
     solve_impact_in_cone,
 )
+from kneewalker.walker.model_terms import model_error_terms
 from kneewalker.walker.validate import Coordinates
 
 #: Which feet a strike leaves on the ground (see :meth:`Biped.impact`).
@@ -726,3 +727,9 @@ class BipedDynamics:
         """The walker's dynamics with both feet rolling at (q, v), in this interface's coordinates (no argument
         checks; :meth:`Biped.double_support_terms`)."""
         return self.biped.double_support_terms(self._data, q, v, self.coords)
+
+    def model_error_terms(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``|M a| + |C v| + |G|`` and ``1 / (M^-1)_ii`` at each of the (n, 4) states, in this interface's
+        coordinates: the sliding mode's gain rule along a reference, in one compiled call per 64 states
+        (:func:`kneewalker.walker.model_terms.model_error_terms`)."""
+        return model_error_terms(self.biped, self.coords, q, v, a)

@@ -7,11 +7,15 @@ are both built on :class:`RollingSymbolic`.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import casadi as ca
 
-from kneewalker.walker.biped import Biped
 from kneewalker.walker.body import STANCE_SHANK_JOINT, SWING_FOOT_FRAME
 from kneewalker.walker.symbolic import SymbolicModel, inertia_vector
+
+if TYPE_CHECKING:  # the model reads a walker's description; the walker builds its own dynamics on this one
+    from kneewalker.walker.biped import Biped
 
 
 class RollingSymbolic:
