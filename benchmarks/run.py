@@ -326,6 +326,27 @@ def bench_hzd() -> None:
     row("HZD compiled / Python, same run", f"{factors[('compiled', 20)] / factors[('python', 20)]:.1f}x")
 
 
+def reproduce_stages(out: str) -> None:
+    """Where `reproduce`'s time goes: the study in this process (warm cache, 2 workers, HTML included), each stage
+    from its progress line to the next; the last runs to the files written."""
+    from kneewalker.study.paper import reproduce
+
+    marks: list[tuple[float, str]] = []
+
+    def progress(line: str) -> None:
+        if line.startswith("["):
+            marks.append((time.perf_counter(), line.split(" (")[0].split(" ...")[0].split(":")[0]))
+
+    t0 = time.perf_counter()
+    reproduce(out, workers=2, progress=progress)
+    end = time.perf_counter()
+    total = end - t0
+    rows = [(t0, "[0/8] the walker and the worker pool"), *marks]
+    for (start, label), finish in zip(rows, [*(t for t, _ in rows[1:]), end], strict=True):
+        row(f"  {label[:46]}", f"{finish - start:.2f} s", f"{100 * (finish - start) / total:.0f}% of the study")
+    row("`reproduce` in one process, warm cache, HTML included", f"{total:.1f} s", "2 workers: the stages above")
+
+
 def bench_study() -> None:
     import os
     import subprocess
@@ -346,6 +367,7 @@ def bench_study() -> None:
             target = "(target <= 15 s)" if "cold" in label else "(target <= 10 s)"
             row(f"whole `kneewalker reproduce`, {label}", f"{time.perf_counter() - t0:.1f} s",
                 f"2 workers, HTML included {target}")
+        reproduce_stages(f"{tmp}/stages")
         biped = Biped.default()
         payload = Payload.of(biped, optimize_gait(biped))
         grid = SweepGrid(["ctm", "smc"], [20.0, 25.0, 30.0, 35.0, 40.0, 45.0, 50.0, 55.0], [0.9, 1.0, 1.1, 1.2], 20)
