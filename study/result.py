@@ -227,8 +227,8 @@ class StudyResult:
     def to_dict(self) -> dict[str, Any]:
         """The content of ``results.json`` (records unfolded; non-finite numbers are left to the writer)."""
         data: dict[str, Any] = {
-            "format": RESULTS_FORMAT, "version": 1, "settings": _unfold(self.settings),
-            "walker": _unfold(self.walker), "gait": _unfold(self.gait), "paper": self.paper.to_dict(),
+            "format": RESULTS_FORMAT, "version": 1, "settings": asdict(self.settings),
+            "walker": asdict(self.walker), "gait": asdict(self.gait), "paper": self.paper.to_dict(),
             "scenarios": {key: o.to_dict() for key, o in self.scenarios.items()}, "ankle": self.ankle.to_dict(),
             "floquet": {c: f.to_dict() for c, f in self.floquet.items()}}
         if self.hzd is not None:
@@ -294,11 +294,6 @@ def _finite(obj: Any) -> Any:
     if isinstance(obj, list | tuple):
         return [_finite(v) for v in obj]
     return obj
-
-
-def _unfold(record: Any) -> dict[str, Any]:
-    """A record without its own ``to_dict`` as a JSON-ready dictionary."""
-    return asdict(record)
 
 
 __all__ = ["RESULTS_FORMAT", "GaitSummary", "ProfileSummary", "RunSettings", "StudyResult", "WalkerSummary"]
