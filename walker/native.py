@@ -189,9 +189,13 @@ class NativeFunction:
         self._iw = (ctypes.c_longlong * max(sz_iw, 1))()
         self._w = (ctypes.c_double * max(sz_w, 1))()
         self._f.restype = ctypes.c_int
-        # Column inputs take flat vectors as they are; the last object given per input, to skip copying the
-        # same (never mutated) constants again: the loop passes its gains, limits and inertias every call.
+        # Column inputs take flat vectors as they are, and 1 x 1 inputs Python floats (written through a flat
+        # view: np.ndim of a float costs more than the compiled call itself); the last object given per input,
+        # to skip copying the same (never mutated) constants again: the loop passes its gains, limits and
+        # inertias every call.
         self._columns = [b.ndim == 2 and b.shape[1] == 1 for b in self._in]
+        self._scalars = [b.shape == (1, 1) for b in self._in]
+        self._flat = [b.reshape(-1, order="F") for b in self._in]  # views of the buffers
         self._last: list[Any] = [None] * len(self._in)
 
     def __call__(self, *args) -> list[np.ndarray]:
@@ -199,13 +203,17 @@ class NativeFunction:
             raise TypeError(f"expected {len(self._in)} inputs, got {len(args)}")
         last = self._last
         for i, value in enumerate(args):
-            if value is last[i] and isinstance(value, np.ndarray):
+            kind = type(value)
+            if kind is float and self._scalars[i]:
+                self._flat[i][0] = value
+                last[i] = None
                 continue
-            buffer = self._in[i]
-            if self._columns[i] and np.ndim(value) == 1:
-                buffer[:, 0] = value
+            if value is last[i] and kind is np.ndarray:
+                continue
+            if kind is np.ndarray and value.ndim == 1 and self._columns[i]:
+                self._flat[i][:] = value
             else:
-                buffer[...] = value
+                self._in[i][...] = value
             last[i] = value
         if self._f(self._arg, self._res, self._iw, self._w, 0) != 0:
             raise RuntimeError(f"the compiled function {self._name} failed")

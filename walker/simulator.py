@@ -955,11 +955,11 @@ class _CompiledPeriods:
             chunk, n = functions["tail"], self.small
         else:
             chunk, n = functions["chunk"], self.big
-        # Period start times accumulated as the Python path does (t += dt), and the controller's clock.
-        times = np.empty(n + 1)
+        # Period start times accumulated as the Python path does (t += dt: accumulate adds in sequence, not
+        # pairwise), and the controller's clock.
+        times = np.full(n + 1, self.dt)
         times[0] = run.t
-        for k in range(n):
-            times[k + 1] = times[k] + self.dt
+        times = np.add.accumulate(times)
         since = times[:-1] - run.t_step
         elapsed = np.diff(since, prepend=since[0] if self.previous is None else self.previous)
         extra = () if self.mode is None else (self.mode,)
