@@ -961,7 +961,9 @@ class _CompiledPeriods:
         times[0] = run.t
         times = np.add.accumulate(times)
         since = times[:-1] - run.t_step
-        elapsed = np.diff(since, prepend=since[0] if self.previous is None else self.previous)
+        elapsed = np.empty(n)  # since's differences, the first from the previous call (0 after a reset)
+        elapsed[0] = 0.0 if self.previous is None else since[0] - self.previous
+        np.subtract(since[1:], since[:-1], out=elapsed[1:])
         extra = () if self.mode is None else (self.mode,)
         out = chunk(x, self.z, since, elapsed, *self.constants, *extra)
         X, Z, T, contact, qd, kin, clipped, *end = (np.array(o) for o in out)  # copies: the buffers are reused
