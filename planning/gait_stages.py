@@ -190,6 +190,8 @@ def _multiplier_bounds(c: BoundsContext) -> Bounds:
 
 #: rad, the deviation from the human curves that costs as much as the torque scale does (the human cost's unit).
 HUMAN_SCALE = 0.1
+#: N m/kg, the unit of the human cost's moment deviation (about half the class's largest knee moment).
+MOMENT_SCALE = 0.1
 
 
 @dataclass(frozen=True)
@@ -203,34 +205,64 @@ class HumanCost:
             stance (cycle 0 to foot-off) and the swing leg's swing (foot-off to 1), each squeezed into the step;
             "time": a step is half the cycle, the stance leg's 0 to 50% and the other leg's 50 to 100% (a
             two-domain step, whose double support is the other leg's stance up to its foot-off).
+        moment_weight: the weight of the hip and knee extensor moments' mean squared deviation from the class's
+            (in :data:`MOMENT_SCALE` units; 0: the angles alone), against the torque cost.
+        mass: kg, the walker's, by which its torques are made moments per kg (as
+            :func:`kneewalker.planning.human.stride_curves` makes them).
     """
 
     targets: HumanTargets
     weight: float
     mapping: Mapping = "phase"
+    moment_weight: float = 0.0
+    mass: float = 1.0
+
+    def _cycle(self, s):
+        """The stance and the other leg's cycle fractions at step fraction ``s``."""
+        if self.mapping == "phase":
+            return self.targets.foot_off * s, self.targets.foot_off + (1.0 - self.targets.foot_off) * s
+        return 0.5 * s, 0.5 + 0.5 * s
 
     def deviation(self, q, s):
         """Mean squared deviation (in HUMAN_SCALE units) of the stance and swing legs' thigh angles and knee
         flexions (relative q) from the class's mean curves at step fraction ``s``."""
         targets = self.targets
         q_abs = ca.DM(A_MATRIX) @ q + ca.DM(OFFSET)
-        if self.mapping == "phase":
-            stance_c, swing_c = targets.foot_off * s, targets.foot_off + (1.0 - targets.foot_off) * s
-        else:
-            stance_c, swing_c = 0.5 * s, 0.5 + 0.5 * s
         walker = coordinates.leg_angles(q_abs)
         wanted = tuple(HumanTargets.value(curve, c, ca.cos, ca.sin)
-                       for c in (stance_c, swing_c) for curve in (targets.thigh, targets.knee))
+                       for c in self._cycle(s) for curve in (targets.thigh, targets.knee))
         return sum((a - b) ** 2 for a, b in zip(walker, wanted, strict=True)) / (4 * HUMAN_SCALE**2)
 
-    def over_segment(self, hs: bool, start, fraction, q0, qm, q1):
+    def moment_deviation(self, u, s):
+        """Mean squared deviation (in MOMENT_SCALE units) of both legs' hip and knee extensor moments from the
+        class's mean curves at step fraction ``s``, the torques ``u`` (ankle, stance knee, hip, swing knee, N m;
+        a fifth, the trailing ankle's, is not compared): on the stance leg -T_hip and +T_stance_knee, on the other
+        -(-T_hip) and -T_swing_knee, per kg."""
+        targets = self.targets
+        walker = (-u[2] / self.mass, u[1] / self.mass, u[2] / self.mass, -u[3] / self.mass)
+        wanted = tuple(HumanTargets.value(curve, c, ca.cos, ca.sin)
+                       for c in self._cycle(s) for curve in (targets.hip_moment, targets.knee_moment))
+        return sum((a - b) ** 2 for a, b in zip(walker, wanted, strict=True)) / (4 * MOMENT_SCALE**2)
+
+    def _term(self, q, u, s):
+        return self.weight * self.deviation(q, s) + self.moment_weight * self.moment_deviation(u, s)
+
+    def over_segment(self, hs: bool, start, fraction, knots: tuple, middle: tuple | None = None):
         """The weighted deviation's share of a segment from step fraction ``start``, ``fraction`` wide (Simpson's
-        rule on Hermite-Simpson's knots and midpoint, as the torque cost; the trapezoid rule otherwise)."""
+        rule on Hermite-Simpson's knots and midpoint, as the torque cost; the trapezoid rule otherwise). ``knots``:
+        the segment's ends as ((q0, u0), (q1, u1)); ``middle``: its midpoint's (qm, um)."""
+        (q0, u0), (q1, u1) = knots
         end = start + fraction
+        if self.moment_weight == 0.0:  # the angles alone
+            if hs:
+                dm = self.deviation(middle[0], start + fraction / 2)
+                return self.weight * fraction / 6.0 * (self.deviation(q0, start) + 4 * dm + self.deviation(q1, end))
+            return self.weight * fraction / 2.0 * (self.deviation(q0, start) + self.deviation(q1, end))
         if hs:
-            middle = self.deviation(qm, start + fraction / 2)
-            return self.weight * fraction / 6.0 * (self.deviation(q0, start) + 4 * middle + self.deviation(q1, end))
-        return self.weight * fraction / 2.0 * (self.deviation(q0, start) + self.deviation(q1, end))
+            qm, um = middle
+            return fraction / 6.0 * (self._term(q0, u0, start) + 4 * self._term(qm, um, start + fraction / 2)
+                                     + self._term(q1, u1, end))
+        return fraction / 2.0 * (self._term(q0, u0, start) + self._term(q1, u1, end))
 
 
 def _split(z):
@@ -323,7 +355,8 @@ class GaitStages:
         # which no 10th-order polynomial can follow.
         objective = lagrangian + torque_weight * torque if cost == "lagrangian" else torque
         if human is not None:
-            objective = objective + human.over_segment(hs, p[3], fraction, q0, qm if hs else None, q1)
+            objective = objective + human.over_segment(hs, p[3], fraction, ((q0, u0), (q1, u1)),
+                                                       (qm, um) if hs else None)
         return StageFunctions.of("segment", w, p, objective + rate_weight * rates, rows)
 
     def knot(self, friction: float | None) -> GaitStage:
@@ -420,8 +453,42 @@ class GaitStages:
             rates = ca.sumsqr(u1 - u0) / fraction**2
         objective = torque + rate_weight * rates
         if human is not None:
-            objective = objective + human.over_segment(hs, p[3], fraction, q0, qm if hs else None, q1)
+            objective = objective + human.over_segment(hs, p[3], fraction, ((q0, u0), (q1, u1)),
+                                                       (qm, um) if hs else None)
         return StageFunctions.of("double_support_segment", w, p, objective, rows)
+
+    def with_free_width(self, stage: GaitStage) -> GaitStage:
+        """A segment piece (:meth:`segment`, :meth:`double_support_segment`) whose width is a variable: the domains'
+        durations free.
+
+        The width, as a fraction of the step, is affine in one more variable, the double-support share ``F`` of the
+        step (the piece's last variable): ``width = a + b F``, and with the human cost the start ``c + d F``.
+        Parameters: ``(a, b, step time s)``, then ``(c, d)`` with the human cost. The width also weighs the
+        segment's torque-rate penalty, as the two-domain step's fixed widths do. The piece's own cost and rows,
+        differentiated with ``F`` in them.
+        """
+        inner = stage.functions
+        key = ("free width", inner.recipe)
+
+        def build() -> StageFunctions:
+            w = ca.SX.sym("w", inner.n_variables + 1)
+            human = inner.n_parameters == 4
+            p = ca.SX.sym("p", 5 if human else 3)
+            share = w[-1]
+            width = p[0] + p[1] * share
+            fixed = [width, p[2], width] + ([p[3] + p[4] * share] if human else [])
+            cost, g = inner.value(w[:-1], ca.vertcat(*fixed))
+            rows, start = [], 0
+            for name in dict.fromkeys(inner.rows):  # a piece's blocks are contiguous, in order
+                count = inner.rows.count(name)
+                rows.append((name, g[start:start + count]))
+                start += count
+            built = StageFunctions.of(f"{inner.value.name()}_free", w, p, cost, rows)
+            if built.rows != inner.rows:
+                raise RuntimeError(f"{inner.value.name()}: its row blocks are not contiguous")
+            return built
+
+        return GaitStage(stage.name, self._get(key, build), stage.bounds)
 
     def double_support_knot(self, friction: float | None) -> GaitStage:
         """A double-support knot's dynamics, the trailing foot's rolling and both feet's forces. Variables: the

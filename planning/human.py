@@ -263,12 +263,15 @@ class HumanTargets:
         speed_class: the class.
         thigh, knee: (1 + 2 HARMONICS,) coefficients: a0, then a_k, b_k of cos and sin(2 pi k c).
         foot_off: the ipsilateral foot-off, fraction of the cycle.
+        hip_moment, knee_moment: the class's mean hip and knee extensor moments (N m/kg) as the same series.
     """
 
     speed_class: str
     thigh: tuple[float, ...]
     knee: tuple[float, ...]
     foot_off: float
+    hip_moment: tuple[float, ...] = ()
+    knee_moment: tuple[float, ...] = ()
 
     @staticmethod
     def value(coefficients: tuple[float, ...], c, cos, sin):
@@ -290,9 +293,11 @@ def human_targets(speed_class: str) -> HumanTargets:
     for k in range(1, HARMONICS + 1):
         columns += [np.cos(2 * math.pi * k * c), np.sin(2 * math.pi * k * c)]
     basis = np.column_stack(columns)
-    fits = [np.linalg.lstsq(basis, np.radians(curve[:-1]), rcond=None)[0]
-            for curve in (norm.thigh[0], norm.angles["knee_flexion"][0])]
-    return HumanTargets(speed_class, tuple(fits[0].tolist()), tuple(fits[1].tolist()), norm.foot_off)
+    curves = (np.radians(norm.thigh[0]), np.radians(norm.angles["knee_flexion"][0]),
+              norm.moments["hip_extensor_moment"][0], norm.moments["knee_extensor_moment"][0])
+    thigh, knee, hip_moment, knee_moment = (tuple(np.linalg.lstsq(basis, curve[:-1], rcond=None)[0].tolist())
+                                            for curve in curves)
+    return HumanTargets(speed_class, thigh, knee, norm.foot_off, hip_moment, knee_moment)
 
 
 def torque_effort(gait) -> float:

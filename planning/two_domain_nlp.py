@@ -24,7 +24,7 @@ with the human cost's time-normalised deviation from the class's curves if asked
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import casadi as ca
 import numpy as np
@@ -62,7 +62,10 @@ class TwoDomainOptions:
             cost, whose deviation from the class's curves is time-normalised here (a step is half the cycle: the
             stance leg's 0 to 50%, the other leg's 50 to 100%, its double support up to its foot-off); passive
             ankles and virtual constraints are single-domain options (InvalidArgumentError here).
-        double_support: the fraction of the step in double support (set, not free), from 0.02 to 0.6.
+        double_support: the fraction of the step in double support, from 0.02 to 0.6: set, or with
+            ``free_duration`` where the solve starts.
+        free_duration: the domains' durations free (their sum the step time): the double support's share is a
+            variable of the NLP, from 0.02 to 0.6 of the step, planned with the rest.
         double_support_segments: collocation segments of the double support.
         max_iter: IPOPT iterations at most.
         touchdown_speed: m/s, the least downward speed of the swing foot at the strike. A foot that arrives at
@@ -72,6 +75,10 @@ class TwoDomainOptions:
         stance_load: the least share of the body's weight on the stance (leading) foot at every node of both
             domains. At 0 the torque-optimal step unloads it for a moment, where the stance foot would lift off and
             a tracking walk a little off the plan falls on its trailing foot.
+        moment_weight: with the human cost, the weight of the hip and knee extensor moments' deviation from the
+            class's curves (time-normalised, in units of
+            :data:`~kneewalker.planning.gait_stages.MOMENT_SCALE` N m/kg; scaled with the body as the human
+            weight is); 0: the angles alone.
     """
 
     gait: GaitOptions = field(default_factory=GaitOptions)
@@ -80,6 +87,8 @@ class TwoDomainOptions:
     max_iter: int = 1000
     touchdown_speed: float = 0.03
     stance_load: float = 0.1
+    moment_weight: float = 0.0
+    free_duration: bool = False
 
     def validated(self) -> TwoDomainOptions:
         """Check every field; raise InvalidArgumentError before any solve."""
@@ -98,6 +107,12 @@ class TwoDomainOptions:
         if self.gait.cost not in ("torque", "human"):
             raise InvalidArgumentError(f"a two-domain gait is planned with the torque cost or the human cost "
                                        f"(time-normalised); got cost {self.gait.cost!r}")
+        validate.weight("moment_weight", self.moment_weight, validate.MAX_HUMAN_WEIGHT)
+        if not isinstance(self.free_duration, bool):
+            raise InvalidArgumentError(f"free_duration must be True or False, got {self.free_duration!r}")
+        if self.moment_weight > 0.0 and self.gait.cost != "human":
+            raise InvalidArgumentError(f"moment_weight weighs a part of the human cost: it needs cost 'human', got "
+                                       f"cost {self.gait.cost!r}")
         if self.gait.passive_ankle or self.gait.virtual_constraint_degree is not None:
             raise InvalidArgumentError("a two-domain gait has an ankle torque at each foot: passive_ankle and "
                                        "virtual constraints are single-support options")
@@ -137,6 +152,12 @@ class TwoDomainNLP:
     impact_index: slice
     derivatives: dict
     build_seconds: float = 0.0
+    share_index: int | None = None
+
+    def share(self, x: np.ndarray) -> float:
+        """The double support's share of the step at the NLP's point ``x``: the last variable with free
+        durations, else the options' set share."""
+        return float(x[self.share_index]) if self.share_index is not None else self.options.double_support
 
     @property
     def parameters(self) -> np.ndarray:
@@ -177,21 +198,40 @@ def build_two_domain_nlp(biped: Biped, options: TwoDomainOptions, initial_guess:
     ss = CollocationLayout(g.method, Ns, NQ, NQ, start=ds.n_variables)
     n_col = ds.n_variables + ss.n_variables
     impact = n_col + np.arange(10)
-    x = ca.MX.sym("x", n_col + 10)
+    # With free durations the double support's share of the step is the last variable.
+    share_index = n_col + 10 if o.free_duration else None
+    x = ca.MX.sym("x", n_col + 10 + o.free_duration)
     p = ca.MX.sym("p", 2)
     step_time, fraction = p[0], p[1]
-    # Segment widths as fractions of the step: each domain's uniform mesh scaled by its share of the step. The
-    # torque-rate penalty weighs each segment by its width (1/N on the one-domain gait's uniform mesh).
-    ds_width = ca.repmat(fraction / Nd, 1, Nd)
-    ss_width = ca.repmat((1.0 - fraction) / Ns, 1, Ns)
-    ds_parameters = ca.vertcat(ds_width, ca.repmat(step_time, 1, Nd), ds_width)
-    ss_parameters = ca.vertcat(ss_width, ca.repmat(step_time, 1, Ns), ss_width)
     human = None
     if g.cost == "human":  # a two-domain step is half the cycle in time: the deviation is time-normalised
         speed_class = with_human_class(g, biped).human_class
-        human = HumanCost(human_targets(speed_class), g.human_weight * human_weight_scale(biped), "time")
-        ds_parameters = ca.vertcat(ds_parameters, fraction * ca.DM(np.arange(Nd)).T / Nd)
-        ss_parameters = ca.vertcat(ss_parameters, fraction + (1.0 - fraction) * ca.DM(np.arange(Ns)).T / Ns)
+        scale = human_weight_scale(biped)
+        human = HumanCost(human_targets(speed_class), g.human_weight * scale, "time", o.moment_weight * scale,
+                          biped.total_mass)
+    ds_segment = pieces.double_support_segment(g.method, g.smoothness_weight, g.friction, human)
+    ss_segment = pieces.segment(g.method, "torque", g.torque_weight, g.smoothness_weight, g.friction, human)
+    ds_variables, ss_variables = ds.segment_variables(), ss.segment_variables()
+    k_d, k_s = ca.DM(np.arange(Nd)).T, ca.DM(np.arange(Ns)).T
+    if share_index is None:
+        # Segment widths as fractions of the step: each domain's uniform mesh scaled by its share of the step. The
+        # torque-rate penalty weighs each segment by its width (1/N on the one-domain gait's uniform mesh).
+        ds_width = ca.repmat(fraction / Nd, 1, Nd)
+        ss_width = ca.repmat((1.0 - fraction) / Ns, 1, Ns)
+        ds_parameters = ca.vertcat(ds_width, ca.repmat(step_time, 1, Nd), ds_width)
+        ss_parameters = ca.vertcat(ss_width, ca.repmat(step_time, 1, Ns), ss_width)
+        if human is not None:
+            ds_parameters = ca.vertcat(ds_parameters, fraction * k_d / Nd)
+            ss_parameters = ca.vertcat(ss_parameters, fraction + (1.0 - fraction) * k_s / Ns)
+    else:  # the same widths and starts, affine in the share (GaitStages.with_free_width)
+        ds_segment, ss_segment = pieces.with_free_width(ds_segment), pieces.with_free_width(ss_segment)
+        ds_variables = np.vstack([ds_variables, np.full((1, Nd), share_index)])
+        ss_variables = np.vstack([ss_variables, np.full((1, Ns), share_index)])
+        ds_parameters = ca.vertcat(ca.DM.zeros(1, Nd), ca.DM.ones(1, Nd) / Nd, ca.repmat(step_time, 1, Nd))
+        ss_parameters = ca.vertcat(ca.DM.ones(1, Ns) / Ns, -ca.DM.ones(1, Ns) / Ns, ca.repmat(step_time, 1, Ns))
+        if human is not None:
+            ds_parameters = ca.vertcat(ds_parameters, ca.DM.zeros(1, Nd), k_d / Nd)
+            ss_parameters = ca.vertcat(ss_parameters, k_s / Ns, 1.0 - k_s / Ns)
     ds_knots, ss_knots = ds.knots(), ss.knots()
     kinds: list[tuple[GaitStage, Stage, BoundsContext]] = []
     least = o.stance_load * biped.total_mass * biped.gravity
@@ -199,12 +239,10 @@ def build_two_domain_nlp(biped: Biped, options: TwoDomainOptions, initial_guess:
     # The clearance profile spans single support; the strike ends it.
     ss_context = BoundsContext(g, np.linspace(0.0, 1.0, Ns + 1), o.touchdown_speed, least)
     for kind, variables, parameters, context in (
-            (pieces.double_support_segment(g.method, g.smoothness_weight, g.friction, human), ds.segment_variables(),
-             ds_parameters, ds_context),
+            (ds_segment, ds_variables, ds_parameters, ds_context),
             (pieces.double_support_knot(g.friction), ds_knots, None, ds_context),
             (pieces.trailing_contact(), ds_knots[:2 * NQ, 1:], None, ds_context),
-            (pieces.segment(g.method, "torque", g.torque_weight, g.smoothness_weight, g.friction, human),
-             ss.segment_variables(), ss_parameters, ss_context),
+            (ss_segment, ss_variables, ss_parameters, ss_context),
             (pieces.knot(g.friction), ss_knots, None, ss_context),
             (pieces.clearance(), ss_knots[:NQ, 1:-1], None, ss_context),
             (pieces.two_domain_boundary(g.friction),
@@ -214,7 +252,9 @@ def build_two_domain_nlp(biped: Biped, options: TwoDomainOptions, initial_guess:
     nlp = assemble(x, p, [stage for _, stage, _ in kinds])
     lbg, ubg = zip(*(kind.row_bounds(context, stage.count) for kind, stage, context in kinds), strict=True)
 
-    lbx, ubx = np.full(n_col + 10, -np.inf), np.full(n_col + 10, np.inf)
+    lbx, ubx = np.full(n_col + 10 + o.free_duration, -np.inf), np.full(n_col + 10 + o.free_duration, np.inf)
+    if share_index is not None:
+        lbx[share_index], ubx[share_index] = validate.MIN_DOUBLE_SUPPORT, validate.MAX_DOUBLE_SUPPORT
     q_lo, q_hi = pose_bounds(g.joint_ranges.knee_flexion, g.joint_ranges.thigh_angle)
     for layout in (ds, ss):
         for rows in layout.rows("q"):
@@ -235,8 +275,11 @@ def build_two_domain_nlp(biped: Biped, options: TwoDomainOptions, initial_guess:
     lbx[last[4]] = ubx[last[4]] = 0.0
 
     built = TwoDomainNLP(o, ds, ss, nlp.problem, lbx, ubx, np.concatenate(lbg), np.concatenate(ubg),
-                         np.zeros(n_col + 10), nlp.blocks, slice(n_col, n_col + 10), nlp.derivatives)
+                         np.zeros(n_col + 10), nlp.blocks, slice(n_col, n_col + 10), nlp.derivatives,
+                         share_index=share_index)
     built.x0 = _initial_guess(biped, built, initial_guess)
+    if share_index is not None:  # the share starts where the options put it
+        built.x0 = np.append(built.x0, o.double_support)
     built.build_seconds = time.perf_counter() - t_start
     return built
 
@@ -283,7 +326,7 @@ def solve_two_domain_nlp(nlp: TwoDomainNLP, *, print_level: int = 0) -> TwoDomai
     stats = solver.stats()
     x = np.array(sol["x"]).ravel()
     o = nlp.options
-    t_ds = o.double_support_time
+    t_ds = nlp.share(x) * o.gait.step_time
     ds = nlp.double_support.unpack(x, uniform_mesh(nlp.double_support.segments), t_ds)
     ss = nlp.single_support.unpack(x, uniform_mesh(nlp.single_support.segments), o.gait.step_time - t_ds)
     ss["t"] = ss["t"] + t_ds
@@ -336,9 +379,22 @@ def optimize_two_domain_gait(biped: Biped, options: TwoDomainOptions | None = No
     options = (options or TwoDomainOptions()).validated()
     if initial_guess is None:
         initial_guess = optimize_gait(biped, options.gait)
+    start = None
+    if options.free_duration:
+        # From the set share's optimum, then the share let go: a feasible start of the free problem, so that the
+        # free step costs no more than the set one (from the one-domain gait IPOPT finds costlier local optima).
+        fixed = replace(options, free_duration=False)
+        start = _solved(solve_two_domain_nlp(build_two_domain_nlp(biped, fixed, initial_guess)), "set share")
     nlp = build_two_domain_nlp(biped, options, initial_guess)
-    solution = solve_two_domain_nlp(nlp)
-    if not solution.success:
-        raise GaitOptimizationError(f"the two-domain gait did not converge: IPOPT ended with {solution.status} after "
-                                    f"{solution.iterations} iterations", solution.status, solution.iterations)
+    if start is not None:
+        nlp.x0 = np.append(start.x, options.double_support)
+    solution = _solved(solve_two_domain_nlp(nlp), "free durations" if options.free_duration else "")
     return solution_gait(biped, nlp, solution)
+
+
+def _solved(solution: TwoDomainSolution, stage: str) -> TwoDomainSolution:
+    if not solution.success:
+        what = f" ({stage})" if stage else ""
+        raise GaitOptimizationError(f"the two-domain gait{what} did not converge: IPOPT ended with {solution.status} "
+                                    f"after {solution.iterations} iterations", solution.status, solution.iterations)
+    return solution

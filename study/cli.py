@@ -40,6 +40,8 @@ EXIT_USAGE = 2
 AddCommand = Callable[[str, Callable[[argparse.Namespace], int], str], argparse.ArgumentParser]
 #: ``kneewalker gait``'s multi-start: starts of the default plan.
 CLI_STARTS = 4
+#: IPOPT iterations at most of ``gait --double-support F --free-duration`` (the free solve takes 2,000 or so).
+FREE_DURATION_ITERATIONS = 4000
 #: A check failed: ``kneewalker audit`` read the file and ran every check; ``kneewalker gait`` wrote the gait and
 #: printed the checks it fails (torques far above the body's range, the fit's impact mismatch, ...) as warnings.
 EXIT_CHECKS_FAILED = 1
@@ -196,6 +198,9 @@ def cmd_gait(args: argparse.Namespace) -> int:
     _similar_defaults(args, biped)
     _output_file(args.output)
     _output_file(args.plot, ".png")
+    if (args.free_duration or args.moment_weight) and args.double_support is None:
+        raise InvalidArgumentError("--free-duration and --moment-weight are options of a two-domain step: add "
+                                   "--double-support F")
     if args.step_lengths is not None or args.speeds is not None:
         return _gait_family(args, biped, guess)
     if args.human_weights is not None:
@@ -291,7 +296,9 @@ def _two_domain_gait(args: argparse.Namespace, biped, guess) -> int:
     options = TwoDomainOptions(GaitOptions(step_time=args.step_time, step_length=args.step_length,
                                            method=args.method, segments=args.segments, cost=args.cost,
                                            human_weight=args.human_weight, friction=args.friction),
-                               args.double_support, args.double_support_segments).validated()
+                               args.double_support, args.double_support_segments,
+                               max_iter=FREE_DURATION_ITERATIONS if args.free_duration else 1000,
+                               moment_weight=args.moment_weight, free_duration=args.free_duration).validated()
     _progress(f"optimizing the one-domain gait first (step time {args.step_time:.4g} s, step length "
               f"{args.step_length:.4g} m, cost {args.cost}) ...")
     single = optimize_gait(biped, step_time=args.step_time, step_length=args.step_length, method=args.method,
@@ -299,7 +306,8 @@ def _two_domain_gait(args: argparse.Namespace, biped, guess) -> int:
                            tolerance=args.tolerance, cost=args.cost, human_weight=args.human_weight,
                            friction=args.friction)
     _progress(f"optimizing the step over two domains: {100 * args.double_support:.0f}% of it in double support "
-              f"({args.double_support_segments} segments), then single support ({args.segments} segments) ...")
+              f"({args.double_support_segments} segments), then single support ({args.segments} segments)"
+              + (", then the share let go ..." if args.free_duration else " ..."))
     gait = optimize_two_domain_gait(biped, options, initial_guess=single)
     s, c = gait.solver, gait.check(biped)
     norm = normative_class(speed_class_of(froude_speed(gait.step_length / gait.step_time, biped)))
@@ -878,6 +886,14 @@ def _add_gait_command(add: AddCommand) -> None:
                            "human cost time-normalised: a step is half the cycle)")
     gait.add_argument("--double-support-segments", type=_int_in(2, validate.MAX_SEGMENTS), default=8, metavar="N",
                       help="with --double-support, collocation segments of the double support (default 8)")
+    gait.add_argument("--free-duration", action="store_true",
+                      help="with --double-support F, plan the share of the step in double support too (from "
+                           f"{validate.MIN_DOUBLE_SUPPORT:g} to {validate.MAX_DOUBLE_SUPPORT:g}): the step at share F "
+                           "is solved first and starts the free solve, which may take thousands of iterations")
+    gait.add_argument("--moment-weight", type=HUMAN_WEIGHT, default=0.0, metavar="W",
+                      help="with --double-support and --cost human, the weight of the hip and knee moments' "
+                           "deviation from the class's curves (per kg, time-normalised; default 0: the angles "
+                           f"alone), 0 to {validate.MAX_HUMAN_WEIGHT:g}")
     gait.add_argument("--warm-start", type=Path, metavar="GAIT", help="start from a saved gait")
     gait.add_argument("--passive-ankle", action="store_true",
                       help="fix the ankle torque at exactly 0 (an underactuated walker's gait)")

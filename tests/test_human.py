@@ -80,3 +80,37 @@ def test_the_human_cost_lowers_the_score_with_its_weight_and_keeps_the_walk(bipe
     for controller in ("ctm", "smc"):
         walk = Simulator(biped, make_controller(controller, biped, human)).run(4)
         assert walk.steps_completed == 4, (controller, walk.failure)
+
+
+def test_the_planners_moment_term_reads_torques_as_the_profile_does(biped, default_gait):
+    """The human cost's moment deviation (the planner's, CasADi) against the profile's curves (numpy): at a step
+    fraction s, time-normalised, the stance leg is at s/2 of the cycle and the other leg at 1/2 + s/2; the walker's
+    hip and knee moments there are stride_curves' at those points, the class's their Fourier fits, which follow
+    the class's mean curves."""
+    import casadi as ca
+
+    from kneewalker.planning.gait_stages import MOMENT_SCALE, HumanCost
+    from kneewalker.planning.human import HumanTargets, human_targets, stride_curves
+
+    targets = human_targets("very_slow")
+    norm = normative_class("very_slow")
+    c = PERCENT / 100.0
+    for fit, quantity in ((targets.hip_moment, "hip_extensor_moment"), (targets.knee_moment, "knee_extensor_moment")):
+        error = HumanTargets.value(fit, c, np.cos, np.sin) - norm.moments[quantity][0]
+        # N m/kg, against curves of +-0.2 to 0.6; the hip's jumps at the heel strike (0 to 2%), where a series of
+        # 10 harmonics rings
+        assert np.sqrt(np.mean(error**2)) < 0.03 and np.abs(error[2:-1]).max() < 0.05
+    cost = HumanCost(targets, 1.0, "time", 1.0, biped.total_mass)
+    u = ca.SX.sym("u", 4)
+    s = ca.SX.sym("s")
+    deviation = ca.Function("moments", [u, s], [cost.moment_deviation(u, s)])
+    for fraction in (0.05, 0.3, 0.55, 0.9):
+        t = fraction * default_gait.step_time
+        torques = default_gait.interpolate(np.array([t]))[2][0]
+        percent = np.array([50.0 * fraction, 50.0 + 50.0 * fraction])
+        curves = stride_curves(default_gait, biped, percent, "time", norm.foot_off)
+        walker = [curves["hip moment"][0], curves["knee moment"][0], curves["hip moment"][1], curves["knee moment"][1]]
+        wanted = [HumanTargets.value(fit, p / 100.0, np.cos, np.sin) for p in percent
+                  for fit in (targets.hip_moment, targets.knee_moment)]
+        expected = sum((a - b) ** 2 for a, b in zip(walker, wanted, strict=True)) / (4 * MOMENT_SCALE**2)
+        assert float(deviation(torques, fraction)) == pytest.approx(expected, rel=1e-12)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import subprocess
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -342,3 +343,41 @@ def test_smc_and_the_qp_walk_it_too(biped, two_domain, kind):
     result = Simulator(biped, make_controller(kind, biped, two_domain)).run(2)
     assert result.succeeded, result.failure
     assert len(result.double_supports) == 2 and np.abs(result.error).max() < 0.02
+
+
+def test_free_durations_make_the_share_a_variable_with_exact_derivatives(biped, default_gait):
+    """With free durations the double support's share is the NLP's last variable: at the set share the free NLP is
+    the set one (cost and rows equal), and its derivatives in the share (the widths, the rate penalty and the human
+    cost's starts, the moments' term included) match central differences."""
+    import casadi as ca
+
+    from kneewalker.planning.two_domain_nlp import build_two_domain_nlp
+
+    options = TwoDomainOptions(GaitOptions(cost="human", human_weight=1.0), 0.2, moment_weight=1.0,
+                               free_duration=True)
+    free = build_two_domain_nlp(biped, options, default_gait)
+    fixed = build_two_domain_nlp(biped, replace(options, free_duration=False), default_gait)
+    assert free.share_index == free.x0.size - 1 == fixed.x0.size
+    assert free.x0[-1] == 0.2 and np.array_equal(free.x0[:-1], fixed.x0)
+    assert (free.lbx[-1], free.ubx[-1]) == (0.02, 0.6)
+
+    def evaluate(nlp, x):
+        f, g = ca.Function("fg", [nlp.problem["x"], nlp.problem["p"]], [nlp.problem["f"], nlp.problem["g"]])(
+            x, nlp.parameters)
+        return float(f), np.array(g).ravel()
+
+    x = free.x0
+    (f_free, g_free), (f_fixed, g_fixed) = evaluate(free, x), evaluate(fixed, fixed.x0)
+    assert f_free == pytest.approx(f_fixed, rel=1e-14) and np.allclose(g_free, g_fixed, rtol=1e-14, atol=1e-12)
+    step = 1e-6
+    up, down = x.copy(), x.copy()
+    up[-1] += step
+    down[-1] -= step
+    (f_up, g_up), (f_down, g_down) = evaluate(free, up), evaluate(free, down)
+    gradient = np.array(free.derivatives["grad_f"](x, free.parameters)[1]).ravel()
+    jacobian = np.array(ca.densify(free.derivatives["jac_g"](x, free.parameters)[1]))[:, -1]
+    assert gradient[-1] == pytest.approx((f_up - f_down) / (2 * step), rel=1e-6)
+    assert abs(gradient[-1]) > 1e-3  # the share moves the cost
+    central = (g_up - g_down) / (2 * step)
+    assert np.abs(jacobian - central).max() < 1e-6 * max(1.0, np.abs(central).max())
+    assert np.abs(central).max() > 1.0  # the share moves the collocation rows
