@@ -450,7 +450,8 @@ def bench_friction() -> None:
     gait = optimize_gait(biped)
     # 20-step walks on floors that make the foot slide: now and then (CTM at 0.35), often (SMC at 0.35), and a
     # stick-slip chatter of ~11 slides a step (SMC at 0.3).
-    for kind, mu in (("ctm", None), ("ctm", 0.35), ("smc", 0.35), ("smc", 0.3)):
+    rolling: dict[str, float] = {}  # each controller's compiled rolling walk, real-time factor
+    for kind, mu in (("ctm", None), ("ctm", 0.35), ("smc", None), ("smc", 0.35), ("smc", 0.3)):
         factors = {}
         for backend in ("python", "compiled"):
             sim = Simulator(biped, make_controller(kind, biped, gait), WalkSettings(backend=backend, friction=mu))
@@ -461,9 +462,14 @@ def bench_friction() -> None:
                 walls.append(result.wall_time)
             factors[backend] = result.duration / statistics.median(walls)
         floor = "rolling foot" if mu is None else f"mu {mu:g}"
-        target = "" if mu is None else " (target >= 300x)"
+        if mu is None:
+            rolling[kind] = factors["compiled"]
+            against = ""
+        else:
+            target = " (target >= 0.6x)" if (kind, mu) == ("smc", 0.3) else ""
+            against = f"; {factors['compiled'] / rolling[kind]:.2f}x the rolling walk's speed{target}"
         row(f"20-step {kind.upper()} walk, {floor}, compiled", f"{factors['compiled']:.0f}x",
-            f"real time{target}; {len(result.slides)} slides; Python path {factors['python']:.1f}x, "
+            f"real time; {len(result.slides)} slides{against}; Python path {factors['python']:.1f}x, "
             f"{factors['compiled'] / factors['python']:.0f}x slower, same run")
     time_reproduce([], ["--future-work"])
 
