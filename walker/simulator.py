@@ -328,8 +328,9 @@ class Simulator:
         lift-off or a slide at a tick, a touchdown or a stick-slip switch inside a period, and a failure; the
         periods before the first event are recorded and accepted; at a touchdown its instant is located inside
         the period, the impact map and relabeling applied and the controller reset; at a switch its instant is
-        located the same way and the rest of the period, the torque held, is scanned as a period of its own; a
-        failure is recorded with the state that shows it. The periods after an event are discarded.
+        located the same way and the rest of the period, the torque held, is scanned as a period of its own (on
+        the compiled path with the chunk from the tick after it, one scan for both); a failure is recorded with the
+        state that shows it. The periods after an event are discarded.
         """
         trace = run.trace
         reference = self.controller.reference
@@ -344,7 +345,12 @@ class Simulator:
         height = kinematics(x[:4]).swing_height
         while run.failure is None and not trace.full:
             held = run.hold is not None
-            p = self._held_period(run, stepper, x, ref_q) if held else stepper.periods(run, x)
+            if held:
+                p = self._held_period(run, stepper, x, ref_q)
+                if stepper.speculative and p.finite[0]:
+                    p = p.followed_by(stepper.periods(run, p.X[:, 0], float(p.times[1])))
+            else:
+                p = stepper.periods(run, x, run.t)
             run.hold = None
             sigma = stepper.mode
             scan = self._scan(run, p, x, height, held, sigma)
@@ -361,8 +367,8 @@ class Simulator:
             k = last
             if not hit or k != first:
                 x, run.t, height = p.X[:, k].copy(), float(p.times[k + 1]), float(p.kin[0, k])
-                if not held:
-                    stepper.accept(k)
+                if k >= held:  # the held rest of a period is no period of the stepper's
+                    stepper.accept(k - held)
                 continue
             x, height, stop = self._at_event(run, stepper, p, scan, k, held, sigma, ref_q, height)
             if stop:
@@ -373,7 +379,7 @@ class Simulator:
     def _scan(self, run: _Run, p, x: np.ndarray, height: float, held: bool, sigma) -> _Scan:
         """The events of a chunk of periods ``p`` started from ``x`` (swing height ``height``, m), period by
         period: touchdown, the failures, and on a floor with friction the lift-off, a slide starting at a tick
-        and a stick-slip switch inside a period."""
+        and a stick-slip switch inside a period. ``held``: the first period is the held rest of one."""
         n = p.T.shape[1]
         before = np.concatenate((x[:, None], p.X[:, :-1]), axis=1)
         h_before = np.concatenate(((height,), p.kin[0, :-1]))
@@ -394,7 +400,7 @@ class Simulator:
             leaves = np.zeros(n, bool)
             switch = run.direction * p.X[9] <= 0.0
         if jammed:
-            leaves, switch = np.zeros(n, bool), np.zeros(n, bool)
+            leaves[0] = switch[0] = False
         return _Scan(before, h_before, touchdown, event | liftoff | leaves | switch, liftoff, leaves, switch)
 
     def _record_periods(self, run: _Run, p, before: np.ndarray, m: int, sigma) -> None:
@@ -426,8 +432,8 @@ class Simulator:
                                                             f"{p.contact[1, k]:.1f} N")
             return x, height, True
         if scan.leaves is not None and scan.leaves[k]:
-            if not held:
-                stepper.accept(k)
+            if k >= held:
+                stepper.accept(k - held)
             x = self._settle(run, stepper, scan.before[:, k], T_k)
             run.hold = (T_k.copy(), float(p.times[k + 1]))
             return x, height, False
@@ -436,7 +442,8 @@ class Simulator:
                                   "the state became non-finite")
             return x, height, True
         x_k = scan.before[:, k]
-        length = float(p.times[1] - p.times[0]) if held else 1.0 / self.control_rate  # the event's period, s
+        # the event's period, s
+        length = float(p.times[1] - p.times[0]) if held and k == 0 else 1.0 / self.control_rate
         touchdown = bool(scan.touchdown[k])
         s_touch = self._locate_touchdown(stepper, x_k, T_k, length, float(scan.h_before[k]),
                                          float(p.kin[0, k])) if touchdown else math.inf
@@ -445,8 +452,8 @@ class Simulator:
         if touchdown and s_touch <= s_switch:
             return self._after_touchdown(run, stepper, x_k, T_k, s_touch, float(p.times[k + 1]), ref_q)
         if s_switch < math.inf:
-            if not held:
-                stepper.accept(k)
+            if k >= held:
+                stepper.accept(k - held)
             x_at = stepper.advance(x_k, T_k, s_switch)
             run.t = float(p.times[k]) + s_switch
             run.instant_switches = run.instant_switches + 1 if run.t == run.last_switch else 0
@@ -823,12 +830,28 @@ class _Periods:
     torque_failure: str | None = None
     end_contact: np.ndarray | None = None
 
+    def followed_by(self, after: _Periods) -> _Periods:
+        """These periods, then ``after`` (which start where these end), as one run of periods."""
+        def joined(a, b):
+            return np.concatenate((a, b), axis=-1)
+
+        end = None if self.end_contact is None or after.end_contact is None else \
+            joined(self.end_contact, after.end_contact)
+        return _Periods(joined(self.times, after.times[1:]), joined(self.X, after.X), joined(self.T, after.T),
+                        joined(self.contact, after.contact), joined(self.qd, after.qd), joined(self.kin, after.kin),
+                        joined(self.clipped, after.clipped), joined(self.torque_ok, after.torque_ok),
+                        joined(self.finite, after.finite), after.torque_failure, end)
+
 
 _YES, _NO = np.ones(1, bool), np.zeros(1, bool)  # one period's flags (never written to)
 
 
 class _PythonPeriods:
     """One control period at a time: the controller object, then RK4 on Pinocchio's rolling dynamics."""
+
+    #: Computing a period advances the controller object's own state: periods are computed only when they will be
+    #: scanned next.
+    speculative = False
 
     def __init__(self, sim: Simulator):
         self.controller = sim.controller
@@ -859,8 +882,9 @@ class _PythonPeriods:
     def accept(self, k: int) -> None:
         """The loop kept period ``k``: nothing to carry (the controller holds its own state)."""
 
-    def periods(self, run: _Run, x: np.ndarray) -> _Periods:
-        t, dt = run.t, self.dt
+    def periods(self, run: _Run, x: np.ndarray, t: float) -> _Periods:
+        """The control period from state ``x`` at time ``t`` (s)."""
+        dt = self.dt
         q, v = x[:4], x[4:8]
         qc, vc = coordinates.to_absolute(q, v)
         qd = (self.ref_q(t - run.t_step) if self.ref_q is not None else qc)[:, None]
@@ -895,6 +919,9 @@ class _PythonPeriods:
 
 class _CompiledPeriods:
     """Control periods in compiled chunks: the law, the zero-order hold and RK4 of the rolling dynamics in C."""
+
+    #: A chunk's periods carry nothing until the loop accepts one of them (:meth:`accept`).
+    speculative = True
 
     def __init__(self, sim: Simulator, loop):
         reference = sim.controller.reference
@@ -942,23 +969,24 @@ class _CompiledPeriods:
         Z, since = self._chunk
         self.z, self.previous = Z[:, k].copy(), float(since[k])
 
-    def periods(self, run: _Run, x: np.ndarray) -> _Periods:
+    def periods(self, run: _Run, x: np.ndarray, t: float) -> _Periods:
+        """A chunk of control periods from state ``x`` at time ``t`` (s)."""
         # Short chunks near the expected touchdown, while the foot slides, and for a while after a stick-slip
         # switch (where the next one tends to come soon): the periods after an event are computed for nothing.
         functions, dt = self.loop.functions, self.dt
         if self.mode is not None:
-            young = run.t - run.slide_start < self.short * dt
+            young = t - run.slide_start < self.short * dt
             chunk, n = (functions["slide_short"], self.short) if young else (functions["slide_tail"], self.small)
-        elif run.t - run.last_switch < self.short * dt:
+        elif t - run.last_switch < self.short * dt:
             chunk, n = functions["short"], self.short
-        elif run.t - run.t_step >= self.tail_from or run.t - run.last_switch < self.small * dt:
+        elif t - run.t_step >= self.tail_from or t - run.last_switch < self.small * dt:
             chunk, n = functions["tail"], self.small
         else:
             chunk, n = functions["chunk"], self.big
         # Period start times accumulated as the Python path does (t += dt: accumulate adds in sequence, not
         # pairwise), and the controller's clock.
         times = np.full(n + 1, self.dt)
-        times[0] = run.t
+        times[0] = t
         times = np.add.accumulate(times)
         since = times[:-1] - run.t_step
         elapsed = np.empty(n)  # since's differences, the first from the previous call (0 after a reset)
