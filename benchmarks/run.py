@@ -79,10 +79,11 @@ def bench_model() -> None:
         row(name, f"{t:.2f} us")
     row("raw crba + Coriolis + gravity", f"{raw_total:.2f} us")
     t_dyn = per_call_us(lambda: biped.dynamics(q, v))
-    row("Biped.dynamics (absolute)", f"{t_dyn:.2f} us", f"{t_dyn / raw_total:.2f}x raw (target <= 3x, < 20 us)")
+    row("Biped.dynamics (absolute)", f"{t_dyn:.2f} us", f"{t_dyn / raw_total:.2f}x raw (target <= 2x); its arguments "
+        "checked, mapped to and from the floating model, its results checked finite")
     interface = biped.dynamics_model()
     t_dyn_int = per_call_us(lambda: interface.terms(q, v))
-    row("BipedDynamics.terms (controller path)", f"{t_dyn_int:.2f} us")
+    row("BipedDynamics.terms (controller path)", f"{t_dyn_int:.2f} us", f"{t_dyn_int / raw_total:.2f}x raw")
     T = np.array([10.0, -5.0, 3.0, 1.0])
     work = biped.create_data()
     t_fd = per_call_us(lambda: biped.stance_dynamics(work, qf, vf, T))
@@ -364,7 +365,8 @@ def bench_study() -> None:
             t0 = time.perf_counter()
             subprocess.run([script, "reproduce", "-o", f"{tmp}/reproduce"], check=True, capture_output=True,
                            env={**os.environ, **env})
-            target = "(target <= 15 s)" if "cold" in label else "(target <= 10 s)"
+            # on the benchmark host (this host is slower some days: compare with the rows beside)
+            target = "(target <= 10 s)" if "cold" in label else "(target <= 5 s)"
             row(f"whole `kneewalker reproduce`, {label}", f"{time.perf_counter() - t0:.1f} s",
                 f"2 workers, HTML included {target}")
         reproduce_stages(f"{tmp}/stages")
@@ -390,7 +392,7 @@ def bench_study() -> None:
         steps = sum(r["steps_completed"] for r in rows)
         row("default `kneewalker sweep`: 41 x 41 x 20 steps", f"{wall:.1f} s",
             f"{len(rows)} cells (CTM, SMC, QP), {steps} steps: {steps / wall / 2:.0f} steps/s/worker, 2 workers, "
-            "everything included (target <= 90 s)")
+            "everything included (target <= 45 s)")
 
 
 def bench_ensemble() -> None:
