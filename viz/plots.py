@@ -44,7 +44,13 @@ def _mark_impacts(ax, result: SimResult) -> None:
 
 
 def _joint_axes(fig: Figure, column: int, columns: int) -> list:
-    return [fig.add_subplot(4, columns, 1 + columns * i + column) for i in range(4)]
+    """A column of 4 axes, one per joint, on one time axis: its tick labels on the bottom axis alone (the labels
+    are most of a figure's drawing time)."""
+    top = fig.add_subplot(4, columns, 1 + column)
+    axes = [top, *(fig.add_subplot(4, columns, 1 + columns * i + column, sharex=top) for i in range(1, 4))]
+    for ax in axes[:-1]:
+        ax.tick_params(labelbottom=False)
+    return axes
 
 
 def _draw_errors(axes, result: SimResult, label: str | None = None) -> None:
