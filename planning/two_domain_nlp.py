@@ -270,8 +270,13 @@ def build_two_domain_nlp(biped: Biped, options: TwoDomainOptions, initial_guess:
     # The trailing foot lifts off where its normal force reaches 0 (a loaded foot cannot leave the ground).
     # ... and pushes off no more there: the fifth torque is a ground-to-shank torque, which an unloaded foot cannot
     # take (it jumps to 0 at lift-off otherwise, and the swing starts with a kick).
+    # ... and holds no tangential force there: no floor holds one without a normal force. A friction cone's rows
+    # say so already (and the step planned inside one stays as it was); without a cone the friction ratio the step
+    # needs was infinite at lift-off.
     last = ds.rows("u")[Nd]
     lbx[last[6]] = ubx[last[6]] = 0.0
+    if g.friction is None:
+        lbx[last[5]] = ubx[last[5]] = 0.0
     lbx[last[4]] = ubx[last[4]] = 0.0
 
     built = TwoDomainNLP(o, ds, ss, nlp.problem, lbx, ubx, np.concatenate(lbg), np.concatenate(ubg),

@@ -62,6 +62,9 @@ def test_the_trailing_foot_rolls_then_lifts_off_unloaded(biped, two_domain):
     assert checks.min_trailing_force > -1e-6 and checks.min_stance_force > -1e-6
     assert two_domain.double_support.forces[-1, 3] == 0.0  # lift-off where its normal force reaches 0
     assert two_domain.double_support.forces[:, 3].max() > 100.0  # it carried weight before
+    # and with no tangential force there (planned without a cone): a finite floor friction holds the whole step
+    assert two_domain.double_support.forces[-1, 2] == 0.0
+    assert 0.0 < checks.max_friction_ratio < 10.0
 
 
 @pytest.mark.slow
