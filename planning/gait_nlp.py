@@ -42,6 +42,7 @@ from __future__ import annotations
 import functools
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Literal
 
@@ -659,6 +660,54 @@ def ipopt_options(derivatives: dict, *, start: Start = "cold", max_iter: int = 5
             "ipopt.sb": "yes", "ipopt.constr_viol_tol": 1e-9, "ipopt.linear_solver": "mumps",
             # MUMPS' own row/column scaling: the same iterations without it, 12-16% less time per solve here.
             "ipopt.mumps_permuting_scaling": 0, "ipopt.mumps_scaling": 0, **derivatives, **STARTS[start]}
+
+
+class IterationReport(ca.Callback):
+    """IPOPT's progress, every ``every`` iterations: ``report(iteration, objective)`` (for long solves).
+
+    Pass :meth:`options` with the solver's options; keep the object alive while the solver is.
+    """
+
+    def __init__(self, n_variables: int, n_rows: int, n_parameters: int, report: Callable[[int, float], None],
+                 every: int = 250):
+        ca.Callback.__init__(self)
+        self.sizes = {"x": n_variables, "lam_x": n_variables, "g": n_rows, "lam_g": n_rows, "f": 1,
+                      "lam_p": n_parameters}
+        self.report, self.every, self.calls = report, every, 0
+        self.construct("iteration_report", {})
+
+    def options(self) -> dict:
+        """The solver options that call this report."""
+        return {"iteration_callback": self, "iteration_callback_step": self.every}
+
+    def get_n_in(self) -> int:
+        """CasADi's callback protocol: one input per solver output (x, f, g, lam_x, lam_g, lam_p)."""
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self) -> int:
+        """One output: 0, go on."""
+        return 1
+
+    def get_name_in(self, i: int) -> str:
+        """The solver output's name."""
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i: int) -> str:
+        """The output's name."""
+        return "ret"
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        """Dense columns of the NLP's sizes."""
+        return ca.Sparsity.dense(self.sizes[ca.nlpsol_out(i)], 1)
+
+    def eval(self, arg):
+        """Called by IPOPT every ``every`` iterations, from its start: report (from the first ``every`` on), and let
+        it go on."""
+        iteration = self.calls * self.every
+        self.calls += 1
+        if iteration > 0:
+            self.report(iteration, float(arg[1]))
+        return [0]
 
 
 def make_solver(nlp: GaitNLP, *, start: Start = "cold", max_iter: int = 500, tol: float = 1e-8,

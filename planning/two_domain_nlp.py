@@ -24,6 +24,7 @@ with the human cost's time-normalised deviation from the class's curves if asked
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
 import casadi as ca
@@ -34,6 +35,7 @@ from kneewalker.planning.collocation import CollocationLayout, node_times, unifo
 from kneewalker.planning.gait import Gait, SolverReport
 from kneewalker.planning.gait_nlp import (
     GaitOptions,
+    IterationReport,
     human_weight_scale,
     ipopt_options,
     pieces_of,
@@ -50,6 +52,9 @@ from kneewalker.walker import Biped, validate
 from kneewalker.walker.domains import DOUBLE_SUPPORT, ROLLING
 from kneewalker.walker.errors import InvalidArgumentError
 from kneewalker.walker.fingerprint import body_fingerprint
+
+#: IPOPT iterations between two progress reports of a two-domain solve (a free-duration solve takes thousands).
+PROGRESS_EVERY = 250
 
 
 @dataclass(frozen=True)
@@ -322,11 +327,19 @@ class TwoDomainSolution:
     impulse: np.ndarray
 
 
-def solve_two_domain_nlp(nlp: TwoDomainNLP, *, print_level: int = 0) -> TwoDomainSolution:
-    """Solve a built two-domain NLP with IPOPT (:func:`kneewalker.planning.gait_nlp.ipopt_options`)."""
+def solve_two_domain_nlp(nlp: TwoDomainNLP, *, print_level: int = 0,
+                         progress: Callable[[int, float], None] | None = None) -> TwoDomainSolution:
+    """Solve a built two-domain NLP with IPOPT (:func:`kneewalker.planning.gait_nlp.ipopt_options`).
+
+    ``progress(iteration, objective)`` is called every :data:`PROGRESS_EVERY` iterations, if given.
+    """
     t0 = time.perf_counter()
-    solver = ca.nlpsol("two_domain_gait", "ipopt", nlp.problem,
-                       ipopt_options(nlp.derivatives, max_iter=nlp.options.max_iter, print_level=print_level))
+    options = ipopt_options(nlp.derivatives, max_iter=nlp.options.max_iter, print_level=print_level)
+    report = None
+    if progress is not None:
+        report = IterationReport(nlp.x0.size, nlp.lbg.size, nlp.parameters.size, progress, PROGRESS_EVERY)
+        options.update(report.options())
+    solver = ca.nlpsol("two_domain_gait", "ipopt", nlp.problem, options)
     sol = solver(x0=nlp.x0, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg, p=nlp.parameters)
     stats = solver.stats()
     x = np.array(sol["x"]).ravel()
@@ -370,13 +383,15 @@ def solution_gait(biped: Biped, nlp: TwoDomainNLP, solution: TwoDomainSolution) 
 
 
 def optimize_two_domain_gait(biped: Biped, options: TwoDomainOptions | None = None, *,
-                             initial_guess: Gait | None = None) -> TwoDomainGait:
+                             initial_guess: Gait | None = None,
+                             progress: Callable[[str], None] | None = None) -> TwoDomainGait:
     """Plan a periodic step over double support and single support (:mod:`kneewalker.planning.two_domain_nlp`).
 
     Args:
         biped: the walker.
         options: the problem (:class:`TwoDomainOptions`; its defaults if None).
         initial_guess: a one-domain gait to start from; None plans one first, with ``options.gait``.
+        progress: told IPOPT's iteration and objective every :data:`PROGRESS_EVERY` iterations (a line each).
 
     Raises:
         GaitOptimizationError: IPOPT did not converge (the message says how it ended).
@@ -389,12 +404,21 @@ def optimize_two_domain_gait(biped: Biped, options: TwoDomainOptions | None = No
         # From the set share's optimum, then the share let go: a feasible start of the free problem, so that the
         # free step costs no more than the set one (from the one-domain gait IPOPT finds costlier local optima).
         fixed = replace(options, free_duration=False)
-        start = _solved(solve_two_domain_nlp(build_two_domain_nlp(biped, fixed, initial_guess)), "set share")
+        start = _solved(solve_two_domain_nlp(build_two_domain_nlp(biped, fixed, initial_guess),
+                                             progress=_reporter(progress, "the set share")), "set share")
     nlp = build_two_domain_nlp(biped, options, initial_guess)
     if start is not None:
         nlp.x0 = np.append(start.x, options.double_support)
-    solution = _solved(solve_two_domain_nlp(nlp), "free durations" if options.free_duration else "")
+    stage = "free durations" if options.free_duration else ""
+    solution = _solved(solve_two_domain_nlp(nlp, progress=_reporter(progress, stage or "the step")), stage)
     return solution_gait(biped, nlp, solution)
+
+
+def _reporter(progress: Callable[[str], None] | None, stage: str) -> Callable[[int, float], None] | None:
+    if progress is None:
+        return None
+    return lambda iteration, objective: progress(f"      {stage}: IPOPT iteration {iteration}, objective "
+                                                 f"{objective:.6g}")
 
 
 def _solved(solution: TwoDomainSolution, stage: str) -> TwoDomainSolution:

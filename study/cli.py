@@ -308,7 +308,7 @@ def _two_domain_gait(args: argparse.Namespace, biped, guess) -> int:
     _progress(f"optimizing the step over two domains: {100 * args.double_support:.0f}% of it in double support "
               f"({args.double_support_segments} segments), then single support ({args.segments} segments)"
               + (", then the share let go ..." if args.free_duration else " ..."))
-    gait = optimize_two_domain_gait(biped, options, initial_guess=single)
+    gait = optimize_two_domain_gait(biped, options, initial_guess=single, progress=_progress)
     s, c = gait.solver, gait.check(biped)
     norm = normative_class(speed_class_of(froude_speed(gait.step_length / gait.step_time, biped)))
     one_domain = torque_effort(single)

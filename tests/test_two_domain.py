@@ -348,6 +348,20 @@ def test_smc_and_the_qp_walk_it_too(biped, two_domain, kind):
     assert len(result.double_supports) == 2 and np.abs(result.error).max() < 0.02
 
 
+def test_a_long_solve_reports_its_progress_and_is_the_same_solve(biped, default_gait, monkeypatch):
+    from kneewalker.planning import two_domain_nlp
+    from kneewalker.planning.two_domain_nlp import build_two_domain_nlp, solve_two_domain_nlp
+
+    nlp = build_two_domain_nlp(biped, TwoDomainOptions(double_support=0.2).validated(), default_gait)
+    monkeypatch.setattr(two_domain_nlp, "PROGRESS_EVERY", 20)
+    seen: list[tuple[int, float]] = []
+    reported = solve_two_domain_nlp(nlp, progress=lambda iteration, objective: seen.append((iteration, objective)))
+    quiet = solve_two_domain_nlp(nlp)
+    assert reported.success and np.array_equal(reported.x, quiet.x) and reported.iterations == quiet.iterations
+    assert [i for i, _ in seen] == list(range(20, reported.iterations + 1, 20)) and len(seen) >= 3
+    assert all(np.isfinite(f) for _, f in seen)
+
+
 def test_free_durations_make_the_share_a_variable_with_exact_derivatives(biped, default_gait):
     """With free durations the double support's share is the NLP's last variable: at the set share the free NLP is
     the set one (cost and rows equal), and its derivatives in the share (the widths, the rate penalty and the human
