@@ -314,8 +314,16 @@ def _two_domain_gait(args: argparse.Namespace, biped, guess) -> int:
     one_domain = torque_effort(single)
     print(f"solver: {s.status}, {s.iterations} iterations, {s.seconds:.2f} s (+ {s.build_seconds:.2f} s NLP build); "
           f"{s.variables} variables, {s.constraints} constraints")
+    bound = ""
+    if args.free_duration:  # where the planner put it, and whether a bound held it there (to a tenth of a percent
+        # of the step: IPOPT stops inside its bounds)
+        share = gait.double_support_fraction
+        at = next((b for b in (validate.MIN_DOUBLE_SUPPORT, validate.MAX_DOUBLE_SUPPORT) if abs(share - b) < 1e-3),
+                  None)
+        bound = f"; planned from {100 * args.double_support:.0f}%" + (
+            "" if at is None else f", stopped at its bound of {100 * at:g}%")
     print(f"double support: {100 * gait.double_support_fraction:.1f}% of the cycle "
-          f"({1000 * gait.double_support.duration:.0f} ms per step); the {norm.name} class spends "
+          f"({1000 * gait.double_support.duration:.0f} ms per step{bound}); the {norm.name} class spends "
           f"{100 * norm.double_support_fraction:.1f}%")
     print(f"torque cost {gait.torque_cost():.4g} N^2 m^2, {gait.torque_cost() / one_domain:.2f}x the one-domain "
           f"gait's {one_domain:.4g} (same body, step and run)")
