@@ -253,7 +253,7 @@ class HumanCost:
         the segment's ends as ((q0, u0), (q1, u1)); ``middle``: its midpoint's (qm, um)."""
         (q0, u0), (q1, u1) = knots
         end = start + fraction
-        if self.moment_weight == 0.0:  # the angles alone
+        if self.moment_weight == 0.0:  # the angles alone, the expression as it was (gaits unchanged bit for bit)
             if hs:
                 dm = self.deviation(middle[0], start + fraction / 2)
                 return self.weight * fraction / 6.0 * (self.deviation(q0, start) + 4 * dm + self.deviation(q1, end))
