@@ -237,7 +237,7 @@ class HumanCost:
         """Mean squared deviation (in MOMENT_SCALE units) of both legs' hip and knee extensor moments from the
         class's mean curves at step fraction ``s``, the torques ``u`` (ankle, stance knee, hip, swing knee, N m;
         a fifth, the trailing ankle's, is not compared): on the stance leg -T_hip and +T_stance_knee, on the other
-        -(-T_hip) and -T_swing_knee, per kg."""
+        +T_hip and -T_swing_knee, per kg."""
         targets = self.targets
         walker = (-u[2] / self.mass, u[1] / self.mass, u[2] / self.mass, -u[3] / self.mass)
         wanted = tuple(HumanTargets.value(curve, c, ca.cos, ca.sin)

@@ -205,7 +205,8 @@ def build_two_domain_nlp(biped: Biped, options: TwoDomainOptions, initial_guess:
     impact = n_col + np.arange(10)
     # With free durations the double support's share of the step is the last variable.
     share_index = n_col + 10 if o.free_duration else None
-    x = ca.MX.sym("x", n_col + 10 + o.free_duration)
+    n_x = n_col + 10 + (share_index is not None)
+    x = ca.MX.sym("x", n_x)
     p = ca.MX.sym("p", 2)
     step_time, fraction = p[0], p[1]
     human = None
@@ -257,7 +258,7 @@ def build_two_domain_nlp(biped: Biped, options: TwoDomainOptions, initial_guess:
     nlp = assemble(x, p, [stage for _, stage, _ in kinds])
     lbg, ubg = zip(*(kind.row_bounds(context, stage.count) for kind, stage, context in kinds), strict=True)
 
-    lbx, ubx = np.full(n_col + 10 + o.free_duration, -np.inf), np.full(n_col + 10 + o.free_duration, np.inf)
+    lbx, ubx = np.full(n_x, -np.inf), np.full(n_x, np.inf)
     if share_index is not None:
         lbx[share_index], ubx[share_index] = validate.MIN_DOUBLE_SUPPORT, validate.MAX_DOUBLE_SUPPORT
     q_lo, q_hi = pose_bounds(g.joint_ranges.knee_flexion, g.joint_ranges.thigh_angle)

@@ -297,7 +297,7 @@ def _two_domain_gait(args: argparse.Namespace, biped, guess) -> int:
                                            method=args.method, segments=args.segments, cost=args.cost,
                                            human_weight=args.human_weight, friction=args.friction),
                                args.double_support, args.double_support_segments,
-                               max_iter=FREE_DURATION_ITERATIONS if args.free_duration else 1000,
+                               max_iter=FREE_DURATION_ITERATIONS if args.free_duration else TwoDomainOptions.max_iter,
                                moment_weight=args.moment_weight, free_duration=args.free_duration).validated()
     _progress(f"optimizing the one-domain gait first (step time {args.step_time:.4g} s, step length "
               f"{args.step_length:.4g} m, cost {args.cost}) ...")
