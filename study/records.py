@@ -143,14 +143,17 @@ class Outcome:
         """Summarize a simulated walk."""
         metrics = result.metrics()
         steps = result.step_slices()
-        norms = [np.linalg.norm(result.error[s], axis=1) for s in steps]
+        error = result.error
+        magnitude = np.abs(error)
+        norm = np.linalg.norm(error, axis=1)  # row by row: each step's rows are its slice's norms
+        norms = [norm[s] for s in steps]
         peaks = result.peak_torques()
         kept = {name: list(value) if isinstance(value, tuple) else value
                 for name in METRICS_KEPT for value in (getattr(metrics, name),)}
         return cls(
             **kept, failure_detail=None if result.failure is None else result.failure.detail,
             simulated_time=result.duration, saturated_samples=int(result.info.saturated_samples),
-            per_step_max_error=[float(np.abs(result.error[s]).max()) for s in steps],
+            per_step_max_error=[float(magnitude[s].max()) for s in steps],
             per_step_early_error=[float(n[: max(1, len(n) // 5)].max()) for n in norms],
             per_step_late_error=[float(n[-max(1, len(n) // 10):].max()) for n in norms],
             impacts=[{"time": e.time, "energy_lost": e.energy_lost, "impulse": list(e.impulse)}

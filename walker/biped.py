@@ -53,6 +53,7 @@ from kneewalker.walker.impact import (
     relabel_absolute,
     solve_impact,
     solve_impact_in_cone,
+    symmetric_from_upper,
 )
 from kneewalker.walker.model_terms import model_error_terms
 from kneewalker.walker.validate import Coordinates
@@ -466,7 +467,7 @@ class Biped:
         qf, vf = P @ q + self._c[coords], P @ v
         model, d = self.model, data.pin
         M = pin.crba(model, d, qf)
-        M = np.triu(M) + np.triu(M, 1).T
+        M = symmetric_from_upper(M)
         h = pin.nonLinearEffects(model, d, qf, vf)
         J_swing, drift = self.swing_rolling_constraint(data, qf, vf)
         S = self._double_support_actuation
@@ -495,7 +496,7 @@ class Biped:
         vf[0] += slip_rate
         model, d = self.model, data.pin
         M = pin.crba(model, d, qf)
-        M = np.triu(M) + np.triu(M, 1).T  # the upper triangle is filled
+        M = symmetric_from_upper(M)
         h = pin.nle(model, d, qf, vf)
         R = self.foot_radius
         system = np.empty((6, 6))
@@ -592,7 +593,10 @@ class Biped:
         q_float = validate.vector("q_float", q_float, 6)
         if not isinstance(swing, bool | np.bool_):
             raise InvalidArgumentError(f"swing must be True or False, got {swing!r}")
-        frame = self._swing_frame if swing else self._stance_frame
+        return self._foot_jacobian(q_float, self._swing_frame if swing else self._stance_frame)
+
+    def _foot_jacobian(self, q_float: np.ndarray, frame: int) -> np.ndarray:
+        """:meth:`foot_point_jacobian` of a foot's frame, without argument checks."""
         J = pin.computeFrameJacobian(self.model, self._work.pin, q_float, frame, pin.LOCAL_WORLD_ALIGNED)
         # v_point = v_centre + w x (0, 0, -R): x gains -R w_y.
         return np.vstack([J[0] - self.foot_radius * J[4], J[2]])
@@ -639,10 +643,11 @@ class Biped:
         q_rel, v_rel = self._rel(q, coords), self._rel_v(v, coords)
         qf, vf = self.to_floating(q_rel, v_rel)
         vf[0] += validate.finite("slip_rate", slip_rate)
-        J_swing = self.foot_point_jacobian(qf, swing=True)
+        J_swing = self._foot_jacobian(qf, self._swing_frame)
+        J_stance = self._foot_jacobian(qf, self._stance_frame)
         trailing = None
         if into == "double":
-            both = np.vstack((J_swing, self.foot_point_jacobian(qf, swing=False)))
+            both = np.vstack((J_swing, J_stance))
             kkt = solve_impact(self.model, self._work.pin, qf, vf, both)
             trailing = (float(kkt.impulse[2]), float(kkt.impulse[3]))
             kkt = KKTImpact(kkt.v_after, kkt.impulse[:2].copy(), kkt.energy_lost)
@@ -651,14 +656,16 @@ class Biped:
         else:
             kkt = solve_impact_in_cone(self.model, self._work.pin, qf, vf, J_swing, friction.static, friction.kinetic)
         slip_after = float(J_swing[0] @ kkt.v_after) if kkt.sliding else 0.0
-        liftoff = self.foot_point_jacobian(qf, swing=False) @ kkt.v_after
+        liftoff = J_stance @ kkt.v_after
         # Absolute link angular rates are cumulative sums of the pitch and joint rates.
         q_new, v_new = relabel_absolute(*coordinates.to_absolute(q_rel, kkt.v_after[2:6]))
-        swing_centre_x = self.points(q_rel, "relative")["swing_foot_centre"][0]
+        model, d = self.model, self._work.pin
+        pin.forwardKinematics(model, d, qf)  # the swing disc's centre, as points() finds it
+        swing_centre_x = pin.updateFramePlacement(model, d, self._swing_frame).translation[0]
         x_shift = float(swing_centre_x - self.foot_radius * q_new[0])
         if coords == "relative":
             q_new, v_new = coordinates.to_relative(q_new, v_new)
-        _finite("impact", q_new, v_new, kkt.impulse, liftoff)
+        _finite("impact", q_new, v_new, kkt.impulse, liftoff, np.array((x_shift,)))
         return ImpactResult(q_new, v_new, kkt.impulse, kkt.energy_lost, liftoff, x_shift, kkt.sliding, slip_after,
                             trailing)
 

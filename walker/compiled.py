@@ -11,12 +11,14 @@ geometry and one control law.
 
 Functions (relative state ``x = (q, v)`` of :mod:`kneewalker.walker.biped`):
 
-* ``chunk``: ``N`` control periods in a row (``mapaccum``): per period the
+* ``chunk``, ``reach`` and ``tail``: :data:`CHUNK`, :data:`REACH` and :data:`TAIL` control periods in a row: per
+  period the
   law's torque from the absolute state, clipped to the limits and held while
   ``substeps`` RK4 steps of the rolling domain (:mod:`kneewalker.walker.domains`, the numpy path's step,
   :func:`kneewalker.walker.rk4.rk4_step`) integrate the plant; out come the states, torques,
   contact forces at the period starts, the desired angles and the step
-  kinematics after each period;
+  kinematics after each period (the same periods whatever the chunk: its size only sets how many are computed
+  per call, and how many past an event are discarded);
 * ``advance``: the plant alone over h seconds with a held torque (to locate
   touchdowns inside a period);
 * ``kinematics``: swing-foot height and lead, hip height.
@@ -55,9 +57,13 @@ from kneewalker.walker.rk4 import rk4_step
 from kneewalker.walker.rolling import RollingSymbolic
 from kneewalker.walker.symbolic import SymbolicModel, inertia_vector
 
-#: Control periods per ``chunk`` call, long enough to amortize the call; and per ``tail`` call, used near
-#: the expected touchdown so that little is computed past it (periods after an event are discarded).
+#: Control periods per ``chunk`` call, long enough to amortize the call; per ``reach`` call, the last one of a
+#: step when it reaches just past the expected touchdown; and per ``tail`` call, used near the expected
+#: touchdown otherwise, so that little is computed past it (periods after an event are discarded). A step of
+#: the default gait (880 periods, its touchdowns within a period or two of the plan's in the default sweep) takes
+#: three chunks and one reach where tails took seven calls.
 CHUNK = 256
+REACH = 128
 TAIL = 32
 #: Control periods per call just after a stick-slip switch and while a slide is young (friction loops only).
 SHORT = 8
@@ -180,6 +186,7 @@ def build_functions(plant: Biped, model: Biped, law, substeps: int, friction: bo
                             ca.cse(outputs))  # cse: merge repeated kinematics
     functions = {
         "chunk": _chunk(period_sx, CHUNK, f"chunk_{law.name}"),
+        "reach": _chunk(period_sx, REACH, f"reach_{law.name}"),
         "tail": _chunk(period_sx, TAIL, f"tail_{law.name}"),
         "advance": ca.Function("advance", [xs, T_in, h, p_plant], [rk4(xs, T_in, h)]),
         "kinematics": kin,
@@ -302,11 +309,12 @@ class CompiledLoop:
     """The closed loop of one plant, controller model and law, ready to run.
 
     Attributes:
-        functions: ``chunk``, ``tail``, ``advance`` and ``kinematics`` (compiled, or CasADi's virtual machine).
+        functions: ``chunk``, ``reach``, ``tail``, ``advance`` and ``kinematics`` (compiled, or CasADi's virtual
+            machine).
         compiled: True if they are compiled C.
         law_values, plant_inertias, model_inertias: the numeric parameter vectors.
         state_size: the law's internal state size.
-        sizes: control periods per ``chunk``, ``tail`` and ``short`` call.
+        sizes: control periods per ``chunk``, ``reach``, ``tail`` and ``short`` call.
     """
 
     functions: dict[str, Any]
@@ -315,7 +323,7 @@ class CompiledLoop:
     plant_inertias: np.ndarray
     model_inertias: np.ndarray
     state_size: int
-    sizes: tuple[int, int, int] = (CHUNK, TAIL, SHORT)
+    sizes: tuple[int, int, int, int] = (CHUNK, REACH, TAIL, SHORT)
 
 
 #: The closed loops built in this process, by geometry, law and options (the most recent 32).

@@ -14,6 +14,7 @@ after which the swing leg becomes the stance leg (:func:`relabel_absolute`).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -77,6 +78,22 @@ class KKTImpact:
     sliding: bool = False
 
 
+def symmetric_from_upper(upper: np.ndarray) -> np.ndarray:
+    """The symmetric matrix whose upper triangle (diagonal included) ``upper`` holds: Pinocchio's CRBA,
+    ``impulseDynamics`` and ``computeMinverse`` fill that triangle only.
+
+    The same numbers as ``np.triu(U) + np.triu(U, 1).T``, zeros' signs included (each entry is itself plus a zero),
+    at a fifth of its cost on the walker's 6 x 6 matrices.
+    """
+    n = upper.shape[0]
+    return np.where(_upper_mask(n), upper, upper.T) + 0.0
+
+
+@functools.cache
+def _upper_mask(n: int) -> np.ndarray:
+    return np.triu(np.ones((n, n), dtype=bool))
+
+
 def solve_impact(model: pin.Model, data: pin.Data, q_float: np.ndarray, v_float: np.ndarray,
                  contact_jacobian: np.ndarray) -> KKTImpact:
     """Inelastic, no-slip impulse at a contact point whose velocity is ``contact_jacobian @ v`` (eq. 4).
@@ -88,7 +105,7 @@ def solve_impact(model: pin.Model, data: pin.Data, q_float: np.ndarray, v_float:
     """
     v_after = pin.impulseDynamics(model, data, q_float, v_float, contact_jacobian, 0.0, 0.0).copy()
     impulse = data.impulse_c.copy()
-    M = np.triu(data.M) + np.triu(data.M, 1).T  # impulseDynamics fills the upper triangle only
+    M = symmetric_from_upper(data.M)
     energy_lost = 0.5 * float(v_float @ M @ v_float) - 0.5 * float(v_after @ M @ v_after)
     return KKTImpact(v_after, impulse, energy_lost)
 
@@ -112,13 +129,13 @@ def solve_impact_in_cone(model: pin.Model, data: pin.Data, q_float: np.ndarray, 
         return stick
     sigma = math.copysign(kinetic, tangential)
     M_inv = pin.computeMinverse(model, data, q_float)
-    M_inv = np.triu(M_inv) + np.triu(M_inv, 1).T  # the upper triangle is filled
+    M_inv = symmetric_from_upper(M_inv)
     J_x, J_z = contact_jacobian[0], contact_jacobian[1]
     direction = M_inv @ (J_z + sigma * J_x)
     p_normal = -float(J_z @ v_float) / float(J_z @ direction)
     v_after = v_float + p_normal * direction
     M = pin.crba(model, data, q_float)
-    M = np.triu(M) + np.triu(M, 1).T
+    M = symmetric_from_upper(M)
     energy_lost = 0.5 * float(v_float @ M @ v_float) - 0.5 * float(v_after @ M @ v_after)
     return KKTImpact(v_after, np.array([sigma * p_normal, p_normal]), energy_lost, sliding=True)
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 from dataclasses import MISSING, asdict, dataclass, field, fields
@@ -30,6 +31,15 @@ IMPACT_WINDOW = 0.02
 ARRAYS = ("t", "step", "q", "v", "T", "q_desired", "contact", "x_offset", "sliding", "slip_rate")
 #: The arrays a walk with double support adds (see :class:`SimResult`).
 DOUBLE_SUPPORT_ARRAYS = ("push_off", "trailing_contact")
+
+
+def column_peaks(x: np.ndarray) -> tuple[float, ...]:
+    """The largest magnitude in each column of an (n, k) array, one column at a time.
+
+    Exactly ``np.abs(x).max(axis=0)`` (a maximum does not round, so the order is free; a NaN gives NaN), and
+    about ten times faster on a walk's narrow, long arrays, where numpy's reduction over the long axis is slow.
+    """
+    return tuple(float(np.abs(x[:, j]).max()) for j in range(x.shape[1]))
 
 
 @dataclass(frozen=True)
@@ -399,9 +409,9 @@ class SimResult:
             steps_completed=self.steps_completed, steps_requested=self.steps_requested,
             failure=None if self.failure is None else self.failure.reason,
             failure_time=None if self.failure is None else self.failure.time,
-            max_abs_error=tuple(np.abs(err).max(axis=0).tolist()) if n else zeros,
+            max_abs_error=column_peaks(err) if n else zeros,
             rms_error=tuple(np.sqrt((err**2).mean(axis=0)).tolist()) if n else zeros,
-            max_abs_torque=tuple(np.abs(self.T).max(axis=0).tolist()) if n else zeros,
+            max_abs_torque=column_peaks(self.T) if n else zeros,
             chatter=tuple(chatter.tolist()),
             energy_per_step=float(self.info.positive_work) / steps_for_energy,
             energy_lost_per_impact=float(np.mean([e.energy_lost for e in self.impacts])) if self.impacts else 0.0,
@@ -445,20 +455,24 @@ class SimResult:
             parts = parts[:-1]
         for part in parts:
             after[part] = self.t[part] - self.t[part.start] < window
-        absolute = np.abs(self.T)
 
         def peak(mask: np.ndarray) -> tuple[float, ...]:
-            return tuple(absolute[mask].max(axis=0).tolist()) if mask.any() else (0.0,) * 4
+            return column_peaks(self.T[mask]) if mask.any() else (0.0,) * 4
 
         return PeakTorques(peak(after), peak(~after), float(window))
 
     def step_slices(self) -> list[slice]:
-        """Sample ranges of each step begun."""
-        out = []
-        for k in np.unique(self.step):
-            idx = np.flatnonzero(self.step == k)
-            out.append(slice(int(idx[0]), int(idx[-1]) + 1))
-        return out
+        """Sample ranges of each step begun, in the order of the step index."""
+        step = self.step
+        starts = np.flatnonzero(step[1:] != step[:-1]) + 1
+        if not np.all(step[starts] > step[starts - 1]):  # not in step order (a hand-made record): by value
+            out = []
+            for k in np.unique(step):
+                idx = np.flatnonzero(step == k)
+                out.append(slice(int(idx[0]), int(idx[-1]) + 1))
+            return out
+        bounds = [0, *starts.tolist(), len(step)] if len(step) else []
+        return [slice(a, b) for a, b in itertools.pairwise(bounds)]
 
     # ------------------------------------------------------------------ files
     def to_dict(self) -> dict[str, Any]:

@@ -926,11 +926,14 @@ class _CompiledPeriods:
     def __init__(self, sim: Simulator, loop):
         reference = sim.controller.reference
         self.loop = loop
-        self.big, self.small, self.short = loop.sizes
+        self.big, self.reach, self.small, self.short = loop.sizes
         self.dt = dt = 1.0 / sim.control_rate
-        # Short chunks once a long one would reach into the last short chunk's time before the reference's
-        # step end, where the touchdown is expected.
+        # Shorter chunks once a long one would reach into the last tail's time before the reference's step end,
+        # where the touchdown is expected: one that ends at least a quarter of a tail past it when it can (the
+        # default sweep's touchdowns come within 1 ms of the plan's), else tails.
+        self.step_time = reference.step_time
         self.tail_from = reference.step_time - (self.big + self.small) * dt
+        self.margin = 0.25 * self.small * dt
         self.constants = (dt, sim.torque_limits, reference.power_coefficients, reference.step_time,
                           loop.law_values, loop.plant_inertias, loop.model_inertias)
         functions = loop.functions
@@ -979,8 +982,12 @@ class _CompiledPeriods:
             chunk, n = (functions["slide_short"], self.short) if young else (functions["slide_tail"], self.small)
         elif t - run.last_switch < self.short * dt:
             chunk, n = functions["short"], self.short
-        elif t - run.t_step >= self.tail_from or t - run.last_switch < self.small * dt:
+        elif t - run.last_switch < self.small * dt:
             chunk, n = functions["tail"], self.small
+        elif t - run.t_step >= self.tail_from:
+            left = self.step_time - (t - run.t_step)  # s to the expected touchdown
+            chunk, n = (functions["reach"], self.reach) if self.small * dt < left + self.margin <= self.reach * dt \
+                else (functions["tail"], self.small)
         else:
             chunk, n = functions["chunk"], self.big
         # Period start times accumulated as the Python path does (t += dt: accumulate adds in sequence, not
