@@ -930,10 +930,11 @@ class _CompiledPeriods:
         self.dt = dt = 1.0 / sim.control_rate
         # Shorter chunks once a long one would reach into the last tail's time before the reference's step end,
         # where the touchdown is expected: one that ends at least a quarter of a tail past it when it can (the
-        # default sweep's touchdowns come within 1 ms of the plan's), else tails.
+        # default sweep's touchdowns come within 1 ms of the plan's), else tails. On a floor with friction,
+        # tails: a stick-slip switch may come before the touchdown, and what a chunk computes past it is lost.
         self.step_time = reference.step_time
         self.tail_from = reference.step_time - (self.big + self.small) * dt
-        self.margin = 0.25 * self.small * dt
+        self.margin = 0.25 * self.small * dt if sim.friction is None else -math.inf
         self.constants = (dt, sim.torque_limits, reference.power_coefficients, reference.step_time,
                           loop.law_values, loop.plant_inertias, loop.model_inertias)
         functions = loop.functions
