@@ -37,19 +37,23 @@ def _joint_grid_layout(fig: Figure) -> None:
 
 
 def _mark_impacts(ax, result: SimResult) -> None:
-    for e in result.impacts:
-        ax.axvline(e.time, color="0.6", lw=0.8, ls="--")
+    """The impacts as dashed vertical lines (one collection: a line per impact costs a 20-step figure a fifth of
+    its drawing time), a failure as a red one."""
+    if result.impacts:
+        ax.vlines([e.time for e in result.impacts], 0.0, 1.0, transform=ax.get_xaxis_transform(), colors="0.6",
+                  lw=0.8, linestyles="--")
     if result.failure is not None:
         ax.axvline(result.failure.time, color="tab:red", lw=1.0)
 
 
 def _joint_axes(fig: Figure, column: int, columns: int) -> list:
-    """A column of 4 axes, one per joint, on one time axis: its tick labels on the bottom axis alone (the labels
-    are most of a figure's drawing time)."""
+    """A column of 4 axes, one per joint, on one time axis: its ticks on the bottom axis alone, horizontal grid
+    lines only (the impacts' dashed lines mark the time). Ticks, their labels and their grid lines are most of a
+    figure's drawing time."""
     top = fig.add_subplot(4, columns, 1 + column)
     axes = [top, *(fig.add_subplot(4, columns, 1 + columns * i + column, sharex=top) for i in range(1, 4))]
     for ax in axes[:-1]:
-        ax.tick_params(labelbottom=False)
+        ax.tick_params(axis="x", bottom=False, labelbottom=False)
     return axes
 
 
@@ -59,7 +63,7 @@ def _draw_errors(axes, result: SimResult, label: str | None = None) -> None:
         ax.plot(result.t, err[:, i], lw=1.0, label=label)
         _mark_impacts(ax, result)
         ax.set_ylabel(f"{JOINTS[i]}\nerror (rad)", fontsize=8)
-        ax.grid(alpha=0.3)
+        ax.grid(axis="y", alpha=0.3)
     axes[-1].set_xlabel("time (s)")
 
 
@@ -71,7 +75,7 @@ def _draw_torques(axes, result: SimResult, limits: Sequence[float] | None) -> No
             for sign in (-1, 1):
                 ax.axhline(sign * limits[i], color="tab:red", lw=0.8, ls=":")
         ax.set_ylabel(f"{JOINTS[i]}\ntorque (N m)", fontsize=8)
-        ax.grid(alpha=0.3)
+        ax.grid(axis="y", alpha=0.3)
     axes[-1].set_xlabel("time (s)")
 
 
