@@ -567,7 +567,7 @@ def positive_work(t: np.ndarray, q: np.ndarray, v: np.ndarray, T: np.ndarray, pu
     """
     if len(t) < 2:
         return 0.0
-    v_rel = coordinates.to_relative(q, v)[1]
+    v_rel = coordinates.relative_rates(v)
     power = np.abs(T[:-1] * v_rel[:-1]).sum(axis=1)
     if push_off is not None and np.any(push_off):
         power = power + np.abs(push_off[:-1] * v_rel[:-1].sum(axis=1))

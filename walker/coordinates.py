@@ -31,7 +31,12 @@ def to_absolute(q_rel: np.ndarray, v_rel: np.ndarray) -> tuple[np.ndarray, np.nd
 
 def to_relative(q_abs: np.ndarray, v_abs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Absolute angles and rates (rad, rad/s) -> relative ones, along the last axis."""
-    return (q_abs - OFFSET) @ _A_INV_T, v_abs @ _A_INV_T
+    return (q_abs - OFFSET) @ _A_INV_T, relative_rates(v_abs)
+
+
+def relative_rates(v_abs: np.ndarray) -> np.ndarray:
+    """Absolute rates (rad/s) -> relative ones, along the last axis (:func:`to_relative`'s rates alone)."""
+    return v_abs @ _A_INV_T
 
 
 def leg_angles(q_abs):

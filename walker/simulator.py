@@ -1077,18 +1077,22 @@ class _Trace:
         self.n = n + m
 
     def arrays(self) -> tuple[np.ndarray, ...]:
-        """t, step, q, v, T, q_desired, contact, x_offset (copies, trimmed), in SimResult's order."""
+        """t, step, q, v, T, q_desired, contact, x_offset (trimmed), in SimResult's order.
+
+        Views of the buffers, not copies: a trace serves one run, whose result then owns them (the rows past
+        ``n`` were never written, so they hold no memory).
+        """
         n = self.n
-        return (self.t[:n].copy(), self.step[:n].copy(), self.q[:n].copy(), self.v[:n].copy(), self.T[:n].copy(),
-                self.qd[:n].copy(), self.contact[:n].copy(), self.x[:n].copy())
+        return (self.t[:n], self.step[:n], self.q[:n], self.v[:n], self.T[:n], self.qd[:n], self.contact[:n],
+                self.x[:n])
 
     def double_support(self) -> tuple[np.ndarray, np.ndarray]:
         """The trailing foot's ankle torque (N m) and (tangential, normal) force (N) at each sample (0 in single
-        support)."""
+        support; views, as :meth:`arrays`)."""
         n = self.n
-        return self.push_off[:n].copy(), self.trailing[:n].copy()
+        return self.push_off[:n], self.trailing[:n]
 
     def stance(self) -> tuple[np.ndarray, np.ndarray]:
         """The stance foot's mode (0 rolling, +1/-1 sliding forward/back) and slip rate (m/s) at each sample."""
         n = self.n
-        return self.sliding[:n].astype(int), self.slip_rate[:n].copy()
+        return self.sliding[:n].astype(int), self.slip_rate[:n]
