@@ -16,6 +16,7 @@ import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -346,6 +347,63 @@ def reproduce_stages(out: str) -> None:
     for (start, label), finish in zip(rows, [*(t for t, _ in rows[1:]), end], strict=True):
         row(f"  {label[:46]}", f"{finish - start:.2f} s", f"{100 * (finish - start) / total:.0f}% of the study")
     row("`reproduce` in one process, warm cache, HTML included", f"{total:.1f} s", "2 workers: the stages above")
+    reproduce_work(f"{out}_serial")
+
+
+def reproduce_work(out: str) -> None:
+    """What `reproduce`'s time is spent on: the study on one worker (no pool: every task in this process, so each
+    stage's time is its work, not its wait), each stage split into walks (``Simulator.run``), figures and files
+    drawn (the ``plot_*`` functions, the HTML animation) and the rest (planning, thresholds' and Floquet's
+    arithmetic, records, the report)."""
+    import kneewalker.viz.meshcat_viewer as viewer
+    import kneewalker.viz.plots as plots
+    from kneewalker.study.paper import reproduce
+    from kneewalker.walker.simulator import Simulator
+
+    spent = {"walks": 0.0, "figures": 0.0}
+    counts = {"walks": 0, "figures": 0}
+
+    def timed(function, kind):
+        def wrapper(*args, **kwargs):
+            t0 = time.perf_counter()
+            try:
+                return function(*args, **kwargs)
+            finally:
+                spent[kind] += time.perf_counter() - t0
+                counts[kind] += 1
+        return wrapper
+
+    patched = [(Simulator, "run", "walks"), (viewer, "write_animation_html", "figures"),
+               *((plots, name, "figures") for name in dir(plots) if name.startswith("plot_"))]
+    originals = [(owner, name, getattr(owner, name)) for owner, name, _ in patched]
+    marks: list[tuple[float, str, float, float]] = []
+
+    def progress(line: str) -> None:
+        if line.startswith("["):
+            marks.append((time.perf_counter(), line.split(" (")[0].split(" ...")[0].split(":")[0], spent["walks"],
+                          spent["figures"]))
+
+    for owner, name, kind in patched:
+        setattr(owner, name, timed(getattr(owner, name), kind))
+    try:
+        t0 = time.perf_counter()
+        reproduce(out, workers=1, progress=progress)
+        end = time.perf_counter()
+    finally:
+        for owner, name, original in originals:
+            setattr(owner, name, original)
+    total = end - t0
+    rows = [(t0, "[0/8] the walker", 0.0, 0.0), *marks]
+    finals = [*((t, w, f) for t, _, w, f in rows[1:]), (end, spent["walks"], spent["figures"])]
+    for (start, label, walks0, figures0), (finish, walks1, figures1) in zip(rows, finals, strict=True):
+        wall, walks, figures = finish - start, walks1 - walks0, figures1 - figures0
+        row(f"  {label[:46]}", f"{wall:.2f} s", f"walks {walks:.2f} s, figures {figures:.2f} s, the rest "
+            f"{wall - walks - figures:.2f} s")
+    rest = total - spent["walks"] - spent["figures"]
+    row("`reproduce` on one worker, warm cache, HTML included", f"{total:.1f} s",
+        f"walks {spent['walks']:.1f} s ({counts['walks']} runs), figures and the animation {spent['figures']:.1f} s "
+        f"({counts['figures']} files), the rest {rest:.1f} s (planning, thresholds' and Floquet's arithmetic, "
+        "records, report)")
 
 
 def bench_study() -> None:
@@ -452,11 +510,12 @@ def bench_friction() -> None:
     gait = optimize_gait(biped)
     # 20-step walks on floors that make the foot slide: now and then (CTM at 0.35), often (SMC at 0.35), and a
     # stick-slip chatter of ~11 slides a step (SMC at 0.3).
-    rolling: dict[str, float] = {}  # each controller's compiled rolling walk, real-time factor
+    rolling: dict[str, Any] = {}  # each controller's compiled rolling walk (its simulator)
     for kind, mu in (("ctm", None), ("ctm", 0.35), ("smc", None), ("smc", 0.35), ("smc", 0.3)):
-        factors = {}
+        factors, sims = {}, {}
         for backend in ("python", "compiled"):
-            sim = Simulator(biped, make_controller(kind, biped, gait), WalkSettings(backend=backend, friction=mu))
+            sim = sims[backend] = Simulator(biped, make_controller(kind, biped, gait),
+                                            WalkSettings(backend=backend, friction=mu))
             sim.run(1)
             walls, result = [], None
             for _ in range(3 if backend == "compiled" else 1):
@@ -465,11 +524,18 @@ def bench_friction() -> None:
             factors[backend] = result.duration / statistics.median(walls)
         floor = "rolling foot" if mu is None else f"mu {mu:g}"
         if mu is None:
-            rolling[kind] = factors["compiled"]
+            rolling[kind] = sims["compiled"]
             against = ""
         else:
+            # The ratio from pairs run back to back, rolling then slipping, its median: the host's drift over the
+            # seconds between two separate measurements would be in a ratio of them.
+            ratios = []
+            for _ in range(5):
+                roll, slip = rolling[kind].run(20), sims["compiled"].run(20)
+                ratios.append((slip.duration / slip.wall_time) / (roll.duration / roll.wall_time))
             target = " (target >= 0.6x)" if (kind, mu) == ("smc", 0.3) else ""
-            against = f"; {factors['compiled'] / rolling[kind]:.2f}x the rolling walk's speed{target}"
+            against = (f"; {statistics.median(ratios):.2f}x the rolling walk's speed{target} (median of 5 pairs run "
+                       f"back to back, {min(ratios):.2f}-{max(ratios):.2f})")
         row(f"20-step {kind.upper()} walk, {floor}, compiled", f"{factors['compiled']:.0f}x",
             f"real time; {len(result.slides)} slides{against}; Python path {factors['python']:.1f}x, "
             f"{factors['compiled'] / factors['python']:.0f}x slower, same run")
