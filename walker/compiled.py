@@ -27,8 +27,10 @@ On a floor with friction (``friction=True``) the rolling periods also give the c
 end, and the sliding stance has its own functions on the state ``(q, v, s, s', w)`` (slip, its rate, the energy
 friction took; :meth:`kneewalker.walker.rolling.RollingSymbolic.sliding_dynamics`), the signed kinetic
 coefficient ``sigma`` a last input: ``slide_tail`` and ``slide_short`` (slides are short: no long chunk),
-``short`` (a rolling chunk of :data:`SHORT` periods, for just after a switch), ``slide_advance``, and ``contact`` /
-``slide_contact`` (the reaction at a state; the sliding one also gives s'').
+``short`` (a rolling chunk of :data:`SHORT` periods, for just after a switch), ``slide_advance``, ``contact`` /
+``slide_contact`` (the reaction at a state; the sliding one also gives s''), and ``held`` / ``slide_held`` (the rest
+of a period after a switch with the torque held: the state at its end, the kinematics there, the reaction at its
+start and, rolling, at its end, in one call).
 
 Compiling: the generated C is compiled once with the system C compiler and
 cached on disk under a hash of the code (:func:`kneewalker.walker.native.cache_dir`); without a
@@ -57,13 +59,14 @@ from kneewalker.walker.rk4 import rk4_step
 from kneewalker.walker.rolling import RollingSymbolic
 from kneewalker.walker.symbolic import SymbolicModel, inertia_vector
 
-#: Control periods per ``chunk`` call, long enough to amortize the call; per ``reach`` call, the last one of a
-#: step when it reaches just past the expected touchdown; and per ``tail`` call, used near the expected
-#: touchdown otherwise, so that little is computed past it (periods after an event are discarded). A step of
-#: the default gait (880 periods, its touchdowns within a period or two of the plan's in the default sweep) takes
-#: three chunks and one reach where tails took seven calls.
+#: Control periods per ``chunk`` call, long enough to amortize the call.
 CHUNK = 256
+#: Control periods per ``reach`` call: a step's last call when it ends just past the expected touchdown (periods
+#: after an event are discarded). A step of the default gait (880 periods, its touchdowns within a period or two
+#: of the plan's in the default sweep) takes three chunks and one reach where tails took seven calls.
 REACH = 128
+#: Control periods per ``tail`` call, used near the expected touchdown when a reach would not end past it, and
+#: after a stick-slip switch, so that little is computed past the next event.
 TAIL = 32
 #: Control periods per call just after a stick-slip switch and while a slide is young (friction loops only).
 SHORT = 8
@@ -193,7 +196,10 @@ def build_functions(plant: Biped, model: Biped, law, substeps: int, friction: bo
     }
     if not friction:
         return functions
-    return functions | {"short": _chunk(period_sx, SHORT, f"short_{law.name}"), "contact": contact_f,
+    x_held = rk4(xs, T_in, h)  # the held rest of a period after a switch, in one call
+    held = ca.Function("held", [xs, T_in, h, p_plant], [x_held, kin(x_held[:4]), contact_f(xs, T_in, p_plant),
+                                                         contact_f(x_held, T_in, p_plant)])
+    return functions | {"short": _chunk(period_sx, SHORT, f"short_{law.name}"), "contact": contact_f, "held": held,
                         **_sliding_functions(rolling, loop, law.name, substeps, kin, T_in, h)}
 
 
@@ -223,7 +229,10 @@ def _sliding_functions(rolling: RollingSymbolic, loop: _LoopSymbols, name: str, 
                                         loop.p_model, sigma], slide_outputs)
     ys = ca.SX.sym("y", 11)
     _, sdd_c, fn_c = slide(ys[:4], ys[4:8], ys[9], T_in, sigma, p_plant)
+    y_held = slide_rk4(ys, T_in, h, sigma)
     return {
+        "slide_held": ca.Function("slide_held", [ys, T_in, h, sigma, p_plant],
+                                  [y_held, kin(y_held[:4]), ca.vertcat(sigma * fn_c, fn_c)]),
         "slide_tail": _chunk(slide_sx, TAIL, f"slide_tail_{name}"),
         "slide_short": _chunk(slide_sx, SHORT, f"slide_short_{name}"),
         "slide_advance": ca.Function("slide_advance", [ys, T_in, h, sigma, p_plant], [slide_rk4(ys, T_in, h, sigma)]),

@@ -628,7 +628,7 @@ class Simulator:
         sigma, cone = stepper.mode, self.friction
         if sigma is None:
             def inside(s: float) -> float:
-                contact = stepper.contact(stepper.advance(x, T, s), T, None) if s > 0.0 else p.contact[:, k]
+                contact = stepper.contact_after(x, T, s) if s > 0.0 else p.contact[:, k]
                 return cone.static * float(contact[1]) - abs(float(contact[0]))
 
             end = p.end_contact[:, k]
@@ -657,15 +657,12 @@ class Simulator:
     def _held_period(self, run: _Run, stepper, x: np.ndarray, ref_q) -> _Periods:
         """The rest of a control period after a switch: the torque held to the tick, scanned as a period."""
         T, until = run.hold
-        sigma = stepper.mode
-        x_next = stepper.advance(x, T, until - run.t)
+        x_next, kin, contact, end = stepper.held(x, T, until - run.t)
         finite = math.isfinite(float(x_next @ x_next))
-        kin = np.array(stepper.kinematics(x_next[:4]) if finite else (np.nan,) * 3)[:, None]
-        contact = stepper.contact(x, T, sigma)[:, None]
-        end = stepper.contact(x_next, T, None)[:, None] if sigma is None and finite else np.full((2, 1), np.nan)
         qd = ref_q(run.t - run.t_step) if ref_q is not None else coordinates.to_absolute(x[:4], x[4:8])[0]
-        return _Periods(np.array([run.t, until]), x_next[:, None], T[:, None], contact, np.asarray(qd)[:, None], kin,
-                        _NO, _YES, _YES if finite else _NO, end_contact=end)
+        return _Periods(np.array([run.t, until]), x_next[:, None], T[:, None], contact[:, None],
+                        np.asarray(qd)[:, None], kin[:, None], _NO, _YES, _YES if finite else _NO,
+                        end_contact=end[:, None])
 
     def _record_last(self, run: _Run, stepper, x: np.ndarray, T: np.ndarray, ref_q) -> None:
         """The sample at the last touchdown: the post-impact state, the torque applied from that instant and the
@@ -875,6 +872,20 @@ class _PythonPeriods:
         """The slip rate s' (m/s) h seconds into a slide from x under T with friction ``sigma F_n``."""
         return float(self.integrator.advance(x, T, h, sigma)[9])
 
+    def held(self, x: np.ndarray, T: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """h seconds from x with T held in the current stance mode: the state at the end, the swing kinematics
+        there (m), the reaction (F_t, F_n) at x and, while the foot rolls, the rolling reaction at the end (N; NaN
+        while it slides or where the state is not finite)."""
+        x_next = self.advance(x, T, h)
+        finite = math.isfinite(float(x_next @ x_next))
+        kin = np.array(self.kinematics(x_next[:4]) if finite else (np.nan,) * 3)
+        end = self.contact(x_next, T, None) if self.mode is None and finite else np.full(2, np.nan)
+        return x_next, kin, self.contact(x, T, self.mode), end
+
+    def contact_after(self, x: np.ndarray, T: np.ndarray, h: float) -> np.ndarray:
+        """The rolling reaction (F_t, F_n) in N h seconds from x under T (the foot rolling)."""
+        return self.contact(self.advance(x, T, h), T, None)
+
     def reset(self, x: np.ndarray) -> None:
         qc, vc = coordinates.to_absolute(x[:4], x[4:8])
         self.controller.reset(0.0, qc, vc)
@@ -961,6 +972,19 @@ class _CompiledPeriods:
     def slip_after(self, x: np.ndarray, T: np.ndarray, sigma: float, h: float) -> float:
         """The slip rate s' (m/s) h seconds into a slide from x under T with friction ``sigma F_n``."""
         return float(self.loop.functions["slide_advance"](x, T, h, sigma, self.loop.plant_inertias)[0].ravel()[9])
+
+    def held(self, x: np.ndarray, T: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """As :meth:`_PythonPeriods.held`, in one compiled call (``held``, ``slide_held``)."""
+        functions, inertias = self.loop.functions, self.loop.plant_inertias
+        if self.mode is None:
+            x_next, kin, start, end = functions["held"](x, T, h, inertias)
+            return x_next.ravel().copy(), kin.ravel().copy(), start.ravel().copy(), end.ravel().copy()
+        y_next, kin, start = functions["slide_held"](x, T, h, self.mode, inertias)
+        return y_next.ravel().copy(), kin.ravel().copy(), start.ravel().copy(), np.full(2, np.nan)
+
+    def contact_after(self, x: np.ndarray, T: np.ndarray, h: float) -> np.ndarray:
+        """As :meth:`_PythonPeriods.contact_after`, in one compiled call."""
+        return self.loop.functions["held"](x, T, h, self.loop.plant_inertias)[3].ravel().copy()
 
     def kinematics(self, q0: np.ndarray) -> StepKinematics:
         return StepKinematics(*self._kinematics(q0)[0].ravel().tolist())
