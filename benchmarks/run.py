@@ -604,10 +604,17 @@ def bench_peer() -> None:
     for kind in ("ctm", "smc", "qp"):
         sim = Simulator(biped, make_controller(kind, biped, gait))
         sim.run(1)
-        ours = statistics.median(sim.run(4).wall_time for _ in range(7))
-        row(f"compiled 4-step {kind.upper()} walk / MuJoCo's rollout, same run", f"{peer / ours:.2f}x faster",
-            f"{ours * 1e3:.1f} ms against {peer * 1e3:.1f} ms; ours with its controller, the rolling foot and 4 "
-            "impacts (target >= 5x)")
+        # Pairs run back to back, MuJoCo's then ours, and the median of their ratios: the host's drift over the
+        # seconds between two separate medians would be in a ratio of them.
+        pairs = [(_timed(lambda: rollout.rollout(model, data, state, nstep=steps)), sim.run(4).wall_time)
+                 for _ in range(9)]
+        ratios = [theirs / ours for theirs, ours in pairs]
+        ours = statistics.median(p[1] for p in pairs)
+        row(f"compiled 4-step {kind.upper()} walk / MuJoCo's rollout, same run",
+            f"{statistics.median(ratios):.2f}x faster",
+            f"{ours * 1e3:.1f} ms against {statistics.median(p[0] for p in pairs) * 1e3:.1f} ms, median of 9 pairs "
+            f"run back to back ({min(ratios):.2f}-{max(ratios):.2f}); ours with its controller, the rolling foot and "
+            "4 impacts (target >= 5x)")
 
 
 def _timed(fn: Callable[[], object]) -> float:
