@@ -127,3 +127,20 @@ def test_relabel_matches_paper_equation_5(biped):
     expected = np.array([q[3] - np.pi, q[2] - np.pi, q[1] - np.pi + 2 * np.pi, q[0] - np.pi + 2 * np.pi])
     assert np.allclose(q2, expected)
     assert np.allclose(OFFSET, [0, 0, np.pi, np.pi])
+
+
+def test_symmetric_from_upper_is_the_triangles_sum_bit_for_bit(biped, rng):
+    """Pinocchio's upper triangle mirrored: the numbers of ``np.triu(U) + np.triu(U, 1).T``, a signed zero's sign
+    included, whatever the lower triangle holds (a NaN there does not leak)."""
+    from kneewalker.walker.impact import symmetric_from_upper
+
+    data = biped.model.createData()
+    for _ in range(5):
+        qf = pin.randomConfiguration(biped.model, -np.ones(6), np.ones(6))
+        upper = pin.crba(biped.model, data, qf).copy()
+        upper[np.tril_indices(6, -1)] = 1e3 * rng.normal(size=15)
+        upper[3, 1] = np.nan
+        upper[0, 5] = -0.0
+        full = symmetric_from_upper(upper)
+        assert full.tobytes() == (np.triu(upper) + np.triu(upper, 1).T).tobytes()
+        assert np.isfinite(full).all() and np.array_equal(full, full.T)

@@ -208,3 +208,26 @@ def test_a_simulator_holds_its_walk_settings_and_refuses_anything_else(biped, de
     assert Simulator(biped, controller).settings == WalkSettings()  # the paper's walk by default
     with pytest.raises(InvalidArgumentError, match="settings must be a WalkSettings, got dict"):
         Simulator(biped, controller, {"backend": "python"})
+
+
+def test_summaries_match_their_definitions(runs, rng):
+    """The fast summaries give their definitions' numbers exactly: a column's peak magnitude (a NaN included) and a
+    walk's step ranges, in step order or, for a record whose steps are out of order, by value."""
+    from dataclasses import replace
+
+    from kneewalker.walker.result import column_peaks
+
+    x = rng.normal(size=(1000, 4))
+    x[17, 2] = np.nan
+    peaks, reference = column_peaks(x), np.abs(x).max(axis=0)
+    assert peaks[:2] + peaks[3:] == tuple(reference[[0, 1, 3]].tolist()) and np.isnan(peaks[2])
+
+    def by_value(step):
+        return [slice(int(np.flatnonzero(step == k)[0]), int(np.flatnonzero(step == k)[-1]) + 1)
+                for k in np.unique(step)]
+
+    r = runs["smc"]
+    assert r.step_slices() == by_value(r.step) and len(r.step_slices()) == 5
+    shuffled = replace(r, step=r.step[::-1].copy())
+    assert shuffled.step_slices() == by_value(shuffled.step)
+    assert replace(r, step=r.step[:0]).step_slices() == []

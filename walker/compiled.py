@@ -11,14 +11,12 @@ geometry and one control law.
 
 Functions (relative state ``x = (q, v)`` of :mod:`kneewalker.walker.biped`):
 
-* ``chunk``, ``reach`` and ``tail``: :data:`CHUNK`, :data:`REACH` and :data:`TAIL` control periods in a row: per
-  period the
-  law's torque from the absolute state, clipped to the limits and held while
-  ``substeps`` RK4 steps of the rolling domain (:mod:`kneewalker.walker.domains`, the numpy path's step,
-  :func:`kneewalker.walker.rk4.rk4_step`) integrate the plant; out come the states, torques,
-  contact forces at the period starts, the desired angles and the step
-  kinematics after each period (the same periods whatever the chunk: its size only sets how many are computed
-  per call, and how many past an event are discarded);
+* ``chunk``, ``reach`` and ``tail``: :data:`CHUNK`, :data:`REACH` and :data:`TAIL` control periods in a row:
+  per period the law's torque from the absolute state, clipped to the limits and held while ``substeps`` RK4
+  steps of the rolling domain (:mod:`kneewalker.walker.domains`, the numpy path's step,
+  :func:`kneewalker.walker.rk4.rk4_step`) integrate the plant; out come the states, torques, contact forces at
+  the period starts, the desired angles and the step kinematics after each period (the same periods whatever the
+  chunk: its size only sets how many are computed per call, and how many past an event are discarded);
 * ``advance``: the plant alone over h seconds with a held torque (to locate
   touchdowns inside a period);
 * ``kinematics``: swing-foot height and lead, hip height.
