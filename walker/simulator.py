@@ -945,7 +945,8 @@ class _CompiledPeriods:
         # tails: a stick-slip switch may come before the touchdown, and what a chunk computes past it is lost.
         self.step_time = reference.step_time
         self.tail_from = reference.step_time - (self.big + self.small) * dt
-        self.margin = 0.25 * self.small * dt if sim.friction is None else -math.inf
+        self.reaches = sim.friction is None
+        self.margin = 0.25 * self.small * dt
         self.constants = (dt, sim.torque_limits, reference.power_coefficients, reference.step_time,
                           loop.law_values, loop.plant_inertias, loop.model_inertias)
         functions = loop.functions
@@ -1011,8 +1012,8 @@ class _CompiledPeriods:
             chunk, n = functions["tail"], self.small
         elif t - run.t_step >= self.tail_from:
             left = self.step_time - (t - run.t_step)  # s to the expected touchdown
-            chunk, n = (functions["reach"], self.reach) if self.small * dt < left + self.margin <= self.reach * dt \
-                else (functions["tail"], self.small)
+            reach = self.reaches and self.small * dt < left + self.margin <= self.reach * dt
+            chunk, n = (functions["reach"], self.reach) if reach else (functions["tail"], self.small)
         else:
             chunk, n = functions["chunk"], self.big
         # Period start times accumulated as the Python path does (t += dt: accumulate adds in sequence, not
@@ -1103,8 +1104,7 @@ class _Trace:
     def arrays(self) -> tuple[np.ndarray, ...]:
         """t, step, q, v, T, q_desired, contact, x_offset (trimmed), in SimResult's order.
 
-        Views of the buffers, not copies: a trace serves one run, whose result then owns them (the rows past
-        ``n`` were never written, so they hold no memory).
+        Views of the buffers, not copies: a trace serves one run, whose result then owns them.
         """
         n = self.n
         return (self.t[:n], self.step[:n], self.q[:n], self.v[:n], self.T[:n], self.qd[:n], self.contact[:n],
