@@ -16,7 +16,6 @@ import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -337,7 +336,7 @@ def reproduce_stages(out: str) -> None:
 
     def progress(line: str) -> None:
         if line.startswith("["):
-            marks.append((time.perf_counter(), line.split(" (")[0].split(" ...")[0].split(":")[0]))
+            marks.append((time.perf_counter(), stage_label(line)))
 
     t0 = time.perf_counter()
     reproduce(out, workers=2, progress=progress)
@@ -380,7 +379,7 @@ def reproduce_work(out: str) -> None:
 
     def progress(line: str) -> None:
         if line.startswith("["):
-            marks.append((time.perf_counter(), line.split(" (")[0].split(" ...")[0].split(":")[0], spent["walks"],
+            marks.append((time.perf_counter(), stage_label(line), spent["walks"],
                           spent["figures"]))
 
     for owner, name, kind in patched:
@@ -510,7 +509,12 @@ def bench_friction() -> None:
     gait = optimize_gait(biped)
     # 20-step walks on floors that make the foot slide: now and then (CTM at 0.35), often (SMC at 0.35), and a
     # stick-slip chatter of ~11 slides a step (SMC at 0.3).
-    rolling: dict[str, Any] = {}  # each controller's compiled rolling walk (its simulator)
+    rolling: dict[str, Simulator] = {}  # each controller's compiled rolling walk (its simulator)
+
+    def speed(sim: Simulator) -> float:  # a 20-step walk's real-time factor
+        walk = sim.run(20)
+        return walk.duration / walk.wall_time
+
     for kind, mu in (("ctm", None), ("ctm", 0.35), ("smc", None), ("smc", 0.35), ("smc", 0.3)):
         factors, sims = {}, {}
         for backend in ("python", "compiled"):
@@ -527,12 +531,9 @@ def bench_friction() -> None:
             rolling[kind] = sims["compiled"]
             against = ""
         else:
-            # The ratio from pairs run back to back, rolling then slipping, its median: the host's drift over the
-            # seconds between two separate measurements would be in a ratio of them.
-            ratios = []
-            for _ in range(5):
-                roll, slip = rolling[kind].run(20), sims["compiled"].run(20)
-                ratios.append((slip.duration / slip.wall_time) / (roll.duration / roll.wall_time))
+            roll, slip = rolling[kind], sims["compiled"]
+            rolled, slipped = back_to_back(lambda roll=roll: speed(roll), lambda slip=slip: speed(slip), 5)
+            ratios = [s / r for r, s in zip(rolled, slipped, strict=True)]
             target = " (target >= 0.6x)" if (kind, mu) == ("smc", 0.3) else ""
             against = (f"; {statistics.median(ratios):.2f}x the rolling walk's speed{target} (median of 5 pairs run "
                        f"back to back, {min(ratios):.2f}-{max(ratios):.2f})")
@@ -604,17 +605,28 @@ def bench_peer() -> None:
     for kind in ("ctm", "smc", "qp"):
         sim = Simulator(biped, make_controller(kind, biped, gait))
         sim.run(1)
-        # Pairs run back to back, MuJoCo's then ours, and the median of their ratios: the host's drift over the
-        # seconds between two separate medians would be in a ratio of them.
-        pairs = [(_timed(lambda: rollout.rollout(model, data, state, nstep=steps)), sim.run(4).wall_time)
-                 for _ in range(9)]
-        ratios = [theirs / ours for theirs, ours in pairs]
-        ours = statistics.median(p[1] for p in pairs)
+        theirs, ours = back_to_back(lambda: _timed(lambda: rollout.rollout(model, data, state, nstep=steps)),
+                                    lambda sim=sim: sim.run(4).wall_time, 9)
+        ratios = [a / b for a, b in zip(theirs, ours, strict=True)]
         row(f"compiled 4-step {kind.upper()} walk / MuJoCo's rollout, same run",
             f"{statistics.median(ratios):.2f}x faster",
-            f"{ours * 1e3:.1f} ms against {statistics.median(p[0] for p in pairs) * 1e3:.1f} ms, median of 9 pairs "
-            f"run back to back ({min(ratios):.2f}-{max(ratios):.2f}); ours with its controller, the rolling foot and "
-            "4 impacts (target >= 5x)")
+            f"{statistics.median(ours) * 1e3:.1f} ms against {statistics.median(theirs) * 1e3:.1f} ms, median of 9 "
+            f"pairs run back to back ({min(ratios):.2f}-{max(ratios):.2f}); ours with its controller, the rolling foot "
+            "and 4 impacts (target >= 5x)")
+
+
+def back_to_back(first: Callable[[], float], second: Callable[[], float], pairs: int
+                 ) -> tuple[list[float], list[float]]:
+    """``pairs`` runs of ``first`` then ``second``, one right after the other (each returns its own time or speed):
+    a ratio of two figures from the same pair leaves out the host's drift over the seconds between two separate
+    medians. Returns both lists, pair by pair."""
+    runs = [(first(), second()) for _ in range(pairs)]
+    return [a for a, _ in runs], [b for _, b in runs]
+
+
+def stage_label(line: str) -> str:
+    """The stage of a `reproduce` progress line ("[k/8] what ...")."""
+    return line.split(" (")[0].split(" ...")[0].split(":")[0]
 
 
 def _timed(fn: Callable[[], object]) -> float:
