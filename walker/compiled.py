@@ -16,7 +16,8 @@ Functions (relative state ``x = (q, v)`` of :mod:`kneewalker.walker.biped`):
   steps of the rolling domain (:mod:`kneewalker.walker.domains`, the numpy path's step,
   :func:`kneewalker.walker.rk4.rk4_step`) integrate the plant; out come the states, torques, contact forces at
   the period starts, the desired angles and the step kinematics after each period (the same periods whatever the
-  chunk: its size only sets how many are computed per call, and how many past an event are discarded);
+  chunk: its size only sets how many are computed per call, and how many past an event are discarded; the long
+  ones call a block of :data:`BLOCK` periods in a row, which keeps the generated C quick to compile);
 * ``advance``: the plant alone over h seconds with a held torque (to locate
   touchdowns inside a period);
 * ``kinematics``: swing-foot height and lead, hip height.
@@ -68,6 +69,10 @@ REACH = 128
 TAIL = 32
 #: Control periods per call just after a stick-slip switch and while a slide is young (friction loops only).
 SHORT = 8
+#: Control periods per unrolled block of the longer chunks (:data:`CHUNK`, :data:`REACH`, :data:`TAIL`: each a
+#: multiple of it). Unrolling a chunk's periods one by one gave the compiler hundreds of call sites to get through
+#: (3.4 s per library at -O1, measured, against 0.8 s without the two longest chunks).
+BLOCK = 16
 #: Bump when the generated functions change meaning (part of the cache key with the code's hash).
 FORMAT = 1
 def _flat_parameters(law) -> tuple[list[str], list[tuple[int, ...]], np.ndarray]:
@@ -185,10 +190,11 @@ def build_functions(plant: Biped, model: Biped, law, substeps: int, friction: bo
     period_sx = ca.Function("period_sx", [x, loop.z, loop.t, loop.elapsed, loop.dt, loop.limits, loop.coeffs,
                                           loop.step_time, loop.p_law, p_plant, loop.p_model],
                             ca.cse(outputs))  # cse: merge repeated kinematics
+    block = _chunk(period_sx, BLOCK, f"block_{law.name}")  # one block for every long chunk
     functions = {
-        "chunk": _chunk(period_sx, CHUNK, f"chunk_{law.name}"),
-        "reach": _chunk(period_sx, REACH, f"reach_{law.name}"),
-        "tail": _chunk(period_sx, TAIL, f"tail_{law.name}"),
+        "chunk": _chunk(period_sx, CHUNK, f"chunk_{law.name}", block),
+        "reach": _chunk(period_sx, REACH, f"reach_{law.name}", block),
+        "tail": _chunk(period_sx, TAIL, f"tail_{law.name}", block),
         "advance": ca.Function("advance", [xs, T_in, h, p_plant], [rk4(xs, T_in, h)]),
         "kinematics": kin,
     }
@@ -292,19 +298,24 @@ def double_support_plant_functions(plant: Biped, substeps: int) -> dict[str, ca.
                                           [DOUBLE_SUPPORT.symbolic_forces(rolling, x, T5, p)])}
 
 
-def _chunk(period: ca.Function, n: int, name: str) -> ca.Function:
+def _chunk(period: ca.Function, n: int, name: str, block: ca.Function | None = None) -> ca.Function:
     """``n`` periods in a row, the state carried over; times per period, every other input shared.
 
     Inputs: x0, z0, t (1 x n), elapsed (1 x n), then ``period``'s constant inputs. Outputs: the
-    period outputs side by side (one column per period).
+    period outputs side by side (one column per period). With ``block`` (a chunk of :data:`BLOCK` periods of the
+    same ``period``, dividing n), the chunk calls the block n / BLOCK times instead of the period n times: the same
+    arithmetic, and generated C that the compiler gets through several times faster.
     """
     args = period.mx_in()
     times, elapsed = ca.MX.sym("t", 1, n), ca.MX.sym("elapsed", 1, n)
+    step, width = (period, 1) if block is None else (block, BLOCK)
+    if n % width:
+        raise ValueError(f"a chunk of {n} periods is not made of blocks of {width}")
     state, memory = args[0], args[1]
     columns: list[list] = [[] for _ in range(period.n_out())]
-    for k in range(n):
-        out = period(state, memory, times[k], elapsed[k], *args[4:])
-        state, memory = out[0], out[1]
+    for k in range(0, n, width):
+        out = step(state, memory, times[:, k:k + width], elapsed[:, k:k + width], *args[4:])
+        state, memory = out[0][:, -1], out[1][:, -1]
         for j, value in enumerate(out):
             columns[j].append(value)
     return ca.Function(name, [args[0], args[1], times, elapsed, *args[4:]],
