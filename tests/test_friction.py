@@ -188,6 +188,40 @@ def test_python_and_compiled_paths_slip_alike(biped, default_gait):
         assert a.energy_lost == pytest.approx(b.energy_lost, rel=1e-6, abs=1e-9)
 
 
+def test_switches_located_in_the_compiled_chunk_are_the_event_loops(biped, default_gait, monkeypatch):
+    """SMC chatters on mu 0.3 (a slide every other period): the compiled chunk that locates and settles the
+    stick-slip switches itself gives the walk the event loop gives from the same compiled periods, number for
+    number (the recorded absolute angles and rates to the rounding of converting them in batches of another size),
+    with a fraction of the loop's events."""
+    from kneewalker.walker import simulator
+
+    def walk():
+        events = []
+        at_event = simulator.Simulator._at_event
+
+        def counted(self, *args, **kwargs):
+            events.append(1)
+            return at_event(self, *args, **kwargs)
+
+        with monkeypatch.context() as patch:
+            patch.setattr(simulator.Simulator, "_at_event", counted)
+            sim = Simulator(biped, SlidingMode(biped.dynamics_model(), default_gait),
+                            WalkSettings(friction=0.3, backend="compiled"))
+            return sim.run(6), len(events)
+
+    inside, inside_events = walk()
+    monkeypatch.setattr(simulator._CompiledPeriods, "takes_switches", False)
+    monkeypatch.setattr(simulator._CompiledPeriods, "switches", lambda self, run, t: False)
+    loop, loop_events = walk()
+    assert inside.succeeded and len(inside.slides) == len(loop.slides) >= 40
+    assert inside_events < loop_events / 4
+    for name in ("t", "T", "contact", "x_offset", "sliding", "slip_rate"):
+        assert np.array_equal(getattr(inside, name), getattr(loop, name)), name
+    assert [s.__dict__ for s in inside.slides] == [s.__dict__ for s in loop.slides]
+    assert np.abs(inside.q - loop.q).max() < 1e-14 and np.abs(inside.v - loop.v).max() < 1e-13
+    assert [e.time for e in inside.impacts] == [e.time for e in loop.impacts]
+
+
 @pytest.mark.parametrize("kwargs, message", [
     ({"friction": -0.1}, "friction"),
     ({"friction": float("inf")}, "friction"),

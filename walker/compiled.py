@@ -54,8 +54,10 @@ from kneewalker.walker.biped import Biped
 from kneewalker.walker.coordinates import A_INV, A_MATRIX, OFFSET
 from kneewalker.walker.domains import DOUBLE_SUPPORT, ROLLING, ContactDomain, SlidingSupport
 from kneewalker.walker.fingerprint import LRUCache, body_fingerprint
+from kneewalker.walker.friction import SLIDE_PROBE
 from kneewalker.walker.rk4 import rk4_step
 from kneewalker.walker.rolling import RollingSymbolic
+from kneewalker.walker.roots import EVENT_TOLERANCE
 from kneewalker.walker.symbolic import SymbolicModel, inertia_vector
 
 #: Control periods per ``chunk`` call, long enough to amortize the call.
@@ -69,6 +71,8 @@ REACH = 128
 TAIL = 32
 #: Control periods per call just after a stick-slip switch and while a slide is young (friction loops only).
 SHORT = 8
+#: Control periods per ``switching`` call (friction loops only): a chatter of stick-slip switches, handled inside.
+SWITCHING = 32
 #: Control periods per unrolled block of the longer chunks (:data:`CHUNK`, :data:`REACH`, :data:`TAIL`: each a
 #: multiple of it). Unrolling a chunk's periods one by one gave the compiler hundreds of call sites to get through
 #: (3.4 s per library at -O1, measured, against 0.8 s without the two longest chunks).
@@ -203,14 +207,17 @@ def build_functions(plant: Biped, model: Biped, law, substeps: int, friction: bo
     x_held = rk4(xs, T_in, h)  # the held rest of a period after a switch, in one call
     held = ca.Function("held", [xs, T_in, h, p_plant], [x_held, kin(x_held[:4]), contact_f(xs, T_in, p_plant),
                                                          contact_f(x_held, T_in, p_plant)])
-    return functions | {"short": _chunk(period_sx, SHORT, f"short_{law.name}"), "contact": contact_f, "held": held,
-                        **_sliding_functions(rolling, loop, law.name, substeps, kin, T_in, h)}
+    sliding, slide_sx = _sliding_functions(rolling, loop, law.name, substeps, kin, T_in, h)
+    functions |= {"short": _chunk(period_sx, SHORT, f"short_{law.name}"), "contact": contact_f, "held": held,
+                  **sliding}
+    switching = switching_period(loop, functions, kin, period_sx, slide_sx)
+    return functions | {"switching": _chunk(switching, SWITCHING, f"switching_{law.name}")}
 
 
 def _sliding_functions(rolling: RollingSymbolic, loop: _LoopSymbols, name: str, substeps: int, kin: ca.Function,
-                       T_in: ca.SX, h: ca.SX) -> dict[str, ca.Function]:
+                       T_in: ca.SX, h: ca.SX) -> tuple[dict[str, ca.Function], ca.Function]:
     """The functions of the sliding stance: state (q, v, s, s', w), friction F_t = sigma F_n (see the module
-    docstring)."""
+    docstring); and the sliding chunks' period."""
     p_plant = loop.p_plant
     qs, vs = ca.SX.sym("qs", 4), ca.SX.sym("vs", 4)
     sigma = ca.SX.sym("sigma")
@@ -234,7 +241,7 @@ def _sliding_functions(rolling: RollingSymbolic, loop: _LoopSymbols, name: str, 
     ys = ca.SX.sym("y", 11)
     _, sdd_c, fn_c = slide(ys[:4], ys[4:8], ys[9], T_in, sigma, p_plant)
     y_held = slide_rk4(ys, T_in, h, sigma)
-    return {
+    functions = {
         "slide_held": ca.Function("slide_held", [ys, T_in, h, sigma, p_plant],
                                   [y_held, kin(y_held[:4]), ca.vertcat(sigma * fn_c, fn_c)]),
         "slide_tail": _chunk(slide_sx, TAIL, f"slide_tail_{name}"),
@@ -243,6 +250,220 @@ def _sliding_functions(rolling: RollingSymbolic, loop: _LoopSymbols, name: str, 
         "slide_contact": ca.Function("slide_contact", [ys, T_in, sigma, p_plant],
                                      [ca.vertcat(sigma * fn_c, fn_c, sdd_c)]),
     }
+    return functions, slide_sx
+
+
+#: Illinois iterations a compiled switch may take; one that needs more is left to the event loop.
+SWITCH_ITERATIONS = 24
+#: The layout of a switching period's record (:func:`switching_period`): field -> (first row, rows).
+RECORD = {"ok": (0, 1), "a": (1, 19), "b": (20, 20), "slide": (40, 6), "ends": (46, 22)}
+#: Rows of a switching period's record.
+RECORD_ROWS = 68
+
+
+def _branch(name: str, condition, inputs: list, if_true, if_false):
+    """``if_true(*inputs)`` where ``condition`` holds, else ``if_false(*inputs)``: only the branch taken is
+    computed (a CasADi switch of two functions of the same explicit inputs)."""
+    symbols = [ca.MX.sym(f"{name}_{i}", value.sparsity()) for i, value in enumerate(inputs)]
+    f_true = ca.Function(f"{name}_true", symbols, [if_true(*symbols)])
+    f_false = ca.Function(f"{name}_false", symbols, [if_false(*symbols)])
+    return ca.Function.if_else(name, f_true, f_false)(condition, *inputs)
+
+
+def _illinois_function(name: str, f, p_size: int) -> ca.Function:
+    """One iteration of :func:`kneewalker.walker.roots.illinois` (same arithmetic) on the bracket
+    ``(a, fa, b, fb, side, c, done)``, skipped once done: ``f(h, state, T, p, extra)`` the guard at h s."""
+    bracket, state, T, p, extra = (ca.MX.sym("bracket", 7), ca.MX.sym("state", 11), ca.MX.sym("T", 4),
+                                   ca.MX.sym("p", p_size), ca.MX.sym("extra", 2))
+    a, fa, b, fb, side = bracket[0], bracket[1], bracket[2], bracket[3], bracket[4]
+    c = (a * fb - b * fa) / (fb - fa)
+    fc = f(c, state, T, p, extra)
+    above = fc > 0
+    a_n = ca.if_else(above, c, a)
+    fa_n = ca.if_else(above, fc, ca.if_else(side == 1, fa * 0.5, fa))
+    b_n = ca.if_else(above, b, c)
+    fb_n = ca.if_else(above, ca.if_else(side == -1, fb * 0.5, fb), fc)
+    done = ca.logic_or(b_n - a_n < EVENT_TOLERANCE, fc == 0.0)
+    step = ca.Function(f"{name}_step", [bracket, state, T, p, extra],
+                       [ca.vertcat(a_n, fa_n, b_n, fb_n, ca.if_else(above, -1.0, 1.0), c, done)])
+    keep = ca.Function(f"{name}_keep", [bracket, state, T, p, extra], [bracket])
+    return ca.Function.if_else(name, keep, step)
+
+
+def _illinois(iteration: ca.Function, b, fa, fb, state, T, p, extra):
+    """:func:`kneewalker.walker.roots.illinois` on [0, b] (fa > 0 >= fb): (the root, converged within
+    :data:`SWITCH_ITERATIONS`)."""
+    bracket = ca.vertcat(0.0, fa, b, fb, 0.0, b, 0.0)
+    for _ in range(SWITCH_ITERATIONS):
+        bracket = iteration(bracket[6], bracket, state, T, p, extra)
+    return bracket[5], bracket[6]
+
+
+def switching_period(loop: _LoopSymbols, functions: dict[str, ca.Function], kin: ca.Function, period: ca.Function,
+                     slide_period: ca.Function) -> ca.Function:
+    """One control period on a floor with friction, its stick-slip switches located and settled inside it.
+
+    The same events, in the same order and with the same arithmetic, as the event loop
+    (:meth:`kneewalker.walker.simulator.Simulator._walk`) for the cases that make a foot chatter: a rolling foot
+    whose reaction leaves the cone at the tick (it slides from there, the period held), or inside the period (the
+    switch located, the slide's direction probed, the rest of the period held sliding); a sliding foot that sticks
+    inside the period (located, its reaction inside the cone, the rest held rolling). Anything else (a lift-off, a
+    jam, a second switch in the held rest, a slide from rest that stops within its first period, an instant switch,
+    a located switch that did not converge, a non-finite number) clears ``ok``, and the event loop computes that
+    period itself.
+
+    Inputs: ``y`` (13,): the state (q, v, s, s', w) (zeros past q, v while rolling), the slide's direction (0
+    rolling) and the last located switch's time (s); the law's state; the period's start time t (s, absolute);
+    ``elapsed``; the loop's constants; ``cone`` (3,): mu, mu_k and the step's start time (s).
+    Outputs: y and the law's state after the period, the torques, whether they were clipped, and the period's
+    record (:data:`RECORD`): ``ok``; sample ``a`` at the tick and ``b`` at a switch (recorded flag, [b: time,]
+    direction, state (11,), reaction (F_t, F_n), desired angles); the slide begun (flag, time) and ended (flag,
+    time, slip, energy); the state (q, v) and swing kinematics at the period's end without its switch, then with
+    it (the loop's failure checks).
+
+    A period without a switch is the chunks' own (``period`` rolling, ``slide_period`` sliding: the same numbers
+    bit for bit), and so are the functions a switch is located and settled with (``functions``: the plant's
+    ``advance``, ``contact``, ``slide_advance``, ``slide_contact``).
+    """
+    roll_adv, slide_adv = functions["advance"], functions["slide_advance"]
+    roll_contact, slide_contact = functions["contact"], functions["slide_contact"]
+    desired = ca.Function("desired", [loop.t, loop.coeffs, loop.step_time], [loop.qd])
+    Y, Z, times, elapsed = ca.MX.sym("y", 13), ca.MX.sym("z", loop.z.numel()), ca.MX.sym("t", 2), ca.MX.sym("elapsed")
+    # The period's start and end times, both given: CasADi would simplify (t + dt) - t to dt, where the event loop
+    # holds a period's rest for t_next - t.
+    t = times[0]
+    dt, limits, coeffs, step_time = ca.MX.sym("dt"), ca.MX.sym("limits", 4), ca.MX.sym("coeffs", 12, 11), \
+        ca.MX.sym("step_time")
+    p_law, p, p_model = (ca.MX.sym("p_law", loop.p_law.numel()), ca.MX.sym("p_plant", loop.p_plant.numel()),
+                         ca.MX.sym("p_model", loop.p_model.numel()))
+    cone = ca.MX.sym("cone", 3)
+    since = t - cone[2]
+    zeros3 = ca.DM.zeros(3)
+    no_b, no_slide = ca.DM.zeros(20), ca.DM.zeros(6)
+
+    def finite(*values):
+        total = 0.0
+        for value in values:
+            total = total + ca.sum1(value)
+        return ca.logic_and(total == total, ca.fabs(total) < ca.inf)
+
+    def fits(c, mu):  # the event loop's test of a rolling reaction against the static cone
+        return ca.fabs(c[0]) <= mu * c[1]
+
+    def inside(c, mu):  # the cone's margin, the guard located (N)
+        return mu * c[1] - ca.fabs(c[0])
+
+    def all_of(*flags):
+        out = flags[0]
+        for flag in flags[1:]:
+            out = ca.logic_and(out, flag)
+        return out
+
+    rolling_guard = _illinois_function("leaves", lambda h, state, T_, p_, extra: inside(
+        roll_contact(roll_adv(state[:8], T_, h, p_), T_, p_), extra[0]), loop.p_plant.numel())
+    sliding_guard = _illinois_function("sticks", lambda h, state, T_, p_, extra: extra[0] * slide_adv(
+        state, T_, h, extra[1], p_)[9], loop.p_plant.numel())
+
+    def probe(x_rest, T_, p_, mu_k):
+        """The direction of a slide from rest at x_rest (+1, -1; 0 when neither is consistent)."""
+        first = -ca.copysign(1.0, roll_contact(x_rest, T_, p_)[0])
+        rest = ca.vertcat(x_rest, zeros3)
+        forward = first * slide_adv(rest, T_, SLIDE_PROBE, -mu_k * first, p_)[9] > 0.0
+        back = -first * slide_adv(rest, T_, SLIDE_PROBE, -mu_k * -first, p_)[9] > 0.0
+        return ca.if_else(forward, first, ca.if_else(back, -first, 0.0))
+
+    # A rolling foot: the chunks' period (its reaction at the tick c0, at the end c1).
+    x1, z_roll, T_roll, c0, qd_roll, kin1, clipped_roll, c1 = period(Y[:8], Z, since, elapsed, dt, limits, coeffs,
+                                                                     step_time, p_law, p, p_model)
+
+    def tick_slide(Y_, T_, qd_, times_, dt_, coeffs_, step_time_, p_, cone_, c0_):
+        """The reaction leaves the cone at the tick: a slide from there, the rest of the period held."""
+        t_, t_next_ = times_[0], times_[1]
+        x, last = Y_[:8], Y_[12]
+        direction = probe(x, T_, p_, cone_[1])
+        sigma = -cone_[1] * direction
+        rest = ca.vertcat(x, zeros3)
+        y1 = slide_adv(rest, T_, t_next_ - t_, sigma, p_)
+        reaction = slide_contact(rest, T_, sigma, p_)[:2]
+        kin1 = kin(y1[:4])
+        ok = all_of(c0_[1] > 0.0, finite(T_), direction != 0.0, reaction[1] > 0.0, direction * y1[9] > 0.0,
+                    finite(y1))
+        return ca.vertcat(y1, direction, last, ok, 1.0, direction, rest, reaction, qd_, no_b,
+                          1.0, t_, 0.0, 0.0, 0.0, 0.0, y1[:8], kin1, y1[:8], kin1)
+
+    def rolling_on(Y_, T_, qd_, times_, dt_, coeffs_, step_time_, p_, cone_, c0_, x1, c1, kin1):
+        def plain(Y_, T_, qd_, times_, dt_, coeffs_, step_time_, p_, cone_, c0_, x1_, c1_, kin1_):
+            ok = all_of(c0_[1] > 0.0, finite(T_), finite(x1_))
+            return ca.vertcat(x1_, zeros3, 0.0, Y_[12], ok, 1.0, 0.0, Y_[:8], zeros3, c0_, qd_, no_b, no_slide,
+                              x1_, kin1_, x1_, kin1_)
+
+        def leaves(Y_, T_, qd_, times_, dt_, coeffs_, step_time_, p_, cone_, c0_, x1_, c1_, kin1_):
+            """The reaction leaves the cone inside the period: located, the foot slides from there."""
+            t_, t_next_ = times_[0], times_[1]
+            x, last, mu = Y_[:8], Y_[12], cone_[0]
+            s, converged = _illinois(rolling_guard, dt_, inside(c0_, mu), inside(c1_, mu), Y_[:11], T_, p_,
+                                     ca.vertcat(mu, 0.0))
+            x_at = roll_adv(x, T_, s, p_)
+            t_switch = t_ + s
+            direction = probe(x_at, T_, p_, cone_[1])
+            sigma = -cone_[1] * direction
+            rest = ca.vertcat(x_at, zeros3)
+            y1 = slide_adv(rest, T_, t_next_ - t_switch, sigma, p_)
+            reaction = slide_contact(rest, T_, sigma, p_)[:2]
+            ok = all_of(c0_[1] > 0.0, finite(T_), converged, direction != 0.0, t_switch != last,
+                        reaction[1] > 0.0, direction * y1[9] > 0.0, finite(y1, x1_))
+            return ca.vertcat(y1, direction, t_switch, ok, 1.0, 0.0, x, zeros3, c0_, qd_,
+                              1.0, t_switch, direction, rest, reaction, desired(t_switch - cone_[2], coeffs_,
+                                                                                step_time_),
+                              1.0, t_switch, 0.0, 0.0, 0.0, 0.0, x1_, kin1_, y1[:8], kin(y1[:4]))
+
+        inputs = [Y_, T_, qd_, times_, dt_, coeffs_, step_time_, p_, cone_, c0_, x1, c1, kin1]
+        return _branch("rolling_switch", fits(c1, cone_[0]), inputs, plain, leaves)
+
+    rolling = ca.vertcat(_branch("rolling_tick", fits(c0, cone[0]),
+                                 [Y, T_roll, qd_roll, times, dt, coeffs, step_time, p, cone, c0, x1, c1, kin1],
+                                 rolling_on, lambda *a: tick_slide(*a[:10])), z_roll, T_roll, clipped_roll)
+
+    # A sliding foot: the sliding chunks' period (its reaction at the tick, its end without a switch).
+    y_ns, z_slide, T_slide, start, qd_slide, _, clipped_slide = slide_period(
+        Y[:11], Z, since, elapsed, dt, limits, coeffs, step_time, p_law, p, p_model, -cone[1] * Y[11])
+
+    def slide_plain(Y_, T_, qd_, times_, dt_, coeffs_, step_time_, p_, cone_, start_, y1_):
+        d = Y_[11]
+        kin1 = kin(y1_[:4])
+        ok = all_of(start_[1] > 0.0, finite(T_), finite(y1_))
+        return ca.vertcat(y1_, d, Y_[12], ok, 1.0, d, Y_[:11], start_, qd_, no_b, no_slide, y1_[:8], kin1,
+                          y1_[:8], kin1)
+
+    def sticks(Y_, T_, qd_, times_, dt_, coeffs_, step_time_, p_, cone_, start_, y1_):
+        """The slip rate reaches zero inside the period: located, the foot rolls from there."""
+        t_, t_next_ = times_[0], times_[1]
+        y, d, last, mu = Y_[:11], Y_[11], Y_[12], cone_[0]
+        sigma_ = -cone_[1] * d
+        s, converged = _illinois(sliding_guard, dt_, d * y[9], d * y1_[9], y, T_, p_, ca.vertcat(d, sigma_))
+        y_at = slide_adv(y, T_, s, sigma_, p_)
+        t_switch = t_ + s
+        x_at = y_at[:8]
+        c_at = roll_contact(x_at, T_, p_)
+        x_end = roll_adv(x_at, T_, t_next_ - t_switch, p_)
+        c_end = roll_contact(x_end, T_, p_)
+        ok = all_of(start_[1] > 0.0, finite(T_), converged, y[9] != 0.0, t_switch != last, c_at[1] > 0.0,
+                    fits(c_at, mu), fits(c_end, mu), finite(x_end, y1_))
+        return ca.vertcat(x_end, zeros3, 0.0, t_switch, ok, 1.0, d, y, start_, qd_,
+                          1.0, t_switch, 0.0, x_at, zeros3, c_at, desired(t_switch - cone_[2], coeffs_, step_time_),
+                          0.0, 0.0, 1.0, t_switch, y_at[8], y_at[10], y1_[:8], kin(y1_[:4]), x_end, kin(x_end[:4]))
+
+    sliding = ca.vertcat(_branch("sliding_switch", Y[11] * y_ns[9] > 0.0,
+                                 [Y, T_slide, qd_slide, times, dt, coeffs, step_time, p, cone, start, y_ns],
+                                 slide_plain, sticks), z_slide, T_slide, clipped_slide)
+    inputs = [Y, Z, times, elapsed, dt, limits, coeffs, step_time, p_law, p, p_model, cone]
+    rolling_f = ca.Function("rolling_period", inputs, [rolling])
+    sliding_f = ca.Function("sliding_period", inputs, [sliding])
+    out = ca.Function.if_else("switching_mode", rolling_f, sliding_f)(Y[11] == 0.0, *inputs)
+    nz = loop.z.numel()
+    rows = 13 + RECORD_ROWS
+    return ca.Function("switching_period", inputs, [out[:13], out[rows:rows + nz], out[rows + nz:rows + nz + 4],
+                                                    out[rows + nz + 4], out[13:rows]])
 
 
 def domain_rk4(domain: ContactDomain, rolling: RollingSymbolic, state, torque, step, substeps: int, p_plant):
@@ -307,7 +528,7 @@ def _chunk(period: ca.Function, n: int, name: str, block: ca.Function | None = N
     arithmetic, and generated C that the compiler gets through several times faster.
     """
     args = period.mx_in()
-    times, elapsed = ca.MX.sym("t", 1, n), ca.MX.sym("elapsed", 1, n)
+    times, elapsed = ca.MX.sym("t", period.size1_in(2), n), ca.MX.sym("elapsed", 1, n)
     step, width = (period, 1) if block is None else (block, BLOCK)
     if n % width:
         raise ValueError(f"a chunk of {n} periods is not made of blocks of {width}")
@@ -332,7 +553,7 @@ class CompiledLoop:
         compiled: True if they are compiled C.
         law_values, plant_inertias, model_inertias: the numeric parameter vectors.
         state_size: the law's internal state size.
-        sizes: control periods per ``chunk``, ``reach``, ``tail`` and ``short`` call.
+        sizes: control periods per ``chunk``, ``reach``, ``tail``, ``short`` and ``switching`` call.
     """
 
     functions: dict[str, Any]
@@ -341,7 +562,7 @@ class CompiledLoop:
     plant_inertias: np.ndarray
     model_inertias: np.ndarray
     state_size: int
-    sizes: tuple[int, int, int, int] = (CHUNK, REACH, TAIL, SHORT)
+    sizes: tuple[int, int, int, int, int] = (CHUNK, REACH, TAIL, SHORT, SWITCHING)
 
 
 #: The closed loops built in this process, by geometry, law and options (the most recent 32).

@@ -14,6 +14,11 @@ from dataclasses import dataclass
 from kneewalker.walker import validate
 from kneewalker.walker.errors import InvalidArgumentError
 
+#: s, how far into a slide its consistency is judged (when a slide begins): the sign of the slip rate after it
+#: is the sign of the first non-zero derivative of the slip (its acceleration, or at the cone's edge, where that
+#: starts at zero, its jerk), far above the rounding of an acceleration that is zero.
+SLIDE_PROBE = 1e-6
+
 
 @dataclass(frozen=True)
 class FrictionCone:

@@ -4,6 +4,9 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+#: s: how closely the walk's events (touchdowns, stick-slip switches) are located in time, on both paths.
+EVENT_TOLERANCE = 1e-13
+
 
 def illinois(f: Callable[[float], float], a: float, b: float, fa: float, fb: float, tol: float) -> float:
     """The root of f in [a, b] (fa > 0 >= fb) by the Illinois variant of regula falsi, to ``tol`` in the argument.

@@ -37,11 +37,11 @@ from kneewalker.walker.domains import DOUBLE_SUPPORT, SEPARATION_SPEED
 from kneewalker.walker.errors import BodyMismatchError, InvalidArgumentError, NonFiniteError
 from kneewalker.walker.failures import FALL, KNEE_HYPEREXTENSION, LIFTOFF, NO_TOUCHDOWN, NON_FINITE, SCUFF, SLIP
 from kneewalker.walker.fingerprint import body_fingerprint
-from kneewalker.walker.friction import FrictionCone, slide_direction
+from kneewalker.walker.friction import SLIDE_PROBE, FrictionCone, slide_direction
 from kneewalker.walker.impact import relabel_torques
 from kneewalker.walker.integrator import PlantIntegrator
 from kneewalker.walker.result import DoubleSupportEvent, Failure, ImpactEvent, SimResult, SlideEvent, WalkInfo
-from kneewalker.walker.roots import illinois
+from kneewalker.walker.roots import EVENT_TOLERANCE, illinois
 from kneewalker.walker.settings import WalkSettings
 
 
@@ -143,11 +143,6 @@ def require_same_body(fingerprint: str, biped: Biped, what: str) -> None:
                                 f"--urdf {biped.urdf_path.name}), or, from Python, track it anyway with "
                                 "Simulator(..., allow_other_body=True)")
 
-
-#: s, how far into a slide its consistency is judged (when a slide begins): the sign of the slip rate after it
-#: is the sign of the first non-zero derivative of the slip (its acceleration, or at the cone's edge, where that
-#: starts at zero, its jerk), far above the rounding of an acceleration that is zero.
-SLIDE_PROBE = 1e-6
 
 class Simulator:
     """Walk a biped under a controller.
@@ -345,6 +340,11 @@ class Simulator:
         height = kinematics(x[:4]).swing_height
         while run.failure is None and not trace.full:
             held = run.hold is not None
+            if not held and stepper.switches(run, run.t):
+                switched = self._switching_periods(run, stepper, x)
+                if switched is not None:
+                    x, height = switched
+                    continue
             if held:
                 p = self._held_period(run, stepper, x, ref_q)
                 if stepper.speculative and p.finite[0]:
@@ -358,6 +358,16 @@ class Simulator:
             hit = bool(scan.event[first])
             last = first if hit else p.T.shape[1] - 1
             last = min(last, trace.capacity - trace.n - 1)
+            if hit and last == first >= held and scan.slip_only is not None and scan.slip_only[first] and \
+                    stepper.takes_switches and float(p.times[first]) != run.handed_back:
+                # A stick-slip switch met at a tick of the stepper's: the compiled chunk that handles them takes
+                # over from that tick (the periods before it recorded and accepted).
+                self._record_periods(run, p, scan.before, first, sigma)
+                if first - 1 >= held:
+                    stepper.accept(first - 1 - held)
+                x, run.t, height = scan.before[:, first].copy(), float(p.times[first]), float(scan.h_before[first])
+                run.switch_from = run.t
+                continue
             # A non-finite torque is not applied, nor recorded; a slide that starts at a tick is recorded by the
             # held period that follows, from the same instant.
             tick_slide = hit and last == first and scan.leaves is not None and bool(
@@ -389,7 +399,7 @@ class Simulator:
         event = ~p.torque_ok | ~p.finite | touchdown | knee | scuff | fall | late
         cone = self.friction
         if cone is None:
-            return _Scan(before, h_before, touchdown, event, None, None, None)
+            return _Scan(before, h_before, touchdown, event, None, None, None, None)
         jammed = held and run.jammed  # no switch before the tick: neither slide was consistent
         run.jammed = False
         liftoff = ~(p.contact[1] > 0.0)
@@ -401,7 +411,8 @@ class Simulator:
             switch = run.direction * p.X[9] <= 0.0
         if jammed:
             leaves[0] = switch[0] = False
-        return _Scan(before, h_before, touchdown, event | liftoff | leaves | switch, liftoff, leaves, switch)
+        return _Scan(before, h_before, touchdown, event | liftoff | leaves | switch, liftoff, leaves, switch,
+                     (leaves | switch) & ~(event | liftoff))
 
     def _record_periods(self, run: _Run, p, before: np.ndarray, m: int, sigma) -> None:
         """Record the first ``m`` periods of ``p`` (their start states ``before``) and count their clipped
@@ -632,14 +643,15 @@ class Simulator:
                 return cone.static * float(contact[1]) - abs(float(contact[0]))
 
             end = p.end_contact[:, k]
-            return illinois(inside, 0.0, dt, inside(0.0), cone.static * float(end[1]) - abs(float(end[0])), 1e-13)
+            return illinois(inside, 0.0, dt, inside(0.0), cone.static * float(end[1]) - abs(float(end[0])),
+                            EVENT_TOLERANCE)
 
         direction = run.direction
         if x[9] != 0.0:
             def slipping(s: float) -> float:
                 return direction * float(stepper.advance(x, T, s)[9])
 
-            return illinois(slipping, 0.0, dt, direction * float(x[9]), direction * float(p.X[9, k]), 1e-13)
+            return illinois(slipping, 0.0, dt, direction * float(x[9]), direction * float(p.X[9, k]), EVENT_TOLERANCE)
 
         # A slide that starts here, from rest: its slip rate's root at 0 is not the stick. The mean slip
         # acceleration since the start, s'(s) / s, is positive until the foot stops. Its limit at 0, s'', is 0 to
@@ -652,7 +664,66 @@ class Simulator:
         start = mean_acceleration(opening)
         if not start > 0.0:
             return opening
-        return illinois(mean_acceleration, opening, dt, start, direction * float(p.X[9, k]) / dt, 1e-13)
+        return illinois(mean_acceleration, opening, dt, start, direction * float(p.X[9, k]) / dt, EVENT_TOLERANCE)
+
+    def _switching_periods(self, run: _Run, stepper: _CompiledPeriods, x: np.ndarray
+                           ) -> tuple[np.ndarray, float] | None:
+        """The periods from ``run.t`` that the compiled chunk took through their stick-slip switches
+        (:meth:`_CompiledPeriods.switching_periods`), recorded and accepted as the loop would have: up to the first
+        one it left to the loop, or that meets another event (a failure, the swing foot at the ground). Returns the
+        state and the swing height (m) after them, or None when it took none (the loop goes on from that tick)."""
+        times, since, Y, Z, T, clipped, R = stepper.switching_periods(run, x, run.t)
+        ends = times[1:] - run.t_step
+        ok = R[0] != 0.0
+        for rows in ((46, 54, 57), (57, 65, 68)):  # the period's end without its switch, then with it
+            X, kin = R[rows[0]:rows[1]], R[rows[1]:rows[2]]
+            knee, scuff, fall, late = self._failure_flags(X[:4], ends, kin[0], kin[1], kin[2])
+            ok &= ~(knee | scuff | fall | late) & (kin[0] > 0.0)
+        m = int(ok.argmin()) if not ok.all() else ok.size
+        m = min(m, (run.trace.capacity - run.trace.n - 1) // 2)
+        if m <= 0:
+            run.handed_back = run.t
+            return None
+        # The samples in time order: each period's at its tick (a), then the one at its switch (b) if it has one.
+        R = R[:, :m]
+        has_b = R[20] != 0.0
+        count = 1 + has_b
+        at_a = np.cumsum(count) - count
+        at_b = (at_a + 1)[has_b]
+        samples = np.empty((19, int(count.sum())))
+        samples[:, at_a] = R[1:20]
+        samples[:, at_b] = R[21:40][:, has_b]
+        t_samples = samples[0].copy()
+        t_samples[at_a] = times[:m]
+        # The slides begun and ended, in order: the slip of each one ended carried into the offset from then on
+        # (added one after another, as the loop adds them).
+        ended = R[42] != 0.0
+        offsets = np.cumsum(np.concatenate(((run.x_offset,), np.where(ended, R[44], 0.0))))
+        offset = np.empty(samples.shape[1])
+        offset[at_a] = offsets[:-1]
+        offset[at_b] = offsets[1:][has_b]
+        for k in np.flatnonzero(ended | (R[40] != 0.0)):
+            if R[42, k] != 0.0 and R[43, k] > run.slide_start:
+                run.slides.append(SlideEvent(run.slide_start, float(R[43, k]), run.step, float(R[44, k]),
+                                             float(R[45, k])))
+            if R[40, k] != 0.0:
+                run.slide_start, run.direction = float(R[41, k]), float(Y[11, k])
+        run.x_offset = float(offsets[-1])
+        directions, states = samples[1], samples[2:13]
+        sliding = directions != 0.0
+        q_abs, v_abs = coordinates.to_absolute(states[:4].T, states[4:8].T)
+        run.trace.add_many(t_samples, run.step, np.where(sliding, offset + states[8], offset), q_abs, v_abs,
+                           np.repeat(T[:, :m], count, axis=1).T, samples[15:19].T, samples[13:15].T, directions,
+                           np.where(sliding, states[9], 0.0))
+        run.saturated += int(clipped[0, :m].sum())
+        y_end = Y[:, m - 1]
+        direction = float(y_end[11])
+        if float(y_end[12]) != run.last_switch:
+            run.last_switch, run.instant_switches = float(y_end[12]), 0
+        stepper.mode = None if direction == 0.0 else -self.friction.kinetic * direction
+        stepper.z, stepper.previous = Z[:, m - 1].copy(), float(since[m - 1])
+        run.t = float(times[m])
+        return (y_end[:8].copy() if direction == 0.0 else y_end[:11].copy()), float(R[65, m - 1])
 
     def _held_period(self, run: _Run, stepper, x: np.ndarray, ref_q) -> _Periods:
         """The rest of a control period after a switch: the torque held to the tick, scanned as a period."""
@@ -708,7 +779,7 @@ class Simulator:
         def height_at(s: float) -> float:
             return stepper.kinematics(stepper.advance(x, T, s)[:4]).swing_height
 
-        return illinois(height_at, 0.0, dt, height, h_next, 1e-13)
+        return illinois(height_at, 0.0, dt, height, h_next, EVENT_TOLERANCE)
 
     def _touchdown(self, run: _Run, stepper, x: np.ndarray, T: np.ndarray, s_hit: float) -> np.ndarray:
         """Apply the impact map at the located touchdown ``s_hit`` into the period and start the next step.
@@ -782,7 +853,8 @@ class _Scan(NamedTuple):
 
     ``before``: the states the periods start from; ``h_before``: m, the swing foot's height there; ``event``:
     any event in the period. ``liftoff``, ``leaves`` and ``switch`` (the stance foot's normal force gone, the
-    cone left at a tick, a stick-slip switch inside the period) are None on a floor without friction.
+    cone left at a tick, a stick-slip switch inside the period) and ``slip_only`` (one of the last two and no other
+    event) are None on a floor without friction.
     """
 
     before: np.ndarray
@@ -792,6 +864,7 @@ class _Scan(NamedTuple):
     liftoff: np.ndarray | None
     leaves: np.ndarray | None
     switch: np.ndarray | None
+    slip_only: np.ndarray | None
 
 
 @dataclass
@@ -849,6 +922,13 @@ class _PythonPeriods:
     #: Computing a period advances the controller object's own state: periods are computed only when they will be
     #: scanned next.
     speculative = False
+
+    #: Stick-slip switches are the event loop's on this path.
+    takes_switches = False
+
+    def switches(self, run: _Run, t: float) -> bool:
+        """Stick-slip switches are the event loop's on this path."""
+        return False
 
     def __init__(self, sim: Simulator):
         self.controller = sim.controller
@@ -937,7 +1017,7 @@ class _CompiledPeriods:
     def __init__(self, sim: Simulator, loop):
         reference = sim.controller.reference
         self.loop = loop
-        self.big, self.reach, self.small, self.short = loop.sizes
+        self.big, self.reach, self.small, self.short, self.switch_size = loop.sizes
         self.dt = dt = 1.0 / sim.control_rate
         # Shorter chunks once a long one would reach into the last tail's time before the reference's step end,
         # where the touchdown is expected: one that ends at least a quarter of a tail past it when it can (the
@@ -951,6 +1031,8 @@ class _CompiledPeriods:
                           loop.law_values, loop.plant_inertias, loop.model_inertias)
         functions = loop.functions
         self._advance, self._kinematics = functions["advance"], functions["kinematics"]
+        self.switching = functions.get("switching")
+        self.cone = (0.0, 0.0) if sim.friction is None else (sim.friction.static, sim.friction.kinetic)
         self.mode: float | None = None  # as _PythonPeriods.mode
         self.z = np.zeros(loop.state_size)
         self.previous: float | None = None  # the last control call's time since the step began (None after a reset)
@@ -1016,8 +1098,19 @@ class _CompiledPeriods:
             chunk, n = (functions["reach"], self.reach) if reach else (functions["tail"], self.small)
         else:
             chunk, n = functions["chunk"], self.big
-        # Period start times accumulated as the Python path does (t += dt: accumulate adds in sequence, not
-        # pairwise), and the controller's clock.
+        times, since, elapsed = self._clock(run, t, n)
+        extra = () if self.mode is None else (self.mode,)
+        out = chunk(x, self.z, since, elapsed, *self.constants, *extra)
+        X, Z, T, contact, qd, kin, clipped, *end = (np.array(o) for o in out)  # copies: the buffers are reused
+        self._chunk = (Z, since)
+        return _Periods(times, X, T, contact, qd, kin, clipped[0], np.isfinite(T).all(axis=0),
+                        np.isfinite(X).all(axis=0), end_contact=end[0] if end else None)
+
+
+    def _clock(self, run: _Run, t: float, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """n periods from t: their start times and the last one's end (s), the controller's clock at each start
+        (s since the step began) and the time since its previous call (s)."""
+        # Accumulated as the Python path does (t += dt: accumulate adds in sequence, not pairwise).
         times = np.full(n + 1, self.dt)
         times[0] = t
         times = np.add.accumulate(times)
@@ -1025,12 +1118,35 @@ class _CompiledPeriods:
         elapsed = np.empty(n)  # since's differences, the first from the previous call (0 after a reset)
         elapsed[0] = 0.0 if self.previous is None else since[0] - self.previous
         np.subtract(since[1:], since[:-1], out=elapsed[1:])
-        extra = () if self.mode is None else (self.mode,)
-        out = chunk(x, self.z, since, elapsed, *self.constants, *extra)
-        X, Z, T, contact, qd, kin, clipped, *end = (np.array(o) for o in out)  # copies: the buffers are reused
-        self._chunk = (Z, since)
-        return _Periods(times, X, T, contact, qd, kin, clipped[0], np.isfinite(T).all(axis=0),
-                        np.isfinite(X).all(axis=0), end_contact=end[0] if end else None)
+        return times, since, elapsed
+
+    @property
+    def takes_switches(self) -> bool:
+        """Whether a compiled chunk locates and settles stick-slip switches (on a floor with friction)."""
+        return self.switching is not None
+
+    def switches(self, run: _Run, t: float) -> bool:
+        """Whether the next periods, from t (s), go to the compiled chunk that locates and settles stick-slip
+        switches itself: on a floor with friction, while the foot slides or soon after a switch (where they
+        chatter), and not again from the tick where that chunk last left a period to the event loop."""
+        return self.switching is not None and t != run.handed_back and (
+            self.mode is not None or t - run.last_switch < self.small * self.dt or t == run.switch_from)
+
+    def switching_periods(self, run: _Run, x: np.ndarray, t: float) -> tuple[np.ndarray, ...]:
+        """:data:`~kneewalker.walker.compiled.SWITCHING` periods from the tick t (s), stick-slip switches inside
+        them located and settled (:func:`kneewalker.walker.compiled.switching_period`): the period start times and
+        the last one's end (s), the controller's clock at each start, then the states (13, n), the law's states,
+        the torques, the clipped flags and the records (one column per period)."""
+        n = self.switch_size
+        times, since, elapsed = self._clock(run, t, n)
+        y = np.zeros(13)
+        y[:x.size] = x
+        y[11] = 0.0 if self.mode is None else run.direction
+        y[12] = run.last_switch
+        mu, mu_k = self.cone
+        out = self.switching(y, self.z, np.vstack((times[:-1], times[1:])), elapsed, *self.constants,
+                             np.array((mu, mu_k, run.t_step)))
+        return (times, since, *(np.array(o) for o in out))
 
 
 class _Run:
@@ -1054,6 +1170,8 @@ class _Run:
         self.jammed = False  # the held rest of a period rolls without a switch (see Simulator._settle)
         self.last_switch = -math.inf
         self.instant_switches = 0
+        self.handed_back = math.nan  # the tick from which the switching chunk last left a period to the loop
+        self.switch_from = math.nan  # a tick at which the loop met a stick-slip switch and handed it to that chunk
         self.t = self.t_step = self.x_offset = 0.0
         self.step = self.saturated = 0
 
