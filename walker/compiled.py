@@ -72,7 +72,7 @@ TAIL = 32
 #: Control periods per call just after a stick-slip switch and while a slide is young (friction loops only).
 SHORT = 8
 #: Control periods per ``switching`` call (friction loops only): a chatter of stick-slip switches, handled inside.
-SWITCHING = 32
+SWITCHING = 64
 #: Control periods per unrolled block of the longer chunks (:data:`CHUNK`, :data:`REACH`, :data:`TAIL`: each a
 #: multiple of it). Unrolling a chunk's periods one by one gave the compiler hundreds of call sites to get through
 #: (3.4 s per library at -O1, measured, against 0.8 s without the two longest chunks).
@@ -211,7 +211,8 @@ def build_functions(plant: Biped, model: Biped, law, substeps: int, friction: bo
     functions |= {"short": _chunk(period_sx, SHORT, f"short_{law.name}"), "contact": contact_f, "held": held,
                   **sliding}
     switching = switching_period(loop, functions, kin, period_sx, slide_sx)
-    return functions | {"switching": _chunk(switching, SWITCHING, f"switching_{law.name}")}
+    block = _chunk(switching, BLOCK, f"switching_block_{law.name}")
+    return functions | {"switching": _chunk(switching, SWITCHING, f"switching_{law.name}", block)}
 
 
 def _sliding_functions(rolling: RollingSymbolic, loop: _LoopSymbols, name: str, substeps: int, kin: ca.Function,

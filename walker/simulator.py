@@ -673,16 +673,15 @@ class Simulator:
         one it left to the loop, or that meets another event (a failure, the swing foot at the ground). Returns the
         state and the swing height (m) after them, or None when it took none (the loop goes on from that tick)."""
         times, since, Y, Z, T, clipped, R = stepper.switching_periods(run, x, run.t)
-        ends = times[1:] - run.t_step
-        ok = R[0] != 0.0
-        for rows in ((46, 54, 57), (57, 65, 68)):  # the period's end without its switch, then with it
-            X, kin = R[rows[0]:rows[1]], R[rows[1]:rows[2]]
-            knee, scuff, fall, late = self._failure_flags(X[:4], ends, kin[0], kin[1], kin[2])
-            ok &= ~(knee | scuff | fall | late) & (kin[0] > 0.0)
+        # The period's end without its switch, then with it: (q, v) and the swing kinematics, (11, 2, n).
+        end = R[46:68].reshape(2, 11, -1).transpose(1, 0, 2)
+        knee, scuff, fall, late = self._failure_flags(end[:4], times[1:] - run.t_step, end[8], end[9], end[10])
+        ok = (R[0] != 0.0) & ~(knee | scuff | fall | late | ~(end[8] > 0.0)).any(axis=0)
         m = int(ok.argmin()) if not ok.all() else ok.size
+        if m < ok.size:  # the loop takes that period from its tick (not this chunk again)
+            run.handed_back = float(times[m])
         m = min(m, (run.trace.capacity - run.trace.n - 1) // 2)
         if m <= 0:
-            run.handed_back = run.t
             return None
         # The samples in time order: each period's at its tick (a), then the one at its switch (b) if it has one.
         R = R[:, :m]
@@ -702,12 +701,18 @@ class Simulator:
         offset = np.empty(samples.shape[1])
         offset[at_a] = offsets[:-1]
         offset[at_b] = offsets[1:][has_b]
-        for k in np.flatnonzero(ended | (R[40] != 0.0)):
-            if R[42, k] != 0.0 and R[43, k] > run.slide_start:
-                run.slides.append(SlideEvent(run.slide_start, float(R[43, k]), run.step, float(R[44, k]),
-                                             float(R[45, k])))
-            if R[40, k] != 0.0:
-                run.slide_start, run.direction = float(R[41, k]), float(Y[11, k])
+        began = R[40] != 0.0
+        events = np.flatnonzero(ended | began)
+        start, slide = run.slide_start, run.direction
+        for b, t_b, e, t_e, slip, energy, direction in zip(began[events].tolist(), R[41, events].tolist(),
+                                                           ended[events].tolist(), R[43, events].tolist(),
+                                                           R[44, events].tolist(), R[45, events].tolist(),
+                                                           Y[11, events].tolist(), strict=True):
+            if e and t_e > start:
+                run.slides.append(SlideEvent(start, t_e, run.step, slip, energy))
+            if b:
+                start, slide = t_b, direction
+        run.slide_start, run.direction = start, slide
         run.x_offset = float(offsets[-1])
         directions, states = samples[1], samples[2:13]
         sliding = directions != 0.0
@@ -1025,7 +1030,7 @@ class _CompiledPeriods:
         # tails: a stick-slip switch may come before the touchdown, and what a chunk computes past it is lost.
         self.step_time = reference.step_time
         self.tail_from = reference.step_time - (self.big + self.small) * dt
-        self.reaches = sim.friction is None
+        self.reaches = sim.friction is None or "switching" in loop.functions
         self.margin = 0.25 * self.small * dt
         self.constants = (dt, sim.torque_limits, reference.power_coefficients, reference.step_time,
                           loop.law_values, loop.plant_inertias, loop.model_inertias)
