@@ -313,9 +313,12 @@ def switching_period(loop: _LoopSymbols, functions: dict[str, ca.Function], kin:
     a located switch that did not converge, a non-finite number) clears ``ok``, and the event loop computes that
     period itself.
 
-    Inputs: ``y`` (13,): the state (q, v, s, s', w) (zeros past q, v while rolling), the slide's direction (0
-    rolling) and the last located switch's time (s); the law's state; the period's start time t (s, absolute);
-    ``elapsed``; the loop's constants; ``cone`` (3,): mu, mu_k and the step's start time (s).
+    Inputs: ``y`` (15,): the state (q, v, s, s', w) (zeros past q, v while rolling), the slide's direction (0
+    rolling), the last located switch's time (s), whether to compute the period (1; 0 after a period left to the
+    loop, or in which the swing foot came down to the ground: the rest of the chunk is skipped) and the swing
+    foot's height at the period's start (m); the law's state; the
+    period's start and end times (2,) (s, absolute); ``elapsed``; the loop's constants; ``cone`` (3,): mu, mu_k and
+    the step's start time (s).
     Outputs: y and the law's state after the period, the torques, whether they were clipped, and the period's
     record (:data:`RECORD`): ``ok``; sample ``a`` at the tick and ``b`` at a switch (recorded flag, [b: time,]
     direction, state (11,), reaction (F_t, F_n), desired angles); the slide begun (flag, time) and ended (flag,
@@ -329,7 +332,7 @@ def switching_period(loop: _LoopSymbols, functions: dict[str, ca.Function], kin:
     roll_adv, slide_adv = functions["advance"], functions["slide_advance"]
     roll_contact, slide_contact = functions["contact"], functions["slide_contact"]
     desired = ca.Function("desired", [loop.t, loop.coeffs, loop.step_time], [loop.qd])
-    Y, Z, times, elapsed = ca.MX.sym("y", 13), ca.MX.sym("z", loop.z.numel()), ca.MX.sym("t", 2), ca.MX.sym("elapsed")
+    Y, Z, times, elapsed = ca.MX.sym("y", 15), ca.MX.sym("z", loop.z.numel()), ca.MX.sym("t", 2), ca.MX.sym("elapsed")
     # The period's start and end times, both given: CasADi would simplify (t + dt) - t to dt, where the event loop
     # holds a period's rest for t_next - t.
     t = times[0]
@@ -460,11 +463,19 @@ def switching_period(loop: _LoopSymbols, functions: dict[str, ca.Function], kin:
     inputs = [Y, Z, times, elapsed, dt, limits, coeffs, step_time, p_law, p, p_model, cone]
     rolling_f = ca.Function("rolling_period", inputs, [rolling])
     sliding_f = ca.Function("sliding_period", inputs, [sliding])
-    out = ca.Function.if_else("switching_mode", rolling_f, sliding_f)(Y[11] == 0.0, *inputs)
-    nz = loop.z.numel()
-    rows = 13 + RECORD_ROWS
-    return ca.Function("switching_period", inputs, [out[:13], out[rows:rows + nz], out[rows + nz:rows + nz + 4],
-                                                    out[rows + nz + 4], out[13:rows]])
+    done = ca.Function.if_else("switching_mode", rolling_f, sliding_f)(Y[11] == 0.0, *inputs)
+    record = done[13:13 + RECORD_ROWS]
+    # The periods after one this chunk leaves to the loop, or whose swing foot comes down to the ground (a
+    # touchdown), are not computed.
+    touchdown = ca.logic_and(ca.logic_or(record[54] <= 0.0, record[65] <= 0.0), Y[14] > 0.0)
+    going = ca.logic_and(record[0] != 0.0, ca.logic_not(touchdown))
+    computed = ca.Function("switching_computed", inputs, [ca.vertcat(done[:13], going, record[65], done[13:])])
+    skipped = ca.Function("switching_skipped", inputs, [ca.vertcat(Y[:13], 0.0, Y[14], ca.DM.zeros(RECORD_ROWS), Z,
+                                                                   ca.DM.zeros(5))])
+    out = ca.Function.if_else("switching_or_not", computed, skipped)(Y[13] != 0.0, *inputs)
+    rows, nz = 15 + RECORD_ROWS, loop.z.numel()
+    return ca.Function("switching_period", inputs, [out[:15], out[rows:rows + nz], out[rows + nz:rows + nz + 4],
+                                                    out[rows + nz + 4], out[15:rows]])
 
 
 def domain_rk4(domain: ContactDomain, rolling: RollingSymbolic, state, torque, step, substeps: int, p_plant):

@@ -341,7 +341,7 @@ class Simulator:
         while run.failure is None and not trace.full:
             held = run.hold is not None
             if not held and stepper.switches(run, run.t):
-                switched = self._switching_periods(run, stepper, x)
+                switched = self._switching_periods(run, stepper, x, height)
                 if switched is not None:
                     x, height = switched
                     continue
@@ -666,17 +666,19 @@ class Simulator:
             return opening
         return illinois(mean_acceleration, opening, dt, start, direction * float(p.X[9, k]) / dt, EVENT_TOLERANCE)
 
-    def _switching_periods(self, run: _Run, stepper: _CompiledPeriods, x: np.ndarray
+    def _switching_periods(self, run: _Run, stepper: _CompiledPeriods, x: np.ndarray, height: float
                            ) -> tuple[np.ndarray, float] | None:
         """The periods from ``run.t`` that the compiled chunk took through their stick-slip switches
         (:meth:`_CompiledPeriods.switching_periods`), recorded and accepted as the loop would have: up to the first
-        one it left to the loop, or that meets another event (a failure, the swing foot at the ground). Returns the
-        state and the swing height (m) after them, or None when it took none (the loop goes on from that tick)."""
-        times, since, Y, Z, T, clipped, R = stepper.switching_periods(run, x, run.t)
+        one it left to the loop, or that meets another event (a failure, the swing foot coming down to the ground
+        from ``height``, m). Returns the state and the swing height (m) after them, or None when it took none (the
+        loop goes on from that tick)."""
+        times, since, Y, Z, T, clipped, R = stepper.switching_periods(run, x, run.t, height)
         # The period's end without its switch, then with it: (q, v) and the swing kinematics, (11, 2, n).
         end = R[46:68].reshape(2, 11, -1).transpose(1, 0, 2)
         knee, scuff, fall, late = self._failure_flags(end[:4], times[1:] - run.t_step, end[8], end[9], end[10])
-        ok = (R[0] != 0.0) & ~(knee | scuff | fall | late | ~(end[8] > 0.0)).any(axis=0)
+        down = ~(end[8] > 0.0) & (np.concatenate(((height,), R[65, :-1])) > 0.0)  # a touchdown, for the loop
+        ok = (R[0] != 0.0) & ~(knee | scuff | fall | late | down).any(axis=0)
         m = int(ok.argmin()) if not ok.all() else ok.size
         if m < ok.size:  # the loop takes that period from its tick (not this chunk again)
             run.handed_back = float(times[m])
@@ -1137,17 +1139,18 @@ class _CompiledPeriods:
         return self.switching is not None and t != run.handed_back and (
             self.mode is not None or t - run.last_switch < self.small * self.dt or t == run.switch_from)
 
-    def switching_periods(self, run: _Run, x: np.ndarray, t: float) -> tuple[np.ndarray, ...]:
-        """:data:`~kneewalker.walker.compiled.SWITCHING` periods from the tick t (s), stick-slip switches inside
+    def switching_periods(self, run: _Run, x: np.ndarray, t: float, height: float) -> tuple[np.ndarray, ...]:
+        """:data:`~kneewalker.walker.compiled.SWITCHING` periods from the tick t (s), the swing foot ``height`` m
+        above the ground there, stick-slip switches inside
         them located and settled (:func:`kneewalker.walker.compiled.switching_period`): the period start times and
-        the last one's end (s), the controller's clock at each start, then the states (13, n), the law's states,
+        the last one's end (s), the controller's clock at each start, then the states (15, n), the law's states,
         the torques, the clipped flags and the records (one column per period)."""
         n = self.switch_size
         times, since, elapsed = self._clock(run, t, n)
-        y = np.zeros(13)
+        y = np.zeros(15)
         y[:x.size] = x
         y[11] = 0.0 if self.mode is None else run.direction
-        y[12] = run.last_switch
+        y[12], y[13], y[14] = run.last_switch, 1.0, height
         mu, mu_k = self.cone
         out = self.switching(y, self.z, np.vstack((times[:-1], times[1:])), elapsed, *self.constants,
                              np.array((mu, mu_k, run.t_step)))
