@@ -27,9 +27,10 @@ end, and the sliding stance has its own functions on the state ``(q, v, s, s', w
 friction took; :meth:`kneewalker.walker.rolling.RollingSymbolic.sliding_dynamics`), the signed kinetic
 coefficient ``sigma`` a last input: ``slide_tail`` and ``slide_short`` (slides are short: no long chunk),
 ``short`` (a rolling chunk of :data:`SHORT` periods, for just after a switch), ``slide_advance``, ``contact`` /
-``slide_contact`` (the reaction at a state; the sliding one also gives s''), and ``held`` / ``slide_held`` (the rest
+``slide_contact`` (the reaction at a state; the sliding one also gives s''), ``held`` / ``slide_held`` (the rest
 of a period after a switch with the torque held: the state at its end, the kinematics there, the reaction at its
-start and, rolling, at its end, in one call).
+start and, rolling, at its end, in one call), and ``switching``: :data:`SWITCHING` periods in either stance mode
+with their stick-slip switches located and settled inside (:func:`switching_period`).
 
 Compiling: the generated C is compiled once with the system C compiler and
 cached on disk under a hash of the code (:func:`kneewalker.walker.native.cache_dir`); without a
@@ -44,7 +45,7 @@ import inspect
 import sys
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import casadi as ca
 import numpy as np
@@ -256,8 +257,27 @@ def _sliding_functions(rolling: RollingSymbolic, loop: _LoopSymbols, name: str, 
 
 #: Illinois iterations a compiled switch may take; one that needs more is left to the event loop.
 SWITCH_ITERATIONS = 24
-#: The layout of a switching period's record (:func:`switching_period`): field -> (first row, rows).
-RECORD = {"ok": (0, 1), "a": (1, 19), "b": (20, 20), "slide": (40, 6), "ends": (46, 22)}
+
+
+class RecordRows(NamedTuple):
+    """The rows of a switching period's record (:func:`switching_period`), as the event loop reads them."""
+
+    ok: int = 0
+    a: slice = slice(1, 20)  # the sample at the tick: recorded flag, direction, state (11), reaction (2), desired (4)
+    b: slice = slice(20, 40)  # the sample at a switch: recorded flag, then as a's with the time first
+    began: int = 40  # a slide began (flag), at (s)
+    began_time: int = 41
+    ended: int = 42  # a slide ended (flag), at (s), its slip (m) and the energy friction took (J)
+    ended_time: int = 43
+    slip: int = 44
+    energy: int = 45
+    ends: slice = slice(46, 68)  # the period's end without its switch, then with it: (q, v) (8), kinematics (3)
+    height: int = 54  # the swing foot's height at the end without the switch (m)
+    end_height: int = 65  # ... and with it
+
+
+#: The layout of a switching period's record.
+RECORD = RecordRows()
 #: Rows of a switching period's record.
 RECORD_ROWS = 68
 
@@ -467,9 +487,11 @@ def switching_period(loop: _LoopSymbols, functions: dict[str, ca.Function], kin:
     record = done[13:13 + RECORD_ROWS]
     # The periods after one this chunk leaves to the loop, or whose swing foot comes down to the ground (a
     # touchdown), are not computed.
-    touchdown = ca.logic_and(ca.logic_or(record[54] <= 0.0, record[65] <= 0.0), Y[14] > 0.0)
-    going = ca.logic_and(record[0] != 0.0, ca.logic_not(touchdown))
-    computed = ca.Function("switching_computed", inputs, [ca.vertcat(done[:13], going, record[65], done[13:])])
+    touchdown = ca.logic_and(ca.logic_or(record[RECORD.height] <= 0.0, record[RECORD.end_height] <= 0.0),
+                             Y[14] > 0.0)
+    going = ca.logic_and(record[RECORD.ok] != 0.0, ca.logic_not(touchdown))
+    computed = ca.Function("switching_computed", inputs, [ca.vertcat(done[:13], going, record[RECORD.end_height],
+                                                                     done[13:])])
     skipped = ca.Function("switching_skipped", inputs, [ca.vertcat(Y[:13], 0.0, Y[14], ca.DM.zeros(RECORD_ROWS), Z,
                                                                    ca.DM.zeros(5))])
     out = ca.Function.if_else("switching_or_not", computed, skipped)(Y[13] != 0.0, *inputs)

@@ -326,6 +326,11 @@ class Simulator:
         located the same way and the rest of the period, the torque held, is scanned as a period of its own (on
         the compiled path with the chunk from the tick after it, one scan for both); a failure is recorded with the
         state that shows it. The periods after an event are discarded.
+
+        On a floor with friction the compiled path also has a chunk that settles the stick-slip switches itself
+        (:func:`kneewalker.walker.compiled.switching_period`, the same rules in the same order): it runs the periods
+        while the foot slides or soon after a switch, and from a tick at which the loop meets one; the loop records
+        and accepts what it settled (:meth:`_switching_periods`) and takes the period it left, from its tick.
         """
         trace = run.trace
         reference = self.controller.reference
@@ -674,42 +679,44 @@ class Simulator:
         from ``height``, m). Returns the state and the swing height (m) after them, or None when it took none (the
         loop goes on from that tick)."""
         times, since, Y, Z, T, clipped, R = stepper.switching_periods(run, x, run.t, height)
+        rows = stepper.record
         # The period's end without its switch, then with it: (q, v) and the swing kinematics, (11, 2, n).
-        end = R[46:68].reshape(2, 11, -1).transpose(1, 0, 2)
+        end = R[rows.ends].reshape(2, 11, -1).transpose(1, 0, 2)
         knee, scuff, fall, late = self._failure_flags(end[:4], times[1:] - run.t_step, end[8], end[9], end[10])
-        down = ~(end[8] > 0.0) & (np.concatenate(((height,), R[65, :-1])) > 0.0)  # a touchdown, for the loop
-        ok = (R[0] != 0.0) & ~(knee | scuff | fall | late | down).any(axis=0)
+        down = ~(end[8] > 0.0) & (np.concatenate(((height,), R[rows.end_height, :-1])) > 0.0)  # a touchdown
+        ok = (R[rows.ok] != 0.0) & ~(knee | scuff | fall | late | down).any(axis=0)
         m = int(ok.argmin()) if not ok.all() else ok.size
         if m < ok.size:  # the loop takes that period from its tick (not this chunk again)
             run.handed_back = float(times[m])
         m = min(m, (run.trace.capacity - run.trace.n - 1) // 2)
         if m <= 0:
             return None
-        # The samples in time order: each period's at its tick (a), then the one at its switch (b) if it has one.
+        # The samples in time order: each period's at its tick (a), then the one at its switch (b) if it has one;
+        # b's rows as a's with its time in place of the recorded flag.
         R = R[:, :m]
-        has_b = R[20] != 0.0
+        has_b = R[rows.b.start] != 0.0
         count = 1 + has_b
         at_a = np.cumsum(count) - count
         at_b = (at_a + 1)[has_b]
         samples = np.empty((19, int(count.sum())))
-        samples[:, at_a] = R[1:20]
-        samples[:, at_b] = R[21:40][:, has_b]
+        samples[:, at_a] = R[rows.a]
+        samples[:, at_b] = R[rows.b.start + 1:rows.b.stop][:, has_b]
         t_samples = samples[0].copy()
         t_samples[at_a] = times[:m]
         # The slides begun and ended, in order: the slip of each one ended carried into the offset from then on
         # (added one after another, as the loop adds them).
-        ended = R[42] != 0.0
-        offsets = np.cumsum(np.concatenate(((run.x_offset,), np.where(ended, R[44], 0.0))))
+        ended = R[rows.ended] != 0.0
+        offsets = np.cumsum(np.concatenate(((run.x_offset,), np.where(ended, R[rows.slip], 0.0))))
         offset = np.empty(samples.shape[1])
         offset[at_a] = offsets[:-1]
         offset[at_b] = offsets[1:][has_b]
-        began = R[40] != 0.0
+        began = R[rows.began] != 0.0
         events = np.flatnonzero(ended | began)
         start, slide = run.slide_start, run.direction
-        for b, t_b, e, t_e, slip, energy, direction in zip(began[events].tolist(), R[41, events].tolist(),
-                                                           ended[events].tolist(), R[43, events].tolist(),
-                                                           R[44, events].tolist(), R[45, events].tolist(),
-                                                           Y[11, events].tolist(), strict=True):
+        for b, t_b, e, t_e, slip, energy, direction in zip(
+                began[events].tolist(), R[rows.began_time, events].tolist(), ended[events].tolist(),
+                R[rows.ended_time, events].tolist(), R[rows.slip, events].tolist(), R[rows.energy, events].tolist(),
+                Y[11, events].tolist(), strict=True):
             if e and t_e > start:
                 run.slides.append(SlideEvent(start, t_e, run.step, slip, energy))
             if b:
@@ -730,7 +737,7 @@ class Simulator:
         stepper.mode = None if direction == 0.0 else -self.friction.kinetic * direction
         stepper.z, stepper.previous = Z[:, m - 1].copy(), float(since[m - 1])
         run.t = float(times[m])
-        return (y_end[:8].copy() if direction == 0.0 else y_end[:11].copy()), float(R[65, m - 1])
+        return (y_end[:8].copy() if direction == 0.0 else y_end[:11].copy()), float(R[rows.end_height, m - 1])
 
     def _held_period(self, run: _Run, stepper, x: np.ndarray, ref_q) -> _Periods:
         """The rest of a control period after a switch: the torque held to the tick, scanned as a period."""
@@ -1039,6 +1046,10 @@ class _CompiledPeriods:
         functions = loop.functions
         self._advance, self._kinematics = functions["advance"], functions["kinematics"]
         self.switching = functions.get("switching")
+        if self.switching is not None:
+            from kneewalker.walker.compiled import RECORD  # CasADi only when it is used
+
+            self.record = RECORD
         self.cone = (0.0, 0.0) if sim.friction is None else (sim.friction.static, sim.friction.kinetic)
         self.mode: float | None = None  # as _PythonPeriods.mode
         self.z = np.zeros(loop.state_size)
