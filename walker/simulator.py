@@ -1039,7 +1039,7 @@ class _CompiledPeriods:
         # tails: a stick-slip switch may come before the touchdown, and what a chunk computes past it is lost.
         self.step_time = reference.step_time
         self.tail_from = reference.step_time - (self.big + self.small) * dt
-        self.reaches = sim.friction is None or "switching" in loop.functions
+        self.reaches = sim.friction is None
         self.margin = 0.25 * self.small * dt
         self.constants = (dt, sim.torque_limits, reference.power_coefficients, reference.step_time,
                           loop.law_values, loop.plant_inertias, loop.model_inertias)
