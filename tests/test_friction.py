@@ -222,6 +222,29 @@ def test_switches_located_in_the_compiled_chunk_are_the_event_loops(biped, defau
     assert [e.time for e in inside.impacts] == [e.time for e in loop.impacts]
 
 
+@pytest.mark.parametrize("mu", [0.4, 0.45])
+def test_a_walk_on_a_floor_does_not_depend_on_the_chunk_sizes(biped, default_gait, monkeypatch, mu):
+    """The compiled periods are the same whatever the chunk; so must a walk be. A slide that begins at a tick just
+    before the touchdown locates the touchdown from the swing foot's height at that tick (it used the height at
+    the chunk's start, so a longer chunk near the touchdown moved the strike by a rounding)."""
+    from kneewalker.walker import simulator
+
+    init = simulator._CompiledPeriods.__init__
+    walks = []
+    for reaches in (False, True):
+        def sized(self, sim, loop, reaches=reaches):
+            init(self, sim, loop)
+            self.reaches = reaches  # the long last chunk of a step, or tails
+
+        monkeypatch.setattr(simulator._CompiledPeriods, "__init__", sized)
+        walks.append(Simulator(biped, ComputedTorque(biped.dynamics_model(), default_gait),
+                               WalkSettings(friction=mu, backend="compiled")).run(3))
+    tails, reach = walks
+    assert tails.succeeded and len(tails.slides) >= 3
+    assert [e.time for e in tails.impacts] == [e.time for e in reach.impacts]
+    assert np.array_equal(tails.T, reach.T) and np.array_equal(tails.contact, reach.contact)
+
+
 @pytest.mark.parametrize("kwargs, message", [
     ({"friction": -0.1}, "friction"),
     ({"friction": float("inf")}, "friction"),

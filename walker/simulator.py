@@ -452,7 +452,7 @@ class Simulator:
                 stepper.accept(k - held)
             x = self._settle(run, stepper, scan.before[:, k], T_k)
             run.hold = (T_k.copy(), float(p.times[k + 1]))
-            return x, height, False
+            return x, float(scan.h_before[k]), False  # the swing height at this tick, not at the chunk's start
         if not p.finite[k]:
             run.failure = Failure(NON_FINITE, run.t + 1.0 / self.control_rate, run.step,
                                   "the state became non-finite")
@@ -1035,11 +1035,12 @@ class _CompiledPeriods:
         self.dt = dt = 1.0 / sim.control_rate
         # Shorter chunks once a long one would reach into the last tail's time before the reference's step end,
         # where the touchdown is expected: one that ends at least a quarter of a tail past it when it can (the
-        # default sweep's touchdowns come within 1 ms of the plan's), else tails. On a floor with friction,
-        # tails: a stick-slip switch may come before the touchdown, and what a chunk computes past it is lost.
+        # default sweep's touchdowns come within 1 ms of the plan's), else tails. On a floor with friction, tails
+        # unless a compiled chunk settles the stick-slip switches (the loop hands a switch met in the reach to it;
+        # otherwise what a long chunk computes past the switch is lost).
         self.step_time = reference.step_time
         self.tail_from = reference.step_time - (self.big + self.small) * dt
-        self.reaches = sim.friction is None
+        self.reaches = sim.friction is None or "switching" in loop.functions
         self.margin = 0.25 * self.small * dt
         self.constants = (dt, sim.torque_limits, reference.power_coefficients, reference.step_time,
                           loop.law_values, loop.plant_inertias, loop.model_inertias)
