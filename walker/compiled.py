@@ -90,7 +90,7 @@ def _flat_parameters(law) -> tuple[list[str], list[tuple[int, ...]], np.ndarray]
 
 
 @dataclass(frozen=True)
-class _LoopSymbols:
+class LoopSymbols:
     """The closed loop's symbolic inputs (the state, the law's, the references', the plant's and the model's
     parameters) and the control law at a period's start: the torques after the limits, the law's next state,
     the desired angles and whether a limit clipped."""
@@ -112,7 +112,7 @@ class _LoopSymbols:
     clipped: ca.SX
 
 
-def _control_law(rolling: RollingSymbolic, ctrl: RollingSymbolic, law) -> _LoopSymbols:
+def _control_law(rolling: RollingSymbolic, ctrl: RollingSymbolic, law) -> LoopSymbols:
     """The law's torques at the state ``x`` (relative coordinates), with the controller's model ``ctrl``."""
     names, shapes, values = _flat_parameters(law)
     A, A_inv, off = ca.DM(A_MATRIX), ca.DM(A_INV), ca.DM(OFFSET)
@@ -152,7 +152,7 @@ def _control_law(rolling: RollingSymbolic, ctrl: RollingSymbolic, law) -> _LoopS
     low, high = T_cmd < -limits, T_cmd > limits  # comparisons, not fmin/fmax: a NaN torque stays NaN
     T = ca.if_else(low, -limits, ca.if_else(high, limits, T_cmd))
     clipped = ca.sum1(low + high) > 0
-    return _LoopSymbols(x, z, t, elapsed, dt, limits, coeffs, step_time, p_law, p_plant, p_model, T, z_next, qd,
+    return LoopSymbols(x, z, t, elapsed, dt, limits, coeffs, step_time, p_law, p_plant, p_model, T, z_next, qd,
                         clipped)
 
 
@@ -216,7 +216,7 @@ def build_functions(plant: Biped, model: Biped, law, substeps: int, friction: bo
     return functions | {"switching": _chunk(switching, SWITCHING, f"switching_{law.name}", block)}
 
 
-def _sliding_functions(rolling: RollingSymbolic, loop: _LoopSymbols, name: str, substeps: int, kin: ca.Function,
+def _sliding_functions(rolling: RollingSymbolic, loop: LoopSymbols, name: str, substeps: int, kin: ca.Function,
                        T_in: ca.SX, h: ca.SX) -> tuple[dict[str, ca.Function], ca.Function]:
     """The functions of the sliding stance: state (q, v, s, s', w), friction F_t = sigma F_n (see the module
     docstring); and the sliding chunks' period."""
@@ -320,12 +320,12 @@ def _illinois(iteration: ca.Function, b, fa, fb, state, T, p, extra):
     return bracket[5], bracket[6]
 
 
-def switching_period(loop: _LoopSymbols, functions: dict[str, ca.Function], kin: ca.Function, period: ca.Function,
+def switching_period(loop: LoopSymbols, functions: dict[str, ca.Function], kin: ca.Function, period: ca.Function,
                      slide_period: ca.Function) -> ca.Function:
     """One control period on a floor with friction, its stick-slip switches located and settled inside it.
 
     The same events, in the same order and with the same arithmetic, as the event loop
-    (:meth:`kneewalker.walker.simulator.Simulator._walk`) for the cases that make a foot chatter: a rolling foot
+    (``Simulator._walk`` in :mod:`kneewalker.walker.simulator`) for the cases that make a foot chatter: a rolling foot
     whose reaction leaves the cone at the tick (it slides from there, the period held), or inside the period (the
     switch located, the slide's direction probed, the rest of the period held sliding); a sliding foot that sticks
     inside the period (located, its reaction inside the cone, the rest held rolling). Anything else (a lift-off, a
