@@ -278,8 +278,8 @@ class RecordRows(NamedTuple):
 
 #: The layout of a switching period's record.
 RECORD = RecordRows()
-#: Rows of a switching period's record.
-RECORD_ROWS = 68
+#: Rows of a switching period's record (its last field's end).
+RECORD_ROWS = RECORD.ends.stop
 
 
 def _branch(name: str, condition, inputs: list, if_true, if_false):

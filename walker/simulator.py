@@ -1040,14 +1040,14 @@ class _CompiledPeriods:
         # otherwise what a long chunk computes past the switch is lost).
         self.step_time = reference.step_time
         self.tail_from = reference.step_time - (self.big + self.small) * dt
-        self.reaches = sim.friction is None or "switching" in loop.functions
+        self.switching = loop.functions.get("switching")
+        self.reaches = sim.friction is None or self.takes_switches
         self.margin = 0.25 * self.small * dt
         self.constants = (dt, sim.torque_limits, reference.power_coefficients, reference.step_time,
                           loop.law_values, loop.plant_inertias, loop.model_inertias)
         functions = loop.functions
         self._advance, self._kinematics = functions["advance"], functions["kinematics"]
-        self.switching = functions.get("switching")
-        if self.switching is not None:
+        if self.takes_switches:
             from kneewalker.walker.compiled import RECORD  # CasADi only when it is used
 
             self.record = RECORD
@@ -1148,7 +1148,7 @@ class _CompiledPeriods:
         """Whether the next periods, from t (s), go to the compiled chunk that locates and settles stick-slip
         switches itself: on a floor with friction, while the foot slides or soon after a switch (where they
         chatter), and not again from the tick where that chunk last left a period to the event loop."""
-        return self.switching is not None and t != run.handed_back and (
+        return self.takes_switches and t != run.handed_back and (
             self.mode is not None or t - run.last_switch < self.small * self.dt or t == run.switch_from)
 
     def switching_periods(self, run: _Run, x: np.ndarray, t: float, height: float) -> tuple[np.ndarray, ...]:
