@@ -13,7 +13,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy.interpolate import BPoly, make_interp_spline
 
 from kneewalker.control.base import Trajectory
 from kneewalker.walker.errors import InvalidArgumentError
@@ -80,6 +79,10 @@ class SampledTrajectory(Trajectory):
         self.t0, self.duration = float(t[0]), float(t[-1] - t[0])
         self.nv = q.shape[1]
         times = t - t[0]
+        # Imported here: scipy.interpolate takes about 0.4 s to import, which every CLI command (and the study,
+        # which has no sampled reference) would otherwise pay at start.
+        from scipy.interpolate import BPoly, make_interp_spline
+
         if v is None:
             spline = make_interp_spline(times, q, k=min(5, t.size - 1))
             zero = np.zeros(self.nv)
