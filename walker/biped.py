@@ -24,7 +24,6 @@ touched the ground at ``theta = 0`` (``x0 = 0`` unless given), z from the ground
 
 from __future__ import annotations
 
-import math
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -688,11 +687,7 @@ def _finite(what: str, *values):
     """``values`` (one, or all as a tuple) if every number is finite; NonFiniteError otherwise."""
     for value in values:
         parts = value if isinstance(value, tuple) else (value,)
-        # One sum per array: a NaN or inf anywhere makes it non-finite (cheaper than isfinite on every entry).
-        total = 0.0
-        for x in parts:
-            total += x.sum()
-        if not math.isfinite(total):
+        if not all(validate.all_finite(x) for x in parts):
             raise NonFiniteError(f"Biped.{what}: finite arguments gave non-finite results (a state far outside "
                                  "any walk: check the magnitudes of the angles and rates)")
     return values[0] if len(values) == 1 else values

@@ -49,6 +49,23 @@ MAX_STEP_LENGTH = 10.0
 MAX_HUMAN_WEIGHT = 10.0
 
 
+#: Entries up to which :func:`all_finite` sums in Python (beyond, numpy's entry-by-entry test is the quicker).
+_SMALL = 64
+
+
+def all_finite(values: np.ndarray) -> bool:
+    """Whether every entry of the float array ``values`` is finite.
+
+    A small array (the hot paths' states and matrices) is summed as Python floats, NaN or inf if any entry is
+    (Python's float arithmetic neither warns nor raises on them), and tested entry by entry only when that sum is
+    not finite, as finite entries that overflow also make it: a few tenths of a microsecond where
+    ``np.isfinite(values).all()`` takes several.
+    """
+    if values.size <= _SMALL and math.isfinite(sum(values.ravel().tolist())):
+        return True
+    return bool(np.isfinite(values).all())
+
+
 def vector(name: str, value: object, size: int) -> np.ndarray:
     """Return ``value`` as a finite float vector of length ``size``.
 
@@ -65,7 +82,7 @@ def vector(name: str, value: object, size: int) -> np.ndarray:
             raise InvalidArgumentError(f"{name} must be a vector of {size} numbers, got {value!r}") from exc
     if arr.size != size:
         raise InvalidArgumentError(f"{name} must have {size} entries, got {arr.size}")
-    if not np.isfinite(arr).all():
+    if not all_finite(arr):
         raise InvalidArgumentError(f"{name} must be finite, got {arr.tolist()}")
     return arr
 
