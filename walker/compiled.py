@@ -259,6 +259,21 @@ def _sliding_functions(rolling: RollingSymbolic, loop: LoopSymbols, name: str, s
 SWITCH_ITERATIONS = 24
 
 
+class SampleRows(NamedTuple):
+    """The rows of one recorded sample in a switching period's record (:attr:`RecordRows.a`; :attr:`RecordRows.b`
+    from its second row, its first the recorded flag), as the event loop reads them."""
+
+    first: int = 0  # sample a: the recorded flag; sample b: its time (s)
+    direction: int = 1  # of the slide (0 rolling, +1/-1)
+    state: slice = slice(2, 13)  # (q, v, s, s', w) (11)
+    reaction: slice = slice(13, 15)  # (F_t, F_n), N
+    desired: slice = slice(15, 19)  # the reference's angles (rad)
+
+
+#: The layout of a recorded sample.
+SAMPLE = SampleRows()
+
+
 class RecordRows(NamedTuple):
     """The rows of a switching period's record (:func:`switching_period`), as the event loop reads them."""
 

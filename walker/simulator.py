@@ -679,7 +679,7 @@ class Simulator:
         from ``height``, m). Returns the state and the swing height (m) after them, or None when it took none (the
         loop goes on from that tick)."""
         times, since, Y, Z, T, clipped, R = stepper.switching_periods(run, x, run.t, height)
-        rows = stepper.record
+        rows, sample = stepper.record, stepper.sample
         # The period's end without its switch, then with it: (q, v) and the swing kinematics, (11, 2, n).
         end = R[rows.ends].reshape(2, 11, -1).transpose(1, 0, 2)
         knee, scuff, fall, late = self._failure_flags(end[:4], times[1:] - run.t_step, end[8], end[9], end[10])
@@ -698,10 +698,10 @@ class Simulator:
         count = 1 + has_b
         at_a = np.cumsum(count) - count
         at_b = (at_a + 1)[has_b]
-        samples = np.empty((19, int(count.sum())))
+        samples = np.empty((sample.desired.stop, int(count.sum())))
         samples[:, at_a] = R[rows.a]
         samples[:, at_b] = R[rows.b.start + 1:rows.b.stop][:, has_b]
-        t_samples = samples[0].copy()
+        t_samples = samples[sample.first].copy()
         t_samples[at_a] = times[:m]
         # The slides begun and ended, in order: the slip of each one ended carried into the offset from then on
         # (added one after another, as the loop adds them).
@@ -723,12 +723,12 @@ class Simulator:
                 start, slide = t_b, direction
         run.slide_start, run.direction = start, slide
         run.x_offset = float(offsets[-1])
-        directions, states = samples[1], samples[2:13]
+        directions, states = samples[sample.direction], samples[sample.state]
         sliding = directions != 0.0
         q_abs, v_abs = coordinates.to_absolute(states[:4].T, states[4:8].T)
         run.trace.add_many(t_samples, run.step, np.where(sliding, offset + states[8], offset), q_abs, v_abs,
-                           np.repeat(T[:, :m], count, axis=1).T, samples[15:19].T, samples[13:15].T, directions,
-                           np.where(sliding, states[9], 0.0))
+                           np.repeat(T[:, :m], count, axis=1).T, samples[sample.desired].T, samples[sample.reaction].T,
+                           directions, np.where(sliding, states[9], 0.0))
         run.saturated += int(clipped[0, :m].sum())
         y_end = Y[:, m - 1]
         direction = float(y_end[11])
@@ -1048,9 +1048,9 @@ class _CompiledPeriods:
         functions = loop.functions
         self._advance, self._kinematics = functions["advance"], functions["kinematics"]
         if self.takes_switches:
-            from kneewalker.walker.compiled import RECORD  # CasADi only when it is used
+            from kneewalker.walker.compiled import RECORD, SAMPLE  # CasADi only when it is used
 
-            self.record = RECORD
+            self.record, self.sample = RECORD, SAMPLE
         self.cone = (0.0, 0.0) if sim.friction is None else (sim.friction.static, sim.friction.kinetic)
         self.mode: float | None = None  # as _PythonPeriods.mode
         self.z = np.zeros(loop.state_size)
