@@ -97,6 +97,40 @@ def test_bad_api_arguments_name_themselves(biped):
         biped.floating_state([0.0] * 3)
 
 
+@pytest.mark.parametrize("size", [4, 16, 200])
+def test_finiteness_checks_are_exact_and_silent(size):
+    """all_finite agrees with numpy's entry-by-entry test on NaN, both infinities (whose sum is NaN) and finite
+    entries whose sum overflows, small arrays and large, without a numpy warning."""
+    import warnings
+
+    from kneewalker.walker.validate import all_finite
+
+    cases = {"finite": np.linspace(-1.0, 1.0, size), "overflowing sum": np.full(size, 1e308)}
+    for name, value in (("nan", np.nan), ("+inf", np.inf), ("-inf", -np.inf)):
+        cases[name] = np.linspace(-1.0, 1.0, size)
+        cases[name][size // 2] = value
+    cases["inf - inf"] = np.linspace(-1.0, 1.0, size)
+    cases["inf - inf"][:2] = np.inf, -np.inf
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for name, values in cases.items():
+            assert all_finite(values) == bool(np.isfinite(values).all()), name
+            assert all_finite(values.reshape(-1, 2)) == bool(np.isfinite(values).all()), name
+
+
+def test_dynamics_names_a_non_finite_argument_without_warnings(biped):
+    import warnings
+
+    v = np.zeros(4)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for bad in (np.nan, np.inf):
+            with pytest.raises(InvalidArgumentError, match="q must be finite"):
+                biped.dynamics(np.array([0.1, bad, np.pi, np.pi]), v)
+        M, C, G = biped.dynamics(np.array([0.1, -0.2, np.pi - 0.1, np.pi - 0.2]), v)
+    assert np.isfinite(M).all() and np.allclose(M, M.T) and np.isfinite(G).all()
+
+
 def _start_view(gait_file: Path, cwd: Path) -> tuple[subprocess.Popen, int]:
     proc = subprocess.Popen([KNEEWALKER, "view", "--gait", str(gait_file), "--no-browser"], cwd=cwd,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
