@@ -260,11 +260,17 @@ def bench_sim() -> None:
                 f"{result.steps_completed} steps")
         row(f"{kind.upper()} compiled / Python, same run", f"{factors['compiled'] / factors['python']:.1f}x",
             "(target >= 20x)")
-    result = Simulator(biped, make_controller("qp", biped, gait, torque_limits=np.array([25.0, 200.0, np.inf,
-                                                                                         np.inf])),
-                       torque_limits=np.array([25.0, 200.0, np.inf, np.inf])).run(4)
-    row("QP with two limited joints", f"{result.wall_time * 1e3:.0f} ms",
-        f"path {result.info.backend} (the closed form covers one limited joint)")
+    two_limits = np.array([25.0, 90.0, np.inf, np.inf])  # N m: ankle and stance knee, both binding
+    walls = {}
+    for backend in ("python", "compiled"):
+        sim = Simulator(biped, make_controller("qp", biped, gait, torque_limits=two_limits), WalkSettings(backend),
+                        torque_limits=two_limits)
+        sim.run(1)
+        result = sim.run(4)
+        walls[backend] = result.wall_time
+    row("QP with two limited joints", f"{walls['compiled'] * 1e3:.1f} ms",
+        f"path {result.info.backend} (the optimum over the torque box's faces); Python path (proxsuite) "
+        f"{walls['python'] * 1e3:.0f} ms, {walls['python'] / walls['compiled']:.0f}x slower, same run")
     slipping = Simulator(biped, make_controller("smc", biped, gait), WalkSettings("python", friction=0.3)).run(4)
     for path, walk in (("compiled", result), ("python", slipping)):
         t0 = time.perf_counter()

@@ -10,6 +10,7 @@ offers (:meth:`kneewalker.control.ComputedTorque.symbolic_law`).
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable
 from dataclasses import dataclass
 from types import SimpleNamespace
@@ -23,7 +24,8 @@ from kneewalker.walker.virtual_constraints import bezier
 NUMPY = SimpleNamespace(abs=np.abs, minimum=np.minimum, maximum=np.maximum, where=np.where, expm1=np.expm1,
                         solve=np.linalg.solve, stack=lambda columns: np.column_stack(columns),
                         vector=lambda entries: np.array(entries, dtype=float), dot=np.dot, outer=np.outer,
-                        sign=np.sign, sqrt=np.sqrt)
+                        sign=np.sign, sqrt=np.sqrt, logical_and=np.logical_and, logical_or=np.logical_or,
+                        logical_not=np.logical_not)
 
 
 def casadi_ops() -> SimpleNamespace:
@@ -33,7 +35,8 @@ def casadi_ops() -> SimpleNamespace:
     return SimpleNamespace(abs=ca.fabs, minimum=ca.fmin, maximum=ca.fmax, where=ca.if_else, expm1=ca.expm1,
                            solve=ca.solve, stack=lambda columns: ca.horzcat(*columns),
                            vector=lambda entries: ca.vertcat(*entries), dot=ca.dot, outer=lambda a, b: a @ b.T,
-                           sign=ca.sign, sqrt=ca.sqrt)
+                           sign=ca.sign, sqrt=ca.sqrt, logical_and=ca.logic_and, logical_or=ca.logic_or,
+                           logical_not=ca.logic_not)
 
 
 def pd_reference_acceleration(q, v, qd, vd, ad, Kp, Kd):
@@ -139,6 +142,57 @@ def single_limit_qp_law(joint: int) -> LawFunction:
         T_j = ops.minimum(ops.maximum(T_star[joint], -limit), limit)
         correction = ops.solve(H[free, :][:, free], H[free, joint]) * (T_star[joint] - T_j)
         return ops.vector([T_j if k == joint else T_star[k] + correction[free.index(k)] for k in range(n)]), state
+
+    return law
+
+
+def box_qp_law(joints: tuple[int, ...]) -> LawFunction:
+    """The torque QP's law with several limited ``joints`` (``params["limits"]``, N m, in their order), exactly.
+
+    The QP ``min (T - T*)' H (T - T*)``, ``H = B' M^-1 B`` (the same as ``min (B T - tau*)' M^-1 (B T - tau*)``),
+    within the box of the limited joints. Its optimum lies on one face of the box, where it is the unconstrained
+    optimum restricted to that face: each limited joint at its lower bound, free or at its upper bound (3^k faces
+    for k joints), the free torques ``T_F = T*_F - H_FF^-1 H_FA (T_A - T*_A)``. Of the faces' optima that respect
+    the box, the one of least cost is the QP's optimum (strictly convex: it is unique), found without an
+    iterative solver; computed torque's T* (every joint free) when it is inside the box. The limited torques are
+    then held to the box against rounding, as :class:`kneewalker.control.TorqueQP` clips proxsuite's solution.
+    """
+
+    def law(ops, inverse_dynamics, q, v, qd, vd, ad, state, elapsed, params):
+        tau_star = computed_torque_force(inverse_dynamics, q, v, qd, vd, ad, params["Kp"], params["Kd"])
+        T_star = params["B_inv"] @ tau_star
+        B, limits = params["B"], params["limits"]
+        n = T_star.shape[0]
+        H = B.T @ ops.solve(mass_matrix(ops, inverse_dynamics, q), B)
+        bound = {joint: limits[i] for i, joint in enumerate(joints)}
+        best = best_cost = found = None  # the least-cost face optimum inside the box so far, and whether one is
+        for sides in itertools.product((0, -1, 1), repeat=len(joints)):  # the first face: every joint free (T*)
+            active = {j: bound[j] * side for j, side in zip(joints, sides, strict=True) if side != 0}
+            free = [k for k in range(n) if k not in active]
+            entries = dict(active)
+            if active and free:
+                shift = ops.vector([T_a - T_star[j] for j, T_a in active.items()])
+                correction = ops.solve(H[free, :][:, free], H[free, :][:, list(active)] @ shift)
+                entries |= {k: T_star[k] - correction[i] for i, k in enumerate(free)}
+            else:
+                entries |= {k: T_star[k] for k in free}
+            candidate = ops.vector([entries[k] for k in range(n)])
+            d = candidate - T_star
+            cost = ops.dot(d, H @ d)
+            feasible = 1.0
+            for j in joints:
+                if j not in active:
+                    feasible = ops.logical_and(feasible, ops.abs(candidate[j]) <= bound[j])
+            if best is None:
+                best, best_cost, found = candidate, cost, feasible
+                continue
+            take = ops.logical_and(feasible, ops.logical_or(ops.logical_not(found), cost < best_cost))
+            best, best_cost = ops.where(take, candidate, best), ops.where(take, cost, best_cost)
+            found = ops.logical_or(found, take)
+        # Held to the box by comparisons, not min/max: a NaN torque stays NaN (the loop then reports it).
+        held = [ops.where(best[k] < -bound[k], -bound[k], ops.where(best[k] > bound[k], bound[k], best[k]))
+                if k in bound else best[k] for k in range(n)]
+        return ops.vector(held), state
 
     return law
 

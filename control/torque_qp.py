@@ -28,7 +28,7 @@ import proxsuite
 from kneewalker.control.base import DynamicsModel, Reference, checked_state, finite_torques
 from kneewalker.control.computed_torque import ComputedTorque
 from kneewalker.control.double_support import DoubleSupportTerms, constrained_torques, require_two_domain
-from kneewalker.control.laws import ControlLaw, single_limit_qp_law
+from kneewalker.control.laws import ControlLaw, box_qp_law, single_limit_qp_law
 from kneewalker.walker.errors import InvalidArgumentError
 
 
@@ -92,17 +92,21 @@ class TorqueQP(ComputedTorque):
 
     def symbolic_law(self) -> ControlLaw | None:
         """The law in closed form for a compiled closed loop: computed torque's when no limit is finite (the QP
-        then returns it exactly), :func:`~kneewalker.control.laws.single_limit_qp_law` when one is; None
-        (the Python path) for more."""
+        then returns it exactly), :func:`~kneewalker.control.laws.single_limit_qp_law` when one is,
+        :func:`~kneewalker.control.laws.box_qp_law` (the optimum over the box's faces) for more; None (the Python
+        path) for an underactuated model."""
         if not self._square:
             return None
         finite = np.flatnonzero(np.isfinite(self.torque_limits))
         if finite.size == 0:
             return super().symbolic_law()
+        B = self.dynamics.actuation.copy()
         if finite.size > 1:
-            return None
+            joints = tuple(int(j) for j in finite)
+            params = {**self._params, "limits": self.torque_limits[finite].copy(), "B": B}
+            return ControlLaw("qp" + "".join(str(j) for j in joints), box_qp_law(joints), params, 0)
         joint = int(finite[0])
-        params = {**self._params, "limit": np.array(self.torque_limits[joint]), "B": self.dynamics.actuation.copy()}
+        params = {**self._params, "limit": np.array(self.torque_limits[joint]), "B": B}
         return ControlLaw(f"qp{joint}", single_limit_qp_law(joint), params, 0)
 
     def torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:

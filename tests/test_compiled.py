@@ -92,16 +92,38 @@ def test_the_virtual_machine_runs_the_same_functions(biped, default_gait):
     assert_same_walk(a, b)
 
 
+@pytest.mark.parametrize("fractions, together", [((0.9, 0.85, None, None), True), ((0.8, None, 0.8, None), False),
+                                                 ((0.9, 0.9, 0.9, 0.9), True)],
+                         ids=["ankle and knee", "ankle and hip", "every joint"])
+def test_torque_qp_over_the_box_equals_proxsuite(biped, default_gait, fractions, together):
+    """With several limited joints the compiled QP law, the least-cost optimum over the torque box's faces, is the
+    optimum proxsuite finds, where the limits bind one at a time and together."""
+    peaks = np.abs(_walk(biped, default_gait, TorqueQP, "compiled", steps=3).T).max(axis=0)  # N m, unlimited
+    limits = np.array([np.inf if f is None else f * p for f, p in zip(fractions, peaks, strict=True)])
+
+    def make(dynamics, gait):
+        return TorqueQP(dynamics, gait, torque_limits=limits)
+
+    a = _walk(biped, default_gait, make, "python", limits=limits, steps=3)
+    b = _walk(biped, default_gait, make, "compiled", limits=limits, steps=3)
+    assert b.info.backend == "compiled" and b.succeeded
+    assert_same_walk(a, b)
+    limited = np.isfinite(limits)
+    at_limit = np.abs(b.T[:, limited]) >= limits[limited] * (1.0 - 1e-12)
+    assert at_limit.any(axis=0).all()  # each limit binds
+    if together:  # two or more at once
+        assert (at_limit.sum(axis=1) >= 2).any()
+    assert np.all(np.abs(b.T[:, limited]) <= limits[limited])
+
+
 def test_auto_takes_the_compiled_path_only_when_it_can(biped, default_gait):
     assert _walk(biped, default_gait, ComputedTorque, "auto", steps=1).info.backend == "compiled"
-    two_limits = np.array([30.0, 200.0, np.inf, np.inf])  # the QP's closed form covers one limit
+    two_limits = np.array([30.0, 200.0, np.inf, np.inf])  # the QP over the torque box's faces
 
     def make(dynamics, gait):
         return TorqueQP(dynamics, gait, torque_limits=two_limits)
 
-    assert _walk(biped, default_gait, make, "auto", limits=two_limits, steps=1).info.backend == "python"
-    with pytest.raises(InvalidArgumentError, match="compiled"):
-        _walk(biped, default_gait, make, "compiled", limits=two_limits, steps=1)
+    assert _walk(biped, default_gait, make, "auto", limits=two_limits, steps=1).info.backend == "compiled"
 
     class Plain:  # a controller written in plain Python: the Python loop, unchanged
         def __init__(self):
@@ -116,6 +138,8 @@ def test_auto_takes_the_compiled_path_only_when_it_can(biped, default_gait):
 
     r = Simulator(biped, Plain()).run(1)
     assert r.info.backend == "python" and r.steps_completed == 1
+    with pytest.raises(InvalidArgumentError, match="compiled"):
+        Simulator(biped, Plain(), WalkSettings(backend="compiled")).run(1)
 
 
 def test_gains_limits_gait_and_masses_are_parameters_not_recompiles(biped, default_gait, heavy, tmp_path):
