@@ -201,3 +201,44 @@ def test_torque_limits_hold_in_closed_loop():
     _, _, _, T = run_fixed_base(model, ctm, REF.q(0) + 0.3, REF.v(0), duration=0.5, limits=lim)
     assert np.all(np.abs(T) <= lim)
     assert np.any(np.abs(T) == lim)
+
+
+def test_the_box_qp_law_is_proxsuites_optimum():
+    """box_qp_law's optimum over the torque box's faces equals proxsuite's solution of the same QP,
+    ``min (B T - tau*)' M^-1 (B T - tau*)`` within the box, on random models where none to all of the limits bind
+    (a linear inverse dynamics M a + b: the law reads M from it as the walker's)."""
+    import proxsuite
+
+    from kneewalker.control.laws import NUMPY, box_qp_law
+
+    rng = np.random.default_rng(7)
+    active_counts = set()
+    for trial in range(200):
+        n = 4
+        L = rng.normal(size=(n, n))
+        M = L @ L.T + 0.5 * np.eye(n)
+        B = np.eye(n) + 0.3 * rng.normal(size=(n, n))
+        b = rng.normal(size=n) * (0.05 if trial % 4 == 0 else 20.0)  # a quarter of them well inside the box
+        joints = tuple(sorted(rng.choice(n, size=int(rng.integers(2, n + 1)), replace=False).tolist()))
+        limits = rng.uniform(2.0, 30.0, size=len(joints))
+
+        def inverse_dynamics(q, v, a, M=M, b=b):
+            return M @ a + b
+
+        params = {"Kp": np.full(n, 100.0), "Kd": np.full(n, 20.0), "B_inv": np.linalg.inv(B), "B": B,
+                  "limits": limits}
+        q, v, qd, vd, ad = (rng.normal(size=n) * (0.005 if trial % 4 == 0 else 1.0) for _ in range(5))
+        T, _ = box_qp_law(joints)(NUMPY, inverse_dynamics, q, v, qd, vd, ad, None, 0.0, params)
+        tau_star = inverse_dynamics(q, v, ad - 20.0 * (v - vd) - 100.0 * (q - qd))
+        Minv_B = np.linalg.solve(M, B)
+        box = np.full(n, 1e20)
+        box[list(joints)] = limits
+        qp = proxsuite.proxqp.dense.QP(n, 0, 0, True)
+        qp.settings.eps_abs, qp.settings.eps_rel = 1e-12, 0.0
+        qp.init(B.T @ Minv_B, -Minv_B.T @ tau_star, None, None, None, None, None, -box, box)
+        qp.solve()
+        expected = np.clip(qp.results.x, -box, box)
+        assert np.abs(T - expected).max() <= 1e-7 * (1.0 + np.abs(expected).max()), trial
+        assert np.all(np.abs(T[list(joints)]) <= limits)
+        active_counts.add(int(np.sum(np.abs(T[list(joints)]) >= limits * (1 - 1e-12))))
+    assert {0, 1, 2, 3} <= active_counts  # none, one and several limits binding at the optimum
