@@ -14,6 +14,7 @@ they were solved on (:func:`fit_coefficients`).
 
 from __future__ import annotations
 
+import bisect
 import json
 import math
 from dataclasses import dataclass, field, fields, replace
@@ -60,7 +61,10 @@ def hermite_interpolate(t: np.ndarray, q: np.ndarray, v: np.ndarray, times: np.n
     ``times`` are clamped to [t[0], t[-1]]. Returns q and dq/dt at ``times`` and the index of the node interval
     each falls in; (len(times), n) arrays for (len(t), n) ``q`` and ``v``.
     """
-    times = np.clip(np.asarray(times, float).reshape(-1), t[0], t[-1])
+    times = np.asarray(times, float).reshape(-1)
+    if times.size == 1:  # a walk's reference, every control period: the same arithmetic on scalars
+        return _hermite_at(t, q, v, float(times[0]))
+    times = np.clip(times, t[0], t[-1])
     i = np.clip(np.searchsorted(t, times, side="right") - 1, 0, len(t) - 2)
     h = (t[i + 1] - t[i])[:, None]
     s = ((times - t[i]) / h[:, 0])[:, None]
@@ -69,6 +73,22 @@ def hermite_interpolate(t: np.ndarray, q: np.ndarray, v: np.ndarray, times: np.n
     dh00, dh10, dh01, dh11 = 6 * s**2 - 6 * s, 3 * s**2 - 4 * s + 1, -6 * s**2 + 6 * s, 3 * s**2 - 2 * s
     v_out = (dh00 * q[i] + dh01 * q[i + 1]) / h + dh10 * v[i] + dh11 * v[i + 1]
     return q_out, v_out, i
+
+
+def _hermite_at(t: np.ndarray, q: np.ndarray, v: np.ndarray, time: float
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`hermite_interpolate` at one time, operation for operation (numpy's square is a product, its cube
+    the C library's pow, as Python's), without the arrays' overhead."""
+    time = min(max(time, float(t[0])), float(t[-1])) if not math.isnan(time) else time
+    i = min(max(bisect.bisect_right(t, time) - 1, 0), len(t) - 2)
+    h = t[i + 1] - t[i]
+    s = (time - t[i]) / h
+    s2, s3 = s * s, s**3
+    h00, h10, h01, h11 = 2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s, -2 * s3 + 3 * s2, s3 - s2
+    q_out = h00 * q[i] + h10 * h * v[i] + h01 * q[i + 1] + h11 * h * v[i + 1]
+    dh00, dh10, dh01, dh11 = 6 * s2 - 6 * s, 3 * s2 - 4 * s + 1, -6 * s2 + 6 * s, 3 * s2 - 2 * s
+    v_out = (dh00 * q[i] + dh01 * q[i + 1]) / h + dh10 * v[i] + dh11 * v[i + 1]
+    return q_out[None, :], v_out[None, :], np.array([i])
 
 
 def collocation_quadrature(knots: np.ndarray, points: int = FIT_QUADRATURE_POINTS) -> tuple[np.ndarray, np.ndarray]:

@@ -8,6 +8,7 @@ support, the trailing foot kept on the ground.
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 from dataclasses import dataclass, field
@@ -174,27 +175,46 @@ class TwoDomainGait:
         """m/s, step length over step time."""
         return self.step_length / self.step_time
 
+    @functools.cached_property
+    def _absolute_nodes(self) -> tuple[tuple[DomainNodes, np.ndarray, np.ndarray, np.ndarray], ...]:
+        """Each domain's nodes (double support, then single support) with their absolute q, v and a, computed
+        once: the interpolations' inputs, which a walk's reference evaluates every control period."""
+        out = []
+        for nodes in (self.double_support, self.single_support):
+            q_abs, v_abs = coordinates.to_absolute(nodes.q, nodes.v)
+            out.append((nodes, q_abs, v_abs, nodes.a @ coordinates.A_MATRIX.T))
+        return tuple(out)
+
+    def _states(self, times: np.ndarray) -> tuple[np.ndarray, list[np.ndarray], np.ndarray, np.ndarray]:
+        """``times`` clamped to the step, which of them fall in each domain, and absolute q, v there (cubic
+        Hermite through that domain's nodes); the domains without a time are not evaluated."""
+        times = np.clip(np.asarray(times, float).reshape(-1), 0.0, self.step_time)
+        q, v = np.empty((len(times), 4)), np.empty((len(times), 4))
+        inside = times <= self.double_support.t[-1]
+        masks = [inside, ~inside]
+        for (nodes, q_abs, v_abs, _), where in zip(self._absolute_nodes, masks, strict=True):
+            if np.any(where):
+                q[where], v[where], _ = hermite_interpolate(nodes.t, q_abs, v_abs, times[where])
+        return times, masks, q, v
+
     def interpolate(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The nodes between them at ``times`` (s, clamped to the step), each time in its own domain: absolute q
         (rad) and v (rad/s) by cubic Hermite interpolation, the chain's 4 torques (N m) linearly (the push-off is
         in :attr:`double_support`); three (len(times), 4) arrays, as :meth:`kneewalker.planning.Gait.interpolate`."""
-        times = np.clip(np.asarray(times, float).reshape(-1), 0.0, self.step_time)
-        q, v, T = np.empty((len(times), 4)), np.empty((len(times), 4)), np.empty((len(times), 4))
-        inside = times <= self.double_support.t[-1]
-        for nodes, where in ((self.double_support, inside), (self.single_support, ~inside)):
+        times, masks, q, v = self._states(times)
+        T = np.empty((len(times), 4))
+        for (nodes, *_), where in zip(self._absolute_nodes, masks, strict=True):
             if np.any(where):
-                q_abs, v_abs = coordinates.to_absolute(nodes.q, nodes.v)
-                q[where], v[where], _ = hermite_interpolate(nodes.t, q_abs, v_abs, times[where])
                 T[where] = np.column_stack([np.interp(times[where], nodes.t, nodes.torque[:, j]) for j in range(4)])
         return q, v, T
 
     def q(self, t: float) -> np.ndarray:
         """Absolute angles (4,) in rad at time t (s) from the nodes (:meth:`interpolate`)."""
-        return self.interpolate(np.array([t]))[0][0]
+        return self._states(np.array([t]))[2][0]
 
     def v(self, t: float) -> np.ndarray:
         """Absolute rates (4,) in rad/s at time t (s) from the nodes (:meth:`interpolate`)."""
-        return self.interpolate(np.array([t]))[1][0]
+        return self._states(np.array([t]))[3][0]
 
     def a(self, t: float) -> np.ndarray:
         """Absolute accelerations (4,) in rad/s^2 at time t (s) from the nodes (:meth:`sample`)."""
@@ -211,13 +231,11 @@ class TwoDomainGait:
 
     def sample(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Absolute q, v and a at ``times`` (s) from the nodes (:meth:`interpolate`; a linearly between nodes)."""
-        q, v, _ = self.interpolate(times)
-        times = np.clip(np.asarray(times, float).reshape(-1), 0.0, self.step_time)
+        times, masks, q, v = self._states(times)
         a = np.empty((len(times), 4))
-        inside = times <= self.double_support.t[-1]
-        for nodes, where in ((self.double_support, inside), (self.single_support, ~inside)):
-            a_abs = nodes.a @ coordinates.A_MATRIX.T
-            a[where] = np.column_stack([np.interp(times[where], nodes.t, a_abs[:, j]) for j in range(4)])
+        for (nodes, _, _, a_abs), where in zip(self._absolute_nodes, masks, strict=True):
+            if np.any(where):
+                a[where] = np.column_stack([np.interp(times[where], nodes.t, a_abs[:, j]) for j in range(4)])
         return q, v, a
 
     def check(self, biped: Biped, substeps: int = REPLAY_SUBSTEPS) -> TwoDomainChecks:
