@@ -192,6 +192,36 @@ class TorqueQP(ComputedTorque):
             self._double_qp.update(H=H, g=g, A=A, b=b, C=C, l=lower, u=upper, l_box=-box, u_box=box)
         self._double_qp.solve()
         self.qp_solves += 1
-        if self._double_qp.results.info.status != proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED:
+        results = self._double_qp.results
+        if results.info.status != proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED:
             return None
-        return self._double_qp.results.x[nv:nv + nu].copy()
+        return _on_active_set(H, g, A, b, C, upper, box, results.x, results.z)[nv:nv + nu].copy()
+
+
+def _on_active_set(H: np.ndarray, g: np.ndarray, A: np.ndarray, b: np.ndarray, C: np.ndarray, upper: np.ndarray,
+                   box: np.ndarray, x: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """The solution of ``min x'Hx/2 + g'x``, ``A x = b``, ``C x <= upper``, ``|x| <= box`` on the active set that
+    proxsuite found (the inequalities and bounds with a nonzero multiplier in ``z``: C's rows, then the box's), from
+    the KKT system of that set, solved by numpy; proxsuite's own solution ``x`` where it leaves the box or a bound.
+
+    proxsuite stops within its tolerance, which the double-support QP's small tie-break weights turn into about
+    1e-3 N m of torque, and where it stops depends on its arguments' addresses in memory (two runs of one walk
+    differed by 1e-6 N m): on its active set the solution depends on the problem alone.
+    """
+    n, rows = H.shape[0], C.shape[0]
+    active, high, low = z[:rows] > 0.0, z[rows:] > 0.0, z[rows:] < 0.0
+    unit = np.eye(n)
+    E = np.vstack((A, C[active], unit[high], unit[low]))
+    e = np.concatenate((b, upper[active], box[high], -box[low]))
+    m = E.shape[0]
+    K = np.block([[H, E.T], [E, np.zeros((m, m))]])
+    rhs = np.concatenate((-g, e))
+    try:
+        solution = np.linalg.solve(K, rhs)[:n]
+    except np.linalg.LinAlgError:  # bounds active twice over (a redundant row): the least-squares solution
+        solution = np.linalg.lstsq(K, rhs, rcond=None)[0][:n]
+    margin = 1e-9 * (1.0 + np.abs(solution).max())
+    if not (np.isfinite(solution).all() and np.all(C @ solution <= upper + margin)
+            and np.all(np.abs(solution) <= box + margin)):
+        return x
+    return solution

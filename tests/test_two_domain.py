@@ -236,6 +236,29 @@ def test_the_qp_keeps_both_feet_inside_a_tight_cone(biped, two_domain):
             assert normal >= -1e-6 and abs(tangential) <= mu * normal + 1e-6
 
 
+def test_the_qp_torques_do_not_depend_on_the_solvers_tolerance(biped, two_domain):
+    """The double-support QP is solved again on the active set proxsuite finds: its torques are the problem's, not
+    where the iterative solver stopped (at the default tolerance they were about 1e-3 N m from the tight one's, and
+    moved from run to run with its arguments' memory addresses), and the cone it binds holds exactly."""
+    from kneewalker.control import TorqueQP
+    from kneewalker.walker import coordinates
+
+    ds = two_domain.double_support
+    loose, tight = (TorqueQP(biped.dynamics_model("absolute"), two_domain, friction=0.6) for _ in range(2))
+    tight.double_support_torque(ds.t[1], *coordinates.to_absolute(ds.q[1], ds.v[1]))  # its QP made at a solve
+    tight._double_qp.settings.eps_abs, tight._double_qp.settings.max_iter = 1e-13, 100_000
+    data, bound = biped.create_data(), 0
+    for k, (t, q, v) in enumerate(zip(ds.t[1:-2], ds.q[1:-2], ds.v[1:-2], strict=True)):
+        qa, va = coordinates.to_absolute(q, v)
+        T = loose.double_support_torque(t, qa, va)
+        assert np.array_equal(T, tight.double_support_torque(t, qa, va)), k
+        forces = biped.double_support_dynamics(data, *biped.to_floating(q, v), T).contact_force.reshape(2, 2)
+        ratios = np.abs(forces[:, 0]) / forces[:, 1]
+        bound += int(np.isclose(ratios.max(), 0.6, rtol=0.0, atol=1e-9))
+        assert ratios.max() <= 0.6 + 1e-9
+    assert bound > 0  # the cone binds at some of the states
+
+
 def test_the_constrained_form_keeps_the_stance_foot_loaded(biped, two_domain):
     """Asked for a trailing reaction that would pull the landing foot off the ground, the constrained form gives the
     same acceleration with the reaction nearest the one asked that leaves the stance foot its floor share of the
