@@ -139,7 +139,10 @@ class TorqueQP(ComputedTorque):
             self._qp.update(H=H, g=g, l_box=-self._box, u_box=self._box)
         self._qp.solve()
         self.qp_solves += 1
-        return finite_torques(np.clip(self._qp.results.x, -self.torque_limits, self.torque_limits), t)
+        none = np.zeros((0, H.shape[0]))
+        x = _on_active_set(H, g, none, np.zeros(0), none, np.zeros(0), self._box, self._qp.results.x,
+                           self._qp.results.z)
+        return finite_torques(np.clip(x, -self.torque_limits, self.torque_limits), t)
 
     def double_support_torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Five torques (N m: ankle, stance knee, hip, swing knee, trailing ankle) at t s into the step, in double
@@ -201,15 +204,22 @@ class TorqueQP(ComputedTorque):
 def _on_active_set(H: np.ndarray, g: np.ndarray, A: np.ndarray, b: np.ndarray, C: np.ndarray, upper: np.ndarray,
                    box: np.ndarray, x: np.ndarray, z: np.ndarray) -> np.ndarray:
     """The solution of ``min x'Hx/2 + g'x``, ``A x = b``, ``C x <= upper``, ``|x| <= box`` on the active set that
-    proxsuite found (the inequalities and bounds with a nonzero multiplier in ``z``: C's rows, then the box's), from
-    the KKT system of that set, solved by numpy; proxsuite's own solution ``x`` where it leaves the box or a bound.
+    proxsuite found (the inequalities and bounds its solution ``x`` meets, to its tolerance, with a multiplier in
+    ``z`` pushing against them: C's rows, then the box's), from the KKT system of that set, solved by numpy;
+    ``x`` itself where that solution leaves a bound or a multiplier changes sign (the set was not the optimum's).
 
     proxsuite stops within its tolerance, which the double-support QP's small tie-break weights turn into about
-    1e-3 N m of torque, and where it stops depends on its arguments' addresses in memory (two runs of one walk
-    differed by 1e-6 N m): on its active set the solution depends on the problem alone.
+    1e-3 N m of torque, and where it stops depends on its arguments' memory addresses (two runs of one walk
+    differed by 1e-6 N m): on its active set the solution depends on the problem alone (and the box QP's is the
+    compiled law's, :func:`~kneewalker.control.laws.box_qp_law`, to rounding).
     """
     n, rows = H.shape[0], C.shape[0]
-    active, high, low = z[:rows] > 0.0, z[rows:] > 0.0, z[rows:] < 0.0
+
+    def near(value, bound):  # met to proxsuite's tolerance, relative to the bound's size
+        return np.abs(value - bound) <= 1e-6 * (1.0 + np.abs(bound))
+
+    active = (z[:rows] > 0.0) & near(C @ x, upper)
+    high, low = (z[rows:] > 0.0) & near(x, box), (z[rows:] < 0.0) & near(x, -box)
     unit = np.eye(n)
     E = np.vstack((A, C[active], unit[high], unit[low]))
     e = np.concatenate((b, upper[active], box[high], -box[low]))
@@ -217,11 +227,11 @@ def _on_active_set(H: np.ndarray, g: np.ndarray, A: np.ndarray, b: np.ndarray, C
     K = np.block([[H, E.T], [E, np.zeros((m, m))]])
     rhs = np.concatenate((-g, e))
     try:
-        solution = np.linalg.solve(K, rhs)[:n]
+        solution = np.linalg.solve(K, rhs)
     except np.linalg.LinAlgError:  # bounds active twice over (a redundant row): the least-squares solution
-        solution = np.linalg.lstsq(K, rhs, rcond=None)[0][:n]
-    margin = 1e-9 * (1.0 + np.abs(solution).max())
-    if not (np.isfinite(solution).all() and np.all(C @ solution <= upper + margin)
-            and np.all(np.abs(solution) <= box + margin)):
-        return x
-    return solution
+        solution = np.linalg.lstsq(K, rhs, rcond=None)[0]
+    x_new, multipliers = solution[:n], solution[n + A.shape[0]:]
+    signs = np.concatenate((np.ones(int(active.sum()) + int(high.sum())), -np.ones(int(low.sum()))))
+    margin, pull = 1e-9 * (1.0 + np.abs(x_new).max()), 1e-9 * (1.0 + np.abs(g).max())
+    inside = np.all(C @ x_new <= upper + margin) and np.all(np.abs(x_new) <= box + margin)
+    return x_new if np.isfinite(solution).all() and inside and np.all(signs * multipliers >= -pull) else x
