@@ -20,7 +20,14 @@ import numpy as np
 from kneewalker.planning.collocation import METHODS, Method
 from kneewalker.planning.gait import REPLAY_SUBSTEPS, Gait, SolverReport, hermite_interpolate
 from kneewalker.walker import Biped, coordinates
-from kneewalker.walker.domains import DOUBLE_SUPPORT, ROLLING, ContactDomain, DoubleSupport, domain_class
+from kneewalker.walker.domains import (
+    DOUBLE_SUPPORT,
+    LIFTOFF_MARGIN,
+    ROLLING,
+    ContactDomain,
+    DoubleSupport,
+    domain_class,
+)
 from kneewalker.walker.errors import DataFileError
 from kneewalker.walker.files import check_format, read_json, write_text_atomic
 from kneewalker.walker.rk4 import rk4_step_in_time
@@ -190,7 +197,7 @@ class TwoDomainGait:
         Hermite through that domain's nodes); the domains without a time are not evaluated."""
         times = np.clip(np.asarray(times, float).reshape(-1), 0.0, self.step_time)
         q, v = np.empty((len(times), 4)), np.empty((len(times), 4))
-        inside = times <= self.double_support.t[-1]
+        inside = times < self.double_support.t[-1] - LIFTOFF_MARGIN  # the lift-off instant is single support's
         masks = [inside, ~inside]
         for (nodes, q_abs, v_abs, _), where in zip(self._absolute_nodes, masks, strict=True):
             if np.any(where):

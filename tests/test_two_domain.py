@@ -308,9 +308,37 @@ def test_ctm_walks_the_two_domain_gait_with_its_double_supports(two_domain, ctm_
         assert event.trailing_impulse[1] < 0.0 < event.separation_speed < SEPARATION_SPEED  # a held pull
         assert abs(event.liftoff_delay) < 0.01
         assert event.end == pytest.approx(event.start + planned + event.liftoff_delay)
+    # On its own plant the walk lifts off when the plan does, the first step's too (the lift-off instant once took
+    # the double support's acceleration, a rounding away from the boundary, and lifted off 0.19 ms late).
+    assert all(abs(event.liftoff_delay) < 1e-9 for event in result.double_supports)
     inside = result.push_off != 0.0
     assert inside.any() and np.all(result.trailing_contact[inside, 1] > 0.0)
     assert np.abs(result.error).max() < 0.02
+
+
+def test_the_lift_off_instant_is_single_supports(two_domain):
+    """At the plan's lift-off time, and a rounding either side of it, the reference is the single support's: the
+    angles and rates are the same on both sides of the boundary, the accelerations jump there."""
+    from kneewalker.walker.domains import LIFTOFF_MARGIN
+
+    t_end = two_domain.liftoff_time
+    ds, ss = two_domain.double_support, two_domain.single_support
+    assert np.array_equal(ds.q[-1], ss.q[0]) and np.abs(ds.a[-1] - ss.a[0]).max() > 1.0
+    single = two_domain.sample(np.array([t_end]))
+    for t in (np.nextafter(t_end, 0.0), t_end, np.nextafter(t_end, 1.0), t_end - 0.5 * LIFTOFF_MARGIN):
+        for got, want in zip(two_domain.sample(np.array([t])), single, strict=True):
+            assert np.allclose(got, want, rtol=0.0, atol=1e-9), t
+    a_ss = coordinates_a(ss.a[0])
+    assert np.allclose(single[2][0], a_ss, rtol=0.0, atol=1e-9)
+    before = two_domain.sample(np.array([t_end - 1e-6]))[2][0]  # inside double support: its acceleration
+    assert np.allclose(before, coordinates_a(ds.a[-1]), rtol=0.0, atol=1e-3 * (1.0 + np.abs(before).max()))
+
+
+def coordinates_a(a_rel: np.ndarray) -> np.ndarray:
+    """Relative accelerations as absolute ones."""
+    from kneewalker.walker import coordinates
+
+    return coordinates.to_absolute(np.zeros(4), a_rel)[1]
 
 
 def test_lift_off_is_located_where_the_trailing_force_reaches_zero(biped, ctm_walk):

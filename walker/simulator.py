@@ -33,7 +33,7 @@ from kneewalker.walker import coordinates, validate
 from kneewalker.walker.audit import positive_work
 from kneewalker.walker.biped import Biped, BipedDynamics, StepKinematics
 from kneewalker.walker.defaults import DEFAULT_STEP_TIME
-from kneewalker.walker.domains import DOUBLE_SUPPORT, SEPARATION_SPEED
+from kneewalker.walker.domains import DOUBLE_SUPPORT, LIFTOFF_MARGIN, SEPARATION_SPEED
 from kneewalker.walker.errors import BodyMismatchError, InvalidArgumentError, NonFiniteError
 from kneewalker.walker.failures import FALL, KNEE_HYPEREXTENSION, LIFTOFF, NO_TOUCHDOWN, NON_FINITE, SCUFF, SLIP
 from kneewalker.walker.fingerprint import body_fingerprint
@@ -534,7 +534,7 @@ class Simulator:
 
         while run.failure is None and not trace.full:
             since = run.t - run.t_step
-            planned = switch - run.t > 1e-12  # before the plan's lift-off: the controller's five torques
+            planned = switch - run.t > LIFTOFF_MARGIN  # before the plan's lift-off: the controller's five torques
             h = min(dt, switch - run.t) if planned else dt
             qa, va = coordinates.to_absolute(x[:4], x[4:8])
             try:

@@ -5,7 +5,7 @@ for how they connect.
 """
 
 from kneewalker.walker.domains.base import ContactDomain, FloatingStateDomain, Guard
-from kneewalker.walker.domains.double_support import SEPARATION_SPEED, DoubleSupport
+from kneewalker.walker.domains.double_support import LIFTOFF_MARGIN, SEPARATION_SPEED, DoubleSupport
 from kneewalker.walker.domains.graph import DOMAINS, Edge, domain_class, edges, mermaid
 from kneewalker.walker.domains.rolling import RollingSupport
 from kneewalker.walker.domains.sliding import SlidingSupport
@@ -15,7 +15,7 @@ ROLLING = RollingSupport()
 #: The double-support domain (no parameters either).
 DOUBLE_SUPPORT = DoubleSupport()
 
-__all__ = ["DOMAINS", "DOUBLE_SUPPORT", "ROLLING", "SEPARATION_SPEED",
+__all__ = ["DOMAINS", "DOUBLE_SUPPORT", "LIFTOFF_MARGIN", "ROLLING", "SEPARATION_SPEED",
            "ContactDomain", "DoubleSupport", "Edge", "FloatingStateDomain",
            "Guard",
            "RollingSupport", "SlidingSupport", "domain_class", "edges", "mermaid"]

@@ -18,6 +18,11 @@ from kneewalker.walker.domains.base import FloatingStateDomain, Guard
 #: contact closed (a foot leaving at 0.1 m/s would rise about half a millimetre); faster, the strike is a
 #: single-support one. The planner keeps its strikes within a quarter of it.
 SEPARATION_SPEED = 0.1
+#: s: a time within this of a two-domain plan's lift-off is past it: the step's single support, its reference's
+#: single-support part (``kneewalker.planning.TwoDomainGait``) and its controller's single-support law. The lift-off
+#: instant is the strike's time plus the plan's lift-off time, so a step's clock there is the plan's to a rounding,
+#: either side: without the margin that rounding chose between the domains' accelerations, which jump there.
+LIFTOFF_MARGIN = 1e-12
 
 
 class DoubleSupport(FloatingStateDomain):
