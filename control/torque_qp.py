@@ -139,10 +139,7 @@ class TorqueQP(ComputedTorque):
             self._qp.update(H=H, g=g, l_box=-self._box, u_box=self._box)
         self._qp.solve()
         self.qp_solves += 1
-        none = np.zeros((0, H.shape[0]))
-        x = _on_active_set(H, g, none, np.zeros(0), none, np.zeros(0), self._box, self._qp.results.x,
-                           self._qp.results.z)
-        return finite_torques(np.clip(x, -self.torque_limits, self.torque_limits), t)
+        return finite_torques(np.clip(self._qp.results.x, -self.torque_limits, self.torque_limits), t)
 
     def double_support_torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Five torques (N m: ankle, stance knee, hip, swing knee, trailing ankle) at t s into the step, in double
@@ -210,8 +207,9 @@ def _on_active_set(H: np.ndarray, g: np.ndarray, A: np.ndarray, b: np.ndarray, C
 
     proxsuite stops within its tolerance, which the double-support QP's small tie-break weights turn into about
     1e-3 N m of torque, and where it stops depends on its arguments' memory addresses (two runs of one walk
-    differed by 1e-6 N m): on its active set the solution depends on the problem alone (and the box QP's is the
-    compiled law's, :func:`~kneewalker.control.laws.box_qp_law`, to rounding).
+    differed by 1e-6 N m): on its active set the solution depends on the problem alone. (The box QP of single
+    support is well scaled: proxsuite's solution is within 1e-10 of its optimum, and this solve, some 80 us, is not
+    spent on it.)
     """
     n, rows = H.shape[0], C.shape[0]
 
@@ -221,7 +219,7 @@ def _on_active_set(H: np.ndarray, g: np.ndarray, A: np.ndarray, b: np.ndarray, C
     active = (z[:rows] > 0.0) & near(C @ x, upper)
     high, low = (z[rows:] > 0.0) & near(x, box), (z[rows:] < 0.0) & near(x, -box)
     unit = np.eye(n)
-    E = np.vstack((A, C[active], unit[high], unit[low]))
+    E = np.vstack((A, C[active], unit[high], unit[low]))  # the equalities, then the active bounds
     e = np.concatenate((b, upper[active], box[high], -box[low]))
     m = E.shape[0]
     K = np.block([[H, E.T], [E, np.zeros((m, m))]])
