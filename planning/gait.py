@@ -77,8 +77,9 @@ def hermite_interpolate(t: np.ndarray, q: np.ndarray, v: np.ndarray, times: np.n
 
 def _hermite_at(t: np.ndarray, q: np.ndarray, v: np.ndarray, time: float
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`hermite_interpolate` at one time, operation for operation (numpy's square is a product, its cube
-    the C library's pow, as Python's), without the arrays' overhead."""
+    """:func:`hermite_interpolate` at one time, operation for operation on numpy scalars (numpy's square is a
+    product, and its cube of an array and of a scalar the same pow: 2,000,000 random cubes equal), without the
+    arrays' overhead."""
     time = min(max(time, float(t[0])), float(t[-1])) if not math.isnan(time) else time
     i = min(max(bisect.bisect_right(t, time) - 1, 0), len(t) - 2)
     h = t[i + 1] - t[i]
