@@ -205,9 +205,11 @@ class TwoDomainGait:
         return times, masks, q, v
 
     def interpolate(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The nodes between them at ``times`` (s, clamped to the step), each time in its own domain: absolute q
-        (rad) and v (rad/s) by cubic Hermite interpolation, the chain's 4 torques (N m) linearly (the push-off is
-        in :attr:`double_support`); three (len(times), 4) arrays, as :meth:`kneewalker.planning.Gait.interpolate`."""
+        """The nodes between them at ``times`` (s, clamped to the step), each time in its own domain (the lift-off
+        instant, to :data:`~kneewalker.walker.domains.double_support.LIFTOFF_MARGIN`, in single support's):
+        absolute q (rad) and v (rad/s) by cubic Hermite interpolation, the chain's 4 torques (N m) linearly (the
+        push-off is in :attr:`double_support`); three (len(times), 4) arrays, as
+        :meth:`kneewalker.planning.Gait.interpolate`."""
         times, masks, q, v = self._states(times)
         T = np.empty((len(times), 4))
         for (nodes, *_), where in zip(self._absolute_nodes, masks, strict=True):
