@@ -411,6 +411,15 @@ def switching_period(loop: LoopSymbols, functions: dict[str, ca.Function], kin: 
         back = -first * slide_adv(rest, T_, SLIDE_PROBE, -mu_k * -first, p_)[9] > 0.0
         return ca.if_else(forward, first, ca.if_else(back, -first, 0.0))
 
+    def slide_from(x_from, t_from, t_next, T_, p_, mu_k):
+        """A slide from the rolling state x_from at t_from (s) to the tick t_next, the torque held: its direction
+        (the probe's), the sliding state it starts from, the state at the tick and the reaction at its start."""
+        direction = probe(x_from, T_, p_, mu_k)
+        sigma = -mu_k * direction
+        rest = ca.vertcat(x_from, zeros3)
+        return direction, rest, slide_adv(rest, T_, t_next - t_from, sigma, p_), slide_contact(rest, T_, sigma,
+                                                                                                p_)[:2]
+
     # A rolling foot: the chunks' period (its reaction at the tick c0, at the end c1).
     x1, z_roll, T_roll, c0, qd_roll, kin1, clipped_roll, c1 = period(Y[:8], Z, since, elapsed, dt, limits, coeffs,
                                                                      step_time, p_law, p, p_model)
@@ -419,11 +428,7 @@ def switching_period(loop: LoopSymbols, functions: dict[str, ca.Function], kin: 
         """The reaction leaves the cone at the tick: a slide from there, the rest of the period held."""
         t_, t_next_ = times_[0], times_[1]
         x, last = Y_[:8], Y_[12]
-        direction = probe(x, T_, p_, cone_[1])
-        sigma = -cone_[1] * direction
-        rest = ca.vertcat(x, zeros3)
-        y1 = slide_adv(rest, T_, t_next_ - t_, sigma, p_)
-        reaction = slide_contact(rest, T_, sigma, p_)[:2]
+        direction, rest, y1, reaction = slide_from(x, t_, t_next_, T_, p_, cone_[1])
         kin1 = kin(y1[:4])
         ok = all_of(c0_[1] > 0.0, finite(T_), direction != 0.0, reaction[1] > 0.0, direction * y1[9] > 0.0,
                     finite(y1))
@@ -444,11 +449,7 @@ def switching_period(loop: LoopSymbols, functions: dict[str, ca.Function], kin: 
                                      ca.vertcat(mu, 0.0))
             x_at = roll_adv(x, T_, s, p_)
             t_switch = t_ + s
-            direction = probe(x_at, T_, p_, cone_[1])
-            sigma = -cone_[1] * direction
-            rest = ca.vertcat(x_at, zeros3)
-            y1 = slide_adv(rest, T_, t_next_ - t_switch, sigma, p_)
-            reaction = slide_contact(rest, T_, sigma, p_)[:2]
+            direction, rest, y1, reaction = slide_from(x_at, t_switch, t_next_, T_, p_, cone_[1])
             ok = all_of(c0_[1] > 0.0, finite(T_), converged, direction != 0.0, t_switch != last,
                         reaction[1] > 0.0, direction * y1[9] > 0.0, finite(y1, x1_))
             return ca.vertcat(y1, direction, t_switch, ok, 1.0, 0.0, x, zeros3, c0_, qd_,
